@@ -1,0 +1,47 @@
+# The two commands of the README:
+#   make run   set up .venv, migrate the SQLite database, load the demo lab, serve on 127.0.0.1:8000
+#   make test  set up .venv and what the tests need, run the whole suite
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+ADDR ?= 127.0.0.1:8000
+
+.PHONY: run test test-postgres install install-test lint bench clean
+
+$(VENV)/.installed: requirements.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt
+	touch $@
+
+$(VENV)/.installed-test: $(VENV)/.installed requirements-test.txt
+	$(PY) -m pip install --quiet -r requirements-test.txt
+	touch $@
+
+install: $(VENV)/.installed
+
+install-test: $(VENV)/.installed-test
+
+run: install
+	$(PY) manage.py migrate --no-input
+	$(PY) manage.py load_demo
+	@echo "Serving the demo lab on http://$(ADDR)/"
+	$(PY) manage.py runserver $(ADDR)
+
+test: install-test
+	$(PY) -m pytest
+
+# The same suite on the PostgreSQL server of this machine (what CI runs second).
+PG_URL ?= postgres://calibration:calibration@127.0.0.1:5432/calibration
+test-postgres: install-test
+	bash scripts/postgres-setup.sh
+	DATABASE_URL=$(PG_URL) $(PY) -m pytest
+
+lint: install-test
+	$(VENV)/bin/ruff check .
+
+bench: install
+	$(PY) bench/reduce.py
+
+clean:
+	rm -rf $(VENV) db.sqlite3 .pytest_cache .hypothesis

@@ -1,0 +1,5 @@
+from django.conf import settings
+
+
+def laboratory(request):
+    return {"lab_name": settings.LAB_NAME}

@@ -1,0 +1,77 @@
+"""``manage.py load_demo``: a demo laboratory with the seed calibrator and plate 1A.
+
+Run by ``make run``; never by migrations. Running it again changes nothing.
+The demo users exist only here, never in a production database.
+"""
+
+import datetime
+from pathlib import Path
+
+from django.contrib.auth.models import Group, User
+from django.core.management.base import BaseCommand
+from django.db import transaction
+
+from calibration import services
+from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+
+SEED = Path(__file__).resolve().parents[2] / "demo" / "seed-plate-1A"
+DEMO_PASSWORD = "calibrate"
+DEMO_USERS = {
+    "tech": "Technician",
+    "reviewer": "Reviewer",
+    "signatory": "Signatory",
+    "customer": "Customer",
+    "auditor": "Auditor",
+}
+DEMO_CALIBRATOR_SERIAL = "DEMO-MC-01"
+
+
+class Command(BaseCommand):
+    help = "Load the demo laboratory: seed calibrator, a customer and camera, plate 1A reduced, demo users."
+
+    def handle(self, *args, **options):
+        if Calibrator.objects.filter(serial=DEMO_CALIBRATOR_SERIAL).exists():
+            self.stdout.write("The demo laboratory is already loaded.")
+        else:
+            with transaction.atomic():
+                self._load()
+            self.stdout.write(self.style.SUCCESS("Loaded the demo laboratory: seed calibrator and plate 1A."))
+        self.stdout.write(f"Demo users (password '{DEMO_PASSWORD}'): " + ", ".join(
+            f"{name} ({role.lower()})" for name, role in DEMO_USERS.items()
+        ))
+
+    def _load(self):
+        users = {}
+        for name, role in DEMO_USERS.items():
+            user = User.objects.create_user(username=name, password=DEMO_PASSWORD)
+            user.groups.add(Group.objects.get_or_create(name=role)[0])
+            users[name] = user
+
+        calibrator = Calibrator.objects.create(
+            name="Multicollimator camera calibrator", serial=DEMO_CALIBRATOR_SERIAL, location="Optics hall"
+        )
+        configuration = services.calibrator_configuration_create(
+            calibrator=calibrator,
+            file=services.UploadedFile("calibrator.csv", (SEED / "calibrator.csv").read_bytes()),
+            user=users["tech"],
+            traceability="Collimator angles from the seed calibration of Washer (1956), demo only",
+        )
+        customer = Customer.objects.create(
+            name="Demo Aerial Survey Ltd", address="1 Airfield Road\nDemo Town", contact="survey@example.org"
+        )
+        camera = Camera.objects.create(
+            customer=customer, make="Demo Optics", model="Survey 6", serial="DEMO-001",
+            lens_make="Demo Optics", lens_model="Wide-angle 6 in f/6.3", lens_serial="L-001",
+            nominal_focal_length_mm="152.400", format="230 x 230 mm",
+        )
+        calibration = Calibration.objects.create(
+            camera=camera, configuration=configuration, technician=users["tech"],
+            received_on=datetime.date(2026, 12, 1), calibrated_on=datetime.date(2026, 12, 3),
+            temperature_c=20.5,
+        )
+        plate = Plate.objects.create(calibration=calibration, label="1A", orientation_deg=0.0)
+        services.rtables_upload(
+            plate=plate,
+            files=[services.UploadedFile(name, (SEED / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")],
+            user=users["tech"],
+        )

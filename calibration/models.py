@@ -1,0 +1,241 @@
+"""The laboratory's records.
+
+Uploaded files are kept as received (their bytes and SHA-256) and never
+edited: a correction is a new record that supersedes the old one, and both
+stay. A reduction stores the result document of the numerical core together
+with the inputs and parameters it used, so that what a page shows today it
+shows next year.
+"""
+
+from django.conf import settings
+from django.db import models
+from django.db.models import Q
+from django.urls import reverse
+
+
+class Customer(models.Model):
+    name = models.CharField(max_length=200, unique=True)
+    address = models.TextField(blank=True)
+    contact = models.CharField(max_length=200, blank=True)
+
+    class Meta:
+        ordering = ["name"]
+
+    def __str__(self):
+        return self.name
+
+
+class Camera(models.Model):
+    customer = models.ForeignKey(Customer, on_delete=models.PROTECT, related_name="cameras")
+    make = models.CharField(max_length=100)
+    model = models.CharField(max_length=100)
+    serial = models.CharField(max_length=100)
+    lens_make = models.CharField(max_length=100, blank=True)
+    lens_model = models.CharField(max_length=100, blank=True)
+    lens_serial = models.CharField(max_length=100, blank=True)
+    nominal_focal_length_mm = models.DecimalField(max_digits=7, decimal_places=3)
+    format = models.CharField(max_length=50, blank=True, help_text="e.g. 230 x 230 mm")
+
+    class Meta:
+        ordering = ["make", "model", "serial"]
+        constraints = [
+            models.UniqueConstraint(fields=["make", "model", "serial"], name="camera_unique_serial"),
+            models.CheckConstraint(condition=Q(nominal_focal_length_mm__gt=0), name="camera_focal_length_positive"),
+        ]
+
+    def __str__(self):
+        return f"{self.make} {self.model} s/n {self.serial}"
+
+
+class Calibrator(models.Model):
+    name = models.CharField(max_length=200)
+    serial = models.CharField(max_length=100, unique=True)
+    location = models.CharField(max_length=200, blank=True)
+
+    class Meta:
+        ordering = ["name"]
+
+    def __str__(self):
+        return f"{self.name} ({self.serial})"
+
+
+class CalibratorConfiguration(models.Model):
+    """The collimator angles of a calibrator from one calibrator file, as received.
+
+    Angles are revised by a new configuration; reductions keep the one they used.
+    """
+
+    calibrator = models.ForeignKey(Calibrator, on_delete=models.PROTECT, related_name="configurations")
+    file_name = models.CharField(max_length=255)
+    content = models.BinaryField()
+    sha256 = models.CharField(max_length=64)
+    traceability = models.TextField(blank=True, help_text="Reference of the calibrator's own calibration")
+    calibrated_on = models.DateField(null=True, blank=True)
+    created_at = models.DateTimeField(auto_now_add=True)
+    created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
+
+    class Meta:
+        ordering = ["calibrator", "-created_at"]
+        get_latest_by = "created_at"
+
+    def __str__(self):
+        return f"{self.calibrator.name}: {self.file_name} ({self.created_at:%Y-%m-%d})"
+
+
+class Collimator(models.Model):
+    """One row of a configuration's calibrator file, parsed."""
+
+    configuration = models.ForeignKey(CalibratorConfiguration, on_delete=models.CASCADE, related_name="collimators")
+    bank = models.CharField(max_length=10)
+    azimuth_deg = models.FloatField()
+    beta_nominal_deg = models.FloatField()
+    beta_deg = models.FloatField()
+
+    class Meta:
+        ordering = ["configuration", "id"]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["configuration", "bank", "beta_nominal_deg"], name="collimator_unique_per_configuration"
+            ),
+        ]
+
+    def __str__(self):
+        return f"{self.bank} {self.beta_nominal_deg:g} deg"
+
+
+class Calibration(models.Model):
+    """A calibration job: one camera on one calibrator configuration."""
+
+    class Status(models.TextChoices):
+        IN_PROGRESS = "in_progress", "In progress"
+        SUBMITTED = "submitted", "Submitted for review"
+        ACCEPTED = "accepted", "Accepted"
+        ISSUED = "issued", "Issued"
+
+    camera = models.ForeignKey(Camera, on_delete=models.PROTECT, related_name="calibrations")
+    configuration = models.ForeignKey(CalibratorConfiguration, on_delete=models.PROTECT, related_name="calibrations")
+    received_on = models.DateField(null=True, blank=True)
+    calibrated_on = models.DateField(null=True, blank=True)
+    technician = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
+    temperature_c = models.FloatField(null=True, blank=True)
+    notes = models.TextField(blank=True)
+    status = models.CharField(max_length=20, choices=Status, default=Status.IN_PROGRESS)
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        ordering = ["-created_at"]
+
+    def __str__(self):
+        return f"Calibration {self.pk} of {self.camera}"
+
+
+class Plate(models.Model):
+    """One exposure of the camera on the calibrator (1A, 2B, ...)."""
+
+    calibration = models.ForeignKey(Calibration, on_delete=models.PROTECT, related_name="plates")
+    label = models.CharField(max_length=20)
+    orientation_deg = models.FloatField(default=0.0, help_text="Rotation of the camera about its axis")
+    notes = models.TextField(blank=True)
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        ordering = ["calibration", "label"]
+        constraints = [
+            models.UniqueConstraint(fields=["calibration", "label"], name="plate_unique_label"),
+        ]
+
+    def __str__(self):
+        return f"Plate {self.label}"
+
+    def get_absolute_url(self):
+        return reverse("calibration:plate", args=[self.pk])
+
+
+class RTable(models.Model):
+    """One uploaded r-table of one diameter of a plate, exactly as received.
+
+    Never edited. A new upload for the same diameter supersedes the active
+    one (``supersedes`` points back to it and it gets ``superseded_at``);
+    both stay, and at most one per plate and diameter is active.
+    """
+
+    plate = models.ForeignKey(Plate, on_delete=models.PROTECT, related_name="rtables")
+    diameter = models.CharField(max_length=21, help_text="The banks, first side first, e.g. I-II")
+    file_name = models.CharField(max_length=255)
+    content = models.BinaryField()
+    sha256 = models.CharField(max_length=64)
+    uploaded_at = models.DateTimeField(auto_now_add=True)
+    uploaded_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
+    supersedes = models.OneToOneField(
+        "self", null=True, blank=True, on_delete=models.PROTECT, related_name="superseded_by"
+    )
+    superseded_at = models.DateTimeField(null=True, blank=True)
+
+    class Meta:
+        ordering = ["plate", "diameter", "uploaded_at", "id"]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["plate", "diameter"],
+                condition=Q(superseded_at__isnull=True),
+                name="rtable_one_active_per_diameter",
+            ),
+        ]
+
+    def __str__(self):
+        return f"{self.file_name} ({self.diameter})"
+
+
+class Measurement(models.Model):
+    """One r of an r-table, parsed from its file (the file stays the record)."""
+
+    rtable = models.ForeignKey(RTable, on_delete=models.CASCADE, related_name="measurements")
+    bank = models.CharField(max_length=10)
+    beta_nominal_deg = models.FloatField()
+    r_mm = models.FloatField()
+    line = models.PositiveIntegerField()
+
+    class Meta:
+        ordering = ["rtable", "line", "bank"]
+        constraints = [
+            models.UniqueConstraint(fields=["rtable", "bank", "beta_nominal_deg"], name="measurement_unique"),
+            models.CheckConstraint(condition=Q(r_mm__gt=0), name="measurement_r_positive"),
+        ]
+
+    def __str__(self):
+        return f"{self.bank} {self.beta_nominal_deg:g}: {self.r_mm} mm"
+
+
+class Reduction(models.Model):
+    """The result of ``reduce_plate`` for a plate, with what it was made from.
+
+    Re-reducing adds a Reduction; the latest is the plate's current one.
+    """
+
+    class Criterion(models.TextChoices):
+        BALANCED = "balanced", "Balanced (NBS)"
+        LEAST_SQUARES = "least-squares", "Least squares"
+
+    plate = models.ForeignKey(Plate, on_delete=models.PROTECT, related_name="reductions")
+    configuration = models.ForeignKey(CalibratorConfiguration, on_delete=models.PROTECT, related_name="reductions")
+    rtables = models.ManyToManyField(RTable, related_name="reductions")
+    orientation_deg = models.FloatField()
+    fit_min_deg = models.FloatField()
+    cfl_criterion = models.CharField(max_length=20, choices=Criterion)
+    reducer_version = models.CharField(max_length=20)
+    result = models.JSONField()
+    efl_mm = models.FloatField()
+    cfl_mm = models.FloatField()
+    created_at = models.DateTimeField(auto_now_add=True)
+    created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
+
+    class Meta:
+        ordering = ["plate", "-created_at", "-id"]
+        get_latest_by = ["created_at", "id"]
+        constraints = [
+            models.CheckConstraint(
+                condition=Q(efl_mm__gt=0) & Q(cfl_mm__gt=0), name="reduction_focal_lengths_positive"
+            ),
+        ]
+
+    def __str__(self):
+        return f"Reduction {self.pk} of {self.plate}"

@@ -1,0 +1,534 @@
+"""Readers for the calibrator file and for r-tables (METHOD.md, "File formats").
+
+Both readers take a path or the bytes of an upload, accept CSV (comma, or
+semicolon with decimal commas; a UTF-8 byte-order mark tolerated) and .xlsx
+(first sheet), and check everything that can be checked before a reduction.
+Every rejection is a :class:`CalibratorError` or :class:`RTableError` naming
+the file, the line and the reason; no other exception leaves this module for
+any input.
+"""
+
+import csv
+import io
+import math
+import os
+import re
+import statistics
+
+from .errors import CalibratorError, ReductionInputError, RTableError
+from .inputs import Bank, Calibrator, Collimator, RTable
+
+MAX_FILE_BYTES = 1024 * 1024
+MAX_ROWS = 10_000
+
+# A calibrated angle further than this from its nominal angle is a typing
+# error, not a calibration: real collimators sit within a few arc-minutes.
+MAX_CALIBRATION_OFFSET_DEG = 1.0
+# Opposite banks are set 180 degrees apart on the calibrator; a degree of
+# slack allows for azimuths given as measured rather than nominal.
+OPPOSITE_TOLERANCE_DEG = 1.0
+# Two diameters closer than this cannot fix the tipping vector (step 7).
+MIN_DIAMETER_SEPARATION_DEG = 10.0
+# Step "r implies a focal length more than 5 % from the others": swapped
+# banks or a value in the wrong unit, never a lens.
+MAX_FOCAL_SPREAD = 0.05
+
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+_LONG_RTABLE = ("bank", "beta_deg", "r_mm")
+_CALIBRATOR = ("bank", "azimuth_deg", "beta_nominal_deg", "beta_deg")
+
+
+def read_calibrator(source, *, name: str | None = None) -> Calibrator:
+    """Read a calibrator file: one row per collimator.
+
+    Parameters
+    ----------
+    source : str, os.PathLike or bytes
+        A path, or the bytes of an uploaded file.
+    name : str, optional
+        The file name to use in messages (default: the path, or "calibrator").
+
+    Returns
+    -------
+    Calibrator
+        Banks in file order, each with its azimuth and collimators sorted by
+        nominal angle, and the diameters formed by opposite banks.
+
+    Raises
+    ------
+    CalibratorError
+        For any file that is not a calibrator as METHOD.md describes it
+        (columns ``bank,azimuth_deg,beta_nominal_deg,beta_deg``).
+    """
+    name, data = _load(source, name, "calibrator", CalibratorError)
+    rows = _tabular_rows(name, data, CalibratorError)
+    header_line, header = rows[0]
+    columns = _columns(name, header_line, header, _CALIBRATOR, CalibratorError)
+
+    azimuths: dict[str, tuple[float, int]] = {}
+    collimators: dict[str, dict[float, tuple[float, int]]] = {}
+    for line, cells in rows[1:]:
+        values = _cells_by_column(name, line, cells, columns, CalibratorError)
+        bank = _bank_name(name, line, values["bank"], CalibratorError)
+        azimuth = _number(name, line, "azimuth_deg", values["azimuth_deg"], CalibratorError, positive=False)
+        nominal = _angle(name, line, "beta_nominal_deg", values["beta_nominal_deg"], CalibratorError)
+        beta = _angle(name, line, "beta_deg", values["beta_deg"], CalibratorError)
+        if not 0.0 <= azimuth < 360.0:
+            raise CalibratorError(name, line, f"azimuth_deg {azimuth:g} is outside 0 to 360 degrees")
+        if abs(beta - nominal) > MAX_CALIBRATION_OFFSET_DEG:
+            raise CalibratorError(
+                name, line,
+                f"beta_deg {beta:g} is {abs(beta - nominal):.3g} degrees from its nominal angle {nominal:g}; "
+                f"a calibrated angle lies within {MAX_CALIBRATION_OFFSET_DEG:g} degree of it",
+            )
+        if bank in azimuths and not math.isclose(azimuths[bank][0], azimuth, abs_tol=1e-9):
+            first_azimuth, first_line = azimuths[bank]
+            raise CalibratorError(
+                name, line, f"bank {bank} has azimuth_deg {azimuth:g} here but {first_azimuth:g} on line {first_line}"
+            )
+        azimuths.setdefault(bank, (azimuth, line))
+        bank_collimators = collimators.setdefault(bank, {})
+        if nominal in bank_collimators:
+            raise CalibratorError(
+                name, line, f"bank {bank} at {nominal:g} degrees repeats line {bank_collimators[nominal][1]}"
+            )
+        bank_collimators[nominal] = (beta, line)
+
+    if not azimuths:
+        raise CalibratorError(name, header_line, "no collimators: the file has a header but no rows")
+    banks = tuple(
+        Bank(
+            name=bank,
+            azimuth_deg=azimuths[bank][0],
+            collimators=tuple(
+                Collimator(beta_nominal_deg=nominal, beta_deg=beta)
+                for nominal, (beta, _) in sorted(collimators[bank].items())
+            ),
+        )
+        for bank in azimuths
+    )
+    diameters = _pair_diameters(name, header_line, banks, {b: line for b, (_, line) in azimuths.items()})
+    return Calibrator(banks=banks, diameters=diameters, source=name)
+
+
+def read_rtable(source, calibrator: Calibrator, *, name: str | None = None) -> RTable:
+    """Read the r-table of one diameter of a plate.
+
+    Parameters
+    ----------
+    source : str, os.PathLike or bytes
+        A path, or the bytes of an uploaded file.
+    calibrator : Calibrator
+        The calibrator the plate was exposed on; it names the banks, pairs
+        them into diameters and holds the nominal angles.
+    name : str, optional
+        The file name to use in messages (default: the path, or "r-table").
+
+    Returns
+    -------
+    RTable
+        Both banks of the diameter (first side first, as the calibrator
+        orders them), r in mm at ascending nominal angles.
+
+    Raises
+    ------
+    RTableError
+        For any file that is not an r-table of one diameter of ``calibrator``:
+        unreadable bytes, bad columns, bad values, repeated or missing rows,
+        r not increasing with beta, or an r whose focal length is more than
+        5 % from the rest of the table.
+    """
+    name, data = _load(source, name, "r-table", RTableError)
+    rows = _tabular_rows(name, data, RTableError)
+    header_line, header = rows[0]
+    # (line, bank, nominal angle, cell with r)
+    entries = list(_rtable_entries(name, rows, calibrator))
+
+    seen: dict[tuple[str, float], int] = {}
+    bank_order: list[str] = []
+    r_by_key: dict[tuple[str, float], float] = {}
+    for line, bank, nominal, r_cell in entries:
+        r_mm = _number(name, line, "r_mm", r_cell, RTableError)
+        if calibrator.bank(bank).calibrated_angle_deg(nominal) is None:
+            angles = ", ".join(f"{c.beta_nominal_deg:g}" for c in calibrator.bank(bank).collimators)
+            raise RTableError(
+                name, line, f"bank {bank} of the calibrator has no collimator at {nominal:g} degrees (it has {angles})"
+            )
+        if (bank, nominal) in seen:
+            raise RTableError(name, line, f"bank {bank} at {nominal:g} degrees repeats line {seen[bank, nominal]}")
+        seen[bank, nominal] = line
+        r_by_key[bank, nominal] = r_mm
+        if bank not in bank_order:
+            if len(bank_order) == 2:
+                raise RTableError(
+                    name, line,
+                    f"a third bank {bank} after {bank_order[0]} and {bank_order[1]}; "
+                    "an r-table holds the two banks of one diameter",
+                )
+            bank_order.append(bank)
+            if len(bank_order) == 2 and calibrator.diameter_of(bank_order) is None:
+                raise RTableError(
+                    name, line,
+                    f"banks {bank_order[0]} and {bank_order[1]} are not one diameter of the calibrator "
+                    f"(its diameters are {_diameter_names(calibrator)})",
+                )
+
+    if not bank_order:
+        raise RTableError(name, header_line, "no measurements: the file has a header but no rows")
+    if len(bank_order) == 1:
+        raise RTableError(
+            name, header_line,
+            f"only bank {bank_order[0]}; an r-table holds both banks of a diameter ({_diameter_names(calibrator)})",
+        )
+    first, second = calibrator.diameter_of(bank_order)
+    _check_same_angles(name, seen, first, second)
+
+    angles = sorted(nominal for bank, nominal in seen if bank == first)
+    for bank in (first, second):
+        _check_increasing(name, bank, angles, r_by_key, seen)
+    _check_focal_spread(name, calibrator, (first, second), angles, r_by_key, seen)
+
+    return RTable(
+        source=name,
+        banks=(first, second),
+        beta_nominal_deg=tuple(angles),
+        r_first_mm=tuple(r_by_key[first, a] for a in angles),
+        r_second_mm=tuple(r_by_key[second, a] for a in angles),
+        lines_first=tuple(seen[first, a] for a in angles),
+        lines_second=tuple(seen[second, a] for a in angles),
+        header_line=header_line,
+    )
+
+
+# --- r-table layouts -------------------------------------------------------
+
+
+def _rtable_entries(name, rows, calibrator):
+    """Yield (line, bank, nominal angle, r cell) from the long or wide layout."""
+    header_line, header = rows[0]
+    lowered = [_header_cell(cell).lower() for cell in header]
+    if "bank" in lowered:
+        columns = _columns(name, header_line, header, _LONG_RTABLE, RTableError)
+        for line, cells in rows[1:]:
+            values = _cells_by_column(name, line, cells, columns, RTableError)
+            bank = _known_bank(name, line, values["bank"], calibrator)
+            nominal = _angle(name, line, "beta_deg", values["beta_deg"], RTableError)
+            yield line, bank, nominal, values["r_mm"]
+        return
+    if "beta_deg" not in lowered:
+        raise RTableError(name, header_line, f"missing column 'beta_deg'; {_RTABLE_LAYOUTS}")
+    columns = _wide_columns(name, header_line, header, calibrator)
+    for line, cells in rows[1:]:
+        values = _cells_by_column(name, line, cells, columns, RTableError)
+        nominal = _angle(name, line, "beta_deg", values["beta_deg"], RTableError)
+        for bank in columns:
+            if bank != "beta_deg":
+                yield line, bank, nominal, values[bank]
+
+
+_RTABLE_LAYOUTS = "expected the columns bank,beta_deg,r_mm (long layout) or beta_deg and two bank names (wide layout)"
+
+
+def _wide_columns(name, line, header, calibrator):
+    columns = []
+    for cell in header:
+        text = _header_cell(cell)
+        column = "beta_deg" if text.lower() == "beta_deg" else text.upper()
+        if column != "beta_deg" and calibrator.bank(column) is None:
+            raise RTableError(name, line, f"unknown column '{text}'; {_RTABLE_LAYOUTS}")
+        if column in columns:
+            raise RTableError(name, line, f"column '{text}' appears twice")
+        columns.append(column)
+    banks = [c for c in columns if c != "beta_deg"]
+    if len(banks) != 2:
+        got = ", ".join(banks) or "none"
+        raise RTableError(name, line, f"expected two bank columns beside beta_deg, got {got}")
+    if calibrator.diameter_of(banks) is None:
+        raise RTableError(
+            name, line,
+            f"banks {banks[0]} and {banks[1]} are not one diameter of the calibrator "
+            f"(its diameters are {_diameter_names(calibrator)})",
+        )
+    return columns
+
+
+# --- r-table checks --------------------------------------------------------
+
+
+def _check_same_angles(name, seen, first, second):
+    for bank, other in ((first, second), (second, first)):
+        for (row_bank, nominal), line in sorted(seen.items(), key=lambda item: item[1]):
+            if row_bank == bank and (other, nominal) not in seen:
+                raise RTableError(
+                    name, line,
+                    f"bank {bank} has a row at {nominal:g} degrees but bank {other} has none; "
+                    "both banks of a diameter need the same angles",
+                )
+
+
+def _check_increasing(name, bank, angles, r_by_key, lines):
+    for lower, upper in zip(angles, angles[1:]):
+        if r_by_key[bank, upper] <= r_by_key[bank, lower]:
+            raise RTableError(
+                name, lines[bank, upper],
+                f"r_mm {r_by_key[bank, upper]:g} at {upper:g} degrees is not greater than "
+                f"r_mm {r_by_key[bank, lower]:g} at {lower:g} degrees (line {lines[bank, lower]}); "
+                f"r must increase with beta along bank {bank}",
+            )
+
+
+def _check_focal_spread(name, calibrator, banks, angles, r_by_key, lines):
+    focal = {}
+    for bank in banks:
+        for nominal in angles:
+            beta = math.radians(calibrator.bank(bank).calibrated_angle_deg(nominal))
+            focal[bank, nominal] = r_by_key[bank, nominal] / math.tan(beta)
+    median = statistics.median(focal.values())
+    key, worst = max(focal.items(), key=lambda item: abs(item[1] - median))
+    spread = abs(worst - median) / median
+    if spread > MAX_FOCAL_SPREAD:
+        bank, nominal = key
+        raise RTableError(
+            name, lines[key],
+            f"r_mm {r_by_key[key]:g} of bank {bank} at {nominal:g} degrees implies a focal length of "
+            f"{worst:.2f} mm, {spread:.0%} from the table's median {median:.2f} mm "
+            "(banks swapped or a value in the wrong unit?)",
+        )
+
+
+# --- cells and columns -----------------------------------------------------
+
+
+def _columns(name, line, header, expected, error):
+    columns = []
+    for cell in header:
+        text = _header_cell(cell)
+        column = text.lower()
+        if column not in expected:
+            raise error(name, line, f"unknown column '{text}'; expected {','.join(expected)}")
+        if column in columns:
+            raise error(name, line, f"column '{text}' appears twice")
+        columns.append(column)
+    for column in expected:
+        if column not in columns:
+            raise error(name, line, f"missing column '{column}'; expected {','.join(expected)}")
+    return columns
+
+
+def _cells_by_column(name, line, cells, columns, error):
+    if len(cells) != len(columns):
+        raise error(name, line, f"expected {len(columns)} values ({','.join(columns)}), got {len(cells)}")
+    return dict(zip(columns, cells))
+
+
+def _header_cell(cell) -> str:
+    return "" if cell is None else str(cell).strip()
+
+
+def _bank_name(name, line, cell, error) -> str:
+    text = "" if cell is None else str(cell).strip()
+    if not text:
+        raise error(name, line, "bank is empty")
+    return text.upper()
+
+
+def _known_bank(name, line, cell, calibrator) -> str:
+    bank = _bank_name(name, line, cell, RTableError)
+    if calibrator.bank(bank) is None:
+        known = ", ".join(b.name for b in calibrator.banks)
+        raise RTableError(name, line, f"unknown bank '{str(cell).strip()}'; the calibrator has banks {known}")
+    return bank
+
+
+def _angle(name, line, column, cell, error) -> float:
+    value = _number(name, line, column, cell, error)
+    if value >= 90.0:
+        raise error(name, line, f"{column} {value:g} is not below 90 degrees")
+    return value
+
+
+def _number(name, line, column, cell, error, *, positive=True) -> float:
+    """A finite number from a CSV string or a spreadsheet cell, positive unless told."""
+    if isinstance(cell, bool) or not isinstance(cell, (int, float, str)):
+        raise error(name, line, f"{column} {_shown(cell)} is not a number")
+    if isinstance(cell, str):
+        text = cell.strip()
+        if not text:
+            raise error(name, line, f"{column} is empty")
+        lowered = text.lower().lstrip("+-")
+        if lowered == "nan":
+            raise error(name, line, f"{column} '{text}' is NaN, not a measurement")
+        if lowered in ("inf", "infinity"):
+            raise error(name, line, f"{column} '{text}' is infinite")
+        if not _NUMBER.fullmatch(text):
+            raise error(name, line, f"{column} '{text}' is not a number")
+        value = float(text)
+    else:
+        value = float(cell)
+        if math.isnan(value):
+            raise error(name, line, f"{column} is NaN, not a measurement")
+    if math.isinf(value):
+        raise error(name, line, f"{column} {_shown(cell)} is infinite")
+    if positive and value == 0.0:
+        raise error(name, line, f"{column} is zero; it must be positive")
+    if positive and value < 0.0:
+        raise error(name, line, f"{column} {value:g} is negative; it must be positive")
+    return value
+
+
+def _shown(cell) -> str:
+    return f"'{cell}'" if isinstance(cell, str) else repr(cell)
+
+
+# --- diameters -------------------------------------------------------------
+
+
+def _pair_diameters(name, header_line, banks, first_lines):
+    """Pair each bank with the one opposite it; the first named is the first side."""
+    diameters = []
+    paired = set()
+    for bank in banks:
+        if bank.name in paired:
+            continue
+        opposite = [
+            other for other in banks
+            if other.name != bank.name and other.name not in paired
+            and _angular_distance(other.azimuth_deg, bank.azimuth_deg + 180.0) <= OPPOSITE_TOLERANCE_DEG
+        ]
+        if not opposite:
+            raise CalibratorError(
+                name, first_lines[bank.name],
+                f"bank {bank.name} (azimuth {bank.azimuth_deg:g}) has no opposite bank "
+                f"at azimuth {(bank.azimuth_deg + 180.0) % 360.0:g}",
+            )
+        diameters.append((bank.name, opposite[0].name))
+        paired.update((bank.name, opposite[0].name))
+    if len(diameters) < 2:
+        raise CalibratorError(
+            name, header_line,
+            f"only one diameter ({'-'.join(diameters[0])}); the tipping of a plate needs two diameters",
+        )
+    by_name = {bank.name: bank for bank in banks}
+    for i, a in enumerate(diameters):
+        for b in diameters[i + 1:]:
+            separation = _angular_distance(by_name[a[0]].azimuth_deg, by_name[b[0]].azimuth_deg) % 180.0
+            separation = min(separation, 180.0 - separation)
+            if separation < MIN_DIAMETER_SEPARATION_DEG:
+                raise CalibratorError(
+                    name, first_lines[b[0]],
+                    f"diameters {'-'.join(a)} and {'-'.join(b)} are only {separation:g} degrees apart; "
+                    f"at least {MIN_DIAMETER_SEPARATION_DEG:g} are needed to fix the tipping",
+                )
+    return tuple(diameters)
+
+
+def _angular_distance(a_deg, b_deg) -> float:
+    difference = (a_deg - b_deg) % 360.0
+    return min(difference, 360.0 - difference)
+
+
+def _diameter_names(calibrator) -> str:
+    return ", ".join("-".join(d) for d in calibrator.diameters)
+
+
+# --- bytes to rows ---------------------------------------------------------
+
+
+def _load(source, name, default_name, error) -> tuple[str, bytes]:
+    """The file's name for messages and its bytes, at most MAX_FILE_BYTES."""
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        name = name or default_name
+        data = bytes(source)
+    else:
+        name = name or os.fspath(source)
+        try:
+            with open(source, "rb") as handle:
+                data = handle.read(MAX_FILE_BYTES + 1)
+        except FileNotFoundError:
+            raise error(name, None, "no such file") from None
+        except IsADirectoryError:
+            raise error(name, None, "is a directory, not a file") from None
+        except OSError as exc:
+            raise error(name, None, f"cannot be read ({exc.strerror})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise error(name, 1, f"file is larger than {MAX_FILE_BYTES // 1024} KiB; an r-table is a few hundred bytes")
+    return name, data
+
+
+def _tabular_rows(name, data, error) -> list[tuple[int, list]]:
+    """Non-blank rows as (line, cells), trailing empty cells dropped; at least a header."""
+    if data.startswith(b"PK\x03\x04"):
+        rows = _xlsx_rows(name, data, error)
+    elif data.startswith(b"\xd0\xcf\x11\xe0"):
+        raise error(name, 1, "an .xls workbook (Excel 97-2003); save it as .xlsx or CSV")
+    else:
+        rows = _csv_rows(name, data, error)
+    if not rows:
+        raise error(name, 1, "file is empty")
+    return rows
+
+
+def _csv_rows(name, data, error):
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        line = data.count(b"\n", 0, nul) + 1
+        raise error(name, line, "binary data (a NUL byte); expected CSV text or an .xlsx workbook")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise error(name, line, f"not UTF-8 text (byte 0x{data[exc.start]:02x}); save the file as UTF-8 CSV") from None
+    first = next((line for line in text.splitlines() if line.strip()), "")
+    semicolon = ";" in first
+    reader = csv.reader(io.StringIO(text, newline=""), delimiter=";" if semicolon else ",", strict=True)
+    rows = []
+    while True:
+        start = reader.line_num + 1  # a quoted field may span lines: a row is named by its first
+        try:
+            cells = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            raise error(name, start, f"malformed CSV ({exc}); is a quote left open?") from None
+        if semicolon:
+            # Spreadsheets in many locales write decimal commas beside ';'.
+            cells = [cell.replace(",", ".") for cell in cells]
+        cells = _trimmed(cells)
+        if cells:
+            rows.append((start, cells))
+        if len(rows) > MAX_ROWS:
+            raise error(name, start, f"more than {MAX_ROWS} rows")
+    return rows
+
+
+def _xlsx_rows(name, data, error):
+    # openpyxl is imported here so that CSV users never pay for it; with
+    # defusedxml installed it parses the workbook's XML defensively.
+    import openpyxl
+
+    rows = []
+    try:
+        workbook = openpyxl.load_workbook(io.BytesIO(data), read_only=True, data_only=True)
+        try:
+            sheet = workbook.worksheets[0]
+            for line, cells in enumerate(sheet.iter_rows(values_only=True), start=1):
+                cells = _trimmed(list(cells))
+                if cells:
+                    rows.append((line, cells))
+                if len(rows) > MAX_ROWS:
+                    raise error(name, line, f"more than {MAX_ROWS} rows")
+        finally:
+            workbook.close()
+    except ReductionInputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure of a third-party parser on untrusted bytes
+        raise error(name, 1, f"not a readable .xlsx workbook ({type(exc).__name__})") from None
+    return rows
+
+
+def _trimmed(cells: list) -> list:
+    """Cells without the empty ones at the end; [] for a blank row."""
+    cells = [cell.strip() if isinstance(cell, str) else cell for cell in cells]
+    while cells and (cells[-1] is None or cells[-1] == ""):
+        cells.pop()
+    return cells

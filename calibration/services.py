@@ -1,0 +1,209 @@
+"""Writes: every change to the lab's records goes through one of these.
+
+Each service is keyword-only, runs in one transaction, and validates every
+input before it saves anything: a rejected upload leaves the database as it
+was.
+"""
+
+import hashlib
+from dataclasses import dataclass
+
+from django.db import transaction
+from django.utils import timezone
+
+from calibration import reduction as core
+from calibration.models import (
+    Calibrator,
+    CalibratorConfiguration,
+    Collimator,
+    Measurement,
+    Plate,
+    Reduction,
+    RTable,
+)
+from calibration.selectors import active_rtables, core_calibrator, core_rtable
+
+
+@dataclass(frozen=True)
+class UploadedFile:
+    name: str
+    content: bytes
+
+
+class UploadRejected(Exception):
+    """The upload was refused; ``errors`` are the reasons, file by file."""
+
+    def __init__(self, errors: list[core.ReductionInputError]):
+        self.errors = errors
+        super().__init__("; ".join(str(e) for e in errors))
+
+
+def calibrator_configuration_create(
+    *,
+    calibrator: Calibrator,
+    file: UploadedFile,
+    user=None,
+    traceability: str = "",
+    calibrated_on=None,
+) -> CalibratorConfiguration:
+    """A new configuration of ``calibrator`` from a calibrator file.
+
+    Raises
+    ------
+    UploadRejected
+        The file is not a calibrator file; nothing is saved.
+    """
+    try:
+        parsed = core.read_calibrator(file.content, name=file.name)
+    except core.CalibratorError as error:
+        raise UploadRejected([error]) from None
+    with transaction.atomic():
+        configuration = CalibratorConfiguration(
+            calibrator=calibrator,
+            file_name=file.name,
+            content=file.content,
+            sha256=hashlib.sha256(file.content).hexdigest(),
+            traceability=traceability,
+            calibrated_on=calibrated_on,
+            created_by=user,
+        )
+        configuration.full_clean()
+        configuration.save()
+        Collimator.objects.bulk_create(
+            Collimator(
+                configuration=configuration,
+                bank=bank.name,
+                azimuth_deg=bank.azimuth_deg,
+                beta_nominal_deg=collimator.beta_nominal_deg,
+                beta_deg=collimator.beta_deg,
+            )
+            for bank in parsed.banks
+            for collimator in bank.collimators
+        )
+    return configuration
+
+
+def rtables_upload(
+    *,
+    plate: Plate,
+    files: list[UploadedFile],
+    user=None,
+    fit_min_deg: float = 20.0,
+    cfl_criterion: str = "balanced",
+) -> Reduction | None:
+    """Store the r-tables of a plate and reduce it when every diameter has one.
+
+    All files are read and checked first, together with the plate's r-tables
+    already on file for the other diameters; if any is refused, nothing is
+    saved. A file for a diameter that already has an r-table supersedes it.
+
+    Returns
+    -------
+    Reduction or None
+        The new reduction, or None while a diameter still lacks an r-table.
+
+    Raises
+    ------
+    UploadRejected
+        With every error found (file, line, reason).
+    """
+    configuration = plate.calibration.configuration
+    calibrator = core_calibrator(configuration)
+    parsed, errors = [], []
+    for file in files:
+        try:
+            parsed.append((file, core.read_rtable(file.content, calibrator, name=file.name)))
+        except core.RTableError as error:
+            errors.append(error)
+    seen = {}
+    for file, table in parsed:
+        if table.banks in seen:
+            errors.append(core.RTableError(
+                file.name, table.header_line,
+                f"a second r-table for diameter {table.diameter_name} in this upload "
+                f"(the first is {seen[table.banks]})",
+            ))
+        seen.setdefault(table.banks, file.name)
+    if errors:
+        raise UploadRejected(errors)
+
+    with transaction.atomic():
+        previous = {rtable.diameter: rtable for rtable in active_rtables(plate).select_for_update()}
+        now = timezone.now()
+        for file, table in parsed:
+            old = previous.get(table.diameter_name)
+            if old is not None:
+                RTable.objects.filter(pk=old.pk).update(superseded_at=now)
+            rtable = RTable(
+                plate=plate,
+                diameter=table.diameter_name,
+                file_name=file.name,
+                content=file.content,
+                sha256=hashlib.sha256(file.content).hexdigest(),
+                uploaded_by=user,
+                supersedes=old,
+            )
+            rtable.full_clean(exclude=["supersedes"])
+            rtable.save()
+            Measurement.objects.bulk_create(
+                Measurement(rtable=rtable, bank=bank, beta_nominal_deg=beta, r_mm=r_mm, line=line)
+                for bank, r_values, lines in (
+                    (table.banks[0], table.r_first_mm, table.lines_first),
+                    (table.banks[1], table.r_second_mm, table.lines_second),
+                )
+                for beta, r_mm, line in zip(table.beta_nominal_deg, r_values, lines)
+            )
+        stored = list(active_rtables(plate))
+        if {r.diameter for r in stored} != {"-".join(d) for d in calibrator.diameters}:
+            return None
+        # Raises UploadRejected for a combination the core refuses, which
+        # rolls back the r-tables saved above.
+        return _reduce(
+            plate=plate, calibrator=calibrator, rtables=stored, user=user,
+            fit_min_deg=fit_min_deg, cfl_criterion=cfl_criterion,
+        )
+
+
+def plate_reduce(
+    *, plate: Plate, user=None, fit_min_deg: float = 20.0, cfl_criterion: str = "balanced"
+) -> Reduction:
+    """Reduce a plate again from its stored r-tables; the earlier reductions stay.
+
+    Raises
+    ------
+    UploadRejected
+        A diameter lacks an r-table, or the parameters leave too few fit angles.
+    """
+    configuration = plate.calibration.configuration
+    with transaction.atomic():
+        return _reduce(
+            plate=plate, calibrator=core_calibrator(configuration), rtables=list(active_rtables(plate)),
+            user=user, fit_min_deg=fit_min_deg, cfl_criterion=cfl_criterion,
+        )
+
+
+def _reduce(*, plate, calibrator, rtables, user, fit_min_deg, cfl_criterion) -> Reduction:
+    try:
+        tables = [core_rtable(rtable, calibrator) for rtable in rtables]
+        result = core.reduce_plate(
+            calibrator, tables,
+            orientation_deg=plate.orientation_deg, fit_min_deg=fit_min_deg, cfl_criterion=cfl_criterion,
+        )
+    except core.ReductionInputError as error:
+        raise UploadRejected([error]) from None
+    reduction = Reduction(
+        plate=plate,
+        configuration=plate.calibration.configuration,
+        orientation_deg=plate.orientation_deg,
+        fit_min_deg=fit_min_deg,
+        cfl_criterion=cfl_criterion,
+        reducer_version=core.REDUCER_VERSION,
+        result=result.to_dict(),
+        efl_mm=result.efl_mm,
+        cfl_mm=result.cfl_mm,
+        created_by=user,
+    )
+    reduction.full_clean()
+    reduction.save()
+    reduction.rtables.set(rtables)
+    return reduction

@@ -1,0 +1,30 @@
+"""How the pages show the figures of a reduction: mm to 0.001, angles to 0.0001 degree."""
+
+from django import template
+
+register = template.Library()
+
+
+def _fixed(value, places: int) -> str:
+    if value is None or value == "":
+        return "–"
+    value = float(value)
+    if round(value, places) == 0:
+        value = 0.0  # no "-0.000"
+    return f"{value:.{places}f}".replace("-", "\u2212")
+
+
+@register.filter
+def mm(value):
+    return _fixed(value, 3)
+
+
+@register.filter
+def deg(value):
+    return _fixed(value, 4)
+
+
+@register.filter
+def minutes(value):
+    """Degrees shown as arc-minutes."""
+    return _fixed(None if value is None else float(value) * 60.0, 1)

@@ -1,0 +1,29 @@
+from pathlib import Path
+
+import pytest
+from hypothesis import settings
+
+# CI runs the fuzzers with more examples than a developer's quick run.
+settings.register_profile("default", max_examples=300, deadline=None)
+settings.load_profile("default")
+
+SEED = Path(__file__).resolve().parent.parent / "calibration" / "demo" / "seed-plate-1A"
+
+
+@pytest.fixture
+def seed_dir() -> Path:
+    return SEED
+
+
+@pytest.fixture
+def seed_calibrator():
+    from calibration.reduction import read_calibrator
+
+    return read_calibrator(SEED / "calibrator.csv")
+
+
+@pytest.fixture
+def seed_rtables(seed_calibrator):
+    from calibration.reduction import read_rtable
+
+    return [read_rtable(SEED / name, seed_calibrator) for name in ("I-II.csv", "III-IV.csv")]
