@@ -24,6 +24,9 @@ class Customer(models.Model):
     def __str__(self):
         return self.name
 
+    def get_absolute_url(self):
+        return reverse("calibration:customer", args=[self.pk])
+
 
 class Camera(models.Model):
     customer = models.ForeignKey(Customer, on_delete=models.PROTECT, related_name="cameras")
@@ -46,6 +49,9 @@ class Camera(models.Model):
     def __str__(self):
         return f"{self.make} {self.model} s/n {self.serial}"
 
+    def get_absolute_url(self):
+        return reverse("calibration:camera", args=[self.pk])
+
 
 class Calibrator(models.Model):
     name = models.CharField(max_length=200)
@@ -57,6 +63,9 @@ class Calibrator(models.Model):
 
     def __str__(self):
         return f"{self.name} ({self.serial})"
+
+    def get_absolute_url(self):
+        return reverse("calibration:calibrator", args=[self.pk])
 
 
 class CalibratorConfiguration(models.Model):
@@ -79,7 +88,7 @@ class CalibratorConfiguration(models.Model):
         get_latest_by = "created_at"
 
     def __str__(self):
-        return f"{self.calibrator.name}: {self.file_name} ({self.created_at:%Y-%m-%d})"
+        return f"{self.calibrator.name}: {self.file_name} ({self.created_at:%Y-%m-%d %H:%M})"
 
 
 class Collimator(models.Model):
@@ -127,6 +136,9 @@ class Calibration(models.Model):
 
     def __str__(self):
         return f"Calibration {self.pk} of {self.camera}"
+
+    def get_absolute_url(self):
+        return reverse("calibration:calibration", args=[self.pk])
 
 
 class Plate(models.Model):
@@ -223,8 +235,12 @@ class Reduction(models.Model):
     cfl_criterion = models.CharField(max_length=20, choices=Criterion)
     reducer_version = models.CharField(max_length=20)
     result = models.JSONField()
+    # Key figures of ``result``, as columns so that lists need not read the document.
     efl_mm = models.FloatField()
     cfl_mm = models.FloatField()
+    epsilon_deg = models.FloatField()
+    point_of_symmetry_x_mm = models.FloatField()
+    point_of_symmetry_y_mm = models.FloatField()
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
 
@@ -239,3 +255,6 @@ class Reduction(models.Model):
 
     def __str__(self):
         return f"Reduction {self.pk} of {self.plate}"
+
+    def get_absolute_url(self):
+        return reverse("calibration:plate", args=[self.plate_id]) + f"?reduction={self.pk}"

@@ -1,9 +1,27 @@
-"""Reads: the queries of the pages and the core objects made from stored files."""
+"""Reads: the queries of the pages and the core objects made from stored files.
 
-from django.db.models import Prefetch
+List selectors fetch what their page shows in a fixed number of queries,
+whatever the number of rows.
+"""
+
+from dataclasses import dataclass
+from statistics import mean
+
+from django.db.models import Count, Prefetch, Q, QuerySet
 
 from calibration import reduction as core
-from calibration.models import Calibration, CalibratorConfiguration, Plate, Reduction, RTable
+from calibration.models import (
+    Calibration,
+    Calibrator,
+    CalibratorConfiguration,
+    Camera,
+    Customer,
+    Plate,
+    Reduction,
+    RTable,
+)
+
+KEY_FIGURES = ("efl_mm", "cfl_mm", "epsilon_deg", "point_of_symmetry_x_mm", "point_of_symmetry_y_mm")
 
 
 def core_calibrator(configuration: CalibratorConfiguration) -> core.Calibrator:
@@ -15,7 +33,7 @@ def core_rtable(rtable: RTable, calibrator: core.Calibrator) -> core.RTable:
     return core.read_rtable(bytes(rtable.content), calibrator, name=rtable.file_name)
 
 
-def active_rtables(plate: Plate):
+def active_rtables(plate: Plate) -> QuerySet[RTable]:
     return plate.rtables.filter(superseded_at__isnull=True).order_by("diameter")
 
 
@@ -23,17 +41,163 @@ def latest_reduction(plate: Plate) -> Reduction | None:
     return plate.reductions.order_by("-created_at", "-id").first()
 
 
-def calibrations_recent(limit: int = 20):
-    latest = Reduction.objects.order_by("plate", "-created_at", "-id")
-    return (
-        Calibration.objects.select_related("camera__customer", "configuration__calibrator")
-        .prefetch_related(Prefetch("plates", queryset=Plate.objects.order_by("label")))
-        .prefetch_related(Prefetch("plates__reductions", queryset=latest))
-        .order_by("-created_at")[:limit]
+def _search(queryset, search: str, fields: tuple[str, ...]):
+    search = search.strip()
+    if not search:
+        return queryset
+    condition = Q()
+    for field in fields:
+        condition |= Q(**{f"{field}__icontains": search})
+    return queryset.filter(condition)
+
+
+def _sorted(queryset, sort: str, allowed: dict[str, tuple[str, ...]], default: str):
+    key = sort.lstrip("-")
+    if key not in allowed:
+        key, sort = default, default
+    order = allowed[key]
+    if sort.startswith("-"):
+        order = tuple(f"-{field}" for field in order)
+    return queryset.order_by(*order, "pk")
+
+
+CUSTOMER_SORTS = {"name": ("name",), "contact": ("contact",), "cameras": ("camera_count",)}
+CAMERA_SORTS = {"make": ("make", "model"), "model": ("model",), "serial": ("serial",),
+                "customer": ("customer__name",), "focal": ("nominal_focal_length_mm",)}
+CALIBRATION_SORTS = {"created": ("created_at",), "camera": ("camera__serial",), "customer": ("camera__customer__name",),
+                     "status": ("status",), "calibrated": ("calibrated_on",)}
+
+
+def customers_list(*, search: str = "", sort: str = "name") -> QuerySet[Customer]:
+    queryset = Customer.objects.annotate(camera_count=Count("cameras"))
+    return _sorted(_search(queryset, search, ("name", "contact")), sort, CUSTOMER_SORTS, "name")
+
+
+def cameras_list(*, search: str = "", sort: str = "make", customer: Customer | None = None) -> QuerySet[Camera]:
+    queryset = Camera.objects.select_related("customer")
+    if customer is not None:
+        queryset = queryset.filter(customer=customer)
+    queryset = _search(queryset, search, ("make", "model", "serial", "lens_serial", "customer__name"))
+    return _sorted(queryset, sort, CAMERA_SORTS, "make")
+
+
+def calibrators_list() -> QuerySet[Calibrator]:
+    return Calibrator.objects.annotate(configuration_count=Count("configurations")).order_by("name", "pk")
+
+
+def newest_configuration_prefetch() -> Prefetch:
+    """Each calibrator's configurations newest first, with their collimators."""
+    return Prefetch(
+        "configurations",
+        queryset=CalibratorConfiguration.objects.order_by("-created_at", "-id").prefetch_related("collimators"),
+        to_attr="configurations_newest_first",
     )
+
+
+def calibrator_configurations(calibrator: Calibrator) -> QuerySet[CalibratorConfiguration]:
+    return calibrator.configurations.prefetch_related("collimators").select_related("created_by").order_by(
+        "-created_at", "-id"
+    )
+
+
+def calibrations_list(*, search: str = "", status: str = "", sort: str = "-created") -> QuerySet[Calibration]:
+    queryset = Calibration.objects.select_related("camera__customer", "configuration__calibrator").annotate(
+        plate_count=Count("plates")
+    )
+    if status:
+        queryset = queryset.filter(status=status)
+    queryset = _search(queryset, search, ("camera__serial", "camera__make", "camera__model", "camera__customer__name"))
+    return _sorted(queryset, sort, CALIBRATION_SORTS, "-created")
+
+
+def calibrations_in_progress() -> QuerySet[Calibration]:
+    return calibrations_list(sort="-created").exclude(status=Calibration.Status.ISSUED)
+
+
+def calibrations_recent(limit: int = 10) -> QuerySet[Calibration]:
+    return calibrations_list(sort="-created")[:limit]
+
+
+@dataclass(frozen=True)
+class PlateSummary:
+    plate: Plate
+    reduction: Reduction | None
+
+
+@dataclass(frozen=True)
+class CalibrationSummary:
+    calibration: Calibration
+    plates: list[PlateSummary]
+
+    @property
+    def reduced(self) -> list[Reduction]:
+        return [p.reduction for p in self.plates if p.reduction is not None]
+
+    @property
+    def mean(self) -> dict | None:
+        """The mean of the plates' key figures, as the paper averages plates 1A and 2B."""
+        if len(self.reduced) < 2:
+            return None
+        return {name: mean(getattr(r, name) for r in self.reduced) for name in KEY_FIGURES}
+
+    @property
+    def figures(self) -> dict | None:
+        """The calibration's key figures: the mean of its plates, or its one plate's."""
+        if len(self.reduced) == 1:
+            return {name: getattr(self.reduced[0], name) for name in KEY_FIGURES}
+        return self.mean
+
+
+def _latest_reductions():
+    return Prefetch(
+        "reductions",
+        queryset=Reduction.objects.defer("result").order_by("-created_at", "-id"),
+        to_attr="reductions_newest_first",
+    )
+
+
+def calibration_summary(calibration: Calibration) -> CalibrationSummary:
+    plates = calibration.plates.order_by("label").prefetch_related(_latest_reductions())
+    return CalibrationSummary(
+        calibration=calibration,
+        plates=[PlateSummary(p, p.reductions_newest_first[0] if p.reductions_newest_first else None) for p in plates],
+    )
+
+
+def calibration_detail(pk: int) -> Calibration:
+    return Calibration.objects.select_related(
+        "camera__customer", "configuration__calibrator", "technician"
+    ).get(pk=pk)
+
+
+def camera_history(camera: Camera) -> list[CalibrationSummary]:
+    """Every calibration of the camera, oldest first, with its plates' latest reductions."""
+    calibrations = (
+        camera.calibrations.select_related("configuration__calibrator")
+        .prefetch_related(Prefetch("plates", queryset=Plate.objects.order_by("label").prefetch_related(
+            _latest_reductions())))
+        .order_by("calibrated_on", "created_at")
+    )
+    return [
+        CalibrationSummary(
+            calibration=c,
+            plates=[PlateSummary(p, p.reductions_newest_first[0] if p.reductions_newest_first else None)
+                    for p in c.plates.all()],
+        )
+        for c in calibrations
+    ]
 
 
 def plate_detail(pk: int) -> Plate:
     return Plate.objects.select_related(
         "calibration__camera__customer", "calibration__configuration__calibrator"
     ).get(pk=pk)
+
+
+def plate_reductions(plate: Plate) -> QuerySet[Reduction]:
+    return plate.reductions.defer("result").select_related("created_by").order_by("-created_at", "-id")
+
+
+def plate_rtables_history(plate: Plate) -> QuerySet[RTable]:
+    return plate.rtables.select_related("uploaded_by").defer("content").order_by("diameter", "-uploaded_at", "-id")
+

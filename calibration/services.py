@@ -201,6 +201,9 @@ def _reduce(*, plate, calibrator, rtables, user, fit_min_deg, cfl_criterion) -> 
         result=result.to_dict(),
         efl_mm=result.efl_mm,
         cfl_mm=result.cfl_mm,
+        epsilon_deg=result.epsilon_deg,
+        point_of_symmetry_x_mm=result.point_of_symmetry_mm[0],
+        point_of_symmetry_y_mm=result.point_of_symmetry_mm[1],
         created_by=user,
     )
     reduction.full_clean()

@@ -1,28 +1,328 @@
-"""Pages for the laboratory's staff. Thin: a selector or a service, then a template."""
+"""Pages for the laboratory's staff. Thin: a form, a service or selector, a template."""
 
-from django.contrib.auth.decorators import login_required
+from django.contrib import messages
+from django.core.paginator import Paginator
+from django.db import transaction
 from django.http import Http404
-from django.shortcuts import render
+from django.shortcuts import get_object_or_404, redirect, render
+from django.views.decorators.http import require_POST
 
-from calibration import selectors
-from calibration.models import Plate
+from calibration import plots, selectors, services
+from calibration.forms import (
+    CalibrationForm,
+    CalibratorConfigurationForm,
+    CalibratorForm,
+    CameraForm,
+    CustomerForm,
+    PlateForm,
+    ReductionParametersForm,
+    RTableUploadForm,
+)
+from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+from calibration.permissions import staff_required
+from calibration.reduction import MAX_FILE_BYTES
+
+PAGE_SIZE = 25
 
 
-@login_required
+def _page(request, queryset):
+    return Paginator(queryset, PAGE_SIZE).get_page(request.GET.get("page"))
+
+
+def _list_context(request, queryset, **extra):
+    return {
+        "page": _page(request, queryset),
+        "search": request.GET.get("q", ""),
+        "sort": request.GET.get("sort", ""),
+        **extra,
+    }
+
+
+def _uploaded(file) -> services.UploadedFile:
+    # One byte more than the limit, so the reader can say the file is too large.
+    return services.UploadedFile(name=file.name, content=file.read(MAX_FILE_BYTES + 1))
+
+
+def _save_form(request, form, template, context, message):
+    """Validate and save a model form in one transaction; redirect to the object."""
+    if request.method == "POST" and form.is_valid():
+        with transaction.atomic():
+            obj = form.save()
+        messages.success(request, message.format(obj=obj))
+        return redirect(obj)
+    return render(request, template, {**context, "form": form})
+
+
+# --- dashboard --------------------------------------------------------------
+
+
+@staff_required
 def dashboard(request):
-    return render(request, "calibration/dashboard.html", {"calibrations": selectors.calibrations_recent()})
+    return render(request, "calibration/dashboard.html", {
+        "in_progress": selectors.calibrations_in_progress()[:20],
+        "recent": selectors.calibrations_recent(),
+    })
 
 
-@login_required
+# --- customers --------------------------------------------------------------
+
+
+@staff_required
+def customer_list(request):
+    queryset = selectors.customers_list(search=request.GET.get("q", ""), sort=request.GET.get("sort", "name"))
+    return render(request, "calibration/customer_list.html", _list_context(request, queryset))
+
+
+@staff_required
+def customer_detail(request, pk: int):
+    customer = get_object_or_404(Customer, pk=pk)
+    cameras = selectors.cameras_list(customer=customer)
+    return render(request, "calibration/customer_detail.html", {"customer": customer, "cameras": cameras})
+
+
+@staff_required
+def customer_form(request, pk: int | None = None):
+    customer = get_object_or_404(Customer, pk=pk) if pk else None
+    form = CustomerForm(request.POST or None, instance=customer)
+    return _save_form(request, form, "calibration/form.html",
+                      {"title": "Edit customer" if customer else "New customer", "back": customer},
+                      "Saved customer {obj}.")
+
+
+# --- cameras ----------------------------------------------------------------
+
+
+@staff_required
+def camera_list(request):
+    queryset = selectors.cameras_list(search=request.GET.get("q", ""), sort=request.GET.get("sort", "make"))
+    return render(request, "calibration/camera_list.html", _list_context(request, queryset))
+
+
+@staff_required
+def camera_detail(request, pk: int):
+    camera = get_object_or_404(Camera.objects.select_related("customer"), pk=pk)
+    history = selectors.camera_history(camera)
+    points = [
+        (entry.calibration.calibrated_on or entry.calibration.created_at.date(), entry.figures["cfl_mm"])
+        for entry in history if entry.figures
+    ]
+    return render(request, "calibration/camera_detail.html", {
+        "camera": camera,
+        "history": history,
+        "trend_svg": plots.cfl_trend_svg(points) if len(points) >= 2 else None,
+    })
+
+
+@staff_required
+def camera_form(request, pk: int | None = None):
+    camera = get_object_or_404(Camera, pk=pk) if pk else None
+    initial = {"customer": request.GET.get("customer")} if not camera else None
+    form = CameraForm(request.POST or None, instance=camera, initial=initial)
+    return _save_form(request, form, "calibration/form.html",
+                      {"title": "Edit camera" if camera else "New camera", "back": camera},
+                      "Saved camera {obj}.")
+
+
+# --- calibrators ------------------------------------------------------------
+
+
+@staff_required
+def calibrator_list(request):
+    return render(request, "calibration/calibrator_list.html",
+                  _list_context(request, selectors.calibrators_list()))
+
+
+@staff_required
+def calibrator_detail(request, pk: int):
+    calibrator = get_object_or_404(Calibrator, pk=pk)
+    configurations = list(selectors.calibrator_configurations(calibrator))
+    return render(request, "calibration/calibrator_detail.html", {
+        "calibrator": calibrator,
+        "configurations": configurations,
+        "current": configurations[0] if configurations else None,
+        "form": CalibratorConfigurationForm(),
+    })
+
+
+@staff_required
+def calibrator_form(request, pk: int | None = None):
+    calibrator = get_object_or_404(Calibrator, pk=pk) if pk else None
+    form = CalibratorForm(request.POST or None, instance=calibrator)
+    return _save_form(request, form, "calibration/form.html",
+                      {"title": "Edit calibrator" if calibrator else "New calibrator", "back": calibrator},
+                      "Saved calibrator {obj}. Upload its calibrator file to add a configuration.")
+
+
+@staff_required
+@require_POST
+def calibrator_configuration_create(request, pk: int):
+    calibrator = get_object_or_404(Calibrator, pk=pk)
+    form = CalibratorConfigurationForm(request.POST, request.FILES)
+    errors = []
+    if form.is_valid():
+        try:
+            services.calibrator_configuration_create(
+                calibrator=calibrator, file=_uploaded(form.cleaned_data["file"]), user=request.user,
+                traceability=form.cleaned_data["traceability"], calibrated_on=form.cleaned_data["calibrated_on"],
+            )
+        except services.UploadRejected as rejected:
+            errors = rejected.errors
+        else:
+            messages.success(request, "Added a configuration from the calibrator file.")
+            return redirect(calibrator)
+    configurations = list(selectors.calibrator_configurations(calibrator))
+    return render(request, "calibration/calibrator_detail.html", {
+        "calibrator": calibrator, "configurations": configurations,
+        "current": configurations[0] if configurations else None,
+        "form": form, "upload_errors": errors,
+    }, status=400)
+
+
+# --- calibrations and plates -------------------------------------------------
+
+
+@staff_required
+def calibration_list(request):
+    queryset = selectors.calibrations_list(
+        search=request.GET.get("q", ""), status=request.GET.get("status", ""),
+        sort=request.GET.get("sort", "-created"),
+    )
+    return render(request, "calibration/calibration_list.html",
+                  _list_context(request, queryset, statuses=Calibration.Status.choices,
+                                status=request.GET.get("status", "")))
+
+
+@staff_required
+def calibration_detail(request, pk: int):
+    try:
+        calibration = selectors.calibration_detail(pk)
+    except Calibration.DoesNotExist:
+        raise Http404("No such calibration") from None
+    return render(request, "calibration/calibration_detail.html", {
+        "calibration": calibration,
+        "summary": selectors.calibration_summary(calibration),
+        "plate_form": PlateForm(),
+    })
+
+
+@staff_required
+def calibration_form(request, pk: int | None = None):
+    calibration = get_object_or_404(Calibration, pk=pk) if pk else None
+    initial = {"camera": request.GET.get("camera")} if not calibration else None
+    form = CalibrationForm(request.POST or None, instance=calibration, initial=initial)
+    if request.method == "POST" and form.is_valid() and not calibration:
+        form.instance.technician = request.user
+    return _save_form(request, form, "calibration/form.html",
+                      {"title": "Edit calibration" if calibration else "New calibration", "back": calibration},
+                      "Saved {obj}.")
+
+
+@staff_required
+@require_POST
+def plate_create(request, pk: int):
+    calibration = get_object_or_404(Calibration, pk=pk)
+    form = PlateForm(request.POST, calibration=calibration)
+    if form.is_valid():
+        form.instance.calibration = calibration
+        with transaction.atomic():
+            plate = form.save()
+        messages.success(request, f"Added plate {plate.label}. Upload its r-tables.")
+        return redirect(plate)
+    return render(request, "calibration/calibration_detail.html", {
+        "calibration": calibration, "summary": selectors.calibration_summary(calibration), "plate_form": form,
+    }, status=400)
+
+
+def _plate_context(plate, reduction_id=None):
+    reductions = list(selectors.plate_reductions(plate))
+    chosen = None
+    if reductions:
+        chosen = next((r for r in reductions if str(r.pk) == str(reduction_id)), None) if reduction_id else None
+        if reduction_id and chosen is None:
+            raise Http404("No such reduction of this plate")
+        chosen = chosen or reductions[0]
+        chosen = plate.reductions.get(pk=chosen.pk)  # with its result document
+    result = chosen.result if chosen else None
+    return {
+        "plate": plate,
+        "reduction": chosen,
+        "is_latest": bool(chosen and chosen.pk == reductions[0].pk),
+        "reductions": reductions,
+        "result": result,
+        "figure3_svg": plots.figure3_svg(result) if result else None,
+        "diameters": [(d, plots.figure5_svg(d)) for d in result["diameters"]] if result else [],
+        "rtables": selectors.active_rtables(plate).defer("content"),
+        "rtable_history": selectors.plate_rtables_history(plate),
+    }
+
+
+@staff_required
 def plate_detail(request, pk: int):
     try:
         plate = selectors.plate_detail(pk)
     except Plate.DoesNotExist:
         raise Http404("No such plate") from None
-    reduction = selectors.latest_reduction(plate)
+    context = _plate_context(plate, request.GET.get("reduction"))
+    initial = {"fit_min_deg": 20.0, "cfl_criterion": "balanced"}
+    if context["reduction"]:
+        initial = {"fit_min_deg": context["reduction"].fit_min_deg,
+                   "cfl_criterion": context["reduction"].cfl_criterion}
     return render(request, "calibration/plate_detail.html", {
-        "plate": plate,
-        "reduction": reduction,
-        "result": reduction.result if reduction else None,
-        "rtables": selectors.active_rtables(plate),
+        **context,
+        "upload_form": RTableUploadForm(initial=initial),
+        "reduce_form": ReductionParametersForm(initial=initial),
     })
+
+
+@staff_required
+@require_POST
+def plate_upload(request, pk: int):
+    plate = get_object_or_404(Plate.objects.select_related("calibration__configuration"), pk=pk)
+    form = RTableUploadForm(request.POST, request.FILES)
+    errors = []
+    if form.is_valid():
+        try:
+            reduction = services.rtables_upload(
+                plate=plate, files=[_uploaded(f) for f in form.cleaned_data["files"]], user=request.user,
+                fit_min_deg=form.cleaned_data["fit_min_deg"], cfl_criterion=form.cleaned_data["cfl_criterion"],
+            )
+        except services.UploadRejected as rejected:
+            errors = rejected.errors
+        else:
+            count = len(form.cleaned_data["files"])
+            if reduction is None:
+                messages.success(request, f"Stored {count} r-table(s). The plate is reduced once every diameter "
+                                          "has an r-table.")
+            else:
+                messages.success(request, f"Stored {count} r-table(s) and reduced the plate.")
+            return redirect(plate)
+    plate = selectors.plate_detail(pk)
+    return render(request, "calibration/plate_detail.html", {
+        **_plate_context(plate),
+        "upload_form": form,
+        "upload_errors": errors,
+        "reduce_form": ReductionParametersForm(initial={"fit_min_deg": 20.0, "cfl_criterion": "balanced"}),
+    }, status=400)
+
+
+@staff_required
+@require_POST
+def plate_reduce(request, pk: int):
+    plate = get_object_or_404(Plate.objects.select_related("calibration__configuration"), pk=pk)
+    form = ReductionParametersForm(request.POST)
+    errors = []
+    if form.is_valid():
+        try:
+            services.plate_reduce(plate=plate, user=request.user, **form.cleaned_data)
+        except services.UploadRejected as rejected:
+            errors = rejected.errors
+        else:
+            messages.success(request, "Reduced the plate again; the earlier reductions are kept.")
+            return redirect(plate)
+    plate = selectors.plate_detail(pk)
+    return render(request, "calibration/plate_detail.html", {
+        **_plate_context(plate),
+        "upload_form": RTableUploadForm(initial={"fit_min_deg": 20.0, "cfl_criterion": "balanced"}),
+        "reduce_form": form,
+        "reduce_errors": errors,
+    }, status=400)

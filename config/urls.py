@@ -1,10 +1,17 @@
 from django.contrib import admin
 from django.contrib.auth import views as auth_views
 from django.urls import include, path
+from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
+
+from calibration.permissions import IsLabStaff
 
 urlpatterns = [
     path("", include("calibration.urls")),
     path("accounts/login/", auth_views.LoginView.as_view(), name="login"),
     path("accounts/logout/", auth_views.LogoutView.as_view(), name="logout"),
+    path("api/v1/", include("calibration.api_urls")),
+    path("api/schema/", SpectacularAPIView.as_view(permission_classes=[IsLabStaff]), name="api-schema"),
+    path("api/docs/", SpectacularSwaggerView.as_view(url_name="api-schema", permission_classes=[IsLabStaff]),
+         name="api-docs"),
     path("admin/", admin.site.urls),
 ]

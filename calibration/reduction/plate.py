@@ -32,6 +32,7 @@ class DiameterResult:
     efl_corrected_mm: float
     f_tan_epsilon_mm: float
     delta_f_mm: float
+    second_bank_azimuth_deg: float  # direction toward the second bank, fiducial frame
 
     @property
     def name(self) -> str:
@@ -129,6 +130,7 @@ class DiameterResult:
             "epsilon_deg": self.epsilon_deg,
             "cfl_mm": self.cfl_mm,
             "delta_f_mm": self.delta_f_mm,
+            "second_bank_azimuth_deg": self.second_bank_azimuth_deg,
             "rows": self.table5(),
             "table8": self.table8(),
         }
@@ -157,6 +159,7 @@ class PlateResult:
     c_per_diameter_mm: tuple[float, ...]
     delta_f_per_curve_mm: tuple[float, ...]  # k diameters, then the plate
     center_image_mm: tuple[float, float]
+    second_bank_azimuth_deg: tuple[float, ...]  # on the calibrator, at orientation 0
 
     @cached_property
     def diameters(self) -> tuple[DiameterResult, ...]:
@@ -173,6 +176,7 @@ class PlateResult:
                 efl_corrected_mm=self.efl_corrected_per_diameter_mm[k],
                 f_tan_epsilon_mm=self.c_per_diameter_mm[k],
                 delta_f_mm=self.delta_f_per_curve_mm[k],
+                second_bank_azimuth_deg=(self.second_bank_azimuth_deg[k] - self.orientation_deg) % 360.0,
             )
             for k, banks in enumerate(self.banks)
         )
@@ -411,6 +415,7 @@ def _reduce_diameters(calibrator, tables, orientation_deg, fit_min_deg, cfl_crit
         c_per_diameter_mm=tuple(c),
         delta_f_per_curve_mm=tuple(cfl_shift_mm(curves, geometry.t, cfl_criterion).tolist()),
         center_image_mm=center,
+        second_bank_azimuth_deg=geometry.second_azimuth_deg,
     )
 
 

@@ -1,7 +1,7 @@
 import datetime
 
 import pytest
-from django.contrib.auth.models import User
+from django.contrib.auth.models import Group, User
 
 from calibration import services
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
@@ -9,7 +9,9 @@ from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
 
 @pytest.fixture
 def technician(db):
-    return User.objects.create_user("tech", password="calibrate-test-pw")
+    user = User.objects.create_user("tech", password="calibrate-test-pw")
+    user.groups.add(Group.objects.get_or_create(name="Technician")[0])
+    return user
 
 
 @pytest.fixture

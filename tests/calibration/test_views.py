@@ -48,7 +48,7 @@ def test_dashboard_lists_calibrations_with_a_constant_number_of_queries(
     with django_assert_max_num_queries(8):
         response = client.get(reverse("calibration:dashboard"))
     assert response.status_code == 200
-    assert "153.292" in response.content.decode()
+    assert "Make Model s/n S1" in response.content.decode()
 
 
 def test_load_demo_creates_the_lab_once(db):

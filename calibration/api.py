@@ -1,0 +1,285 @@
+"""The JSON API, for comparator software that pushes measurements and for scripts.
+
+Same services and selectors as the pages. A refused file answers 400 with
+``{"errors": [{"file": ..., "line": ..., "message": ...}]}`` and saves nothing.
+"""
+
+from django.db import transaction
+from django.shortcuts import get_object_or_404
+from drf_spectacular.utils import OpenApiResponse, extend_schema, inline_serializer
+from rest_framework import generics, serializers, status
+from rest_framework.authtoken.views import ObtainAuthToken
+from rest_framework.parsers import FormParser, JSONParser, MultiPartParser
+from rest_framework.response import Response
+from rest_framework.views import APIView
+
+from calibration import selectors, services
+from calibration.forms import MAX_FILES_PER_UPLOAD
+from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction
+from calibration.reduction import CFL_CRITERIA, MAX_FILE_BYTES
+
+ERRORS = inline_serializer("UploadErrors", fields={
+    "errors": serializers.ListField(child=inline_serializer("UploadError", fields={
+        "file": serializers.CharField(),
+        "line": serializers.IntegerField(allow_null=True),
+        "message": serializers.CharField(),
+    })),
+})
+
+
+def rejected(errors) -> Response:
+    return Response({"errors": [error.as_dict() for error in errors]}, status=status.HTTP_400_BAD_REQUEST)
+
+
+def uploaded(file) -> services.UploadedFile:
+    return services.UploadedFile(name=file.name, content=file.read(MAX_FILE_BYTES + 1))
+
+
+def reduction_document(reduction: Reduction) -> dict:
+    """The core's result document with the stored reduction's identity and parameters."""
+    return {
+        "id": reduction.pk,
+        "plate": reduction.plate_id,
+        "created_at": reduction.created_at.isoformat(),
+        "parameters": {
+            "orientation_deg": reduction.orientation_deg,
+            "fit_min_deg": reduction.fit_min_deg,
+            "cfl_criterion": reduction.cfl_criterion,
+            "calibrator_configuration": reduction.configuration_id,
+            "rtables": sorted(reduction.rtables.values_list("pk", flat=True)),
+            "reducer_version": reduction.reducer_version,
+        },
+        **reduction.result,
+    }
+
+
+class TokenView(ObtainAuthToken):
+    """POST username and password; answers {"token": ...} for ``Authorization: Token <token>``."""
+
+    parser_classes = [JSONParser, FormParser, MultiPartParser]
+
+
+class CustomerSerializer(serializers.ModelSerializer):
+    class Meta:
+        model = Customer
+        fields = ["id", "name", "address", "contact"]
+
+
+class CameraSerializer(serializers.ModelSerializer):
+    class Meta:
+        model = Camera
+        fields = ["id", "customer", "make", "model", "serial", "lens_make", "lens_model", "lens_serial",
+                  "nominal_focal_length_mm", "format"]
+
+
+class CollimatorSerializer(serializers.Serializer):
+    bank = serializers.CharField()
+    azimuth_deg = serializers.FloatField()
+    beta_nominal_deg = serializers.FloatField()
+    beta_deg = serializers.FloatField()
+
+
+class CalibratorSerializer(serializers.ModelSerializer):
+    file = serializers.FileField(write_only=True, help_text="The calibrator file (CSV or XLSX)")
+    traceability = serializers.CharField(write_only=True, required=False, allow_blank=True, max_length=500)
+    configuration = serializers.SerializerMethodField()
+    collimators = serializers.SerializerMethodField()
+
+    class Meta:
+        model = Calibrator
+        fields = ["id", "name", "serial", "location", "file", "traceability", "configuration", "collimators"]
+
+    def _current(self, calibrator):
+        configurations = getattr(calibrator, "configurations_newest_first", None)
+        if configurations is None:
+            configurations = list(calibrator.configurations.order_by("-created_at", "-id")[:1])
+        return configurations[0] if configurations else None
+
+    def get_configuration(self, calibrator) -> int | None:
+        current = self._current(calibrator)
+        return current.pk if current else None
+
+    def get_collimators(self, calibrator) -> list[dict]:
+        current = self._current(calibrator)
+        if current is None:
+            return []
+        return CollimatorSerializer(current.collimators.all(), many=True).data
+
+
+class CalibrationSerializer(serializers.ModelSerializer):
+    calibrator = serializers.PrimaryKeyRelatedField(
+        queryset=Calibrator.objects.all(), write_only=True,
+        help_text="The calibrator; the calibration uses its current configuration",
+    )
+
+    class Meta:
+        model = Calibration
+        fields = ["id", "camera", "calibrator", "configuration", "received_on", "calibrated_on", "temperature_c",
+                  "notes", "status", "technician"]
+        read_only_fields = ["configuration", "status", "technician"]
+
+    def validate_calibrator(self, calibrator):
+        configuration = calibrator.configurations.order_by("-created_at", "-id").first()
+        if configuration is None:
+            raise serializers.ValidationError("This calibrator has no configuration yet.")
+        return configuration
+
+    def validate(self, data):
+        received, calibrated = data.get("received_on"), data.get("calibrated_on")
+        if received and calibrated and calibrated < received:
+            raise serializers.ValidationError({"calibrated_on": "before the date the camera was received"})
+        return data
+
+    def create(self, validated):
+        validated["configuration"] = validated.pop("calibrator")
+        return super().create(validated)
+
+
+class PlateSerializer(serializers.ModelSerializer):
+    orientation_deg = serializers.FloatField(default=0.0, min_value=0.0, max_value=359.999999)
+
+    class Meta:
+        model = Plate
+        fields = ["id", "calibration", "label", "orientation_deg", "notes"]
+        read_only_fields = ["calibration"]
+
+
+class CustomerList(generics.ListCreateAPIView):
+    serializer_class = CustomerSerializer
+
+    def get_queryset(self):
+        return selectors.customers_list(search=self.request.query_params.get("q", ""))
+
+
+class CustomerDetail(generics.RetrieveAPIView):
+    serializer_class = CustomerSerializer
+    queryset = Customer.objects.all()
+
+
+class CameraList(generics.ListCreateAPIView):
+    serializer_class = CameraSerializer
+
+    def get_queryset(self):
+        return selectors.cameras_list(search=self.request.query_params.get("q", ""))
+
+
+class CameraDetail(generics.RetrieveAPIView):
+    serializer_class = CameraSerializer
+    queryset = Camera.objects.all()
+
+
+class CalibratorList(generics.ListCreateAPIView):
+    serializer_class = CalibratorSerializer
+    parser_classes = [MultiPartParser, FormParser]
+
+    def get_queryset(self):
+        return selectors.calibrators_list().prefetch_related(selectors.newest_configuration_prefetch())
+
+    @extend_schema(responses={201: CalibratorSerializer, 400: OpenApiResponse(ERRORS)})
+    def post(self, request, *args, **kwargs):
+        serializer = self.get_serializer(data=request.data)
+        serializer.is_valid(raise_exception=True)
+        data = serializer.validated_data
+        try:
+            with transaction.atomic():
+                calibrator = Calibrator(name=data["name"], serial=data["serial"], location=data.get("location", ""))
+                calibrator.full_clean()
+                calibrator.save()
+                services.calibrator_configuration_create(
+                    calibrator=calibrator, file=uploaded(data["file"]), user=request.user,
+                    traceability=data.get("traceability", ""),
+                )
+        except services.UploadRejected as error:
+            return rejected(error.errors)
+        return Response(CalibratorSerializer(calibrator).data, status=status.HTTP_201_CREATED)
+
+
+class CalibratorDetail(generics.RetrieveAPIView):
+    serializer_class = CalibratorSerializer
+    queryset = Calibrator.objects.all()
+
+
+class CalibrationList(generics.ListCreateAPIView):
+    serializer_class = CalibrationSerializer
+
+    def get_queryset(self):
+        return selectors.calibrations_list(search=self.request.query_params.get("q", ""))
+
+    def perform_create(self, serializer):
+        serializer.save(technician=self.request.user)
+
+
+class CalibrationDetail(generics.RetrieveAPIView):
+    serializer_class = CalibrationSerializer
+    queryset = Calibration.objects.all()
+
+
+class PlateList(generics.ListCreateAPIView):
+    serializer_class = PlateSerializer
+
+    def calibration(self):
+        return get_object_or_404(Calibration, pk=self.kwargs["pk"])
+
+    def get_queryset(self):
+        return self.calibration().plates.order_by("label")
+
+    def perform_create(self, serializer):
+        calibration = self.calibration()
+        if calibration.plates.filter(label=serializer.validated_data["label"]).exists():
+            raise serializers.ValidationError({"label": [f"This calibration already has a plate "
+                                                         f"{serializer.validated_data['label']}."]})
+        serializer.save(calibration=calibration)
+
+
+class PlateDetail(generics.RetrieveAPIView):
+    serializer_class = PlateSerializer
+    queryset = Plate.objects.all()
+
+
+class RTableUploadSerializer(serializers.Serializer):
+    files = serializers.ListField(child=serializers.FileField(), min_length=1, max_length=MAX_FILES_PER_UPLOAD)
+    fit_min_deg = serializers.FloatField(default=20.0, min_value=0.0, max_value=89.0)
+    cfl_criterion = serializers.ChoiceField(choices=CFL_CRITERIA, default="balanced")
+
+
+class PlateRTables(APIView):
+    parser_classes = [MultiPartParser, FormParser]
+
+    @extend_schema(
+        request=RTableUploadSerializer,
+        responses={201: OpenApiResponse(description="The plate's new reduction (the reduce document with id, "
+                                                    "created_at and parameters), or reduction null while a "
+                                                    "diameter still lacks an r-table"),
+                   400: OpenApiResponse(ERRORS)},
+    )
+    def post(self, request, pk: int):
+        plate = get_object_or_404(Plate.objects.select_related("calibration__configuration"), pk=pk)
+        serializer = RTableUploadSerializer(data={
+            "files": request.FILES.getlist("files"),
+            **{key: request.data[key] for key in ("fit_min_deg", "cfl_criterion") if key in request.data},
+        })
+        serializer.is_valid(raise_exception=True)
+        data = serializer.validated_data
+        try:
+            reduction = services.rtables_upload(
+                plate=plate, files=[uploaded(f) for f in data["files"]], user=request.user,
+                fit_min_deg=data["fit_min_deg"], cfl_criterion=data["cfl_criterion"],
+            )
+        except services.UploadRejected as error:
+            return rejected(error.errors)
+        stored = [{"id": r.pk, "diameter": r.diameter, "file_name": r.file_name, "sha256": r.sha256}
+                  for r in selectors.active_rtables(plate).defer("content")]
+        if reduction is None:
+            return Response({"reduction": None, "rtables": stored}, status=status.HTTP_201_CREATED)
+        return Response({**reduction_document(reduction), "rtables": stored}, status=status.HTTP_201_CREATED)
+
+
+class PlateReduction(APIView):
+    @extend_schema(responses={200: OpenApiResponse(description="The latest reduction of the plate"),
+                              404: OpenApiResponse(description="No such plate, or no reduction yet")})
+    def get(self, request, pk: int):
+        plate = get_object_or_404(Plate, pk=pk)
+        reduction = selectors.latest_reduction(plate)
+        if reduction is None:
+            return Response({"detail": "This plate has no reduction yet."}, status=status.HTTP_404_NOT_FOUND)
+        return Response(reduction_document(reduction))

@@ -1,0 +1,128 @@
+"""Forms: they parse and validate requests; the services do the writing."""
+
+from django import forms
+
+from calibration import reduction as core
+from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+from calibration.reduction import MAX_FILE_BYTES
+
+MAX_FILES_PER_UPLOAD = 20
+
+
+class CustomerForm(forms.ModelForm):
+    class Meta:
+        model = Customer
+        fields = ["name", "address", "contact"]
+        widgets = {"address": forms.Textarea(attrs={"rows": 3})}
+
+
+class CameraForm(forms.ModelForm):
+    class Meta:
+        model = Camera
+        fields = ["customer", "make", "model", "serial", "lens_make", "lens_model", "lens_serial",
+                  "nominal_focal_length_mm", "format"]
+        labels = {"nominal_focal_length_mm": "Nominal focal length (mm)"}
+
+
+class CalibratorForm(forms.ModelForm):
+    class Meta:
+        model = Calibrator
+        fields = ["name", "serial", "location"]
+
+
+class CalibratorConfigurationForm(forms.Form):
+    file = forms.FileField(label="Calibrator file (CSV or XLSX)",
+                           help_text="bank,azimuth_deg,beta_nominal_deg,beta_deg: one row per collimator")
+    traceability = forms.CharField(required=False, max_length=500,
+                                   help_text="Reference of the calibrator's own calibration")
+    calibrated_on = forms.DateField(required=False, widget=forms.DateInput(attrs={"type": "date"}),
+                                    help_text="Date of the calibrator's own calibration")
+
+    def clean_file(self):
+        file = self.cleaned_data["file"]
+        if file.size > MAX_FILE_BYTES:
+            raise forms.ValidationError(f"{file.name}: larger than {MAX_FILE_BYTES // 1024} KiB")
+        return file
+
+
+class CalibrationForm(forms.ModelForm):
+    class Meta:
+        model = Calibration
+        fields = ["camera", "configuration", "received_on", "calibrated_on", "temperature_c", "notes"]
+        labels = {"configuration": "Calibrator configuration", "temperature_c": "Temperature (°C)"}
+        widgets = {
+            "received_on": forms.DateInput(attrs={"type": "date"}),
+            "calibrated_on": forms.DateInput(attrs={"type": "date"}),
+            "notes": forms.Textarea(attrs={"rows": 3}),
+        }
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.fields["camera"].queryset = Camera.objects.select_related("customer")
+        self.fields["configuration"].queryset = self.fields["configuration"].queryset.select_related("calibrator")
+
+    def clean(self):
+        cleaned = super().clean()
+        received, calibrated = cleaned.get("received_on"), cleaned.get("calibrated_on")
+        if received and calibrated and calibrated < received:
+            self.add_error("calibrated_on", "The calibration date is before the date the camera was received.")
+        temperature = cleaned.get("temperature_c")
+        if temperature is not None and not -40 <= temperature <= 60:
+            self.add_error("temperature_c", "A laboratory temperature lies between -40 and 60 °C.")
+        return cleaned
+
+
+class PlateForm(forms.ModelForm):
+    class Meta:
+        model = Plate
+        fields = ["label", "orientation_deg", "notes"]
+        labels = {"orientation_deg": "Orientation (degrees)"}
+        help_texts = {"label": "e.g. 1A; 2B for the check negative with the camera turned 180°"}
+        widgets = {"notes": forms.Textarea(attrs={"rows": 2})}
+
+    def __init__(self, *args, calibration=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.calibration = calibration
+
+    def clean_orientation_deg(self):
+        value = self.cleaned_data["orientation_deg"]
+        if not 0 <= value < 360:
+            raise forms.ValidationError("The orientation lies from 0 to less than 360 degrees.")
+        return value
+
+    def clean_label(self):
+        label = self.cleaned_data["label"].strip()
+        if self.calibration and self.calibration.plates.filter(label=label).exists():
+            raise forms.ValidationError(f"This calibration already has a plate {label}.")
+        return label
+
+
+class MultipleFileInput(forms.ClearableFileInput):
+    allow_multiple_selected = True
+
+
+class MultipleFileField(forms.FileField):
+    widget = MultipleFileInput
+
+    def clean(self, data, initial=None):
+        files = data if isinstance(data, (list, tuple)) else [data]
+        files = [f for f in files if f]
+        if not files:
+            raise forms.ValidationError("Choose one or more r-table files.")
+        return [super(MultipleFileField, self).clean(f, initial) for f in files]
+
+
+class ReductionParametersForm(forms.Form):
+    fit_min_deg = forms.FloatField(initial=20.0, min_value=0.0, max_value=89.0, label="Fit angles from (degrees)")
+    cfl_criterion = forms.ChoiceField(choices=[(c, c.replace("-", " ").capitalize()) for c in core.CFL_CRITERIA],
+                                      initial="balanced", label="CFL criterion")
+
+
+class RTableUploadForm(ReductionParametersForm):
+    files = MultipleFileField(label="R-tables (CSV or XLSX)")
+
+    def clean_files(self):
+        files = self.cleaned_data["files"]
+        if len(files) > MAX_FILES_PER_UPLOAD:
+            raise forms.ValidationError(f"At most {MAX_FILES_PER_UPLOAD} files at once; {len(files)} were sent.")
+        return files

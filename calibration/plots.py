@@ -1,0 +1,151 @@
+"""The figures of the NBS paper, drawn from a stored result document.
+
+Figure 5 (per diameter) and Figure 3 (per plate) are matplotlib ``Figure``
+objects (never pyplot in a server) rendered to inline SVG, with text kept as
+text so that pages and certificates can search and scale it.
+"""
+
+import io
+import math
+import re
+
+from matplotlib import rc_context
+from matplotlib.backends.backend_svg import FigureCanvasSVG
+from matplotlib.figure import Figure
+
+_STYLE = {
+    "svg.fonttype": "none",
+    "font.family": "DejaVu Sans",
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "svg.hashsalt": "calibration",  # the same figure gives the same bytes
+}
+_MARGINS = {"left": 0.11, "right": 0.97, "bottom": 0.16, "top": 0.9}
+_INK, _ACCENT, _WARM, _MUTED = "#1d2733", "#1f5f8b", "#b5542a", "#8a96a3"
+
+
+def figure5_svg(diameter: dict) -> str:
+    """Figure 5 of one diameter: distortion against beta, first bank at negative angles.
+
+    Curve 1 (open circles): the measured distortion, column 1 of Table 8.
+    Curve 2 (triangles): minus column 2, the distortion the tipping produced.
+    Curve 3 (closed circles): column 3, the compensated distortion (1 - 2).
+    """
+    first, second = diameter["banks"]
+    rows = sorted(diameter["table8"], key=lambda row: _signed_beta(row, first))
+    beta = [_signed_beta(row, first) for row in rows]
+    with rc_context(_STYLE):
+        figure = Figure(figsize=(6.4, 3.6))
+        axes = figure.add_subplot()
+        axes.axhline(0, color=_MUTED, linewidth=0.8)
+        axes.axvline(0, color=_MUTED, linewidth=0.8)
+        axes.plot(beta, [row["measured_mm"] for row in rows], "o-", color=_INK, markerfacecolor="white",
+                  linewidth=1, label="1  measured distortion")
+        axes.plot(beta, [-row["tipping_mm"] for row in rows], "^--", color=_WARM, linewidth=1,
+                  label="2  distortion produced by tipping")
+        axes.plot(beta, [row["compensated_mm"] for row in rows], "o-", color=_ACCENT, linewidth=1.4,
+                  label="3  compensated (1 \u2212 2)")
+        axes.set_xlabel(f"\u03b2 (degrees): bank {first} at negative angles, bank {second} at positive")
+        axes.set_ylabel("distortion (mm)")
+        axes.set_xticks(range(-45, 46, 15))
+        axes.legend(loc="best", fontsize=8, frameon=False)
+        axes.grid(True, color="#e3e7eb", linewidth=0.6)
+        figure.subplots_adjust(**_MARGINS)
+        return _svg(figure)
+
+
+def figure3_svg(result: dict) -> str:
+    """Figure 3 of a plate: the fiducial axes, the diameters, each diameter's
+    component c of the tipping along it, the resultant d and its components
+    along the fiducial axes (x toward A, y toward C)."""
+    x, y = result["tipping"]["center_image_mm"]["x"], result["tipping"]["center_image_mm"]["y"]
+    size = max(math.hypot(x, y), *(abs(d["f_tan_epsilon_mm"]) for d in result["diameters"]), 0.05)
+    reach = 1.45 * size
+    with rc_context(_STYLE):
+        figure = Figure(figsize=(4.8, 4.8))
+        axes = figure.add_subplot()
+        axes.set_aspect("equal")
+        axes.set_xlim(-reach, reach)
+        axes.set_ylim(-reach, reach)
+        for spine in axes.spines.values():
+            spine.set_visible(False)
+        axes.set_xticks([])
+        axes.set_yticks([])
+        # the fiducial axes A-B and C-D
+        axes.plot([-reach, reach], [0, 0], color=_MUTED, linewidth=0.9)
+        axes.plot([0, 0], [-reach, reach], color=_MUTED, linewidth=0.9)
+        for label, (lx, ly) in {"A": (1, 0), "B": (-1, 0), "C": (0, 1), "D": (0, -1)}.items():
+            axes.annotate(label, (lx * reach * 0.97, ly * reach * 0.97), ha="center", va="center",
+                          fontsize=11, fontweight="bold", color=_INK,
+                          bbox={"boxstyle": "circle,pad=0.2", "fc": "white", "ec": _MUTED})
+        # the diameters, each with its component c toward its second bank
+        for diameter in result["diameters"]:
+            first, second = diameter["banks"]
+            angle = math.radians(diameter["second_bank_azimuth_deg"])
+            ux, uy = math.cos(angle), math.sin(angle)
+            axes.plot([-ux * reach, ux * reach], [-uy * reach, uy * reach], color=_MUTED, linewidth=0.7,
+                      linestyle=(0, (6, 3)))
+            axes.annotate(second, (ux * reach * 0.86, uy * reach * 0.86), ha="center", va="center", color=_MUTED)
+            axes.annotate(first, (-ux * reach * 0.86, -uy * reach * 0.86), ha="center", va="center", color=_MUTED)
+            c = diameter["f_tan_epsilon_mm"]
+            _arrow(axes, (0, 0), (c * ux, c * uy), _WARM, 1.4)
+            # labelled on the left of its arrow: beside the middle, or past the tip of a short one
+            along = 0.55 if abs(c) > 0.3 * size else 1.0 + 0.25 * size / max(abs(c), 1e-9)
+            side = math.copysign(14, c)
+            axes.annotate(f"{first}-{second}: {c:.3f}", (along * c * ux, along * c * uy), textcoords="offset points",
+                          xytext=(-uy * side, ux * side), ha="center", va="center", color=_WARM, fontsize=8)
+        # the resultant and its components along the fiducial axes
+        axes.plot([x, x], [0, y], color=_ACCENT, linewidth=0.8, linestyle=":")
+        axes.plot([0, x], [y, y], color=_ACCENT, linewidth=0.8, linestyle=":")
+        _arrow(axes, (0, 0), (x, y), _ACCENT, 2.0)
+        axes.annotate(f"central image\nd = {math.hypot(x, y):.3f} mm", (x, y), textcoords="offset points",
+                      xytext=(8 if x >= 0 else -8, -10 if y < 0 else 10), ha="left" if x >= 0 else "right",
+                      va="top" if y < 0 else "bottom", color=_ACCENT, fontweight="bold", fontsize=8)
+        axes.plot([0], [0], "o", color=_INK, markersize=3)
+        axes.annotate("point of symmetry", (0, 0), textcoords="offset points", xytext=(-6 if x >= 0 else 6, 8),
+                      ha="right" if x >= 0 else "left", color=_INK, fontsize=7)
+        axes.annotate(f"{abs(x):.3f} toward {'A' if x >= 0 else 'B'}", (x / 2, 0), textcoords="offset points",
+                      xytext=(0, 8 if y < 0 else -14), ha="center", color=_ACCENT, fontsize=8)
+        axes.annotate(f"{abs(y):.3f} toward {'C' if y >= 0 else 'D'}", (0, y / 2), textcoords="offset points",
+                      xytext=(-8 if x > 0 else 8, 0), ha="right" if x > 0 else "left", va="center",
+                      color=_ACCENT, fontsize=8)
+        figure.subplots_adjust(**_MARGINS)
+        return _svg(figure)
+
+
+def cfl_trend_svg(points: list[tuple]) -> str:
+    """The CFL of a camera's calibrations against their dates: [(date, cfl_mm), ...]."""
+    with rc_context(_STYLE):
+        figure = Figure(figsize=(6.4, 2.8))
+        axes = figure.add_subplot()
+        dates = [p[0] for p in points]
+        axes.plot(dates, [p[1] for p in points], "o-", color=_ACCENT)
+        for date, cfl in points:
+            axes.annotate(f"{cfl:.3f}", (date, cfl), textcoords="offset points", xytext=(0, 7), ha="center",
+                          fontsize=8)
+        axes.set_ylabel("CFL (mm)")
+        axes.grid(True, color="#e3e7eb", linewidth=0.6)
+        axes.ticklabel_format(axis="y", useOffset=False)
+        figure.autofmt_xdate()
+        figure.subplots_adjust(**_MARGINS)
+        return _svg(figure)
+
+
+def _signed_beta(row: dict, first_bank: str) -> float:
+    return -row["beta_deg"] if row["bank"] == first_bank else row["beta_deg"]
+
+
+def _arrow(axes, start, end, color, width):
+    axes.annotate("", xy=end, xytext=start,
+                  arrowprops={"arrowstyle": "-|>", "color": color, "linewidth": width, "shrinkA": 0, "shrinkB": 0})
+
+
+def _svg(figure: Figure) -> str:
+    buffer = io.StringIO()
+    FigureCanvasSVG(figure).print_svg(buffer, metadata={"Date": None})
+    text = buffer.getvalue()
+    # Inline in HTML: no XML prolog or DOCTYPE; scale with the page.
+    text = text[text.index("<svg"):]
+    return re.sub(r'<svg([^>]*?) width="[^"]*" height="[^"]*"', r'<svg\1 class="plot"', text, count=1)

@@ -1,0 +1,22 @@
+// Drag and drop onto the r-table picker: dropped files become the input's files.
+(function () {
+  const zone = document.getElementById("dropzone");
+  const input = document.getElementById("id_files");
+  const chosen = document.getElementById("chosen");
+  if (!zone || !input) return;
+  const show = () => {
+    chosen.textContent = Array.from(input.files).map((f) => f.name).join(", ");
+  };
+  ["dragenter", "dragover"].forEach((name) =>
+    zone.addEventListener(name, (event) => { event.preventDefault(); zone.classList.add("over"); }));
+  ["dragleave", "drop"].forEach((name) =>
+    zone.addEventListener(name, () => zone.classList.remove("over")));
+  zone.addEventListener("drop", (event) => {
+    event.preventDefault();
+    const files = new DataTransfer();
+    Array.from(event.dataTransfer.files).forEach((file) => files.items.add(file));
+    input.files = files.files;
+    show();
+  });
+  input.addEventListener("change", show);
+})();
