@@ -6,7 +6,12 @@ VENV := .venv
 PY := $(VENV)/bin/python
 ADDR ?= 127.0.0.1:8000
 
-.PHONY: run test test-postgres install install-test lint bench clean
+.PHONY: run test test-postgres install install-test system-deps lint bench clean
+
+# Debian packages the tests need: Chromium for the browser tests (Playwright
+# drives it; it never downloads a browser of its own).
+APT_PACKAGES := chromium
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 $(VENV)/.installed: requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -28,12 +33,19 @@ run: install
 	@echo "Serving the demo lab on http://$(ADDR)/"
 	$(PY) manage.py runserver $(ADDR)
 
-test: install-test
+system-deps:
+	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "Installing Debian packages:$$missing"; \
+	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing >/dev/null; \
+	fi
+
+test: install-test system-deps
 	$(PY) -m pytest
 
 # The same suite on the PostgreSQL server of this machine (what CI runs second).
 PG_URL ?= postgres://calibration:calibration@127.0.0.1:5432/calibration
-test-postgres: install-test
+test-postgres: install-test system-deps
 	bash scripts/postgres-setup.sh
 	DATABASE_URL=$(PG_URL) $(PY) -m pytest
 

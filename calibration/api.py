@@ -80,7 +80,7 @@ class CollimatorSerializer(serializers.Serializer):
 
 
 class CalibratorSerializer(serializers.ModelSerializer):
-    file = serializers.FileField(write_only=True, help_text="The calibrator file (CSV or XLSX)")
+    file = serializers.FileField(write_only=True, allow_empty_file=True, help_text="The calibrator file (CSV or XLSX)")
     traceability = serializers.CharField(write_only=True, required=False, allow_blank=True, max_length=500)
     configuration = serializers.SerializerMethodField()
     collimators = serializers.SerializerMethodField()
@@ -237,7 +237,8 @@ class PlateDetail(generics.RetrieveAPIView):
 
 
 class RTableUploadSerializer(serializers.Serializer):
-    files = serializers.ListField(child=serializers.FileField(), min_length=1, max_length=MAX_FILES_PER_UPLOAD)
+    files = serializers.ListField(child=serializers.FileField(allow_empty_file=True), min_length=1,
+                                  max_length=MAX_FILES_PER_UPLOAD)
     fit_min_deg = serializers.FloatField(default=20.0, min_value=0.0, max_value=89.0)
     cfl_criterion = serializers.ChoiceField(choices=CFL_CRITERIA, default="balanced")
 

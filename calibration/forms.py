@@ -31,7 +31,7 @@ class CalibratorForm(forms.ModelForm):
 
 
 class CalibratorConfigurationForm(forms.Form):
-    file = forms.FileField(label="Calibrator file (CSV or XLSX)",
+    file = forms.FileField(label="Calibrator file (CSV or XLSX)", allow_empty_file=True,
                            help_text="bank,azimuth_deg,beta_nominal_deg,beta_deg: one row per collimator")
     traceability = forms.CharField(required=False, max_length=500,
                                    help_text="Reference of the calibrator's own calibration")
@@ -102,7 +102,12 @@ class MultipleFileInput(forms.ClearableFileInput):
 
 
 class MultipleFileField(forms.FileField):
+    """Several files; an empty one passes, so the reader can name it in its own words."""
+
     widget = MultipleFileInput
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, allow_empty_file=True, **kwargs)
 
     def clean(self, data, initial=None):
         files = data if isinstance(data, (list, tuple)) else [data]

@@ -7,7 +7,10 @@ with the inputs and parameters it used, so that what a page shows today it
 shows next year.
 """
 
+from decimal import Decimal
+
 from django.conf import settings
+from django.core.validators import MinValueValidator
 from django.db import models
 from django.db.models import Q
 from django.urls import reverse
@@ -36,7 +39,9 @@ class Camera(models.Model):
     lens_make = models.CharField(max_length=100, blank=True)
     lens_model = models.CharField(max_length=100, blank=True)
     lens_serial = models.CharField(max_length=100, blank=True)
-    nominal_focal_length_mm = models.DecimalField(max_digits=7, decimal_places=3)
+    nominal_focal_length_mm = models.DecimalField(
+        max_digits=7, decimal_places=3, validators=[MinValueValidator(Decimal("0.001"), "A focal length is positive.")]
+    )
     format = models.CharField(max_length=50, blank=True, help_text="e.g. 230 x 230 mm")
 
     class Meta:

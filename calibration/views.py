@@ -50,7 +50,8 @@ def _save_form(request, form, template, context, message):
             obj = form.save()
         messages.success(request, message.format(obj=obj))
         return redirect(obj)
-    return render(request, template, {**context, "form": form})
+    status = 400 if request.method == "POST" else 200
+    return render(request, template, {**context, "form": form}, status=status)
 
 
 # --- dashboard --------------------------------------------------------------

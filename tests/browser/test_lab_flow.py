@@ -1,0 +1,127 @@
+"""The flows a technician follows, in a real browser against a live server."""
+
+from pathlib import Path
+
+import pytest
+from django.contrib.auth.models import Group, User
+
+from calibration.models import Plate, Reduction, RTable
+
+SEED = Path(__file__).resolve().parents[2] / "calibration" / "demo" / "seed-plate-1A"
+
+
+@pytest.fixture
+def technician(transactional_db):
+    user = User.objects.create_user("tech", password="calibrate-browser")
+    user.groups.add(Group.objects.get_or_create(name="Technician")[0])
+    return user
+
+
+def log_in(page, live_server):
+    page.goto(f"{live_server.url}/")
+    assert "/accounts/login/" in page.url
+    page.fill("input[name=username]", "tech")
+    page.fill("input[name=password]", "calibrate-browser")
+    page.click("button[type=submit]")
+    page.wait_for_selector("h1:has-text('Dashboard')")
+
+
+def fill(page, fields: dict):
+    for name, value in fields.items():
+        selector = f"[name={name}]"
+        if page.eval_on_selector(selector, "e => e.tagName") == "SELECT":
+            page.select_option(selector, label=value)
+        else:
+            page.fill(selector, value)
+
+
+def test_a_calibration_from_login_to_figure_5(page, live_server, technician, tmp_path):
+    log_in(page, live_server)
+
+    page.click("nav >> text=Customers")
+    page.click("text=New customer")
+    fill(page, {"name": "Aero Survey", "contact": "ops@example.org"})
+    page.click("button:has-text('Save')")
+    page.wait_for_selector("h1:has-text('Aero Survey')")
+
+    page.click("text=New camera")
+    fill(page, {"make": "Wild", "model": "RC8", "serial": "4711", "nominal_focal_length_mm": "152.4"})
+    page.click("button:has-text('Save')")
+    page.wait_for_selector("h1:has-text('Wild RC8 s/n 4711')")
+
+    page.click("nav >> text=Calibrators")
+    page.click("text=New calibrator")
+    fill(page, {"name": "Multicollimator", "serial": "MC-1"})
+    page.click("button:has-text('Save')")
+    page.set_input_files("input[name=file]", str(SEED / "calibrator.csv"))
+    page.click("button:has-text('Add configuration')")
+    page.wait_for_selector("text=Added a configuration from the calibrator file.")
+    assert page.locator("td:has-text('44.968038')").count() == 1
+
+    page.click("nav >> text=Cameras")
+    page.click("text=4711")
+    page.click("text=New calibration")
+    page.select_option("[name=configuration]", index=1)
+    fill(page, {"received_on": "2026-12-01", "calibrated_on": "2026-12-02", "temperature_c": "20.5"})
+    page.click("button:has-text('Save')")
+    page.wait_for_selector("h1:has-text('Calibration #')")
+
+    fill(page, {"label": "1A", "orientation_deg": "0"})
+    page.click("button:has-text('Add plate')")
+    page.wait_for_selector("h1:has-text('Plate 1A')")
+
+    # both r-tables in one go
+    page.set_input_files("input[name=files]", [str(SEED / "I-II.csv"), str(SEED / "III-IV.csv")])
+    page.click("button:has-text('Upload and reduce')")
+    page.wait_for_selector("text=Stored 2 r-table(s) and reduced the plate.")
+    assert page.locator("td.efl").first.inner_text() == "153.368"
+    figure5 = page.locator("figure.figure5 svg").first
+    assert figure5.is_visible()
+    assert figure5.bounding_box()["width"] > 300
+    assert page.locator("figure.figure3 svg").is_visible()
+    assert Reduction.objects.filter(plate__label="1A").count() == 1
+
+    # a broken file: its line is shown, nothing is saved
+    broken = tmp_path / "I-II.csv"
+    broken.write_text((SEED / "I-II.csv").read_text().replace("II,30,88.775", "II,30,eighty-eight"))
+    page.set_input_files("input[name=files]", str(broken))
+    page.click("button:has-text('Upload and reduce')")
+    page.wait_for_selector(".upload-errors")
+    row = page.locator(".upload-errors tbody tr").first
+    assert row.locator("td").nth(0).inner_text() == "I-II.csv"
+    assert row.locator("td").nth(1).inner_text() == "11"
+    assert "r_mm 'eighty-eight' is not a number" in row.locator("td").nth(2).inner_text()
+    assert RTable.objects.count() == 2 and Reduction.objects.count() == 1
+
+
+def test_drag_and_drop_fills_the_file_picker(page, live_server, technician, configuration_plate):
+    log_in(page, live_server)
+    page.goto(f"{live_server.url}{configuration_plate.get_absolute_url()}")
+    contents = [(name, (SEED / name).read_text()) for name in ("I-II.csv", "III-IV.csv")]
+    page.evaluate("""(files) => {
+        const transfer = new DataTransfer();
+        for (const [name, text] of files) transfer.items.add(new File([text], name, {type: "text/csv"}));
+        const zone = document.getElementById("dropzone");
+        zone.dispatchEvent(new DragEvent("drop", {dataTransfer: transfer, bubbles: true, cancelable: true}));
+    }""", contents)
+    assert page.locator("#chosen").inner_text() == "I-II.csv, III-IV.csv"
+    page.click("button:has-text('Upload and reduce')")
+    page.wait_for_selector("text=Stored 2 r-table(s) and reduced the plate.")
+    assert page.locator("td.efl").nth(1).inner_text() == "153.359"
+
+
+@pytest.fixture
+def configuration_plate(transactional_db, technician):
+    import datetime
+
+    from calibration import services
+    from calibration.models import Calibration, Calibrator, Camera, Customer
+
+    calibrator = Calibrator.objects.create(name="Seed calibrator", serial="SEED-B")
+    configuration = services.calibrator_configuration_create(
+        calibrator=calibrator, file=services.UploadedFile("calibrator.csv", (SEED / "calibrator.csv").read_bytes()))
+    camera = Camera.objects.create(customer=Customer.objects.create(name="C"), make="M", model="N", serial="1",
+                                   nominal_focal_length_mm="152.4")
+    calibration = Calibration.objects.create(camera=camera, configuration=configuration,
+                                             calibrated_on=datetime.date(2026, 12, 3))
+    return Plate.objects.create(calibration=calibration, label="1A")

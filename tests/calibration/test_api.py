@@ -1,0 +1,137 @@
+"""The JSON API: the whole flow of a calibration, and the error document of a bad file."""
+
+import pytest
+from django.contrib.auth.models import Group, User
+from django.core.files.uploadedfile import SimpleUploadedFile
+from django.urls import reverse
+from rest_framework.test import APIClient
+
+from calibration.models import Calibrator, CalibratorConfiguration, Measurement, Reduction, RTable
+
+
+@pytest.fixture
+def api(technician):
+    client = APIClient()
+    response = client.post(reverse("api-token"), {"username": "tech", "password": "calibrate-test-pw"}, format="json")
+    assert response.status_code == 200
+    client.credentials(HTTP_AUTHORIZATION=f"Token {response.json()['token']}")
+    return client
+
+
+def csv_file(name, content):
+    return SimpleUploadedFile(name, content if isinstance(content, bytes) else content.encode(), "text/csv")
+
+
+def test_token_needs_the_right_password(technician):
+    response = APIClient().post(reverse("api-token"), {"username": "tech", "password": "wrong"}, format="json")
+    assert response.status_code == 400
+    assert "token" not in response.json()
+
+
+def test_the_api_is_for_staff(db):
+    assert APIClient().get(reverse("api-customers")).status_code == 401
+    customer = User.objects.create_user("client", password="pw-client-1")
+    customer.groups.add(Group.objects.get_or_create(name="Customer")[0])
+    client = APIClient()
+    client.force_authenticate(customer)
+    assert client.get(reverse("api-customers")).status_code == 403
+
+
+def test_the_whole_flow_through_the_api(api, seed_dir):
+    customer = api.post(reverse("api-customers"), {"name": "Aero", "address": "Field 1", "contact": "x@y"},
+                        format="json").json()
+    camera = api.post(reverse("api-cameras"), {
+        "customer": customer["id"], "make": "Wild", "model": "RC8", "serial": "4711", "nominal_focal_length_mm": "152.4",
+    }, format="json").json()
+    response = api.post(reverse("api-calibrators"), {
+        "name": "Multicollimator", "serial": "MC-7",
+        "file": csv_file("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
+    }, format="multipart")
+    assert response.status_code == 201, response.content
+    calibrator = response.json()
+    assert len(calibrator["collimators"]) == 24 and calibrator["configuration"]
+    response = api.post(reverse("api-calibrations"), {
+        "camera": camera["id"], "calibrator": calibrator["id"], "received_on": "2026-12-01",
+        "calibrated_on": "2026-12-02", "temperature_c": 20.5,
+    }, format="json")
+    assert response.status_code == 201, response.content
+    calibration = response.json()
+    assert calibration["configuration"] == calibrator["configuration"]
+    plate = api.post(reverse("api-plates", args=[calibration["id"]]), {"label": "1A", "orientation_deg": 0},
+                     format="json").json()
+    assert api.get(reverse("api-plate-reduction", args=[plate["id"]])).status_code == 404
+
+    response = api.post(reverse("api-plate-rtables", args=[plate["id"]]), {
+        "files": [csv_file("I-II.csv", (seed_dir / "I-II.csv").read_bytes()),
+                  csv_file("III-IV.csv", (seed_dir / "III-IV.csv").read_bytes())],
+    }, format="multipart")
+    assert response.status_code == 201, response.content
+    doc = response.json()
+    assert doc["diameters"][0]["efl_mm"] == pytest.approx(153.368, abs=5e-4)
+    assert doc["cfl_mm"] == pytest.approx(153.292, abs=5e-4)
+    assert doc["parameters"]["cfl_criterion"] == "balanced" and len(doc["parameters"]["rtables"]) == 2
+
+    latest = api.get(reverse("api-plate-reduction", args=[plate["id"]])).json()
+    assert latest["id"] == doc["id"] and latest["tipping"] == doc["tipping"]
+    assert {"id", "created_at", "parameters", "efl_mm", "cfl_mm", "point_of_symmetry_mm"} <= set(latest)
+
+    for name, pk in (("api-customer", customer["id"]), ("api-camera", camera["id"]),
+                     ("api-calibrator", calibrator["id"]), ("api-calibration", calibration["id"]),
+                     ("api-plate", plate["id"])):
+        assert api.get(reverse(name, args=[pk])).status_code == 200, name
+    listing = api.get(reverse("api-plates", args=[calibration["id"]])).json()
+    assert [p["label"] for p in listing["results"]] == ["1A"]
+
+
+def test_a_bad_file_gets_the_error_document_and_nothing_is_saved(api, plate, seed_dir):
+    before = (RTable.objects.count(), Measurement.objects.count(), Reduction.objects.count())
+    bad = (seed_dir / "I-II.csv").read_text().replace("I,7.5,20.168", "I,7.5,abc")
+    response = api.post(reverse("api-plate-rtables", args=[plate.pk]), {
+        "files": [csv_file("I-II.csv", bad), csv_file("III-IV.csv", (seed_dir / "III-IV.csv").read_bytes())],
+    }, format="multipart")
+    assert response.status_code == 400
+    assert response.json() == {"errors": [{"file": "I-II.csv", "line": 7, "message": "r_mm 'abc' is not a number"}]}
+    assert (RTable.objects.count(), Measurement.objects.count(), Reduction.objects.count()) == before
+
+
+def test_a_bad_calibrator_file_gets_the_error_document_and_no_calibrator(api, db):
+    response = api.post(reverse("api-calibrators"), {
+        "name": "Broken", "serial": "B-1", "file": csv_file("cal.csv", "bank,azimuth_deg\nI,135\n"),
+    }, format="multipart")
+    assert response.status_code == 400
+    assert response.json()["errors"][0] == {
+        "file": "cal.csv", "line": 1, "message": "missing column 'beta_nominal_deg'; "
+                                                 "expected bank,azimuth_deg,beta_nominal_deg,beta_deg"}
+    assert not Calibrator.objects.filter(serial="B-1").exists()
+    assert CalibratorConfiguration.objects.count() == 0
+
+
+def test_one_rtable_is_stored_and_the_reduction_waits(api, plate, seed_dir):
+    response = api.post(reverse("api-plate-rtables", args=[plate.pk]),
+                        {"files": [csv_file("I-II.csv", (seed_dir / "I-II.csv").read_bytes())]}, format="multipart")
+    assert response.status_code == 201
+    assert response.json()["reduction"] is None
+    assert [r["diameter"] for r in response.json()["rtables"]] == ["I-II"]
+
+
+def test_bad_values_are_400_with_field_errors(api, plate):
+    response = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"fit_min_deg": "x"}, format="multipart")
+    assert response.status_code == 400
+    assert set(response.json()) == {"files", "fit_min_deg"}
+    response = api.post(reverse("api-plates", args=[plate.calibration.pk]), {"label": "1A"}, format="json")
+    assert response.status_code == 400 and "already has a plate 1A" in response.json()["label"][0]
+    response = api.post(reverse("api-cameras"), {"customer": 999, "make": "x"}, format="json")
+    assert response.status_code == 400
+
+
+def test_openapi_schema_and_docs_are_served_without_a_cdn(api):
+    schema = api.get(reverse("api-schema"), HTTP_ACCEPT="application/vnd.oai.openapi+json")
+    assert schema.status_code == 200
+    assert "/api/v1/plates/{id}/rtables/" in schema.content.decode()
+    client = APIClient()
+    client.force_authenticate(User.objects.get(username="tech"))
+    docs = client.get(reverse("api-docs"))
+    html = docs.content.decode()
+    assert docs.status_code == 200
+    assert "/static/drf_spectacular_sidecar/swagger-ui-dist/swagger-ui-bundle.js" in html
+    assert "cdn" not in html.lower() and "https://" not in html

@@ -1,0 +1,289 @@
+"""Every staff page through the test client: it renders, its forms save through
+the services, and every rejected upload shows its errors and saves nothing."""
+
+import datetime
+
+import pytest
+from django.contrib.auth.models import Group, User
+from django.core.files.uploadedfile import SimpleUploadedFile
+from django.urls import reverse
+
+from calibration import services
+from calibration.models import (
+    Calibration,
+    Calibrator,
+    CalibratorConfiguration,
+    Camera,
+    Collimator,
+    Customer,
+    Measurement,
+    Plate,
+    Reduction,
+    RTable,
+)
+
+
+def counts():
+    return tuple(model.objects.count() for model in (
+        Customer, Camera, Calibrator, CalibratorConfiguration, Collimator, Calibration, Plate, RTable, Measurement,
+        Reduction,
+    ))
+
+
+@pytest.fixture
+def staff_client(client, technician):
+    client.force_login(technician)
+    return client
+
+
+@pytest.fixture
+def reduced_plate(plate, seed_files, technician):
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    return plate
+
+
+def upload(name, content):
+    return SimpleUploadedFile(name, content if isinstance(content, bytes) else content.encode(), "text/csv")
+
+
+def test_every_page_renders_for_staff(staff_client, reduced_plate):
+    calibration = reduced_plate.calibration
+    camera = calibration.camera
+    calibrator = calibration.configuration.calibrator
+    urls = [
+        reverse("calibration:dashboard"),
+        reverse("calibration:customers"), reverse("calibration:customer-new"),
+        reverse("calibration:customer", args=[camera.customer.pk]),
+        reverse("calibration:customer-edit", args=[camera.customer.pk]),
+        reverse("calibration:cameras"), reverse("calibration:camera-new"),
+        reverse("calibration:camera", args=[camera.pk]), reverse("calibration:camera-edit", args=[camera.pk]),
+        reverse("calibration:calibrators"), reverse("calibration:calibrator-new"),
+        reverse("calibration:calibrator", args=[calibrator.pk]),
+        reverse("calibration:calibrator-edit", args=[calibrator.pk]),
+        reverse("calibration:calibrations"), reverse("calibration:calibration-new"),
+        reverse("calibration:calibration", args=[calibration.pk]),
+        reverse("calibration:calibration-edit", args=[calibration.pk]),
+        reverse("calibration:plate", args=[reduced_plate.pk]),
+        reverse("api-docs"),
+    ]
+    for url in urls:
+        response = staff_client.get(url)
+        assert response.status_code == 200, url
+
+
+def test_pages_are_for_staff_only(client, reduced_plate, db):
+    customer_user = User.objects.create_user("someone", password="x")
+    customer_user.groups.add(Group.objects.get_or_create(name="Customer")[0])
+    url = reverse("calibration:plate", args=[reduced_plate.pk])
+    assert client.get(url).status_code == 302  # anonymous: to the login page
+    client.force_login(customer_user)
+    assert client.get(url).status_code == 403
+    assert client.get(reverse("calibration:customers")).status_code == 403
+
+
+def test_unknown_objects_are_404(staff_client):
+    for name in ("customer", "camera", "calibrator", "calibration", "plate"):
+        assert staff_client.get(reverse(f"calibration:{name}", args=[4242])).status_code == 404, name
+
+
+def test_create_customer_camera_calibrator_calibration_and_plate(staff_client, seed_dir, technician):
+    response = staff_client.post(reverse("calibration:customer-new"),
+                                 {"name": "Aero Survey", "address": "Field 1", "contact": "ops@example.org"})
+    customer = Customer.objects.get(name="Aero Survey")
+    assert response.status_code == 302 and response["Location"] == customer.get_absolute_url()
+
+    staff_client.post(reverse("calibration:camera-new"), {
+        "customer": customer.pk, "make": "Wild", "model": "RC8", "serial": "4711",
+        "nominal_focal_length_mm": "152.4", "format": "230 x 230 mm",
+    })
+    camera = Camera.objects.get(serial="4711")
+
+    staff_client.post(reverse("calibration:calibrator-new"), {"name": "Multicollimator", "serial": "MC-9"})
+    calibrator = Calibrator.objects.get(serial="MC-9")
+    response = staff_client.post(reverse("calibration:configuration-new", args=[calibrator.pk]), {
+        "file": upload("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
+        "traceability": "Report 123", "calibrated_on": "2026-01-15",
+    })
+    assert response.status_code == 302
+    configuration = calibrator.configurations.get()
+    assert configuration.collimators.count() == 24
+    assert configuration.calibrated_on == datetime.date(2026, 1, 15)
+
+    staff_client.post(reverse("calibration:calibration-new"), {
+        "camera": camera.pk, "configuration": configuration.pk, "received_on": "2026-12-01",
+        "calibrated_on": "2026-12-02", "temperature_c": "20.5",
+    })
+    calibration = Calibration.objects.get(camera=camera)
+    assert calibration.technician == technician
+
+    response = staff_client.post(reverse("calibration:plate-new", args=[calibration.pk]),
+                                 {"label": "1A", "orientation_deg": "0"})
+    plate = Plate.objects.get(calibration=calibration, label="1A")
+    assert response["Location"] == plate.get_absolute_url()
+
+
+def test_form_errors_are_shown_and_nothing_is_saved(staff_client, plate):
+    before = counts()
+    response = staff_client.post(reverse("calibration:camera-new"), {
+        "customer": plate.calibration.camera.customer.pk, "make": "X", "model": "Y", "serial": "Z",
+        "nominal_focal_length_mm": "-5",
+    })
+    assert response.status_code == 400
+    assert response.context["form"].errors["nominal_focal_length_mm"] == ["A focal length is positive."]
+    response = staff_client.post(reverse("calibration:calibration-new"), {
+        "camera": plate.calibration.camera.pk, "configuration": plate.calibration.configuration.pk,
+        "received_on": "2026-12-05", "calibrated_on": "2026-12-01",
+    })
+    assert "before the date the camera was received" in response.content.decode()
+    response = staff_client.post(reverse("calibration:plate-new", args=[plate.calibration.pk]),
+                                 {"label": "1A", "orientation_deg": "0"})
+    assert response.status_code == 400
+    assert "already has a plate 1A" in response.content.decode()
+    response = staff_client.post(reverse("calibration:plate-new", args=[plate.calibration.pk]),
+                                 {"label": "2B", "orientation_deg": "400"})
+    assert "from 0 to less than 360" in response.content.decode()
+    assert counts() == before
+
+
+def test_a_bad_calibrator_file_is_shown_with_its_line(staff_client, configuration):
+    before = counts()
+    bad = b"bank,azimuth_deg,beta_nominal_deg,beta_deg\nI,135,7.5,7.49\nI,135,15,abc\n"
+    response = staff_client.post(reverse("calibration:configuration-new", args=[configuration.calibrator.pk]),
+                                 {"file": upload("cal.csv", bad)})
+    assert response.status_code == 400
+    html = response.content.decode()
+    assert "Nothing was saved" in html
+    assert "cal.csv" in html and ">3<" in html and "beta_deg &#x27;abc&#x27; is not a number" in html
+    assert counts() == before
+
+
+def test_uploading_both_rtables_shows_the_reduction_and_figures(staff_client, plate, seed_dir):
+    response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
+        "files": [upload("I-II.csv", (seed_dir / "I-II.csv").read_bytes()),
+                  upload("III-IV.csv", (seed_dir / "III-IV.csv").read_bytes())],
+        "fit_min_deg": "20", "cfl_criterion": "balanced",
+    }, follow=True)
+    assert response.status_code == 200
+    html = response.content.decode()
+    assert "Stored 2 r-table(s) and reduced the plate." in html
+    assert "153.368" in html and "153.359" in html and "153.292" in html
+    assert html.count('<svg') == 3 and html.count('class="plot"') == 3  # Figure 3 and two Figure 5
+    assert "Figure 5. Diameter I-II" in html and "Figure 3." in html
+    assert "0.528 toward A" in html and "0.433 toward D" in html
+    assert Reduction.objects.filter(plate=plate).count() == 1
+
+
+BAD_UPLOADS = [
+    ("I-II.csv", lambda seed: seed.replace("I,7.5,20.168", "I,7.5,abc"), 7, "r_mm &#x27;abc&#x27; is not a number"),
+    ("I-II.csv", lambda seed: "", 1, "file is empty"),
+    ("I-II.csv", lambda seed: seed.replace("II,", "III,"), 8, "are not one diameter of the calibrator"),
+    ("I-II.xlsx", lambda seed: "PK\x03\x04garbage", 1, "not a readable .xlsx workbook"),
+]
+
+
+@pytest.mark.parametrize("name,make,line,reason", BAD_UPLOADS)
+def test_every_upload_error_is_shown_and_nothing_is_saved(staff_client, plate, seed_dir, name, make, line, reason):
+    before = counts()
+    seed = (seed_dir / "I-II.csv").read_text()
+    response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
+        "files": [upload(name, make(seed)), upload("III-IV.csv", (seed_dir / "III-IV.csv").read_bytes())],
+        "fit_min_deg": "20", "cfl_criterion": "balanced",
+    })
+    assert response.status_code == 400
+    html = response.content.decode()
+    assert "Nothing was saved" in html
+    assert f"<td>{name}</td><td class=\"num\">{line}</td><td>" in html
+    assert reason in html
+    assert counts() == before
+
+
+def test_all_errors_of_an_upload_are_listed(staff_client, plate, seed_dir):
+    seed = (seed_dir / "I-II.csv").read_text()
+    response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
+        "files": [upload("a.csv", seed.replace("I,45,152.368", "I,45,-1")), upload("b.csv", "junk")],
+        "fit_min_deg": "20", "cfl_criterion": "balanced",
+    })
+    errors = response.context["upload_errors"]
+    assert [(e.source, e.line) for e in errors] == [("a.csv", 2), ("b.csv", 1)]
+
+
+def test_an_upload_without_files_or_with_bad_parameters_is_a_form_error(staff_client, plate, seed_dir):
+    before = counts()
+    response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]),
+                                 {"fit_min_deg": "20", "cfl_criterion": "balanced"})
+    assert response.status_code == 400 and "Choose one or more r-table files." in response.content.decode()
+    response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
+        "files": [upload("I-II.csv", (seed_dir / "I-II.csv").read_bytes())],
+        "fit_min_deg": "nan", "cfl_criterion": "median",
+    })
+    assert response.status_code == 400
+    assert set(response.context["upload_form"].errors) == {"fit_min_deg", "cfl_criterion"}
+    assert counts() == before
+
+
+def test_too_many_files_are_refused(staff_client, plate, seed_dir):
+    files = [upload(f"{i}.csv", (seed_dir / "I-II.csv").read_bytes()) for i in range(21)]
+    response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]),
+                                 {"files": files, "fit_min_deg": "20", "cfl_criterion": "balanced"})
+    assert response.status_code == 400
+    assert "At most 20 files at once; 21 were sent." in response.content.decode()
+
+
+def test_reduce_again_adds_a_reduction_and_keeps_the_old_one(staff_client, reduced_plate):
+    url = reverse("calibration:plate-reduce", args=[reduced_plate.pk])
+    response = staff_client.post(url, {"fit_min_deg": "30", "cfl_criterion": "least-squares"}, follow=True)
+    assert "the earlier reductions are kept" in response.content.decode()
+    reductions = list(Reduction.objects.filter(plate=reduced_plate).order_by("id"))
+    assert [(r.fit_min_deg, r.cfl_criterion) for r in reductions] == [(20.0, "balanced"), (30.0, "least-squares")]
+    # the earlier one can still be opened, and says it is not the latest
+    response = staff_client.get(reductions[0].get_absolute_url())
+    assert "an earlier reduction" in response.content.decode()
+    assert response.context["reduction"] == reductions[0]
+    assert staff_client.get(reduced_plate.get_absolute_url() + "?reduction=99999").status_code == 404
+
+
+def test_reduce_again_with_too_few_fit_angles_shows_why(staff_client, reduced_plate):
+    before = counts()
+    response = staff_client.post(reverse("calibration:plate-reduce", args=[reduced_plate.pk]),
+                                 {"fit_min_deg": "40", "cfl_criterion": "balanced"})
+    assert response.status_code == 400
+    assert "the tipping fit needs at least two" in response.content.decode()
+    assert counts() == before
+
+
+def test_calibration_page_shows_each_plate_and_their_mean(staff_client, reduced_plate, seed_files):
+    check = Plate.objects.create(calibration=reduced_plate.calibration, label="2B", orientation_deg=180.0)
+    services.rtables_upload(plate=check, files=seed_files)
+    response = staff_client.get(reduced_plate.calibration.get_absolute_url())
+    html = response.content.decode()
+    assert "Mean of 2 plates" in html
+    mean = response.context["summary"].mean
+    # the same r-tables turned 180 degrees: the points of symmetry cancel, the CFL is the same
+    assert mean["cfl_mm"] == pytest.approx(153.292, abs=5e-4)
+    assert mean["point_of_symmetry_x_mm"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_camera_history_lists_calibrations_with_a_cfl_trend(staff_client, reduced_plate, seed_files, technician):
+    first = reduced_plate.calibration
+    second = Calibration.objects.create(camera=first.camera, configuration=first.configuration,
+                                        calibrated_on=datetime.date(2027, 6, 1))
+    later = Plate.objects.create(calibration=second, label="1A")
+    services.rtables_upload(plate=later, files=seed_files)
+    response = staff_client.get(first.camera.get_absolute_url())
+    html = response.content.decode()
+    assert html.count("153.292") >= 2
+    assert response.context["trend_svg"] and "<svg" in response.context["trend_svg"]
+    assert [entry.calibration for entry in response.context["history"]] == [first, second]
+
+
+def test_list_search_sort_and_pagination(staff_client, technician, db):
+    Customer.objects.bulk_create(Customer(name=f"Customer {i:03d}", contact=f"c{i}@x") for i in range(60))
+    response = staff_client.get(reverse("calibration:customers"))
+    assert response.context["page"].paginator.count == 60
+    assert len(response.context["page"].object_list) == 25
+    response = staff_client.get(reverse("calibration:customers"), {"sort": "-name", "page": "1"})
+    assert response.context["page"].object_list[0].name == "Customer 059"
+    response = staff_client.get(reverse("calibration:customers"), {"q": "Customer 04"})
+    assert [c.name for c in response.context["page"].object_list] == [f"Customer 04{i}" for i in range(10)]
+    response = staff_client.get(reverse("calibration:customers"), {"sort": "nonsense", "page": "999"})
+    assert response.status_code == 200 and response.context["page"].number == 3
