@@ -41,7 +41,8 @@ def test_the_whole_flow_through_the_api(api, seed_dir):
     customer = api.post(reverse("api-customers"), {"name": "Aero", "address": "Field 1", "contact": "x@y"},
                         format="json").json()
     camera = api.post(reverse("api-cameras"), {
-        "customer": customer["id"], "make": "Wild", "model": "RC8", "serial": "4711", "nominal_focal_length_mm": "152.4",
+        "customer": customer["id"], "make": "Wild", "model": "RC8", "serial": "4711",
+        "nominal_focal_length_mm": "152.4",
     }, format="json").json()
     response = api.post(reverse("api-calibrators"), {
         "name": "Multicollimator", "serial": "MC-7",
