@@ -138,6 +138,11 @@ class Calibration(models.Model):
 
     class Meta:
         ordering = ["-created_at"]
+        indexes = [
+            models.Index(fields=["created_at", "id"], name="calibration_created"),
+            models.Index(fields=["status", "created_at"], name="calibration_status_created"),
+            models.Index(fields=["calibrated_on"], name="calibration_calibrated_on"),
+        ]
 
     def __str__(self):
         return f"Calibration {self.pk} of {self.camera}"

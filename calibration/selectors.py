@@ -55,10 +55,11 @@ def _sorted(queryset, sort: str, allowed: dict[str, tuple[str, ...]], default: s
     key = sort.lstrip("-")
     if key not in allowed:
         key, sort = default, default
-    order = allowed[key]
+    # The primary key breaks ties in the same direction, so an index serves both.
+    order = (*allowed[key], "pk")
     if sort.startswith("-"):
         order = tuple(f"-{field}" for field in order)
-    return queryset.order_by(*order, "pk")
+    return queryset.order_by(*order)
 
 
 CUSTOMER_SORTS = {"name": ("name",), "contact": ("contact",), "cameras": ("camera_count",)}
@@ -101,12 +102,16 @@ def calibrator_configurations(calibrator: Calibrator) -> QuerySet[CalibratorConf
 
 
 def calibrations_list(*, search: str = "", status: str = "", sort: str = "-created") -> QuerySet[Calibration]:
-    queryset = Calibration.objects.select_related("camera__customer", "configuration__calibrator").annotate(
-        plate_count=Count("plates")
+    # Plates are prefetched for the page shown, not counted over the whole table.
+    queryset = Calibration.objects.select_related("camera__customer", "configuration__calibrator").prefetch_related(
+        Prefetch("plates", queryset=Plate.objects.order_by("label"))
     )
     if status:
         queryset = queryset.filter(status=status)
-    queryset = _search(queryset, search, ("camera__serial", "camera__make", "camera__model", "camera__customer__name"))
+    if search.strip():
+        # Find the cameras first (thousands of rows), then their calibrations by index.
+        cameras = _search(Camera.objects.all(), search, ("serial", "make", "model", "customer__name"))
+        queryset = queryset.filter(camera__in=cameras.values("pk"))
     return _sorted(queryset, sort, CALIBRATION_SORTS, "-created")
 
 

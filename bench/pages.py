@@ -1,0 +1,114 @@
+"""Benchmark of the staff pages on a large lab: list pages and upload-to-results.
+
+    .venv/bin/python bench/pages.py [--database-url URL] [--cameras 10000] [--plates 100000] [--repeat 30]
+
+Seeds a scratch database (default: SQLite at bench/out/bench.sqlite3, made
+anew) with ``seed_lab``, then times in-process requests through Django's
+test client: the median of each list page, and of upload-to-results for one
+plate (POST both r-tables, the reduction, and the plate page that follows).
+Run by hand, never by the test suite.
+"""
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--database-url", default=f"sqlite:///{ROOT / 'bench' / 'out' / 'bench.sqlite3'}")
+    parser.add_argument("--cameras", type=int, default=10_000)
+    parser.add_argument("--plates", type=int, default=100_000)
+    parser.add_argument("--repeat", type=int, default=30)
+    options = parser.parse_args()
+
+    if options.database_url.startswith("sqlite:///"):
+        path = Path(options.database_url.removeprefix("sqlite:///"))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.unlink(missing_ok=True)
+    os.environ["DATABASE_URL"] = options.database_url
+    os.environ.setdefault("DJANGO_SETTINGS_MODULE", "config.settings.base")
+    import django
+
+    django.setup()
+    from django.conf import settings
+    from django.contrib.auth.models import Group, User
+    from django.core.files.uploadedfile import SimpleUploadedFile
+    from django.core.management import call_command
+    from django.test import Client
+    from django.urls import reverse
+
+    from calibration.models import Plate
+
+    settings.ALLOWED_HOSTS = ["testserver"]
+    call_command("migrate", verbosity=0)
+    if options.database_url.startswith("postgres"):
+        call_command("flush", interactive=False, verbosity=0)
+    started = time.perf_counter()
+    call_command("seed_lab", cameras=options.cameras, plates=options.plates)
+    print(f"seeded in {time.perf_counter() - started:.1f} s on {settings.DATABASES['default']['ENGINE']}")
+
+    user = User.objects.create_user("bench", password="unused-bench-password")
+    user.groups.add(Group.objects.get_or_create(name="Technician")[0])
+    client = Client()
+    client.force_login(user)
+
+    def median_ms(make_request, repeat):
+        make_request()  # warm
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            response = make_request()
+            times.append((time.perf_counter() - t0) * 1000)
+            assert response.status_code in (200, 302), response.status_code
+        return statistics.median(times), max(times)
+
+    pages = {
+        "dashboard": reverse("calibration:dashboard"),
+        "customers": reverse("calibration:customers"),
+        "customers, search": reverse("calibration:customers") + "?q=00042",
+        "cameras": reverse("calibration:cameras"),
+        "cameras, sorted by customer": reverse("calibration:cameras") + "?sort=-customer",
+        "cameras, page 200": reverse("calibration:cameras") + "?page=200",
+        "calibrators": reverse("calibration:calibrators"),
+        "calibrations": reverse("calibration:calibrations"),
+        "calibrations, in progress": reverse("calibration:calibrations") + "?status=in_progress",
+        "calibrations, search": reverse("calibration:calibrations") + "?q=SC0000420",
+        "camera history": None,
+        "API cameras": reverse("api-cameras"),
+        "API calibrations": reverse("api-calibrations"),
+    }
+    plate = Plate.objects.order_by("-id").first()
+    pages["camera history"] = reverse("calibration:camera", args=[plate.calibration.camera_id])
+    print(f"{'page':<32} {'median ms':>10} {'max ms':>8}")
+    for name, url in pages.items():
+        median, worst = median_ms(lambda url=url: client.get(url), options.repeat)
+        print(f"{name:<32} {median:>10.1f} {worst:>8.1f}")
+
+    seed = ROOT / "calibration" / "demo" / "seed-plate-1A"
+    files = [(name, (seed / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")]
+    fresh = iter(Plate.objects.filter(rtables__isnull=True).order_by("id")[: options.repeat + 1])
+
+    def upload_to_results():
+        target = next(fresh)
+        response = client.post(reverse("calibration:plate-upload", args=[target.pk]), {
+            "files": [SimpleUploadedFile(name, content, "text/csv") for name, content in files],
+            "fit_min_deg": "20", "cfl_criterion": "balanced",
+        })
+        assert response.status_code == 302, response.status_code
+        page = client.get(response["Location"])
+        assert b"153.368" in page.content
+        return page
+
+    median, worst = median_ms(upload_to_results, options.repeat)
+    print(f"{'upload-to-results (one plate)':<32} {median:>10.1f} {worst:>8.1f}")
+
+
+if __name__ == "__main__":
+    main()
