@@ -54,6 +54,7 @@ lint: install-test
 
 bench: install
 	$(PY) bench/reduce.py
+	$(PY) bench/pages.py
 
 clean:
 	rm -rf $(VENV) db.sqlite3 .pytest_cache .hypothesis
