@@ -8,6 +8,7 @@ from django.db import transaction
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import OpenApiResponse, extend_schema, inline_serializer
 from rest_framework import generics, serializers, status
+from rest_framework.exceptions import APIException
 from rest_framework.authtoken.views import ObtainAuthToken
 from rest_framework.parsers import FormParser, JSONParser, MultiPartParser
 from rest_framework.response import Response
@@ -25,6 +26,11 @@ ERRORS = inline_serializer("UploadErrors", fields={
         "message": serializers.CharField(),
     })),
 })
+
+
+class Frozen(APIException):
+    status_code = status.HTTP_409_CONFLICT
+    default_code = "frozen"
 
 
 def rejected(errors) -> Response:
@@ -225,6 +231,10 @@ class PlateList(generics.ListCreateAPIView):
 
     def perform_create(self, serializer):
         calibration = self.calibration()
+        try:
+            services.check_editable(calibration)
+        except services.CalibrationFrozen as error:
+            raise Frozen(str(error)) from None
         if calibration.plates.filter(label=serializer.validated_data["label"]).exists():
             raise serializers.ValidationError({"label": [f"This calibration already has a plate "
                                                          f"{serializer.validated_data['label']}."]})
@@ -268,6 +278,8 @@ class PlateRTables(APIView):
             )
         except services.UploadRejected as error:
             return rejected(error.errors)
+        except services.CalibrationFrozen as error:
+            raise Frozen(str(error)) from None
         stored = [{"id": r.pk, "diameter": r.diameter, "file_name": r.file_name, "sha256": r.sha256}
                   for r in selectors.active_rtables(plate).defer("content")]
         if reduction is None:

@@ -1,5 +1,11 @@
 from django.conf import settings
+from django.utils.functional import SimpleLazyObject
+
+from calibration.permissions import is_lab_staff
 
 
 def laboratory(request):
-    return {"lab_name": settings.LAB_NAME}
+    return {
+        "lab_name": settings.LAB_NAME,
+        "is_lab_staff": SimpleLazyObject(lambda: is_lab_staff(request.user)),
+    }

@@ -26,7 +26,7 @@ _MARGINS = {"left": 0.11, "right": 0.97, "bottom": 0.16, "top": 0.9}
 _INK, _ACCENT, _WARM, _MUTED = "#1d2733", "#1f5f8b", "#b5542a", "#8a96a3"
 
 
-def figure5_svg(diameter: dict) -> str:
+def figure5_svg(diameter: dict, *, print_=False) -> str:
     """Figure 5 of one diameter: distortion against beta, first bank at negative angles.
 
     Curve 1 (open circles): the measured distortion, column 1 of Table 8.
@@ -36,7 +36,7 @@ def figure5_svg(diameter: dict) -> str:
     first, second = diameter["banks"]
     rows = sorted(diameter["table8"], key=lambda row: _signed_beta(row, first))
     beta = [_signed_beta(row, first) for row in rows]
-    with rc_context(_STYLE):
+    with rc_context(_style(print_)):
         figure = Figure(figsize=(6.4, 3.6))
         axes = figure.add_subplot()
         axes.axhline(0, color=_MUTED, linewidth=0.8)
@@ -53,17 +53,17 @@ def figure5_svg(diameter: dict) -> str:
         axes.legend(loc="best", fontsize=8, frameon=False)
         axes.grid(True, color="#e3e7eb", linewidth=0.6)
         figure.subplots_adjust(**_MARGINS)
-        return _svg(figure)
+        return _svg(figure, print_=print_)
 
 
-def figure3_svg(result: dict) -> str:
+def figure3_svg(result: dict, *, print_=False) -> str:
     """Figure 3 of a plate: the fiducial axes, the diameters, each diameter's
     component c of the tipping along it, the resultant d and its components
     along the fiducial axes (x toward A, y toward C)."""
     x, y = result["tipping"]["center_image_mm"]["x"], result["tipping"]["center_image_mm"]["y"]
     size = max(math.hypot(x, y), *(abs(d["f_tan_epsilon_mm"]) for d in result["diameters"]), 0.05)
     reach = 1.45 * size
-    with rc_context(_STYLE):
+    with rc_context(_style(print_)):
         figure = Figure(figsize=(4.8, 4.8))
         axes = figure.add_subplot()
         axes.set_aspect("equal")
@@ -112,12 +112,12 @@ def figure3_svg(result: dict) -> str:
                       xytext=(-8 if x > 0 else 8, 0), ha="right" if x > 0 else "left", va="center",
                       color=_ACCENT, fontsize=8)
         figure.subplots_adjust(**_MARGINS)
-        return _svg(figure)
+        return _svg(figure, print_=print_)
 
 
 def cfl_trend_svg(points: list[tuple]) -> str:
     """The CFL of a camera's calibrations against their dates: [(date, cfl_mm), ...]."""
-    with rc_context(_STYLE):
+    with rc_context(_style(False)):
         figure = Figure(figsize=(6.4, 2.8))
         axes = figure.add_subplot()
         dates = [p[0] for p in points]
@@ -133,6 +133,10 @@ def cfl_trend_svg(points: list[tuple]) -> str:
         return _svg(figure)
 
 
+def _style(print_: bool) -> dict:
+    return _STYLE
+
+
 def _signed_beta(row: dict, first_bank: str) -> float:
     return -row["beta_deg"] if row["bank"] == first_bank else row["beta_deg"]
 
@@ -142,10 +146,13 @@ def _arrow(axes, start, end, color, width):
                   arrowprops={"arrowstyle": "-|>", "color": color, "linewidth": width, "shrinkA": 0, "shrinkB": 0})
 
 
-def _svg(figure: Figure) -> str:
+def _svg(figure: Figure, *, print_: bool = False) -> str:
     buffer = io.StringIO()
     FigureCanvasSVG(figure).print_svg(buffer, metadata={"Date": None})
     text = buffer.getvalue()
     # Inline in HTML: no XML prolog or DOCTYPE; scale with the page.
     text = text[text.index("<svg"):]
+    if print_:
+        # The certificate embeds its own copy of DejaVu Sans under this name.
+        text = text.replace("font-family: 'DejaVu Sans'", "font-family: 'Cert Sans'")
     return re.sub(r'<svg([^>]*?) width="[^"]*" height="[^"]*"', r'<svg\1 class="plot"', text, count=1)

@@ -13,6 +13,7 @@ from django.utils import timezone
 
 from calibration import reduction as core
 from calibration.models import (
+    Calibration,
     Calibrator,
     CalibratorConfiguration,
     Collimator,
@@ -28,6 +29,21 @@ from calibration.selectors import active_rtables, core_calibrator, core_rtable
 class UploadedFile:
     name: str
     content: bytes
+
+
+class CalibrationFrozen(Exception):
+    """The calibration is under review or issued: its plates and records no longer change."""
+
+
+def check_editable(calibration: Calibration) -> None:
+    """Refuse any change to a calibration that has left the technician's hands."""
+    if calibration.status != Calibration.Status.IN_PROGRESS:
+        raise CalibrationFrozen(
+            f"Calibration #{calibration.pk} is {calibration.get_status_display().lower()}: its plates and "
+            "records no longer change" + (" (a correction is an amendment of its certificate)."
+                                          if calibration.status == Calibration.Status.ISSUED else
+                                          " unless a reviewer sends it back.")
+        )
 
 
 class UploadRejected(Exception):
@@ -107,6 +123,7 @@ def rtables_upload(
     UploadRejected
         With every error found (file, line, reason).
     """
+    check_editable(plate.calibration)
     configuration = plate.calibration.configuration
     calibrator = core_calibrator(configuration)
     parsed, errors = [], []
@@ -128,6 +145,8 @@ def rtables_upload(
         raise UploadRejected(errors)
 
     with transaction.atomic():
+        # Lock the calibration and look again: a submission may have come in meanwhile.
+        check_editable(Calibration.objects.select_for_update().get(pk=plate.calibration_id))
         previous = {rtable.diameter: rtable for rtable in active_rtables(plate).select_for_update()}
         now = timezone.now()
         for file, table in parsed:
@@ -176,6 +195,7 @@ def plate_reduce(
     """
     configuration = plate.calibration.configuration
     with transaction.atomic():
+        check_editable(Calibration.objects.select_for_update().get(pk=plate.calibration_id))
         return _reduce(
             plate=plate, calibrator=core_calibrator(configuration), rtables=list(active_rtables(plate)),
             user=user, fit_min_deg=fit_min_deg, cfl_criterion=cfl_criterion,
@@ -210,3 +230,19 @@ def _reduce(*, plate, calibrator, rtables, user, fit_min_deg, cfl_criterion) -> 
     reduction.save()
     reduction.rtables.set(rtables)
     return reduction
+
+
+def plate_create(*, calibration: Calibration, label: str, orientation_deg: float = 0.0, notes: str = "") -> Plate:
+    with transaction.atomic():
+        check_editable(Calibration.objects.select_for_update().get(pk=calibration.pk))
+        plate = Plate(calibration=calibration, label=label, orientation_deg=orientation_deg, notes=notes)
+        plate.full_clean()
+        plate.save()
+    return plate
+
+
+def calibration_update(*, form) -> Calibration:
+    """Save an edit of a calibration's form, unless the calibration is frozen."""
+    with transaction.atomic():
+        check_editable(Calibration.objects.select_for_update().get(pk=form.instance.pk))
+        return form.save()

@@ -1,6 +1,7 @@
 """Pages for the laboratory's staff. Thin: a form, a service or selector, a template."""
 
 from django.contrib import messages
+from django.contrib.auth.decorators import login_required
 from django.core.paginator import Paginator
 from django.db import transaction
 from django.http import Http404
@@ -57,8 +58,15 @@ def _save_form(request, form, template, context, message):
 # --- dashboard --------------------------------------------------------------
 
 
-@staff_required
+@login_required
 def dashboard(request):
+    if hasattr(request.user, "membership"):  # a customer's account: their portal
+        return redirect("reports:portal")
+    return _staff_dashboard(request)
+
+
+@staff_required
+def _staff_dashboard(request):
     return render(request, "calibration/dashboard.html", {
         "in_progress": selectors.calibrations_in_progress()[:20],
         "recent": selectors.calibrations_recent(),
@@ -209,13 +217,28 @@ def calibration_detail(request, pk: int):
 @staff_required
 def calibration_form(request, pk: int | None = None):
     calibration = get_object_or_404(Calibration, pk=pk) if pk else None
+    if calibration is not None and calibration.status != Calibration.Status.IN_PROGRESS:
+        messages.error(request, f"Calibration #{calibration.pk} is {calibration.get_status_display().lower()}; "
+                                "it can no longer be edited.")
+        return redirect(calibration)
     initial = {"camera": request.GET.get("camera")} if not calibration else None
     form = CalibrationForm(request.POST or None, instance=calibration, initial=initial)
-    if request.method == "POST" and form.is_valid() and not calibration:
-        form.instance.technician = request.user
-    return _save_form(request, form, "calibration/form.html",
-                      {"title": "Edit calibration" if calibration else "New calibration", "back": calibration},
-                      "Saved {obj}.")
+    if request.method == "POST" and form.is_valid():
+        if calibration is None:
+            form.instance.technician = request.user
+            with transaction.atomic():
+                saved = form.save()
+        else:
+            try:
+                saved = services.calibration_update(form=form)
+            except services.CalibrationFrozen as frozen:
+                messages.error(request, str(frozen))
+                return redirect(calibration)
+        messages.success(request, f"Saved {saved}.")
+        return redirect(saved)
+    return render(request, "calibration/form.html", {
+        "title": "Edit calibration" if calibration else "New calibration", "back": calibration, "form": form,
+    }, status=400 if request.method == "POST" else 200)
 
 
 @staff_required
@@ -224,9 +247,11 @@ def plate_create(request, pk: int):
     calibration = get_object_or_404(Calibration, pk=pk)
     form = PlateForm(request.POST, calibration=calibration)
     if form.is_valid():
-        form.instance.calibration = calibration
-        with transaction.atomic():
-            plate = form.save()
+        try:
+            plate = services.plate_create(calibration=calibration, **form.cleaned_data)
+        except services.CalibrationFrozen as frozen:
+            messages.error(request, str(frozen))
+            return redirect(calibration)
         messages.success(request, f"Added plate {plate.label}. Upload its r-tables.")
         return redirect(plate)
     return render(request, "calibration/calibration_detail.html", {
@@ -289,6 +314,9 @@ def plate_upload(request, pk: int):
             )
         except services.UploadRejected as rejected:
             errors = rejected.errors
+        except services.CalibrationFrozen as frozen:
+            messages.error(request, str(frozen))
+            return redirect(plate)
         else:
             count = len(form.cleaned_data["files"])
             if reduction is None:
@@ -317,6 +345,9 @@ def plate_reduce(request, pk: int):
             services.plate_reduce(plate=plate, user=request.user, **form.cleaned_data)
         except services.UploadRejected as rejected:
             errors = rejected.errors
+        except services.CalibrationFrozen as frozen:
+            messages.error(request, str(frozen))
+            return redirect(plate)
         else:
             messages.success(request, "Reduced the plate again; the earlier reductions are kept.")
             return redirect(plate)

@@ -7,9 +7,13 @@ from calibration.permissions import IsLabStaff
 
 urlpatterns = [
     path("", include("calibration.urls")),
+    path("", include("reports.urls")),
+    path("accounts/reset/<uidb64>/<token>/", auth_views.PasswordResetConfirmView.as_view(
+        success_url="/accounts/login/"), name="password_reset_confirm"),
     path("accounts/login/", auth_views.LoginView.as_view(), name="login"),
     path("accounts/logout/", auth_views.LogoutView.as_view(), name="logout"),
     path("api/v1/", include("calibration.api_urls")),
+    path("api/v1/", include("reports.api_urls")),
     path("api/schema/", SpectacularAPIView.as_view(permission_classes=[IsLabStaff]), name="api-schema"),
     path("api/docs/", SpectacularSwaggerView.as_view(url_name="api-schema", permission_classes=[IsLabStaff]),
          name="api-docs"),

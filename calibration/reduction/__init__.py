@@ -30,3 +30,7 @@ __all__ = [
 
 # Stored with every reduction, so a result can be traced to the code that made it.
 REDUCER_VERSION = "1.0.0"
+
+from .uncertainty import Uncertainty, monte_carlo  # noqa: E402
+
+__all__ += ["Uncertainty", "monte_carlo"]

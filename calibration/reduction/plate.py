@@ -71,6 +71,7 @@ class DiameterResult:
         averaged = self.averaged_mm
         shift = self.delta_f_mm * self.t
         columns = {
+            "t": self.t.tolist(),
             "averaged_mm": averaged.tolist(),
             "cfl_shift_mm": shift.tolist(),
             "cfl_distortion_mm": (averaged + shift).tolist(),
@@ -91,6 +92,7 @@ class DiameterResult:
                 rows.append({
                     "bank": bank,
                     "beta_deg": beta[i],
+                    "t": columns["t"][i],
                     "measured_mm": side["measured_mm"][i],
                     "tipping_mm": side["tipping_mm"][i],
                     "compensated_mm": side["compensated_mm"][i],

@@ -80,6 +80,10 @@ DATABASES = {
         conn_max_age=int(os.environ.get("DATABASE_CONN_MAX_AGE", "0")),
     )
 }
+if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
+    # Writers take the lock when their transaction begins and wait for each
+    # other, instead of failing midway with "database is locked".
+    DATABASES["default"].setdefault("OPTIONS", {}).update({"transaction_mode": "IMMEDIATE", "timeout": 30})
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 
 AUTH_PASSWORD_VALIDATORS = [
@@ -135,3 +139,11 @@ SPECTACULAR_SETTINGS = {
     "SERVE_INCLUDE_SCHEMA": False,
     "COMPONENT_SPLIT_REQUEST": True,
 }
+
+# The address of this site as customers reach it, for the verification link on certificates.
+SITE_URL = os.environ.get("SITE_URL", "http://127.0.0.1:8000")
+# Standard uncertainties for the Monte Carlo evaluation on certificates:
+# one measured r (comparator) and one calibrated collimator angle (calibrator).
+LAB_U_R_MM = float(os.environ.get("LAB_U_R_MM", "0.002"))
+LAB_U_BETA_DEG = float(os.environ.get("LAB_U_BETA_DEG", str(1.0 / 3600)))
+LAB_MC_DRAWS = int(os.environ.get("LAB_MC_DRAWS", "2000"))

@@ -45,7 +45,7 @@ def test_dashboard_lists_calibrations_with_a_constant_number_of_queries(
 ):
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
     client.force_login(technician)
-    with django_assert_max_num_queries(8):
+    with django_assert_max_num_queries(10):
         response = client.get(reverse("calibration:dashboard"))
     assert response.status_code == 200
     assert "Make Model s/n S1" in response.content.decode()
@@ -54,11 +54,13 @@ def test_dashboard_lists_calibrations_with_a_constant_number_of_queries(
 def test_load_demo_creates_the_lab_once(db):
     call_command("load_demo")
     call_command("load_demo")
-    assert Calibration.objects.count() == 1
-    plate = Plate.objects.get(label="1A")
-    assert RTable.objects.filter(plate=plate).count() == 2
-    reduction = Reduction.objects.get(plate=plate)
-    assert reduction.cfl_mm == pytest.approx(153.292, abs=5e-4)
+    issued, draft = Calibration.objects.order_by("calibrated_on")
+    assert (issued.status, draft.status) == ("issued", "in_progress")
+    assert issued.certificates.get().signatory.username == "signatory"
+    for calibration in (issued, draft):
+        plate = calibration.plates.get(label="1A")
+        assert RTable.objects.filter(plate=plate).count() == 2
+        assert Reduction.objects.get(plate=plate).cfl_mm == pytest.approx(153.292, abs=5e-4)
     from django.contrib.auth import authenticate
 
     for name in ("tech", "reviewer", "signatory", "customer", "auditor"):
@@ -68,7 +70,7 @@ def test_load_demo_creates_the_lab_once(db):
 def test_demo_plate_page_renders_for_the_demo_technician(client, db):
     call_command("load_demo")
     assert client.login(username="tech", password="calibrate")
-    plate = Plate.objects.get(label="1A")
+    plate = Plate.objects.filter(label="1A").first()
     response = client.get(reverse("calibration:plate", args=[plate.pk]))
     assert response.status_code == 200
     assert "153.368" in response.content.decode()

@@ -8,15 +8,16 @@ to what is there; meant for a scratch database, never a production one.
 """
 
 import datetime
+from pathlib import Path
 
 from django.core.management.base import BaseCommand
 from django.db import transaction
 
 from calibration import services
-from calibration.management.commands.load_demo import SEED
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
 
 BATCH = 5000
+SEED = Path(__file__).resolve().parents[2] / "demo" / "seed-plate-1A"
 
 
 class Command(BaseCommand):

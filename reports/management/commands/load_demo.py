@@ -1,7 +1,9 @@
 """``manage.py load_demo``: a demo laboratory with the seed calibrator and plate 1A.
 
-Run by ``make run``; never by migrations. Running it again changes nothing.
-The demo users exist only here, never in a production database.
+Two calibrations of the demo camera: one issued (certificate signed by
+``signatory``), one in draft with plate 1A reduced, to take through review
+and issue. Run by ``make run``; never by migrations. Running it again changes
+nothing. The demo users exist only here, never in a production database.
 """
 
 import datetime
@@ -13,8 +15,10 @@ from django.db import transaction
 
 from calibration import services
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+from reports import services as workflow
+from reports.models import CustomerMembership
 
-SEED = Path(__file__).resolve().parents[2] / "demo" / "seed-plate-1A"
+SEED = Path(__file__).resolve().parents[3] / "calibration" / "demo" / "seed-plate-1A"
 DEMO_PASSWORD = "calibrate"
 DEMO_USERS = {
     "tech": "Technician",
@@ -64,14 +68,23 @@ class Command(BaseCommand):
             lens_make="Demo Optics", lens_model="Wide-angle 6 in f/6.3", lens_serial="L-001",
             nominal_focal_length_mm="152.400", format="230 x 230 mm",
         )
+        CustomerMembership.objects.create(user=users["customer"], customer=customer)
+        issued = self._calibration(camera, configuration, users["tech"], datetime.date(2026, 11, 2))
+        workflow.calibration_submit(calibration=issued, user=users["tech"])
+        workflow.calibration_review(calibration=issued, user=users["reviewer"], accept=True,
+                                    comment="Tables 5 and 8 checked against the plate.")
+        workflow.certificate_issue(calibration=issued, user=users["signatory"], password=DEMO_PASSWORD)
+        self._calibration(camera, configuration, users["tech"], datetime.date(2026, 12, 3))
+
+    def _calibration(self, camera, configuration, technician, day):
         calibration = Calibration.objects.create(
-            camera=camera, configuration=configuration, technician=users["tech"],
-            received_on=datetime.date(2026, 12, 1), calibrated_on=datetime.date(2026, 12, 3),
-            temperature_c=20.5,
+            camera=camera, configuration=configuration, technician=technician,
+            received_on=day - datetime.timedelta(days=2), calibrated_on=day, temperature_c=20.5,
         )
         plate = Plate.objects.create(calibration=calibration, label="1A", orientation_deg=0.0)
         services.rtables_upload(
             plate=plate,
             files=[services.UploadedFile(name, (SEED / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")],
-            user=users["tech"],
+            user=technician,
         )
+        return calibration

@@ -1,0 +1,119 @@
+"""Certificates and their workflow.
+
+An issued certificate's PDF bytes never change. A correction is an amendment:
+a new revision under the same number that points to the one it supersedes.
+"""
+
+from django.conf import settings
+from django.db import models
+from django.db.models import Q
+from django.urls import reverse
+
+from calibration.models import Calibration, Customer, Reduction
+
+
+class CertificateCounter(models.Model):
+    """The last certificate number of a year; locked while a number is drawn,
+    so numbers never repeat and leave no gaps."""
+
+    year = models.PositiveIntegerField(primary_key=True)
+    last = models.PositiveIntegerField(default=0)
+
+    def __str__(self):
+        return f"{self.year}: {self.last}"
+
+
+class Certificate(models.Model):
+    """One revision of a certificate: revision 0 is the original, 1, 2, ... amendments."""
+
+    number = models.CharField(max_length=20, help_text="CAL-YYYY-NNNN")
+    revision = models.PositiveIntegerField(default=0)
+    calibration = models.ForeignKey(Calibration, on_delete=models.PROTECT, related_name="certificates")
+    amends = models.OneToOneField("self", null=True, blank=True, on_delete=models.PROTECT,
+                                  related_name="amended_by")
+    reason = models.TextField(blank=True, help_text="For an amendment: why, and what changed")
+    reductions = models.ManyToManyField(Reduction, related_name="certificates")
+    pdf = models.BinaryField()
+    sha256 = models.CharField(max_length=64, unique=True)
+    issued_at = models.DateTimeField()
+    signatory = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+")
+    signatory_role = models.CharField(max_length=100)
+    superseded_at = models.DateTimeField(null=True, blank=True)
+
+    class Meta:
+        ordering = ["number", "revision"]
+        constraints = [
+            models.UniqueConstraint(fields=["number", "revision"], name="certificate_unique_revision"),
+            models.UniqueConstraint(fields=["number"], condition=Q(superseded_at__isnull=True),
+                                    name="certificate_one_current_revision"),
+        ]
+
+    def __str__(self):
+        return self.number if self.revision == 0 else f"{self.number} amendment {self.revision}"
+
+    def get_absolute_url(self):
+        return reverse("reports:verify", args=[self.number])
+
+    @property
+    def is_current(self) -> bool:
+        return self.superseded_at is None
+
+
+class WorkflowEvent(models.Model):
+    """Who moved a calibration along its workflow, when, and with what comment."""
+
+    class Kind(models.TextChoices):
+        SUBMITTED = "submitted", "Submitted for review"
+        ACCEPTED = "accepted", "Accepted in review"
+        RETURNED = "returned", "Sent back"
+        ISSUED = "issued", "Certificate issued"
+        AMENDED = "amended", "Certificate amended"
+
+    calibration = models.ForeignKey(Calibration, on_delete=models.PROTECT, related_name="workflow_events")
+    kind = models.CharField(max_length=20, choices=Kind)
+    user = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+")
+    comment = models.TextField(blank=True)
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        ordering = ["calibration", "created_at", "id"]
+
+    def __str__(self):
+        return f"{self.get_kind_display()} by {self.user} at {self.created_at:%Y-%m-%d %H:%M}"
+
+
+class CustomerMembership(models.Model):
+    """A customer's user account: it sees that customer's cameras and issued certificates only."""
+
+    user = models.OneToOneField(settings.AUTH_USER_MODEL, on_delete=models.CASCADE, related_name="membership")
+    customer = models.ForeignKey(Customer, on_delete=models.PROTECT, related_name="members")
+    invited_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
+                                   related_name="+")
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    def __str__(self):
+        return f"{self.user} of {self.customer}"
+
+
+class UncertaintyEvaluation(models.Model):
+    """The Monte Carlo evaluation of a reduction's uncertainty, kept with its inputs.
+
+    ``result`` holds the standard uncertainties of the key figures; computed
+    once per reduction and set of inputs, so the certificate is repeatable."""
+
+    reduction = models.ForeignKey(Reduction, on_delete=models.PROTECT, related_name="uncertainties")
+    u_r_mm = models.FloatField(help_text="Standard uncertainty of a measured r")
+    u_beta_deg = models.FloatField(help_text="Standard uncertainty of a calibrated collimator angle")
+    draws = models.PositiveIntegerField()
+    seed = models.PositiveIntegerField()
+    result = models.JSONField()
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        constraints = [
+            models.UniqueConstraint(fields=["reduction", "u_r_mm", "u_beta_deg", "draws", "seed"],
+                                    name="uncertainty_unique_inputs"),
+        ]
+
+    def __str__(self):
+        return f"Uncertainty of {self.reduction}"

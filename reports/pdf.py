@@ -1,0 +1,134 @@
+"""The certificate PDF: one Django template, one print stylesheet, WeasyPrint.
+
+Nothing is fetched from the network while rendering: the URL fetcher serves
+only the project's static files (fonts, stylesheet) and refuses anything else.
+"""
+
+import math
+from pathlib import Path
+from statistics import mean, stdev
+
+import segno
+from weasyprint import HTML
+from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherResponse
+from django.conf import settings
+from django.contrib.staticfiles import finders
+from django.template.loader import render_to_string
+from django.urls import reverse
+
+from calibration import plots
+from calibration.selectors import active_rtables, calibration_summary
+from reports.tables import semi_diagonal_distortion
+from reports.uncertainty import plate_uncertainty
+
+STATIC_PREFIX = "static:"
+COVERAGE_FACTOR = 2.0
+
+
+class ForbiddenFetch(FatalURLFetchingError):
+    """The certificate asked for something other than a static file: rendering stops."""
+
+
+class StaticOnlyFetcher(URLFetcher):
+    """WeasyPrint's URL fetcher for certificates: ``static:css/certificate.css`` and nothing else."""
+
+    MIME_TYPES = {"css": "text/css", "ttf": "font/ttf", "svg": "image/svg+xml"}
+
+    def fetch(self, url, headers=None):
+        if not url.startswith(STATIC_PREFIX):
+            raise ForbiddenFetch(f"the certificate may not fetch {url!r}")
+        relative = url.removeprefix(STATIC_PREFIX)
+        path = None if ".." in Path(relative).parts else finders.find(relative)
+        if path is None:
+            raise ForbiddenFetch(f"no static file {relative!r}")
+        mime = self.MIME_TYPES.get(relative.rsplit(".", 1)[-1], "application/octet-stream")
+        return URLFetcherResponse(url, Path(path).read_bytes(), {"Content-Type": mime})
+
+
+def verification_url(number: str) -> str:
+    return settings.SITE_URL.rstrip("/") + reverse("reports:verify", args=[number])
+
+
+def certificate_context(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,
+                        reason="", draft=False) -> dict:
+    summary = calibration_summary(calibration)
+    plates = []
+    for item in summary.plates:
+        reduction = item.reduction
+        if reduction is None:
+            continue
+        result = reduction.result
+        plates.append({
+            "plate": item.plate,
+            "reduction": reduction,
+            "result": result,
+            "semi_diagonals": semi_diagonal_distortion(result),
+            "uncertainty": plate_uncertainty(reduction),
+            "figure3": plots.figure3_svg(result, print_=True),
+            "diameters": [(d, plots.figure5_svg(d, print_=True)) for d in result["diameters"]],
+            "rtables": [(r, bytes(r.content).decode("utf-8-sig", errors="replace") if not
+                         bytes(r.content).startswith(b"PK") else None)
+                        for r in active_rtables(item.plate)],
+        })
+    url = verification_url(number) if number else ""
+    return {
+        "lab_name": settings.LAB_NAME,
+        "lab_address": settings.LAB_ADDRESS,
+        "calibration": calibration,
+        "camera": calibration.camera,
+        "customer": calibration.camera.customer,
+        "configuration": calibration.configuration,
+        "number": number or "DRAFT",
+        "revision": revision,
+        "amends": amends,
+        "reason": reason,
+        "issued_at": issued_at,
+        "signatory": signatory,
+        "signatory_role": signatory_role,
+        "draft": draft,
+        "plates": plates,
+        "results": combined_results(plates),
+        "parameters": plates[0]["reduction"] if plates else None,
+        "verification_url": url,
+        "qr_svg": segno.make(url, error="m").svg_inline(scale=3, border=0) if url else "",
+        "coverage_factor": COVERAGE_FACTOR,
+        "u_r_mm": settings.LAB_U_R_MM,
+        "u_beta_arcsec": settings.LAB_U_BETA_DEG * 3600,
+        "draws": settings.LAB_MC_DRAWS,
+    }
+
+
+def combined_results(plates: list[dict]) -> list[dict]:
+    """Each key figure of the calibration with its expanded uncertainty (k = 2).
+
+    One plate: its Monte Carlo uncertainty. Several: the mean of the plates,
+    with the Monte Carlo uncertainty of that mean combined with the scatter
+    between the plates (standard deviation of the mean)."""
+    rows = []
+    labels = [
+        ("cfl_mm", "Calibrated focal length (CFL)", "mm", 3),
+        ("efl_mm", "Equivalent focal length (EFL)", "mm", 3),
+        ("epsilon_deg", "Camera tipping ε", "°", 4),
+        ("point_of_symmetry_x_mm", "Point of symmetry x (toward A)", "mm", 3),
+        ("point_of_symmetry_y_mm", "Point of symmetry y (toward C)", "mm", 3),
+    ]
+    n = len(plates)
+    for key, label, unit, places in labels:
+        if not n:
+            break
+        values = [getattr(p["reduction"], key) for p in plates]
+        u_mc = math.sqrt(sum(p["uncertainty"]["standard"][key] ** 2 for p in plates)) / n
+        u_scatter = stdev(values) / math.sqrt(n) if n > 1 else 0.0
+        u_combined = math.hypot(u_mc, u_scatter)
+        rows.append({"key": key, "label": label, "unit": unit, "value": mean(values), "places": places,
+                     "expanded": COVERAGE_FACTOR * u_combined, "u_mc": u_mc, "u_scatter": u_scatter})
+    return rows
+
+
+def render_certificate(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,
+                       reason="", draft=False) -> bytes:
+    html = render_to_string("reports/certificate.html", certificate_context(
+        calibration=calibration, number=number, revision=revision, issued_at=issued_at, signatory=signatory,
+        signatory_role=signatory_role, amends=amends, reason=reason, draft=draft,
+    ))
+    return HTML(string=html, base_url=STATIC_PREFIX, url_fetcher=StaticOnlyFetcher(fail_on_errors=True)).write_pdf()

@@ -1,0 +1,143 @@
+"""The certificate workflow: submit, review, issue, amend.
+
+Separation of duties: the reviewer of a calibration is never a person who
+uploaded its r-tables or made its reductions. Issuing needs the signatory's
+password, draws the next number of the year under a row lock (no repeats,
+no gaps), renders the PDF once and stores its bytes and SHA-256; the
+calibration is then frozen.
+"""
+
+import hashlib
+
+from django.contrib.auth import authenticate
+from django.db import transaction
+from django.utils import timezone
+
+from calibration.models import Calibration, RTable
+from calibration.selectors import calibration_summary
+from reports.models import Certificate, CertificateCounter, WorkflowEvent
+from reports.pdf import render_certificate
+
+STAFF_ROLE_OF_SIGNATORY = "Signatory"
+
+
+class WorkflowError(Exception):
+    """A workflow step that is not allowed now, with the reason in words."""
+
+
+def _locked(calibration: Calibration) -> Calibration:
+    return Calibration.objects.select_for_update().get(pk=calibration.pk)
+
+
+def _in_group(user, name: str) -> bool:
+    return user.is_superuser or user.groups.filter(name=name).exists()
+
+
+def _contributors(calibration: Calibration) -> set[int]:
+    """Who uploaded the calibration's r-tables or made its reductions."""
+    uploaded = RTable.objects.filter(plate__calibration=calibration).values_list("uploaded_by", flat=True)
+    reduced = calibration.plates.values_list("reductions__created_by", flat=True)
+    return {pk for pk in (*uploaded, *reduced) if pk is not None}
+
+
+def calibration_submit(*, calibration: Calibration, user) -> Calibration:
+    with transaction.atomic():
+        calibration = _locked(calibration)
+        if calibration.status != Calibration.Status.IN_PROGRESS:
+            raise WorkflowError(f"Only a calibration in progress can be submitted; this one is "
+                                f"{calibration.get_status_display().lower()}.")
+        if not _in_group(user, "Technician"):
+            raise WorkflowError("Only a technician submits a calibration for review.")
+        summary = calibration_summary(calibration)
+        if not summary.plates or any(p.reduction is None for p in summary.plates):
+            raise WorkflowError("Every plate needs a reduction before the calibration is submitted.")
+        calibration.status = Calibration.Status.SUBMITTED
+        calibration.save(update_fields=["status"])
+        WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.SUBMITTED, user=user)
+    return calibration
+
+
+def calibration_review(*, calibration: Calibration, user, accept: bool, comment: str = "") -> Calibration:
+    with transaction.atomic():
+        calibration = _locked(calibration)
+        if calibration.status != Calibration.Status.SUBMITTED:
+            raise WorkflowError("Only a submitted calibration can be reviewed.")
+        if not _in_group(user, "Reviewer"):
+            raise WorkflowError("Only a reviewer reviews a calibration.")
+        if user.pk in _contributors(calibration):
+            raise WorkflowError("You uploaded or reduced plates of this calibration; another reviewer must "
+                                "review it.")
+        if not accept and not comment.strip():
+            raise WorkflowError("Say why the calibration is sent back.")
+        calibration.status = Calibration.Status.ACCEPTED if accept else Calibration.Status.IN_PROGRESS
+        calibration.save(update_fields=["status"])
+        WorkflowEvent.objects.create(
+            calibration=calibration, user=user, comment=comment,
+            kind=WorkflowEvent.Kind.ACCEPTED if accept else WorkflowEvent.Kind.RETURNED,
+        )
+    return calibration
+
+
+def _check_signatory(user, password: str):
+    if not _in_group(user, STAFF_ROLE_OF_SIGNATORY):
+        raise WorkflowError("Only a signatory issues certificates.")
+    if authenticate(username=user.get_username(), password=password) is None:
+        raise WorkflowError("The password is not right; the certificate was not signed.")
+
+
+def _next_number(year: int) -> str:
+    counter, _ = CertificateCounter.objects.select_for_update().get_or_create(year=year)
+    # get_or_create may have raced another transaction on a new year; lock the row now.
+    counter = CertificateCounter.objects.select_for_update().get(pk=counter.pk)
+    counter.last += 1
+    counter.save(update_fields=["last"])
+    return f"CAL-{year}-{counter.last:04d}"
+
+
+def certificate_issue(*, calibration: Calibration, user, password: str) -> Certificate:
+    _check_signatory(user, password)
+    with transaction.atomic():
+        calibration = _locked(calibration)
+        if calibration.status != Calibration.Status.ACCEPTED:
+            raise WorkflowError("Only a calibration accepted in review can be issued.")
+        now = timezone.now()
+        number = _next_number(now.year)
+        certificate = _store(calibration=calibration, number=number, revision=0, user=user, issued_at=now)
+        calibration.status = Calibration.Status.ISSUED
+        calibration.save(update_fields=["status"])
+        WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.ISSUED, user=user,
+                                     comment=number)
+    return certificate
+
+
+def certificate_amend(*, certificate: Certificate, user, password: str, reason: str) -> Certificate:
+    """A new revision of an issued certificate; the earlier one is marked superseded, its bytes untouched."""
+    _check_signatory(user, password)
+    if not reason.strip():
+        raise WorkflowError("An amendment needs its reason: what changed and why.")
+    with transaction.atomic():
+        current = Certificate.objects.select_for_update().get(pk=certificate.pk)
+        if current.superseded_at is not None:
+            raise WorkflowError(f"Revision {current.revision} is already superseded; amend the current one.")
+        now = timezone.now()
+        Certificate.objects.filter(pk=current.pk).update(superseded_at=now)
+        amendment = _store(calibration=current.calibration, number=current.number, revision=current.revision + 1,
+                           user=user, issued_at=now, amends=current, reason=reason)
+        WorkflowEvent.objects.create(calibration=current.calibration, kind=WorkflowEvent.Kind.AMENDED, user=user,
+                                     comment=f"{current.number} amendment {amendment.revision}: {reason}")
+    return amendment
+
+
+def _store(*, calibration, number, revision, user, issued_at, amends=None, reason="") -> Certificate:
+    summary = calibration_summary(calibration)
+    role = STAFF_ROLE_OF_SIGNATORY
+    pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
+                             signatory=user, signatory_role=role, amends=amends, reason=reason)
+    certificate = Certificate(
+        number=number, revision=revision, calibration=calibration, amends=amends, reason=reason, pdf=pdf,
+        sha256=hashlib.sha256(pdf).hexdigest(), issued_at=issued_at, signatory=user, signatory_role=role,
+    )
+    certificate.full_clean(exclude=["amends"])
+    certificate.save()
+    certificate.reductions.set([p.reduction for p in summary.plates])
+    return certificate

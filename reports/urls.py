@@ -1,0 +1,19 @@
+from django.urls import path
+
+from reports import views
+
+app_name = "reports"
+
+urlpatterns = [
+    path("calibrations/<int:pk>/submit/", views.calibration_submit, name="submit"),
+    path("calibrations/<int:pk>/review/", views.calibration_review, name="review"),
+    path("calibrations/<int:pk>/issue/", views.calibration_issue, name="issue"),
+    path("calibrations/<int:pk>/preview.pdf", views.calibration_preview, name="preview"),
+    path("certificates/<str:number>/pdf/", views.certificate_pdf, name="pdf"),
+    path("certificates/<str:number>/amend/", views.certificate_amend, name="amend"),
+    path("customers/<int:pk>/invite/", views.customer_invite, name="invite"),
+    path("portal/", views.portal, name="portal"),
+    path("portal/cameras/<int:pk>/", views.portal_camera, name="portal-camera"),
+    path("portal/certificates/<str:number>/pdf/", views.portal_certificate_pdf, name="portal-pdf"),
+    path("verify/<str:number>/", views.verify, name="verify"),
+]

@@ -1,0 +1,198 @@
+"""Certificates: the workflow actions, previews, downloads, verification and the customers' portal."""
+
+import hashlib
+
+from django import forms
+from django.contrib import messages
+from django.contrib.auth.decorators import login_required
+from django.contrib.auth.models import Group, User
+from django.contrib.auth.tokens import default_token_generator
+from django.db import transaction
+from django.http import Http404, HttpResponse
+from django.shortcuts import get_object_or_404, redirect, render
+from django.urls import reverse
+from django.utils import timezone
+from django.utils.encoding import force_bytes
+from django.utils.http import urlsafe_base64_encode
+from django.views.decorators.http import require_POST
+
+from calibration.models import Calibration, Camera, Customer
+from calibration.permissions import staff_required
+from reports import selectors, services
+from reports.models import Certificate, CustomerMembership
+from reports.pdf import render_certificate
+
+MAX_VERIFY_BYTES = 20 * 1024 * 1024
+
+
+def _pdf_response(certificate: Certificate, *, inline=False) -> HttpResponse:
+    response = HttpResponse(bytes(certificate.pdf), content_type="application/pdf")
+    name = certificate.number + (f"-rev{certificate.revision}" if certificate.revision else "") + ".pdf"
+    response["Content-Disposition"] = f'{"inline" if inline else "attachment"}; filename="{name}"'
+    response["X-Content-SHA256"] = certificate.sha256
+    return response
+
+
+def _back(request, calibration, message, *, error=False):
+    (messages.error if error else messages.success)(request, message)
+    return redirect(calibration)
+
+
+# --- workflow (staff) -------------------------------------------------------
+
+
+@staff_required
+@require_POST
+def calibration_submit(request, pk: int):
+    calibration = get_object_or_404(Calibration, pk=pk)
+    try:
+        services.calibration_submit(calibration=calibration, user=request.user)
+    except services.WorkflowError as error:
+        return _back(request, calibration, str(error), error=True)
+    return _back(request, calibration, "Submitted for review.")
+
+
+@staff_required
+@require_POST
+def calibration_review(request, pk: int):
+    calibration = get_object_or_404(Calibration, pk=pk)
+    accept = request.POST.get("decision") == "accept"
+    try:
+        services.calibration_review(calibration=calibration, user=request.user, accept=accept,
+                                    comment=request.POST.get("comment", "")[:2000])
+    except services.WorkflowError as error:
+        return _back(request, calibration, str(error), error=True)
+    return _back(request, calibration, "Accepted; a signatory may issue it." if accept else "Sent back.")
+
+
+@staff_required
+@require_POST
+def calibration_issue(request, pk: int):
+    calibration = get_object_or_404(Calibration, pk=pk)
+    try:
+        certificate = services.certificate_issue(calibration=calibration, user=request.user,
+                                                 password=request.POST.get("password", ""))
+    except services.WorkflowError as error:
+        return _back(request, calibration, str(error), error=True)
+    return _back(request, calibration, f"Issued certificate {certificate.number}.")
+
+
+@staff_required
+@require_POST
+def certificate_amend(request, number: str):
+    certificate = get_object_or_404(Certificate, number=number, superseded_at__isnull=True)
+    try:
+        amendment = services.certificate_amend(certificate=certificate, user=request.user,
+                                               password=request.POST.get("password", ""),
+                                               reason=request.POST.get("reason", "")[:2000])
+    except services.WorkflowError as error:
+        return _back(request, certificate.calibration, str(error), error=True)
+    return _back(request, certificate.calibration, f"Issued amendment {amendment.revision} to {number}.")
+
+
+@staff_required
+def calibration_preview(request, pk: int):
+    """The draft certificate, watermarked DRAFT; never stored."""
+    calibration = get_object_or_404(Calibration, pk=pk)
+    if not any(p.reductions.exists() for p in calibration.plates.all()):
+        raise Http404("No reduced plate yet")
+    pdf = render_certificate(calibration=calibration, number=None, revision=0, issued_at=timezone.now(),
+                             signatory=request.user, signatory_role="", draft=True)
+    response = HttpResponse(pdf, content_type="application/pdf")
+    response["Content-Disposition"] = f'inline; filename="draft-calibration-{calibration.pk}.pdf"'
+    return response
+
+
+@staff_required
+def certificate_pdf(request, number: str):
+    return _pdf_response(selectors.certificate_revision(number, request.GET.get("revision")))
+
+
+# --- customers: invitations and the portal ---------------------------------
+
+
+class InviteForm(forms.Form):
+    username = forms.CharField(max_length=150)
+    email = forms.EmailField()
+
+    def clean_username(self):
+        username = self.cleaned_data["username"].strip()
+        if User.objects.filter(username__iexact=username).exists():
+            raise forms.ValidationError("This username is taken.")
+        return username
+
+
+@staff_required
+def customer_invite(request, pk: int):
+    customer = get_object_or_404(Customer, pk=pk)
+    form = InviteForm(request.POST or None)
+    link = None
+    if request.method == "POST" and form.is_valid():
+        with transaction.atomic():
+            user = User.objects.create_user(form.cleaned_data["username"], email=form.cleaned_data["email"])
+            user.set_unusable_password()
+            user.save()
+            user.groups.add(Group.objects.get_or_create(name="Customer")[0])
+            CustomerMembership.objects.create(user=user, customer=customer, invited_by=request.user)
+        link = request.build_absolute_uri(reverse("password_reset_confirm", kwargs={
+            "uidb64": urlsafe_base64_encode(force_bytes(user.pk)), "token": default_token_generator.make_token(user),
+        }))
+        messages.success(request, f"Invited {user.username}. Send them the link below to choose a password.")
+    return render(request, "reports/invite.html", {"customer": customer, "form": form, "link": link},
+                  status=400 if request.method == "POST" and not form.is_valid() else 200)
+
+
+def _membership(request) -> CustomerMembership:
+    membership = getattr(request.user, "membership", None)
+    if membership is None:
+        raise Http404("Not a customer account")
+    return membership
+
+
+@login_required
+def portal(request):
+    membership = _membership(request)
+    return render(request, "reports/portal.html", {
+        "customer": membership.customer,
+        "cameras": selectors.customer_cameras(membership.customer),
+    })
+
+
+@login_required
+def portal_camera(request, pk: int):
+    membership = _membership(request)
+    camera = get_object_or_404(Camera, pk=pk, customer=membership.customer)
+    return render(request, "reports/portal_camera.html", {
+        "camera": camera, "certificates": selectors.issued_certificates(customer=membership.customer, camera=camera),
+    })
+
+
+@login_required
+def portal_certificate_pdf(request, number: str):
+    membership = _membership(request)
+    certificate = selectors.certificate_revision(number, request.GET.get("revision"), customer=membership.customer)
+    return _pdf_response(certificate)
+
+
+# --- verification (public) --------------------------------------------------
+
+
+def verify(request, number: str):
+    revisions = list(Certificate.objects.filter(number=number).select_related("calibration__camera")
+                     .defer("pdf").order_by("revision"))
+    match = None
+    if request.method == "POST":
+        upload = request.FILES.get("pdf")
+        if upload is None:
+            messages.error(request, "Choose the PDF file to check.")
+        elif upload.size > MAX_VERIFY_BYTES:
+            messages.error(request, "That file is larger than any certificate.")
+        else:
+            digest = hashlib.sha256()
+            for chunk in upload.chunks():
+                digest.update(chunk)
+            sha = digest.hexdigest()
+            match = {"sha256": sha, "certificate": next((r for r in revisions if r.sha256 == sha), None)}
+    status = 200 if revisions else 404
+    return render(request, "reports/verify.html", {"number": number, "revisions": revisions, "match": match},
+                  status=status)
