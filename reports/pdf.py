@@ -9,12 +9,12 @@ from pathlib import Path
 from statistics import mean, stdev
 
 import segno
-from weasyprint import HTML
-from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherResponse
 from django.conf import settings
 from django.contrib.staticfiles import finders
 from django.template.loader import render_to_string
 from django.urls import reverse
+from weasyprint import HTML
+from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherResponse
 
 from calibration import plots
 from calibration.selectors import active_rtables, calibration_summary

@@ -1,0 +1,106 @@
+"""A customer reaches their own cameras and issued certificates, and nothing else."""
+
+from django.urls import reverse
+from rest_framework.test import APIClient
+
+from reports import services
+from reports.models import CustomerMembership
+
+from .conftest import PASSWORD, accepted, make_user, new_calibration
+
+
+def other_customers_certificate(lab_setup, seed_dir, people):
+    calibration = new_calibration(lab_setup, seed_dir, people["tech"], customer_name="Rival Mapping", serial="999")
+    return services.certificate_issue(calibration=accepted(calibration, people), user=people["signatory"],
+                                      password=PASSWORD)
+
+
+def test_the_portal_shows_own_cameras_and_issued_certificates(client, issued, customer_user, lab_setup, seed_dir,
+                                                             people):
+    draft = new_calibration(lab_setup, seed_dir, people["tech"])  # same camera, not issued
+    client.force_login(customer_user)
+    response = client.get("/", follow=True)
+    assert response.redirect_chain[-1][0] == reverse("reports:portal")
+    assert "Wild RC8 s/n 4711" in response.content.decode()
+    response = client.get(reverse("reports:portal-camera", args=[issued.calibration.camera_id]))
+    html = response.content.decode()
+    assert issued.number in html and html.count("Download PDF") == 1
+    assert draft.certificates.count() == 0
+    response = client.get(reverse("reports:portal-pdf", args=[issued.number]))
+    assert response.status_code == 200 and response.content == bytes(issued.pdf)
+
+
+def test_another_customers_camera_certificate_and_pdf_are_404(client, issued, customer_user, lab_setup, seed_dir,
+                                                             people):
+    theirs = other_customers_certificate(lab_setup, seed_dir, people)
+    client.force_login(customer_user)
+    assert client.get(reverse("reports:portal-camera", args=[theirs.calibration.camera_id])).status_code == 404
+    assert client.get(reverse("reports:portal-pdf", args=[theirs.number])).status_code == 404
+    assert client.get(reverse("reports:portal-pdf", args=[theirs.number]) + "?revision=0").status_code == 404
+    assert client.get(reverse("reports:portal-pdf", args=[issued.number]) + "?revision=x").status_code == 404
+    # and no staff page or staff download
+    for url in (reverse("reports:pdf", args=[theirs.number]), reverse("calibration:cameras"),
+                reverse("calibration:camera", args=[theirs.calibration.camera_id]),
+                reverse("reports:preview", args=[theirs.calibration_id])):
+        assert client.get(url).status_code in (403, 404), url
+
+    api = APIClient()
+    api.force_authenticate(customer_user)
+    listed = api.get(reverse("api-certificates")).json()["results"]
+    assert [c["number"] for c in listed] == [issued.number]
+    assert api.get(reverse("api-certificate", args=[theirs.number])).status_code == 404
+    assert api.get(reverse("api-certificate-pdf", args=[theirs.number])).status_code == 404
+    assert api.get(reverse("api-certificate-pdf", args=[issued.number])).content == bytes(issued.pdf)
+    assert api.get(reverse("api-cameras")).status_code == 403
+    assert api.get(reverse("api-plate-reduction", args=[theirs.calibration.plates.get().pk])).status_code == 403
+
+
+def test_staff_invite_a_customer_user(client, issued, people):
+    client.force_login(people["tech"])
+    customer = issued.calibration.camera.customer
+    response = client.post(reverse("reports:invite", args=[customer.pk]),
+                           {"username": "newclient", "email": "new@example.org"})
+    assert response.status_code == 200
+    membership = CustomerMembership.objects.get(user__username="newclient")
+    assert membership.customer == customer and not membership.user.has_usable_password()
+    link = response.context["link"]
+    assert "/accounts/reset/" in link
+    response = client.post(reverse("reports:invite", args=[customer.pk]),
+                           {"username": "NewClient", "email": "x@example.org"})
+    assert response.status_code == 400 and "taken" in response.content.decode()
+
+
+def test_the_api_workflow_and_certificate_revisions(lab_setup, seed_dir, people):
+    calibration = new_calibration(lab_setup, seed_dir, people["tech"])
+    api = APIClient()
+    api.force_authenticate(people["tech"])
+    assert api.post(reverse("api-submit", args=[calibration.pk])).json()["status"] == "submitted"
+    api.force_authenticate(people["reviewer"])
+    response = api.post(reverse("api-review", args=[calibration.pk]), {"accept": True, "comment": "fine"},
+                        format="json")
+    assert response.json()["status"] == "accepted"
+    api.force_authenticate(people["signatory"])
+    assert api.post(reverse("api-issue", args=[calibration.pk]), {"password": "nope"}).status_code == 409
+    response = api.post(reverse("api-issue", args=[calibration.pk]), {"password": PASSWORD})
+    assert response.status_code == 201
+    number = response.json()["certificate"]
+    assert response.json()["status"] == "issued" and number.startswith("CAL-")
+    first = calibration.certificates.get()
+    services.certificate_amend(certificate=first, user=people["signatory"], password=PASSWORD, reason="fix")
+    detail = api.get(reverse("api-certificate", args=[number])).json()
+    assert [(r["revision"], r["status"]) for r in detail["revisions"]] == [(0, "superseded"), (1, "valid")]
+    assert api.get(reverse("api-certificate-pdf", args=[number]) + "?revision=0").content == bytes(first.pdf)
+    latest = api.get(reverse("api-certificate-pdf", args=[number])).content
+    assert latest == bytes(calibration.certificates.get(revision=1).pdf)
+    # a frozen calibration refuses uploads through the API too
+    plate = calibration.plates.get()
+    response = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"files": [
+        __import__("django.core.files.uploadedfile", fromlist=["x"]).SimpleUploadedFile(
+            "I-II.csv", (seed_dir / "I-II.csv").read_bytes())]}, format="multipart")
+    assert response.status_code == 409
+
+
+def test_a_customer_account_without_membership_sees_no_portal(client, db):
+    user = make_user("loner", "Customer")
+    client.force_login(user)
+    assert client.get(reverse("reports:portal")).status_code == 404

@@ -1,0 +1,149 @@
+"""Separation of duties, freezing on issue, amendments and the verification page."""
+
+import hashlib
+
+import pytest
+from django.core.files.uploadedfile import SimpleUploadedFile
+from django.urls import reverse
+
+from calibration import services as lab
+from calibration.models import Calibration, Plate, Reduction
+from reports import services
+from reports.models import Certificate, WorkflowEvent
+
+from .conftest import PASSWORD, accepted, new_calibration
+
+
+def test_submit_needs_a_technician_and_reduced_plates(calibration, people, lab_setup, seed_dir):
+    with pytest.raises(services.WorkflowError, match="Only a technician"):
+        services.calibration_submit(calibration=calibration, user=people["reviewer"])
+    Plate.objects.create(calibration=calibration, label="2B", orientation_deg=180)
+    with pytest.raises(services.WorkflowError, match="Every plate needs a reduction"):
+        services.calibration_submit(calibration=calibration, user=people["tech"])
+
+
+def test_a_reviewer_never_reviews_what_they_uploaded_or_reduced(lab_setup, seed_dir, people):
+    calibration = new_calibration(lab_setup, seed_dir, people["both"])  # uploaded by a technician-reviewer
+    services.calibration_submit(calibration=calibration, user=people["both"])
+    with pytest.raises(services.WorkflowError, match="another reviewer must review it"):
+        services.calibration_review(calibration=calibration, user=people["both"], accept=True)
+    with pytest.raises(services.WorkflowError, match="Only a reviewer"):
+        services.calibration_review(calibration=calibration, user=people["tech"], accept=True)
+    services.calibration_review(calibration=calibration, user=people["reviewer"], accept=True)
+    assert Calibration.objects.get(pk=calibration.pk).status == "accepted"
+
+
+def test_a_reduction_by_another_person_also_bars_them_from_review(calibration, people):
+    lab.plate_reduce(plate=calibration.plates.get(), user=people["both"], fit_min_deg=22.5)
+    services.calibration_submit(calibration=calibration, user=people["tech"])
+    with pytest.raises(services.WorkflowError, match="another reviewer"):
+        services.calibration_review(calibration=calibration, user=people["both"], accept=True)
+
+
+def test_sending_back_needs_a_comment_and_reopens_the_calibration(calibration, people):
+    services.calibration_submit(calibration=calibration, user=people["tech"])
+    with pytest.raises(services.WorkflowError, match="Say why"):
+        services.calibration_review(calibration=calibration, user=people["reviewer"], accept=False)
+    services.calibration_review(calibration=calibration, user=people["reviewer"], accept=False,
+                                comment="Plate 1A r at 7.5 looks off; remeasure.")
+    calibration.refresh_from_db()
+    assert calibration.status == "in_progress"
+    assert [e.kind for e in WorkflowEvent.objects.filter(calibration=calibration)] == ["submitted", "returned"]
+
+
+def test_issue_needs_a_signatory_with_the_right_password(calibration, people):
+    accepted(calibration, people)
+    with pytest.raises(services.WorkflowError, match="Only a signatory"):
+        services.certificate_issue(calibration=calibration, user=people["reviewer"], password=PASSWORD)
+    with pytest.raises(services.WorkflowError, match="password is not right"):
+        services.certificate_issue(calibration=calibration, user=people["signatory"], password="wrong")
+    assert Certificate.objects.count() == 0
+    certificate = services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+    assert certificate.sha256 == hashlib.sha256(bytes(certificate.pdf)).hexdigest()
+    with pytest.raises(services.WorkflowError, match="accepted in review"):
+        services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+
+
+def test_an_issued_calibration_is_frozen_and_its_pdf_never_changes(issued, people, seed_dir, client):
+    calibration, original = issued.calibration, bytes(issued.pdf)
+    plate = calibration.plates.get()
+    files = [lab.UploadedFile("I-II.csv", (seed_dir / "I-II.csv").read_bytes())]
+    with pytest.raises(lab.CalibrationFrozen):
+        lab.rtables_upload(plate=plate, files=files, user=people["tech"])
+    with pytest.raises(lab.CalibrationFrozen):
+        lab.plate_reduce(plate=plate, user=people["tech"], cfl_criterion="least-squares")
+    with pytest.raises(lab.CalibrationFrozen):
+        lab.plate_create(calibration=calibration, label="3C")
+    client.force_login(people["tech"])
+    response = client.post(reverse("calibration:calibration-edit", args=[calibration.pk]),
+                           {"camera": calibration.camera_id, "configuration": calibration.configuration_id,
+                            "temperature_c": "30"})
+    assert response.status_code == 302
+    calibration.refresh_from_db()
+    assert calibration.temperature_c == 20.5
+    assert Reduction.objects.filter(plate=plate).count() == 1
+
+    amendment = services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD,
+                                           reason="Customer address corrected.")
+    issued.refresh_from_db()
+    assert bytes(issued.pdf) == original
+    assert issued.sha256 == hashlib.sha256(original).hexdigest()
+    assert issued.superseded_at is not None and amendment.superseded_at is None
+    assert (amendment.number, amendment.revision, amendment.amends) == (issued.number, 1, issued)
+
+
+def test_the_amendment_pdf_says_what_it_amends_and_why(issued, people, tmp_path):
+    from .test_certificate_pdf import pdf_pages_text
+
+    amendment = services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD,
+                                           reason="Temperature was 20.5 °C, not 25 °C.")
+    text = " ".join("\n".join(pdf_pages_text(bytes(amendment.pdf), tmp_path)).split())
+    assert f"Amendment 1 to certificate {issued.number}" in text
+    assert "Temperature was 20.5 °C, not 25 °C." in text
+    with pytest.raises(services.WorkflowError, match="already superseded"):
+        services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD, reason="again")
+    with pytest.raises(services.WorkflowError, match="needs its reason"):
+        services.certificate_amend(certificate=amendment, user=people["signatory"], password=PASSWORD, reason=" ")
+
+
+def test_verification_page_for_valid_superseded_unknown_and_tampered(client, issued, people):
+    url = reverse("reports:verify", args=[issued.number])
+    response = client.get(url)
+    assert response.status_code == 200
+    html = response.content.decode()
+    assert issued.sha256 in html and "4711" in html and ">valid<" in html
+
+    pdf = bytes(issued.pdf)
+    response = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", pdf, "application/pdf")})
+    assert "byte-identical to revision 0" in response.content.decode()
+    tampered = pdf.replace(b"153.292", b"153.293") if b"153.292" in pdf else pdf[:-10] + b"0000000000"
+    response = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", tampered, "application/pdf")})
+    assert "is <strong>not</strong> an issued revision" in response.content.decode()
+
+    amendment = services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD,
+                                           reason="Typo in the lens serial.")
+    html = client.get(url).content.decode()
+    assert "superseded by revision 1" in html and amendment.sha256 in html
+    response = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", pdf, "application/pdf")})
+    assert "which has been superseded" in response.content.decode()
+
+    response = client.get(reverse("reports:verify", args=["CAL-1999-0042"]))
+    assert response.status_code == 404
+    assert "No certificate CAL-1999-0042" in response.content.decode()
+
+
+def test_the_workflow_through_the_pages(client, calibration, people):
+    client.force_login(people["tech"])
+    response = client.post(reverse("reports:submit", args=[calibration.pk]), follow=True)
+    assert "Submitted for review." in response.content.decode()
+    client.force_login(people["reviewer"])
+    client.post(reverse("reports:review", args=[calibration.pk]), {"decision": "accept", "comment": "ok"})
+    client.force_login(people["signatory"])
+    response = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": "wrong"}, follow=True)
+    assert "password is not right" in response.content.decode()
+    response = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": PASSWORD}, follow=True)
+    certificate = Certificate.objects.get()
+    assert f"Issued certificate {certificate.number}." in response.content.decode()
+    response = client.get(reverse("reports:pdf", args=[certificate.number]))
+    assert response.content == bytes(certificate.pdf)
+    assert response["Content-Disposition"] == f'attachment; filename="{certificate.number}.pdf"'
