@@ -4,6 +4,7 @@ Nothing is fetched from the network while rendering: the URL fetcher serves
 only the project's static files (fonts, stylesheet) and refuses anything else.
 """
 
+import base64
 import math
 from pathlib import Path
 from statistics import mean, stdev
@@ -35,6 +36,10 @@ class StaticOnlyFetcher(URLFetcher):
     MIME_TYPES = {"css": "text/css", "ttf": "font/ttf", "svg": "image/svg+xml"}
 
     def fetch(self, url, headers=None):
+        if url.startswith("data:image/svg+xml;base64,"):
+            # the certificate's own figures, inlined: nothing leaves the machine
+            body = base64.b64decode(url.split(",", 1)[1], validate=True)
+            return URLFetcherResponse(url, body, {"Content-Type": "image/svg+xml"})
         if not url.startswith(STATIC_PREFIX):
             raise ForbiddenFetch(f"the certificate may not fetch {url!r}")
         relative = url.removeprefix(STATIC_PREFIX)
@@ -64,8 +69,8 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
             "result": result,
             "semi_diagonals": semi_diagonal_distortion(result),
             "uncertainty": plate_uncertainty(reduction),
-            "figure3": plots.figure3_svg(result, print_=True),
-            "diameters": [(d, plots.figure5_svg(d, print_=True)) for d in result["diameters"]],
+            "figure3": _data_url(plots.figure3_svg(result, print_=True)),
+            "diameters": [(d, _data_url(plots.figure5_svg(d, print_=True))) for d in result["diameters"]],
             "rtables": [(r, bytes(r.content).decode("utf-8-sig", errors="replace") if not
                          bytes(r.content).startswith(b"PK") else None)
                         for r in active_rtables(item.plate)],
@@ -96,6 +101,12 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "u_beta_arcsec": settings.LAB_U_BETA_DEG * 3600,
         "draws": settings.LAB_MC_DRAWS,
     }
+
+
+def _data_url(svg: str) -> str:
+    """A figure as an image of its own: WeasyPrint then styles the page, not each node of every plot."""
+    document = svg.replace('class="plot"', 'xmlns="http://www.w3.org/2000/svg"', 1) if "xmlns=" not in svg else svg
+    return "data:image/svg+xml;base64," + base64.b64encode(document.encode()).decode()
 
 
 def combined_results(plates: list[dict]) -> list[dict]:

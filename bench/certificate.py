@@ -1,0 +1,94 @@
+"""Benchmark of certificates: rendering a two-plate certificate, and downloading an issued one.
+
+    .venv/bin/python bench/certificate.py [--repeat 10] [--database-url URL]
+
+Builds a scratch database (default SQLite at bench/out/certificate.sqlite3)
+with a two-plate calibration (1A and 2B of the seed plate), evaluates its
+Monte Carlo uncertainty once (kept with the reductions, as at the first
+preview), then times ``render_certificate`` and the download of the stored
+PDF through Django's test client. Run by hand, never by the test suite.
+"""
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def median_ms(work, repeat):
+    work()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        work()
+        times.append((time.perf_counter() - t0) * 1000)
+    return statistics.median(times), max(times)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--database-url", default=f"sqlite:///{ROOT / 'bench' / 'out' / 'certificate.sqlite3'}")
+    parser.add_argument("--repeat", type=int, default=10)
+    options = parser.parse_args()
+    if options.database_url.startswith("sqlite:///"):
+        path = Path(options.database_url.removeprefix("sqlite:///"))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.unlink(missing_ok=True)
+    os.environ["DATABASE_URL"] = options.database_url
+    os.environ.setdefault("DJANGO_SETTINGS_MODULE", "config.settings.base")
+    import django
+
+    django.setup()
+    from django.conf import settings
+    from django.contrib.auth.models import User
+    from django.core.management import call_command
+    from django.test import Client
+    from django.urls import reverse
+    from django.utils import timezone
+
+    from calibration import services as lab
+    from calibration.models import Plate
+    from reports import services
+    from reports.pdf import render_certificate
+
+    settings.ALLOWED_HOSTS = ["testserver"]
+    call_command("migrate", verbosity=0)
+    if options.database_url.startswith("postgres"):
+        call_command("flush", interactive=False, verbosity=0)
+    call_command("load_demo", verbosity=0)
+    draft = Plate.objects.get(calibration__status="in_progress").calibration
+    tech, reviewer, signatory = (User.objects.get(username=n) for n in ("tech", "reviewer", "signatory"))
+    check = Plate.objects.create(calibration=draft, label="2B", orientation_deg=180.0)
+    seed = ROOT / "calibration" / "demo" / "seed-plate-1A"
+    lab.rtables_upload(plate=check, user=tech, files=[
+        lab.UploadedFile(n, (seed / n).read_bytes()) for n in ("I-II.csv", "III-IV.csv")])
+
+    t0 = time.perf_counter()
+    render_certificate(calibration=draft, number=None, revision=0, issued_at=timezone.now(), signatory=signatory,
+                       signatory_role="Signatory", draft=True)
+    print(f"first render with the Monte Carlo evaluation ({settings.LAB_MC_DRAWS} draws x 2 plates): "
+          f"{time.perf_counter() - t0:.2f} s")
+    median, worst = median_ms(lambda: render_certificate(
+        calibration=draft, number="CAL-2026-9999", revision=0, issued_at=timezone.now(), signatory=signatory,
+        signatory_role="Signatory"), options.repeat)
+    print(f"render a two-plate certificate: median {median:.0f} ms, max {worst:.0f} ms")
+
+    services.calibration_submit(calibration=draft, user=tech)
+    services.calibration_review(calibration=draft, user=reviewer, accept=True)
+    t0 = time.perf_counter()
+    certificate = services.certificate_issue(calibration=draft, user=signatory, password="calibrate")
+    print(f"issue (sign, number, render, store): {(time.perf_counter() - t0) * 1000:.0f} ms")
+    customer = Client()
+    customer.force_login(User.objects.get(username="customer"))
+    url = reverse("reports:portal-pdf", args=[certificate.number])
+    median, worst = median_ms(lambda: customer.get(url), options.repeat * 10)
+    print(f"download an issued PDF ({len(bytes(certificate.pdf))} bytes): median {median:.1f} ms, max {worst:.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
