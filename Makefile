@@ -55,6 +55,7 @@ lint: install-test
 bench: install
 	$(PY) bench/reduce.py
 	$(PY) bench/pages.py
+	$(PY) bench/certificate.py
 
 clean:
 	rm -rf $(VENV) db.sqlite3 .pytest_cache .hypothesis
