@@ -9,8 +9,9 @@ ADDR ?= 127.0.0.1:8000
 .PHONY: run test test-postgres install install-test system-deps lint bench clean
 
 # Debian packages the tests need: Chromium for the browser tests (Playwright
-# drives it; it never downloads a browser of its own).
-APT_PACKAGES := chromium
+# drives it; it never downloads a browser of its own), poppler-utils for
+# reading PDFs (pdftotext, pdftoppm), HarfBuzz subsetting for WeasyPrint.
+APT_PACKAGES := chromium poppler-utils libharfbuzz-subset0
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 $(VENV)/.installed: requirements.txt

@@ -1,0 +1,53 @@
+"""The demo draft calibration through review and issue in the browser, then the customer's download."""
+
+from django.core.management import call_command
+
+from reports.models import Certificate
+
+
+def log_in(page, live_server, username):
+    page.goto(f"{live_server.url}/accounts/login/")
+    page.fill("input[name=username]", username)
+    page.fill("input[name=password]", "calibrate")
+    page.click("button[type=submit]")
+    page.wait_for_load_state()
+
+
+def log_out(page):
+    page.click("button:has-text('Log out')")
+
+
+def test_review_issue_and_download_as_the_demo_customer(page, live_server, transactional_db):
+    call_command("load_demo", verbosity=0)
+    log_in(page, live_server, "tech")
+    page.click("nav >> text=Calibrations")
+    page.locator("tr:has-text('In progress') a").first.click()
+    page.click("button:has-text('Submit for review')")
+    page.wait_for_selector("text=Submitted for review.")
+    draft_url = page.url
+    log_out(page)
+
+    log_in(page, live_server, "reviewer")
+    page.goto(draft_url)
+    page.fill("textarea[name=comment]", "Tables 5 and 8 checked.")
+    page.click("button:has-text('Accept')")
+    page.wait_for_selector("text=Accepted; a signatory may issue it.")
+    log_out(page)
+
+    log_in(page, live_server, "signatory")
+    page.goto(draft_url)
+    page.fill("input[name=password]", "calibrate")
+    page.click("button:has-text('Issue certificate')")
+    page.wait_for_selector("text=Issued certificate CAL-")
+    certificate = Certificate.objects.order_by("-id").first()
+    assert certificate.number.endswith("-0002")  # the demo's first certificate is -0001
+    log_out(page)
+
+    log_in(page, live_server, "customer")
+    page.wait_for_selector("h1:has-text('your cameras')")
+    page.click("text=Demo Optics Survey 6")
+    assert page.locator("a:has-text('Download PDF')").count() == 2
+    with page.expect_download() as download_info:
+        page.locator(f"tr:has-text('{certificate.number}') a:has-text('Download PDF')").click()
+    path = download_info.value.path()
+    assert open(path, "rb").read() == bytes(certificate.pdf)
