@@ -10,14 +10,10 @@ PDF through Django's test client. Run by hand, never by the test suite.
 """
 
 import argparse
-import os
 import statistics
-import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from scratch import ROOT, default_url, scratch_django
 
 
 def median_ms(work, repeat):
@@ -32,18 +28,10 @@ def median_ms(work, repeat):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--database-url", default=f"sqlite:///{ROOT / 'bench' / 'out' / 'certificate.sqlite3'}")
+    parser.add_argument("--database-url", default=default_url("certificate.sqlite3"))
     parser.add_argument("--repeat", type=int, default=10)
     options = parser.parse_args()
-    if options.database_url.startswith("sqlite:///"):
-        path = Path(options.database_url.removeprefix("sqlite:///"))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.unlink(missing_ok=True)
-    os.environ["DATABASE_URL"] = options.database_url
-    os.environ.setdefault("DJANGO_SETTINGS_MODULE", "config.settings.base")
-    import django
-
-    django.setup()
+    scratch_django(options.database_url)
     from django.conf import settings
     from django.contrib.auth.models import User
     from django.core.management import call_command
@@ -56,10 +44,6 @@ def main():
     from reports import services
     from reports.pdf import render_certificate
 
-    settings.ALLOWED_HOSTS = ["testserver"]
-    call_command("migrate", verbosity=0)
-    if options.database_url.startswith("postgres"):
-        call_command("flush", interactive=False, verbosity=0)
     call_command("load_demo", verbosity=0)
     draft = Plate.objects.get(calibration__status="in_progress").calibration
     tech, reviewer, signatory = (User.objects.get(username=n) for n in ("tech", "reviewer", "signatory"))

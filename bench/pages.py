@@ -10,33 +10,21 @@ Run by hand, never by the test suite.
 """
 
 import argparse
-import os
 import statistics
-import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from scratch import ROOT, default_url, scratch_django
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--database-url", default=f"sqlite:///{ROOT / 'bench' / 'out' / 'bench.sqlite3'}")
+    parser.add_argument("--database-url", default=default_url("bench.sqlite3"))
     parser.add_argument("--cameras", type=int, default=10_000)
     parser.add_argument("--plates", type=int, default=100_000)
     parser.add_argument("--repeat", type=int, default=30)
     options = parser.parse_args()
 
-    if options.database_url.startswith("sqlite:///"):
-        path = Path(options.database_url.removeprefix("sqlite:///"))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.unlink(missing_ok=True)
-    os.environ["DATABASE_URL"] = options.database_url
-    os.environ.setdefault("DJANGO_SETTINGS_MODULE", "config.settings.base")
-    import django
-
-    django.setup()
+    scratch_django(options.database_url)
     from django.conf import settings
     from django.contrib.auth.models import Group, User
     from django.core.files.uploadedfile import SimpleUploadedFile
@@ -46,10 +34,6 @@ def main():
 
     from calibration.models import Plate
 
-    settings.ALLOWED_HOSTS = ["testserver"]
-    call_command("migrate", verbosity=0)
-    if options.database_url.startswith("postgres"):
-        call_command("flush", interactive=False, verbosity=0)
     started = time.perf_counter()
     call_command("seed_lab", cameras=options.cameras, plates=options.plates)
     print(f"seeded in {time.perf_counter() - started:.1f} s on {settings.DATABASES['default']['ENGINE']}")
@@ -93,7 +77,8 @@ def main():
 
     seed = ROOT / "calibration" / "demo" / "seed-plate-1A"
     files = [(name, (seed / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")]
-    fresh = iter(Plate.objects.filter(rtables__isnull=True).order_by("id")[: options.repeat + 1])
+    fresh = iter(Plate.objects.filter(rtables__isnull=True, calibration__status="in_progress")
+                 .order_by("id")[: options.repeat + 1])
 
     def upload_to_results():
         target = next(fresh)

@@ -44,6 +44,14 @@ def _uploaded(file) -> services.UploadedFile:
     return services.UploadedFile(name=file.name, content=file.read(MAX_FILE_BYTES + 1))
 
 
+def _edit(request, model, form_class, pk, noun, message, initial=None):
+    """The new/edit page of a simple record: one model form, saved in one transaction."""
+    obj = get_object_or_404(model, pk=pk) if pk else None
+    form = form_class(request.POST or None, instance=obj, initial=None if obj else initial)
+    return _save_form(request, form, "calibration/form.html",
+                      {"title": f"{'Edit' if obj else 'New'} {noun}", "back": obj}, message)
+
+
 def _save_form(request, form, template, context, message):
     """Validate and save a model form in one transaction; redirect to the object."""
     if request.method == "POST" and form.is_valid():
@@ -91,11 +99,7 @@ def customer_detail(request, pk: int):
 
 @staff_required
 def customer_form(request, pk: int | None = None):
-    customer = get_object_or_404(Customer, pk=pk) if pk else None
-    form = CustomerForm(request.POST or None, instance=customer)
-    return _save_form(request, form, "calibration/form.html",
-                      {"title": "Edit customer" if customer else "New customer", "back": customer},
-                      "Saved customer {obj}.")
+    return _edit(request, Customer, CustomerForm, pk, "customer", "Saved customer {obj}.")
 
 
 # --- cameras ----------------------------------------------------------------
@@ -124,12 +128,8 @@ def camera_detail(request, pk: int):
 
 @staff_required
 def camera_form(request, pk: int | None = None):
-    camera = get_object_or_404(Camera, pk=pk) if pk else None
-    initial = {"customer": request.GET.get("customer")} if not camera else None
-    form = CameraForm(request.POST or None, instance=camera, initial=initial)
-    return _save_form(request, form, "calibration/form.html",
-                      {"title": "Edit camera" if camera else "New camera", "back": camera},
-                      "Saved camera {obj}.")
+    return _edit(request, Camera, CameraForm, pk, "camera", "Saved camera {obj}.",
+                 initial={"customer": request.GET.get("customer")})
 
 
 # --- calibrators ------------------------------------------------------------
@@ -144,22 +144,20 @@ def calibrator_list(request):
 @staff_required
 def calibrator_detail(request, pk: int):
     calibrator = get_object_or_404(Calibrator, pk=pk)
+    return render(request, "calibration/calibrator_detail.html",
+                  _calibrator_context(calibrator, CalibratorConfigurationForm()))
+
+
+def _calibrator_context(calibrator, form, errors=()):
     configurations = list(selectors.calibrator_configurations(calibrator))
-    return render(request, "calibration/calibrator_detail.html", {
-        "calibrator": calibrator,
-        "configurations": configurations,
-        "current": configurations[0] if configurations else None,
-        "form": CalibratorConfigurationForm(),
-    })
+    return {"calibrator": calibrator, "configurations": configurations,
+            "current": configurations[0] if configurations else None, "form": form, "upload_errors": errors}
 
 
 @staff_required
 def calibrator_form(request, pk: int | None = None):
-    calibrator = get_object_or_404(Calibrator, pk=pk) if pk else None
-    form = CalibratorForm(request.POST or None, instance=calibrator)
-    return _save_form(request, form, "calibration/form.html",
-                      {"title": "Edit calibrator" if calibrator else "New calibrator", "back": calibrator},
-                      "Saved calibrator {obj}. Upload its calibrator file to add a configuration.")
+    return _edit(request, Calibrator, CalibratorForm, pk, "calibrator",
+                 "Saved calibrator {obj}. Upload its calibrator file to add a configuration.")
 
 
 @staff_required
@@ -179,12 +177,8 @@ def calibrator_configuration_create(request, pk: int):
         else:
             messages.success(request, "Added a configuration from the calibrator file.")
             return redirect(calibrator)
-    configurations = list(selectors.calibrator_configurations(calibrator))
-    return render(request, "calibration/calibrator_detail.html", {
-        "calibrator": calibrator, "configurations": configurations,
-        "current": configurations[0] if configurations else None,
-        "form": form, "upload_errors": errors,
-    }, status=400)
+    return render(request, "calibration/calibrator_detail.html", _calibrator_context(calibrator, form, errors),
+                  status=400)
 
 
 # --- calibrations and plates -------------------------------------------------
