@@ -268,3 +268,54 @@ class Reduction(models.Model):
 
     def get_absolute_url(self):
         return reverse("calibration:plate", args=[self.plate_id]) + f"?reduction={self.pk}"
+
+
+class AuditChain(models.Model):
+    """The head of the audit log's hash chain: one row, locked while an event is appended,
+    so that events from every application server form one chain."""
+
+    last_id = models.BigIntegerField(default=0)
+    last_hash = models.CharField(max_length=64, default="0" * 64)
+
+    def __str__(self):
+        return f"audit chain at event {self.last_id}"
+
+
+class AuditEvent(models.Model):
+    """One entry of the append-only event log.
+
+    ``hash`` is the SHA-256 of the event's own content together with
+    ``previous_hash``, the hash of the event before it: editing or deleting
+    any row breaks the chain, and ``manage.py verify_audit`` names where.
+    """
+
+    class Kind(models.TextChoices):
+        LOGIN = "login", "Login"
+        LOGIN_FAILED = "login_failed", "Failed login"
+        UPLOAD = "upload", "R-table upload"
+        CONFIGURATION = "configuration", "Calibrator configuration"
+        REDUCTION = "reduction", "Reduction"
+        SUBMISSION = "submission", "Submission for review"
+        REVIEW = "review", "Review"
+        ISSUE = "issue", "Certificate issued"
+        AMENDMENT = "amendment", "Certificate amended"
+        DOWNLOAD = "download", "Certificate download"
+        VERIFICATION = "verification", "Verification check"
+
+    id = models.BigAutoField(primary_key=True)
+    created_at = models.DateTimeField()
+    kind = models.CharField(max_length=20, choices=Kind)
+    username = models.CharField(max_length=150, blank=True)
+    object_type = models.CharField(max_length=50, blank=True)
+    object_id = models.CharField(max_length=50, blank=True)
+    data = models.JSONField(default=dict)
+    previous_hash = models.CharField(max_length=64)
+    hash = models.CharField(max_length=64, unique=True)
+
+    class Meta:
+        ordering = ["id"]
+        indexes = [models.Index(fields=["kind", "created_at"], name="audit_kind_created"),
+                   models.Index(fields=["object_type", "object_id"], name="audit_object")]
+
+    def __str__(self):
+        return f"#{self.id} {self.kind} {self.username} {self.created_at:%Y-%m-%d %H:%M:%S}"

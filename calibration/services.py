@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from django.db import transaction
 from django.utils import timezone
 
+from calibration import audit
 from calibration import reduction as core
 from calibration.models import (
     Calibration,
@@ -96,6 +97,8 @@ def calibrator_configuration_create(
             for bank in parsed.banks
             for collimator in bank.collimators
         )
+        audit.record(audit.AuditEvent.Kind.CONFIGURATION, user=user, obj=configuration,
+                     data={"calibrator": calibrator.serial, "file": file.name, "sha256": configuration.sha256})
     return configuration
 
 
@@ -164,6 +167,10 @@ def rtables_upload(
             )
             rtable.full_clean(exclude=["supersedes"])
             rtable.save()
+            audit.record(audit.AuditEvent.Kind.UPLOAD, user=user, obj=rtable, data={
+                "plate": plate.pk, "diameter": rtable.diameter, "file": rtable.file_name, "sha256": rtable.sha256,
+                "supersedes": old.pk if old else None,
+            })
             Measurement.objects.bulk_create(
                 Measurement(rtable=rtable, bank=bank, beta_nominal_deg=beta, r_mm=r_mm, line=line)
                 for bank, r_values, lines in (
@@ -229,6 +236,10 @@ def _reduce(*, plate, calibrator, rtables, user, fit_min_deg, cfl_criterion) -> 
     reduction.full_clean()
     reduction.save()
     reduction.rtables.set(rtables)
+    audit.record(audit.AuditEvent.Kind.REDUCTION, user=user, obj=reduction, data={
+        "plate": plate.pk, "rtables": [r.pk for r in rtables], "fit_min_deg": fit_min_deg,
+        "cfl_criterion": cfl_criterion, "cfl_mm": reduction.cfl_mm, "reducer_version": reduction.reducer_version,
+    })
     return reduction
 
 

@@ -8,7 +8,8 @@ from rest_framework.permissions import BasePermission
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
-from calibration.models import Calibration
+from calibration import audit
+from calibration.models import AuditEvent, Calibration
 from calibration.permissions import is_lab_staff
 from reports import selectors, services
 from reports.models import Certificate
@@ -68,6 +69,8 @@ class CertificatePdf(APIView):
     def get(self, request, number: str):
         certificate = selectors.certificate_revision(number, request.query_params.get("revision"),
                                                      customer=_scope(request))
+        audit.record(AuditEvent.Kind.DOWNLOAD, user=request.user, obj=certificate,
+                     data={"number": certificate.number, "revision": certificate.revision, "via": "api"})
         response = HttpResponse(bytes(certificate.pdf), content_type="application/pdf")
         response["Content-Disposition"] = f'attachment; filename="{certificate.number}-rev{certificate.revision}.pdf"'
         return response

@@ -13,7 +13,8 @@ from django.contrib.auth import authenticate
 from django.db import transaction
 from django.utils import timezone
 
-from calibration.models import Calibration, RTable
+from calibration import audit
+from calibration.models import AuditEvent, Calibration, RTable
 from calibration.selectors import calibration_summary
 from reports.models import Certificate, CertificateCounter, WorkflowEvent
 from reports.pdf import render_certificate
@@ -54,6 +55,7 @@ def calibration_submit(*, calibration: Calibration, user) -> Calibration:
         calibration.status = Calibration.Status.SUBMITTED
         calibration.save(update_fields=["status"])
         WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.SUBMITTED, user=user)
+        audit.record(AuditEvent.Kind.SUBMISSION, user=user, obj=calibration)
     return calibration
 
 
@@ -75,6 +77,8 @@ def calibration_review(*, calibration: Calibration, user, accept: bool, comment:
             calibration=calibration, user=user, comment=comment,
             kind=WorkflowEvent.Kind.ACCEPTED if accept else WorkflowEvent.Kind.RETURNED,
         )
+        audit.record(AuditEvent.Kind.REVIEW, user=user, obj=calibration,
+                     data={"accepted": accept, "comment": comment})
     return calibration
 
 
@@ -107,6 +111,8 @@ def certificate_issue(*, calibration: Calibration, user, password: str) -> Certi
         calibration.save(update_fields=["status"])
         WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.ISSUED, user=user,
                                      comment=number)
+        audit.record(AuditEvent.Kind.ISSUE, user=user, obj=certificate,
+                     data={"number": number, "revision": 0, "sha256": certificate.sha256})
     return certificate
 
 
@@ -125,6 +131,9 @@ def certificate_amend(*, certificate: Certificate, user, password: str, reason: 
                            user=user, issued_at=now, amends=current, reason=reason)
         WorkflowEvent.objects.create(calibration=current.calibration, kind=WorkflowEvent.Kind.AMENDED, user=user,
                                      comment=f"{current.number} amendment {amendment.revision}: {reason}")
+        audit.record(AuditEvent.Kind.AMENDMENT, user=user, obj=amendment, data={
+            "number": amendment.number, "revision": amendment.revision, "supersedes": current.sha256,
+            "sha256": amendment.sha256, "reason": reason})
     return amendment
 
 

@@ -16,7 +16,8 @@ from django.utils.encoding import force_bytes
 from django.utils.http import urlsafe_base64_encode
 from django.views.decorators.http import require_POST
 
-from calibration.models import Calibration, Camera, Customer
+from calibration import audit
+from calibration.models import AuditEvent, Calibration, Camera, Customer
 from calibration.permissions import staff_required
 from reports import selectors, services
 from reports.models import Certificate, CustomerMembership
@@ -25,7 +26,9 @@ from reports.pdf import render_certificate
 MAX_VERIFY_BYTES = 20 * 1024 * 1024
 
 
-def _pdf_response(certificate: Certificate, *, inline=False) -> HttpResponse:
+def _pdf_response(request, certificate: Certificate, *, inline=False) -> HttpResponse:
+    audit.record(AuditEvent.Kind.DOWNLOAD, user=request.user, obj=certificate,
+                 data={"number": certificate.number, "revision": certificate.revision})
     response = HttpResponse(bytes(certificate.pdf), content_type="application/pdf")
     name = certificate.number + (f"-rev{certificate.revision}" if certificate.revision else "") + ".pdf"
     response["Content-Disposition"] = f'{"inline" if inline else "attachment"}; filename="{name}"'
@@ -105,7 +108,7 @@ def calibration_preview(request, pk: int):
 
 @staff_required
 def certificate_pdf(request, number: str):
-    return _pdf_response(selectors.certificate_revision(number, request.GET.get("revision")))
+    return _pdf_response(request, selectors.certificate_revision(number, request.GET.get("revision")))
 
 
 # --- customers: invitations and the portal ---------------------------------
@@ -171,7 +174,7 @@ def portal_camera(request, pk: int):
 def portal_certificate_pdf(request, number: str):
     membership = _membership(request)
     certificate = selectors.certificate_revision(number, request.GET.get("revision"), customer=membership.customer)
-    return _pdf_response(certificate)
+    return _pdf_response(request, certificate)
 
 
 # --- verification (public) --------------------------------------------------
@@ -193,6 +196,9 @@ def verify(request, number: str):
                 digest.update(chunk)
             sha = digest.hexdigest()
             match = {"sha256": sha, "certificate": next((r for r in revisions if r.sha256 == sha), None)}
+            identical = match["certificate"].revision if match["certificate"] else None
+            audit.record(AuditEvent.Kind.VERIFICATION, user=request.user,
+                         data={"number": number, "sha256": sha, "identical_to_revision": identical})
     status = 200 if revisions else 404
     return render(request, "reports/verify.html", {"number": number, "revisions": revisions, "match": match},
                   status=status)

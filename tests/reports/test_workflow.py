@@ -147,3 +147,20 @@ def test_the_workflow_through_the_pages(client, calibration, people):
     response = client.get(reverse("reports:pdf", args=[certificate.number]))
     assert response.content == bytes(certificate.pdf)
     assert response["Content-Disposition"] == f'attachment; filename="{certificate.number}.pdf"'
+
+
+def test_the_workflow_downloads_and_checks_are_in_the_audit_log(client, issued, people):
+    from calibration.audit import verify
+    from calibration.models import AuditEvent
+
+    services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD, reason="typo")
+    client.force_login(people["tech"])
+    client.get(reverse("reports:pdf", args=[issued.number]) + "?revision=0")
+    client.post(reverse("reports:verify", args=[issued.number]),
+                {"pdf": SimpleUploadedFile("c.pdf", bytes(issued.pdf), "application/pdf")})
+    logged = list(AuditEvent.objects.order_by("id").values_list("kind", flat=True))
+    for kind in ("submission", "review", "issue", "amendment", "download", "verification"):
+        assert kind in logged, kind
+    check = AuditEvent.objects.get(kind="verification")
+    assert check.data == {"number": issued.number, "sha256": issued.sha256, "identical_to_revision": 0}
+    assert verify() == []

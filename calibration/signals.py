@@ -1,0 +1,22 @@
+"""Logins and failed logins go to the audit log (Django announces them as signals)."""
+
+from django.contrib.auth.signals import user_logged_in, user_login_failed
+from django.dispatch import receiver
+
+from calibration import audit
+from calibration.models import AuditEvent
+
+
+@receiver(user_logged_in, dispatch_uid="audit-login")
+def login(sender, request, user, **kwargs):
+    audit.record(AuditEvent.Kind.LOGIN, user=user, data={"address": _address(request)})
+
+
+@receiver(user_login_failed, dispatch_uid="audit-login-failed")
+def login_failed(sender, credentials, request=None, **kwargs):
+    audit.record(AuditEvent.Kind.LOGIN_FAILED, username=str(credentials.get("username", ""))[:150],
+                 data={"address": _address(request)})
+
+
+def _address(request) -> str:
+    return request.META.get("REMOTE_ADDR", "") if request is not None else ""

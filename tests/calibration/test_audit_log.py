@@ -1,0 +1,74 @@
+"""The hash-chained event log: events are written for what staff and customers do,
+and any edit or deletion of a row is caught by ``verify_audit``."""
+
+from io import StringIO
+
+import pytest
+from django.core.management import call_command
+from django.db import connection
+from django.test import Client
+
+from calibration import services
+from calibration.models import AuditEvent
+
+
+def kinds():
+    return list(AuditEvent.objects.order_by("id").values_list("kind", flat=True))
+
+
+def run_verify():
+    out, err = StringIO(), StringIO()
+    try:
+        call_command("verify_audit", stdout=out, stderr=err)
+        return 0, out.getvalue(), err.getvalue()
+    except SystemExit as exit_:
+        return exit_.code, out.getvalue(), err.getvalue()
+
+
+def test_uploads_reductions_and_logins_are_logged(plate, seed_files, technician):
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    assert kinds() == ["configuration", "upload", "upload", "reduction"]
+    upload = AuditEvent.objects.filter(kind="upload").first()
+    assert upload.username == "tech" and upload.data["file"] == "I-II.csv" and len(upload.data["sha256"]) == 64
+    client = Client()
+    assert not client.login(username="tech", password="wrong")
+    assert client.login(username="tech", password="calibrate-test-pw")
+    assert kinds()[-2:] == ["login_failed", "login"]
+    assert run_verify()[0] == 0
+
+
+def test_a_rejected_upload_leaves_no_event(plate, seed_files):
+    before = AuditEvent.objects.count()
+    with pytest.raises(services.UploadRejected):
+        services.rtables_upload(plate=plate, files=[services.UploadedFile("x.csv", b"")])
+    assert AuditEvent.objects.count() == before
+
+
+def test_the_chain_is_intact_and_names_the_first_broken_link(plate, seed_files, technician):
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    status, out, _ = run_verify()
+    assert status == 0 and "intact: 4 events" in out
+    table = AuditEvent._meta.db_table
+    with connection.cursor() as cursor:
+        cursor.execute(f"UPDATE {table} SET username = %s WHERE id = %s", ["mallory", 2])
+    status, _, err = run_verify()
+    assert status == 1
+    assert err.splitlines()[0] == "event 2: its content does not match its hash (changed after it was written)"
+
+
+def test_a_deleted_event_is_caught(plate, seed_files, technician):
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    table = AuditEvent._meta.db_table
+    with connection.cursor() as cursor:
+        cursor.execute(f"DELETE FROM {table} WHERE id = %s", [3])
+    status, _, err = run_verify()
+    assert status == 1
+    assert err.splitlines()[0] == "event 4: events 3 to 3 are missing"
+
+
+def test_deleting_the_last_event_is_caught_too(plate, seed_files, technician):
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    with connection.cursor() as cursor:
+        cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id = %s", [4])
+    status, _, err = run_verify()
+    assert status == 1 and "the chain ends at event 3, but event 4 was the last written" in err
