@@ -14,12 +14,15 @@ from django.core.validators import MinValueValidator
 from django.db import models
 from django.db.models import Q
 from django.urls import reverse
+from simple_history.models import HistoricalRecords
 
 
 class Customer(models.Model):
     name = models.CharField(max_length=200, unique=True)
     address = models.TextField(blank=True)
     contact = models.CharField(max_length=200, blank=True)
+
+    history = HistoricalRecords()
 
     class Meta:
         ordering = ["name"]
@@ -44,6 +47,8 @@ class Camera(models.Model):
     )
     format = models.CharField(max_length=50, blank=True, help_text="e.g. 230 x 230 mm")
 
+    history = HistoricalRecords()
+
     class Meta:
         ordering = ["make", "model", "serial"]
         constraints = [
@@ -62,6 +67,8 @@ class Calibrator(models.Model):
     name = models.CharField(max_length=200)
     serial = models.CharField(max_length=100, unique=True)
     location = models.CharField(max_length=200, blank=True)
+
+    history = HistoricalRecords()
 
     class Meta:
         ordering = ["name"]
@@ -88,6 +95,8 @@ class CalibratorConfiguration(models.Model):
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
 
+    history = HistoricalRecords(excluded_fields=['content'])
+
     class Meta:
         ordering = ["calibrator", "-created_at"]
         get_latest_by = "created_at"
@@ -104,6 +113,8 @@ class Collimator(models.Model):
     azimuth_deg = models.FloatField()
     beta_nominal_deg = models.FloatField()
     beta_deg = models.FloatField()
+
+    history = HistoricalRecords()
 
     class Meta:
         ordering = ["configuration", "id"]
@@ -136,6 +147,8 @@ class Calibration(models.Model):
     status = models.CharField(max_length=20, choices=Status, default=Status.IN_PROGRESS)
     created_at = models.DateTimeField(auto_now_add=True)
 
+    history = HistoricalRecords()
+
     class Meta:
         ordering = ["-created_at"]
         indexes = [
@@ -159,6 +172,8 @@ class Plate(models.Model):
     orientation_deg = models.FloatField(default=0.0, help_text="Rotation of the camera about its axis")
     notes = models.TextField(blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
+
+    history = HistoricalRecords()
 
     class Meta:
         ordering = ["calibration", "label"]
@@ -193,6 +208,8 @@ class RTable(models.Model):
     )
     superseded_at = models.DateTimeField(null=True, blank=True)
 
+    history = HistoricalRecords(excluded_fields=['content'])
+
     class Meta:
         ordering = ["plate", "diameter", "uploaded_at", "id"]
         constraints = [
@@ -215,6 +232,8 @@ class Measurement(models.Model):
     beta_nominal_deg = models.FloatField()
     r_mm = models.FloatField()
     line = models.PositiveIntegerField()
+
+    history = HistoricalRecords()
 
     class Meta:
         ordering = ["rtable", "line", "bank"]
@@ -253,6 +272,8 @@ class Reduction(models.Model):
     point_of_symmetry_y_mm = models.FloatField()
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
+
+    history = HistoricalRecords(excluded_fields=['result'])
 
     class Meta:
         ordering = ["plate", "-created_at", "-id"]

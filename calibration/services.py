@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from django.db import transaction
 from django.utils import timezone
+from simple_history.utils import bulk_create_with_history
 
 from calibration import audit
 from calibration import reduction as core
@@ -86,7 +87,7 @@ def calibrator_configuration_create(
         )
         configuration.full_clean()
         configuration.save()
-        Collimator.objects.bulk_create(
+        bulk_create_with_history([
             Collimator(
                 configuration=configuration,
                 bank=bank.name,
@@ -96,7 +97,7 @@ def calibrator_configuration_create(
             )
             for bank in parsed.banks
             for collimator in bank.collimators
-        )
+        ], Collimator, default_user=user)
         audit.record(audit.AuditEvent.Kind.CONFIGURATION, user=user, obj=configuration,
                      data={"calibrator": calibrator.serial, "file": file.name, "sha256": configuration.sha256})
     return configuration
@@ -155,7 +156,8 @@ def rtables_upload(
         for file, table in parsed:
             old = previous.get(table.diameter_name)
             if old is not None:
-                RTable.objects.filter(pk=old.pk).update(superseded_at=now)
+                old.superseded_at = now  # a status, recorded in its history; its bytes never change
+                old.save(update_fields=["superseded_at"])
             rtable = RTable(
                 plate=plate,
                 diameter=table.diameter_name,
@@ -171,14 +173,14 @@ def rtables_upload(
                 "plate": plate.pk, "diameter": rtable.diameter, "file": rtable.file_name, "sha256": rtable.sha256,
                 "supersedes": old.pk if old else None,
             })
-            Measurement.objects.bulk_create(
+            bulk_create_with_history([
                 Measurement(rtable=rtable, bank=bank, beta_nominal_deg=beta, r_mm=r_mm, line=line)
                 for bank, r_values, lines in (
                     (table.banks[0], table.r_first_mm, table.lines_first),
                     (table.banks[1], table.r_second_mm, table.lines_second),
                 )
                 for beta, r_mm, line in zip(table.beta_nominal_deg, r_values, lines)
-            )
+            ], Measurement, default_user=user)
         stored = list(active_rtables(plate))
         if {r.diameter for r in stored} != {"-".join(d) for d in calibrator.diameters}:
             return None

@@ -8,6 +8,7 @@ from django.conf import settings
 from django.db import models
 from django.db.models import Q
 from django.urls import reverse
+from simple_history.models import HistoricalRecords
 
 from calibration.models import Calibration, Customer, Reduction
 
@@ -39,6 +40,8 @@ class Certificate(models.Model):
     signatory = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+")
     signatory_role = models.CharField(max_length=100)
     superseded_at = models.DateTimeField(null=True, blank=True)
+
+    history = HistoricalRecords(excluded_fields=['pdf'])
 
     class Meta:
         ordering = ["number", "revision"]
@@ -75,6 +78,8 @@ class WorkflowEvent(models.Model):
     comment = models.TextField(blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
 
+    history = HistoricalRecords()
+
     class Meta:
         ordering = ["calibration", "created_at", "id"]
 
@@ -90,6 +95,8 @@ class CustomerMembership(models.Model):
     invited_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
                                    related_name="+")
     created_at = models.DateTimeField(auto_now_add=True)
+
+    history = HistoricalRecords()
 
     def __str__(self):
         return f"{self.user} of {self.customer}"

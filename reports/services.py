@@ -126,7 +126,8 @@ def certificate_amend(*, certificate: Certificate, user, password: str, reason: 
         if current.superseded_at is not None:
             raise WorkflowError(f"Revision {current.revision} is already superseded; amend the current one.")
         now = timezone.now()
-        Certificate.objects.filter(pk=current.pk).update(superseded_at=now)
+        current.superseded_at = now  # recorded in its history; its PDF bytes never change
+        current.save(update_fields=["superseded_at"])
         amendment = _store(calibration=current.calibration, number=current.number, revision=current.revision + 1,
                            user=user, issued_at=now, amends=current, reason=reason)
         WorkflowEvent.objects.create(calibration=current.calibration, kind=WorkflowEvent.Kind.AMENDED, user=user,

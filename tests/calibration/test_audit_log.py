@@ -72,3 +72,27 @@ def test_deleting_the_last_event_is_caught_too(plate, seed_files, technician):
         cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id = %s", [4])
     status, _, err = run_verify()
     assert status == 1 and "the chain ends at event 3, but event 4 was the last written" in err
+
+
+def test_every_change_to_a_record_keeps_who_when_and_before_and_after(client, technician, plate):
+    from django.urls import reverse
+
+    customer = plate.calibration.camera.customer
+    client.force_login(technician)
+    client.post(reverse("calibration:customer-edit", args=[customer.pk]),
+                {"name": customer.name, "address": "New road 2", "contact": "new@example.org"})
+    newest, older = customer.history.order_by("-history_id")[:2]
+    assert newest.history_user == technician and newest.history_type == "~"
+    changes = {c.field: (c.old, c.new) for c in newest.diff_against(older).changes}
+    assert changes == {"address": ("", "New road 2"), "contact": ("", "new@example.org")}
+
+
+def test_superseding_an_rtable_is_in_its_history_and_its_bytes_stay(plate, seed_files, technician):
+    from calibration.models import RTable
+
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    services.rtables_upload(plate=plate, files=seed_files[:1], user=technician)
+    old = RTable.objects.filter(diameter="I-II").order_by("id").first()
+    assert bytes(old.content) == seed_files[0].content
+    assert [h.history_type for h in old.history.order_by("history_id")] == ["+", "~"]
+    assert old.history.order_by("history_id").last().superseded_at is not None
