@@ -5,7 +5,10 @@ only the project's static files (fonts, stylesheet) and refuses anything else.
 """
 
 import base64
+import hashlib
+import json
 import math
+from collections import OrderedDict
 from pathlib import Path
 from statistics import mean, stdev
 
@@ -69,8 +72,7 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
             "result": result,
             "semi_diagonals": semi_diagonal_distortion(result),
             "uncertainty": plate_uncertainty(reduction),
-            "figure3": _data_url(plots.figure3_svg(result, print_=True)),
-            "diameters": [(d, _data_url(plots.figure5_svg(d, print_=True))) for d in result["diameters"]],
+            **_print_figures(result),
             "rtables": [(r, bytes(r.content).decode("utf-8-sig", errors="replace") if not
                          bytes(r.content).startswith(b"PK") else None)
                         for r in active_rtables(item.plate)],
@@ -101,6 +103,30 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "u_beta_arcsec": settings.LAB_U_BETA_DEG * 3600,
         "draws": settings.LAB_MC_DRAWS,
     }
+
+
+_FIGURES: OrderedDict[str, dict] = OrderedDict()
+_FIGURES_KEPT = 128
+
+
+def _print_figures(result: dict) -> dict:
+    """Figure 3 and each diameter's Figure 5 of a stored result, drawn once.
+
+    A stored reduction never changes, so its figures are kept (keyed by the
+    document's own hash) for the renders that follow: the preview, the issue,
+    the amendments."""
+    key = hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()
+    figures = _FIGURES.get(key)
+    if figures is None:
+        figures = {
+            "figure3": _data_url(plots.figure3_svg(result, print_=True)),
+            "diameters": [(d, _data_url(plots.figure5_svg(d, print_=True))) for d in result["diameters"]],
+        }
+        _FIGURES[key] = figures
+        while len(_FIGURES) > _FIGURES_KEPT:
+            _FIGURES.popitem(last=False)
+    _FIGURES.move_to_end(key)
+    return figures
 
 
 def _data_url(svg: str) -> str:
