@@ -1,0 +1,33 @@
+"""Production settings: everything from the environment, secure by default.
+
+    DJANGO_SETTINGS_MODULE=config.settings.production
+    DJANGO_SECRET_KEY=...            required
+    DJANGO_ALLOWED_HOSTS=lab.example.org
+    DATABASE_URL=postgres://...
+    DJANGO_SSL_REDIRECT=1            0 when a proxy in front already redirects to HTTPS
+    DJANGO_HSTS_SECONDS=31536000
+"""
+
+import os
+
+from django.core.exceptions import ImproperlyConfigured
+
+os.environ["DJANGO_DEBUG"] = "0"
+
+from config.settings.base import *  # noqa: E402,F403
+
+if not os.environ.get("DJANGO_SECRET_KEY"):
+    raise ImproperlyConfigured("DJANGO_SECRET_KEY must be set in production")
+if not os.environ.get("DJANGO_ALLOWED_HOSTS"):
+    raise ImproperlyConfigured("DJANGO_ALLOWED_HOSTS must name this site's host names")
+
+SECURE_SSL_REDIRECT = os.environ.get("DJANGO_SSL_REDIRECT", "1") == "1"
+SECURE_PROXY_SSL_HEADER = ("HTTP_X_FORWARDED_PROTO", "https")
+SECURE_HSTS_SECONDS = int(os.environ.get("DJANGO_HSTS_SECONDS", str(365 * 24 * 3600)))
+SECURE_HSTS_INCLUDE_SUBDOMAINS = True
+SECURE_HSTS_PRELOAD = os.environ.get("DJANGO_HSTS_PRELOAD", "1") == "1"
+SESSION_COOKIE_SECURE = True
+CSRF_COOKIE_SECURE = True
+SESSION_COOKIE_HTTPONLY = True
+CSRF_TRUSTED_ORIGINS = [f"https://{host}" for host in ALLOWED_HOSTS if host and not host.startswith(".")]  # noqa: F405
+SILENCED_SYSTEM_CHECKS = []
