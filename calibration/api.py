@@ -8,6 +8,7 @@ from django.db import transaction
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import OpenApiResponse, extend_schema, inline_serializer
 from rest_framework import generics, serializers, status
+from rest_framework.authtoken.models import Token
 from rest_framework.authtoken.views import ObtainAuthToken
 from rest_framework.exceptions import APIException
 from rest_framework.parsers import FormParser, JSONParser, MultiPartParser
@@ -60,9 +61,23 @@ def reduction_document(reduction: Reduction) -> dict:
 
 
 class TokenView(ObtainAuthToken):
-    """POST username and password; answers {"token": ...} for ``Authorization: Token <token>``."""
+    """POST username and password; answers {"token": ...} for ``Authorization: Token <token>``.
+
+    Throttled like every login: after repeated failures the username is locked
+    from that address for a while (429), even for the right password."""
 
     parser_classes = [JSONParser, FormParser, MultiPartParser]
+
+    def post(self, request, *args, **kwargs):
+        serializer = self.get_serializer(data=request.data)
+        valid = serializer.is_valid()
+        if getattr(request, "axes_locked_out", False):
+            return Response({"detail": "Too many failed logins: locked for a while."},
+                            status=status.HTTP_429_TOO_MANY_REQUESTS)
+        if not valid:
+            raise serializers.ValidationError(serializer.errors)
+        token, _ = Token.objects.get_or_create(user=serializer.validated_data["user"])
+        return Response({"token": token.key})
 
 
 class CustomerSerializer(serializers.ModelSerializer):

@@ -313,6 +313,7 @@ class AuditEvent(models.Model):
     class Kind(models.TextChoices):
         LOGIN = "login", "Login"
         LOGIN_FAILED = "login_failed", "Failed login"
+        LOCKOUT = "lockout", "Account locked after failed logins"
         UPLOAD = "upload", "R-table upload"
         CONFIGURATION = "configuration", "Calibrator configuration"
         REDUCTION = "reduction", "Reduction"

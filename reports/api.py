@@ -131,7 +131,7 @@ class Issue(APIView):
         calibration = get_object_or_404(Calibration, pk=pk)
         try:
             certificate = services.certificate_issue(calibration=calibration, user=request.user,
-                                                     password=serializer.validated_data["password"])
+                                                     password=serializer.validated_data["password"], request=request)
         except services.WorkflowError as error:
             return _refused(error)
         calibration.refresh_from_db()

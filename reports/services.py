@@ -82,10 +82,19 @@ def calibration_review(*, calibration: Calibration, user, accept: bool, comment:
     return calibration
 
 
-def _check_signatory(user, password: str):
+def _check_signatory(user, password: str, request=None):
+    """The signatory re-enters their password. Through a request it is a login
+    like any other (counted, and locked after repeated failures); without one
+    (``load_demo``, scripts) it is checked against the account directly."""
     if not _in_group(user, STAFF_ROLE_OF_SIGNATORY):
         raise WorkflowError("Only a signatory issues certificates.")
-    if authenticate(username=user.get_username(), password=password) is None:
+    if request is not None:
+        signed = authenticate(request=request, username=user.get_username(), password=password) is not None
+        if getattr(request, "axes_locked_out", False):
+            raise WorkflowError("Too many failed passwords: signing is locked for a while.")
+    else:
+        signed = user.check_password(password)
+    if not signed:
         raise WorkflowError("The password is not right; the certificate was not signed.")
 
 
@@ -98,8 +107,8 @@ def _next_number(year: int) -> str:
     return f"CAL-{year}-{counter.last:04d}"
 
 
-def certificate_issue(*, calibration: Calibration, user, password: str) -> Certificate:
-    _check_signatory(user, password)
+def certificate_issue(*, calibration: Calibration, user, password: str, request=None) -> Certificate:
+    _check_signatory(user, password, request)
     with transaction.atomic():
         calibration = _locked(calibration)
         if calibration.status != Calibration.Status.ACCEPTED:
@@ -116,9 +125,9 @@ def certificate_issue(*, calibration: Calibration, user, password: str) -> Certi
     return certificate
 
 
-def certificate_amend(*, certificate: Certificate, user, password: str, reason: str) -> Certificate:
+def certificate_amend(*, certificate: Certificate, user, password: str, reason: str, request=None) -> Certificate:
     """A new revision of an issued certificate; the earlier one is marked superseded, its bytes untouched."""
-    _check_signatory(user, password)
+    _check_signatory(user, password, request)
     if not reason.strip():
         raise WorkflowError("An amendment needs its reason: what changed and why.")
     with transaction.atomic():

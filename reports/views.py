@@ -74,7 +74,7 @@ def calibration_issue(request, pk: int):
     calibration = get_object_or_404(Calibration, pk=pk)
     try:
         certificate = services.certificate_issue(calibration=calibration, user=request.user,
-                                                 password=request.POST.get("password", ""))
+                                                 password=request.POST.get("password", ""), request=request)
     except services.WorkflowError as error:
         return _back(request, calibration, str(error), error=True)
     return _back(request, calibration, f"Issued certificate {certificate.number}.")
@@ -87,7 +87,7 @@ def certificate_amend(request, number: str):
     try:
         amendment = services.certificate_amend(certificate=certificate, user=request.user,
                                                password=request.POST.get("password", ""),
-                                               reason=request.POST.get("reason", "")[:2000])
+                                               reason=request.POST.get("reason", "")[:2000], request=request)
     except services.WorkflowError as error:
         return _back(request, certificate.calibration, str(error), error=True)
     return _back(request, certificate.calibration, f"Issued amendment {amendment.revision} to {number}.")

@@ -7,6 +7,7 @@ import pytest
 from django.core.management import call_command
 from django.db import connection
 from django.test import Client
+from django.urls import reverse
 
 from calibration import services
 from calibration.models import AuditEvent
@@ -31,8 +32,9 @@ def test_uploads_reductions_and_logins_are_logged(plate, seed_files, technician)
     upload = AuditEvent.objects.filter(kind="upload").first()
     assert upload.username == "tech" and upload.data["file"] == "I-II.csv" and len(upload.data["sha256"]) == 64
     client = Client()
-    assert not client.login(username="tech", password="wrong")
-    assert client.login(username="tech", password="calibrate-test-pw")
+    login = reverse("login")
+    assert client.post(login, {"username": "tech", "password": "wrong"}).status_code == 200
+    assert client.post(login, {"username": "tech", "password": "calibrate-test-pw"}).status_code == 302
     assert kinds()[-2:] == ["login_failed", "login"]
     assert run_verify()[0] == 0
 
@@ -75,7 +77,7 @@ def test_deleting_the_last_event_is_caught_too(plate, seed_files, technician):
 
 
 def test_every_change_to_a_record_keeps_who_when_and_before_and_after(client, technician, plate):
-    from django.urls import reverse
+
 
     customer = plate.calibration.camera.customer
     client.force_login(technician)

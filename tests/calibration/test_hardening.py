@@ -12,9 +12,15 @@ from django.urls import reverse
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def production_environment(**extra):
+    # The browser tests allow async-unsafe ORM calls in this process; a server never does.
+    env = {k: v for k, v in os.environ.items() if k not in ("DJANGO_ALLOW_ASYNC_UNSAFE", "DJANGO_SECRET_KEY")}
+    return {**env, "DJANGO_SETTINGS_MODULE": "config.settings.production", "DJANGO_ALLOWED_HOSTS": "lab.example.org",
+            **extra}
+
+
 def test_check_deploy_is_clean_under_the_production_settings():
-    env = {**os.environ, "DJANGO_SETTINGS_MODULE": "config.settings.production",
-           "DJANGO_SECRET_KEY": secrets.token_urlsafe(50), "DJANGO_ALLOWED_HOSTS": "lab.example.org"}
+    env = production_environment(DJANGO_SECRET_KEY=secrets.token_urlsafe(50))
     done = subprocess.run([sys.executable, "manage.py", "check", "--deploy", "--fail-level", "WARNING"],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
@@ -22,8 +28,7 @@ def test_check_deploy_is_clean_under_the_production_settings():
 
 
 def test_production_settings_refuse_to_start_without_a_secret_key():
-    env = {k: v for k, v in os.environ.items() if k != "DJANGO_SECRET_KEY"}
-    env.update({"DJANGO_SETTINGS_MODULE": "config.settings.production", "DJANGO_ALLOWED_HOSTS": "lab.example.org"})
+    env = production_environment()
     done = subprocess.run([sys.executable, "manage.py", "check"], cwd=ROOT, env=env, capture_output=True, text=True,
                           timeout=120)
     assert done.returncode != 0

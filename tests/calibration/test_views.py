@@ -61,15 +61,16 @@ def test_load_demo_creates_the_lab_once(db):
         plate = calibration.plates.get(label="1A")
         assert RTable.objects.filter(plate=plate).count() == 2
         assert Reduction.objects.get(plate=plate).cfl_mm == pytest.approx(153.292, abs=5e-4)
-    from django.contrib.auth import authenticate
+    from django.contrib.auth.models import User
 
     for name in ("tech", "reviewer", "signatory", "customer", "auditor"):
-        assert authenticate(username=name, password="calibrate") is not None
+        assert User.objects.get(username=name).check_password("calibrate")
 
 
 def test_demo_plate_page_renders_for_the_demo_technician(client, db):
     call_command("load_demo")
-    assert client.login(username="tech", password="calibrate")
+    response = client.post(reverse("login"), {"username": "tech", "password": "calibrate"})
+    assert response.status_code == 302
     plate = Plate.objects.filter(label="1A").first()
     response = client.get(reverse("calibration:plate", args=[plate.pk]))
     assert response.status_code == 200
