@@ -11,6 +11,7 @@ urlpatterns = [
     path("calibrations/<int:pk>/preview.pdf", views.calibration_preview, name="preview"),
     path("certificates/<str:number>/pdf/", views.certificate_pdf, name="pdf"),
     path("certificates/<str:number>/amend/", views.certificate_amend, name="amend"),
+    path("certificates/<str:number>/reverify/", views.certificate_reverify, name="reverify"),
     path("customers/<int:pk>/invite/", views.customer_invite, name="invite"),
     path("portal/", views.portal, name="portal"),
     path("portal/cameras/<int:pk>/", views.portal_camera, name="portal-camera"),

@@ -22,6 +22,7 @@ from calibration.permissions import staff_required
 from reports import selectors, services
 from reports.models import Certificate, CustomerMembership
 from reports.pdf import render_certificate
+from reports.reverify import reverify_certificate
 
 MAX_VERIFY_BYTES = 20 * 1024 * 1024
 
@@ -109,6 +110,15 @@ def calibration_preview(request, pk: int):
 @staff_required
 def certificate_pdf(request, number: str):
     return _pdf_response(request, selectors.certificate_revision(number, request.GET.get("revision")))
+
+
+@staff_required
+@require_POST
+def certificate_reverify(request, number: str):
+    """Re-reduce one issued certificate's plates and compare every certified figure (the auditor's check)."""
+    certificate = selectors.certificate_revision(number, request.POST.get("revision"))
+    differences = reverify_certificate(certificate)
+    return render(request, "reports/reverify.html", {"certificate": certificate, "differences": differences})
 
 
 # --- customers: invitations and the portal ---------------------------------

@@ -1,0 +1,60 @@
+"""Re-verification: reduce issued calibrations again from what was stored, and compare.
+
+Every number of a certified reduction's document is compared with a fresh
+reduction of the same r-tables, calibrator configuration and parameters:
+lengths to 0.0005 mm, angles to 0.0001 degree.
+"""
+
+from dataclasses import dataclass
+
+from calibration import reduction as core
+from calibration.selectors import core_calibrator, core_rtable
+
+TOLERANCE_MM = 0.0005
+TOLERANCE_DEG = 0.0001
+
+
+@dataclass(frozen=True)
+class Difference:
+    certificate: str
+    plate: str
+    path: str
+    certified: float
+    recomputed: float
+
+    def __str__(self):
+        return (f"{self.certificate} plate {self.plate}: {self.path} certified {self.certified:.6f}, "
+                f"recomputed {self.recomputed:.6f}")
+
+
+def reverify_certificate(certificate) -> list[Difference]:
+    differences = []
+    for reduction in certificate.reductions.select_related("plate", "configuration"):
+        calibrator = core_calibrator(reduction.configuration)
+        tables = [core_rtable(rtable, calibrator) for rtable in reduction.rtables.all()]
+        fresh = core.reduce_plate(calibrator, tables, orientation_deg=reduction.orientation_deg,
+                                  fit_min_deg=reduction.fit_min_deg, cfl_criterion=reduction.cfl_criterion).to_dict()
+        for path, certified, recomputed in _compare(reduction.result, fresh):
+            differences.append(Difference(str(certificate), reduction.plate.label, path, certified, recomputed))
+    return differences
+
+
+def _compare(certified, fresh, path=""):
+    """(path, certified, recomputed) for every number beyond its tolerance, or missing."""
+    if isinstance(certified, dict):
+        for key, value in certified.items():
+            yield from _compare(value, fresh.get(key) if isinstance(fresh, dict) else None,
+                                f"{path}.{key}" if path else key)
+    elif isinstance(certified, list):
+        for i, value in enumerate(certified):
+            other = fresh[i] if isinstance(fresh, list) and i < len(fresh) else None
+            yield from _compare(value, other, f"{path}[{i}]")
+    elif isinstance(certified, (int, float)) and not isinstance(certified, bool):
+        if not isinstance(fresh, (int, float)):
+            yield path, float(certified), float("nan")
+            return
+        tolerance = TOLERANCE_DEG if path.endswith("_deg") else TOLERANCE_MM
+        if path.rsplit(".", 1)[-1] in ("beta_deg", "fit_min_deg", "orientation_deg", "t"):
+            tolerance = 1e-9  # inputs and geometry: they must come back exactly
+        if abs(certified - fresh) > tolerance:
+            yield path, float(certified), float(fresh)

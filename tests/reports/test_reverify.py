@@ -1,0 +1,54 @@
+"""``manage.py reverify`` reproduces every certified figure, and lists any that would differ."""
+
+from io import StringIO
+
+import pytest
+from django.core.management import call_command
+from django.core.management.base import CommandError
+
+from calibration.models import Reduction
+
+
+def run(*args):
+    out = StringIO()
+    try:
+        call_command("reverify", *args, stdout=out)
+        return 0, out.getvalue()
+    except SystemExit as exit_:
+        return exit_.code, out.getvalue()
+
+
+def test_an_issued_certificate_is_reproduced(issued):
+    status, out = run(issued.number)
+    assert status == 0
+    assert f"{issued.number}: every certified figure reproduced" in out
+    assert run("--all")[0] == 0
+
+
+def test_a_changed_figure_is_listed_and_the_status_is_1(issued):
+    reduction = issued.reductions.get()
+    result = reduction.result
+    result["diameters"][0]["table8"][0]["compensated_mm"] += 0.0006  # beyond 0.0005 mm
+    result["tipping"]["epsilon_deg"] += 0.00005  # within 0.0001 degree
+    Reduction.objects.filter(pk=reduction.pk).update(result=result)
+    status, out = run("--all")
+    assert status == 1
+    assert "plate 1A: diameters[0].table8[0].compensated_mm certified" in out
+    assert "epsilon_deg" not in out
+    assert "1 difference(s)" in out
+
+
+def test_unknown_numbers_and_missing_arguments_are_refused(db):
+    with pytest.raises(CommandError, match="no certificate CAL-1999-0001"):
+        call_command("reverify", "CAL-1999-0001")
+    with pytest.raises(CommandError, match="give --all or one or more"):
+        call_command("reverify")
+
+
+def test_staff_re_verify_a_certificate_from_its_page(client, issued, people):
+    from django.urls import reverse
+
+    client.force_login(people["reviewer"])
+    response = client.post(reverse("reports:reverify", args=[issued.number]), {"revision": "0"})
+    assert response.status_code == 200
+    assert "Every certified figure was reproduced." in response.content.decode()
