@@ -48,6 +48,16 @@ def check_editable(calibration: Calibration) -> None:
         )
 
 
+MAX_FILE_NAME = 255
+
+
+def _name_error(file, error_class):
+    if len(file.name) > MAX_FILE_NAME:
+        return error_class(file.name[:40] + "…", None, f"the file name is longer than {MAX_FILE_NAME} characters; "
+                                                      "rename the file")
+    return None
+
+
 class UploadRejected(Exception):
     """The upload was refused; ``errors`` are the reasons, file by file."""
 
@@ -71,6 +81,8 @@ def calibrator_configuration_create(
     UploadRejected
         The file is not a calibrator file; nothing is saved.
     """
+    if (error := _name_error(file, core.CalibratorError)) is not None:
+        raise UploadRejected([error])
     try:
         parsed = core.read_calibrator(file.content, name=file.name)
     except core.CalibratorError as error:
@@ -132,6 +144,9 @@ def rtables_upload(
     calibrator = core_calibrator(configuration)
     parsed, errors = [], []
     for file in files:
+        if (error := _name_error(file, core.RTableError)) is not None:
+            errors.append(error)
+            continue
         try:
             parsed.append((file, core.read_rtable(file.content, calibrator, name=file.name)))
         except core.RTableError as error:

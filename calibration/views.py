@@ -47,7 +47,8 @@ def _uploaded(file) -> services.UploadedFile:
 def _edit(request, model, form_class, pk, noun, message, initial=None):
     """The new/edit page of a simple record: one model form, saved in one transaction."""
     obj = get_object_or_404(model, pk=pk) if pk else None
-    form = form_class(request.POST or None, instance=obj, initial=None if obj else initial)
+    data = request.POST if request.method == "POST" else None
+    form = form_class(data, instance=obj, initial=None if obj else initial)
     return _save_form(request, form, "calibration/form.html",
                       {"title": f"{'Edit' if obj else 'New'} {noun}", "back": obj}, message)
 
@@ -216,7 +217,7 @@ def calibration_form(request, pk: int | None = None):
                                 "it can no longer be edited.")
         return redirect(calibration)
     initial = {"camera": request.GET.get("camera")} if not calibration else None
-    form = CalibrationForm(request.POST or None, instance=calibration, initial=initial)
+    form = CalibrationForm(request.POST if request.method == "POST" else None, instance=calibration, initial=initial)
     if request.method == "POST" and form.is_valid():
         if calibration is None:
             form.instance.technician = request.user

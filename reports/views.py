@@ -138,7 +138,7 @@ class InviteForm(forms.Form):
 @staff_required
 def customer_invite(request, pk: int):
     customer = get_object_or_404(Customer, pk=pk)
-    form = InviteForm(request.POST or None)
+    form = InviteForm(request.POST if request.method == "POST" else None)
     link = None
     if request.method == "POST" and form.is_valid():
         with transaction.atomic():

@@ -122,3 +122,12 @@ def test_the_database_allows_one_active_rtable_per_diameter(plate, seed_files):
     services.rtables_upload(plate=plate, files=seed_files)
     with pytest.raises(IntegrityError), transaction.atomic():
         RTable.objects.create(plate=plate, diameter="I-II", file_name="x.csv", content=b"x", sha256="0" * 64)
+
+
+def test_a_file_name_too_long_to_store_is_refused(plate, seed_files):
+    before = counts()
+    long = services.UploadedFile("x" * 300 + ".csv", seed_files[0].content)
+    with pytest.raises(services.UploadRejected) as rejected:
+        services.rtables_upload(plate=plate, files=[long, seed_files[1]])
+    assert rejected.value.errors[0].reason.startswith("the file name is longer than 255 characters")
+    assert counts() == before
