@@ -1,0 +1,121 @@
+"""The auditor's pages: the event log (searchable, exportable) and record timelines with readable diffs."""
+
+import csv
+
+from django.core.paginator import Paginator
+from django.http import Http404, HttpResponse
+from django.shortcuts import get_object_or_404, render
+from django.utils.dateparse import parse_date
+
+from calibration.models import AuditEvent, Calibration, Camera
+from calibration.permissions import staff_required
+
+PAGE_SIZE = 50
+# A spreadsheet would run these as formulas; a leading apostrophe keeps them text.
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def _events(params):
+    events = AuditEvent.objects.order_by("-id")
+    if params.get("user"):
+        events = events.filter(username__iexact=params["user"].strip())
+    if params.get("kind"):
+        events = events.filter(kind=params["kind"])
+    if params.get("object_type"):
+        events = events.filter(object_type=params["object_type"].strip())
+    if params.get("object_id"):
+        events = events.filter(object_id=params["object_id"].strip())
+    start, end = parse_date(params.get("from", "") or ""), parse_date(params.get("to", "") or "")
+    if start:
+        events = events.filter(created_at__date__gte=start)
+    if end:
+        events = events.filter(created_at__date__lte=end)
+    return events
+
+
+def _safe_date(text: str) -> str:
+    try:
+        return text if parse_date(text or "") else ""
+    except ValueError:
+        return ""
+
+
+@staff_required
+def event_list(request):
+    params = {key: request.GET.get(key, "") for key in ("user", "kind", "object_type", "object_id")}
+    params["from"], params["to"] = _safe_date(request.GET.get("from", "")), _safe_date(request.GET.get("to", ""))
+    page = Paginator(_events(params), PAGE_SIZE).get_page(request.GET.get("page"))
+    return render(request, "calibration/audit_events.html",
+                  {"page": page, "params": params, "kinds": AuditEvent.Kind.choices})
+
+
+def neutralised(value) -> str:
+    text = "" if value is None else str(value)
+    return "'" + text if text.startswith(FORMULA_STARTS) else text
+
+
+@staff_required
+def event_csv(request):
+    params = {key: request.GET.get(key, "") for key in ("user", "kind", "object_type", "object_id")}
+    params["from"], params["to"] = _safe_date(request.GET.get("from", "")), _safe_date(request.GET.get("to", ""))
+    response = HttpResponse(content_type="text/csv; charset=utf-8")
+    response["Content-Disposition"] = 'attachment; filename="audit-events.csv"'
+    writer = csv.writer(response)
+    writer.writerow(["id", "created_at_utc", "kind", "user", "object_type", "object_id", "data", "hash",
+                     "previous_hash"])
+    for event in _events(params).iterator():
+        writer.writerow([neutralised(v) for v in (
+            event.id, event.created_at.isoformat(), event.kind, event.username, event.object_type, event.object_id,
+            event.data, event.hash, event.previous_hash)])
+    return response
+
+
+def _history_entries(record_label, history):
+    """Each change of one record: who, when, what kind, and the fields before and after."""
+    entries, previous = [], None
+    for item in history.order_by("history_date", "history_id"):
+        changes = []
+        if previous is not None:
+            changes = [(c.field, c.old, c.new) for c in item.diff_against(previous).changes]
+        entries.append({"when": item.history_date, "who": item.history_user, "record": record_label,
+                        "type": {"+": "created", "~": "changed", "-": "deleted"}[item.history_type],
+                        "changes": changes})
+        previous = item
+    return entries
+
+
+def _calibration_records(calibration):
+    records = [(str(calibration), calibration.history.all())]
+    for plate in calibration.plates.all():
+        records.append((f"Plate {plate.label}", plate.history.all()))
+        for rtable in plate.rtables.all():
+            records.append((f"R-table {rtable.file_name} (plate {plate.label})", rtable.history.all()))
+        for reduction in plate.reductions.all():
+            records.append((f"Reduction {reduction.pk} (plate {plate.label})", reduction.history.all()))
+    for certificate in calibration.certificates.all():
+        records.append((str(certificate), certificate.history.all()))
+    return records
+
+
+@staff_required
+def timeline(request, kind: str, pk: int):
+    if kind == "camera":
+        camera = get_object_or_404(Camera, pk=pk)
+        subject, records = str(camera), [(str(camera), camera.history.all())]
+        for calibration in camera.calibrations.all():
+            records += _calibration_records(calibration)
+        objects = [("calibration.camera", camera.pk)] + [("calibration.calibration", c.pk)
+                                                        for c in camera.calibrations.all()]
+    elif kind == "calibration":
+        calibration = get_object_or_404(Calibration, pk=pk)
+        subject, records = str(calibration), _calibration_records(calibration)
+        objects = [("calibration.calibration", calibration.pk)]
+    else:
+        raise Http404("No such timeline")
+    entries = [entry for label, history in records for entry in _history_entries(label, history)]
+    entries.sort(key=lambda entry: entry["when"])
+    events = AuditEvent.objects.none()
+    for object_type, object_id in objects:
+        events |= AuditEvent.objects.filter(object_type=object_type, object_id=str(object_id))
+    return render(request, "calibration/audit_timeline.html",
+                  {"subject": subject, "entries": entries, "events": events.order_by("id")})

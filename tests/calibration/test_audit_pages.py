@@ -1,0 +1,54 @@
+"""The auditor's pages: search the event log, export it safely, and read a record's timeline."""
+
+import csv
+import io
+
+from django.urls import reverse
+
+from calibration import audit, services
+from calibration.models import AuditEvent
+
+
+def test_events_are_searchable_by_user_kind_date_and_object(client, technician, plate, seed_files):
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    client.force_login(technician)
+    url = reverse("calibration:audit")
+    page = client.get(url, {"kind": "upload"}).context["page"]
+    assert [e.kind for e in page.object_list] == ["upload", "upload"]
+    assert client.get(url, {"user": "nobody"}).context["page"].paginator.count == 0
+    rtable_id = AuditEvent.objects.filter(kind="upload").first().object_id
+    found = client.get(url, {"object_type": "calibration.rtable", "object_id": rtable_id}).context["page"]
+    assert [e.object_id for e in found.object_list] == [rtable_id]
+    assert client.get(url, {"from": "2000-01-01", "to": "2000-12-31"}).context["page"].paginator.count == 0
+    assert client.get(url, {"from": "not-a-date"}).status_code == 200
+
+
+def test_csv_export_neutralises_formulas(client, technician):
+    audit.record(AuditEvent.Kind.LOGIN_FAILED, username="=HYPERLINK(\"http://x\")", data={"note": "+1"})
+    audit.record(AuditEvent.Kind.LOGIN_FAILED, username="@SUM(A1)")
+    client.force_login(technician)
+    response = client.get(reverse("calibration:audit-csv"))
+    assert response["Content-Type"].startswith("text/csv")
+    rows = list(csv.reader(io.StringIO(response.content.decode())))
+    assert rows[0][:4] == ["id", "created_at_utc", "kind", "user"]
+    users = {row[3] for row in rows[1:]}
+    assert "'=HYPERLINK(\"http://x\")" in users and "'@SUM(A1)" in users
+    assert not any(cell.startswith(("=", "+", "-", "@")) for row in rows[1:] for cell in row)
+
+
+def test_the_timeline_shows_who_changed_what(client, technician, plate, seed_files):
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    client.force_login(technician)
+    calibration = plate.calibration
+    client.post(reverse("calibration:calibration-edit", args=[calibration.pk]), {
+        "camera": calibration.camera_id, "configuration": calibration.configuration_id, "temperature_c": "21.5",
+        "notes": "re-measured"})
+    response = client.get(reverse("calibration:audit-timeline", args=["calibration", calibration.pk]))
+    html = response.content.decode()
+    assert response.status_code == 200
+    changed = [e for e in response.context["entries"] if e["type"] == "changed"]
+    assert any(("temperature_c", None, 21.5) in e["changes"] for e in changed)
+    assert "R-table I-II.csv (plate 1A)" in html
+    camera = client.get(reverse("calibration:audit-timeline", args=["camera", calibration.camera_id]))
+    assert camera.status_code == 200 and "Reduction" in camera.content.decode()
+    assert client.get(reverse("calibration:audit-timeline", args=["nothing", 1])).status_code == 404
