@@ -18,6 +18,7 @@ from rest_framework.views import APIView
 from calibration import selectors, services
 from calibration.forms import MAX_FILES_PER_UPLOAD
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction
+from calibration.permissions import LAB_ADMIN, TECHNICIAN
 from calibration.reduction import CFL_CRITERIA, MAX_FILE_BYTES
 
 ERRORS = inline_serializer("UploadErrors", fields={
@@ -166,6 +167,7 @@ class PlateSerializer(serializers.ModelSerializer):
 
 
 class CustomerList(generics.ListCreateAPIView):
+    write_roles = (TECHNICIAN,)
     serializer_class = CustomerSerializer
 
     def get_queryset(self):
@@ -178,6 +180,7 @@ class CustomerDetail(generics.RetrieveAPIView):
 
 
 class CameraList(generics.ListCreateAPIView):
+    write_roles = (TECHNICIAN,)
     serializer_class = CameraSerializer
 
     def get_queryset(self):
@@ -190,6 +193,7 @@ class CameraDetail(generics.RetrieveAPIView):
 
 
 class CalibratorList(generics.ListCreateAPIView):
+    write_roles = (LAB_ADMIN,)
     serializer_class = CalibratorSerializer
     parser_classes = [MultiPartParser, FormParser]
 
@@ -221,6 +225,7 @@ class CalibratorDetail(generics.RetrieveAPIView):
 
 
 class CalibrationList(generics.ListCreateAPIView):
+    write_roles = (TECHNICIAN,)
     serializer_class = CalibrationSerializer
 
     def get_queryset(self):
@@ -236,6 +241,7 @@ class CalibrationDetail(generics.RetrieveAPIView):
 
 
 class PlateList(generics.ListCreateAPIView):
+    write_roles = (TECHNICIAN,)
     serializer_class = PlateSerializer
 
     def calibration(self):
@@ -269,6 +275,7 @@ class RTableUploadSerializer(serializers.Serializer):
 
 
 class PlateRTables(APIView):
+    write_roles = (TECHNICIAN,)
     parser_classes = [MultiPartParser, FormParser]
 
     @extend_schema(

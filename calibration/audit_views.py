@@ -8,7 +8,7 @@ from django.shortcuts import get_object_or_404, render
 from django.utils.dateparse import parse_date
 
 from calibration.models import AuditEvent, Calibration, Camera
-from calibration.permissions import staff_required
+from calibration.permissions import AUDITOR, LAB_ADMIN, role_required
 
 PAGE_SIZE = 50
 # A spreadsheet would run these as formulas; a leading apostrophe keeps them text.
@@ -40,7 +40,7 @@ def _safe_date(text: str) -> str:
         return ""
 
 
-@staff_required
+@role_required(AUDITOR, LAB_ADMIN)
 def event_list(request):
     params = {key: request.GET.get(key, "") for key in ("user", "kind", "object_type", "object_id")}
     params["from"], params["to"] = _safe_date(request.GET.get("from", "")), _safe_date(request.GET.get("to", ""))
@@ -54,7 +54,7 @@ def neutralised(value) -> str:
     return "'" + text if text.startswith(FORMULA_STARTS) else text
 
 
-@staff_required
+@role_required(AUDITOR, LAB_ADMIN)
 def event_csv(request):
     params = {key: request.GET.get(key, "") for key in ("user", "kind", "object_type", "object_id")}
     params["from"], params["to"] = _safe_date(request.GET.get("from", "")), _safe_date(request.GET.get("to", ""))
@@ -97,7 +97,7 @@ def _calibration_records(calibration):
     return records
 
 
-@staff_required
+@role_required(AUDITOR, LAB_ADMIN)
 def timeline(request, kind: str, pk: int):
     if kind == "camera":
         camera = get_object_or_404(Camera, pk=pk)

@@ -1,40 +1,81 @@
-"""Who may use the laboratory's pages and API.
+"""Roles, and the one mechanism that enforces them in every view and API endpoint.
 
-For now one rule: staff (members of a lab group, or superusers) may use the
-staff pages and the API; customers and everyone else may not. The roles and
-their separation of duties come with the audit issue.
+A role is a group; one user may hold several. Reading the lab's records is
+for every staff role; each change needs its own role:
+
+    Technician         records, r-table uploads, reductions, submission for review
+    Reviewer           review (never of a calibration whose plates they uploaded or reduced)
+    Signatory          issue and amend certificates
+    Lab administrator  calibrators and their configurations, customer users
+    Auditor            reads everything, the audit log and history included; changes nothing
+    Customer           their own cameras and issued certificates only (the portal)
+
+Pages use ``role_required``; the API uses ``RolePermission`` with the view's
+``write_roles``. The services check the workflow roles again.
 """
 
 from functools import wraps
 
 from django.contrib.auth.decorators import login_required
 from django.core.exceptions import PermissionDenied
-from rest_framework.permissions import BasePermission
+from rest_framework.permissions import SAFE_METHODS, BasePermission
 
-STAFF_GROUPS = ("Technician", "Reviewer", "Signatory", "Auditor", "Lab administrator")
+TECHNICIAN = "Technician"
+REVIEWER = "Reviewer"
+SIGNATORY = "Signatory"
+LAB_ADMIN = "Lab administrator"
+AUDITOR = "Auditor"
+CUSTOMER = "Customer"
+STAFF_GROUPS = (TECHNICIAN, REVIEWER, SIGNATORY, LAB_ADMIN, AUDITOR)
+
+
+def roles_of(user) -> frozenset[str]:
+    if not user.is_authenticated:
+        return frozenset()
+    cached = getattr(user, "_lab_roles", None)
+    if cached is None:
+        cached = frozenset(user.groups.values_list("name", flat=True))
+        user._lab_roles = cached
+    return cached
+
+
+def has_role(user, *roles: str) -> bool:
+    return user.is_authenticated and (user.is_superuser or bool(roles_of(user) & set(roles)))
 
 
 def is_lab_staff(user) -> bool:
-    if not user.is_authenticated:
-        return False
-    if user.is_superuser:
-        return True
-    return any(group.name in STAFF_GROUPS for group in user.groups.all())
+    return has_role(user, *STAFF_GROUPS)
 
 
-def staff_required(view):
-    @login_required
-    @wraps(view)
-    def wrapper(request, *args, **kwargs):
-        if not is_lab_staff(request.user):
-            raise PermissionDenied("These pages are for the laboratory's staff.")
-        return view(request, *args, **kwargs)
+def role_required(*roles: str):
+    """A page for these roles: anonymous visitors go to the login page, others get 403."""
 
-    return wrapper
+    def decorator(view):
+        @login_required
+        @wraps(view)
+        def wrapper(request, *args, **kwargs):
+            if not has_role(request.user, *roles):
+                raise PermissionDenied("Your role may not open this page.")
+            return view(request, *args, **kwargs)
+
+        return wrapper
+
+    return decorator
 
 
-class IsLabStaff(BasePermission):
-    message = "The API is for the laboratory's staff."
+staff_required = role_required(*STAFF_GROUPS)
+
+
+class RolePermission(BasePermission):
+    """API: reads for every staff role, changes for the view's ``write_roles`` only."""
+
+    message = "Your role may not do this."
 
     def has_permission(self, request, view):
-        return is_lab_staff(request.user)
+        if request.method in SAFE_METHODS:
+            return is_lab_staff(request.user)
+        return has_role(request.user, *getattr(view, "write_roles", ()))
+
+
+# Kept for the schema and docs views, which only read.
+IsLabStaff = RolePermission

@@ -20,7 +20,7 @@ from calibration.forms import (
     RTableUploadForm,
 )
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
-from calibration.permissions import staff_required
+from calibration.permissions import LAB_ADMIN, TECHNICIAN, role_required, staff_required
 from calibration.reduction import MAX_FILE_BYTES
 
 PAGE_SIZE = 25
@@ -98,7 +98,7 @@ def customer_detail(request, pk: int):
     return render(request, "calibration/customer_detail.html", {"customer": customer, "cameras": cameras})
 
 
-@staff_required
+@role_required(TECHNICIAN)
 def customer_form(request, pk: int | None = None):
     return _edit(request, Customer, CustomerForm, pk, "customer", "Saved customer {obj}.")
 
@@ -127,7 +127,7 @@ def camera_detail(request, pk: int):
     })
 
 
-@staff_required
+@role_required(TECHNICIAN)
 def camera_form(request, pk: int | None = None):
     return _edit(request, Camera, CameraForm, pk, "camera", "Saved camera {obj}.",
                  initial={"customer": request.GET.get("customer")})
@@ -155,13 +155,13 @@ def _calibrator_context(calibrator, form, errors=()):
             "current": configurations[0] if configurations else None, "form": form, "upload_errors": errors}
 
 
-@staff_required
+@role_required(LAB_ADMIN)
 def calibrator_form(request, pk: int | None = None):
     return _edit(request, Calibrator, CalibratorForm, pk, "calibrator",
                  "Saved calibrator {obj}. Upload its calibrator file to add a configuration.")
 
 
-@staff_required
+@role_required(LAB_ADMIN)
 @require_POST
 def calibrator_configuration_create(request, pk: int):
     calibrator = get_object_or_404(Calibrator, pk=pk)
@@ -209,7 +209,7 @@ def calibration_detail(request, pk: int):
     })
 
 
-@staff_required
+@role_required(TECHNICIAN)
 def calibration_form(request, pk: int | None = None):
     calibration = get_object_or_404(Calibration, pk=pk) if pk else None
     if calibration is not None and calibration.status != Calibration.Status.IN_PROGRESS:
@@ -236,7 +236,7 @@ def calibration_form(request, pk: int | None = None):
     }, status=400 if request.method == "POST" else 200)
 
 
-@staff_required
+@role_required(TECHNICIAN)
 @require_POST
 def plate_create(request, pk: int):
     calibration = get_object_or_404(Calibration, pk=pk)
@@ -295,7 +295,7 @@ def plate_detail(request, pk: int):
     })
 
 
-@staff_required
+@role_required(TECHNICIAN)
 @require_POST
 def plate_upload(request, pk: int):
     plate = get_object_or_404(Plate.objects.select_related("calibration__configuration"), pk=pk)
@@ -329,7 +329,7 @@ def plate_upload(request, pk: int):
     }, status=400)
 
 
-@staff_required
+@role_required(TECHNICIAN)
 @require_POST
 def plate_reduce(request, pk: int):
     plate = get_object_or_404(Plate.objects.select_related("calibration__configuration"), pk=pk)

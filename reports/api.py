@@ -10,7 +10,7 @@ from rest_framework.views import APIView
 
 from calibration import audit
 from calibration.models import AuditEvent, Calibration
-from calibration.permissions import is_lab_staff
+from calibration.permissions import REVIEWER, SIGNATORY, TECHNICIAN, is_lab_staff
 from reports import selectors, services
 from reports.models import Certificate
 
@@ -91,6 +91,8 @@ def _refused(error):
 
 
 class Submit(APIView):
+    write_roles = (TECHNICIAN,)
+
     @extend_schema(request=None, responses={200: STATE, 409: OpenApiResponse(description="Not allowed now")})
     def post(self, request, pk: int):
         try:
@@ -107,6 +109,8 @@ class ReviewSerializer(serializers.Serializer):
 
 
 class Review(APIView):
+    write_roles = (REVIEWER,)
+
     @extend_schema(request=ReviewSerializer, responses={200: STATE, 409: OpenApiResponse(description="Not allowed")})
     def post(self, request, pk: int):
         serializer = ReviewSerializer(data=request.data)
@@ -124,6 +128,8 @@ class IssueSerializer(serializers.Serializer):
 
 
 class Issue(APIView):
+    write_roles = (SIGNATORY,)
+
     @extend_schema(request=IssueSerializer, responses={201: STATE, 409: OpenApiResponse(description="Not allowed")})
     def post(self, request, pk: int):
         serializer = IssueSerializer(data=request.data)

@@ -18,7 +18,7 @@ from django.views.decorators.http import require_POST
 
 from calibration import audit
 from calibration.models import AuditEvent, Calibration, Camera, Customer
-from calibration.permissions import staff_required
+from calibration.permissions import AUDITOR, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN, role_required, staff_required
 from reports import selectors, services
 from reports.models import Certificate, CustomerMembership
 from reports.pdf import render_certificate
@@ -45,7 +45,7 @@ def _back(request, calibration, message, *, error=False):
 # --- workflow (staff) -------------------------------------------------------
 
 
-@staff_required
+@role_required(TECHNICIAN)
 @require_POST
 def calibration_submit(request, pk: int):
     calibration = get_object_or_404(Calibration, pk=pk)
@@ -56,7 +56,7 @@ def calibration_submit(request, pk: int):
     return _back(request, calibration, "Submitted for review.")
 
 
-@staff_required
+@role_required(REVIEWER)
 @require_POST
 def calibration_review(request, pk: int):
     calibration = get_object_or_404(Calibration, pk=pk)
@@ -69,7 +69,7 @@ def calibration_review(request, pk: int):
     return _back(request, calibration, "Accepted; a signatory may issue it." if accept else "Sent back.")
 
 
-@staff_required
+@role_required(SIGNATORY)
 @require_POST
 def calibration_issue(request, pk: int):
     calibration = get_object_or_404(Calibration, pk=pk)
@@ -81,7 +81,7 @@ def calibration_issue(request, pk: int):
     return _back(request, calibration, f"Issued certificate {certificate.number}.")
 
 
-@staff_required
+@role_required(SIGNATORY)
 @require_POST
 def certificate_amend(request, number: str):
     certificate = get_object_or_404(Certificate, number=number, superseded_at__isnull=True)
@@ -112,7 +112,7 @@ def certificate_pdf(request, number: str):
     return _pdf_response(request, selectors.certificate_revision(number, request.GET.get("revision")))
 
 
-@staff_required
+@role_required(AUDITOR, LAB_ADMIN)
 @require_POST
 def certificate_reverify(request, number: str):
     """Re-reduce one issued certificate's plates and compare every certified figure (the auditor's check)."""
@@ -135,7 +135,7 @@ class InviteForm(forms.Form):
         return username
 
 
-@staff_required
+@role_required(LAB_ADMIN)
 def customer_invite(request, pk: int):
     customer = get_object_or_404(Customer, pk=pk)
     form = InviteForm(request.POST if request.method == "POST" else None)

@@ -27,3 +27,14 @@ def seed_rtables(seed_calibrator):
     from calibration.reduction import read_rtable
 
     return [read_rtable(SEED / name, seed_calibrator) for name in ("I-II.csv", "III-IV.csv")]
+
+
+def grant(user, *roles):
+    """Give a user more roles (one person may hold several)."""
+    from django.contrib.auth.models import Group
+
+    for role in roles:
+        user.groups.add(Group.objects.get_or_create(name=role)[0])
+    if hasattr(user, "_lab_roles"):
+        del user._lab_roles
+    return user

@@ -13,7 +13,8 @@ SEED = Path(__file__).resolve().parents[2] / "calibration" / "demo" / "seed-plat
 @pytest.fixture
 def technician(transactional_db):
     user = User.objects.create_user("tech", password="calibrate-browser")
-    user.groups.add(Group.objects.get_or_create(name="Technician")[0])
+    for role in ("Technician", "Lab administrator"):  # this technician also looks after the calibrators
+        user.groups.add(Group.objects.get_or_create(name=role)[0])
     return user
 
 

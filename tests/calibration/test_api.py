@@ -7,6 +7,7 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from calibration.models import Calibrator, CalibratorConfiguration, Measurement, Reduction, RTable
+from tests.conftest import grant
 
 
 @pytest.fixture
@@ -37,7 +38,8 @@ def test_the_api_is_for_staff(db):
     assert client.get(reverse("api-customers")).status_code == 403
 
 
-def test_the_whole_flow_through_the_api(api, seed_dir):
+def test_the_whole_flow_through_the_api(api, seed_dir, technician):
+    grant(technician, "Lab administrator")  # creates the calibrator too
     customer = api.post(reverse("api-customers"), {"name": "Aero", "address": "Field 1", "contact": "x@y"},
                         format="json").json()
     camera = api.post(reverse("api-cameras"), {
@@ -95,7 +97,8 @@ def test_a_bad_file_gets_the_error_document_and_nothing_is_saved(api, plate, see
     assert (RTable.objects.count(), Measurement.objects.count(), Reduction.objects.count()) == before
 
 
-def test_a_bad_calibrator_file_gets_the_error_document_and_no_calibrator(api, db):
+def test_a_bad_calibrator_file_gets_the_error_document_and_no_calibrator(api, technician):
+    grant(technician, "Lab administrator")
     response = api.post(reverse("api-calibrators"), {
         "name": "Broken", "serial": "B-1", "file": csv_file("cal.csv", "bank,azimuth_deg\nI,135\n"),
     }, format="multipart")

@@ -7,11 +7,12 @@ from django.urls import reverse
 
 from calibration import audit, services
 from calibration.models import AuditEvent
+from tests.conftest import grant
 
 
 def test_events_are_searchable_by_user_kind_date_and_object(client, technician, plate, seed_files):
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
-    client.force_login(technician)
+    client.force_login(grant(technician, "Auditor"))
     url = reverse("calibration:audit")
     page = client.get(url, {"kind": "upload"}).context["page"]
     assert [e.kind for e in page.object_list] == ["upload", "upload"]
@@ -26,7 +27,7 @@ def test_events_are_searchable_by_user_kind_date_and_object(client, technician, 
 def test_csv_export_neutralises_formulas(client, technician):
     audit.record(AuditEvent.Kind.LOGIN_FAILED, username="=HYPERLINK(\"http://x\")", data={"note": "+1"})
     audit.record(AuditEvent.Kind.LOGIN_FAILED, username="@SUM(A1)")
-    client.force_login(technician)
+    client.force_login(grant(technician, "Auditor"))
     response = client.get(reverse("calibration:audit-csv"))
     assert response["Content-Type"].startswith("text/csv")
     rows = list(csv.reader(io.StringIO(response.content.decode())))
@@ -38,7 +39,7 @@ def test_csv_export_neutralises_formulas(client, technician):
 
 def test_the_timeline_shows_who_changed_what(client, technician, plate, seed_files):
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
-    client.force_login(technician)
+    client.force_login(grant(technician, "Auditor"))
     calibration = plate.calibration
     client.post(reverse("calibration:calibration-edit", args=[calibration.pk]), {
         "camera": calibration.camera_id, "configuration": calibration.configuration_id, "temperature_c": "21.5",

@@ -25,6 +25,7 @@ from calibration.models import (
     Reduction,
     RTable,
 )
+from tests.conftest import grant
 
 MODELS = (Customer, Camera, Calibrator, CalibratorConfiguration, Collimator, Calibration, Plate, RTable,
           Measurement, Reduction)
@@ -87,6 +88,7 @@ def targets(plate, seed_files, technician):
                                                                     HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_requests_never_crash_and_rejected_ones_change_nothing(client, technician, targets, data):
+    grant(technician, "Lab administrator")
     client.force_login(technician)
     how, url, payload = data.draw(request_case(*targets))
     before = snapshot()

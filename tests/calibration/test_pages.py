@@ -21,6 +21,7 @@ from calibration.models import (
     Reduction,
     RTable,
 )
+from tests.conftest import grant
 
 
 def counts():
@@ -46,7 +47,8 @@ def upload(name, content):
     return SimpleUploadedFile(name, content if isinstance(content, bytes) else content.encode(), "text/csv")
 
 
-def test_every_page_renders_for_staff(staff_client, reduced_plate):
+def test_every_page_renders_for_staff(staff_client, reduced_plate, technician):
+    grant(technician, "Lab administrator")
     calibration = reduced_plate.calibration
     camera = calibration.camera
     calibrator = calibration.configuration.calibrator
@@ -87,6 +89,7 @@ def test_unknown_objects_are_404(staff_client):
 
 
 def test_create_customer_camera_calibrator_calibration_and_plate(staff_client, seed_dir, technician):
+    grant(technician, "Lab administrator")
     response = staff_client.post(reverse("calibration:customer-new"),
                                  {"name": "Aero Survey", "address": "Field 1", "contact": "ops@example.org"})
     customer = Customer.objects.get(name="Aero Survey")
@@ -145,7 +148,8 @@ def test_form_errors_are_shown_and_nothing_is_saved(staff_client, plate):
     assert counts() == before
 
 
-def test_a_bad_calibrator_file_is_shown_with_its_line(staff_client, configuration):
+def test_a_bad_calibrator_file_is_shown_with_its_line(staff_client, configuration, technician):
+    grant(technician, "Lab administrator")
     before = counts()
     bad = b"bank,azimuth_deg,beta_nominal_deg,beta_deg\nI,135,7.5,7.49\nI,135,15,abc\n"
     response = staff_client.post(reverse("calibration:configuration-new", args=[configuration.calibrator.pk]),

@@ -56,7 +56,11 @@ def test_another_customers_camera_certificate_and_pdf_are_404(client, issued, cu
 
 
 def test_staff_invite_a_customer_user(client, issued, people):
+    from tests.conftest import grant
+
     client.force_login(people["tech"])
+    assert client.get(reverse("reports:invite", args=[issued.calibration.camera.customer_id])).status_code == 403
+    client.force_login(grant(people["tech"], "Lab administrator"))
     customer = issued.calibration.camera.customer
     response = client.post(reverse("reports:invite", args=[customer.pk]),
                            {"username": "newclient", "email": "new@example.org"})
@@ -92,7 +96,8 @@ def test_the_api_workflow_and_certificate_revisions(lab_setup, seed_dir, people)
     assert api.get(reverse("api-certificate-pdf", args=[number]) + "?revision=0").content == bytes(first.pdf)
     latest = api.get(reverse("api-certificate-pdf", args=[number])).content
     assert latest == bytes(calibration.certificates.get(revision=1).pdf)
-    # a frozen calibration refuses uploads through the API too
+    # a frozen calibration refuses uploads through the API too, even from its technician
+    api.force_authenticate(people["tech"])
     plate = calibration.plates.get()
     response = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"files": [
         __import__("django.core.files.uploadedfile", fromlist=["x"]).SimpleUploadedFile(

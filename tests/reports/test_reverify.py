@@ -48,7 +48,11 @@ def test_unknown_numbers_and_missing_arguments_are_refused(db):
 def test_staff_re_verify_a_certificate_from_its_page(client, issued, people):
     from django.urls import reverse
 
+    from tests.conftest import grant
+
     client.force_login(people["reviewer"])
+    assert client.post(reverse("reports:reverify", args=[issued.number])).status_code == 403
+    client.force_login(grant(people["reviewer"], "Auditor"))
     response = client.post(reverse("reports:reverify", args=[issued.number]), {"revision": "0"})
     assert response.status_code == 200
     assert "Every certified figure was reproduced." in response.content.decode()

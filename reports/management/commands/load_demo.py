@@ -26,6 +26,7 @@ DEMO_USERS = {
     "signatory": "Signatory",
     "customer": "Customer",
     "auditor": "Auditor",
+    "labadmin": "Lab administrator",
 }
 DEMO_CALIBRATOR_SERIAL = "DEMO-MC-01"
 
