@@ -1,5 +1,7 @@
 """Settings of the test suite: the base settings with a fast password hasher."""
 
+import os
+
 from config.settings.base import *  # noqa: F403
 
 # PBKDF2 is slow on purpose; tests that log users in need not be.
@@ -10,4 +12,5 @@ LAB_MC_DRAWS = 200
 
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":  # noqa: F405
     # A file, not shared memory, so that parallel transactions wait for each other.
-    DATABASES["default"]["TEST"] = {"NAME": str(BASE_DIR / ".test-db.sqlite3")}  # noqa: F405
+    # One per test run, so that two runs side by side do not share it.
+    DATABASES["default"]["TEST"] = {"NAME": str(BASE_DIR / f".test-db-{os.getpid()}.sqlite3")}  # noqa: F405

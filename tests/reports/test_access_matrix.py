@@ -1,0 +1,224 @@
+"""Every URL pattern of the project, for every role and for an anonymous visitor.
+
+The patterns are read from the URL resolver, so a new page cannot escape this
+test: a name missing from ``ACCESS`` fails it. ``ACCESS`` is the policy, one
+line per URL name: the method tried, the roles allowed, and the kind of page:
+
+    page     staff pages: anonymous -> login page (302), not allowed -> 403
+    api      the JSON API: anonymous -> 401, not allowed -> 403
+    cert     certificates in the API: staff see all; a customer only their own (others 404)
+    portal   the customers' portal: a customer sees their own (others 404); staff -> 404
+    public   anyone
+    admin    Django's admin: only accounts with is_staff, which no role has
+
+Objects belong to two customers: the customer user's own, and another's.
+Staff are tried on the other customer's objects; the customer on both.
+"""
+
+import pytest
+from django.contrib.auth.models import User
+from django.urls import URLPattern, URLResolver, get_resolver, reverse
+from rest_framework.test import APIClient
+
+from reports import services
+from reports.models import CustomerMembership
+from tests.reports.conftest import PASSWORD, accepted, make_user, new_calibration
+
+TECH, REVIEWER, SIGNATORY, ADMIN, AUDITOR = "Technician", "Reviewer", "Signatory", "Lab administrator", "Auditor"
+STAFF = (TECH, REVIEWER, SIGNATORY, ADMIN, AUDITOR)
+ROLES = (*STAFF, "Customer", None)  # None: anonymous
+
+ACCESS = {
+    # name: (method, allowed roles, kind)
+    "calibration:dashboard": ("get", STAFF, "page"),
+    "calibration:customers": ("get", STAFF, "page"),
+    "calibration:customer": ("get", STAFF, "page"),
+    "calibration:customer-new": ("get", (TECH,), "page"),
+    "calibration:customer-edit": ("get", (TECH,), "page"),
+    "calibration:cameras": ("get", STAFF, "page"),
+    "calibration:camera": ("get", STAFF, "page"),
+    "calibration:camera-new": ("get", (TECH,), "page"),
+    "calibration:camera-edit": ("get", (TECH,), "page"),
+    "calibration:calibrators": ("get", STAFF, "page"),
+    "calibration:calibrator": ("get", STAFF, "page"),
+    "calibration:calibrator-new": ("get", (ADMIN,), "page"),
+    "calibration:calibrator-edit": ("get", (ADMIN,), "page"),
+    "calibration:configuration-new": ("post", (ADMIN,), "page"),
+    "calibration:calibrations": ("get", STAFF, "page"),
+    "calibration:calibration": ("get", STAFF, "page"),
+    "calibration:calibration-new": ("get", (TECH,), "page"),
+    "calibration:calibration-edit": ("get", (TECH,), "page"),
+    "calibration:plate-new": ("post", (TECH,), "page"),
+    "calibration:plate": ("get", STAFF, "page"),
+    "calibration:plate-upload": ("post", (TECH,), "page"),
+    "calibration:plate-reduce": ("post", (TECH,), "page"),
+    "calibration:audit": ("get", (AUDITOR, ADMIN), "page"),
+    "calibration:audit-csv": ("get", (AUDITOR, ADMIN), "page"),
+    "calibration:audit-timeline": ("get", (AUDITOR, ADMIN), "page"),
+    "reports:submit": ("post", (TECH,), "page"),
+    "reports:review": ("post", (REVIEWER,), "page"),
+    "reports:issue": ("post", (SIGNATORY,), "page"),
+    "reports:amend": ("post", (SIGNATORY,), "page"),
+    "reports:preview": ("get", STAFF, "page"),
+    "reports:pdf": ("get", STAFF, "page"),
+    "reports:reverify": ("post", (AUDITOR, ADMIN), "page"),
+    "reports:invite": ("get", (ADMIN,), "page"),
+    "reports:portal": ("get", ("Customer",), "portal"),
+    "reports:portal-camera": ("get", ("Customer",), "portal"),
+    "reports:portal-pdf": ("get", ("Customer",), "portal"),
+    "reports:verify": ("get", ROLES, "public"),
+    "login": ("get", ROLES, "public"),
+    "logout": ("post", ROLES, "public"),
+    "password_reset_confirm": ("get", ROLES, "public"),
+    "api-token": ("post", ROLES, "public"),
+    "api-schema": ("get", STAFF, "api"),
+    "api-docs": ("get", STAFF, "api"),
+    "api-customers": ("get", STAFF, "api"),
+    "api-customer": ("get", STAFF, "api"),
+    "api-cameras": ("get", STAFF, "api"),
+    "api-camera": ("get", STAFF, "api"),
+    "api-calibrators": ("get", STAFF, "api"),
+    "api-calibrator": ("get", STAFF, "api"),
+    "api-calibrations": ("get", STAFF, "api"),
+    "api-calibration": ("get", STAFF, "api"),
+    "api-plates": ("get", STAFF, "api"),
+    "api-plate": ("get", STAFF, "api"),
+    "api-plate-reduction": ("get", STAFF, "api"),
+    "api-plate-rtables": ("post", (TECH,), "api"),
+    "api-submit": ("post", (TECH,), "api"),
+    "api-review": ("post", (REVIEWER,), "api"),
+    "api-issue": ("post", (SIGNATORY,), "api"),
+    "api-certificates": ("get", (*STAFF, "Customer"), "cert"),
+    "api-certificate": ("get", (*STAFF, "Customer"), "cert"),
+    "api-certificate-pdf": ("get", (*STAFF, "Customer"), "cert"),
+    "admin": ("get", (), "admin"),
+}
+# writes through the API lists, tried with POST as well as GET
+API_WRITES = {"api-customers": (TECH,), "api-cameras": (TECH,), "api-calibrators": (ADMIN,),
+              "api-calibrations": (TECH,), "api-plates": (TECH,)}
+OBJECT_OF = {
+    "customer": ("customer", "customer-edit", "invite", "api-customer"),
+    "camera": ("camera", "camera-edit", "portal-camera", "api-camera"),
+    "calibrator": ("calibrator", "calibrator-edit", "configuration-new", "api-calibrator"),
+    "calibration": ("calibration", "calibration-edit", "plate-new", "submit", "review", "issue", "preview",
+                    "api-calibration", "api-plates", "api-submit", "api-review", "api-issue", "audit-timeline"),
+    "plate": ("plate", "plate-upload", "plate-reduce", "api-plate", "api-plate-rtables", "api-plate-reduction"),
+}
+
+
+def url_names():
+    def walk(patterns, namespace=None):
+        for pattern in patterns:
+            if isinstance(pattern, URLResolver):
+                if str(pattern.pattern).startswith("admin/"):
+                    yield "admin"
+                    continue
+                inner = pattern.namespace or namespace
+                yield from walk(pattern.url_patterns, inner)
+            elif isinstance(pattern, URLPattern):
+                yield f"{namespace}:{pattern.name}" if namespace else pattern.name
+
+    return sorted(set(walk(get_resolver().url_patterns)))
+
+
+@pytest.fixture
+def world(lab_setup, seed_dir, people):
+    """Two customers, each with an issued calibration; users of every role."""
+    mine = new_calibration(lab_setup, seed_dir, people["tech"], customer_name="Own Survey", serial="OWN-1")
+    theirs = new_calibration(lab_setup, seed_dir, people["tech"], customer_name="Other Survey", serial="OTH-1")
+    certificates = {}
+    for key, calibration in (("own", mine), ("other", theirs)):
+        certificates[key] = services.certificate_issue(calibration=accepted(calibration, people),
+                                                       user=people["signatory"], password=PASSWORD)
+    users = {TECH: people["tech"], REVIEWER: people["reviewer"], SIGNATORY: people["signatory"],
+             ADMIN: make_user("labadmin", ADMIN), AUDITOR: make_user("auditor", AUDITOR),
+             "Customer": make_user("client", "Customer")}
+    CustomerMembership.objects.create(user=users["Customer"], customer=mine.camera.customer)
+    return {"users": users, "own": certificates["own"], "other": certificates["other"]}
+
+
+def concrete_url(name, certificate):
+    calibration = certificate.calibration
+    objects = {"customer": calibration.camera.customer, "camera": calibration.camera,
+               "calibrator": calibration.configuration.calibrator, "calibration": calibration,
+               "plate": calibration.plates.get()}
+    short = name.split(":")[-1]
+    if name == "admin":
+        return "/admin/"
+    if short == "audit-timeline":
+        return reverse(name, kwargs={"kind": "calibration", "pk": calibration.pk})
+    if short == "password_reset_confirm":
+        return reverse(name, kwargs={"uidb64": "MQ", "token": "not-a-token"})
+    for kind, names in OBJECT_OF.items():
+        if short in names:
+            return reverse(name, args=[objects[kind].pk])
+    if short in ("pdf", "amend", "reverify", "portal-pdf", "verify", "api-certificate", "api-certificate-pdf"):
+        return reverse(name, args=[certificate.number])
+    return reverse(name)
+
+
+def expected(name, role, method, allowed, kind, owned):
+    """The status this role should get; "shown": 200 or a redirect; "ok": any answer of an allowed
+    request but 401, 403 and 5xx."""
+    if kind == "public":
+        return "ok"
+    if kind == "admin":
+        return 302  # to the admin's own login: no role has is_staff
+    if role is None:
+        return 401 if kind in ("api", "cert") else 302
+    if kind == "portal":
+        if role != "Customer":
+            return 404
+        return 200 if owned or name == "reports:portal" else 404
+    if kind == "cert":
+        if role == "Customer" and not owned and name != "api-certificates":
+            return 404
+        return 200
+    if role not in allowed:
+        if name == "calibration:dashboard" and role == "Customer":
+            return 302  # to the portal
+        return 403
+    # a page may redirect an allowed visitor (an issued calibration is no longer edited)
+    return "shown" if method == "get" else "ok"
+
+
+def check(response, want, context):
+    got = response.status_code
+    if want == "shown":
+        assert got in (200, 302), context
+    elif want == "ok":
+        assert got < 500 and got not in (401, 403), context
+    else:
+        assert got == want, context
+
+
+def test_every_url_pattern_is_in_the_policy():
+    assert set(url_names()) == set(ACCESS), set(url_names()) ^ set(ACCESS)
+
+
+@pytest.mark.parametrize("role", ROLES, ids=[r or "anonymous" for r in ROLES])
+def test_the_access_matrix(world, role):
+    user = world["users"].get(role)
+    for name in url_names():
+        method, allowed, kind = ACCESS[name]
+        owners = ("own", "other") if role == "Customer" and kind in ("portal", "cert") else ("other",)
+        for owner in owners:
+            url = concrete_url(name, world[owner])
+            client = APIClient() if kind in ("api", "cert") or name.startswith("api-") else None
+            if client is None:
+                from django.test import Client
+
+                client = Client()
+            if user is not None:
+                client.force_login(user)
+            response = getattr(client, method)(url)
+            want = expected(name, role, method, allowed, kind, owner == "own")
+            check(response, want, (name, role, owner, url, response.status_code))
+            if name in API_WRITES:
+                response = client.post(url, {})
+                want = (401 if role is None else 403) if role not in API_WRITES[name] else "ok"
+                check(response, want, (name, "POST", role, response.status_code))
+
+
+def test_no_role_is_admin_staff(world):
+    assert not User.objects.filter(is_staff=True).exists()
