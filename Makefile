@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 ADDR ?= 127.0.0.1:8000
 
-.PHONY: run test test-postgres install install-test system-deps lint bench clean
+.PHONY: run test test-postgres install install-test system-deps lint bench backup restore clean
 
 # Debian packages the tests need: Chromium for the browser tests (Playwright
 # drives it; it never downloads a browser of its own), poppler-utils for
@@ -57,6 +57,14 @@ bench: install
 	$(PY) bench/reduce.py
 	$(PY) bench/pages.py
 	$(PY) bench/certificate.py
+
+# A consistent backup of the database named by DATABASE_URL (records, uploaded files, issued PDFs).
+backup: install
+	$(PY) manage.py backup
+
+restore: install
+	@test -n "$(FILE)" || (echo "usage: make restore FILE=backups/lab-....tar.gz" && exit 2)
+	$(PY) manage.py restore "$(FILE)"
 
 clean:
 	rm -rf $(VENV) db.sqlite3 .pytest_cache .hypothesis

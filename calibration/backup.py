@@ -1,0 +1,100 @@
+"""Consistent backups of the whole laboratory, and their restoration.
+
+Every record lives in the database, the uploaded files and the issued PDFs
+included (stored as bytes), so one consistent copy of the database is the
+whole backup: SQLite's online backup API, or ``pg_dump`` (one snapshot) for
+PostgreSQL. The archive is a .tar.gz with the copy and a manifest.
+"""
+
+import hashlib
+import io
+import json
+import os
+import sqlite3
+import subprocess
+import tarfile
+import tempfile
+from pathlib import Path
+
+from django.db import connection
+from django.utils import timezone
+
+SQLITE = "django.db.backends.sqlite3"
+POSTGRES = "django.db.backends.postgresql"
+
+
+class BackupError(Exception):
+    pass
+
+
+def _settings():
+    return connection.settings_dict
+
+
+def _pg_environment(db) -> dict:
+    env = {**os.environ, "PGPASSWORD": db.get("PASSWORD") or ""}
+    return env
+
+
+def _pg_arguments(db) -> list[str]:
+    return ["-h", db.get("HOST") or "127.0.0.1", "-p", str(db.get("PORT") or 5432), "-U", db.get("USER") or "postgres"]
+
+
+def create_backup(output: Path) -> dict:
+    """Write a backup archive to ``output``; the manifest it contains."""
+    db = _settings()
+    with tempfile.TemporaryDirectory() as scratch:
+        if db["ENGINE"] == SQLITE:
+            copy = Path(scratch) / "database.sqlite3"
+            connection.ensure_connection()
+            target = sqlite3.connect(copy)
+            with target:
+                connection.connection.backup(target)  # a consistent copy while the lab works
+            target.close()
+        elif db["ENGINE"] == POSTGRES:
+            copy = Path(scratch) / "database.pgdump"
+            done = subprocess.run(["pg_dump", "-Fc", "--no-owner", "-f", str(copy), *_pg_arguments(db), db["NAME"]],
+                                  env=_pg_environment(db), capture_output=True, text=True)
+            if done.returncode != 0:
+                raise BackupError(f"pg_dump failed: {done.stderr.strip()}")
+        else:
+            raise BackupError(f"no backup for the database engine {db['ENGINE']}")
+        data = copy.read_bytes()
+        manifest = {"engine": db["ENGINE"], "created_at": timezone.now().isoformat(), "file": copy.name,
+                    "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
+        output.parent.mkdir(parents=True, exist_ok=True)
+        with tarfile.open(output, "w:gz") as archive:
+            archive.add(copy, arcname=copy.name)
+            encoded = json.dumps(manifest, indent=2).encode()
+            info = tarfile.TarInfo("manifest.json")
+            info.size = len(encoded)
+            archive.addfile(info, io.BytesIO(encoded))
+    return manifest
+
+
+def restore_backup(archive_path: Path) -> dict:
+    """Replace the database's contents with a backup's; the backup's manifest."""
+    db = _settings()
+    with tarfile.open(archive_path, "r:gz") as archive, tempfile.TemporaryDirectory() as scratch:
+        manifest = json.loads(archive.extractfile("manifest.json").read())
+        if manifest["engine"] != db["ENGINE"]:
+            raise BackupError(f"the backup is of {manifest['engine']}, the database is {db['ENGINE']}")
+        archive.extract(manifest["file"], scratch, filter="data")
+        copy = Path(scratch) / manifest["file"]
+        if hashlib.sha256(copy.read_bytes()).hexdigest() != manifest["sha256"]:
+            raise BackupError("the backup's database copy does not match its manifest: damaged")
+        connection.close()
+        if db["ENGINE"] == SQLITE:
+            source = sqlite3.connect(copy)
+            target = sqlite3.connect(db["NAME"])
+            with target:
+                source.backup(target)
+            source.close()
+            target.close()
+        else:
+            done = subprocess.run(["pg_restore", "--clean", "--if-exists", "--no-owner", "--single-transaction",
+                                   *_pg_arguments(db), "-d", db["NAME"], str(copy)],
+                                  env=_pg_environment(db), capture_output=True, text=True)
+            if done.returncode != 0:
+                raise BackupError(f"pg_restore failed: {done.stderr.strip()}")
+    return manifest

@@ -1,0 +1,62 @@
+"""A backup of a populated laboratory restores every row and every stored file byte for byte."""
+
+import hashlib
+from io import StringIO
+
+import pytest
+from django.core.management import call_command
+from django.db import connection
+
+from calibration.audit import verify
+from calibration.models import AuditEvent, Customer, RTable
+from reports import services
+from reports.models import Certificate
+
+from .conftest import PASSWORD
+
+
+def every_row() -> dict:
+    tables = {}
+    with connection.cursor() as cursor:
+        for table in sorted(connection.introspection.table_names()):
+            cursor.execute(f'SELECT * FROM "{table}" ORDER BY 1')
+            tables[table] = [tuple(bytes(v) if isinstance(v, memoryview) else v for v in row)
+                             for row in cursor.fetchall()]
+    return tables
+
+
+@pytest.mark.django_db(transaction=True)
+def test_backup_and_restore_round_trip(issued, people, tmp_path):
+    services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD, reason="typo")
+    before = every_row()
+    pdf_hashes = {c.pk: hashlib.sha256(bytes(c.pdf)).hexdigest() for c in Certificate.objects.all()}
+    archive = tmp_path / "lab.tar.gz"
+    out = StringIO()
+    call_command("backup", "--output", str(archive), stdout=out)
+    assert "Backup written to" in out.getvalue()
+
+    # the lab goes on, and then something is lost
+    Customer.objects.create(name="Added after the backup")
+    AuditEvent.objects.all().delete()
+    assert every_row() != before
+
+    call_command("restore", str(archive), stdout=StringIO())
+    after = every_row()
+    assert after == before
+    for certificate in Certificate.objects.all():
+        assert hashlib.sha256(bytes(certificate.pdf)).hexdigest() == pdf_hashes[certificate.pk] == certificate.sha256
+    for rtable in RTable.objects.all():
+        assert hashlib.sha256(bytes(rtable.content)).hexdigest() == rtable.sha256
+    assert verify() == []
+
+
+@pytest.mark.django_db
+def test_restore_refuses_a_damaged_archive(tmp_path):
+    from django.core.management.base import CommandError
+
+    bad = tmp_path / "bad.tar.gz"
+    bad.write_bytes(b"not an archive")
+    with pytest.raises(CommandError, match="bad.tar.gz"):
+        call_command("restore", str(bad))
+    with pytest.raises(CommandError, match="no such file"):
+        call_command("restore", str(tmp_path / "missing.tar.gz"))
