@@ -106,6 +106,13 @@ def timeline(request, kind: str, pk: int):
             records += _calibration_records(calibration)
         objects = [("calibration.camera", camera.pk)] + [("calibration.calibration", c.pk)
                                                         for c in camera.calibrations.all()]
+    elif kind == "certificate":
+        certificate_model = Calibration.certificates.rel.related_model  # reports' model, without importing reports
+        certificate = get_object_or_404(certificate_model, pk=pk)
+        revisions = certificate_model.objects.filter(number=certificate.number).order_by("revision")
+        subject = f"certificate {certificate.number}"
+        records = [(str(revision), revision.history.all()) for revision in revisions]
+        objects = [(certificate._meta.label_lower, revision.pk) for revision in revisions]
     elif kind == "calibration":
         calibration = get_object_or_404(Calibration, pk=pk)
         subject, records = str(calibration), _calibration_records(calibration)

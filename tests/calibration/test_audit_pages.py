@@ -53,3 +53,35 @@ def test_the_timeline_shows_who_changed_what(client, technician, plate, seed_fil
     camera = client.get(reverse("calibration:audit-timeline", args=["camera", calibration.camera_id]))
     assert camera.status_code == 200 and "Reduction" in camera.content.decode()
     assert client.get(reverse("calibration:audit-timeline", args=["nothing", 1])).status_code == 404
+
+
+def test_a_certificate_timeline_lists_its_revisions_and_events(client, db, seed_dir):
+    from reports import services as workflow
+    from tests.reports.conftest import PASSWORD, accepted, make_user, new_calibration
+
+    people = {"tech": make_user("tech2", "Technician"), "reviewer": make_user("rev2", "Reviewer"),
+              "signatory": make_user("sig2", "Signatory")}
+    configuration = services.calibrator_configuration_create(
+        calibrator=__import__("calibration.models", fromlist=["Calibrator"]).Calibrator.objects.create(
+            name="C", serial="C-T"),
+        file=services.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()))
+    calibration = accepted(new_calibration(configuration, seed_dir, people["tech"]), people)
+    certificate = workflow.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+    workflow.certificate_amend(certificate=certificate, user=people["signatory"], password=PASSWORD, reason="typo")
+    client.force_login(make_user("aud", "Auditor"))
+    response = client.get(reverse("calibration:audit-timeline", args=["certificate", certificate.pk]))
+    assert response.status_code == 200
+    html = response.content.decode()
+    assert f"{certificate.number} amendment 1" in html
+    assert "Certificate issued" in html and "Certificate amended" in html
+    assert any(("superseded_at", None) == c[:2] for e in response.context["entries"] for c in e["changes"])
+
+
+def test_state_changes_need_the_csrf_token(technician, plate):
+    from django.test import Client
+
+    client = Client(enforce_csrf_checks=True)
+    client.force_login(technician)
+    for url in (reverse("calibration:plate-upload", args=[plate.pk]), reverse("calibration:customer-new"),
+                reverse("reports:submit", args=[plate.calibration.pk]), reverse("logout")):
+        assert client.post(url, {}).status_code == 403, url

@@ -5,7 +5,7 @@ import io
 import openpyxl
 import pytest
 
-from calibration.reduction import CalibratorError, read_calibrator, read_rtable, reduce_plate
+from calibration.reduction import CalibratorError, RTableError, read_calibrator, read_rtable, reduce_plate
 
 
 def test_seed_calibrator_pairs_opposite_banks_into_diameters(seed_calibrator):
@@ -103,3 +103,28 @@ def test_a_corrupt_xlsx_is_an_error_of_its_own(seed_calibrator):
     data = xlsx_bytes([["bank", "beta_deg", "r_mm"]])[:300]
     with pytest.raises(CalibratorError, match=r"not a readable \.xlsx workbook"):
         read_calibrator(data, name="broken.xlsx")
+
+
+def test_an_xlsx_with_an_entity_bomb_is_refused_not_expanded(seed_calibrator):
+    import zipfile
+
+    good = xlsx_bytes([["bank", "beta_deg", "r_mm"], ["I", 45.0, 152.368]])
+    bomb = ('<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lol">'
+            + "".join(f'<!ENTITY lol{i} "{("&lol" + str(i - 1) + ";") * 10 if i else "&lol;" * 10}">'
+                      for i in range(9))
+            + ']><worksheet xmlns="http://schemas.openxmlformats.org/spreadsheetml/2006/main"><sheetData>'
+              '<row r="1"><c r="A1" t="inlineStr"><is><t>&lol8;</t></is></c></row></sheetData></worksheet>')
+    source, target = io.BytesIO(good), io.BytesIO()
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
+        for item in zin.infolist():
+            data = bomb.encode() if item.filename == "xl/worksheets/sheet1.xml" else zin.read(item.filename)
+            zout.writestr(item, data)
+    with pytest.raises(RTableError, match=r"bomb.xlsx:1: not a readable \.xlsx workbook"):
+        read_rtable(target.getvalue(), seed_calibrator, name="bomb.xlsx")
+
+
+def test_xlsx_formulas_are_not_evaluated(seed_calibrator):
+    """Only the values a spreadsheet saved are read; a formula nobody computed reads as empty."""
+    rows = [["bank", "beta_deg", "r_mm"], ["I", 45.0, "=1+1"]]
+    with pytest.raises(RTableError, match=r"formula.xlsx:2: expected 3 values \(bank,beta_deg,r_mm\), got 2"):
+        read_rtable(xlsx_bytes(rows), seed_calibrator, name="formula.xlsx")
