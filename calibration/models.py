@@ -10,10 +10,12 @@ shows next year.
 from decimal import Decimal
 
 from django.conf import settings
+from django.contrib.auth import get_user_model
 from django.core.validators import MinValueValidator
 from django.db import models
 from django.db.models import Q
 from django.urls import reverse
+from simple_history import register
 from simple_history.models import HistoricalRecords
 
 
@@ -341,3 +343,11 @@ class AuditEvent(models.Model):
 
     def __str__(self):
         return f"#{self.id} {self.kind} {self.username} {self.created_at:%Y-%m-%d %H:%M:%S}"
+
+
+# Accounts and their roles (groups) keep a history too: who was given which
+# role, and when. Passwords and login times are left out of it.
+register(
+    get_user_model(), app="calibration", table_name="calibration_historical_user",
+    excluded_fields=["password", "last_login"], m2m_fields=["groups"],
+)

@@ -20,6 +20,8 @@ class CertificateCounter(models.Model):
     year = models.PositiveIntegerField(primary_key=True)
     last = models.PositiveIntegerField(default=0)
 
+    history = HistoricalRecords()
+
     def __str__(self):
         return f"{self.year}: {self.last}"
 
@@ -115,6 +117,8 @@ class UncertaintyEvaluation(models.Model):
     seed = models.PositiveIntegerField()
     result = models.JSONField()
     created_at = models.DateTimeField(auto_now_add=True)
+
+    history = HistoricalRecords()
 
     class Meta:
         constraints = [

@@ -98,3 +98,14 @@ def test_superseding_an_rtable_is_in_its_history_and_its_bytes_stay(plate, seed_
     assert bytes(old.content) == seed_files[0].content
     assert [h.history_type for h in old.history.order_by("history_id")] == ["+", "~"]
     assert old.history.order_by("history_id").last().superseded_at is not None
+
+
+def test_role_changes_are_in_the_history_of_the_account(technician):
+    from django.contrib.auth.models import Group
+
+    technician.groups.add(Group.objects.get_or_create(name="Signatory")[0])
+    history = technician.history.order_by("history_id")
+    assert history.count() >= 2
+    latest_groups = set(history.last().groups.values_list("group__name", flat=True))
+    assert latest_groups == {"Technician", "Signatory"}
+    assert not hasattr(history.last(), "password")
