@@ -1,5 +1,6 @@
 """A customer reaches their own cameras and issued certificates, and nothing else."""
 
+from django.contrib.auth.models import User
 from django.urls import reverse
 from rest_framework.test import APIClient
 
@@ -109,3 +110,22 @@ def test_a_customer_account_without_membership_sees_no_portal(client, db):
     user = make_user("loner", "Customer")
     client.force_login(user)
     assert client.get(reverse("reports:portal")).status_code == 404
+
+
+def test_an_invited_user_chooses_a_password_that_the_validators_accept(client, issued, people):
+    from tests.conftest import grant
+
+    client.force_login(grant(people["tech"], "Lab administrator"))
+    link = client.post(reverse("reports:invite", args=[issued.calibration.camera.customer_id]),
+                       {"username": "fresh", "email": "fresh@example.org"}).context["link"]
+    client.logout()
+    path = link.split("testserver", 1)[1]
+    form_url = client.get(path, follow=True).redirect_chain[-1][0]
+    response = client.post(form_url, {"new_password1": "123", "new_password2": "123"})
+    assert response.status_code == 200
+    errors = " ".join(response.context["form"].errors["new_password2"])
+    assert "too short" in errors and "entirely numeric" in errors
+    response = client.post(form_url, {"new_password1": "plates-and-collimators-42",
+                                      "new_password2": "plates-and-collimators-42"})
+    assert response.status_code == 302
+    assert User.objects.get(username="fresh").check_password("plates-and-collimators-42")
