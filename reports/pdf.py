@@ -22,6 +22,7 @@ from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherRespons
 
 from calibration import plots
 from calibration.selectors import active_rtables, calibration_summary
+from calibration.text_tables import table5_lines, table8_lines
 from reports.tables import semi_diagonal_distortion
 from reports.uncertainty import plate_uncertainty
 
@@ -66,13 +67,20 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         if reduction is None:
             continue
         result = reduction.result
+        figures = _print_figures(result)
         plates.append({
             "plate": item.plate,
             "reduction": reduction,
             "result": result,
             "semi_diagonals": semi_diagonal_distortion(result),
             "uncertainty": plate_uncertainty(reduction),
-            **_print_figures(result),
+            "figure3": figures["figure3"],
+            "diameters": [
+                {"result": d, "figure5": figure5,
+                 "table5": "\n".join(table5_lines(d, places=3, minus="\u2212")),
+                 "table8": "\n".join(table8_lines(d, places=3, minus="\u2212"))}
+                for d, figure5 in figures["diameters"]
+            ],
             "rtables": [(r, bytes(r.content).decode("utf-8-sig", errors="replace") if not
                          bytes(r.content).startswith(b"PK") else None)
                         for r in active_rtables(item.plate)],

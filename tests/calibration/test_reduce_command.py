@@ -190,8 +190,8 @@ def test_text_output_has_both_tables_and_the_summary(seed_dir):
                  str(seed_dir / "I-II.csv"), str(seed_dir / "III-IV.csv"), stdout=out)
     text = out.getvalue()
     assert text.count("Table 5.") == 2 and text.count("Table 8.") == 2
-    assert "      45*     -0.8288      0.4852      0.6570      0.6584" in text
-    assert "15      -0.0391" in text  # 15 degrees is not a fit angle: no mark
+    assert "          45*    -0.8288     0.4852     0.6570     0.6584" in text
+    assert "          15     -0.0391" in text  # 15 degrees is not a fit angle: no mark
     assert "CFL                              153.2923 mm" in text
     assert "epsilon                            0.2549 deg  (15.29 minutes)" in text
     assert "point of symmetry (x, y)       (-0.5276, 0.4325) mm" in text

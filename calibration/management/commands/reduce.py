@@ -14,6 +14,7 @@ import sys
 from django.core.management.base import BaseCommand
 
 from calibration import reduction as core
+from calibration.text_tables import cell, row, table5_lines, table8_lines
 
 EXIT_BAD_INPUT = 2
 
@@ -71,34 +72,19 @@ def format_result(result: core.PlateResult) -> str:
 
 
 def _diameter_text(result, diameter) -> str:
-    first, second = diameter.banks
+    document = diameter.to_dict()
     lines = [
         f"Diameter {diameter.name}  ({diameter.source})",
         "",
         "Table 5. Tipping from the distortion of opposite images (* = fit angle)",
-        _row(["beta", f"D {first}", f"D {second}", "(D2-D1)/2", "f tan eps"]),
-        _row(["deg", "mm", "mm", "mm", "mm"]),
-    ]
-    for row in diameter.table5():
-        mark = "*" if row["used"] else " "
-        lines.append(_row([
-            f"{row['beta_deg']:g}{mark}", row["d_first_mm"], row["d_second_mm"],
-            row["half_difference_mm"], row["f_tan_epsilon_mm"],
-        ]))
-    lines += [
+        *("  " + line for line in table5_lines(document)),
         f"  mean of the fit angles: f tan epsilon = {diameter.f_tan_epsilon_mm:.4f} mm "
-        f"(positive toward bank {second}), epsilon = {diameter.epsilon_deg:.4f} deg "
+        f"(positive toward bank {diameter.banks[1]}), epsilon = {diameter.epsilon_deg:.4f} deg "
         f"({diameter.epsilon_deg * 60:.1f}')",
         "",
         f"Table 8. Distortion compensated for tipping (mm); dF = EFL - CFL = {diameter.delta_f_mm:.4f} mm",
-        _row(["bank", "beta", "(1) D", "(2) tip", "(3) comp", "(4) mean", "(5) dep", "(6) dF t", "(7) CFL"]),
-        _row(["", "deg", "measured", "", "(1)+(2)", "of (3)", "(3)-(4)", "", "(4)+(6)"]),
+        *("  " + line for line in table8_lines(document)),
     ]
-    for row in diameter.table8():
-        lines.append(_row([
-            row["bank"], f"{row['beta_deg']:g}", row["measured_mm"], row["tipping_mm"], row["compensated_mm"],
-            row["averaged_mm"], row["departure_mm"], row["cfl_shift_mm"], row["cfl_distortion_mm"],
-        ]))
     return "\n".join(lines)
 
 
@@ -124,17 +110,10 @@ def _summary_text(result) -> str:
         "",
         "  Distortion referred to the CFL (mean of the four semi-diagonals)",
         "  " + "  ".join(f"{b:>7g}" for b in result.beta_nominal_deg) + "   deg",
-        "  " + "  ".join(_cell(mm).rjust(7) for mm in result.distortion_mm) + "   mm",
+        "  " + "  ".join(cell(mm, 4).rjust(7) for mm in result.distortion_mm) + "   mm",
     ]
     return "\n".join(lines)
 
 
 def _row(cells) -> str:
-    return "  " + "".join(_cell(cell).rjust(12) for cell in cells)
-
-
-def _cell(value) -> str:
-    if isinstance(value, str):
-        return value
-    # -0.00001 is shown as 0.0000, not -0.0000
-    return f"{value:.4f}" if round(value, 4) != 0 else f"{0.0:.4f}"
+    return "  " + row(cells, width=12)
