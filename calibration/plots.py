@@ -12,6 +12,7 @@ import re
 from matplotlib import rc_context
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 _STYLE = {
     "svg.fonttype": "none",
@@ -49,9 +50,15 @@ def figure5_svg(diameter: dict, *, print_=False) -> str:
                   label="3  compensated (1 \u2212 2)")
         axes.set_xlabel(f"\u03b2 (degrees): bank {first} at negative angles, bank {second} at positive")
         axes.set_ylabel("distortion (mm)")
-        axes.set_xticks(range(-45, 46, 15))
+        if print_:
+            # fewer ticks on paper: every text of a figure costs the PDF renderer
+            axes.set_xticks([-45, -22.5, 0, 22.5, 45])
+            axes.yaxis.set_major_locator(MaxNLocator(5))
+        else:
+            axes.set_xticks(range(-45, 46, 15))
         axes.legend(loc="best", fontsize=8, frameon=False)
-        axes.grid(True, color="#e3e7eb", linewidth=0.6)
+        if not print_:  # on paper the axes and ticks suffice, and the PDF draws faster
+            axes.grid(True, color="#e3e7eb", linewidth=0.6)
         figure.subplots_adjust(**_MARGINS)
         return _svg(figure, print_=print_)
 
