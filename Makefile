@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 ADDR ?= 127.0.0.1:8000
 
-.PHONY: run test test-postgres install install-test system-deps lint bench backup restore clean
+.PHONY: run serve test test-postgres install install-test system-deps lint bench backup restore clean
 
 # Debian packages the tests need: Chromium for the browser tests (Playwright
 # drives it; it never downloads a browser of its own), poppler-utils for
@@ -40,6 +40,16 @@ system-deps:
 	  echo "Installing Debian packages:$$missing"; \
 	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing >/dev/null; \
 	fi
+
+# The production configuration: gunicorn on $(BIND) with $(WEB_CONCURRENCY) workers,
+# settings from the environment (README, "Production"); migrate before the first serve.
+BIND ?= 127.0.0.1:8000
+WEB_CONCURRENCY ?= 4
+serve: install
+	@test -n "$$DJANGO_SECRET_KEY" || (echo "DJANGO_SECRET_KEY is not set (see README, Production)" && exit 2)
+	DJANGO_SETTINGS_MODULE=config.settings.production $(PY) manage.py collectstatic --no-input -v 0
+	DJANGO_SETTINGS_MODULE=config.settings.production $(VENV)/bin/gunicorn config.wsgi:application \
+	  --bind $(BIND) --workers $(WEB_CONCURRENCY) --timeout 60 --access-logfile - --error-logfile -
 
 test: install-test system-deps
 	$(PY) -m pytest

@@ -127,7 +127,7 @@ USE_TZ = True
 
 STATIC_URL = "static/"
 STATICFILES_DIRS = [BASE_DIR / "static"]
-STATIC_ROOT = BASE_DIR / "staticfiles"
+STATIC_ROOT = Path(os.environ.get("DJANGO_STATIC_ROOT", BASE_DIR / "staticfiles"))
 
 # Uploads larger than this are refused before they reach a reader.
 DATA_UPLOAD_MAX_MEMORY_SIZE = 25 * 1024 * 1024

@@ -31,3 +31,13 @@ CSRF_COOKIE_SECURE = True
 SESSION_COOKIE_HTTPONLY = True
 CSRF_TRUSTED_ORIGINS = [f"https://{host}" for host in ALLOWED_HOSTS if host and not host.startswith(".")]  # noqa: F405
 SILENCED_SYSTEM_CHECKS = []
+
+# Static files served by the application itself (whitenoise), compressed and
+# with content hashes in their names, so any app server can answer for them.
+MIDDLEWARE.insert(1, "whitenoise.middleware.WhiteNoiseMiddleware")  # noqa: F405
+STORAGES = {
+    "default": {"BACKEND": "django.core.files.storage.FileSystemStorage"},
+    "staticfiles": {"BACKEND": "whitenoise.storage.CompressedManifestStaticFilesStorage"},
+}
+
+from config.logging import LOGGING  # noqa: E402,F401

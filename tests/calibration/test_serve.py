@@ -1,0 +1,55 @@
+"""The production configuration served by gunicorn, as ``make serve`` runs it."""
+
+import os
+import secrets
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_gunicorn_serves_pages_and_static_files_with_the_production_settings(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "DJANGO_ALLOW_ASYNC_UNSAFE"}
+    env.update({"DJANGO_SETTINGS_MODULE": "config.settings.production", "DJANGO_SECRET_KEY": secrets.token_urlsafe(50),
+                "DJANGO_ALLOWED_HOSTS": "127.0.0.1", "DJANGO_SSL_REDIRECT": "0",
+                "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}"})
+    manage = [sys.executable, "manage.py"]
+    subprocess.run([*manage, "migrate", "-v", "0"], cwd=ROOT, env=env, check=True, timeout=300)
+    static_root = tmp_path / "static"
+    subprocess.run([*manage, "collectstatic", "--no-input", "-v", "0"], cwd=ROOT, check=True, timeout=300,
+                   env={**env, "DJANGO_STATIC_ROOT": str(static_root)})
+    port = free_port()
+    server = subprocess.Popen(
+        [str(Path(sys.executable).parent / "gunicorn"), "config.wsgi:application", "--bind", f"127.0.0.1:{port}",
+         "--workers", "2"], cwd=ROOT, env={**env, "DJANGO_STATIC_ROOT": str(static_root)},
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        for _ in range(100):
+            try:
+                page = urllib.request.urlopen(f"http://127.0.0.1:{port}/accounts/login/", timeout=5)
+                break
+            except OSError:
+                time.sleep(0.2)
+        else:
+            raise AssertionError("gunicorn did not answer")
+        html = page.read().decode()
+        assert page.status == 200 and "Log in" in html
+        assert "Content-Security-Policy" in page.headers and "Strict-Transport-Security" not in page.headers
+        stylesheet = html.split('rel="stylesheet" href="', 1)[1].split('"', 1)[0]
+        assert stylesheet.startswith("/static/css/app.") and stylesheet != "/static/css/app.css"  # hashed name
+        css = urllib.request.urlopen(f"http://127.0.0.1:{port}{stylesheet}", timeout=5)
+        assert css.status == 200 and "max-age" in css.headers["Cache-Control"]
+    finally:
+        server.terminate()
+        output = server.communicate(timeout=30)[0].decode()
+    assert '"logger": "django.request"' not in output or '"level": "ERROR"' not in output
