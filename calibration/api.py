@@ -166,12 +166,19 @@ class PlateSerializer(serializers.ModelSerializer):
         read_only_fields = ["calibration"]
 
 
-class CustomerList(generics.ListCreateAPIView):
+class SearchableList(generics.ListCreateAPIView):
+    """A list with ``?q=`` search through its selector; the technician creates."""
+
     write_roles = (TECHNICIAN,)
-    serializer_class = CustomerSerializer
+    selector = None
 
     def get_queryset(self):
-        return selectors.customers_list(search=self.request.query_params.get("q", ""))
+        return self.selector(search=self.request.query_params.get("q", ""))
+
+
+class CustomerList(SearchableList):
+    serializer_class = CustomerSerializer
+    selector = staticmethod(selectors.customers_list)
 
 
 class CustomerDetail(generics.RetrieveAPIView):
@@ -179,12 +186,9 @@ class CustomerDetail(generics.RetrieveAPIView):
     queryset = Customer.objects.all()
 
 
-class CameraList(generics.ListCreateAPIView):
-    write_roles = (TECHNICIAN,)
+class CameraList(SearchableList):
     serializer_class = CameraSerializer
-
-    def get_queryset(self):
-        return selectors.cameras_list(search=self.request.query_params.get("q", ""))
+    selector = staticmethod(selectors.cameras_list)
 
 
 class CameraDetail(generics.RetrieveAPIView):
@@ -224,12 +228,9 @@ class CalibratorDetail(generics.RetrieveAPIView):
     queryset = Calibrator.objects.all()
 
 
-class CalibrationList(generics.ListCreateAPIView):
-    write_roles = (TECHNICIAN,)
+class CalibrationList(SearchableList):
     serializer_class = CalibrationSerializer
-
-    def get_queryset(self):
-        return selectors.calibrations_list(search=self.request.query_params.get("q", ""))
+    selector = staticmethod(selectors.calibrations_list)
 
     def perform_create(self, serializer):
         serializer.save(technician=self.request.user)
