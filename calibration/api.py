@@ -15,9 +15,9 @@ from rest_framework.parsers import FormParser, JSONParser, MultiPartParser
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
-from calibration import selectors, services
+from calibration import audit, selectors, services
 from calibration.forms import MAX_FILES_PER_UPLOAD
-from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction
+from calibration.models import AuditEvent, Calibration, Calibrator, Camera, Customer, Plate, Reduction
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
 from calibration.reduction import CFL_CRITERIA, MAX_FILE_BYTES
 
@@ -77,7 +77,10 @@ class TokenView(ObtainAuthToken):
                             status=status.HTTP_429_TOO_MANY_REQUESTS)
         if not valid:
             raise serializers.ValidationError(serializer.errors)
-        token, _ = Token.objects.get_or_create(user=serializer.validated_data["user"])
+        user = serializer.validated_data["user"]
+        token, _ = Token.objects.get_or_create(user=user)
+        audit.record(AuditEvent.Kind.LOGIN, user=user, data={"via": "api-token", "address": request.META.get(
+            "REMOTE_ADDR", "")})
         return Response({"token": token.key})
 
 

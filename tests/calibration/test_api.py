@@ -24,9 +24,15 @@ def csv_file(name, content):
 
 
 def test_token_needs_the_right_password(technician):
+    from calibration.models import AuditEvent
+
     response = APIClient().post(reverse("api-token"), {"username": "tech", "password": "wrong"}, format="json")
     assert response.status_code == 400
     assert "token" not in response.json()
+    response = APIClient().post(reverse("api-token"), {"username": "tech", "password": "calibrate-test-pw"})
+    assert response.status_code == 200 and response.json()["token"]
+    logged = list(AuditEvent.objects.order_by("id").values_list("kind", "username"))
+    assert logged[-2:] == [("login_failed", "tech"), ("login", "tech")]
 
 
 def test_the_api_is_for_staff(db):
