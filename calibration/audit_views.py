@@ -33,6 +33,13 @@ def _events(params):
     return events
 
 
+def _filters(request) -> dict:
+    """The event filters of a request: user, kind, object and a date range (bad dates ignored)."""
+    params = {key: request.GET.get(key, "") for key in ("user", "kind", "object_type", "object_id")}
+    params["from"], params["to"] = _safe_date(request.GET.get("from", "")), _safe_date(request.GET.get("to", ""))
+    return params
+
+
 def _safe_date(text: str) -> str:
     try:
         return text if parse_date(text or "") else ""
@@ -42,8 +49,7 @@ def _safe_date(text: str) -> str:
 
 @role_required(AUDITOR, LAB_ADMIN)
 def event_list(request):
-    params = {key: request.GET.get(key, "") for key in ("user", "kind", "object_type", "object_id")}
-    params["from"], params["to"] = _safe_date(request.GET.get("from", "")), _safe_date(request.GET.get("to", ""))
+    params = _filters(request)
     page = Paginator(_events(params), PAGE_SIZE).get_page(request.GET.get("page"))
     return render(request, "calibration/audit_events.html",
                   {"page": page, "params": params, "kinds": AuditEvent.Kind.choices})
@@ -56,8 +62,7 @@ def neutralised(value) -> str:
 
 @role_required(AUDITOR, LAB_ADMIN)
 def event_csv(request):
-    params = {key: request.GET.get(key, "") for key in ("user", "kind", "object_type", "object_id")}
-    params["from"], params["to"] = _safe_date(request.GET.get("from", "")), _safe_date(request.GET.get("to", ""))
+    params = _filters(request)
     response = HttpResponse(content_type="text/csv; charset=utf-8")
     response["Content-Disposition"] = 'attachment; filename="audit-events.csv"'
     writer = csv.writer(response)

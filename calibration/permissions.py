@@ -75,7 +75,3 @@ class RolePermission(BasePermission):
         if request.method in SAFE_METHODS:
             return is_lab_staff(request.user)
         return has_role(request.user, *getattr(view, "write_roles", ()))
-
-
-# Kept for the schema and docs views, which only read.
-IsLabStaff = RolePermission

@@ -37,7 +37,7 @@ def figure5_svg(diameter: dict, *, print_=False) -> str:
     first, second = diameter["banks"]
     rows = sorted(diameter["table8"], key=lambda row: _signed_beta(row, first))
     beta = [_signed_beta(row, first) for row in rows]
-    with rc_context(_style(print_)):
+    with rc_context(_STYLE):
         figure = Figure(figsize=(6.4, 3.6))
         axes = figure.add_subplot()
         axes.axhline(0, color=_MUTED, linewidth=0.8)
@@ -70,7 +70,7 @@ def figure3_svg(result: dict, *, print_=False) -> str:
     x, y = result["tipping"]["center_image_mm"]["x"], result["tipping"]["center_image_mm"]["y"]
     size = max(math.hypot(x, y), *(abs(d["f_tan_epsilon_mm"]) for d in result["diameters"]), 0.05)
     reach = 1.45 * size
-    with rc_context(_style(print_)):
+    with rc_context(_STYLE):
         figure = Figure(figsize=(4.8, 4.8))
         axes = figure.add_subplot()
         axes.set_aspect("equal")
@@ -124,7 +124,7 @@ def figure3_svg(result: dict, *, print_=False) -> str:
 
 def cfl_trend_svg(points: list[tuple]) -> str:
     """The CFL of a camera's calibrations against their dates: [(date, cfl_mm), ...]."""
-    with rc_context(_style(False)):
+    with rc_context(_STYLE):
         figure = Figure(figsize=(6.4, 2.8))
         axes = figure.add_subplot()
         dates = [p[0] for p in points]
@@ -138,10 +138,6 @@ def cfl_trend_svg(points: list[tuple]) -> str:
         figure.autofmt_xdate()
         figure.subplots_adjust(**_MARGINS)
         return _svg(figure)
-
-
-def _style(print_: bool) -> dict:
-    return _STYLE
 
 
 def _signed_beta(row: dict, first_bank: str) -> float:

@@ -163,10 +163,12 @@ def _latest_reductions():
 
 def calibration_summary(calibration: Calibration) -> CalibrationSummary:
     plates = calibration.plates.order_by("label").prefetch_related(_latest_reductions())
-    return CalibrationSummary(
-        calibration=calibration,
-        plates=[PlateSummary(p, p.reductions_newest_first[0] if p.reductions_newest_first else None) for p in plates],
-    )
+    return CalibrationSummary(calibration=calibration, plates=_plate_summaries(plates))
+
+
+def _plate_summaries(plates) -> list[PlateSummary]:
+    """Each plate with its newest reduction; the plates come with ``_latest_reductions()`` prefetched."""
+    return [PlateSummary(p, p.reductions_newest_first[0] if p.reductions_newest_first else None) for p in plates]
 
 
 def calibration_detail(pk: int) -> Calibration:
@@ -184,11 +186,7 @@ def camera_history(camera: Camera) -> list[CalibrationSummary]:
         .order_by("calibrated_on", "created_at")
     )
     return [
-        CalibrationSummary(
-            calibration=c,
-            plates=[PlateSummary(p, p.reductions_newest_first[0] if p.reductions_newest_first else None)
-                    for p in c.plates.all()],
-        )
+        CalibrationSummary(calibration=c, plates=_plate_summaries(c.plates.all()))
         for c in calibrations
     ]
 

@@ -168,6 +168,7 @@ def rtables_upload(
         check_editable(Calibration.objects.select_for_update().get(pk=plate.calibration_id))
         previous = {rtable.diameter: rtable for rtable in active_rtables(plate).select_for_update()}
         now = timezone.now()
+        just_read = {}  # the files of this upload, already read: not read again to reduce
         for file, table in parsed:
             old = previous.get(table.diameter_name)
             if old is not None:
@@ -184,6 +185,7 @@ def rtables_upload(
             )
             rtable.full_clean(exclude=["supersedes"])
             rtable.save()
+            just_read[rtable.pk] = table
             audit.record(audit.AuditEvent.Kind.UPLOAD, user=user, obj=rtable, data={
                 "plate": plate.pk, "diameter": rtable.diameter, "file": rtable.file_name, "sha256": rtable.sha256,
                 "supersedes": old.pk if old else None,
@@ -202,7 +204,7 @@ def rtables_upload(
         # Raises UploadRejected for a combination the core refuses, which
         # rolls back the r-tables saved above.
         return _reduce(
-            plate=plate, calibrator=calibrator, rtables=stored, user=user,
+            plate=plate, calibrator=calibrator, rtables=stored, user=user, already_read=just_read,
             fit_min_deg=fit_min_deg, cfl_criterion=cfl_criterion,
         )
 
@@ -226,9 +228,10 @@ def plate_reduce(
         )
 
 
-def _reduce(*, plate, calibrator, rtables, user, fit_min_deg, cfl_criterion) -> Reduction:
+def _reduce(*, plate, calibrator, rtables, user, fit_min_deg, cfl_criterion, already_read=None) -> Reduction:
     try:
-        tables = [core_rtable(rtable, calibrator) for rtable in rtables]
+        already_read = already_read or {}
+        tables = [already_read.get(rtable.pk) or core_rtable(rtable, calibrator) for rtable in rtables]
         result = core.reduce_plate(
             calibrator, tables,
             orientation_deg=plate.orientation_deg, fit_min_deg=fit_min_deg, cfl_criterion=cfl_criterion,

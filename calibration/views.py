@@ -283,7 +283,12 @@ def plate_detail(request, pk: int):
         plate = selectors.plate_detail(pk)
     except Plate.DoesNotExist:
         raise Http404("No such plate") from None
-    context = _plate_context(plate, request.GET.get("reduction"))
+    return _plate_page(request, plate, reduction_id=request.GET.get("reduction"))
+
+
+def _plate_page(request, plate, *, reduction_id=None, status=200, **shown):
+    """The plate page; ``shown`` replaces its forms or adds errors after a refused POST."""
+    context = _plate_context(plate, reduction_id)
     initial = {"fit_min_deg": 20.0, "cfl_criterion": "balanced"}
     if context["reduction"]:
         initial = {"fit_min_deg": context["reduction"].fit_min_deg,
@@ -292,7 +297,8 @@ def plate_detail(request, pk: int):
         **context,
         "upload_form": RTableUploadForm(initial=initial),
         "reduce_form": ReductionParametersForm(initial=initial),
-    })
+        **shown,
+    }, status=status)
 
 
 @role_required(TECHNICIAN)
@@ -320,13 +326,7 @@ def plate_upload(request, pk: int):
             else:
                 messages.success(request, f"Stored {count} r-table(s) and reduced the plate.")
             return redirect(plate)
-    plate = selectors.plate_detail(pk)
-    return render(request, "calibration/plate_detail.html", {
-        **_plate_context(plate),
-        "upload_form": form,
-        "upload_errors": errors,
-        "reduce_form": ReductionParametersForm(initial={"fit_min_deg": 20.0, "cfl_criterion": "balanced"}),
-    }, status=400)
+    return _plate_page(request, selectors.plate_detail(pk), status=400, upload_form=form, upload_errors=errors)
 
 
 @role_required(TECHNICIAN)
@@ -346,10 +346,4 @@ def plate_reduce(request, pk: int):
         else:
             messages.success(request, "Reduced the plate again; the earlier reductions are kept.")
             return redirect(plate)
-    plate = selectors.plate_detail(pk)
-    return render(request, "calibration/plate_detail.html", {
-        **_plate_context(plate),
-        "upload_form": RTableUploadForm(initial={"fit_min_deg": 20.0, "cfl_criterion": "balanced"}),
-        "reduce_form": form,
-        "reduce_errors": errors,
-    }, status=400)
+    return _plate_page(request, selectors.plate_detail(pk), status=400, reduce_form=form, reduce_errors=errors)

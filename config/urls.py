@@ -3,7 +3,7 @@ from django.contrib.auth import views as auth_views
 from django.urls import include, path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerSplitView
 
-from calibration.permissions import IsLabStaff
+from calibration.permissions import RolePermission
 
 urlpatterns = [
     path("", include("calibration.urls")),
@@ -14,9 +14,9 @@ urlpatterns = [
     path("accounts/logout/", auth_views.LogoutView.as_view(), name="logout"),
     path("api/v1/", include("calibration.api_urls")),
     path("api/v1/", include("reports.api_urls")),
-    path("api/schema/", SpectacularAPIView.as_view(permission_classes=[IsLabStaff]), name="api-schema"),
+    path("api/schema/", SpectacularAPIView.as_view(permission_classes=[RolePermission]), name="api-schema"),
     # The split view serves its start-up script as a file, so the page needs no inline script.
-    path("api/docs/", SpectacularSwaggerSplitView.as_view(url_name="api-schema", permission_classes=[IsLabStaff]),
+    path("api/docs/", SpectacularSwaggerSplitView.as_view(url_name="api-schema", permission_classes=[RolePermission]),
          name="api-docs"),
     path("admin/", admin.site.urls),
 ]

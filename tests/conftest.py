@@ -38,3 +38,12 @@ def grant(user, *roles):
     if hasattr(user, "_lab_roles"):
         del user._lab_roles
     return user
+
+
+def lab_row_counts() -> dict[str, int]:
+    """Rows of every lab record, to check that a refused request saved nothing."""
+    from django.apps import apps
+
+    return {model.__name__: model.objects.count()
+            for app in ("calibration", "reports") for model in apps.get_app_config(app).get_models()
+            if not model.__name__.startswith("Historical")}

@@ -10,6 +10,7 @@ from .focal_length import CFL_CRITERIA
 from .inputs import Bank, Calibrator, Collimator, RTable
 from .plate import DiameterResult, PlateResult, reduce_plate
 from .readers import MAX_FILE_BYTES, read_calibrator, read_rtable
+from .uncertainty import Uncertainty, monte_carlo
 
 __all__ = [
     "CFL_CRITERIA",
@@ -23,6 +24,8 @@ __all__ = [
     "RTable",
     "RTableError",
     "ReductionInputError",
+    "Uncertainty",
+    "monte_carlo",
     "read_calibrator",
     "read_rtable",
     "reduce_plate",
@@ -30,7 +33,3 @@ __all__ = [
 
 # Stored with every reduction, so a result can be traced to the code that made it.
 REDUCER_VERSION = "1.0.0"
-
-from .uncertainty import Uncertainty, monte_carlo  # noqa: E402
-
-__all__ += ["Uncertainty", "monte_carlo"]

@@ -13,22 +13,8 @@ from django.urls import reverse
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from calibration.models import (
-    Calibration,
-    Calibrator,
-    CalibratorConfiguration,
-    Camera,
-    Collimator,
-    Customer,
-    Measurement,
-    Plate,
-    Reduction,
-    RTable,
-)
-from tests.conftest import grant
-
-MODELS = (Customer, Camera, Calibrator, CalibratorConfiguration, Collimator, Calibration, Plate, RTable,
-          Measurement, Reduction)
+from calibration.models import Calibration, Customer
+from tests.conftest import grant, lab_row_counts
 
 text = st.one_of(st.text(max_size=40), st.sampled_from(["", " ", "nan", "-1", "1e999", "0", "20", "balanced",
                                                         "least-squares", "2026-13-45", "x" * 300, "\x00"]))
@@ -42,7 +28,7 @@ file_name = st.sampled_from(["I-II.csv", "a.xlsx", "no-extension", "r é ü.csv"
 
 
 def snapshot():
-    return ({model.__name__: model.objects.count() for model in MODELS},
+    return (lab_row_counts(),
             list(Customer.objects.order_by("pk").values_list("name", "address", "contact")),
             list(Calibration.objects.order_by("pk").values_list("temperature_c", "notes", "status")))
 

@@ -9,26 +9,9 @@ from django.core.files.uploadedfile import SimpleUploadedFile
 from django.urls import reverse
 
 from calibration import services
-from calibration.models import (
-    Calibration,
-    Calibrator,
-    CalibratorConfiguration,
-    Camera,
-    Collimator,
-    Customer,
-    Measurement,
-    Plate,
-    Reduction,
-    RTable,
-)
+from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction
 from tests.conftest import grant
-
-
-def counts():
-    return tuple(model.objects.count() for model in (
-        Customer, Camera, Calibrator, CalibratorConfiguration, Collimator, Calibration, Plate, RTable, Measurement,
-        Reduction,
-    ))
+from tests.conftest import lab_row_counts as counts
 
 
 @pytest.fixture

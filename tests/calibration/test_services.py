@@ -5,12 +5,8 @@ import hashlib
 import pytest
 
 from calibration import services
-from calibration.models import CalibratorConfiguration, Collimator, Measurement, Reduction, RTable
-
-
-def counts():
-    return (CalibratorConfiguration.objects.count(), Collimator.objects.count(), RTable.objects.count(),
-            Measurement.objects.count(), Reduction.objects.count())
+from calibration.models import Measurement, Reduction, RTable
+from tests.conftest import lab_row_counts as counts
 
 
 def test_configuration_keeps_the_file_as_received_and_its_collimators(configuration, seed_dir):
