@@ -30,3 +30,20 @@ def scratch_django(database_url: str) -> None:
 
 def default_url(name: str) -> str:
     return f"sqlite:///{ROOT / 'bench' / 'out' / name}"
+
+
+def plain_http_cookie_jar():
+    """A cookie jar for the load tests' plain-HTTP hop to gunicorn.
+
+    The production settings mark the session and CSRF cookies Secure; behind
+    the TLS proxy of a real deployment (which ``X-Forwarded-Proto: https``
+    stands for) the browser sends them back. This jar does the same over the
+    plain-HTTP connection on 127.0.0.1."""
+    from requests.cookies import RequestsCookieJar
+
+    class PlainHttpJar(RequestsCookieJar):
+        def set_cookie(self, cookie, *args, **kwargs):
+            cookie.secure = False
+            return super().set_cookie(cookie, *args, **kwargs)
+
+    return PlainHttpJar()

@@ -32,7 +32,6 @@ class CalibratorAdmin(admin.ModelAdmin):
 @admin.register(models.CalibratorConfiguration)
 class CalibratorConfigurationAdmin(ReadOnlyAdmin):
     list_display = ["calibrator", "file_name", "sha256", "created_at"]
-    exclude = ["content"]
 
 
 @admin.register(models.Calibration)
@@ -49,7 +48,6 @@ class PlateAdmin(admin.ModelAdmin):
 @admin.register(models.RTable)
 class RTableAdmin(ReadOnlyAdmin):
     list_display = ["file_name", "plate", "diameter", "sha256", "uploaded_at", "superseded_at"]
-    exclude = ["content"]
 
 
 @admin.register(models.Measurement)

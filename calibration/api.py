@@ -307,7 +307,7 @@ class PlateRTables(APIView):
         except services.CalibrationFrozen as error:
             raise Frozen(str(error)) from None
         stored = [{"id": r.pk, "diameter": r.diameter, "file_name": r.file_name, "sha256": r.sha256}
-                  for r in selectors.active_rtables(plate).defer("content")]
+                  for r in selectors.active_rtables(plate)]
         if reduction is None:
             return Response({"reduction": None, "rtables": stored}, status=status.HTTP_201_CREATED)
         return Response({**reduction_document(reduction), "rtables": stored}, status=status.HTTP_201_CREATED)

@@ -1,9 +1,12 @@
 """Consistent backups of the whole laboratory, and their restoration.
 
-Every record lives in the database, the uploaded files and the issued PDFs
-included (stored as bytes), so one consistent copy of the database is the
-whole backup: SQLite's online backup API, or ``pg_dump`` (one snapshot) for
-PostgreSQL. The archive is a .tar.gz with the copy and a manifest.
+A backup is one consistent copy of the database (SQLite's online backup API,
+or ``pg_dump``: one snapshot, for PostgreSQL) and, from the file storage,
+every uploaded file and issued PDF the database refers to. Stored files are
+never changed or deleted (calibration/storage.py), so those referred to by
+the copy are all there when they are read after it. The archive is a
+.tar.gz with the copy, the files under ``files/`` and a manifest that gives
+the SHA-256 of each.
 """
 
 import hashlib
@@ -18,6 +21,8 @@ from pathlib import Path
 
 from django.db import connection
 from django.utils import timezone
+
+from calibration import storage
 
 SQLITE = "django.db.backends.sqlite3"
 POSTGRES = "django.db.backends.postgresql"
@@ -60,16 +65,45 @@ def create_backup(output: Path) -> dict:
         else:
             raise BackupError(f"no backup for the database engine {db['ENGINE']}")
         data = copy.read_bytes()
+        files = stored_files()  # read after the copy: a superset of what the copy refers to
         manifest = {"engine": db["ENGINE"], "created_at": timezone.now().isoformat(), "file": copy.name,
-                    "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
+                    "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data), "files": files}
         output.parent.mkdir(parents=True, exist_ok=True)
         with tarfile.open(output, "w:gz") as archive:
             archive.add(copy, arcname=copy.name)
-            encoded = json.dumps(manifest, indent=2).encode()
-            info = tarfile.TarInfo("manifest.json")
-            info.size = len(encoded)
-            archive.addfile(info, io.BytesIO(encoded))
+            for name, digest in files.items():
+                _add(archive, f"files/{name}", storage.read(name, digest))
+            _add(archive, "manifest.json", json.dumps(manifest, indent=2).encode())
     return manifest
+
+
+def _add(archive: tarfile.TarFile, name: str, content: bytes) -> None:
+    info = tarfile.TarInfo(name)
+    info.size = len(content)
+    info.mtime = int(timezone.now().timestamp())
+    archive.addfile(info, io.BytesIO(content))
+
+
+def stored_files() -> dict[str, str]:
+    """Every stored file the database refers to: its name and SHA-256."""
+    from calibration.models import CalibratorConfiguration, RTable
+    from reports.models import Certificate
+
+    return {name: digest for model in (CalibratorConfiguration, RTable, Certificate)
+            for name, digest in model.objects.order_by("pk").values_list("stored_as", "sha256")}
+
+
+def check_stored_files() -> tuple[list[str], list[str]]:
+    """Problems (a referred file missing or changed) and the unreferenced files of the storage."""
+    referred = stored_files()
+    problems = []
+    for name, digest in referred.items():
+        try:
+            storage.read(name, digest)
+        except storage.StoredFileDamaged as error:
+            problems.append(str(error))
+    unreferenced = sorted(set(storage.all_names()) - set(referred))
+    return problems, unreferenced
 
 
 def restore_backup(archive_path: Path) -> dict:
@@ -83,6 +117,15 @@ def restore_backup(archive_path: Path) -> dict:
         copy = Path(scratch) / manifest["file"]
         if hashlib.sha256(copy.read_bytes()).hexdigest() != manifest["sha256"]:
             raise BackupError("the backup's database copy does not match its manifest: damaged")
+        files = {}
+        for name, digest in manifest.get("files", {}).items():
+            member = archive.extractfile(f"files/{name}")
+            content = member.read() if member else b""
+            if hashlib.sha256(content).hexdigest() != digest:
+                raise BackupError(f"the backup's file {name} does not match its manifest: damaged")
+            files[name] = content
+        for name, content in files.items():  # the same bytes under the same names: nothing overwritten
+            storage.put(name, content, manifest["files"][name])
         connection.close()
         if db["ENGINE"] == SQLITE:
             source = sqlite3.connect(copy)

@@ -18,6 +18,8 @@ from django.urls import reverse
 from simple_history import register
 from simple_history.models import HistoricalRecords
 
+from calibration import storage
+
 
 class Customer(models.Model):
     name = models.CharField(max_length=200, unique=True)
@@ -90,14 +92,14 @@ class CalibratorConfiguration(models.Model):
 
     calibrator = models.ForeignKey(Calibrator, on_delete=models.PROTECT, related_name="configurations")
     file_name = models.CharField(max_length=255)
-    content = models.BinaryField()
+    stored_as = models.CharField(max_length=200, editable=False, help_text="Its name in the file storage")
     sha256 = models.CharField(max_length=64)
     traceability = models.TextField(blank=True, help_text="Reference of the calibrator's own calibration")
     calibrated_on = models.DateField(null=True, blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
 
-    history = HistoricalRecords(excluded_fields=['content'])
+    history = HistoricalRecords()
 
     class Meta:
         ordering = ["calibrator", "-created_at"]
@@ -105,6 +107,11 @@ class CalibratorConfiguration(models.Model):
 
     def __str__(self):
         return f"{self.calibrator.name}: {self.file_name} ({self.created_at:%Y-%m-%d %H:%M})"
+
+    @property
+    def content(self) -> bytes:
+        """The file's bytes as received, checked against its SHA-256 (read from the storage)."""
+        return storage.read(self.stored_as, self.sha256)
 
 
 class Collimator(models.Model):
@@ -201,7 +208,7 @@ class RTable(models.Model):
     plate = models.ForeignKey(Plate, on_delete=models.PROTECT, related_name="rtables")
     diameter = models.CharField(max_length=21, help_text="The banks, first side first, e.g. I-II")
     file_name = models.CharField(max_length=255)
-    content = models.BinaryField()
+    stored_as = models.CharField(max_length=200, editable=False, help_text="Its name in the file storage")
     sha256 = models.CharField(max_length=64)
     uploaded_at = models.DateTimeField(auto_now_add=True)
     uploaded_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
@@ -210,7 +217,7 @@ class RTable(models.Model):
     )
     superseded_at = models.DateTimeField(null=True, blank=True)
 
-    history = HistoricalRecords(excluded_fields=['content'])
+    history = HistoricalRecords()
 
     class Meta:
         ordering = ["plate", "diameter", "uploaded_at", "id"]
@@ -224,6 +231,11 @@ class RTable(models.Model):
 
     def __str__(self):
         return f"{self.file_name} ({self.diameter})"
+
+    @property
+    def content(self) -> bytes:
+        """The file's bytes as received, checked against its SHA-256 (read from the storage)."""
+        return storage.read(self.stored_as, self.sha256)
 
 
 class Measurement(models.Model):

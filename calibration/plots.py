@@ -5,10 +5,13 @@ objects (never pyplot in a server) rendered to inline SVG, with text kept as
 text so that pages and certificates can search and scale it.
 """
 
+import hashlib
 import io
+import json
 import math
 import re
 
+from django.core.cache import cache
 from matplotlib import rc_context
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
@@ -25,6 +28,32 @@ _STYLE = {
 }
 _MARGINS = {"left": 0.11, "right": 0.97, "bottom": 0.16, "top": 0.9}
 _INK, _ACCENT, _WARM, _MUTED = "#1d2733", "#1f5f8b", "#b5542a", "#8a96a3"
+
+
+# Part of the cache key: change it when the drawing changes.
+FIGURES_VERSION = 1
+
+
+def plate_figures(result: dict, *, print_: bool = False) -> dict:
+    """Figure 3 and each diameter's Figure 5 of a stored result document.
+
+    A stored reduction never changes, so its figures are drawn once and kept
+    in the cache (the database's, shared by every worker and server), keyed
+    by the document's own SHA-256.
+
+    Returns
+    -------
+    dict
+        ``figure3``: SVG text; ``diameters``: [(diameter dict, Figure 5 SVG text)].
+    """
+    digest = hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()
+    key = f"plate-figures:{FIGURES_VERSION}:{'print' if print_ else 'screen'}:{digest}"
+    figures = cache.get(key)
+    if figures is None:
+        figures = {"figure3": figure3_svg(result, print_=print_),
+                   "figure5": [figure5_svg(d, print_=print_) for d in result["diameters"]]}
+        cache.set(key, figures, timeout=None)
+    return {"figure3": figures["figure3"], "diameters": list(zip(result["diameters"], figures["figure5"]))}
 
 
 def figure5_svg(diameter: dict, *, print_=False) -> str:

@@ -202,5 +202,5 @@ def plate_reductions(plate: Plate) -> QuerySet[Reduction]:
 
 
 def plate_rtables_history(plate: Plate) -> QuerySet[RTable]:
-    return plate.rtables.select_related("uploaded_by").defer("content").order_by("diameter", "-uploaded_at", "-id")
+    return plate.rtables.select_related("uploaded_by").order_by("diameter", "-uploaded_at", "-id")
 

@@ -5,14 +5,14 @@ input before it saves anything: a rejected upload leaves the database as it
 was.
 """
 
-import hashlib
 from dataclasses import dataclass
+from pathlib import PurePath
 
 from django.db import transaction
 from django.utils import timezone
 from simple_history.utils import bulk_create_with_history
 
-from calibration import audit
+from calibration import audit, storage
 from calibration import reduction as core
 from calibration.models import (
     Calibration,
@@ -66,6 +66,12 @@ class UploadRejected(Exception):
         super().__init__("; ".join(str(e) for e in errors))
 
 
+def _stored(folder: str, file: UploadedFile) -> dict:
+    """Store an accepted file's bytes as received; the fields that refer to them."""
+    name, digest = storage.store(folder, file.content, PurePath(file.name).suffix.lower())
+    return {"stored_as": name, "sha256": digest}
+
+
 def calibrator_configuration_create(
     *,
     calibrator: Calibrator,
@@ -91,8 +97,7 @@ def calibrator_configuration_create(
         configuration = CalibratorConfiguration(
             calibrator=calibrator,
             file_name=file.name,
-            content=file.content,
-            sha256=hashlib.sha256(file.content).hexdigest(),
+            **_stored("calibrators", file),
             traceability=traceability,
             calibrated_on=calibrated_on,
             created_by=user,
@@ -178,8 +183,7 @@ def rtables_upload(
                 plate=plate,
                 diameter=table.diameter_name,
                 file_name=file.name,
-                content=file.content,
-                sha256=hashlib.sha256(file.content).hexdigest(),
+                **_stored("rtables", file),
                 uploaded_by=user,
                 supersedes=old,
             )

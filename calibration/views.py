@@ -264,15 +264,16 @@ def _plate_context(plate, reduction_id=None):
         chosen = chosen or reductions[0]
         chosen = plate.reductions.get(pk=chosen.pk)  # with its result document
     result = chosen.result if chosen else None
+    figures = plots.plate_figures(result) if result else {"figure3": None, "diameters": []}
     return {
         "plate": plate,
         "reduction": chosen,
         "is_latest": bool(chosen and chosen.pk == reductions[0].pk),
         "reductions": reductions,
         "result": result,
-        "figure3_svg": plots.figure3_svg(result) if result else None,
-        "diameters": [(d, plots.figure5_svg(d)) for d in result["diameters"]] if result else [],
-        "rtables": selectors.active_rtables(plate).defer("content"),
+        "figure3_svg": figures["figure3"],
+        "diameters": figures["diameters"],
+        "rtables": selectors.active_rtables(plate),
         "rtable_history": selectors.plate_rtables_history(plate),
     }
 

@@ -69,9 +69,10 @@ class CertificatePdf(APIView):
     def get(self, request, number: str):
         certificate = selectors.certificate_revision(number, request.query_params.get("revision"),
                                                      customer=_scope(request))
+        pdf = certificate.pdf  # read and checked first: a damaged file is no download
         audit.record(AuditEvent.Kind.DOWNLOAD, user=request.user, obj=certificate,
                      data={"number": certificate.number, "revision": certificate.revision, "via": "api"})
-        response = HttpResponse(bytes(certificate.pdf), content_type="application/pdf")
+        response = HttpResponse(pdf, content_type="application/pdf")
         response["Content-Disposition"] = f'attachment; filename="{certificate.number}-rev{certificate.revision}.pdf"'
         return response
 

@@ -10,6 +10,7 @@ from django.db.models import Q
 from django.urls import reverse
 from simple_history.models import HistoricalRecords
 
+from calibration import storage
 from calibration.models import Calibration, Customer, Reduction
 
 
@@ -36,14 +37,14 @@ class Certificate(models.Model):
                                   related_name="amended_by")
     reason = models.TextField(blank=True, help_text="For an amendment: why, and what changed")
     reductions = models.ManyToManyField(Reduction, related_name="certificates")
-    pdf = models.BinaryField()
+    stored_as = models.CharField(max_length=200, editable=False, help_text="Its PDF's name in the file storage")
     sha256 = models.CharField(max_length=64, unique=True)
     issued_at = models.DateTimeField()
     signatory = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+")
     signatory_role = models.CharField(max_length=100)
     superseded_at = models.DateTimeField(null=True, blank=True)
 
-    history = HistoricalRecords(excluded_fields=['pdf'])
+    history = HistoricalRecords()
 
     class Meta:
         ordering = ["number", "revision"]
@@ -58,6 +59,11 @@ class Certificate(models.Model):
 
     def get_absolute_url(self):
         return reverse("reports:verify", args=[self.number])
+
+    @property
+    def pdf(self) -> bytes:
+        """The PDF's bytes as issued, checked against its SHA-256 (read from the storage)."""
+        return storage.read(self.stored_as, self.sha256)
 
     @property
     def is_current(self) -> bool:

@@ -5,10 +5,7 @@ only the project's static files (fonts, stylesheet) and refuses anything else.
 """
 
 import base64
-import hashlib
-import json
 import math
-from collections import OrderedDict
 from pathlib import Path
 from statistics import mean, stdev
 
@@ -56,6 +53,17 @@ class StaticOnlyFetcher(URLFetcher):
 
 def verification_url(number: str) -> str:
     return settings.SITE_URL.rstrip("/") + reverse("reports:verify", args=[number])
+
+
+def prepare(calibration) -> None:
+    """Evaluate the uncertainties and draw the print figures of every plate ahead of issue.
+
+    Both are kept (the evaluations in the database, the figures in the shared
+    cache), so the signing request only lays the certificate out."""
+    for item in calibration_summary(calibration).plates:
+        if item.reduction is not None:
+            plate_uncertainty(item.reduction)
+            plots.plate_figures(item.reduction.result, print_=True)
 
 
 def certificate_context(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,
@@ -113,28 +121,11 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
     }
 
 
-_FIGURES: OrderedDict[str, dict] = OrderedDict()
-_FIGURES_KEPT = 128
-
-
 def _print_figures(result: dict) -> dict:
-    """Figure 3 and each diameter's Figure 5 of a stored result, drawn once.
-
-    A stored reduction never changes, so its figures are kept (keyed by the
-    document's own hash) for the renders that follow: the preview, the issue,
-    the amendments."""
-    key = hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()
-    figures = _FIGURES.get(key)
-    if figures is None:
-        figures = {
-            "figure3": _data_url(plots.figure3_svg(result, print_=True)),
-            "diameters": [(d, _data_url(plots.figure5_svg(d, print_=True))) for d in result["diameters"]],
-        }
-        _FIGURES[key] = figures
-        while len(_FIGURES) > _FIGURES_KEPT:
-            _FIGURES.popitem(last=False)
-    _FIGURES.move_to_end(key)
-    return figures
+    """The print figures of a stored result (drawn once, kept in the shared cache), as images."""
+    figures = plots.plate_figures(result, print_=True)
+    return {"figure3": _data_url(figures["figure3"]),
+            "diameters": [(d, _data_url(svg)) for d, svg in figures["diameters"]]}
 
 
 def _data_url(svg: str) -> str:

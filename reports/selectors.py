@@ -7,7 +7,7 @@ from reports.models import Certificate
 
 
 def issued_certificates(*, customer=None, camera=None):
-    queryset = Certificate.objects.select_related("calibration__camera__customer", "signatory").defer("pdf")
+    queryset = Certificate.objects.select_related("calibration__camera__customer", "signatory")
     if customer is not None:
         queryset = queryset.filter(calibration__camera__customer=customer)
     if camera is not None:
@@ -38,4 +38,4 @@ def certificate_revision(number: str, revision=None, *, customer=None) -> Certif
 
 
 def calibration_certificates(calibration):
-    return calibration.certificates.select_related("signatory").defer("pdf").order_by("number", "revision")
+    return calibration.certificates.select_related("signatory").order_by("number", "revision")

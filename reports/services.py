@@ -3,21 +3,19 @@
 Separation of duties: the reviewer of a calibration is never a person who
 uploaded its r-tables or made its reductions. Issuing needs the signatory's
 password, draws the next number of the year under a row lock (no repeats,
-no gaps), renders the PDF once and stores its bytes and SHA-256; the
+no gaps), renders the PDF once and stores its bytes (file storage) and SHA-256; the
 calibration is then frozen.
 """
-
-import hashlib
 
 from django.contrib.auth import authenticate
 from django.db import transaction
 from django.utils import timezone
 
-from calibration import audit
+from calibration import audit, storage
 from calibration.models import AuditEvent, Calibration, RTable
 from calibration.selectors import calibration_summary
 from reports.models import Certificate, CertificateCounter, WorkflowEvent
-from reports.pdf import render_certificate
+from reports.pdf import prepare, render_certificate
 
 STAFF_ROLE_OF_SIGNATORY = "Signatory"
 
@@ -79,6 +77,8 @@ def calibration_review(*, calibration: Calibration, user, accept: bool, comment:
         )
         audit.record(AuditEvent.Kind.REVIEW, user=user, obj=calibration,
                      data={"accepted": accept, "comment": comment})
+    if accept:
+        prepare(calibration)  # so that issuing it renders in well under 1.5 s on any server
     return calibration
 
 
@@ -152,9 +152,10 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
     role = STAFF_ROLE_OF_SIGNATORY
     pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
                              signatory=user, signatory_role=role, amends=amends, reason=reason)
+    stored_as, sha256 = storage.store("certificates", pdf, ".pdf")
     certificate = Certificate(
-        number=number, revision=revision, calibration=calibration, amends=amends, reason=reason, pdf=pdf,
-        sha256=hashlib.sha256(pdf).hexdigest(), issued_at=issued_at, signatory=user, signatory_role=role,
+        number=number, revision=revision, calibration=calibration, amends=amends, reason=reason,
+        stored_as=stored_as, sha256=sha256, issued_at=issued_at, signatory=user, signatory_role=role,
     )
     certificate.full_clean(exclude=["amends"])
     certificate.save()

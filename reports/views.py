@@ -28,9 +28,10 @@ MAX_VERIFY_BYTES = 20 * 1024 * 1024
 
 
 def _pdf_response(request, certificate: Certificate, *, inline=False) -> HttpResponse:
+    pdf = certificate.pdf  # read and checked first: a damaged file is no download
     audit.record(AuditEvent.Kind.DOWNLOAD, user=request.user, obj=certificate,
                  data={"number": certificate.number, "revision": certificate.revision})
-    response = HttpResponse(bytes(certificate.pdf), content_type="application/pdf")
+    response = HttpResponse(pdf, content_type="application/pdf")
     name = certificate.number + (f"-rev{certificate.revision}" if certificate.revision else "") + ".pdf"
     response["Content-Disposition"] = f'{"inline" if inline else "attachment"}; filename="{name}"'
     response["X-Content-SHA256"] = certificate.sha256
@@ -192,7 +193,7 @@ def portal_certificate_pdf(request, number: str):
 
 def verify(request, number: str):
     revisions = list(Certificate.objects.filter(number=number).select_related("calibration__camera")
-                     .defer("pdf").order_by("revision"))
+                     .order_by("revision"))
     match = None
     if request.method == "POST":
         upload = request.FILES.get("pdf")

@@ -1,13 +1,21 @@
+import shutil
 from pathlib import Path
 
 import pytest
-from hypothesis import settings
+from hypothesis import settings as hypothesis_settings
 
 # CI runs the fuzzers with more examples than a developer's quick run.
-settings.register_profile("default", max_examples=300, deadline=None)
-settings.load_profile("default")
+hypothesis_settings.register_profile("default", max_examples=300, deadline=None)
+hypothesis_settings.load_profile("default")
 
 SEED = Path(__file__).resolve().parent.parent / "calibration" / "demo" / "seed-plate-1A"
+
+
+@pytest.fixture(autouse=True)
+def media_root(settings, tmp_path):
+    """Each test stores its files in a folder of its own (the storage is a folder in tests)."""
+    settings.MEDIA_ROOT = tmp_path / "media"
+    return settings.MEDIA_ROOT
 
 
 @pytest.fixture
@@ -47,3 +55,12 @@ def lab_row_counts() -> dict[str, int]:
     return {model.__name__: model.objects.count()
             for app in ("calibration", "reports") for model in apps.get_app_config(app).get_models()
             if not model.__name__.startswith("Historical")}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Remove the run's stored files (config/settings/test.py gives each run its own folder)."""
+    from django.conf import settings as django_settings
+
+    media = Path(str(getattr(django_settings, "MEDIA_ROOT", "")))
+    if media.name.startswith("calibration-test-media-"):
+        shutil.rmtree(media, ignore_errors=True)

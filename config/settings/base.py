@@ -10,8 +10,11 @@ embedded SQLite database.
     DJANGO_DEBUG         "1" (default) or "0"
     DJANGO_ALLOWED_HOSTS comma-separated (default: localhost,127.0.0.1)
     LAB_NAME, LAB_ADDRESS  the laboratory's name and address
+    MEDIA_ROOT           where uploaded files and issued PDFs are kept (default: media/)
+    DJANGO_STORAGE_BACKEND, DJANGO_STORAGE_OPTIONS  another storage for them
 """
 
+import json
 import os
 from pathlib import Path
 
@@ -49,6 +52,7 @@ INSTALLED_APPS = [
 MIDDLEWARE = [
     "django.middleware.security.SecurityMiddleware",
     "config.security.SecurityHeadersMiddleware",
+    "config.errors.UnavailableMiddleware",
     "django.contrib.sessions.middleware.SessionMiddleware",
     "django.middleware.common.CommonMiddleware",
     "django.middleware.csrf.CsrfViewMiddleware",
@@ -99,6 +103,7 @@ DATABASES = {
     "default": dj_database_url.parse(
         os.environ.get("DATABASE_URL", f"sqlite:///{BASE_DIR / 'db.sqlite3'}"),
         conn_max_age=int(os.environ.get("DATABASE_CONN_MAX_AGE", "0")),
+        conn_health_checks=True,  # a connection lost in a database restart is replaced, not reused
     )
 }
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
@@ -106,6 +111,17 @@ if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
     # other, instead of failing midway with "database is locked".
     DATABASES["default"].setdefault("OPTIONS", {}).update({"transaction_mode": "IMMEDIATE", "timeout": 30})
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
+
+# The cache (drawn figures) lives in the database too: any worker of any
+# application server finds what another drew. Its table comes with the
+# migrations (calibration/migrations/0009_cache_table.py).
+CACHES = {
+    "default": {
+        "BACKEND": "django.core.cache.backends.db.DatabaseCache",
+        "LOCATION": "calibration_cache",
+        "OPTIONS": {"MAX_ENTRIES": 20_000},
+    }
+}
 
 AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.UserAttributeSimilarityValidator"},
@@ -128,6 +144,20 @@ USE_TZ = True
 STATIC_URL = "static/"
 STATICFILES_DIRS = [BASE_DIR / "static"]
 STATIC_ROOT = Path(os.environ.get("DJANGO_STATIC_ROOT", BASE_DIR / "staticfiles"))
+
+# Uploaded r-tables, calibrator files and issued PDFs (calibration/storage.py):
+# a local folder by default. Several application servers share one storage:
+# a shared folder, or any Django storage backend with its options as JSON, e.g.
+#   DJANGO_STORAGE_BACKEND=storages.backends.s3.S3Storage
+#   DJANGO_STORAGE_OPTIONS='{"bucket_name": "lab-files"}'
+MEDIA_ROOT = Path(os.environ.get("MEDIA_ROOT", BASE_DIR / "media"))
+STORAGES = {
+    "default": {
+        "BACKEND": os.environ.get("DJANGO_STORAGE_BACKEND", "django.core.files.storage.FileSystemStorage"),
+        "OPTIONS": json.loads(os.environ.get("DJANGO_STORAGE_OPTIONS", "{}")),
+    },
+    "staticfiles": {"BACKEND": "django.contrib.staticfiles.storage.StaticFilesStorage"},
+}
 
 # Uploads larger than this are refused before they reach a reader.
 DATA_UPLOAD_MAX_MEMORY_SIZE = 25 * 1024 * 1024

@@ -1,6 +1,7 @@
 """Settings of the test suite: the base settings with a fast password hasher."""
 
 import os
+import tempfile
 
 from config.settings.base import *  # noqa: F403
 
@@ -14,3 +15,6 @@ if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":  # noqa: F405
     # A file, not shared memory, so that parallel transactions wait for each other.
     # One per test run, so that two runs side by side do not share it.
     DATABASES["default"]["TEST"] = {"NAME": str(BASE_DIR / f".test-db-{os.getpid()}.sqlite3")}  # noqa: F405
+
+# Stored files of a test run in a folder of their own, removed with the machine's temporary files.
+MEDIA_ROOT = Path(tempfile.mkdtemp(prefix="calibration-test-media-"))  # noqa: F405

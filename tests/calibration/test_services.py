@@ -117,7 +117,8 @@ def test_the_database_allows_one_active_rtable_per_diameter(plate, seed_files):
 
     services.rtables_upload(plate=plate, files=seed_files)
     with pytest.raises(IntegrityError), transaction.atomic():
-        RTable.objects.create(plate=plate, diameter="I-II", file_name="x.csv", content=b"x", sha256="0" * 64)
+        RTable.objects.create(plate=plate, diameter="I-II", file_name="x.csv", stored_as="rtables/x.csv",
+                              sha256="0" * 64)
 
 
 def test_a_file_name_too_long_to_store_is_refused(plate, seed_files):

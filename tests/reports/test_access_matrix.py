@@ -71,6 +71,7 @@ ACCESS = {
     "logout": ("post", ROLES, "public"),
     "password_reset_confirm": ("get", ROLES, "public"),
     "api-token": ("post", ROLES, "public"),
+    "healthz": ("get", ROLES, "public"),
     "api-schema": ("get", STAFF, "api"),
     "api-docs": ("get", STAFF, "api"),
     "api-customers": ("get", STAFF, "api"),

@@ -1,14 +1,18 @@
 """A backup of a populated laboratory restores every row and every stored file byte for byte."""
 
 import hashlib
+import shutil
 from io import StringIO
 
 import pytest
+from django.conf import settings
 from django.core.management import call_command
 from django.db import connection
 
 from calibration.audit import verify
+from calibration.backup import check_stored_files
 from calibration.models import AuditEvent, Customer, RTable
+from calibration.storage import StoredFileDamaged
 from reports import services
 from reports.models import Certificate
 
@@ -35,10 +39,13 @@ def test_backup_and_restore_round_trip(issued, people, tmp_path):
     call_command("backup", "--output", str(archive), stdout=out)
     assert "Backup written to" in out.getvalue()
 
-    # the lab goes on, and then something is lost
+    # the lab goes on, and then something is lost: records and the whole file storage
     Customer.objects.create(name="Added after the backup")
     AuditEvent.objects.all().delete()
     assert every_row() != before
+    shutil.rmtree(settings.MEDIA_ROOT)
+    with pytest.raises(StoredFileDamaged, match="missing"):
+        _ = Certificate.objects.first().pdf
 
     call_command("restore", str(archive), stdout=StringIO())
     after = every_row()
@@ -48,6 +55,7 @@ def test_backup_and_restore_round_trip(issued, people, tmp_path):
     for rtable in RTable.objects.all():
         assert hashlib.sha256(bytes(rtable.content)).hexdigest() == rtable.sha256
     assert verify() == []
+    assert check_stored_files() == ([], [])
 
 
 @pytest.mark.django_db
@@ -60,3 +68,29 @@ def test_restore_refuses_a_damaged_archive(tmp_path):
         call_command("restore", str(bad))
     with pytest.raises(CommandError, match="no such file"):
         call_command("restore", str(tmp_path / "missing.tar.gz"))
+
+
+@pytest.mark.django_db(transaction=True)
+def test_restore_refuses_an_archive_whose_stored_file_was_changed(issued, tmp_path):
+    import io
+    import json
+    import tarfile
+
+    archive = tmp_path / "lab.tar.gz"
+    call_command("backup", "--output", str(archive), stdout=StringIO())
+    damaged = tmp_path / "damaged.tar.gz"
+    with tarfile.open(archive) as source, tarfile.open(damaged, "w:gz") as target:
+        manifest = json.loads(source.extractfile("manifest.json").read())
+        for member in source.getmembers():
+            content = source.extractfile(member).read()
+            if member.name == f"files/{issued.stored_as}":
+                content = content[:-1] + bytes([content[-1] ^ 1])
+            member.size = len(content)
+            target.addfile(member, io.BytesIO(content))
+    assert issued.stored_as in manifest["files"]
+    before = every_row()
+    from django.core.management.base import CommandError
+
+    with pytest.raises(CommandError, match=f"file {issued.stored_as} does not match"):
+        call_command("restore", str(damaged))
+    assert every_row() == before

@@ -21,7 +21,7 @@ class Command(BaseCommand):
     def handle(self, *args, numbers, all, **options):
         if all == bool(numbers):
             raise CommandError("give --all or one or more certificate numbers")
-        certificates = Certificate.objects.defer("pdf").order_by("number", "revision")
+        certificates = Certificate.objects.order_by("number", "revision")
         if numbers:
             certificates = certificates.filter(number__in=numbers)
             missing = set(numbers) - set(certificates.values_list("number", flat=True))

@@ -1,0 +1,105 @@
+"""The mixed load of ``bench/load.py``: customers, staff and technicians of one lab.
+
+Run by ``bench/load.py``, which seeds the lab, writes the plan this file reads
+(``LOAD_PLAN``: users, plates, certificates) and starts gunicorn. Requests carry
+``X-Forwarded-Proto: https``, as behind the TLS proxy of a real deployment, so
+that the production settings (secure cookies, CSRF origin checks) hold.
+"""
+
+import json
+import os
+import random
+import re
+
+from locust import HttpUser, between, task
+from scratch import plain_http_cookie_jar
+
+PLAN = json.loads(open(os.environ["LOAD_PLAN"]).read())
+PROXY = {"X-Forwarded-Proto": "https"}
+
+
+class LabUser(HttpUser):
+    abstract = True
+    wait_time = between(0.2, 1.0)
+    accounts: list[str] = []
+
+    def on_start(self):
+        # Cookies are Secure (production settings); the proxy header makes this plain-HTTP hop count as HTTPS.
+        self.client.cookies = plain_http_cookie_jar()
+        self.client.headers.update({**PROXY, "Origin": self.host.replace("http://", "https://")})
+        self.client.headers["Referer"] = self.host.replace("http://", "https://") + "/"
+        username = self.accounts[random.randrange(len(self.accounts))]
+        login = self.client.get("/accounts/login/", name="login")
+        self.client.post("/accounts/login/", name="login", allow_redirects=False, data={
+            "username": username, "password": PLAN["password"], "csrfmiddlewaretoken": _csrf(login.text)})
+
+    def csrf(self) -> str:
+        return self.client.cookies.get("csrftoken", "")
+
+
+class Customer(LabUser):
+    """Lists the certificates of their cameras and downloads one."""
+
+    weight = 4
+
+    def on_start(self):
+        self.mine = random.choice(PLAN["customers"])  # an account with a certificate of its own
+        self.accounts = [self.mine["username"]]
+        super().on_start()
+
+    @task(2)
+    def portal(self):
+        self.client.get("/portal/", name="customer: portal (list)")
+
+    @task(1)
+    def camera(self):
+        self.client.get(f"/portal/cameras/{self.mine['camera']}/", name="customer: camera page")
+
+    @task(2)
+    def download(self):
+        with self.client.get(f"/portal/certificates/{self.mine['number']}/pdf/", name="customer: download PDF",
+                             catch_response=True) as response:
+            if response.ok and not response.content.startswith(b"%PDF"):
+                response.failure("not a PDF")
+
+
+class Staff(LabUser):
+    """Opens plate pages (figures, tables) and the calibration list."""
+
+    weight = 4
+    accounts = PLAN["staff"]
+
+    @task(3)
+    def plate(self):
+        self.client.get(f"/plates/{random.choice(PLAN['reduced_plates'])}/", name="staff: plate page")
+
+    @task(1)
+    def calibrations(self):
+        self.client.get("/calibrations/", name="staff: calibration list")
+
+    @task(1)
+    def calibration(self):
+        self.client.get(f"/calibrations/{random.choice(PLAN['calibrations'])}/", name="staff: calibration page")
+
+
+class Technician(LabUser):
+    """Uploads both r-tables of a plate in progress (the upload reduces the plate)."""
+
+    weight = 1
+    accounts = PLAN["technicians"]
+
+    @task
+    def upload(self):
+        plate = random.choice(PLAN["upload_plates"])
+        files = [("files", (name, content.encode(), "text/csv")) for name, content in PLAN["rtables"].items()]
+        with self.client.post(f"/plates/{plate}/rtables/", name="technician: upload r-tables", files=files,
+                              data={"fit_min_deg": "20", "cfl_criterion": "balanced",
+                                    "csrfmiddlewaretoken": self.csrf()},
+                              allow_redirects=False, catch_response=True) as response:
+            if response.status_code != 302:
+                response.failure(f"upload answered {response.status_code}")
+
+
+def _csrf(page: str) -> str:
+    match = re.search(r'name="csrfmiddlewaretoken" value="([^"]+)"', page)
+    return match.group(1) if match else ""

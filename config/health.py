@@ -1,0 +1,28 @@
+"""``/healthz``: can this application server answer? For load balancers and the fault tests.
+
+200 when the database answers a query and the file storage can be listed;
+503 naming what failed otherwise. Public, no session, nothing recorded.
+"""
+
+from django.core.files.storage import storages
+from django.db import connection
+from django.http import JsonResponse
+from django.views.decorators.cache import never_cache
+
+
+@never_cache
+def healthz(request):
+    checks = {}
+    try:
+        with connection.cursor() as cursor:
+            cursor.execute("SELECT 1")
+        checks["database"] = "ok"
+    except Exception as error:  # noqa: BLE001 - any failure means "not healthy", reported by name
+        checks["database"] = f"failed: {type(error).__name__}"
+    try:
+        storages["default"].exists("healthz")
+        checks["storage"] = "ok"
+    except Exception as error:  # noqa: BLE001
+        checks["storage"] = f"failed: {type(error).__name__}"
+    healthy = all(value == "ok" for value in checks.values())
+    return JsonResponse({"status": "ok" if healthy else "unavailable", **checks}, status=200 if healthy else 503)

@@ -1,0 +1,56 @@
+"""When the database or the file storage fails, requests get a clean 503, and /healthz says what failed."""
+
+from unittest import mock
+
+import pytest
+from django.db import OperationalError
+from django.urls import reverse
+
+from calibration import api, selectors
+from tests.reports.conftest import make_user
+
+
+def failing(*args, **kwargs):
+    raise OperationalError("server closed the connection unexpectedly")
+
+
+@pytest.fixture
+def tech(db):
+    return make_user("tech", "Technician")
+
+
+def test_a_lost_database_connection_is_a_503_page(client, tech):
+    client.force_login(tech)
+    with mock.patch.object(selectors, "customers_list", failing):
+        response = client.get(reverse("calibration:customers"))
+    assert response.status_code == 503
+    assert response["Retry-After"] == "5"
+    assert b"The database cannot be reached just now" in response.content
+
+
+def test_a_lost_database_connection_is_a_503_in_the_api(client, tech):
+    client.force_login(tech)
+    with mock.patch.object(api.CustomerList, "selector", staticmethod(failing)):
+        response = client.get(reverse("api-customers"))
+    assert response.status_code == 503
+    assert response.json() == {"detail": "The database cannot be reached just now; please try again in a few "
+                                         "seconds."}
+
+
+def test_other_errors_stay_500(client, tech):
+    client.raise_request_exception = False
+    client.force_login(tech)
+    with mock.patch.object(selectors, "customers_list", side_effect=ZeroDivisionError):
+        response = client.get(reverse("calibration:customers"))
+    assert response.status_code == 500
+
+
+def test_healthz(client, db, settings, tmp_path):
+    response = client.get("/healthz")
+    assert response.status_code == 200
+    assert response.json() == {"status": "ok", "database": "ok", "storage": "ok"}
+    assert "no-cache" in response["Cache-Control"]
+    with mock.patch("config.health.connection.cursor", failing):
+        response = client.get("/healthz")
+    assert response.status_code == 503
+    assert response.json() == {"status": "unavailable", "database": "failed: OperationalError", "storage": "ok"}

@@ -1,0 +1,94 @@
+"""Uploaded files and issued PDFs in the file storage: stored as received, once, and checked on every read."""
+
+import hashlib
+from io import StringIO
+from pathlib import Path
+
+import pytest
+from django.conf import settings
+from django.core.management import call_command
+from django.db import connection
+from django.db.migrations.executor import MigrationExecutor
+from django.urls import reverse
+
+from calibration import storage
+from calibration.models import AuditEvent, CalibratorConfiguration, RTable
+
+from .conftest import new_calibration
+
+
+def on_disk(name: str) -> bytes:
+    return (Path(settings.MEDIA_ROOT) / name).read_bytes()
+
+
+def test_files_are_stored_as_received_once_under_their_sha256(lab_setup, seed_dir, people):
+    new_calibration(lab_setup, seed_dir, people["tech"], plates=("1A", "2B"))
+    rtables = list(RTable.objects.all())
+    assert len(rtables) == 4  # the same two files for both plates: four records ...
+    assert len({r.stored_as for r in rtables}) == 2  # ... and two stored files
+    for rtable in rtables:
+        received = (seed_dir / rtable.file_name).read_bytes()
+        assert on_disk(rtable.stored_as) == received == rtable.content
+        assert rtable.stored_as == f"rtables/{rtable.sha256[:2]}/{hashlib.sha256(received).hexdigest()}.csv"
+    configuration = CalibratorConfiguration.objects.get()
+    assert on_disk(configuration.stored_as) == (seed_dir / "calibrator.csv").read_bytes()
+
+
+def test_a_changed_stored_pdf_is_never_served_and_verify_storage_names_it(issued, people, client):
+    path = Path(settings.MEDIA_ROOT) / issued.stored_as
+    path.write_bytes(path.read_bytes() + b"%% appended")
+    downloads = AuditEvent.objects.filter(kind=AuditEvent.Kind.DOWNLOAD).count()
+    client.force_login(people["signatory"])
+    response = client.get(reverse("reports:pdf", args=[issued.number]))
+    assert response.status_code == 503
+    assert b"failed its integrity check" in response.content
+    assert response["Content-Type"].startswith("text/html")
+    assert AuditEvent.objects.filter(kind=AuditEvent.Kind.DOWNLOAD).count() == downloads  # no download recorded
+
+    err = StringIO()
+    with pytest.raises(SystemExit) as exit_:
+        call_command("verify_storage", stdout=StringIO(), stderr=err)
+    assert exit_.value.code == 1
+    assert err.getvalue().strip() == f"stored file {issued.stored_as} does not match its SHA-256 {issued.sha256}"
+
+
+def test_verify_storage_passes_and_lists_unreferenced_files(issued):
+    storage.store("rtables", b"left by a transaction that rolled back", ".csv")
+    out = StringIO()
+    call_command("verify_storage", stdout=out)
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("unreferenced: rtables/")
+    assert lines[-1] == "The file storage is intact: 4 files, 1 unreferenced."
+
+
+def test_a_half_written_file_is_written_again(tmp_path):
+    content = b"beta,r_I,r_II\n7.5,20.0,20.0\n"
+    name, digest = storage.store("rtables", content, ".csv")
+    (Path(settings.MEDIA_ROOT) / name).write_bytes(content[:9])  # a writer died halfway
+    assert storage.store("rtables", content, ".csv") == (name, digest)
+    assert on_disk(name) == content
+    with pytest.raises(storage.StoredFileDamaged, match="do not match"):
+        storage.put(name, b"other bytes", digest)
+
+
+@pytest.mark.django_db(transaction=True)
+def test_the_migration_moves_bytes_from_the_database_into_the_storage(seed_dir):
+    executor = MigrationExecutor(connection)
+    old = [("calibration", "0007_more_history"), ("reports", "0003_more_history")]
+    executor.migrate(old)
+    apps = executor.loader.project_state(old).apps
+    calibrator = apps.get_model("calibration", "Calibrator").objects.create(name="Old", serial="OLD-1")
+    content = (seed_dir / "calibrator.csv").read_bytes()
+    row = apps.get_model("calibration", "CalibratorConfiguration").objects.create(
+        calibrator=calibrator, file_name="calibrator.csv", content=content,
+        sha256=hashlib.sha256(content).hexdigest())
+    apps.get_model("calibration", "HistoricalCalibratorConfiguration").objects.create(
+        id=row.pk, calibrator_id=calibrator.pk, file_name=row.file_name, sha256=row.sha256,
+        created_at=row.created_at, history_date=row.created_at, history_type="+")
+
+    executor = MigrationExecutor(connection)
+    executor.migrate(executor.loader.graph.leaf_nodes())
+    configuration = CalibratorConfiguration.objects.get(calibrator__serial="OLD-1")
+    assert configuration.stored_as == f"calibrators/{configuration.sha256[:2]}/{configuration.sha256}.csv"
+    assert configuration.content == content == on_disk(configuration.stored_as)
+    assert configuration.history.get().stored_as == configuration.stored_as
