@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 ADDR ?= 127.0.0.1:8000
 
-.PHONY: run serve test test-postgres install install-test system-deps lint bench backup restore clean
+.PHONY: run serve test test-postgres install install-test system-deps lint bench bench-load bench-faults backup restore clean
 
 # Debian packages the tests need: Chromium for the browser tests (Playwright
 # drives it; it never downloads a browser of its own), poppler-utils for
@@ -67,6 +67,17 @@ bench: install
 	$(PY) bench/reduce.py
 	$(PY) bench/pages.py
 	$(PY) bench/certificate.py
+
+# The production configuration under load on this machine's PostgreSQL (bench/load.py; 127.0.0.1 only).
+$(VENV)/.installed-bench: $(VENV)/.installed requirements-bench.txt
+	$(PY) -m pip install --quiet -r requirements-bench.txt
+	touch $@
+
+bench-load: $(VENV)/.installed-bench
+	$(PY) bench/load.py
+
+bench-faults: $(VENV)/.installed-bench
+	$(PY) bench/load.py --faults
 
 # A consistent backup of the database named by DATABASE_URL (records, uploaded files, issued PDFs).
 backup: install

@@ -5,8 +5,9 @@
 Builds a scratch database (default SQLite at bench/out/certificate.sqlite3)
 with a two-plate calibration (1A and 2B of the seed plate), evaluates its
 Monte Carlo uncertainty once (kept with the reductions, as at the first
-preview), then times ``render_certificate`` and the download of the stored
-PDF through Django's test client. Run by hand, never by the test suite.
+preview), then times ``render_certificate``, the acceptance in review (which
+prepares a certificate: Monte Carlo and figures), the issue of a prepared
+certificate, and the download of the stored PDF through Django's test client. Run by hand, never by the test suite.
 """
 
 import argparse
@@ -40,7 +41,7 @@ def main():
     from django.utils import timezone
 
     from calibration import services as lab
-    from calibration.models import Plate
+    from calibration.models import Calibration, Plate
     from reports import services
     from reports.pdf import render_certificate
 
@@ -62,11 +63,25 @@ def main():
         signatory_role="Signatory"), options.repeat)
     print(f"render a two-plate certificate: median {median:.0f} ms, max {worst:.0f} ms")
 
-    services.calibration_submit(calibration=draft, user=tech)
-    services.calibration_review(calibration=draft, user=reviewer, accept=True)
+    # A calibration whose plates nobody has previewed: the acceptance prepares it.
+    fresh = Calibration.objects.create(camera=draft.camera, configuration=draft.configuration, technician=tech)
+    for label, orientation, nudge in (("1A", 0.0, b"152.369"), ("2B", 180.0, b"152.367")):
+        plate = Plate.objects.create(calibration=fresh, label=label, orientation_deg=orientation)
+        lab.rtables_upload(plate=plate, user=tech, files=[
+            lab.UploadedFile("I-II.csv", (seed / "I-II.csv").read_bytes().replace(b"152.368", nudge)),
+            lab.UploadedFile("III-IV.csv", (seed / "III-IV.csv").read_bytes())])
+    services.calibration_submit(calibration=fresh, user=tech)
     t0 = time.perf_counter()
-    certificate = services.certificate_issue(calibration=draft, user=signatory, password="calibrate")
-    print(f"issue (sign, number, render, store): {(time.perf_counter() - t0) * 1000:.0f} ms")
+    services.calibration_review(calibration=fresh, user=reviewer, accept=True)
+    print(f"accept in review, with the certificate prepared (Monte Carlo, print figures): "
+          f"{(time.perf_counter() - t0) * 1000:.0f} ms")
+    t0 = time.perf_counter()
+    signatory.check_password("calibrate")
+    password_ms = (time.perf_counter() - t0) * 1000
+    t0 = time.perf_counter()
+    certificate = services.certificate_issue(calibration=fresh, user=signatory, password="calibrate")
+    print(f"issue (sign, number, render, store): {(time.perf_counter() - t0) * 1000:.0f} ms, of which the "
+          f"password check ({signatory.password.split('$')[0]}) {password_ms:.0f} ms")
     customer = Client()
     customer.force_login(User.objects.get(username="customer"))
     url = reverse("reports:portal-pdf", args=[certificate.number])

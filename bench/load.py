@@ -36,6 +36,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import requests
 from scratch import ROOT, plain_http_cookie_jar, scratch_django
@@ -200,6 +201,21 @@ def workers(server) -> list[int]:
     return [int(pid) for pid in done.stdout.split()]
 
 
+def busy_worker(server) -> tuple[int, bool]:
+    """A worker caught running (serving a request, most likely), within 2 s; else the first one."""
+    deadline = time.monotonic() + 2
+    while time.monotonic() < deadline:
+        for pid in workers(server):
+            try:
+                state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                continue
+            if state == "R":
+                return pid, True
+        time.sleep(0.005)
+    return workers(server)[0], False
+
+
 # --- 3-4. the load, the burst, the faults --------------------------------------
 
 
@@ -216,12 +232,12 @@ def session(username: str) -> requests.Session:
 
 
 def burst_files(k: int) -> list[tuple[str, bytes]]:
-    """Client k's two r-tables: valid ones differ in their last r by k µm; refused ones have a bad number."""
+    """Client k's two r-tables: valid ones differ in their last r by k + 1 µm; refused ones have a bad number."""
     first = (SEED / "I-II.csv").read_bytes()
     if k >= BURST_UPLOADS - BURST_REFUSED:
         first = first.replace(b"117.234", f"117.2x{k}".encode())
     else:
-        first = first.replace(b"153.690", f"{153.690 + k / 1000:.3f}".encode())
+        first = first.replace(b"153.690", f"{153.690 + (k + 1) / 1000:.3f}".encode())
     return [("I-II.csv", first), ("III-IV.csv", (SEED / "III-IV.csv").read_bytes())]
 
 
@@ -300,7 +316,7 @@ def run(options, plan, server) -> dict:
     if options.faults:
         probe = Probe()
         probe.start()
-        victim = workers(server)[0]
+        victim, busy = busy_worker(server)
         killed_at = time.monotonic()
         os.kill(victim, signal.SIGKILL)
         respawned = None
@@ -310,7 +326,8 @@ def run(options, plan, server) -> dict:
                 respawned = time.monotonic() - killed_at
                 break
             time.sleep(0.05)
-        outcome["worker"] = {"pid": victim, "respawned_s": respawned, "probe": probe.recovery_after(killed_at)}
+        outcome["worker"] = {"pid": victim, "busy": busy, "respawned_s": respawned,
+                             "probe": probe.recovery_after(killed_at)}
         time.sleep(max(0.0, options.duration / 3 - (time.monotonic() - killed_at)))
         version = sorted(os.listdir("/etc/postgresql"))[-1]
         restarted_at = time.monotonic()
@@ -346,7 +363,8 @@ def report(options, plan, outcome):
     for fault in ("worker", "postgres"):
         if fault in outcome:
             failed_s, back_s = outcome[fault]["probe"]
-            extra = (f"worker {outcome[fault]['pid']} killed, respawned after {outcome[fault]['respawned_s']:.2f} s"
+            extra = (f"worker {outcome[fault]['pid']} killed ({'while running' if outcome[fault]['busy'] else 'idle'}),"
+                     f" respawned after {outcome[fault]['respawned_s']:.2f} s"
                      if fault == "worker" else
                      f"pg_ctlcluster restart took {outcome[fault]['restart_command_s']:.2f} s")
             print(f"{fault}: {extra}; /healthz failed for {failed_s:.1f} s, answered again {back_s:.2f} s after")

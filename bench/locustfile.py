@@ -20,7 +20,7 @@ PROXY = {"X-Forwarded-Proto": "https"}
 
 class LabUser(HttpUser):
     abstract = True
-    wait_time = between(0.2, 1.0)
+    wait_time = between(0.2, 1.0)  # busy people: a click every 0.6 s on average
     accounts: list[str] = []
 
     def on_start(self):
@@ -29,7 +29,7 @@ class LabUser(HttpUser):
         self.client.headers.update({**PROXY, "Origin": self.host.replace("http://", "https://")})
         self.client.headers["Referer"] = self.host.replace("http://", "https://") + "/"
         username = self.accounts[random.randrange(len(self.accounts))]
-        login = self.client.get("/accounts/login/", name="login")
+        login = self.client.get("/accounts/login/", name="login page")
         self.client.post("/accounts/login/", name="login", allow_redirects=False, data={
             "username": username, "password": PLAN["password"], "csrfmiddlewaretoken": _csrf(login.text)})
 
@@ -83,9 +83,10 @@ class Staff(LabUser):
 
 
 class Technician(LabUser):
-    """Uploads both r-tables of a plate in progress (the upload reduces the plate)."""
+    """Uploads both r-tables of a plate in progress (the upload reduces the plate), every few seconds."""
 
     weight = 1
+    wait_time = between(2.0, 6.0)
     accounts = PLAN["technicians"]
 
     @task

@@ -1,5 +1,6 @@
 """The production configuration served by gunicorn, as ``make serve`` runs it."""
 
+import json
 import os
 import secrets
 import socket
@@ -22,7 +23,7 @@ def test_gunicorn_serves_pages_and_static_files_with_the_production_settings(tmp
     env = {k: v for k, v in os.environ.items() if k != "DJANGO_ALLOW_ASYNC_UNSAFE"}
     env.update({"DJANGO_SETTINGS_MODULE": "config.settings.production", "DJANGO_SECRET_KEY": secrets.token_urlsafe(50),
                 "DJANGO_ALLOWED_HOSTS": "127.0.0.1", "DJANGO_SSL_REDIRECT": "0",
-                "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}"})
+                "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}", "MEDIA_ROOT": str(tmp_path / "media")})
     manage = [sys.executable, "manage.py"]
     subprocess.run([*manage, "migrate", "-v", "0"], cwd=ROOT, env=env, check=True, timeout=300)
     static_root = tmp_path / "static"
@@ -49,6 +50,9 @@ def test_gunicorn_serves_pages_and_static_files_with_the_production_settings(tmp
         assert stylesheet.startswith("/static/css/app.") and stylesheet != "/static/css/app.css"  # hashed name
         css = urllib.request.urlopen(f"http://127.0.0.1:{port}{stylesheet}", timeout=5)
         assert css.status == 200 and "max-age" in css.headers["Cache-Control"]
+        health = urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=5)
+        assert health.status == 200
+        assert json.loads(health.read()) == {"status": "ok", "database": "ok", "storage": "ok"}
     finally:
         server.terminate()
         output = server.communicate(timeout=30)[0].decode()

@@ -1,6 +1,7 @@
 """Separation of duties, freezing on issue, amendments and the verification page."""
 
 import hashlib
+from unittest import mock
 
 import pytest
 from django.core.files.uploadedfile import SimpleUploadedFile
@@ -38,6 +39,25 @@ def test_a_reduction_by_another_person_also_bars_them_from_review(calibration, p
     services.calibration_submit(calibration=calibration, user=people["tech"])
     with pytest.raises(services.WorkflowError, match="another reviewer"):
         services.calibration_review(calibration=calibration, user=people["both"], accept=True)
+
+
+def test_acceptance_prepares_the_certificate_so_that_issuing_only_lays_it_out(calibration, people):
+    from django.core.cache import cache
+
+    from calibration import plots
+    from reports.models import UncertaintyEvaluation
+
+    cache.clear()
+    reduction = calibration.plates.get().reductions.get()
+    assert not UncertaintyEvaluation.objects.filter(reduction=reduction).exists()
+    accepted(calibration, people)
+    assert UncertaintyEvaluation.objects.filter(reduction=reduction).count() == 1
+    drawn = []
+    with mock.patch.object(plots, "figure3_svg", side_effect=lambda *a, **k: drawn.append(a)):
+        plots.plate_figures(reduction.result, print_=True)  # from the cache: nothing drawn again
+        services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+    assert drawn == []
+    assert UncertaintyEvaluation.objects.filter(reduction=reduction).count() == 1
 
 
 def test_sending_back_needs_a_comment_and_reopens_the_calibration(calibration, people):
