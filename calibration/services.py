@@ -5,6 +5,7 @@ input before it saves anything: a rejected upload leaves the database as it
 was.
 """
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import PurePath
 
@@ -67,9 +68,18 @@ class UploadRejected(Exception):
 
 
 def _stored(folder: str, file: UploadedFile) -> dict:
-    """Store an accepted file's bytes as received; the fields that refer to them."""
-    name, digest = storage.store(folder, file.content, PurePath(file.name).suffix.lower())
-    return {"stored_as": name, "sha256": digest}
+    """The fields that refer to an accepted file's bytes in the file storage.
+
+    The bytes are written by ``_store_files`` as the last step of the
+    transaction, once nothing can refuse the upload any more."""
+    digest = hashlib.sha256(file.content).hexdigest()
+    return {"stored_as": storage.name_for(folder, digest, PurePath(file.name).suffix.lower()), "sha256": digest}
+
+
+def _store_files(pairs) -> None:
+    """Write the bytes of (uploaded file, its record) pairs, as received, before the transaction commits."""
+    for file, record in pairs:
+        storage.put(record.stored_as, file.content, record.sha256)
 
 
 def calibrator_configuration_create(
@@ -117,6 +127,7 @@ def calibrator_configuration_create(
         ], Collimator, default_user=user)
         audit.record(audit.AuditEvent.Kind.CONFIGURATION, user=user, obj=configuration,
                      data={"calibrator": calibrator.serial, "file": file.name, "sha256": configuration.sha256})
+        _store_files([(file, configuration)])
     return configuration
 
 
@@ -174,6 +185,7 @@ def rtables_upload(
         previous = {rtable.diameter: rtable for rtable in active_rtables(plate).select_for_update()}
         now = timezone.now()
         just_read = {}  # the files of this upload, already read: not read again to reduce
+        new_files = []
         for file, table in parsed:
             old = previous.get(table.diameter_name)
             if old is not None:
@@ -189,6 +201,7 @@ def rtables_upload(
             )
             rtable.full_clean(exclude=["supersedes"])
             rtable.save()
+            new_files.append((file, rtable))
             just_read[rtable.pk] = table
             audit.record(audit.AuditEvent.Kind.UPLOAD, user=user, obj=rtable, data={
                 "plate": plate.pk, "diameter": rtable.diameter, "file": rtable.file_name, "sha256": rtable.sha256,
@@ -203,14 +216,16 @@ def rtables_upload(
                 for beta, r_mm, line in zip(table.beta_nominal_deg, r_values, lines)
             ], Measurement, default_user=user)
         stored = list(active_rtables(plate))
-        if {r.diameter for r in stored} != {"-".join(d) for d in calibrator.diameters}:
-            return None
-        # Raises UploadRejected for a combination the core refuses, which
-        # rolls back the r-tables saved above.
-        return _reduce(
-            plate=plate, calibrator=calibrator, rtables=stored, user=user, already_read=just_read,
-            fit_min_deg=fit_min_deg, cfl_criterion=cfl_criterion,
-        )
+        reduction = None
+        if {r.diameter for r in stored} == {"-".join(d) for d in calibrator.diameters}:
+            # Raises UploadRejected for a combination the core refuses, which
+            # rolls back the r-tables saved above (and no file was written).
+            reduction = _reduce(
+                plate=plate, calibrator=calibrator, rtables=stored, user=user, already_read=just_read,
+                fit_min_deg=fit_min_deg, cfl_criterion=cfl_criterion,
+            )
+        _store_files(new_files)
+        return reduction
 
 
 def plate_reduce(

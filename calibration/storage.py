@@ -10,9 +10,11 @@ The storage is ``STORAGES["default"]``: a local folder (``MEDIA_ROOT``) unless
 another backend is configured, e.g. a shared file system or an object store
 for several application servers.
 
-A file is written before the transaction that refers to it commits; if that
-transaction rolls back, the file stays behind unreferenced (harmless: nothing
-points to it, and ``manage.py verify_storage`` lists it).
+A file is written as the last step of the transaction that refers to it,
+before it commits (never after: a crash in between would leave a record
+without its file). If the commit itself fails, the file stays behind
+unreferenced: harmless, nothing points to it, and ``manage.py
+verify_storage`` lists it.
 """
 
 import hashlib

@@ -49,12 +49,16 @@ def grant(user, *roles):
 
 
 def lab_row_counts() -> dict[str, int]:
-    """Rows of every lab record, to check that a refused request saved nothing."""
+    """Rows of every lab record and the stored files, to check that a refused request saved nothing."""
     from django.apps import apps
 
-    return {model.__name__: model.objects.count()
-            for app in ("calibration", "reports") for model in apps.get_app_config(app).get_models()
-            if not model.__name__.startswith("Historical")}
+    from calibration import storage
+
+    counts = {model.__name__: model.objects.count()
+              for app in ("calibration", "reports") for model in apps.get_app_config(app).get_models()
+              if not model.__name__.startswith("Historical")}
+    counts["stored files"] = len(storage.all_names())
+    return counts
 
 
 def pytest_sessionfinish(session, exitstatus):
