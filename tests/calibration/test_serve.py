@@ -19,30 +19,37 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-def test_gunicorn_serves_pages_and_static_files_with_the_production_settings(tmp_path):
+def production_environment(tmp_path) -> dict:
+    """What ``make serve`` needs, with a database and a file storage of the test's own."""
     env = {k: v for k, v in os.environ.items() if k != "DJANGO_ALLOW_ASYNC_UNSAFE"}
     env.update({"DJANGO_SETTINGS_MODULE": "config.settings.production", "DJANGO_SECRET_KEY": secrets.token_urlsafe(50),
                 "DJANGO_ALLOWED_HOSTS": "127.0.0.1", "DJANGO_SSL_REDIRECT": "0",
-                "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}", "MEDIA_ROOT": str(tmp_path / "media")})
+                "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}", "MEDIA_ROOT": str(tmp_path / "media"),
+                "DJANGO_STATIC_ROOT": str(tmp_path / "static")})
+    return env
+
+
+def wait_for(url: str):
+    """The first answer of a server that is starting."""
+    for _ in range(150):
+        try:
+            return urllib.request.urlopen(url, timeout=5)
+        except OSError:
+            time.sleep(0.2)
+    raise AssertionError(f"no answer from {url}")
+
+
+def test_gunicorn_serves_pages_and_static_files_with_the_production_settings(tmp_path):
+    env = production_environment(tmp_path)
     manage = [sys.executable, "manage.py"]
     subprocess.run([*manage, "migrate", "-v", "0"], cwd=ROOT, env=env, check=True, timeout=300)
-    static_root = tmp_path / "static"
-    subprocess.run([*manage, "collectstatic", "--no-input", "-v", "0"], cwd=ROOT, check=True, timeout=300,
-                   env={**env, "DJANGO_STATIC_ROOT": str(static_root)})
+    subprocess.run([*manage, "collectstatic", "--no-input", "-v", "0"], cwd=ROOT, env=env, check=True, timeout=300)
     port = free_port()
     server = subprocess.Popen(
         [str(Path(sys.executable).parent / "gunicorn"), "config.wsgi:application", "--bind", f"127.0.0.1:{port}",
-         "--workers", "2"], cwd=ROOT, env={**env, "DJANGO_STATIC_ROOT": str(static_root)},
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+         "--workers", "2"], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        for _ in range(100):
-            try:
-                page = urllib.request.urlopen(f"http://127.0.0.1:{port}/accounts/login/", timeout=5)
-                break
-            except OSError:
-                time.sleep(0.2)
-        else:
-            raise AssertionError("gunicorn did not answer")
+        page = wait_for(f"http://127.0.0.1:{port}/accounts/login/")
         html = page.read().decode()
         assert page.status == 200 and "Log in" in html
         assert "Content-Security-Policy" in page.headers and "Strict-Transport-Security" not in page.headers
