@@ -93,9 +93,10 @@ def stored_files() -> dict[str, str]:
             for name, digest in model.objects.order_by("pk").values_list("stored_as", "sha256")}
 
 
-def check_stored_files() -> tuple[list[str], list[str]]:
-    """Problems (a referred file missing or changed) and the unreferenced files of the storage."""
-    referred = stored_files()
+def check_stored_files(referred: dict[str, str]) -> tuple[list[str], list[str]]:
+    """Problems (a referred file missing or changed) and the unreferenced files of the storage.
+
+    ``referred`` is what ``stored_files()`` gives."""
     problems = []
     for name, digest in referred.items():
         try:

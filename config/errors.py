@@ -16,8 +16,8 @@ from calibration.storage import StoredFileDamaged
 logger = logging.getLogger("calibration.unavailable")
 
 REASONS = {
-    OperationalError: ("database", "The database cannot be reached just now; please try again in a few seconds."),
-    InterfaceError: ("database", "The database cannot be reached just now; please try again in a few seconds."),
+    (OperationalError, InterfaceError): ("database", "The database cannot be reached just now; please try again "
+                                                     "in a few seconds."),
     StoredFileDamaged: ("storage", "A stored file failed its integrity check; the laboratory has been told."),
 }
 

@@ -7,6 +7,8 @@ no gaps), renders the PDF once and stores its bytes (file storage) and SHA-256; 
 calibration is then frozen.
 """
 
+import hashlib
+
 from django.contrib.auth import authenticate
 from django.db import transaction
 from django.utils import timezone
@@ -152,12 +154,14 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
     role = STAFF_ROLE_OF_SIGNATORY
     pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
                              signatory=user, signatory_role=role, amends=amends, reason=reason)
-    stored_as, sha256 = storage.store("certificates", pdf, ".pdf")
+    sha256 = hashlib.sha256(pdf).hexdigest()
     certificate = Certificate(
         number=number, revision=revision, calibration=calibration, amends=amends, reason=reason,
-        stored_as=stored_as, sha256=sha256, issued_at=issued_at, signatory=user, signatory_role=role,
+        stored_as=storage.name_for("certificates", sha256, ".pdf"), sha256=sha256, issued_at=issued_at,
+        signatory=user, signatory_role=role,
     )
     certificate.full_clean(exclude=["amends"])
     certificate.save()
     certificate.reductions.set([p.reduction for p in summary.plates])
+    storage.put(certificate.stored_as, pdf, sha256)  # last, as for uploads: a refused record leaves no file
     return certificate

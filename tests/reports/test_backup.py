@@ -10,7 +10,7 @@ from django.core.management import call_command
 from django.db import connection
 
 from calibration.audit import verify
-from calibration.backup import check_stored_files
+from calibration.backup import check_stored_files, stored_files
 from calibration.models import AuditEvent, Customer, RTable
 from calibration.storage import StoredFileDamaged
 from reports import services
@@ -55,7 +55,7 @@ def test_backup_and_restore_round_trip(issued, people, tmp_path):
     for rtable in RTable.objects.all():
         assert hashlib.sha256(bytes(rtable.content)).hexdigest() == rtable.sha256
     assert verify() == []
-    assert check_stored_files() == ([], [])
+    assert check_stored_files(stored_files()) == ([], [])
 
 
 @pytest.mark.django_db

@@ -61,7 +61,7 @@ def test_verify_storage_passes_and_lists_unreferenced_files(issued):
     assert lines[-1] == "The file storage is intact: 4 files, 1 unreferenced."
 
 
-def test_a_half_written_file_is_written_again(tmp_path):
+def test_a_half_written_file_is_written_again():
     content = b"beta,r_I,r_II\n7.5,20.0,20.0\n"
     name, digest = storage.store("rtables", content, ".csv")
     (Path(settings.MEDIA_ROOT) / name).write_bytes(content[:9])  # a writer died halfway

@@ -15,12 +15,13 @@ class Command(BaseCommand):
     help = "Check every stored file (r-tables, calibrator files, certificate PDFs) against its SHA-256."
 
     def handle(self, *args, **options):
-        problems, unreferenced = check_stored_files()
+        referred = stored_files()
+        problems, unreferenced = check_stored_files(referred)
         for name in unreferenced:
             self.stdout.write(f"unreferenced: {name}")
         if problems:
             for problem in problems:
                 self.stderr.write(problem)
             sys.exit(1)
-        self.stdout.write(f"The file storage is intact: {len(stored_files())} files, "
+        self.stdout.write(f"The file storage is intact: {len(referred)} files, "
                           f"{len(unreferenced)} unreferenced.")
