@@ -1,10 +1,12 @@
-"""The numerical core: the NBS multicollimator reduction (Washer 1956).
+"""The numerical core: the NBS multicollimator reduction (Washer 1956) and the
+calibration adjustment of all plates (METHOD.md part 2).
 
-Plain numpy, never Django: the web application imports this package, this
+Plain numpy and scipy, never Django: the web application imports this package, this
 package imports nothing of it. ``../shared/METHOD.md`` (copied into the
 repository as ``docs/METHOD.md``) is its contract.
 """
 
+from .adjustment import CalibrationAdjustment, Quantity, adjust_calibration
 from .errors import CalibratorError, ReductionInputError, RTableError
 from .focal_length import CFL_CRITERIA
 from .inputs import Bank, Calibrator, Collimator, RTable
@@ -16,6 +18,7 @@ __all__ = [
     "CFL_CRITERIA",
     "MAX_FILE_BYTES",
     "Bank",
+    "CalibrationAdjustment",
     "Calibrator",
     "CalibratorError",
     "Collimator",
@@ -23,8 +26,10 @@ __all__ = [
     "PlateResult",
     "RTable",
     "RTableError",
+    "Quantity",
     "ReductionInputError",
     "Uncertainty",
+    "adjust_calibration",
     "monte_carlo",
     "read_calibrator",
     "read_rtable",

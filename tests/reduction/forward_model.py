@@ -71,3 +71,87 @@ def expose(camera: TippedCamera, calibrator, orientation_deg=0.0) -> list[RTable
             lines_first=tuple(range(2, 2 + n)), lines_second=tuple(range(2 + n, 2 + 2 * n)),
         ))
     return tables
+
+
+def direction(angle_deg: float, azimuth_deg: float) -> np.ndarray:
+    """The unit vector at ``angle_deg`` from +z toward ``azimuth_deg``."""
+    a, b = math.radians(angle_deg), math.radians(azimuth_deg)
+    return np.array([math.sin(a) * math.cos(b), math.sin(a) * math.sin(b), math.cos(a)])
+
+
+def turn_about_z(angle_deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class CalibrationSetup:
+    """A whole calibration, simulated: a tip of the set-up (calibrator frame), a
+    camera-fixed deviation (fiducial frame), a lens with radial distortion about
+    its point of symmetry, and per plate an orientation and a pointing error of
+    the central image. ``true_angles`` maps (bank, nominal) to the collimators'
+    true angles, which may differ from the calibrator file's."""
+
+    def __init__(self, f_mm, distortion, *, tip_deg=0.0, tip_azimuth_deg=0.0, deviation_deg=0.0,
+                 deviation_azimuth_deg=0.0):
+        self.f_mm = f_mm
+        self.distortion = distortion
+        self.tip = rotation_taking_z_to(direction(tip_deg, tip_azimuth_deg))
+        self.deviation = rotation_taking_z_to(direction(deviation_deg, deviation_azimuth_deg))
+        self.tip_deg = tip_deg
+        self.deviation_deg, self.deviation_azimuth_deg = deviation_deg, deviation_azimuth_deg
+
+    def image(self, u: np.ndarray, orientation_deg: float) -> np.ndarray:
+        v = self.deviation @ turn_about_z(-orientation_deg) @ self.tip @ u
+        q = self.f_mm * v[:2] / v[2]
+        rho = float(np.hypot(*q))
+        return q if rho == 0 else q * (1.0 + self.distortion(rho) / rho)
+
+    def expose(self, calibrator, orientation_deg, *, true_angles=None, pointing_mm=(0.0, 0.0),
+               noise_mm=0.0, rng=None) -> list[RTable]:
+        central = self.image(np.array([0.0, 0.0, 1.0]), orientation_deg) + np.asarray(pointing_mm)
+        tables = []
+        for first, second in calibrator.diameters:
+            banks = [calibrator.bank(first), calibrator.bank(second)]
+            angles = tuple(c.beta_nominal_deg for c in banks[0].collimators)
+            r = []
+            for bank in banks:
+                values = []
+                for beta in angles:
+                    true = (true_angles or {}).get((bank.name, beta), bank.calibrated_angle_deg(beta))
+                    image = self.image(direction(true, bank.azimuth_deg), orientation_deg)
+                    noise = rng.normal(0.0, noise_mm) if noise_mm else 0.0
+                    values.append(float(np.hypot(*(image - central))) + noise)
+                r.append(tuple(values))
+            n = len(angles)
+            tables.append(RTable(
+                source=f"{first}-{second}.csv", banks=(first, second), beta_nominal_deg=angles,
+                r_first_mm=r[0], r_second_mm=r[1],
+                lines_first=tuple(range(2, 2 + n)), lines_second=tuple(range(2 + n, 2 + 2 * n)),
+            ))
+        return tables
+
+    def true_figures(self, nominal_deg, criterion="balanced") -> dict:
+        """What a certificate should state: CFL and distortion at the nominal angles
+        (untipped, undeviated camera), the point of symmetry relative to the PPA."""
+        from scipy.optimize import linprog
+
+        t = np.tan(np.radians(nominal_deg))
+        rho = np.array([self.f_mm * ti + self.distortion(self.f_mm * ti) for ti in t])
+        if criterion == "least-squares":
+            cfl = float(rho @ t / (t @ t))
+        else:  # minimise z subject to |rho - F t| <= z, as a linear programme in (F, z)
+            a = np.vstack([np.column_stack([-t, -np.ones_like(t)]), np.column_stack([t, -np.ones_like(t)])])
+            b = np.concatenate([-rho, rho])
+            cfl = float(linprog([0.0, 1.0], A_ub=a, b_ub=b, bounds=[(None, None), (0, None)]).x[0])
+        axis = self.deviation @ np.array([0.0, 0.0, 1.0])
+        ppa = self.f_mm * axis[:2] / axis[2]
+        return {"cfl_mm": cfl, "distortion_mm": rho - cfl * t, "point_of_symmetry_mm": -ppa,
+                "epsilon_deg": self.tip_deg}
+
+
+def polynomial_lens(k1, k2=0.0, k3=0.0, scale_mm=100.0):
+    """Delta(rho) = rho (k1 x^2 + k2 x^4 + k3 x^6), x = rho / scale_mm."""
+    def distortion(rho):
+        x2 = (rho / scale_mm) ** 2
+        return rho * x2 * (k1 + x2 * (k2 + x2 * k3))
+    return distortion
