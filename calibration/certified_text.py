@@ -1,0 +1,56 @@
+"""The certified figures of a calibration adjustment as aligned plain text.
+
+The layout of ``manage.py certify``: what a certificate would state, from the
+document of ``CalibrationAdjustment.to_dict()``.
+"""
+
+from calibration.text_tables import cell
+
+
+def certified_lines(document: dict) -> list[str]:
+    k = document["coverage_factor"]
+    check = document["model_check"]
+
+    def quantity(label, q, unit, places=4, factor=1.0):
+        value, u = q["value"] * factor, q["standard_uncertainty"] * factor
+        low, high = (bound * factor for bound in q["interval_95"])
+        return (f"  {label:<34}{cell(value, places):>12} {unit:<4} u {cell(u, places):>8}   "
+                f"U (k = {k:g}) {cell(k * u, places):>8}   95 % [{cell(low, places)}, {cell(high, places)}]")
+
+    lines = [
+        f"Certified figures  (CFL criterion {document['cfl_criterion']}, {len(document['plates'])} plate(s); "
+        f"{document['method']})",
+        quantity("calibrated focal length (CFL)", document["cfl_mm"], "mm"),
+        quantity("principal distance f", document["principal_distance_mm"], "mm"),
+    ]
+    pos = document["point_of_symmetry_mm"]
+    if pos is None:
+        lines.append("  point of symmetry                 not separable from the set-up's tip: "
+                     "the plates span one orientation")
+    else:
+        lines.append(quantity("point of symmetry x (from PPA)", pos["x"], "mm"))
+        lines.append(quantity("point of symmetry y (from PPA)", pos["y"], "mm"))
+    tipping = document["tipping"]
+    azimuth = "no azimuth: |T| < 2 u" if tipping["azimuth_deg"] is None else f"azimuth {tipping['azimuth_deg']:.1f} deg"
+    lines.append(quantity("tipping of the set-up (diagnostic)", tipping["epsilon_deg"], "'", 2, 60.0)
+                 + f"   {azimuth} (calibrator frame)")
+    lines += ["", "  Distortion referred to the CFL (radial, positive outward)",
+              "      beta        mm         u   U (k = 2)"]
+    for row in document["distortion"]:
+        q = row["mm"]
+        lines.append(f"  {row['beta_deg']:>8g}{cell(q['value'], 4):>10}{cell(q['standard_uncertainty'], 4):>10}"
+                     f"{cell(k * q['standard_uncertainty'], 4):>10}")
+    width = max(len(line["source"]) for line in document["budget"]) + 2
+    lines += ["", "  Uncertainty budget (standard uncertainties, mm)",
+              f"  {'source':<{width}}{'u of source':>16}{'CFL':>9}{'D(max)':>9}{'PS':>9}"]
+    for line in document["budget"]:
+        ps = "-" if line["point_of_symmetry_mm"] is None else cell(line["point_of_symmetry_mm"], 4)
+        lines.append(f"  {line['source']:<{width}}{line['standard_uncertainty']:>11.6g} {line['unit']:<4}"
+                     f"{cell(line['cfl_mm'], 4):>9}{cell(line['distortion_max_angle_mm'], 4):>9}{ps:>9}")
+    verdict = ("FAILED: the plates disagree with the model or the stated u; uncertainties scaled by "
+               f"{check['uncertainty_scale']:.2f}" if check["failed"] else "passed")
+    lines += ["", f"  Model check: sigma0 {check['sigma0']:.3f}, {check['dof']} degrees of freedom, "
+              f"p = {check['p_value']:.3g}: {verdict}"]
+    for plate in document["plates"]:
+        lines.append(f"  plate at {plate['orientation_deg']:g} deg: residual RMS {plate['residual_rms_mm'] * 1000:.1f} um")
+    return lines

@@ -1,0 +1,70 @@
+"""``manage.py certify``: the calibration adjustment of all plates, without the database.
+
+    python manage.py certify --calibrator calibrator.csv \\
+        --plate 0 I-II.csv III-IV.csv --plate 180 2B-I-II.csv 2B-III-IV.csv [--json]
+
+Bad input prints one line ``FILE:LINE: reason`` on stderr and exits with 2.
+"""
+
+import json
+import sys
+
+from django.core.management.base import BaseCommand
+
+from calibration import reduction as core
+from calibration.certified_text import certified_lines
+from calibration.management.commands.reduce import EXIT_BAD_INPUT, _finite
+
+
+class Command(BaseCommand):
+    help = "Certify a calibration: one least-squares adjustment of every plate (METHOD.md part 2)."
+    requires_system_checks = []
+
+    def add_arguments(self, parser):
+        parser.add_argument("--calibrator", required=True, metavar="FILE", help="the calibrator file (CSV or XLSX)")
+        parser.add_argument("--plate", nargs="+", action="append", required=True, metavar="ORIENTATION FILE",
+                            help="a plate: its orientation in degrees, then one r-table per diameter; repeat per plate")
+        parser.add_argument("--cfl", choices=core.CFL_CRITERIA, default="balanced",
+                            help="criterion for the calibrated focal length (default balanced)")
+        parser.add_argument("--fit-min-deg", type=_finite, default=20.0, metavar="DEG",
+                            help="fit angles of Part 1, which gives the starting values (default 20)")
+        parser.add_argument("--u-r-mm", type=_finite, default=0.002, metavar="MM",
+                            help="standard uncertainty of one measured r (default 0.002)")
+        parser.add_argument("--u-beta-deg", type=_finite, default=0.000278, metavar="DEG",
+                            help="standard uncertainty of a calibrated collimator angle (default 0.000278, 1 second)")
+        parser.add_argument("--u-center-mm", type=_finite, default=0.001, metavar="MM",
+                            help="standard uncertainty of pointing the central image (default 0.001)")
+        parser.add_argument("--scale-ppm", type=_finite, default=0.0, metavar="PPM",
+                            help="standard uncertainty of the comparator scale (default 0)")
+        parser.add_argument("--flatness-mm", type=_finite, default=0.0, metavar="MM",
+                            help="standard uncertainty of the plate's flatness (default 0)")
+        parser.add_argument("--json", action="store_true", help="print the certified document as JSON")
+
+    def handle(self, *args, **options):
+        try:
+            calibrator = core.read_calibrator(options["calibrator"])
+            plates = [(_orientation(plate[0]), [core.read_rtable(path, calibrator) for path in plate[1:]])
+                      for plate in options["plate"]]
+            adjustment = core.adjust_calibration(
+                calibrator, plates, cfl_criterion=options["cfl"], fit_min_deg=options["fit_min_deg"],
+                u_r_mm=options["u_r_mm"], u_beta_deg=options["u_beta_deg"], u_center_mm=options["u_center_mm"],
+                scale_ppm=options["scale_ppm"], flatness_mm=options["flatness_mm"],
+            )
+        except core.ReductionInputError as error:
+            self.stderr.write(str(error))
+            sys.exit(EXIT_BAD_INPUT)
+        except ValueError as error:
+            self.stderr.write(f"certify: {error}")
+            sys.exit(EXIT_BAD_INPUT)
+        document = adjustment.to_dict()
+        if options["json"]:
+            self.stdout.write(json.dumps(document, indent=2))
+        else:
+            self.stdout.write("\n".join(certified_lines(document)) + "\n")
+
+
+def _orientation(text: str) -> float:
+    try:
+        return _finite(text)
+    except Exception:
+        raise ValueError(f"--plate takes the orientation in degrees first, then its r-tables; got {text!r}") from None
