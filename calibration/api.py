@@ -16,6 +16,7 @@ from rest_framework.response import Response
 from rest_framework.views import APIView
 
 from calibration import audit, selectors, services
+from calibration.certification import NotCertifiable, certified_figures
 from calibration.forms import MAX_FILES_PER_UPLOAD
 from calibration.models import AuditEvent, Calibration, Calibrator, Camera, Customer, Plate, Reduction
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
@@ -322,3 +323,16 @@ class PlateReduction(APIView):
         if reduction is None:
             return Response({"detail": "This plate has no reduction yet."}, status=status.HTTP_404_NOT_FOUND)
         return Response(reduction_document(reduction))
+
+
+class CalibrationCertified(APIView):
+    @extend_schema(responses={200: OpenApiResponse(description="The certified figures: the adjustment of all the "
+                                                               "calibration's plates (manage.py certify --json)"),
+                              404: OpenApiResponse(description="No such calibration, or a plate without its "
+                                                               "reduction")})
+    def get(self, request, pk: int):
+        calibration = get_object_or_404(Calibration.objects.select_related("configuration"), pk=pk)
+        try:
+            return Response(certified_figures(calibration))
+        except NotCertifiable as reason:
+            return Response({"detail": f"Not certifiable yet: {reason}."}, status=status.HTTP_404_NOT_FOUND)

@@ -13,6 +13,7 @@ urlpatterns = [
     path("calibrations/", api.CalibrationList.as_view(), name="api-calibrations"),
     path("calibrations/<int:pk>/", api.CalibrationDetail.as_view(), name="api-calibration"),
     path("calibrations/<int:pk>/plates/", api.PlateList.as_view(), name="api-plates"),
+    path("calibrations/<int:pk>/certified/", api.CalibrationCertified.as_view(), name="api-calibration-certified"),
     path("plates/<int:pk>/", api.PlateDetail.as_view(), name="api-plate"),
     path("plates/<int:pk>/rtables/", api.PlateRTables.as_view(), name="api-plate-rtables"),
     path("plates/<int:pk>/reduction/", api.PlateReduction.as_view(), name="api-plate-reduction"),

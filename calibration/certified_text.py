@@ -52,5 +52,6 @@ def certified_lines(document: dict) -> list[str]:
     lines += ["", f"  Model check: sigma0 {check['sigma0']:.3f}, {check['dof']} degrees of freedom, "
               f"p = {check['p_value']:.3g}: {verdict}"]
     for plate in document["plates"]:
-        lines.append(f"  plate at {plate['orientation_deg']:g} deg: residual RMS {plate['residual_rms_mm'] * 1000:.1f} um")
+        rms_um = plate["residual_rms_mm"] * 1000
+        lines.append(f"  plate at {plate['orientation_deg']:g} deg: residual RMS {rms_um:.1f} um")
     return lines

@@ -37,6 +37,18 @@ class CalibratorConfigurationForm(forms.Form):
                                    help_text="Reference of the calibrator's own calibration")
     calibrated_on = forms.DateField(required=False, widget=forms.DateInput(attrs={"type": "date"}),
                                     help_text="Date of the calibrator's own calibration")
+    u_r_mm = forms.FloatField(required=False, min_value=1e-6, label="u(r) (mm)",
+                              help_text="Standard uncertainty of one measured r; empty: the laboratory's setting")
+    u_beta_deg = forms.FloatField(required=False, min_value=0.0, label="u(β) (°)",
+                                  help_text="Standard uncertainty of each calibrated angle; empty: the laboratory's")
+    u_center_mm = forms.FloatField(required=False, min_value=0.0, label="u(central image) (mm)",
+                                   help_text="Pointing the central image; empty: the laboratory's setting")
+    scale_ppm = forms.FloatField(required=False, min_value=0.0, label="u(scale) (ppm)",
+                                 help_text="The comparator's scale; empty: the laboratory's setting")
+    flatness_mm = forms.FloatField(required=False, min_value=0.0, label="u(flatness) (mm)",
+                                   help_text="The plates' flatness; empty: the laboratory's setting")
+
+    UNCERTAINTIES = ("u_r_mm", "u_beta_deg", "u_center_mm", "scale_ppm", "flatness_mm")
 
     def clean_file(self):
         file = self.cleaned_data["file"]
@@ -48,7 +60,8 @@ class CalibratorConfigurationForm(forms.Form):
 class CalibrationForm(forms.ModelForm):
     class Meta:
         model = Calibration
-        fields = ["camera", "configuration", "received_on", "calibrated_on", "temperature_c", "notes"]
+        fields = ["camera", "configuration", "received_on", "calibrated_on", "temperature_c", "cfl_criterion",
+                  "fit_min_deg", "notes"]
         labels = {"configuration": "Calibrator configuration", "temperature_c": "Temperature (°C)"}
         widgets = {
             "received_on": forms.DateInput(attrs={"type": "date"}),
@@ -60,6 +73,16 @@ class CalibrationForm(forms.ModelForm):
         super().__init__(*args, **kwargs)
         self.fields["camera"].queryset = Camera.objects.select_related("customer")
         self.fields["configuration"].queryset = self.fields["configuration"].queryset.select_related("calibrator")
+        # The parameters of the certified figures: left out, they keep the calibration's (or the default).
+        for name in ("cfl_criterion", "fit_min_deg"):
+            self.fields[name].required = False
+
+    def clean_cfl_criterion(self):
+        return self.cleaned_data["cfl_criterion"] or self.instance.cfl_criterion
+
+    def clean_fit_min_deg(self):
+        value = self.cleaned_data["fit_min_deg"]
+        return self.instance.fit_min_deg if value is None else value
 
     def clean(self):
         cleaned = super().clean()

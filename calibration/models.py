@@ -11,7 +11,7 @@ from decimal import Decimal
 
 from django.conf import settings
 from django.contrib.auth import get_user_model
-from django.core.validators import MinValueValidator
+from django.core.validators import MaxValueValidator, MinValueValidator
 from django.db import models
 from django.db.models import Q
 from django.urls import reverse
@@ -96,6 +96,18 @@ class CalibratorConfiguration(models.Model):
     sha256 = models.CharField(max_length=64)
     traceability = models.TextField(blank=True, help_text="Reference of the calibrator's own calibration")
     calibrated_on = models.DateField(null=True, blank=True)
+    # The uncertainties of the calibration adjustment that belong to this calibrator and its
+    # comparator; empty means the laboratory's setting (LAB_U_R_MM, ...; README, "Uncertainty").
+    u_r_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(1e-6)],
+                               help_text="Standard uncertainty of one measured r (mm)")
+    u_beta_deg = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                   help_text="Standard uncertainty of each calibrated collimator angle (degrees)")
+    u_center_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                    help_text="Standard uncertainty of pointing the central image (mm)")
+    scale_ppm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                  help_text="Standard uncertainty of the comparator's scale (ppm)")
+    flatness_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                    help_text="Standard uncertainty of the plates' flatness (mm)")
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
 
@@ -153,6 +165,14 @@ class Calibration(models.Model):
     technician = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
     temperature_c = models.FloatField(null=True, blank=True)
     notes = models.TextField(blank=True)
+    # One set of parameters for the certified figures of all plates (each plate's
+    # Washer tables keep the parameters of their own reduction).
+    cfl_criterion = models.CharField(max_length=20, choices=[("balanced", "Balanced (NBS)"),
+                                                             ("least-squares", "Least squares")],
+                                     default="balanced", verbose_name="CFL criterion")
+    fit_min_deg = models.FloatField(default=20.0, validators=[MinValueValidator(0.0), MaxValueValidator(89.0)],
+                                    verbose_name="Fit angles from (°)",
+                                    help_text="Part 1's tipping fit, the adjustment's starting values")
     status = models.CharField(max_length=20, choices=Status, default=Status.IN_PROGRESS)
     created_at = models.DateTimeField(auto_now_add=True)
 
@@ -363,3 +383,27 @@ register(
     get_user_model(), app="calibration", table_name="calibration_historical_user",
     excluded_fields=["password", "last_login"], m2m_fields=["groups"],
 )
+
+
+class CertifiedEvaluation(models.Model):
+    """The calibration adjustment of a calibration's plates (METHOD.md part 2), kept with its inputs.
+
+    ``inputs_key`` is the SHA-256 of everything the result depends on (the
+    reductions and their r-tables, the configuration, the parameters and
+    uncertainties, the core's version): the same inputs are evaluated once,
+    and an evaluation is never changed."""
+
+    calibration = models.ForeignKey(Calibration, on_delete=models.PROTECT, related_name="certified_evaluations")
+    inputs_key = models.CharField(max_length=64)
+    inputs = models.JSONField()
+    result = models.JSONField()
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        ordering = ["calibration", "-created_at"]
+        constraints = [
+            models.UniqueConstraint(fields=["calibration", "inputs_key"], name="certified_unique_inputs"),
+        ]
+
+    def __str__(self):
+        return f"Certified figures of {self.calibration}"

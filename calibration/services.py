@@ -89,8 +89,13 @@ def calibrator_configuration_create(
     user=None,
     traceability: str = "",
     calibrated_on=None,
+    uncertainties: dict | None = None,
 ) -> CalibratorConfiguration:
     """A new configuration of ``calibrator`` from a calibrator file.
+
+    ``uncertainties`` may give the configuration's own standard uncertainties
+    (``u_r_mm``, ``u_beta_deg``, ``u_center_mm``, ``scale_ppm``, ``flatness_mm``);
+    those left out or None are the laboratory's settings.
 
     Raises
     ------
@@ -111,6 +116,7 @@ def calibrator_configuration_create(
             traceability=traceability,
             calibrated_on=calibrated_on,
             created_by=user,
+            **(uncertainties or {}),
         )
         configuration.full_clean()
         configuration.save()

@@ -9,6 +9,7 @@ from django.shortcuts import get_object_or_404, redirect, render
 from django.views.decorators.http import require_POST
 
 from calibration import plots, selectors, services
+from calibration.certification import NotCertifiable, certified_figures, uncertainty_inputs
 from calibration.forms import (
     CalibrationForm,
     CalibratorConfigurationForm,
@@ -151,8 +152,10 @@ def calibrator_detail(request, pk: int):
 
 def _calibrator_context(calibrator, form, errors=()):
     configurations = list(selectors.calibrator_configurations(calibrator))
-    return {"calibrator": calibrator, "configurations": configurations,
-            "current": configurations[0] if configurations else None, "form": form, "upload_errors": errors}
+    current = configurations[0] if configurations else None
+    return {"calibrator": calibrator, "configurations": configurations, "current": current,
+            "current_uncertainties": uncertainty_inputs(current) if current else None,
+            "form": form, "upload_errors": errors}
 
 
 @role_required(LAB_ADMIN)
@@ -172,6 +175,7 @@ def calibrator_configuration_create(request, pk: int):
             services.calibrator_configuration_create(
                 calibrator=calibrator, file=_uploaded(form.cleaned_data["file"]), user=request.user,
                 traceability=form.cleaned_data["traceability"], calibrated_on=form.cleaned_data["calibrated_on"],
+                uncertainties={name: form.cleaned_data[name] for name in form.UNCERTAINTIES},
             )
         except services.UploadRejected as rejected:
             errors = rejected.errors
@@ -202,11 +206,17 @@ def calibration_detail(request, pk: int):
         calibration = selectors.calibration_detail(pk)
     except Calibration.DoesNotExist:
         raise Http404("No such calibration") from None
-    return render(request, "calibration/calibration_detail.html", {
-        "calibration": calibration,
-        "summary": selectors.calibration_summary(calibration),
-        "plate_form": PlateForm(),
-    })
+    return render(request, "calibration/calibration_detail.html", _calibration_context(calibration, PlateForm()))
+
+
+def _calibration_context(calibration, plate_form) -> dict:
+    """The calibration page: its plates and its certified figures, or why there are none yet."""
+    try:
+        certified, certified_error = certified_figures(calibration), ""
+    except NotCertifiable as reason:
+        certified, certified_error = None, str(reason)
+    return {"calibration": calibration, "summary": selectors.calibration_summary(calibration),
+            "plate_form": plate_form, "certified": certified, "certified_error": certified_error}
 
 
 @role_required(TECHNICIAN)
@@ -249,9 +259,8 @@ def plate_create(request, pk: int):
             return redirect(calibration)
         messages.success(request, f"Added plate {plate.label}. Upload its r-tables.")
         return redirect(plate)
-    return render(request, "calibration/calibration_detail.html", {
-        "calibration": calibration, "summary": selectors.calibration_summary(calibration), "plate_form": form,
-    }, status=400)
+    return render(request, "calibration/calibration_detail.html", _calibration_context(calibration, form),
+                  status=400)
 
 
 def _plate_context(plate, reduction_id=None):

@@ -11,7 +11,7 @@ from django.urls import reverse
 from simple_history.models import HistoricalRecords
 
 from calibration import storage
-from calibration.models import Calibration, Customer, Reduction
+from calibration.models import Calibration, CertifiedEvaluation, Customer, Reduction
 
 
 class CertificateCounter(models.Model):
@@ -37,6 +37,10 @@ class Certificate(models.Model):
                                   related_name="amended_by")
     reason = models.TextField(blank=True, help_text="For an amendment: why, and what changed")
     reductions = models.ManyToManyField(Reduction, related_name="certificates")
+    # The calibration adjustment whose figures the certificate states (None on certificates
+    # issued before the adjustment existed: they stated the mean of the plates' reductions).
+    certified = models.ForeignKey(CertifiedEvaluation, null=True, blank=True, on_delete=models.PROTECT,
+                                  related_name="certificates")
     stored_as = models.CharField(max_length=200, editable=False, help_text="Its PDF's name in the file storage")
     sha256 = models.CharField(max_length=64, unique=True)
     issued_at = models.DateTimeField()

@@ -5,9 +5,7 @@ only the project's static files (fonts, stylesheet) and refuses anything else.
 """
 
 import base64
-import math
 from pathlib import Path
-from statistics import mean, stdev
 
 import segno
 from django.conf import settings
@@ -18,13 +16,12 @@ from weasyprint import HTML
 from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherResponse
 
 from calibration import plots
+from calibration.certification import NotCertifiable, certified_evaluation, certified_figures
 from calibration.selectors import active_rtables, calibration_summary
 from calibration.text_tables import table5_lines, table8_lines
 from reports.tables import semi_diagonal_distortion
-from reports.uncertainty import plate_uncertainty
 
 STATIC_PREFIX = "static:"
-COVERAGE_FACTOR = 2.0
 
 
 class ForbiddenFetch(FatalURLFetchingError):
@@ -56,13 +53,16 @@ def verification_url(number: str) -> str:
 
 
 def prepare(calibration) -> None:
-    """Evaluate the uncertainties and draw the print figures of every plate ahead of issue.
+    """Evaluate the certified figures and draw the print figures of every plate ahead of issue.
 
-    Both are kept (the evaluations in the database, the figures in the shared
+    Both are kept (the evaluation in the database, the figures in the shared
     cache), so the signing request only lays the certificate out."""
+    try:
+        certified_evaluation(calibration)
+    except NotCertifiable:
+        pass  # the signing request refuses it with the reason
     for item in calibration_summary(calibration).plates:
         if item.reduction is not None:
-            plate_uncertainty(item.reduction)
             plots.plate_figures(item.reduction.result, print_=True)
 
 
@@ -81,7 +81,6 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
             "reduction": reduction,
             "result": result,
             "semi_diagonals": semi_diagonal_distortion(result),
-            "uncertainty": plate_uncertainty(reduction),
             "figure3": figures["figure3"],
             "diameters": [
                 {"result": d, "figure5": figure5,
@@ -93,6 +92,10 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
                          bytes(r.content).startswith(b"PK") else None)
                         for r in active_rtables(item.plate)],
         })
+    try:
+        certified, certified_error = certified_figures(calibration), ""
+    except NotCertifiable as reason:  # only a draft gets here: issuing refuses it first
+        certified, certified_error = None, str(reason)
     url = verification_url(number) if number else ""
     return {
         "lab_name": settings.LAB_NAME,
@@ -110,14 +113,10 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "signatory_role": signatory_role,
         "draft": draft,
         "plates": plates,
-        "results": combined_results(plates),
-        "parameters": plates[0]["reduction"] if plates else None,
+        "certified": certified,
+        "certified_error": certified_error,
         "verification_url": url,
         "qr_svg": segno.make(url, error="m").svg_inline(scale=3, border=0) if url else "",
-        "coverage_factor": COVERAGE_FACTOR,
-        "u_r_mm": settings.LAB_U_R_MM,
-        "u_beta_arcsec": settings.LAB_U_BETA_DEG * 3600,
-        "draws": settings.LAB_MC_DRAWS,
     }
 
 
@@ -132,33 +131,6 @@ def _data_url(svg: str) -> str:
     """A figure as an image of its own: WeasyPrint then styles the page, not each node of every plot."""
     document = svg.replace('class="plot"', 'xmlns="http://www.w3.org/2000/svg"', 1) if "xmlns=" not in svg else svg
     return "data:image/svg+xml;base64," + base64.b64encode(document.encode()).decode()
-
-
-def combined_results(plates: list[dict]) -> list[dict]:
-    """Each key figure of the calibration with its expanded uncertainty (k = 2).
-
-    One plate: its Monte Carlo uncertainty. Several: the mean of the plates,
-    with the Monte Carlo uncertainty of that mean combined with the scatter
-    between the plates (standard deviation of the mean)."""
-    rows = []
-    labels = [
-        ("cfl_mm", "Calibrated focal length (CFL)", "mm", 3),
-        ("efl_mm", "Equivalent focal length (EFL)", "mm", 3),
-        ("epsilon_deg", "Camera tipping ε", "°", 4),
-        ("point_of_symmetry_x_mm", "Point of symmetry x (toward A)", "mm", 3),
-        ("point_of_symmetry_y_mm", "Point of symmetry y (toward C)", "mm", 3),
-    ]
-    n = len(plates)
-    for key, label, unit, places in labels:
-        if not n:
-            break
-        values = [getattr(p["reduction"], key) for p in plates]
-        u_mc = math.sqrt(sum(p["uncertainty"]["standard"][key] ** 2 for p in plates)) / n
-        u_scatter = stdev(values) / math.sqrt(n) if n > 1 else 0.0
-        u_combined = math.hypot(u_mc, u_scatter)
-        rows.append({"key": key, "label": label, "unit": unit, "value": mean(values), "places": places,
-                     "expanded": COVERAGE_FACTOR * u_combined, "u_mc": u_mc, "u_scatter": u_scatter})
-    return rows
 
 
 def render_certificate(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,

@@ -1,13 +1,15 @@
 """Re-verification: reduce issued calibrations again from what was stored, and compare.
 
-Every number of a certified reduction's document is compared with a fresh
-reduction of the same r-tables, calibrator configuration and parameters:
-lengths to 0.0005 mm, angles to 0.0001 degree.
+Every number of each plate's reduction and of the certified figures (the
+calibration adjustment the certificate states) is compared with a fresh
+computation from the same r-tables, calibrator configuration, parameters and
+uncertainties: lengths to 0.0005 mm, angles to 0.0001 degree.
 """
 
 from dataclasses import dataclass
 
 from calibration import reduction as core
+from calibration.certification import adjust
 from calibration.selectors import core_calibrator, core_rtable
 
 TOLERANCE_MM = 0.0005
@@ -36,7 +38,26 @@ def reverify_certificate(certificate) -> list[Difference]:
                                   fit_min_deg=reduction.fit_min_deg, cfl_criterion=reduction.cfl_criterion).to_dict()
         for path, certified, recomputed in _compare(reduction.result, fresh):
             differences.append(Difference(str(certificate), reduction.plate.label, path, certified, recomputed))
+    if certificate.certified is not None:
+        differences += _reverify_certified(certificate)
     return differences
+
+
+def _reverify_certified(certificate) -> list[Difference]:
+    """The certified figures, adjusted again from the reductions and inputs the evaluation names."""
+    evaluation = certificate.certified
+    inputs = evaluation.inputs
+    reductions = {r.pk: r for r in certificate.reductions.select_related("plate", "configuration")}
+    plates = []
+    for label, reduction_id, _, _ in inputs["plates"]:
+        reduction = reductions.get(reduction_id)
+        if reduction is None:
+            return [Difference(str(certificate), label, "certified: the plate's reduction", float(reduction_id),
+                               float("nan"))]
+        plates.append((label, reduction, list(reduction.rtables.order_by("diameter"))))
+    fresh = adjust(plates[0][1].configuration, plates, inputs)
+    return [Difference(str(certificate), "all", f"certified.{path}", certified, recomputed)
+            for path, certified, recomputed in _compare(evaluation.result, fresh)]
 
 
 def _compare(certified, fresh, path=""):

@@ -14,6 +14,7 @@ from django.db import transaction
 from django.utils import timezone
 
 from calibration import audit, storage
+from calibration.certification import NotCertifiable, certified_evaluation
 from calibration.models import AuditEvent, Calibration, RTable
 from calibration.selectors import calibration_summary
 from reports.models import Certificate, CertificateCounter, WorkflowEvent
@@ -52,6 +53,7 @@ def calibration_submit(*, calibration: Calibration, user) -> Calibration:
         summary = calibration_summary(calibration)
         if not summary.plates or any(p.reduction is None for p in summary.plates):
             raise WorkflowError("Every plate needs a reduction before the calibration is submitted.")
+        _certified(calibration)  # the reviewer reviews the certified figures: they must exist
         calibration.status = Calibration.Status.SUBMITTED
         calibration.save(update_fields=["status"])
         WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.SUBMITTED, user=user)
@@ -152,16 +154,25 @@ def certificate_amend(*, certificate: Certificate, user, password: str, reason: 
 def _store(*, calibration, number, revision, user, issued_at, amends=None, reason="") -> Certificate:
     summary = calibration_summary(calibration)
     role = STAFF_ROLE_OF_SIGNATORY
+    evaluation = _certified(calibration)
     pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
                              signatory=user, signatory_role=role, amends=amends, reason=reason)
     sha256 = hashlib.sha256(pdf).hexdigest()
     certificate = Certificate(
         number=number, revision=revision, calibration=calibration, amends=amends, reason=reason,
         stored_as=storage.name_for("certificates", sha256, ".pdf"), sha256=sha256, issued_at=issued_at,
-        signatory=user, signatory_role=role,
+        signatory=user, signatory_role=role, certified=evaluation,
     )
     certificate.full_clean(exclude=["amends"])
     certificate.save()
     certificate.reductions.set([p.reduction for p in summary.plates])
     storage.put(certificate.stored_as, pdf, sha256)  # last, as for uploads: a refused record leaves no file
     return certificate
+
+
+def _certified(calibration):
+    """The adjustment the certificate states; a calibration that cannot be certified is refused."""
+    try:
+        return certified_evaluation(calibration)
+    except NotCertifiable as reason:
+        raise WorkflowError(f"The certified figures cannot be computed: {reason}.") from None

@@ -42,6 +42,8 @@ AZIMUTH_MIN_SIGMAS = 2.0
 # A calibration is separable into T and P when two orientations differ by more than this.
 ORIENTATION_SLACK_DEG = 1e-6
 _COMPLEX_STEP = 1e-30
+# Stored with every evaluation, so a certified figure can be traced to the code that made it.
+ADJUSTMENT_VERSION = "1.0.0"
 METHOD_NAME = "weighted least-squares adjustment of all plates, linear propagation (JCGM 100)"
 
 

@@ -28,3 +28,14 @@ def deg(value):
 def minutes(value):
     """Degrees shown as arc-minutes."""
     return _fixed(None if value is None else float(value) * 60.0, 1)
+
+
+@register.filter
+def um(value):
+    """Millimetres shown in micrometres, to 0.1 um."""
+    return _fixed(None if value is None else float(value) * 1000.0, 1)
+
+
+@register.filter
+def times(value, factor):
+    return None if value is None else float(value) * float(factor)

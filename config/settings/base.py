@@ -196,8 +196,13 @@ SPECTACULAR_SETTINGS = {
 
 # The address of this site as customers reach it, for the verification link on certificates.
 SITE_URL = os.environ.get("SITE_URL", "http://127.0.0.1:8000")
-# Standard uncertainties for the Monte Carlo evaluation on certificates:
-# one measured r (comparator) and one calibrated collimator angle (calibrator).
+# The laboratory's standard uncertainties, for a calibrator configuration that states none
+# of its own: one measured r (comparator, random), one calibrated collimator angle, pointing
+# the central image, the comparator's scale, the plates' flatness. The calibration
+# adjustment (certified figures) uses all five; the per-plate Monte Carlo the first two.
 LAB_U_R_MM = float(os.environ.get("LAB_U_R_MM", "0.002"))
 LAB_U_BETA_DEG = float(os.environ.get("LAB_U_BETA_DEG", str(1.0 / 3600)))
+LAB_U_CENTER_MM = float(os.environ.get("LAB_U_CENTER_MM", "0.001"))
+LAB_SCALE_PPM = float(os.environ.get("LAB_SCALE_PPM", "0"))
+LAB_FLATNESS_MM = float(os.environ.get("LAB_FLATNESS_MM", "0"))
 LAB_MC_DRAWS = int(os.environ.get("LAB_MC_DRAWS", "2000"))

@@ -83,6 +83,7 @@ ACCESS = {
     "api-calibrations": ("get", STAFF, "api"),
     "api-calibration": ("get", STAFF, "api"),
     "api-plates": ("get", STAFF, "api"),
+    "api-calibration-certified": ("get", STAFF, "api"),
     "api-plate": ("get", STAFF, "api"),
     "api-plate-reduction": ("get", STAFF, "api"),
     "api-plate-rtables": ("post", (TECH,), "api"),
@@ -102,7 +103,8 @@ OBJECT_OF = {
     "camera": ("camera", "camera-edit", "portal-camera", "api-camera"),
     "calibrator": ("calibrator", "calibrator-edit", "configuration-new", "api-calibrator"),
     "calibration": ("calibration", "calibration-edit", "plate-new", "submit", "review", "issue", "preview",
-                    "api-calibration", "api-plates", "api-submit", "api-review", "api-issue", "audit-timeline"),
+                    "api-calibration", "api-plates", "api-calibration-certified",
+                    "api-submit", "api-review", "api-issue", "audit-timeline"),
     "plate": ("plate", "plate-upload", "plate-reduce", "api-plate", "api-plate-rtables", "api-plate-reduction"),
 }
 

@@ -29,15 +29,32 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
         assert f"Page {i} of {len(pages)}" in page, i
     text = "\n".join(pages)
     assert "Report of Calibration" in text
-    assert re.search(r"Calibrated focal length \(CFL\)\s+153\.292 mm", text)
+    certified = issued.certified.result
+    assert issued.certified.calibration == issued.calibration
+    cfl = certified["cfl_mm"]
+    low, high = cfl["interval_95"]
+    assert re.search(rf"Calibrated focal length \(CFL\)\s+{cfl['value']:.3f} mm\s+± "
+                     rf"{2 * cfl['standard_uncertainty']:.3f} mm\s+{low:.3f} to {high:.3f} mm", text)
+    assert abs(cfl["value"] - 153.288) < 0.001  # the adjustment's CFL, free of Part 1's tipping bias
+    assert "Not determined: every plate was exposed at one orientation" in " ".join(text.split())
+    # Table 1: distortion referred to the certified CFL with U at every angle
+    distortion = " ".join(f"{row['mm']['value']:.3f}".replace("-", "−") for row in certified["distortion"])
+    assert distortion in " ".join(text.split())
     # Table 8 of plate 1A, I-II side I at 45 degrees: columns 1-7 (true minus signs)
     assert re.search(r"I\s+45\s+−0\.829\s+0\.677\s+−0\.151\s+−0\.172\s+0\.020\s+0\.058\s+−0\.114", text)
     flat = " ".join(text.split())  # phrases may wrap across lines
     assert "Signed by Signatory Tester, Signatory" in flat
-    assert "Monte Carlo propagation (GUM Supplement 1" in flat and "k = 2" in flat
-    assert "Statement of uncertainty" in flat
-    assert "NBS multicollimator method with correction for camera tipping" in flat
+    assert "linear propagation (JCGM 100)" in flat and "k = 2" in flat
+    assert "Statement of uncertainty" in flat and "Uncertainty budget" in flat
+    for line in certified["budget"]:  # a cell may wrap: its first two words stay together
+        assert " ".join(line["source"].split()[:2]) in flat, line["source"]
+    assert "model discrepancy" in flat
+    assert "Model check failed" in flat  # the seed plate at u(r) = 0.002 mm: sigma0 about 5
+    assert "NBS multicollimator method" in flat
+    assert "least-squares adjustment of the measured r of all 1 plate together" in flat
     assert "balanced criterion" in flat
+    assert "positive outward" in flat and "+x toward collimation index marker A" in flat
+    assert "A positive orientation ω turns the camera" in flat
     assert "Calibration report MC-2025-17" in flat  # traceability
     assert "shall not be reproduced except in full" in flat
     assert f"/verify/{issued.number}/" in flat
@@ -60,14 +77,18 @@ def test_pdf_pages_are_not_blank_and_the_plots_are_drawn(issued, tmp_path):
     assert warm.sum() > 50
 
 
-def test_a_two_plate_certificate_gives_each_plate_and_the_mean(lab_setup, seed_dir, people, tmp_path):
+def test_a_two_plate_certificate_certifies_the_point_of_symmetry(lab_setup, seed_dir, people, tmp_path):
     calibration = new_calibration(lab_setup, seed_dir, people["tech"], plates=("1A", "2B"))
     certificate = services.certificate_issue(calibration=accepted(calibration, people), user=people["signatory"],
                                              password=PASSWORD)
     text = " ".join("\n".join(pdf_pages_text(bytes(certificate.pdf), tmp_path)).split())
-    assert "Values are the mean of 2 plates" in text
+    x = certificate.certified.result["point_of_symmetry_mm"]["x"]
+    assert abs(x["value"]) < 0.01 and 2 * x["standard_uncertainty"] < 0.012  # micrometres, not a millimetre
+    shown = f"{x['value']:.3f}".replace("-", "−").replace("−0.000", "0.000")  # the pages print no -0.000
+    assert f"Point of symmetry x (toward A) {shown} mm ± {2 * x['standard_uncertainty']:.3f} mm" in text
+    assert "from the principal point of autocollimation (PPA)" in text
     assert "Plate 1A (orientation 0°)" in text and "Plate 2B (orientation 180°)" in text
-    assert "scatter between plates" in text
+    assert "Tipping of the calibrator set-up (a diagnostic of the set-up, not a property of the camera)" in text
 
 
 def test_draft_preview_is_watermarked_and_not_stored(client, calibration, people, tmp_path):

@@ -56,3 +56,15 @@ def test_staff_re_verify_a_certificate_from_its_page(client, issued, people):
     response = client.post(reverse("reports:reverify", args=[issued.number]), {"revision": "0"})
     assert response.status_code == 200
     assert "Every certified figure was reproduced." in response.content.decode()
+
+
+def test_a_changed_certified_figure_is_listed(issued):
+    from calibration.models import CertifiedEvaluation
+
+    evaluation = issued.certified
+    result = evaluation.result
+    result["cfl_mm"]["value"] += 0.0006
+    CertifiedEvaluation.objects.filter(pk=evaluation.pk).update(result=result)
+    status, out = run(issued.number)
+    assert status == 1
+    assert "plate all: certified.cfl_mm.value certified" in out and "1 difference(s)" in out

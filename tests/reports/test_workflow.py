@@ -45,19 +45,21 @@ def test_acceptance_prepares_the_certificate_so_that_issuing_only_lays_it_out(ca
     from django.core.cache import cache
 
     from calibration import plots
-    from reports.models import UncertaintyEvaluation
+    from calibration.models import CertifiedEvaluation
 
     cache.clear()
     reduction = calibration.plates.get().reductions.get()
-    assert not UncertaintyEvaluation.objects.filter(reduction=reduction).exists()
+    assert not CertifiedEvaluation.objects.filter(calibration=calibration).exists()
     accepted(calibration, people)
-    assert UncertaintyEvaluation.objects.filter(reduction=reduction).count() == 1
+    evaluation = CertifiedEvaluation.objects.get(calibration=calibration)
     drawn = []
     with mock.patch.object(plots, "figure3_svg", side_effect=lambda *a, **k: drawn.append(a)):
         plots.plate_figures(reduction.result, print_=True)  # from the cache: nothing drawn again
-        services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+        certificate = services.certificate_issue(calibration=calibration, user=people["signatory"],
+                                                 password=PASSWORD)
     assert drawn == []
-    assert UncertaintyEvaluation.objects.filter(reduction=reduction).count() == 1
+    assert CertifiedEvaluation.objects.filter(calibration=calibration).count() == 1
+    assert certificate.certified == evaluation
 
 
 def test_sending_back_needs_a_comment_and_reopens_the_calibration(calibration, people):

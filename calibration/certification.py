@@ -1,0 +1,123 @@
+"""The certified figures of a calibration: the adjustment of all its plates
+(METHOD.md part 2), evaluated once per set of inputs and kept.
+
+What a certificate certifies comes from here; each plate's Washer reduction
+stays its first look and supporting tables.
+"""
+
+import hashlib
+import json
+
+from django.conf import settings
+from django.db import IntegrityError, transaction
+
+from calibration import reduction as core
+from calibration.models import CertifiedEvaluation
+from calibration.reduction.adjustment import ADJUSTMENT_VERSION
+from calibration.selectors import calibration_summary, core_calibrator, core_rtable
+
+# (name of the adjustment's input, field of the calibrator configuration, laboratory setting)
+UNCERTAINTY_INPUTS = (
+    ("u_r_mm", "LAB_U_R_MM"),
+    ("u_beta_deg", "LAB_U_BETA_DEG"),
+    ("u_center_mm", "LAB_U_CENTER_MM"),
+    ("scale_ppm", "LAB_SCALE_PPM"),
+    ("flatness_mm", "LAB_FLATNESS_MM"),
+)
+
+
+class NotCertifiable(Exception):
+    """The calibration's plates cannot be adjusted yet; the message says why."""
+
+
+def uncertainty_inputs(configuration) -> dict:
+    """The standard uncertainties for a configuration: its own, else the laboratory's."""
+    values = {}
+    for name, setting in UNCERTAINTY_INPUTS:
+        own = getattr(configuration, name)
+        values[name] = float(own if own is not None else getattr(settings, setting))
+    return values
+
+
+def certified_figures(calibration) -> dict:
+    """The document of ``adjust_calibration(...).to_dict()`` for the calibration's plates as
+    they are now, each plate's entry with its label. A read: the stored evaluation when
+    there is one, else computed and not stored (pages and the API never write)."""
+    plates, inputs, key_material, key = _inputs(calibration)
+    stored = CertifiedEvaluation.objects.filter(calibration=calibration, inputs_key=key).first()
+    return stored.result if stored is not None else _adjusted(calibration, plates, inputs)
+
+
+def certified_evaluation(calibration) -> CertifiedEvaluation:
+    """The stored adjustment of the calibration's plates as they are now, evaluated and
+    stored on first use (submission, acceptance and issue call it; the certificate points to it).
+
+    Raises
+    ------
+    NotCertifiable
+        No plates, a plate without a reduction, a plate reduced on another
+        configuration than the calibration's, or plates the adjustment refuses.
+    """
+    plates, inputs, key_material, key = _inputs(calibration)
+    stored = CertifiedEvaluation.objects.filter(calibration=calibration, inputs_key=key).first()
+    if stored is not None:
+        return stored
+    result = _adjusted(calibration, plates, inputs)
+    try:
+        with transaction.atomic():
+            return CertifiedEvaluation.objects.create(calibration=calibration, inputs_key=key,
+                                                      inputs=key_material, result=result)
+    except IntegrityError:  # evaluated at the same moment elsewhere: the same inputs give the same result
+        return CertifiedEvaluation.objects.get(calibration=calibration, inputs_key=key)
+
+
+def _inputs(calibration):
+    """The plates (plate, reduction, r-tables), the adjustment's inputs, what the result depends on and its key."""
+    summary = calibration_summary(calibration)
+    if not summary.plates:
+        raise NotCertifiable("the calibration has no plates yet")
+    for item in summary.plates:
+        if item.reduction is None:
+            raise NotCertifiable(f"plate {item.plate.label} has no reduction yet")
+        if item.reduction.configuration_id != calibration.configuration_id:
+            raise NotCertifiable(f"plate {item.plate.label} was reduced on another calibrator configuration "
+                                 "than the calibration's; reduce it again")
+    inputs = {
+        "cfl_criterion": calibration.cfl_criterion,
+        "fit_min_deg": calibration.fit_min_deg,
+        **uncertainty_inputs(calibration.configuration),
+    }
+    plates = [(item.plate, item.reduction, list(item.reduction.rtables.order_by("diameter")))
+              for item in summary.plates]
+    key_material = {
+        "version": [core.REDUCER_VERSION, ADJUSTMENT_VERSION],
+        "configuration": [calibration.configuration_id, calibration.configuration.sha256],
+        "plates": [[plate.label, reduction.pk, reduction.orientation_deg, [r.sha256 for r in rtables]]
+                   for plate, reduction, rtables in plates],
+        **inputs,
+    }
+    key = hashlib.sha256(json.dumps(key_material, sort_keys=True).encode()).hexdigest()
+    return plates, inputs, key_material, key
+
+
+def _adjusted(calibration, plates, inputs) -> dict:
+    try:
+        return adjust(calibration.configuration, [(plate.label, reduction, rtables)
+                                                  for plate, reduction, rtables in plates], inputs)
+    except ValueError as error:  # RTableError is a ValueError too
+        raise NotCertifiable(str(error)) from None
+
+
+def adjust(configuration, plates, inputs: dict) -> dict:
+    """The adjustment document of plates given as (label, reduction, r-tables), with the
+    parameters and uncertainties of ``inputs``; each plate's entry carries its label."""
+    calibrator = core_calibrator(configuration)
+    parameters = {name: inputs[name] for name in ("cfl_criterion", "fit_min_deg", *dict(UNCERTAINTY_INPUTS))}
+    result = core.adjust_calibration(
+        calibrator,
+        [(reduction.orientation_deg, [core_rtable(r, calibrator) for r in rtables])
+         for _, reduction, rtables in plates],
+        **parameters,
+    ).to_dict()
+    result["plates"] = [{"label": label, **fit} for (label, _, _), fit in zip(plates, result["plates"])]
+    return result
