@@ -67,6 +67,7 @@ bench: install
 	$(PY) bench/reduce.py
 	$(PY) bench/pages.py
 	$(PY) bench/certificate.py
+	$(PY) bench/adjust.py
 
 # The production configuration under load on this machine's PostgreSQL (bench/load.py; 127.0.0.1 only).
 $(VENV)/.installed-bench: $(VENV)/.installed requirements-bench.txt

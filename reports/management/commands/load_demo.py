@@ -1,7 +1,7 @@
-"""``manage.py load_demo``: a demo laboratory with the seed calibrator and plate 1A.
+"""``manage.py load_demo``: a demo laboratory with the seed calibrator and plates 1A and 2B.
 
 Two calibrations of the demo camera: one issued (certificate signed by
-``signatory``), one in draft with plate 1A reduced, to take through review
+``signatory``), one in draft with plates 1A and 2B reduced, to take through review
 and issue. Run by ``make run``; never by migrations. Running it again changes
 nothing. The demo users exist only here, never in a production database.
 """
@@ -33,7 +33,7 @@ DEMO_U_R_MM = 0.011
 
 
 class Command(BaseCommand):
-    help = "Load the demo laboratory: seed calibrator, a customer and camera, plate 1A reduced, demo users."
+    help = "Load the demo laboratory: seed calibrator, a customer and camera, plates 1A and 2B reduced, demo users."
 
     def handle(self, *args, **options):
         if Calibrator.objects.filter(serial=DEMO_CALIBRATOR_SERIAL).exists():
@@ -41,7 +41,7 @@ class Command(BaseCommand):
         else:
             with transaction.atomic():
                 self._load()
-            self.stdout.write(self.style.SUCCESS("Loaded the demo laboratory: seed calibrator and plate 1A."))
+            self.stdout.write(self.style.SUCCESS("Loaded the demo laboratory: seed calibrator and plates 1A and 2B."))
         self.stdout.write(f"Demo users (password '{DEMO_PASSWORD}'): " + ", ".join(
             f"{name} ({role.lower()})" for name, role in DEMO_USERS.items()
         ))
