@@ -90,7 +90,8 @@ def test_two_servers_share_sessions_files_and_figures(tmp_path):
         assert status == 200 and b"Log in" not in page  # the session opened on A serves on B
         with sqlite3.connect(tmp_path / "serve.sqlite3") as db:  # the demo's plate in progress
             (plate,), = db.execute("SELECT p.id FROM calibration_plate p JOIN calibration_calibration c "
-                                   "ON p.calibration_id = c.id WHERE c.status = 'in_progress' AND p.label = '1A'").fetchall()
+                                   "ON p.calibration_id = c.id WHERE c.status = 'in_progress' "
+                                   "AND p.label = '1A'").fetchall()
         remeasured = (SEED / "I-II.csv").read_bytes().replace(b"152.368", b"152.371")
         body, content_type = multipart(
             {"fit_min_deg": "20", "cfl_criterion": "balanced", "csrfmiddlewaretoken": tech.cookies["csrftoken"]},
