@@ -3,11 +3,12 @@
     .venv/bin/python bench/certificate.py [--repeat 10] [--database-url URL]
 
 Builds a scratch database (default SQLite at bench/out/certificate.sqlite3)
-with a two-plate calibration (1A and 2B of the seed plate), evaluates its
-Monte Carlo uncertainty once (kept with the reductions, as at the first
+with the demo's two-plate calibration (1A and 2B of the seed plate), renders
+it once (the calibration adjustment and the figures, as at the first
 preview), then times ``render_certificate``, the acceptance in review (which
-prepares a certificate: Monte Carlo and figures), the issue of a prepared
-certificate, and the download of the stored PDF through Django's test client. Run by hand, never by the test suite.
+prepares a certificate: the stored adjustment and the figures), the issue of
+a prepared certificate, and the download of the stored PDF through Django's
+test client. Run by hand, never by the test suite.
 """
 
 import argparse
@@ -33,7 +34,6 @@ def main():
     parser.add_argument("--repeat", type=int, default=10)
     options = parser.parse_args()
     scratch_django(options.database_url)
-    from django.conf import settings
     from django.contrib.auth.models import User
     from django.core.management import call_command
     from django.test import Client
@@ -46,18 +46,14 @@ def main():
     from reports.pdf import render_certificate
 
     call_command("load_demo", verbosity=0)
-    draft = Plate.objects.get(calibration__status="in_progress").calibration
+    draft = Plate.objects.filter(calibration__status="in_progress").first().calibration  # plates 1A and 2B
     tech, reviewer, signatory = (User.objects.get(username=n) for n in ("tech", "reviewer", "signatory"))
-    check = Plate.objects.create(calibration=draft, label="2B", orientation_deg=180.0)
     seed = ROOT / "calibration" / "demo" / "seed-plate-1A"
-    lab.rtables_upload(plate=check, user=tech, files=[
-        lab.UploadedFile(n, (seed / n).read_bytes()) for n in ("I-II.csv", "III-IV.csv")])
 
     t0 = time.perf_counter()
     render_certificate(calibration=draft, number=None, revision=0, issued_at=timezone.now(), signatory=signatory,
                        signatory_role="Signatory", draft=True)
-    print(f"first render with the Monte Carlo evaluation ({settings.LAB_MC_DRAWS} draws x 2 plates): "
-          f"{time.perf_counter() - t0:.2f} s")
+    print(f"first render, with the calibration adjustment and the figures: {time.perf_counter() - t0:.2f} s")
     median, worst = median_ms(lambda: render_certificate(
         calibration=draft, number="CAL-2026-9999", revision=0, issued_at=timezone.now(), signatory=signatory,
         signatory_role="Signatory"), options.repeat)
@@ -73,7 +69,7 @@ def main():
     services.calibration_submit(calibration=fresh, user=tech)
     t0 = time.perf_counter()
     services.calibration_review(calibration=fresh, user=reviewer, accept=True)
-    print(f"accept in review, with the certificate prepared (Monte Carlo, print figures): "
+    print(f"accept in review, with the certificate prepared (print figures): "
           f"{(time.perf_counter() - t0) * 1000:.0f} ms")
     t0 = time.perf_counter()
     signatory.check_password("calibrate")

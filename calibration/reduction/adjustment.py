@@ -406,7 +406,7 @@ def _solve(model: _Model, start: np.ndarray):
 
     fit = optimize.least_squares(lambda x: evaluate(x)[0], start, jac=lambda x: evaluate(x)[1], method="lm",
                                  x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
-    if not np.all(np.isfinite(fit.x)):
+    if fit.status <= 0 or not np.all(np.isfinite(fit.x)):
         raise ValueError("the adjustment did not converge: check the plates' orientations and r-tables")
     residuals, jacobian = model.residuals_and_jacobian(fit.x)
     return fit.x, residuals, jacobian
