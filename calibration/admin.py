@@ -1,6 +1,8 @@
 from django.contrib import admin
+from django.db import transaction
 
-from calibration import models
+from calibration import audit, models
+from calibration.services import CAMERA_IDENTITY
 
 
 class ReadOnlyAdmin(admin.ModelAdmin):
@@ -13,19 +15,36 @@ class ReadOnlyAdmin(admin.ModelAdmin):
         return False
 
 
+class AuditedAdmin(admin.ModelAdmin):
+    """A change made in the admin is an audit event too, as it is on the pages."""
+
+    def save_model(self, request, obj, form, change):
+        with transaction.atomic():
+            super().save_model(request, obj, form, change)
+            audit.record(audit.AuditEvent.Kind.RECORD, user=request.user, obj=obj, data={
+                "action": "changed" if change else "created", "through": "admin",
+                "changes": {name: str(form.cleaned_data.get(name)) for name in form.changed_data}})
+
+
 @admin.register(models.Customer)
-class CustomerAdmin(admin.ModelAdmin):
+class CustomerAdmin(AuditedAdmin):
     search_fields = ["name", "contact"]
 
 
 @admin.register(models.Camera)
-class CameraAdmin(admin.ModelAdmin):
+class CameraAdmin(AuditedAdmin):
     list_display = ["make", "model", "serial", "customer", "nominal_focal_length_mm"]
     search_fields = ["make", "model", "serial", "customer__name"]
 
+    def get_readonly_fields(self, request, obj=None):
+        # issued certificates state the camera's identity (services.CAMERA_IDENTITY)
+        if obj is not None and obj.calibrations.filter(status=models.Calibration.Status.ISSUED).exists():
+            return CAMERA_IDENTITY
+        return ()
+
 
 @admin.register(models.Calibrator)
-class CalibratorAdmin(admin.ModelAdmin):
+class CalibratorAdmin(AuditedAdmin):
     list_display = ["name", "serial", "location"]
 
 
@@ -35,14 +54,30 @@ class CalibratorConfigurationAdmin(ReadOnlyAdmin):
 
 
 @admin.register(models.Calibration)
-class CalibrationAdmin(admin.ModelAdmin):
+class CalibrationAdmin(AuditedAdmin):
+    """The workflow alone moves a calibration's status; once it has left the technician
+    it is frozen here as everywhere else."""
+
     list_display = ["pk", "camera", "status", "calibrated_on"]
     list_filter = ["status"]
+    readonly_fields = ["status"]
+
+    def has_change_permission(self, request, obj=None):
+        return obj is None or obj.status == models.Calibration.Status.IN_PROGRESS
+
+    def has_delete_permission(self, request, obj=None):
+        return False
 
 
 @admin.register(models.Plate)
-class PlateAdmin(admin.ModelAdmin):
+class PlateAdmin(AuditedAdmin):
     list_display = ["label", "calibration", "orientation_deg"]
+
+    def has_change_permission(self, request, obj=None):
+        return obj is None or obj.calibration.status == models.Calibration.Status.IN_PROGRESS
+
+    def has_delete_permission(self, request, obj=None):
+        return False
 
 
 @admin.register(models.RTable)

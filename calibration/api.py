@@ -4,6 +4,7 @@ Same services and selectors as the pages. A refused file answers 400 with
 ``{"errors": [{"file": ..., "line": ..., "message": ...}]}`` and saves nothing.
 """
 
+from django.core.exceptions import ValidationError as DjangoValidationError
 from django.db import transaction
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import OpenApiResponse, extend_schema, inline_serializer
@@ -17,10 +18,12 @@ from rest_framework.views import APIView
 
 from calibration import audit, selectors, services
 from calibration.certification import NotCertifiable, certified_figures
+from calibration.clients import client_address
 from calibration.forms import MAX_FILES_PER_UPLOAD
 from calibration.models import AuditEvent, Calibration, Calibrator, Camera, Customer, Plate, Reduction
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
 from calibration.reduction import CFL_CRITERIA, MAX_FILE_BYTES
+from calibration.tokens import fresh_token, token_ttl
 
 ERRORS = inline_serializer("UploadErrors", fields={
     "errors": serializers.ListField(child=inline_serializer("UploadError", fields={
@@ -79,10 +82,20 @@ class TokenView(ObtainAuthToken):
         if not valid:
             raise serializers.ValidationError(serializer.errors)
         user = serializer.validated_data["user"]
-        token, _ = Token.objects.get_or_create(user=user)
-        audit.record(AuditEvent.Kind.LOGIN, user=user, data={"via": "api-token", "address": request.META.get(
-            "REMOTE_ADDR", "")})
-        return Response({"token": token.key})
+        token = fresh_token(user)
+        audit.record(AuditEvent.Kind.LOGIN, user=user, data={"via": "api-token", "address": client_address(request)})
+        return Response({"token": token.key, "expires_at": token.created + token_ttl()})
+
+    @extend_schema(request=None, responses={204: OpenApiResponse(description="The token is revoked"),
+                                            401: OpenApiResponse(description="Not authenticated by a token")})
+    def delete(self, request, *args, **kwargs):
+        """Revoke the token that authenticated this request."""
+        if not isinstance(request.auth, Token):
+            return Response({"detail": "Authenticate with the token to revoke it."},
+                            status=status.HTTP_401_UNAUTHORIZED)
+        request.auth.delete()
+        audit.record(AuditEvent.Kind.LOGIN, user=request.user, data={"via": "api-token", "revoked": True})
+        return Response(status=status.HTTP_204_NO_CONTENT)
 
 
 class CustomerSerializer(serializers.ModelSerializer):
@@ -151,9 +164,11 @@ class CalibrationSerializer(serializers.ModelSerializer):
         return configuration
 
     def validate(self, data):
-        received, calibrated = data.get("received_on"), data.get("calibrated_on")
-        if received and calibrated and calibrated < received:
-            raise serializers.ValidationError({"calibrated_on": "before the date the camera was received"})
+        candidate = Calibration(**{name: data.get(name) for name in ("received_on", "calibrated_on", "temperature_c")})
+        try:
+            candidate.clean()  # the model's rule, as the page's form applies it
+        except DjangoValidationError as error:
+            raise serializers.ValidationError(error.message_dict) from None
         return data
 
     def create(self, validated):
@@ -178,6 +193,12 @@ class SearchableList(generics.ListCreateAPIView):
 
     def get_queryset(self):
         return self.selector(search=self.request.query_params.get("q", ""))
+
+    def perform_create(self, serializer, **extra):
+        with transaction.atomic():
+            obj = serializer.save(**extra)
+            audit.record(AuditEvent.Kind.RECORD, user=self.request.user, obj=obj,
+                         data={"action": "created", "through": "api", "fields": serializer.data})
 
 
 class CustomerList(SearchableList):
@@ -237,7 +258,7 @@ class CalibrationList(SearchableList):
     selector = staticmethod(selectors.calibrations_list)
 
     def perform_create(self, serializer):
-        serializer.save(technician=self.request.user)
+        super().perform_create(serializer, technician=self.request.user)
 
 
 class CalibrationDetail(generics.RetrieveAPIView):

@@ -84,15 +84,6 @@ class CalibrationForm(forms.ModelForm):
         value = self.cleaned_data["fit_min_deg"]
         return self.instance.fit_min_deg if value is None else value
 
-    def clean(self):
-        cleaned = super().clean()
-        received, calibrated = cleaned.get("received_on"), cleaned.get("calibrated_on")
-        if received and calibrated and calibrated < received:
-            self.add_error("calibrated_on", "The calibration date is before the date the camera was received.")
-        temperature = cleaned.get("temperature_c")
-        if temperature is not None and not -40 <= temperature <= 60:
-            self.add_error("temperature_c", "A laboratory temperature lies between -40 and 60 °C.")
-        return cleaned
 
 
 class PlateForm(forms.ModelForm):

@@ -11,6 +11,7 @@ from decimal import Decimal
 
 from django.conf import settings
 from django.contrib.auth import get_user_model
+from django.core.exceptions import ValidationError
 from django.core.validators import MaxValueValidator, MinValueValidator
 from django.db import models
 from django.db.models import Q
@@ -163,7 +164,9 @@ class Calibration(models.Model):
     received_on = models.DateField(null=True, blank=True)
     calibrated_on = models.DateField(null=True, blank=True)
     technician = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
-    temperature_c = models.FloatField(null=True, blank=True)
+    temperature_c = models.FloatField(null=True, blank=True,
+                                      validators=[MinValueValidator(-40.0), MaxValueValidator(60.0)],
+                                      help_text="The laboratory's temperature, -40 to 60 °C")
     notes = models.TextField(blank=True)
     # One set of parameters for the certified figures of all plates (each plate's
     # Washer tables keep the parameters of their own reduction).
@@ -188,6 +191,11 @@ class Calibration(models.Model):
 
     def __str__(self):
         return f"Calibration {self.pk} of {self.camera}"
+
+    def clean(self):
+        # The one place of this rule: the page's form and the API's serializer both call it.
+        if self.received_on and self.calibrated_on and self.calibrated_on < self.received_on:
+            raise ValidationError({"calibrated_on": "The calibration date is before the date the camera was received."})
 
     def get_absolute_url(self):
         return reverse("calibration:calibration", args=[self.pk])
@@ -357,6 +365,7 @@ class AuditEvent(models.Model):
         AMENDMENT = "amendment", "Certificate amended"
         DOWNLOAD = "download", "Certificate download"
         VERIFICATION = "verification", "Verification check"
+        RECORD = "record", "Record created or changed"
 
     id = models.BigAutoField(primary_key=True)
     created_at = models.DateTimeField()

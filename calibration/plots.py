@@ -25,6 +25,7 @@ _STYLE = {
     "axes.spines.top": False,
     "axes.spines.right": False,
     "svg.hashsalt": "calibration",  # the same figure gives the same bytes
+    "text.parse_math": False,  # text from files (bank names) is text, never mathtext
 }
 _MARGINS = {"left": 0.11, "right": 0.97, "bottom": 0.16, "top": 0.9}
 _INK, _ACCENT, _WARM, _MUTED = "#1d2733", "#1f5f8b", "#b5542a", "#8a96a3"

@@ -50,6 +50,7 @@ def check_editable(calibration: Calibration) -> None:
 
 
 MAX_FILE_NAME = 255
+STORED_SUFFIXES = (".csv", ".xlsx", ".txt")
 
 
 def _name_error(file, error_class):
@@ -73,7 +74,10 @@ def _stored(folder: str, file: UploadedFile) -> dict:
     The bytes are written by ``_store_files`` as the last step of the
     transaction, once nothing can refuse the upload any more."""
     digest = hashlib.sha256(file.content).hexdigest()
-    return {"stored_as": storage.name_for(folder, digest, PurePath(file.name).suffix.lower()), "sha256": digest}
+    suffix = PurePath(file.name).suffix.lower()
+    if suffix not in STORED_SUFFIXES:  # the stored name never carries what a user typed, only a known kind
+        suffix = ".bin"
+    return {"stored_as": storage.name_for(folder, digest, suffix), "sha256": digest}
 
 
 def _store_files(pairs) -> None:
@@ -297,8 +301,54 @@ def plate_create(*, calibration: Calibration, label: str, orientation_deg: float
     return plate
 
 
-def calibration_update(*, form) -> Calibration:
-    """Save an edit of a calibration's form, unless the calibration is frozen."""
+class RecordRefused(Exception):
+    """An edit of a record that would change what an issued certificate states."""
+
+
+# What identifies a camera on its certificates: fixed once one is issued.
+CAMERA_IDENTITY = ("customer", "make", "model", "serial", "lens_make", "lens_model", "lens_serial")
+
+
+def record_save(*, form, user=None):
+    """Save a new or edited customer, camera, calibrator or calibration from its validated
+    model form, with an audit event that lists every changed field (old and new values).
+
+    Raises
+    ------
+    RecordRefused
+        A camera with an issued calibration whose identity would change, or a
+        calibration whose configuration would change under reduced plates.
+    CalibrationFrozen
+        An edit of a calibration that is no longer in progress.
+    """
+    instance = form.instance
+    model = type(instance)
     with transaction.atomic():
-        check_editable(Calibration.objects.select_for_update().get(pk=form.instance.pk))
-        return form.save()
+        before = model.objects.select_for_update().get(pk=instance.pk) if instance.pk else None
+        changes = {name: [_plain(getattr(before, name, None)) if before else None,
+                          _plain(form.cleaned_data.get(name))] for name in form.changed_data}
+        if before is not None:
+            _check_record_change(before, changes)
+        obj = form.save()
+        audit.record(audit.AuditEvent.Kind.RECORD, user=user, obj=obj,
+                     data={"action": "changed" if before else "created", "changes": changes})
+    return obj
+
+
+def _check_record_change(before, changes: dict) -> None:
+    if isinstance(before, Calibration):
+        check_editable(before)
+        if "configuration" in changes and before.plates.filter(reductions__isnull=False).exists():
+            raise RecordRefused(f"Calibration #{before.pk} has reduced plates: its calibrator configuration "
+                                "cannot change under them (start a new calibration, or remove the plates' "
+                                "reductions by re-measuring on the new configuration).")
+    if hasattr(before, "lens_serial"):  # a camera
+        locked = [name for name in CAMERA_IDENTITY if name in changes]
+        if locked and before.calibrations.filter(status=Calibration.Status.ISSUED).exists():
+            raise RecordRefused(f"Camera {before} has issued certificates, which state its identity: "
+                                f"{', '.join(locked)} cannot change. Record a new camera instead.")
+
+
+def _plain(value):
+    """A field's value as the audit log stores it."""
+    return value.pk if hasattr(value, "pk") else value

@@ -5,6 +5,7 @@ from django.contrib.auth.signals import user_logged_in, user_login_failed
 from django.dispatch import receiver
 
 from calibration import audit
+from calibration.clients import client_address
 from calibration.models import AuditEvent
 
 
@@ -25,4 +26,4 @@ def locked_out(sender, request, username, ip_address, **kwargs):
 
 
 def _address(request) -> str:
-    return request.META.get("REMOTE_ADDR", "") if request is not None else ""
+    return client_address(request)

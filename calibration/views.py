@@ -3,7 +3,6 @@
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required
 from django.core.paginator import Paginator
-from django.db import transaction
 from django.http import Http404
 from django.shortcuts import get_object_or_404, redirect, render
 from django.views.decorators.http import require_POST
@@ -55,12 +54,15 @@ def _edit(request, model, form_class, pk, noun, message, initial=None):
 
 
 def _save_form(request, form, template, context, message):
-    """Validate and save a model form in one transaction; redirect to the object."""
+    """Validate a model form and save it through ``services.record_save``; redirect to the object."""
     if request.method == "POST" and form.is_valid():
-        with transaction.atomic():
-            obj = form.save()
-        messages.success(request, message.format(obj=obj))
-        return redirect(obj)
+        try:
+            obj = services.record_save(form=form, user=request.user)
+        except (services.RecordRefused, services.CalibrationFrozen) as refused:
+            form.add_error(None, str(refused))
+        else:
+            messages.success(request, message.format(obj=obj))
+            return redirect(obj)
     status = 400 if request.method == "POST" else 200
     return render(request, template, {**context, "form": form}, status=status)
 
@@ -228,22 +230,11 @@ def calibration_form(request, pk: int | None = None):
         return redirect(calibration)
     initial = {"camera": request.GET.get("camera")} if not calibration else None
     form = CalibrationForm(request.POST if request.method == "POST" else None, instance=calibration, initial=initial)
-    if request.method == "POST" and form.is_valid():
-        if calibration is None:
-            form.instance.technician = request.user
-            with transaction.atomic():
-                saved = form.save()
-        else:
-            try:
-                saved = services.calibration_update(form=form)
-            except services.CalibrationFrozen as frozen:
-                messages.error(request, str(frozen))
-                return redirect(calibration)
-        messages.success(request, f"Saved {saved}.")
-        return redirect(saved)
-    return render(request, "calibration/form.html", {
-        "title": "Edit calibration" if calibration else "New calibration", "back": calibration, "form": form,
-    }, status=400 if request.method == "POST" else 200)
+    if calibration is None:
+        form.instance.technician = request.user
+    return _save_form(request, form, "calibration/form.html",
+                      {"title": "Edit calibration" if calibration else "New calibration", "back": calibration},
+                      "Saved {obj}.")
 
 
 @role_required(TECHNICIAN)

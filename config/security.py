@@ -25,3 +25,35 @@ class SecurityHeadersMiddleware:
         response.headers.setdefault("Cross-Origin-Opener-Policy", "same-origin")
         response.headers.setdefault("Permissions-Policy", "camera=(), microphone=(), geolocation=()")
         return response
+
+
+class RequestSizeMiddleware:
+    """Refuse a request body larger than the limit before anything reads it (413).
+
+    Anonymous requests get the smaller ``MAX_ANONYMOUS_REQUEST_BYTES`` (a
+    certificate PDF to verify is under 1 MB); signed-in staff the larger
+    ``MAX_REQUEST_BYTES`` (an upload of several r-tables). A body without a
+    Content-Length (chunked) is refused when it is not from a signed-in user:
+    the proxy in front should cap bodies too (README, Serving in production)."""
+
+    def __init__(self, get_response):
+        self.get_response = get_response
+
+    def __call__(self, request):
+        from django.conf import settings
+        from django.http import JsonResponse
+        from django.shortcuts import render
+
+        signed_in = request.user.is_authenticated
+        limit = settings.MAX_REQUEST_BYTES if signed_in else settings.MAX_ANONYMOUS_REQUEST_BYTES
+        try:
+            length = int(request.META.get("CONTENT_LENGTH") or 0)
+        except ValueError:
+            length = limit + 1
+        chunked = "chunked" in request.META.get("HTTP_TRANSFER_ENCODING", "").lower()
+        if length > limit or (chunked and not signed_in):
+            message = f"The request is larger than {limit // (1024 * 1024)} MB, the limit of this site."
+            if request.path.startswith("/api/"):
+                return JsonResponse({"detail": message}, status=413)
+            return render(request, "413.html", {"message": message}, status=413)
+        return self.get_response(request)

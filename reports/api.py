@@ -27,7 +27,7 @@ def _scope(request):
 
 class RevisionSerializer(serializers.ModelSerializer):
     status = serializers.SerializerMethodField()
-    camera_serial = serializers.CharField(source="calibration.camera.serial")
+    camera_serial = serializers.CharField(source="snapshot.camera.serial")  # as issued
 
     class Meta:
         model = Certificate

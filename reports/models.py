@@ -41,6 +41,14 @@ class Certificate(models.Model):
     # issued before the adjustment existed: they stated the mean of the plates' reductions).
     certified = models.ForeignKey(CertifiedEvaluation, null=True, blank=True, on_delete=models.PROTECT,
                                   related_name="certificates")
+    # What the certificate states about the world, as it was at issue: verification, the portal
+    # and the API read these, never the live customer, camera and calibrator records.
+    customer = models.ForeignKey(Customer, on_delete=models.PROTECT, related_name="certificates",
+                                 help_text="The customer the certificate was issued to")
+    snapshot = models.JSONField(default=dict, help_text="Customer, camera, calibrator and configuration at issue")
+    # The unpredictable part of the verification link printed on the certificate (and in its
+    # QR code): the verification page shows what the certificate states only with it.
+    verification_key = models.CharField(max_length=32, default="", editable=False)
     stored_as = models.CharField(max_length=200, editable=False, help_text="Its PDF's name in the file storage")
     sha256 = models.CharField(max_length=64, unique=True)
     issued_at = models.DateTimeField()
@@ -56,6 +64,9 @@ class Certificate(models.Model):
             models.UniqueConstraint(fields=["number", "revision"], name="certificate_unique_revision"),
             models.UniqueConstraint(fields=["number"], condition=Q(superseded_at__isnull=True),
                                     name="certificate_one_current_revision"),
+            # An issued calibration is issued once: a correction supersedes its current revision first.
+            models.UniqueConstraint(fields=["calibration"], condition=Q(superseded_at__isnull=True),
+                                    name="one_current_certificate_per_calibration"),
         ]
 
     def __str__(self):

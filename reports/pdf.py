@@ -48,8 +48,10 @@ class StaticOnlyFetcher(URLFetcher):
         return URLFetcherResponse(url, Path(path).read_bytes(), {"Content-Type": mime})
 
 
-def verification_url(number: str) -> str:
-    return settings.SITE_URL.rstrip("/") + reverse("reports:verify", args=[number])
+def verification_url(number: str, key: str = "") -> str:
+    """The verification page of a certificate; with its key, the page shows what it states."""
+    url = settings.SITE_URL.rstrip("/") + reverse("reports:verify", args=[number])
+    return f"{url}?key={key}" if key else url
 
 
 def prepare(calibration) -> None:
@@ -67,7 +69,7 @@ def prepare(calibration) -> None:
 
 
 def certificate_context(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,
-                        reason="", draft=False) -> dict:
+                        reason="", draft=False, verification_key="") -> dict:
     summary = calibration_summary(calibration)
     plates = []
     for item in summary.plates:
@@ -96,7 +98,7 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         certified, certified_error = certified_figures(calibration), ""
     except NotCertifiable as reason:  # only a draft gets here: issuing refuses it first
         certified, certified_error = None, str(reason)
-    url = verification_url(number) if number else ""
+    url = verification_url(number, verification_key) if number else ""
     return {
         "lab_name": settings.LAB_NAME,
         "lab_address": settings.LAB_ADDRESS,
@@ -134,9 +136,9 @@ def _data_url(svg: str) -> str:
 
 
 def render_certificate(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,
-                       reason="", draft=False) -> bytes:
+                       reason="", draft=False, verification_key="") -> bytes:
     html = render_to_string("reports/certificate.html", certificate_context(
         calibration=calibration, number=number, revision=revision, issued_at=issued_at, signatory=signatory,
-        signatory_role=signatory_role, amends=amends, reason=reason, draft=draft,
+        signatory_role=signatory_role, amends=amends, reason=reason, draft=draft, verification_key=verification_key,
     ))
     return HTML(string=html, base_url=STATIC_PREFIX, url_fetcher=StaticOnlyFetcher(fail_on_errors=True)).write_pdf()

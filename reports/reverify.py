@@ -38,9 +38,22 @@ def reverify_certificate(certificate) -> list[Difference]:
                                   fit_min_deg=reduction.fit_min_deg, cfl_criterion=reduction.cfl_criterion).to_dict()
         for path, certified, recomputed in _compare(reduction.result, fresh):
             differences.append(Difference(str(certificate), reduction.plate.label, path, certified, recomputed))
+    differences += _stated_configuration(certificate)
     if certificate.certified is not None:
         differences += _reverify_certified(certificate)
     return differences
+
+
+def _stated_configuration(certificate) -> list[Difference]:
+    """The calibrator configuration the certificate names is the one its figures were computed with."""
+    stated = certificate.snapshot.get("configuration", {}).get("id")
+    if stated is None:
+        return []
+    used = {r.configuration_id for r in certificate.reductions.all()}
+    if certificate.certified is not None:
+        used.add(certificate.certified.inputs["configuration"][0])
+    return [Difference(str(certificate), "all", "stated calibrator configuration", float(stated), float(other))
+            for other in sorted(used) if other != stated]
 
 
 def _reverify_certified(certificate) -> list[Difference]:

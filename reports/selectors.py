@@ -7,9 +7,9 @@ from reports.models import Certificate
 
 
 def issued_certificates(*, customer=None, camera=None):
-    queryset = Certificate.objects.select_related("calibration__camera__customer", "signatory")
+    queryset = Certificate.objects.select_related("calibration", "signatory")
     if customer is not None:
-        queryset = queryset.filter(calibration__camera__customer=customer)
+        queryset = queryset.filter(customer=customer)  # the customer it was issued to, never the camera's now
     if camera is not None:
         queryset = queryset.filter(calibration__camera=camera)
     return queryset.order_by("-issued_at", "number", "revision")
@@ -23,7 +23,7 @@ def certificate_revision(number: str, revision=None, *, customer=None) -> Certif
     """One revision (default: the current one) of a certificate; 404 when out of reach."""
     queryset = Certificate.objects.filter(number=number)
     if customer is not None:
-        queryset = queryset.filter(calibration__camera__customer=customer)
+        queryset = queryset.filter(customer=customer)
     if revision in (None, ""):
         queryset = queryset.filter(superseded_at__isnull=True)
     else:

@@ -8,6 +8,7 @@ calibration is then frozen.
 """
 
 import hashlib
+import secrets
 
 from django.contrib.auth import authenticate
 from django.db import transaction
@@ -117,6 +118,10 @@ def certificate_issue(*, calibration: Calibration, user, password: str, request=
         calibration = _locked(calibration)
         if calibration.status != Calibration.Status.ACCEPTED:
             raise WorkflowError("Only a calibration accepted in review can be issued.")
+        current = calibration.certificates.filter(superseded_at__isnull=True).first()
+        if current is not None:  # whatever moved its status back: it is issued once, then amended
+            raise WorkflowError(f"Calibration #{calibration.pk} already has certificate {current}; "
+                                "a correction is an amendment of it.")
         now = timezone.now()
         number = _next_number(now.year)
         certificate = _store(calibration=calibration, number=number, revision=0, user=user, issued_at=now)
@@ -155,13 +160,18 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
     summary = calibration_summary(calibration)
     role = STAFF_ROLE_OF_SIGNATORY
     evaluation = _certified(calibration)
+    key = secrets.token_urlsafe(12)
     pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
-                             signatory=user, signatory_role=role, amends=amends, reason=reason)
+                             signatory=user, signatory_role=role, amends=amends, reason=reason,
+                             verification_key=key)
     sha256 = hashlib.sha256(pdf).hexdigest()
     certificate = Certificate(
         number=number, revision=revision, calibration=calibration, amends=amends, reason=reason,
         stored_as=storage.name_for("certificates", sha256, ".pdf"), sha256=sha256, issued_at=issued_at,
         signatory=user, signatory_role=role, certified=evaluation,
+        # an amendment stays with the customer the certificate was issued to
+        customer=amends.customer if amends is not None else calibration.camera.customer,
+        snapshot=snapshot(calibration), verification_key=key,
     )
     certificate.full_clean(exclude=["amends"])
     certificate.save()
@@ -176,3 +186,20 @@ def _certified(calibration):
         return certified_evaluation(calibration)
     except NotCertifiable as reason:
         raise WorkflowError(f"The certified figures cannot be computed: {reason}.") from None
+
+
+def snapshot(calibration) -> dict:
+    """What a certificate states about the world, as it is at issue."""
+    camera, configuration = calibration.camera, calibration.configuration
+    customer = camera.customer
+    return {
+        "customer": {"id": customer.pk, "name": customer.name, "address": customer.address},
+        "camera": {"id": camera.pk, "make": camera.make, "model": camera.model, "serial": camera.serial,
+                   "lens_make": camera.lens_make, "lens_model": camera.lens_model, "lens_serial": camera.lens_serial,
+                   "nominal_focal_length_mm": str(camera.nominal_focal_length_mm or ""), "format": camera.format},
+        "calibrator": {"id": configuration.calibrator.pk, "name": configuration.calibrator.name,
+                       "serial": configuration.calibrator.serial},
+        "configuration": {"id": configuration.pk, "file_name": configuration.file_name,
+                          "sha256": configuration.sha256, "traceability": configuration.traceability},
+        "taken": "at issue",
+    }

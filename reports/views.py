@@ -1,12 +1,17 @@
 """Certificates: the workflow actions, previews, downloads, verification and the customers' portal."""
 
 import hashlib
+import secrets
+import unicodedata
 
 from django import forms
+from django.conf import settings
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required
 from django.contrib.auth.models import Group, User
 from django.contrib.auth.tokens import default_token_generator
+from django.contrib.auth.validators import UnicodeUsernameValidator
+from django.core.cache import cache
 from django.db import transaction
 from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
@@ -17,6 +22,7 @@ from django.utils.http import urlsafe_base64_encode
 from django.views.decorators.http import require_POST
 
 from calibration import audit
+from calibration.clients import client_address
 from calibration.models import AuditEvent, Calibration, Camera, Customer
 from calibration.permissions import AUDITOR, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN, role_required, staff_required
 from reports import selectors, services
@@ -130,9 +136,15 @@ class InviteForm(forms.Form):
     email = forms.EmailField()
 
     def clean_username(self):
-        username = self.cleaned_data["username"].strip()
+        """Django's username rules, after the NFKC normalisation Django applies when it saves one
+        (so that a fullwidth 'ｔｅｃｈ' is 'tech'); invisible and format characters are refused."""
+        typed = self.cleaned_data["username"].strip()
+        if any(unicodedata.category(ch) in ("Cf", "Cc", "Co", "Cn", "Zl", "Zp") for ch in typed):
+            raise forms.ValidationError("A username may not hold invisible or control characters.")
+        username = User.normalize_username(typed)
+        UnicodeUsernameValidator()(username)
         if User.objects.filter(username__iexact=username).exists():
-            raise forms.ValidationError("This username is taken.")
+            raise forms.ValidationError(f"The username {username!r} is taken.")
         return username
 
 
@@ -169,6 +181,8 @@ def portal(request):
     return render(request, "reports/portal.html", {
         "customer": membership.customer,
         "cameras": selectors.customer_cameras(membership.customer),
+        # every certificate issued to this customer, with the camera as the certificate states it
+        "certificates": selectors.issued_certificates(customer=membership.customer),
     })
 
 
@@ -192,10 +206,16 @@ def portal_certificate_pdf(request, number: str):
 
 
 def verify(request, number: str):
-    revisions = list(Certificate.objects.filter(number=number).select_related("calibration__camera")
-                     .order_by("revision"))
+    """Anyone may check a PDF against the issued revisions of a number; what the certificate
+    states (camera serial, SHA-256) is shown only with the key printed in its link and QR code,
+    so that numbers cannot be walked for the laboratory's customers' cameras."""
+    if _verification_throttled(request):
+        return render(request, "reports/verify.html", {"number": number, "throttled": True}, status=429)
+    revisions = list(Certificate.objects.filter(number=number).order_by("revision"))
+    key = request.GET.get("key", "")
+    keyed = bool(key) and any(secrets.compare_digest(key, r.verification_key) for r in revisions if r.verification_key)
     match = None
-    if request.method == "POST":
+    if request.method == "POST" and revisions:
         upload = request.FILES.get("pdf")
         if upload is None:
             messages.error(request, "Choose the PDF file to check.")
@@ -209,7 +229,19 @@ def verify(request, number: str):
             match = {"sha256": sha, "certificate": next((r for r in revisions if r.sha256 == sha), None)}
             identical = match["certificate"].revision if match["certificate"] else None
             audit.record(AuditEvent.Kind.VERIFICATION, user=request.user,
-                         data={"number": number, "sha256": sha, "identical_to_revision": identical})
+                         data={"number": number, "sha256": sha, "identical_to_revision": identical,
+                               "address": client_address(request)})
     status = 200 if revisions else 404
-    return render(request, "reports/verify.html", {"number": number, "revisions": revisions, "match": match},
-                  status=status)
+    return render(request, "reports/verify.html", {"number": number, "revisions": revisions, "match": match,
+                                                    "keyed": keyed, "key": key if keyed else ""}, status=status)
+
+
+def _verification_throttled(request) -> bool:
+    """More than VERIFY_RATE_PER_MINUTE requests from one address in this minute (shared cache)."""
+    bucket = f"verify:{client_address(request)}:{int(timezone.now().timestamp() // 60)}"
+    if cache.add(bucket, 1, timeout=120):
+        return False
+    try:
+        return cache.incr(bucket) > settings.VERIFY_RATE_PER_MINUTE
+    except ValueError:  # expired between the two calls
+        return False

@@ -14,12 +14,20 @@ import math
 import os
 import re
 import statistics
+import zipfile
 
 from .errors import CalibratorError, ReductionInputError, RTableError
 from .inputs import Bank, Calibrator, Collimator, RTable
 
 MAX_FILE_BYTES = 1024 * 1024
 MAX_ROWS = 10_000
+MAX_BANK_NAME = 10  # the width of the bank columns in the database
+_BANK_NAME = re.compile(r"[A-Za-z0-9]+")
+# A spreadsheet r-table has three or four columns; more are never read.
+MAX_COLUMNS = 16
+# An r-table workbook unpacks to about 10 KiB in about ten parts.
+MAX_XLSX_UNCOMPRESSED = 2 * 1024 * 1024
+MAX_XLSX_MEMBERS = 64
 
 # A calibrated angle further than this from its nominal angle is a typing
 # error, not a calibration: real collimators sit within a few arc-minutes.
@@ -326,9 +334,15 @@ def _header_cell(cell) -> str:
 
 
 def _bank_name(name, line, cell, error) -> str:
+    """A bank's name: letters and digits, at most MAX_BANK_NAME (I, II, ..., A1), upper-cased.
+    Names reach figures, pages, certificates and database columns: nothing else gets through."""
     text = "" if cell is None else str(cell).strip()
     if not text:
         raise error(name, line, "bank is empty")
+    if len(text) > MAX_BANK_NAME or not _BANK_NAME.fullmatch(text):
+        shown = text if len(text) <= 20 else text[:20] + "…"
+        raise error(name, line, f"bank {shown!r} is not a bank name: letters A-Z and digits only, "
+                                f"at most {MAX_BANK_NAME} (e.g. I, II, III, IV)")
     return text.upper()
 
 
@@ -501,22 +515,45 @@ def _csv_rows(name, data, error):
     return rows
 
 
+def _check_xlsx_container(name, data, error):
+    """Refuse a workbook whose zip members would cost more than their size to read: the
+    uncompressed total is capped before openpyxl sees a byte (a zip bomb, or a 200 KB
+    table of shared strings that takes 160 MB to parse)."""
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            members = archive.infolist()
+    except (zipfile.BadZipFile, ValueError, OSError) as exc:
+        raise error(name, 1, f"not a readable .xlsx workbook ({type(exc).__name__})") from None
+    if len(members) > MAX_XLSX_MEMBERS:
+        raise error(name, 1, f"the workbook holds {len(members)} parts; an r-table's has about ten "
+                             f"(at most {MAX_XLSX_MEMBERS})")
+    total = sum(member.file_size for member in members)
+    if total > MAX_XLSX_UNCOMPRESSED:
+        raise error(name, 1, f"the workbook unpacks to {total // 1024} KiB, more than "
+                             f"{MAX_XLSX_UNCOMPRESSED // 1024} KiB; save the r-table alone in a new workbook")
+
+
 def _xlsx_rows(name, data, error):
     # openpyxl is imported here so that CSV users never pay for it; with
     # defusedxml installed it parses the workbook's XML defensively.
     import openpyxl
 
+    _check_xlsx_container(name, data, error)
     rows = []
     try:
         workbook = openpyxl.load_workbook(io.BytesIO(data), read_only=True, data_only=True)
         try:
             sheet = workbook.worksheets[0]
-            for line, cells in enumerate(sheet.iter_rows(values_only=True), start=1):
+            # The sheet's declared <dimension> (which may say A1:XFD1048576) is ignored: rows
+            # are read as they are in the file, at most MAX_COLUMNS wide, and every row counts
+            # toward the limit, blank or not.
+            sheet.reset_dimensions()
+            for line, cells in enumerate(sheet.iter_rows(max_col=MAX_COLUMNS, values_only=True), start=1):
+                if line > MAX_ROWS:
+                    raise error(name, line, f"more than {MAX_ROWS} rows, blank ones included")
                 cells = _trimmed(list(cells))
                 if cells:
                     rows.append((line, cells))
-                if len(rows) > MAX_ROWS:
-                    raise error(name, line, f"more than {MAX_ROWS} rows")
         finally:
             workbook.close()
     except ReductionInputError:

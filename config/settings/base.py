@@ -57,6 +57,8 @@ MIDDLEWARE = [
     "django.middleware.common.CommonMiddleware",
     "django.middleware.csrf.CsrfViewMiddleware",
     "django.contrib.auth.middleware.AuthenticationMiddleware",
+    # bodies capped before a view reads them (after authentication: staff may send more)
+    "config.security.RequestSizeMiddleware",
     "django.contrib.messages.middleware.MessageMiddleware",
     "django.middleware.clickjacking.XFrameOptionsMiddleware",
     # who made a change, for the field-level history of every record
@@ -75,6 +77,16 @@ AUTHENTICATION_BACKENDS = [
 AXES_FAILURE_LIMIT = int(os.environ.get("AXES_FAILURE_LIMIT", "5"))
 AXES_COOLOFF_TIME = float(os.environ.get("AXES_COOLOFF_MINUTES", "15")) / 60
 AXES_LOCKOUT_PARAMETERS = [["username", "ip_address"]]
+# Behind N reverse proxies (TLS termination, load balancer) the client's address is the
+# N-th from the right of X-Forwarded-For (calibration/clients.py); 0 when clients connect directly.
+# Request bodies: signed-in users (uploads of r-tables and calibrator files), anonymous ones
+# (a PDF to verify, a login form). Set the proxy's limit (nginx client_max_body_size) to the first.
+MAX_REQUEST_BYTES = int(os.environ.get("MAX_REQUEST_BYTES", str(16 * 1024 * 1024)))
+MAX_ANONYMOUS_REQUEST_BYTES = int(os.environ.get("MAX_ANONYMOUS_REQUEST_BYTES", str(2 * 1024 * 1024)))
+# Anonymous verification: requests per address and minute.
+VERIFY_RATE_PER_MINUTE = int(os.environ.get("VERIFY_RATE_PER_MINUTE", "20"))
+TRUSTED_PROXY_COUNT = int(os.environ.get("TRUSTED_PROXY_COUNT", "0"))
+AXES_CLIENT_IP_CALLABLE = "calibration.clients.client_address"
 AXES_LOCKOUT_TEMPLATE = "registration/locked_out.html"
 AXES_RESET_ON_SUCCESS = True
 AXES_ENABLE_ADMIN = True
@@ -168,7 +180,7 @@ LAB_ADDRESS = os.environ.get("LAB_ADDRESS", "")
 
 REST_FRAMEWORK = {
     "DEFAULT_AUTHENTICATION_CLASSES": [
-        "rest_framework.authentication.TokenAuthentication",
+        "calibration.tokens.ExpiringTokenAuthentication",
         "rest_framework.authentication.SessionAuthentication",
     ],
     "DEFAULT_PERMISSION_CLASSES": ["calibration.permissions.RolePermission"],
@@ -200,6 +212,8 @@ SITE_URL = os.environ.get("SITE_URL", "http://127.0.0.1:8000")
 # of its own: one measured r (comparator, random), one calibrated collimator angle, pointing
 # the central image, the comparator's scale, the plates' flatness. The calibration
 # adjustment (certified figures) uses all five; the per-plate Monte Carlo the first two.
+# API tokens expire this many seconds after they were issued (calibration/tokens.py).
+API_TOKEN_TTL_S = int(os.environ.get("API_TOKEN_TTL_S", str(8 * 3600)))
 LAB_U_R_MM = float(os.environ.get("LAB_U_R_MM", "0.002"))
 LAB_U_BETA_DEG = float(os.environ.get("LAB_U_BETA_DEG", str(1.0 / 3600)))
 LAB_U_CENTER_MM = float(os.environ.get("LAB_U_CENTER_MM", "0.001"))

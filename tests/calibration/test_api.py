@@ -145,3 +145,40 @@ def test_openapi_schema_and_docs_are_served_without_a_cdn(api):
     assert docs.status_code == 200
     assert "/static/drf_spectacular_sidecar/swagger-ui-dist/swagger-ui-bundle.js" in html
     assert "cdn" not in html.lower() and "https://" not in html
+
+
+def test_tokens_expire_are_revoked_and_end_with_a_password_change(client, settings, db):
+    import datetime
+
+    from django.contrib.auth.models import Group, User
+    from rest_framework.authtoken.models import Token
+
+    user = User.objects.create_user("tokentech", password="long-enough-pass-1")
+    user.groups.add(Group.objects.get_or_create(name="Technician")[0])
+    api = APIClient()
+
+    def token():
+        response = api.post(reverse("api-token"), {"username": "tokentech", "password": "long-enough-pass-1"})
+        assert response.status_code == 200 and "expires_at" in response.json()
+        return response.json()["token"]
+
+    def status_with(key):
+        return APIClient(HTTP_AUTHORIZATION=f"Token {key}").get(reverse("api-cameras")).status_code
+
+    key = token()
+    assert status_with(key) == 200
+    Token.objects.filter(key=key).update(created=Token.objects.get(key=key).created - datetime.timedelta(
+        seconds=settings.API_TOKEN_TTL_S + 1))
+    assert status_with(key) == 401  # expired
+    assert token() != key  # a new one replaces it
+
+    key = token()
+    revoker = APIClient(HTTP_AUTHORIZATION=f"Token {key}")
+    assert revoker.delete(reverse("api-token")).status_code == 204
+    assert status_with(key) == 401
+
+    key = token()
+    user.set_password("another-long-pass-2")
+    user.save()
+    assert status_with(key) == 401
+    assert APIClient().delete(reverse("api-token")).status_code == 401

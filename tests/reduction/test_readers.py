@@ -1,6 +1,7 @@
 """The readers accept every layout METHOD.md and the issue name, and read them alike."""
 
 import io
+import re
 
 import openpyxl
 import pytest
@@ -128,3 +129,71 @@ def test_xlsx_formulas_are_not_evaluated(seed_calibrator):
     rows = [["bank", "beta_deg", "r_mm"], ["I", 45.0, "=1+1"]]
     with pytest.raises(RTableError, match=r"formula.xlsx:2: expected 3 values \(bank,beta_deg,r_mm\), got 2"):
         read_rtable(xlsx_bytes(rows), seed_calibrator, name="formula.xlsx")
+
+
+@pytest.mark.parametrize("bank", ["$\\X^$", "I II", "ＩＩ", "I\u200b", "A" * 11, "I-II", "<b>"])
+def test_bank_names_are_letters_and_digits_only(tmp_path, bank):
+    path = tmp_path / "calibrator.csv"
+    path.write_text(f"bank,azimuth_deg,beta_nominal_deg,beta_deg\n{bank},135,7.5,7.5\n", encoding="utf-8")
+    with pytest.raises(CalibratorError, match=r"calibrator.csv:2: bank .* is not a bank name: letters A-Z and digits"):
+        read_calibrator(path)
+
+
+def xlsx_with_dimension(rows, dimension="A1:XFD1048576", last_row=None) -> bytes:
+    """A workbook whose sheet declares ``dimension``, optionally with one more cell at ``last_row``."""
+    import zipfile
+
+    good = xlsx_bytes(rows)
+    source, target = io.BytesIO(good), io.BytesIO()
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename.startswith("xl/worksheets/sheet"):
+                text = data.decode()
+                text = re.sub(r'<dimension ref="[^"]*" */>', f'<dimension ref="{dimension}"/>', text)
+                if last_row:
+                    text = text.replace("</sheetData>", f'<row r="{last_row}"><c r="A{last_row}" t="n"><v>1</v></c>'
+                                                        "</row></sheetData>")
+                data = text.encode()
+            zout.writestr(item, data)
+    return target.getvalue()
+
+
+def test_a_declared_dimension_of_the_whole_sheet_costs_nothing(tmp_path, seed_dir, seed_calibrator):
+    rows = csv_rows(seed_dir / "I-II.csv")
+    path = tmp_path / "wide.xlsx"
+    path.write_bytes(xlsx_with_dimension(rows))
+    assert b'ref="A1:XFD1048576"' in zipfile_member(path.read_bytes(), "xl/worksheets/sheet1.xml")
+    table = read_rtable(path, seed_calibrator)  # read as the rows are, not padded to 16,384 columns
+    from_csv = read_rtable(seed_dir / "I-II.csv", seed_calibrator)
+    assert (table.r_first_mm, table.r_second_mm) == (from_csv.r_first_mm, from_csv.r_second_mm)
+
+
+def test_blank_rows_count_toward_the_row_limit(tmp_path, seed_calibrator):
+    path = tmp_path / "tall.xlsx"
+    path.write_bytes(xlsx_with_dimension([["bank", "beta_deg", "r_mm"], ["I", 45.0, 152.368]], last_row=1_048_576))
+    with pytest.raises(RTableError, match=r"tall.xlsx:10001: more than 10000 rows, blank ones included"):
+        read_rtable(path, seed_calibrator)
+
+
+def test_a_workbook_that_unpacks_to_megabytes_is_refused_before_it_is_parsed(tmp_path, seed_calibrator):
+    import zipfile
+
+    target = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(xlsx_bytes([["bank", "beta_deg", "r_mm"]]))) as zin, \
+            zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            zout.writestr(item, zin.read(item.filename))
+        zout.writestr("xl/sharedStrings.xml", "<sst>" + "<si><t>x</t></si>" * 400_000 + "</sst>")
+    path = tmp_path / "strings.xlsx"
+    path.write_bytes(target.getvalue())
+    assert path.stat().st_size < 100_000
+    with pytest.raises(RTableError, match=r"strings.xlsx:1: the workbook unpacks to \d+ KiB, more than 2048 KiB"):
+        read_rtable(path, seed_calibrator)
+
+
+def zipfile_member(data: bytes, member: str) -> bytes:
+    import zipfile
+
+    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+        return archive.read(member)

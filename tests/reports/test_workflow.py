@@ -129,7 +129,7 @@ def test_the_amendment_pdf_says_what_it_amends_and_why(issued, people, tmp_path)
 
 
 def test_verification_page_for_valid_superseded_unknown_and_tampered(client, issued, people):
-    url = reverse("reports:verify", args=[issued.number])
+    url = reverse("reports:verify", args=[issued.number]) + f"?key={issued.verification_key}"  # as printed
     response = client.get(url)
     assert response.status_code == 200
     html = response.content.decode()
@@ -144,7 +144,7 @@ def test_verification_page_for_valid_superseded_unknown_and_tampered(client, iss
 
     amendment = services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD,
                                            reason="Typo in the lens serial.")
-    html = client.get(url).content.decode()
+    html = client.get(url).content.decode()  # the key of revision 0 shows every revision
     assert "superseded by revision 1" in html and amendment.sha256 in html
     response = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", pdf, "application/pdf")})
     assert "which has been superseded" in response.content.decode()
@@ -184,5 +184,6 @@ def test_the_workflow_downloads_and_checks_are_in_the_audit_log(client, issued, 
     for kind in ("submission", "review", "issue", "amendment", "download", "verification"):
         assert kind in logged, kind
     check = AuditEvent.objects.get(kind="verification")
-    assert check.data == {"number": issued.number, "sha256": issued.sha256, "identical_to_revision": 0}
+    assert check.data == {"number": issued.number, "sha256": issued.sha256, "identical_to_revision": 0,
+                          "address": "127.0.0.1"}
     assert verify() == []
