@@ -6,12 +6,12 @@ VENV := .venv
 PY := $(VENV)/bin/python
 ADDR ?= 127.0.0.1:8000
 
-.PHONY: run serve test test-postgres install install-test system-deps lint bench bench-load bench-faults backup restore clean
+.PHONY: schemathesis run serve test test-postgres install install-test system-deps lint bench bench-load bench-faults backup restore clean
 
 # Debian packages the tests need: Chromium for the browser tests (Playwright
 # drives it; it never downloads a browser of its own), poppler-utils for
 # reading PDFs (pdftotext, pdftoppm), HarfBuzz subsetting for WeasyPrint.
-APT_PACKAGES := chromium poppler-utils libharfbuzz-subset0
+APT_PACKAGES := chromium poppler-utils libharfbuzz-subset0 curl
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 $(VENV)/.installed: requirements.txt
@@ -47,6 +47,7 @@ BIND ?= 127.0.0.1:8000
 WEB_CONCURRENCY ?= 4
 serve: install
 	@test -n "$$DJANGO_SECRET_KEY" || (echo "DJANGO_SECRET_KEY is not set (see README, Production)" && exit 2)
+	@test -n "$$AUDIT_KEYS" || (echo "AUDIT_KEYS is not set (see README, Production)" && exit 2)
 	DJANGO_SETTINGS_MODULE=config.settings.production $(PY) manage.py collectstatic --no-input -v 0
 	DJANGO_SETTINGS_MODULE=config.settings.production $(VENV)/bin/gunicorn config.wsgi:application \
 	  --bind $(BIND) --workers $(WEB_CONCURRENCY) --timeout 60 --access-logfile - --error-logfile -
@@ -59,6 +60,11 @@ PG_URL ?= postgres://calibration:calibration@127.0.0.1:5432/calibration
 test-postgres: install-test system-deps
 	bash scripts/postgres-setup.sh
 	DATABASE_URL=$(PG_URL) $(PY) -m pytest
+
+# The OpenAPI schema as the contract: schemathesis, all checks, every operation (own venv: its
+# hypothesis may differ from the suite's pin).
+schemathesis: install system-deps
+	bash scripts/schemathesis.sh
 
 lint: install-test
 	$(VENV)/bin/ruff check .

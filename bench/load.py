@@ -173,6 +173,7 @@ def prepare(options) -> dict:
 def server_environment(options) -> dict:
     return {**os.environ, "DJANGO_SETTINGS_MODULE": "config.settings.production",
             "DJANGO_SECRET_KEY": "load-test-only-" + "x" * 40, "DJANGO_ALLOWED_HOSTS": "127.0.0.1",
+            "AUDIT_KEYS": "load:" + "y" * 40,
             "DJANGO_SSL_REDIRECT": "0", "DATABASE_URL": options.database_url, "MEDIA_ROOT": str(MEDIA)}
 
 

@@ -43,6 +43,13 @@ def rejected(errors) -> Response:
     return Response({"errors": [error.as_dict() for error in errors]}, status=status.HTTP_400_BAD_REQUEST)
 
 
+def invalid_upload(serializer) -> Response:
+    """A refused upload form in the uploads' documented shape: one entry per field and message."""
+    return Response({"errors": [{"file": field, "line": None, "message": str(message)}
+                                for field, messages in serializer.errors.items() for message in messages]},
+                    status=status.HTTP_400_BAD_REQUEST)
+
+
 def uploaded(file) -> services.UploadedFile:
     return services.UploadedFile(name=file.name, content=file.read(MAX_FILE_BYTES + 1))
 
@@ -232,7 +239,8 @@ class CalibratorList(generics.ListCreateAPIView):
     @extend_schema(responses={201: CalibratorSerializer, 400: OpenApiResponse(ERRORS)})
     def post(self, request, *args, **kwargs):
         serializer = self.get_serializer(data=request.data)
-        serializer.is_valid(raise_exception=True)
+        if not serializer.is_valid():
+            return invalid_upload(serializer)
         data = serializer.validated_data
         try:
             with transaction.atomic():
@@ -317,7 +325,8 @@ class PlateRTables(APIView):
             "files": request.FILES.getlist("files"),
             **{key: request.data[key] for key in ("fit_min_deg", "cfl_criterion") if key in request.data},
         })
-        serializer.is_valid(raise_exception=True)
+        if not serializer.is_valid():
+            return invalid_upload(serializer)
         data = serializer.validated_data
         try:
             reduction = services.rtables_upload(
@@ -357,3 +366,4 @@ class CalibrationCertified(APIView):
             return Response(certified_figures(calibration))
         except NotCertifiable as reason:
             return Response({"detail": f"Not certifiable yet: {reason}."}, status=status.HTTP_404_NOT_FOUND)
+

@@ -1,27 +1,79 @@
 """The append-only, hash-chained event log (who did what, when).
 
 Each event's hash covers its own content and the previous event's hash, so
-an edited or deleted row breaks the chain at that point.
+an edited or deleted row breaks the chain at that point. The hash is an
+HMAC-SHA256 with a key that lives in the environment, never in the database
+(``AUDIT_KEYS``: README, "Serving in production"), so that an insider with
+the database alone cannot write a chain that verifies. Each event names the
+key it was made with, so keys can be rotated; events written before keys
+existed carry none and were plain SHA-256.
+
+Truncation (deleting the newest events and the head with them) is caught by
+anchors kept outside the database: every backup's manifest and every issued
+certificate's PDF carry the head of the chain, and ``verify_audit --anchor``
+checks the chain still holds them.
 """
 
 import hashlib
+import hmac
 import json
+import re
+import zlib
 
+from django.conf import settings
+from django.core.exceptions import ImproperlyConfigured
 from django.db import transaction
 from django.utils import timezone
 
 from calibration.models import AuditChain, AuditEvent
 
 GENESIS = "0" * 64
+ANCHOR = re.compile(rb"audit-head (\d+) ([0-9a-f]{64})")
 
 
-def content_hash(*, event_id, created_at, kind, username, object_type, object_id, data, previous_hash) -> str:
+def audit_keys() -> dict[str, bytes]:
+    """The keys by id, from ``AUDIT_KEYS`` ("id:secret,id:secret"; the first signs new events)."""
+    keys = {}
+    for item in settings.AUDIT_KEYS.split(","):
+        key_id, _, secret = item.strip().partition(":")
+        if key_id and secret:
+            keys[key_id] = secret.encode()
+    if not keys:
+        raise ImproperlyConfigured("AUDIT_KEYS holds no key: set it as id:secret (README, Serving in production)")
+    return keys
+
+
+def current_key_id() -> str:
+    return next(iter(audit_keys()))
+
+
+def sign(payload: bytes, key_id: str | None = None) -> str:
+    """HMAC-SHA256 of ``payload`` with the key ``key_id`` (default: the current one)."""
+    key = audit_keys()[key_id or current_key_id()]
+    return hmac.new(key, payload, hashlib.sha256).hexdigest()
+
+
+def content_hash(*, event_id, created_at, kind, username, object_type, object_id, data, previous_hash,
+                 key_id="") -> str:
     canonical = json.dumps(
         {"id": event_id, "created_at": created_at.isoformat(), "kind": kind, "username": username,
          "object_type": object_type, "object_id": str(object_id), "data": data, "previous": previous_hash},
         sort_keys=True, separators=(",", ":"), ensure_ascii=False, default=str,
-    )
-    return hashlib.sha256(canonical.encode()).hexdigest()
+    ).encode()
+    if not key_id:  # an event from before keyed hashes
+        return hashlib.sha256(canonical).hexdigest()
+    return sign(canonical, key_id)
+
+
+def head() -> tuple[int, str]:
+    """(id, hash) of the newest event: what an anchor records."""
+    chain = AuditChain.objects.filter(pk=1).first()
+    return (chain.last_id, chain.last_hash) if chain is not None else (0, GENESIS)
+
+
+def anchor_text() -> str:
+    event_id, digest = head()
+    return f"audit-head {event_id} {digest}"
 
 
 def record(kind: str, *, user=None, username: str = "", obj=None, data: dict | None = None) -> AuditEvent:
@@ -31,38 +83,72 @@ def record(kind: str, *, user=None, username: str = "", obj=None, data: dict | N
     object_id = str(obj.pk) if obj is not None else ""
     data = json.loads(json.dumps(data or {}, default=str))  # what is stored is what is hashed
     with transaction.atomic():
-        head, _ = AuditChain.objects.get_or_create(pk=1)
-        head = AuditChain.objects.select_for_update().get(pk=1)
-        event_id = head.last_id + 1
+        AuditChain.objects.get_or_create(pk=1)
+        chain = AuditChain.objects.select_for_update().get(pk=1)
+        event_id = chain.last_id + 1
         created_at = timezone.now()
+        key_id = current_key_id()
         digest = content_hash(event_id=event_id, created_at=created_at, kind=kind, username=name,
                               object_type=object_type, object_id=object_id, data=data,
-                              previous_hash=head.last_hash)
+                              previous_hash=chain.last_hash, key_id=key_id)
         event = AuditEvent.objects.create(
             id=event_id, created_at=created_at, kind=kind, username=name, object_type=object_type,
-            object_id=object_id, data=data, previous_hash=head.last_hash, hash=digest,
+            object_id=object_id, data=data, previous_hash=chain.last_hash, hash=digest, key_id=key_id,
         )
-        head.last_id, head.last_hash = event_id, digest
-        head.save(update_fields=["last_id", "last_hash"])
+        chain.last_id, chain.last_hash = event_id, digest
+        chain.save(update_fields=["last_id", "last_hash"])
     return event
 
 
-def verify() -> list[str]:
-    """Walk the chain; the problems found, first broken link first (empty when intact)."""
+def verify(anchors=()) -> list[str]:
+    """Walk the chain; the problems found, first broken link first (empty when intact).
+
+    ``anchors`` are (id, hash) pairs recorded outside the database (backups, issued
+    certificates): each must still be in the chain, or the chain was truncated or rewritten."""
     problems = []
     previous_id, previous_hash = 0, GENESIS
+    keys = audit_keys()
+    hashes = {}
     for event in AuditEvent.objects.order_by("id").iterator():
+        if event.key_id and event.key_id not in keys:
+            problems.append(f"event {event.id}: made with key {event.key_id!r}, which this server does not hold")
+            previous_id, previous_hash = event.id, event.hash
+            continue
+        if not event.key_id and event.id > settings.AUDIT_UNKEYED_UNTIL:
+            problems.append(f"event {event.id}: its hash is not keyed (rewritten without the audit key?)")
+        hashes[event.id] = event.hash
         if event.id != previous_id + 1:
             problems.append(f"event {event.id}: events {previous_id + 1} to {event.id - 1} are missing")
         if event.previous_hash != previous_hash:
             problems.append(f"event {event.id}: its previous hash does not match event {previous_id}")
         expected = content_hash(event_id=event.id, created_at=event.created_at, kind=event.kind,
                                 username=event.username, object_type=event.object_type,
-                                object_id=event.object_id, data=event.data, previous_hash=event.previous_hash)
-        if event.hash != expected:
+                                object_id=event.object_id, data=event.data, previous_hash=event.previous_hash,
+                                key_id=event.key_id)
+        if not hmac.compare_digest(event.hash, expected):
             problems.append(f"event {event.id}: its content does not match its hash (changed after it was written)")
         previous_id, previous_hash = event.id, event.hash
-    head = AuditChain.objects.filter(pk=1).first()
-    if head is not None and (head.last_id, head.last_hash) != (previous_id, previous_hash):
-        problems.append(f"the chain ends at event {previous_id}, but event {head.last_id} was the last written")
+    chain = AuditChain.objects.filter(pk=1).first()
+    if chain is not None and (chain.last_id, chain.last_hash) != (previous_id, previous_hash):
+        problems.append(f"the chain ends at event {previous_id}, but event {chain.last_id} was the last written")
+    for event_id, digest in anchors:
+        if event_id == 0:
+            continue
+        if event_id not in hashes:
+            problems.append(f"anchor: event {event_id} is recorded outside the database but no longer in the chain")
+        elif hashes[event_id] != digest:
+            problems.append(f"anchor: event {event_id} has another hash than the one recorded outside the database")
     return problems
+
+
+def anchors_in(data: bytes) -> list[tuple[int, str]]:
+    """The anchors ``audit-head ID HASH`` found in a file: a manifest, a text file, or a PDF,
+    whose metadata may sit in a compressed object stream (each stream inflated, at most 16 MB)."""
+    found = ANCHOR.findall(data)
+    if data.startswith(b"%PDF"):
+        for match in re.finditer(rb"stream\r?\n(.*?)\r?\nendstream", data, re.S):
+            try:
+                found += ANCHOR.findall(zlib.decompressobj().decompress(match.group(1), 16 * 1024 * 1024))
+            except zlib.error:
+                continue
+    return sorted({(int(event_id), digest.decode()) for event_id, digest in found})

@@ -10,6 +10,7 @@ the SHA-256 of each.
 """
 
 import hashlib
+import hmac
 import io
 import json
 import os
@@ -22,7 +23,7 @@ from pathlib import Path
 from django.db import connection
 from django.utils import timezone
 
-from calibration import storage
+from calibration import audit, storage
 
 SQLITE = "django.db.backends.sqlite3"
 POSTGRES = "django.db.backends.postgresql"
@@ -67,7 +68,9 @@ def create_backup(output: Path) -> dict:
         data = copy.read_bytes()
         files = stored_files()  # read after the copy: a superset of what the copy refers to
         manifest = {"engine": db["ENGINE"], "created_at": timezone.now().isoformat(), "file": copy.name,
-                    "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data), "files": files}
+                    "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data), "files": files,
+                    "audit_head": audit.anchor_text()}  # an anchor of the audit chain, kept outside the database
+        manifest["signature"] = _manifest_signature(manifest)
         output.parent.mkdir(parents=True, exist_ok=True)
         with tarfile.open(output, "w:gz") as archive:
             archive.add(copy, arcname=copy.name)
@@ -75,6 +78,27 @@ def create_backup(output: Path) -> dict:
                 _add(archive, f"files/{name}", storage.read(name, digest))
             _add(archive, "manifest.json", json.dumps(manifest, indent=2).encode())
     return manifest
+
+
+def _manifest_signature(manifest: dict) -> str:
+    """HMAC of the manifest without its signature, with the current audit key: "key-id:hex"."""
+    key_id = audit.current_key_id()
+    return f"{key_id}:{audit.sign(_canonical(manifest), key_id)}"
+
+
+def _canonical(manifest: dict) -> bytes:
+    body = {key: value for key, value in manifest.items() if key != "signature"}
+    return json.dumps(body, sort_keys=True, separators=(",", ":")).encode()
+
+
+def _check_signature(manifest: dict) -> None:
+    """Refuse a manifest that this laboratory's audit keys did not sign (edited and re-hashed, or foreign)."""
+    key_id, _, digest = str(manifest.get("signature", "")).partition(":")
+    keys = audit.audit_keys()
+    if key_id not in keys:
+        raise BackupError("the backup's manifest is not signed with a key of this laboratory (AUDIT_KEYS): refused")
+    if not hmac.compare_digest(digest, audit.sign(_canonical(manifest), key_id)):
+        raise BackupError("the backup's manifest does not match its signature: edited after it was written")
 
 
 def _add(archive: tarfile.TarFile, name: str, content: bytes) -> None:
@@ -112,6 +136,7 @@ def restore_backup(archive_path: Path) -> dict:
     db = _settings()
     with tarfile.open(archive_path, "r:gz") as archive, tempfile.TemporaryDirectory() as scratch:
         manifest = json.loads(archive.extractfile("manifest.json").read())
+        _check_signature(manifest)
         if manifest["engine"] != db["ENGINE"]:
             raise BackupError(f"the backup is of {manifest['engine']}, the database is {db['ENGINE']}")
         archive.extract(manifest["file"], scratch, filter="data")

@@ -376,6 +376,7 @@ class AuditEvent(models.Model):
     data = models.JSONField(default=dict)
     previous_hash = models.CharField(max_length=64)
     hash = models.CharField(max_length=64, unique=True)
+    key_id = models.CharField(max_length=20, blank=True, help_text="The AUDIT_KEYS key of the hash; empty: SHA-256")
 
     class Meta:
         ordering = ["id"]

@@ -27,7 +27,12 @@ class UnavailableMiddleware:
         self.get_response = get_response
 
     def __call__(self, request):
-        return self.get_response(request)
+        response = self.get_response(request)
+        if (response.status_code == 404 and request.path.startswith("/api/")
+                and response.get("Content-Type", "").startswith("text/html")):
+            # a URL under /api/ that matches nothing (a malformed id): JSON, in every configuration
+            return JsonResponse({"detail": "Not found."}, status=404)
+        return response
 
     def process_exception(self, request, exception):
         reason = next((REASONS[kind] for kind in REASONS if isinstance(exception, kind)), None)
@@ -42,3 +47,48 @@ class UnavailableMiddleware:
             response = HttpResponse(render_to_string("503.html", {"message": message}), status=503)
         response["Retry-After"] = "5" if what == "database" else "3600"
         return response
+
+
+def _json_or_page(request, status: int, detail: str, template: str):
+    """Under /api/ every error is ``{"detail": ...}``, as DRF's own; elsewhere the page."""
+    if request.path.startswith("/api/"):
+        return JsonResponse({"detail": detail}, status=status)
+    from django.shortcuts import render
+
+    return render(request, template, status=status)
+
+
+def not_found(request, exception=None):
+    return _json_or_page(request, 404, "Not found.", "404.html")
+
+
+def server_error(request):
+    if request.path.startswith("/api/"):
+        return JsonResponse({"detail": "The server failed to answer; the laboratory has been told."}, status=500)
+    return HttpResponse(render_to_string("500.html"), status=500)
+
+
+def api_error_responses(result, generator, request, public):
+    """drf-spectacular post-processing: every operation documents the errors the API answers,
+    with the one body they share (``{"detail": ...}``; uploads ``{"errors": [...]}`` on 400)."""
+    components = result.setdefault("components", {}).setdefault("schemas", {})
+    components.setdefault("Error", {"type": "object", "properties": {"detail": {"type": "string"}},
+                                    "required": ["detail"]})
+    # 400: DRF's field errors ({"field": ["message", ...]}), {"detail": ...}, or an upload's {"errors": [...]}
+    components.setdefault("ValidationErrors", {"type": "object", "additionalProperties": True,
+                                               "minProperties": 1})
+    error = {"content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
+    invalid = {"content": {"application/json": {"schema": {"$ref": "#/components/schemas/ValidationErrors"}}}}
+    described = {"400": "Invalid input", "401": "Not authenticated", "403": "Not allowed for this account",
+                 "404": "No such object (or not yours)", "405": "Method not allowed",
+                 "409": "Not allowed in the record's state (frozen, or not at that workflow step)",
+                 "413": "Request body too large", "429": "Too many requests", "500": "Server error",
+                 "503": "Database or storage unavailable; try again"}
+    for path in result.get("paths", {}).values():
+        for method, operation in path.items():
+            if method not in ("get", "post", "put", "patch", "delete"):
+                continue
+            responses = operation.setdefault("responses", {})
+            for code, description in described.items():
+                responses.setdefault(code, {"description": description, **(invalid if code == "400" else error)})
+    return result

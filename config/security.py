@@ -44,7 +44,8 @@ class RequestSizeMiddleware:
         from django.http import JsonResponse
         from django.shortcuts import render
 
-        signed_in = request.user.is_authenticated
+        # an API token is checked later, by the view: its header alone earns the larger limit
+        signed_in = request.user.is_authenticated or request.META.get("HTTP_AUTHORIZATION", "").startswith("Token ")
         limit = settings.MAX_REQUEST_BYTES if signed_in else settings.MAX_ANONYMOUS_REQUEST_BYTES
         try:
             length = int(request.META.get("CONTENT_LENGTH") or 0)

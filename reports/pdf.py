@@ -15,7 +15,7 @@ from django.urls import reverse
 from weasyprint import HTML
 from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherResponse
 
-from calibration import plots
+from calibration import audit, plots
 from calibration.certification import NotCertifiable, certified_evaluation, certified_figures
 from calibration.selectors import active_rtables, calibration_summary
 from calibration.text_tables import table5_lines, table8_lines
@@ -118,6 +118,8 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "certified": certified,
         "certified_error": certified_error,
         "verification_url": url,
+        # the head of the audit chain, an anchor outside the database (calibration.audit)
+        "audit_anchor": "" if draft else audit.anchor_text(),
         "qr_svg": segno.make(url, error="m").svg_inline(scale=3, border=0) if url else "",
     }
 

@@ -14,6 +14,8 @@ embedded SQLite database.
     DJANGO_STORAGE_BACKEND, DJANGO_STORAGE_OPTIONS  another storage for them
 """
 
+import datetime
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -69,6 +71,7 @@ MIDDLEWARE = [
 
 AUTHENTICATION_BACKENDS = [
     "axes.backends.AxesStandaloneBackend",
+    "calibration.throttling.UsernameThrottleBackend",
     "django.contrib.auth.backends.ModelBackend",
 ]
 # After 5 failed logins for one username from one address, that pair is locked
@@ -76,17 +79,22 @@ AUTHENTICATION_BACKENDS = [
 # token endpoint and the signing password alike.
 AXES_FAILURE_LIMIT = int(os.environ.get("AXES_FAILURE_LIMIT", "5"))
 AXES_COOLOFF_TIME = float(os.environ.get("AXES_COOLOFF_MINUTES", "15")) / 60
+AXES_COOLOFF_TIME_DELTA = datetime.timedelta(hours=AXES_COOLOFF_TIME)
 AXES_LOCKOUT_PARAMETERS = [["username", "ip_address"]]
+# Beside it, one username may fail this many times in the cool-off from all addresses together
+# before it is refused everywhere: guessing from many addresses stops, and locking a signatory
+# out from everywhere takes ten times the effort (calibration/throttling.py).
+AXES_USERNAME_FAILURE_LIMIT = int(os.environ.get("AXES_USERNAME_FAILURE_LIMIT", "50"))
 # Behind N reverse proxies (TLS termination, load balancer) the client's address is the
 # N-th from the right of X-Forwarded-For (calibration/clients.py); 0 when clients connect directly.
+TRUSTED_PROXY_COUNT = int(os.environ.get("TRUSTED_PROXY_COUNT", "0"))
+AXES_CLIENT_IP_CALLABLE = "calibration.clients.client_address"
 # Request bodies: signed-in users (uploads of r-tables and calibrator files), anonymous ones
 # (a PDF to verify, a login form). Set the proxy's limit (nginx client_max_body_size) to the first.
 MAX_REQUEST_BYTES = int(os.environ.get("MAX_REQUEST_BYTES", str(16 * 1024 * 1024)))
 MAX_ANONYMOUS_REQUEST_BYTES = int(os.environ.get("MAX_ANONYMOUS_REQUEST_BYTES", str(2 * 1024 * 1024)))
 # Anonymous verification: requests per address and minute.
 VERIFY_RATE_PER_MINUTE = int(os.environ.get("VERIFY_RATE_PER_MINUTE", "20"))
-TRUSTED_PROXY_COUNT = int(os.environ.get("TRUSTED_PROXY_COUNT", "0"))
-AXES_CLIENT_IP_CALLABLE = "calibration.clients.client_address"
 AXES_LOCKOUT_TEMPLATE = "registration/locked_out.html"
 AXES_RESET_ON_SUCCESS = True
 AXES_ENABLE_ADMIN = True
@@ -184,7 +192,7 @@ REST_FRAMEWORK = {
         "rest_framework.authentication.SessionAuthentication",
     ],
     "DEFAULT_PERMISSION_CLASSES": ["calibration.permissions.RolePermission"],
-    "DEFAULT_PAGINATION_CLASS": "rest_framework.pagination.PageNumberPagination",
+    "DEFAULT_PAGINATION_CLASS": "calibration.pagination.StrictPageNumberPagination",
     "PAGE_SIZE": 50,
     "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
     "DEFAULT_PARSER_CLASSES": [
@@ -204,6 +212,7 @@ SPECTACULAR_SETTINGS = {
     "REDOC_DIST": "SIDECAR",
     "SERVE_INCLUDE_SCHEMA": False,
     "COMPONENT_SPLIT_REQUEST": True,
+    "POSTPROCESSING_HOOKS": ["drf_spectacular.hooks.postprocess_schema_enums", "config.errors.api_error_responses"],
 }
 
 # The address of this site as customers reach it, for the verification link on certificates.
@@ -212,6 +221,13 @@ SITE_URL = os.environ.get("SITE_URL", "http://127.0.0.1:8000")
 # of its own: one measured r (comparator, random), one calibrated collimator angle, pointing
 # the central image, the comparator's scale, the plates' flatness. The calibration
 # adjustment (certified figures) uses all five; the per-plate Monte Carlo the first two.
+# Keys of the audit log's HMAC chain and of backup manifests: "id:secret[,id:secret...]", the
+# first signs; older ones stay to verify what they signed. Never stored in the database.
+# In development a key is derived from SECRET_KEY; production requires AUDIT_KEYS.
+AUDIT_KEYS = os.environ.get("AUDIT_KEYS", "") or "dev:" + hashlib.sha256(("audit:" + SECRET_KEY).encode()).hexdigest()
+# Events written before the audit log was keyed (plain SHA-256) are accepted up to this id, and
+# only these: set it once, on upgrade, to the last such event's id (0: every event is keyed).
+AUDIT_UNKEYED_UNTIL = int(os.environ.get("AUDIT_UNKEYED_UNTIL", "0"))
 # API tokens expire this many seconds after they were issued (calibration/tokens.py).
 API_TOKEN_TTL_S = int(os.environ.get("API_TOKEN_TTL_S", str(8 * 3600)))
 LAB_U_R_MM = float(os.environ.get("LAB_U_R_MM", "0.002"))

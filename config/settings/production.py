@@ -2,6 +2,7 @@
 
     DJANGO_SETTINGS_MODULE=config.settings.production
     DJANGO_SECRET_KEY=...            required
+    AUDIT_KEYS=k1:...                required: the audit log's and backups' HMAC key(s), id:secret
     DJANGO_ALLOWED_HOSTS=lab.example.org
     DATABASE_URL=postgres://...
     DJANGO_SSL_REDIRECT=1            0 when a proxy in front already redirects to HTTPS
@@ -18,6 +19,8 @@ from config.settings.base import *  # noqa: E402,F403
 
 if not os.environ.get("DJANGO_SECRET_KEY"):
     raise ImproperlyConfigured("DJANGO_SECRET_KEY must be set in production")
+if not os.environ.get("AUDIT_KEYS"):
+    raise ImproperlyConfigured("AUDIT_KEYS must be set in production (id:secret; README, Serving in production)")
 if not os.environ.get("DJANGO_ALLOWED_HOSTS"):
     raise ImproperlyConfigured("DJANGO_ALLOWED_HOSTS must name this site's host names")
 

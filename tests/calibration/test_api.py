@@ -126,8 +126,8 @@ def test_one_rtable_is_stored_and_the_reduction_waits(api, plate, seed_dir):
 
 def test_bad_values_are_400_with_field_errors(api, plate):
     response = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"fit_min_deg": "x"}, format="multipart")
-    assert response.status_code == 400
-    assert set(response.json()) == {"files", "fit_min_deg"}
+    assert response.status_code == 400  # the uploads' documented shape, one entry per field
+    assert {e["file"] for e in response.json()["errors"]} == {"files", "fit_min_deg"}
     response = api.post(reverse("api-plates", args=[plate.calibration.pk]), {"label": "1A"}, format="json")
     assert response.status_code == 400 and "already has a plate 1A" in response.json()["label"][0]
     response = api.post(reverse("api-cameras"), {"customer": 999, "make": "x"}, format="json")
@@ -182,3 +182,16 @@ def test_tokens_expire_are_revoked_and_end_with_a_password_change(client, settin
     user.save()
     assert status_with(key) == 401
     assert APIClient().delete(reverse("api-token")).status_code == 401
+
+
+def test_every_error_under_the_api_is_json(api, client, settings):
+    settings.DEBUG = True  # the make run configuration, where Django would answer its HTML debug page
+    for url in ("/api/v1/plates/not-a-number/", "/api/v1/nothing-here/", "/api/v1/plates/999999/"):
+        response = api.get(url)
+        assert response.status_code == 404 and response["Content-Type"] == "application/json", url
+        assert "detail" in response.json()
+    assert api.delete(reverse("api-cameras")).json()["detail"]  # 405
+    schema = api.get(reverse("api-schema"), {"format": "json"}).json()
+    for path, operations in schema["paths"].items():
+        for method, operation in operations.items():
+            assert {"400", "401", "403", "404", "413", "429", "500"} <= set(operation["responses"]), (path, method)

@@ -16,7 +16,7 @@ def production_environment(**extra):
     # The browser tests allow async-unsafe ORM calls in this process; a server never does.
     env = {k: v for k, v in os.environ.items() if k not in ("DJANGO_ALLOW_ASYNC_UNSAFE", "DJANGO_SECRET_KEY")}
     return {**env, "DJANGO_SETTINGS_MODULE": "config.settings.production", "DJANGO_ALLOWED_HOSTS": "lab.example.org",
-            **extra}
+            "AUDIT_KEYS": "k1:" + secrets.token_urlsafe(32), **extra}
 
 
 def test_check_deploy_is_clean_under_the_production_settings():

@@ -48,3 +48,46 @@ def test_the_signing_password_locks_too(client, db, seed_dir):
     assert "signing is locked for a while" in response.content.decode()
     calibration.refresh_from_db()
     assert calibration.status == "accepted" and not calibration.certificates.exists()
+
+
+def test_behind_a_proxy_the_lock_is_per_client_not_for_everyone(client, technician, settings):
+    """One TLS proxy: every request's REMOTE_ADDR is the proxy's; the client is in X-Forwarded-For."""
+    settings.TRUSTED_PROXY_COUNT = 1
+    proxy = {"REMOTE_ADDR": "10.0.0.1"}
+    for _ in range(LIMIT):
+        client.post(reverse("login"), {"username": "tech", "password": "wrong"},
+                    HTTP_X_FORWARDED_FOR="198.51.100.7", **proxy)
+    attacker = client.post(reverse("login"), {"username": "tech", "password": "calibrate-test-pw"},
+                           HTTP_X_FORWARDED_FOR="198.51.100.7", **proxy)
+    assert attacker.status_code == 429
+    office = client.post(reverse("login"), {"username": "tech", "password": "calibrate-test-pw"},
+                         HTTP_X_FORWARDED_FOR="203.0.113.20", **proxy)
+    assert office.status_code == 302  # the real technician, from another address, still logs in
+    locked = AuditEvent.objects.filter(kind="lockout", username="tech").first()
+    assert locked.data["address"] == "198.51.100.7"
+    # a client cannot choose its address: entries left of the proxy's are the client's own words
+    from calibration.clients import client_address
+
+    class Request:
+        META = {"REMOTE_ADDR": "10.0.0.1", "HTTP_X_FORWARDED_FOR": "1.2.3.4, 198.51.100.7"}
+
+    assert client_address(Request) == "198.51.100.7"
+
+
+def test_one_username_is_refused_everywhere_after_many_failures_from_many_addresses(client, technician, settings):
+    settings.AXES_USERNAME_FAILURE_LIMIT = 8
+
+    def fail_from(i):
+        client.post(reverse("login"), {"username": "tech", "password": "wrong"}, REMOTE_ADDR=f"192.0.2.{i}")
+
+    def log_in_from(address):
+        client.post(reverse("login"), {"username": "tech", "password": "calibrate-test-pw"}, REMOTE_ADDR=address)
+        logged_in = "_auth_user_id" in client.session
+        client.logout()
+        return logged_in
+
+    for i in range(1, 8):  # 7 failures, from 7 addresses: each below the per-address limit of 5
+        fail_from(i)
+    assert log_in_from("192.0.2.200")  # the right password still works (a success resets nothing here)
+    fail_from(8)
+    assert not log_in_from("192.0.2.201")  # 8 failures of one username: refused from everywhere

@@ -1,0 +1,32 @@
+"""A per-username limit beside django-axes' per-(username, address) lockout.
+
+Axes locks one username from one address after ``AXES_FAILURE_LIMIT`` failures.
+An attacker with many addresses could still guess one password from all of
+them; this backend refuses a username everywhere once its failures from all
+addresses within the cool-off reach ``AXES_USERNAME_FAILURE_LIMIT`` (ten times
+more), so guessing stops, while locking a signatory out from everywhere takes
+that many failures, not five.
+"""
+
+from axes.models import AccessAttempt
+from django.conf import settings
+from django.core.exceptions import PermissionDenied
+from django.db.models import Sum
+from django.utils import timezone
+
+
+def username_failures(username: str) -> int:
+    since = timezone.now() - settings.AXES_COOLOFF_TIME_DELTA
+    total = AccessAttempt.objects.filter(username=username, attempt_time__gte=since).aggregate(
+        total=Sum("failures_since_start"))["total"]
+    return total or 0
+
+
+class UsernameThrottleBackend:
+    """Checked before the password: PermissionDenied stops Django's authentication there."""
+
+    def authenticate(self, request, username=None, password=None, **kwargs):
+        if username and username_failures(username) >= settings.AXES_USERNAME_FAILURE_LIMIT:
+            raise PermissionDenied("too many failed logins for this username")
+        return None
+    # No get_user: sessions are never this backend's (Django then asks the next one).
