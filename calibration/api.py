@@ -293,7 +293,11 @@ class PlateList(generics.ListCreateAPIView):
         if calibration.plates.filter(label=serializer.validated_data["label"]).exists():
             raise serializers.ValidationError({"label": [f"This calibration already has a plate "
                                                          f"{serializer.validated_data['label']}."]})
-        serializer.save(calibration=calibration)
+        try:  # the service: its row lock and its audit event, as the page's
+            serializer.instance = services.plate_create(calibration=calibration, user=self.request.user,
+                                                        **serializer.validated_data)
+        except services.CalibrationFrozen as error:
+            raise Frozen(str(error)) from None
 
 
 class PlateDetail(generics.RetrieveAPIView):

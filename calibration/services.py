@@ -292,12 +292,15 @@ def _reduce(*, plate, calibrator, rtables, user, fit_min_deg, cfl_criterion, alr
     return reduction
 
 
-def plate_create(*, calibration: Calibration, label: str, orientation_deg: float = 0.0, notes: str = "") -> Plate:
+def plate_create(*, calibration: Calibration, label: str, orientation_deg: float = 0.0, notes: str = "",
+                 user=None) -> Plate:
     with transaction.atomic():
         check_editable(Calibration.objects.select_for_update().get(pk=calibration.pk))
         plate = Plate(calibration=calibration, label=label, orientation_deg=orientation_deg, notes=notes)
         plate.full_clean()
         plate.save()
+        audit.record(audit.AuditEvent.Kind.RECORD, user=user, obj=plate, data={
+            "action": "created", "calibration": calibration.pk, "label": label, "orientation_deg": orientation_deg})
     return plate
 
 

@@ -244,7 +244,7 @@ def plate_create(request, pk: int):
     form = PlateForm(request.POST, calibration=calibration)
     if form.is_valid():
         try:
-            plate = services.plate_create(calibration=calibration, **form.cleaned_data)
+            plate = services.plate_create(calibration=calibration, user=request.user, **form.cleaned_data)
         except services.CalibrationFrozen as frozen:
             messages.error(request, str(frozen))
             return redirect(calibration)

@@ -14,6 +14,7 @@ import math
 import os
 import re
 import statistics
+import time
 import zipfile
 
 from .errors import CalibratorError, ReductionInputError, RTableError
@@ -28,6 +29,8 @@ MAX_COLUMNS = 16
 # An r-table workbook unpacks to about 10 KiB in about ten parts.
 MAX_XLSX_UNCOMPRESSED = 2 * 1024 * 1024
 MAX_XLSX_MEMBERS = 64
+# The time one workbook may take to read, whatever it holds (an r-table takes milliseconds).
+MAX_READ_SECONDS = 5.0
 
 # A calibrated angle further than this from its nominal angle is a typing
 # error, not a calibration: real collimators sit within a few arc-minutes.
@@ -548,9 +551,13 @@ def _xlsx_rows(name, data, error):
             # are read as they are in the file, at most MAX_COLUMNS wide, and every row counts
             # toward the limit, blank or not.
             sheet.reset_dimensions()
+            deadline = time.monotonic() + MAX_READ_SECONDS
             for line, cells in enumerate(sheet.iter_rows(max_col=MAX_COLUMNS, values_only=True), start=1):
                 if line > MAX_ROWS:
                     raise error(name, line, f"more than {MAX_ROWS} rows, blank ones included")
+                if time.monotonic() > deadline:  # the last guard: the caps above keep far below it
+                    raise error(name, line, f"reading the workbook took more than {MAX_READ_SECONDS:g} s; "
+                                            "save the r-table alone in a new workbook")
                 cells = _trimmed(list(cells))
                 if cells:
                     rows.append((line, cells))
