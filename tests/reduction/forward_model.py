@@ -64,13 +64,18 @@ def expose(camera: TippedCamera, calibrator, orientation_deg=0.0) -> list[RTable
             tuple(camera.r_mm(bank.calibrated_angle_deg(beta), bank.azimuth_deg - orientation_deg) for beta in angles)
             for bank in banks
         ]
-        n = len(angles)
-        tables.append(RTable(
-            source=f"{first}-{second}.csv", banks=(first, second), beta_nominal_deg=angles,
-            r_first_mm=r[0], r_second_mm=r[1],
-            lines_first=tuple(range(2, 2 + n)), lines_second=tuple(range(2 + n, 2 + 2 * n)),
-        ))
+        tables.append(rtable(first, second, angles, r))
     return tables
+
+
+def rtable(first: str, second: str, angles, r) -> RTable:
+    """The r-table of a diameter, as the long layout's lines would number it."""
+    n = len(angles)
+    return RTable(
+        source=f"{first}-{second}.csv", banks=(first, second), beta_nominal_deg=angles,
+        r_first_mm=r[0], r_second_mm=r[1],
+        lines_first=tuple(range(2, 2 + n)), lines_second=tuple(range(2 + n, 2 + 2 * n)),
+    )
 
 
 def direction(angle_deg: float, azimuth_deg: float) -> np.ndarray:
@@ -122,12 +127,7 @@ class CalibrationSetup:
                     noise = rng.normal(0.0, noise_mm) if noise_mm else 0.0
                     values.append(float(np.hypot(*(image - central))) + noise)
                 r.append(tuple(values))
-            n = len(angles)
-            tables.append(RTable(
-                source=f"{first}-{second}.csv", banks=(first, second), beta_nominal_deg=angles,
-                r_first_mm=r[0], r_second_mm=r[1],
-                lines_first=tuple(range(2, 2 + n)), lines_second=tuple(range(2 + n, 2 + 2 * n)),
-            ))
+            tables.append(rtable(first, second, angles, r))
         return tables
 
     def true_figures(self, nominal_deg, criterion="balanced") -> dict:
