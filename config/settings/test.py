@@ -2,19 +2,22 @@
 
 import os
 import tempfile
+from pathlib import Path
 
 from config.settings.base import *  # noqa: F403
 
 # PBKDF2 is slow on purpose; tests that log users in need not be.
 PASSWORD_HASHERS = ["django.contrib.auth.hashers.MD5PasswordHasher"]
 
-# Certificates in tests: fewer Monte Carlo trials (the MC itself is tested with 2000).
+# The per-plate Monte Carlo in tests: fewer trials (the MC itself is tested with 2000).
 LAB_MC_DRAWS = 200
 
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":  # noqa: F405
-    # A file, not shared memory, so that parallel transactions wait for each other.
-    # One per test run, so that two runs side by side do not share it.
-    DATABASES["default"]["TEST"] = {"NAME": str(BASE_DIR / f".test-db-{os.getpid()}.sqlite3")}  # noqa: F405
+    # A file, not shared memory, so that parallel transactions wait for each other; one per test
+    # run, so that two runs side by side do not share it; in the temporary folder, so that a
+    # killed run leaves nothing in the repository.
+    DATABASES["default"]["TEST"] = {  # noqa: F405
+        "NAME": str(Path(tempfile.gettempdir()) / f"calibration-test-db-{os.getpid()}.sqlite3")}
 
 # Stored files of a test run in a folder of their own, removed with the machine's temporary files.
-MEDIA_ROOT = Path(tempfile.mkdtemp(prefix="calibration-test-media-"))  # noqa: F405
+MEDIA_ROOT = Path(tempfile.mkdtemp(prefix="calibration-test-media-"))

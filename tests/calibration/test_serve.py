@@ -64,4 +64,6 @@ def test_gunicorn_serves_pages_and_static_files_with_the_production_settings(tmp
     finally:
         server.terminate()
         output = server.communicate(timeout=30)[0].decode()
-    assert '"logger": "django.request"' not in output or '"level": "ERROR"' not in output
+    records = [json.loads(line) for line in output.splitlines() if line.startswith("{")]
+    assert records, "the server logs JSON lines"
+    assert [r for r in records if r.get("logger") == "django.request" and r.get("level") == "ERROR"] == []
