@@ -69,6 +69,7 @@ def main():
     OUT.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(MEDIA, ignore_errors=True)
     os.environ["MEDIA_ROOT"] = str(MEDIA)
+    os.environ["AUDIT_KEYS"] = LOAD_AUDIT_KEYS  # the servers' key, so that the final checks can verify their events
     subprocess.run(["bash", str(ROOT / "scripts" / "postgres-setup.sh")], check=True,
                    env={**os.environ, "PG_DATABASE": options.database_url.rsplit("/", 1)[1]}, stdout=subprocess.DEVNULL)
     plan = prepare(options)
@@ -169,11 +170,13 @@ def prepare(options) -> dict:
 
 # --- 2. the server ------------------------------------------------------------
 
+LOAD_AUDIT_KEYS = "load:" + "y" * 40  # a scratch laboratory's audit key
+
 
 def server_environment(options) -> dict:
     return {**os.environ, "DJANGO_SETTINGS_MODULE": "config.settings.production",
             "DJANGO_SECRET_KEY": "load-test-only-" + "x" * 40, "DJANGO_ALLOWED_HOSTS": "127.0.0.1",
-            "AUDIT_KEYS": "load:" + "y" * 40,
+            "AUDIT_KEYS": LOAD_AUDIT_KEYS,
             "DJANGO_SSL_REDIRECT": "0", "DATABASE_URL": options.database_url, "MEDIA_ROOT": str(MEDIA)}
 
 

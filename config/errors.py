@@ -35,18 +35,24 @@ class UnavailableMiddleware:
         return response
 
     def process_exception(self, request, exception):
-        reason = next((REASONS[kind] for kind in REASONS if isinstance(exception, kind)), None)
-        if reason is None:
-            return None
-        what, message = reason
-        logger.error("%s unavailable for %s %s: %s", what, request.method, request.path, exception,
-                     extra={"status_code": 503})
-        if request.path.startswith("/api/"):
-            response = JsonResponse({"detail": message}, status=503)
-        else:
-            response = HttpResponse(render_to_string("503.html", {"message": message}), status=503)
-        response["Retry-After"] = "5" if what == "database" else "3600"
-        return response
+        return unavailable_response(request, exception)
+
+
+def unavailable_response(request, exception):
+    """The 503 answer to a fault of the database or the storage; None for any other exception.
+    Also for middleware that touches the database before the view (config.security)."""
+    reason = next((REASONS[kind] for kind in REASONS if isinstance(exception, kind)), None)
+    if reason is None:
+        return None
+    what, message = reason
+    logger.error("%s unavailable for %s %s: %s", what, request.method, request.path, exception,
+                 extra={"status_code": 503})
+    if request.path.startswith("/api/"):
+        response = JsonResponse({"detail": message}, status=503)
+    else:
+        response = HttpResponse(render_to_string("503.html", {"message": message}), status=503)
+    response["Retry-After"] = "5" if what == "database" else "3600"
+    return response
 
 
 def _json_or_page(request, status: int, detail: str, template: str):

@@ -41,17 +41,26 @@ class RequestSizeMiddleware:
 
     def __call__(self, request):
         from django.conf import settings
+        from django.db import InterfaceError, OperationalError
         from django.http import JsonResponse
         from django.shortcuts import render
 
-        # an API token is checked later, by the view: its header alone earns the larger limit
-        signed_in = request.user.is_authenticated or request.META.get("HTTP_AUTHORIZATION", "").startswith("Token ")
-        limit = settings.MAX_REQUEST_BYTES if signed_in else settings.MAX_ANONYMOUS_REQUEST_BYTES
+        from config.errors import unavailable_response
+
         try:
             length = int(request.META.get("CONTENT_LENGTH") or 0)
         except ValueError:
-            length = limit + 1
+            length = settings.MAX_REQUEST_BYTES + 1
         chunked = "chunked" in request.META.get("HTTP_TRANSFER_ENCODING", "").lower()
+        if length <= settings.MAX_ANONYMOUS_REQUEST_BYTES and not chunked:
+            return self.get_response(request)  # most requests: no need to know who sent them
+        try:
+            # an API token is checked later, by the view: its header alone earns the larger limit
+            signed_in = (request.META.get("HTTP_AUTHORIZATION", "").startswith("Token ")
+                         or request.user.is_authenticated)
+        except (OperationalError, InterfaceError) as error:  # the session lives in the database
+            return unavailable_response(request, error)
+        limit = settings.MAX_REQUEST_BYTES if signed_in else settings.MAX_ANONYMOUS_REQUEST_BYTES
         if length > limit or (chunked and not signed_in):
             message = f"The request is larger than {limit // (1024 * 1024)} MB, the limit of this site."
             if request.path.startswith("/api/"):

@@ -54,3 +54,15 @@ def test_healthz(client, db, settings, tmp_path):
         response = client.get("/healthz")
     assert response.status_code == 503
     assert response.json() == {"status": "unavailable", "database": "failed: OperationalError", "storage": "ok"}
+
+
+def test_a_lost_database_while_a_large_body_is_weighed_is_a_503_too(client, tech, settings):
+    """The body limit asks who sent a large body; the session that says so lives in the database."""
+    from django.contrib.sessions.backends.db import SessionStore
+
+    settings.MAX_ANONYMOUS_REQUEST_BYTES = 100
+    client.force_login(tech)
+    with mock.patch.object(SessionStore, "load", failing):
+        response = client.generic("POST", reverse("calibration:customer-new"), b"name=" + b"x" * 500,
+                                  content_type="application/x-www-form-urlencoded")
+    assert response.status_code == 503 and response["Retry-After"] == "5"
