@@ -43,8 +43,8 @@ def certified_figures(calibration) -> dict:
     """The document of ``adjust_calibration(...).to_dict()`` for the calibration's plates as
     they are now, each plate's entry with its label. A read: the stored evaluation when
     there is one, else computed and not stored (pages and the API never write)."""
-    plates, inputs, key_material, key = _inputs(calibration)
-    stored = CertifiedEvaluation.objects.filter(calibration=calibration, inputs_key=key).first()
+    plates, inputs, _, key = _inputs(calibration)
+    stored = _stored(calibration, key)
     return stored.result if stored is not None else _adjusted(calibration, plates, inputs)
 
 
@@ -59,7 +59,7 @@ def certified_evaluation(calibration) -> CertifiedEvaluation:
         configuration than the calibration's, or plates the adjustment refuses.
     """
     plates, inputs, key_material, key = _inputs(calibration)
-    stored = CertifiedEvaluation.objects.filter(calibration=calibration, inputs_key=key).first()
+    stored = _stored(calibration, key)
     if stored is not None:
         return stored
     result = _adjusted(calibration, plates, inputs)
@@ -69,6 +69,10 @@ def certified_evaluation(calibration) -> CertifiedEvaluation:
                                                       inputs=key_material, result=result)
     except IntegrityError:  # evaluated at the same moment elsewhere: the same inputs give the same result
         return CertifiedEvaluation.objects.get(calibration=calibration, inputs_key=key)
+
+
+def _stored(calibration, key: str) -> CertifiedEvaluation | None:
+    return CertifiedEvaluation.objects.filter(calibration=calibration, inputs_key=key).first()
 
 
 def _inputs(calibration):

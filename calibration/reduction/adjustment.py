@@ -438,9 +438,9 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
     # Each source's contribution to every certified figure, as its own covariance matrix.
     sensitivity = gradient @ gain
     contributions = {name: (sensitivity[:, rows[name]] ** 2).sum(axis=1) for name in rows}
-    r_nominal_tan = np.tan(model.beta_file_rad[model.collimator_index])
+    tan_beta = np.tan(model.beta_file_rad[model.collimator_index])  # each image's calibrated angle
     scale_shift = sensitivity[:, :n_r] @ (model.r_obs_mm / model.u_r_mm) * uncertainties["scale_ppm"] * 1e-6
-    flatness = sensitivity[:, :n_r] * (uncertainties["flatness_mm"] * r_nominal_tan / model.u_r_mm)
+    flatness = sensitivity[:, :n_r] * (uncertainties["flatness_mm"] * tan_beta / model.u_r_mm)
     variance_adjustment = sum(contributions.values())
     lines = [
         ("comparator r (random)", uncertainties["u_r_mm"], "mm", contributions["comparator r (random)"]),
