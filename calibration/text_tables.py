@@ -1,8 +1,5 @@
-"""Tables 5 and 8 of a diameter as aligned plain text, from the result document.
-
-One layout for the command line (``manage.py reduce``) and the certificate,
-where a preformatted table of figures is both what a reader expects of a
-report of calibration and far lighter to typeset than hundreds of cells.
+"""Tables 5 and 8 of a diameter as aligned plain text, from the result document, for the command
+line (``manage.py reduce``). The certificate typesets its own (``reports.typeset``).
 """
 
 WIDTH = 11
@@ -20,14 +17,12 @@ def row(cells, places: int = 4, minus: str = "-", width: int = WIDTH) -> str:
     return "".join(cell(c, places, minus).rjust(width) for c in cells).rstrip()
 
 
-def table5_lines(diameter: dict, *, places: int = 4, minus: str = "-", symbols: bool = False) -> list[str]:
-    """Table 5: beta, D of each side, half their difference and f tan epsilon; fit angles marked *.
-    ``symbols``: the headers in the paper's symbols (β, ε, °), for the certificate."""
+def table5_lines(diameter: dict, *, places: int = 4, minus: str = "-") -> list[str]:
+    """Table 5: beta, D of each side, half their difference and f tan epsilon; fit angles marked *."""
     first, second = diameter["banks"]
     lines = [
-        row(["β" if symbols else "beta", f"D {first}", f"D {second}",
-             "½(D₂ − D₁)" if symbols else "(D2-D1)/2", "f tan ε" if symbols else "f tan eps"]),
-        row(["°" if symbols else "deg", "mm", "mm", "mm", "mm"]),
+        row(["beta", f"D {first}", f"D {second}", "(D2-D1)/2", "f tan eps"]),
+        row(["deg", "mm", "mm", "mm", "mm"]),
     ]
     for r in diameter["rows"]:
         lines.append(row([f"{r['beta_deg']:g}{'*' if r['used'] else ' '}", r["d_first_mm"], r["d_second_mm"],
@@ -36,13 +31,11 @@ def table5_lines(diameter: dict, *, places: int = 4, minus: str = "-", symbols: 
     return lines
 
 
-def table8_lines(diameter: dict, *, places: int = 4, minus: str = "-", symbols: bool = False) -> list[str]:
+def table8_lines(diameter: dict, *, places: int = 4, minus: str = "-") -> list[str]:
     """Table 8: the seven columns of METHOD.md step 5, side a downward, then side b upward."""
     lines = [
-        row(["bank", "β" if symbols else "beta", "(1) D", "(2) tip", "(3) comp", "(4) mean", "(5) dep",
-             "(6) ΔF·t" if symbols else "(6) dF t", "(7) CFL"]),
-        row(["", "°" if symbols else "deg", "measured", "", "(1)+(2)", "of (3)",
-             "(3)−(4)" if symbols else "(3)-(4)", "", "(4)+(6)"]),
+        row(["bank", "beta", "(1) D", "(2) tip", "(3) comp", "(4) mean", "(5) dep", "(6) dF t", "(7) CFL"]),
+        row(["", "deg", "measured", "", "(1)+(2)", "of (3)", "(3)-(4)", "", "(4)+(6)"]),
     ]
     for r in diameter["table8"]:
         lines.append(row([r["bank"], f"{r['beta_deg']:g}", r["measured_mm"], r["tipping_mm"], r["compensated_mm"],

@@ -19,7 +19,8 @@ from calibration import events, plots
 from calibration import reduction as core
 from calibration.certification import NotCertifiable, certified_figures
 from calibration.selectors import active_rtables, calibration_conditions, calibration_summary
-from calibration.text_tables import table5_lines, table8_lines
+from calibration.text_tables import cell
+from reports.typeset import Column, Span, typeset
 
 STATIC_PREFIX = "static:"
 
@@ -72,8 +73,7 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
             "figure3": figures["figure3"],
             "diameters": [
                 {"result": d, "figure5": figure5,
-                 "table5": "\n".join(table5_lines(d, places=3, minus="\u2212", symbols=True)),
-                 "table8": "\n".join(table8_lines(d, places=3, minus="\u2212", symbols=True))}
+                 "table5": table5(d), "table8": table8(d)}
                 for d, figure5 in figures["diameters"]
             ],
             "rtables": [(r, bytes(r.content).decode("utf-8-sig", errors="replace") if not
@@ -112,6 +112,34 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "audit_anchor": "" if draft else events.anchor_text(),
         "qr_svg": segno.make(url, error="m").svg_inline(scale=3, border=0) if url else "",
     }
+
+
+def _mm(value) -> str:
+    return cell(value, 3, minus="\u2212")
+
+
+def table5(d: dict):
+    """Table 5 of a diameter (Washer): the tipping from opposite images, the fit angles ticked."""
+    first, second = d["banks"]
+    columns = [Column(("β", "(°)"), "decimal"), Column((f"D {first}", "(mm)")), Column((f"D {second}", "(mm)")),
+               Column(("(D₂ − D₁)/2", "(mm)")), Column(("f tan ε", "(mm)")), Column(("Fit", ""), "left")]
+    rows = [[f"{r['beta_deg']:g}", _mm(r["d_first_mm"]), _mm(r["d_second_mm"]), _mm(r["half_difference_mm"]),
+             _mm(r["f_tan_epsilon_mm"]), "✓" if r["used"] else None] for r in d["rows"]]
+    return typeset(columns, [rows, [[Span("Mean of the fit angles", 4), _mm(d["f_tan_epsilon_mm"])]]])
+
+
+def table8(d: dict):
+    """Table 8 of a diameter (Washer): the distortion compensated for tipping, one group per bank."""
+    columns = [Column(("β", "(°)"), "decimal"), Column(("(1)", "measured", "")), Column(("(2)", "tipping", "")),
+               Column(("(3)", "compensated", "(1) + (2)")), Column(("(4)", "averaged", "of (3)")),
+               Column(("(5)", "departure", "(3) − (4)")), Column(("(6)", "ΔF·tan β", "")),
+               Column(("(7)", "re CFL", "(4) + (6)"))]
+    groups: dict[str, list] = {}
+    for r in d["table8"]:
+        groups.setdefault(r["bank"], [[Span(f"Bank {r['bank']}", len(columns))]]).append(
+            [f"{r['beta_deg']:g}"] + [_mm(r[k]) for k in ("measured_mm", "tipping_mm", "compensated_mm", "averaged_mm",
+                                                           "departure_mm", "cfl_shift_mm", "cfl_distortion_mm")])
+    return typeset(columns, list(groups.values()))
 
 
 def _print_figures(result: dict) -> dict:

@@ -53,7 +53,7 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     distortion = " ".join(f"{row['mm']['value']:.3f}".replace("-", "−") for row in certified["distortion"])
     assert distortion in " ".join(text.split())
     # Table 8 of plate 1A, I-II side I at 45 degrees: columns 1-7 (true minus signs)
-    assert re.search(r"I\s+45\s+−0\.829\s+0\.677\s+−0\.151\s+−0\.172\s+0\.020\s+0\.058\s+−0\.114", text)
+    assert re.search(r"Bank I\s+45\s+−0\.829\s+0\.677\s+−0\.151\s+−0\.172\s+0\.020\s+0\.058\s+−0\.114", text)
     flat = body_text(pages)  # phrases may wrap across lines and pages
     assert "Signed by Signatory Tester, Signatory" in flat
     assert "linear propagation (JCGM 100)" in flat and "k = 2" in flat
