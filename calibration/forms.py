@@ -213,4 +213,7 @@ class StaffInviteForm(AccountInviteForm):
     first_name = forms.CharField(max_length=150, required=False)
     last_name = forms.CharField(max_length=150, required=False)
     email = forms.EmailField(required=False)
+    title = forms.CharField(max_length=100, required=False,
+                            help_text="What a signatory's certificates print after their name, e.g. Head of the "
+                                      "calibration laboratory; without it, \u201cSignatory\u201d.")
     roles = forms.MultipleChoiceField(choices=[(r, r) for r in STAFF_ROLES], widget=forms.CheckboxSelectMultiple)

@@ -494,8 +494,9 @@ class AccountRefused(Exception):
     """A change to an account that would lock the laboratory out of its own administration."""
 
 
-def account_update(*, account: User, roles: tuple[str, ...], active: bool, user) -> User:
-    """Give and take an account's staff roles and (de)activate it, in one transaction with its event.
+def account_update(*, account: User, roles: tuple[str, ...], active: bool, user, title: str | None = None) -> User:
+    """Give and take an account's staff roles, (de)activate it and, unless ``title`` is None, set the title
+    its certificates print, in one transaction with its event.
     A deactivated account cannot log in and its API tokens are revoked; nothing of its work changes.
     Nobody takes the lab administrator role from themselves or deactivates themselves."""
     unknown = set(roles) - set(STAFF_ROLES)
@@ -515,9 +516,16 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user)
             account.save(update_fields=["is_active"])
         if not active:
             Token.objects.filter(user=account).delete()
+        profile = StaffProfile.objects.filter(user=account).first()
+        was_title = profile.title if profile else ""
+        title = was_title if title is None else " ".join(title.split())
+        if len(title) > StaffProfile._meta.get_field("title").max_length:
+            raise AccountRefused("A title has at most 100 characters.")
+        if title != was_title:
+            StaffProfile.objects.update_or_create(user=account, defaults={"title": title})
         if hasattr(account, "_lab_roles"):
             del account._lab_roles
         events.record(EventKind.RECORD, user=user, obj=account, data={
             "action": "account changed", "username": account.username, "roles": [before, sorted(roles)],
-            "active": [was_active, active]})
+            "active": [was_active, active], **({"title": [was_title, title]} if title != was_title else {})})
     return account

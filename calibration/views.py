@@ -396,7 +396,8 @@ def _plate_action(request, pk: int, form, act, name: str):
 
 def _staff_page(request, invite_form, link=None, status=200):
     accounts = (User.objects.filter(Q(groups__name__in=STAFF_ROLES) | Q(is_active=False)).distinct()
-                .exclude(membership__isnull=False).prefetch_related("groups").order_by("username"))
+                .exclude(membership__isnull=False).prefetch_related("groups").select_related("staff_profile")
+                .order_by("username"))
     rows = [(account, {g.name for g in account.groups.all()}) for account in accounts]
     return render(request, "calibration/staff.html", {"rows": rows, "roles": STAFF_ROLES, "form": invite_form,
                                                       "link": link}, status=status)
@@ -411,7 +412,8 @@ def staff_accounts(request):
         return _staff_page(request, form, status=400)
     data = form.cleaned_data
     account = services.account_create(username=data["username"], roles=tuple(data["roles"]), email=data["email"],
-                                      first_name=data["first_name"], last_name=data["last_name"], user=request.user)
+                                      first_name=data["first_name"], last_name=data["last_name"], title=data["title"],
+                                      user=request.user)
     messages.success(request, f"Invited {account.username}. Send them the link below to choose a password.")
     return _staff_page(request, StaffInviteForm(), link=set_password_link(request, account))
 
@@ -422,7 +424,8 @@ def staff_account_update(request, pk: int):
     account = get_object_or_404(User.objects.exclude(membership__isnull=False), pk=pk)
     try:
         services.account_update(account=account, roles=tuple(request.POST.getlist("roles")),
-                                active=request.POST.get("active") == "on", user=request.user)
+                                active=request.POST.get("active") == "on", title=request.POST.get("title"),
+                                user=request.user)
     except services.AccountRefused as refused:
         messages.error(request, str(refused))
     else:

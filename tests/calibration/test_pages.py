@@ -429,3 +429,20 @@ def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, 
                                                                               "active": "on"}, follow=True)
     assert "You cannot take the lab administrator role from yourself" in response.content.decode()
     assert admin.groups.filter(name=LAB_ADMIN).exists()
+    # the title a signatory's certificates print: given at the invitation, changed on the page, audited
+    client.post(reverse("calibration:staff"), {"username": "newsig", "roles": ["Signatory"],
+                                               "title": "Deputy head of the laboratory"})
+    signer = User.objects.get(username="newsig")
+    assert signer.staff_profile.title == "Deputy head of the laboratory"
+    assert 'value="Deputy head of the laboratory"' in client.get(reverse("calibration:staff")).content.decode()
+    client.post(reverse("calibration:staff-edit", args=[signer.pk]), {"roles": ["Signatory"], "active": "on",
+                                                                      "title": "  Head of   the laboratory "})
+    signer.staff_profile.refresh_from_db()
+    assert signer.staff_profile.title == "Head of the laboratory"
+    from audit.models import AuditEvent
+    assert AuditEvent.objects.order_by("-id").first().data["title"] == ["Deputy head of the laboratory",
+                                                                        "Head of the laboratory"]
+    response = client.post(reverse("calibration:staff-edit", args=[signer.pk]), {
+        "roles": ["Technician"], "active": "on", "title": "x" * 101}, follow=True)
+    assert "A title has at most 100 characters." in response.content.decode()
+    assert list(signer.groups.values_list("name", flat=True)) == ["Signatory"]  # nothing saved halfway

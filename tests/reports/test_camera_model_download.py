@@ -9,14 +9,41 @@ from rest_framework.test import APIClient
 
 from calibration import services as lab
 from reports import services as workflow
-from tests.factories import PASSWORD, issue, new_calibration
+from tests import factories
+from tests.factories import PASSWORD, issue, module_world, new_calibration
+
+
+@pytest.fixture(scope="module")
+def world(django_db_setup, django_db_blocker, tmp_path_factory):
+    """One issued two-plate certificate with fiducial files for the module, rolled back at its end."""
+    media = tmp_path_factory.mktemp("media")
+    with module_world(django_db_blocker, media):
+        staff, configuration = factories.people(), factories.lab_configuration()
+        calibration = new_calibration(configuration, user=staff["tech"], plates=("1A", "2B"), fiducials=True)
+        lab.record_update(obj=calibration.camera, fields={"format": "230 x 230 mm"}, user=staff["tech"])
+        yield {"people": staff, "configuration": configuration, "certificate": issue(calibration, staff),
+               "media": media}
 
 
 @pytest.fixture
-def certificate(lab_setup, people):
-    calibration = new_calibration(lab_setup, user=people["tech"], plates=("1A", "2B"), fiducials=True)
-    lab.record_update(obj=calibration.camera, fields={"format": "230 x 230 mm"}, user=people["tech"])
-    return issue(calibration, people)
+def media_root(settings, world):
+    settings.MEDIA_ROOT = world["media"]
+    return world["media"]
+
+
+@pytest.fixture
+def people(db, world):
+    return world["people"]
+
+
+@pytest.fixture
+def lab_setup(db, world):
+    return world["configuration"]
+
+
+@pytest.fixture
+def certificate(db, world):
+    return world["certificate"]
 
 
 def customer_api(username, customer):

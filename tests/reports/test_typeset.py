@@ -59,20 +59,21 @@ def test_the_issued_tables_line_up_on_the_page(issued, tmp_path):
     boxes = subprocess.run(["pdftotext", "-bbox", str(path), "-"], capture_output=True, check=True, text=True).stdout
     pages = boxes.split("</page>")
     page = next(p for p in pages if "compensated" in p and "averaged" in p)  # Table 8's page
-    words = [(float(x_max), float(y), word) for y, x_max, word in
+    words = [(float(y), float(x_max), word) for y, x_max, word in
              re.findall(r'yMin="([\d.]+)" xMax="([\d.]+)" yMax="[\d.]+">([^<]*)<', page)]
-    header = {word: x for x, _, word in words if word in ("(1)", "(2)", "(3)", "(4)", "(5)", "(6)", "(7)")}
-    assert len(header) == 7
-    columns = defaultdict(list)
-    for x, _, word in words:
-        if re.fullmatch(r"−?\d+\.\d{3}", word):
-            nearest = min(header, key=lambda h: abs(header[h] - x))
-            if abs(header[nearest] - x) < 3:
-                columns[nearest].append(x)
-    for name, edges in columns.items():
-        assert len(edges) >= 12, name  # both banks at every angle
-        assert max(edges) - min(edges) < 0.1, (name, edges)  # points; a hairline is 0.4
-        assert abs(header[name] - sum(edges) / len(edges)) < 0.15, name
+    lines = defaultdict(list)
+    for y, x, word in words:
+        lines[round(y, 1)].append((x, word))
+    header = next([x for x, _ in sorted(line)] for line in lines.values()
+                  if [w for _, w in sorted(line)] == ["β", "(1)", "(2)", "(3)", "(4)", "(5)", "(6)", "(7)"])
+    # Table 8's rows: β and the seven columns; every column's figures end at one place, under their header
+    rows = [[x for x, _ in sorted(line)] for line in lines.values()
+            if len(line) == 8 and all(re.fullmatch(r"−?\d+(\.\d+)?", w) for _, w in line)]
+    assert len(rows) >= 12  # both banks at every angle
+    for column in range(1, 8):
+        edges = [row[column] for row in rows]
+        assert max(edges) - min(edges) < 0.1, (column, edges)  # points; a hairline is 0.4
+        assert abs(header[column] - sum(edges) / len(edges)) < 0.15, column
     text = subprocess.run(["pdftotext", str(path), "-"], capture_output=True, check=True, text=True).stdout
     for title in ("(D₂ − D₁)/2", "f tan ε", "ΔF·tan β", "compensated", "Mean of the fit angles", "Bank II"):
         assert title in text, title
