@@ -3,6 +3,12 @@
 Figure 5 (per diameter) and Figure 3 (per plate) are matplotlib ``Figure``
 objects (never pyplot in a server) rendered to inline SVG, with text kept as
 text so that pages and certificates can search and scale it.
+
+One style serves the pages and the certificate: the figures are small (about
+4 inches) and their text at least ``MIN_TEXT_PT``, so that as drawn 550 px wide
+on a page, 330 px on a phone, or 100 mm on paper, no text of a figure is
+smaller than the text around it. For print only the font's name changes (the
+certificate embeds its own copy of DejaVu Sans).
 """
 
 import hashlib
@@ -20,19 +26,24 @@ from matplotlib.ticker import MaxNLocator
 _STYLE = {
     "svg.fonttype": "none",
     "font.family": "DejaVu Sans",
-    "font.size": 9,
-    "axes.titlesize": 10,
+    "font.size": 9.5,
+    "axes.titlesize": 9.5,
+    "axes.labelsize": 9.5,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "legend.fontsize": 9,
     "axes.spines.top": False,
     "axes.spines.right": False,
     "svg.hashsalt": "calibration",  # the same figure gives the same bytes
     "text.parse_math": False,  # text from files (bank names) is text, never mathtext
 }
-_MARGINS = {"left": 0.11, "right": 0.97, "bottom": 0.16, "top": 0.9}
+MIN_TEXT_PT = 9  # the smallest text of any figure (tests/calibration/test_plots.py)
+_GRID = {"color": "#e3e7eb", "linewidth": 0.6}
 _INK, _ACCENT, _WARM, _MUTED = "#1d2733", "#1f5f8b", "#b5542a", "#8a96a3"
 
 
 # Part of the cache key: change it when the drawing changes.
-FIGURES_VERSION = 1
+FIGURES_VERSION = 2
 
 
 def plate_figures(result: dict, *, print_: bool = False) -> dict:
@@ -58,8 +69,8 @@ def plate_figures(result: dict, *, print_: bool = False) -> dict:
     return {"figure3": figures["figure3"], "diameters": list(zip(result["diameters"], figures["figure5"]))}
 
 
-def fiducial_figure(fiducials: dict, coverage_factor: float = 2.0, *, print_: bool = False) -> str:
-    """``fiducial_svg``, drawn once per document and kept in the figures cache."""
+def fiducial_figure(fiducials: dict, coverage_factor: float = 2.0, *, print_: bool = False) -> list[str]:
+    """``fiducial_svg``'s two panels, drawn once per document and kept in the figures cache."""
     digest = hashlib.sha256(json.dumps([fiducials, coverage_factor], sort_keys=True).encode()).hexdigest()
     key = f"fiducial-figure:{FIGURES_VERSION}:{'print' if print_ else 'screen'}:{digest}"
     cache = caches["figures"]
@@ -81,40 +92,41 @@ def figure5_svg(diameter: dict, *, print_=False) -> str:
     rows = sorted(diameter["table8"], key=lambda row: _signed_beta(row, first))
     beta = [_signed_beta(row, first) for row in rows]
     with rc_context(_STYLE):
-        figure = Figure(figsize=(6.4, 3.6))
+        figure = Figure(figsize=(4.4, 3.1))
         axes = figure.add_subplot()
         axes.axhline(0, color=_MUTED, linewidth=0.8)
         axes.axvline(0, color=_MUTED, linewidth=0.8)
         axes.plot(beta, [row["measured_mm"] for row in rows], "o-", color=_INK, markerfacecolor="white",
-                  linewidth=1, label="1  measured distortion")
-        axes.plot(beta, [-row["tipping_mm"] for row in rows], "^--", color=_WARM, linewidth=1,
-                  label="2  distortion produced by tipping")
-        axes.plot(beta, [row["compensated_mm"] for row in rows], "o-", color=_ACCENT, linewidth=1.4,
-                  label="3  compensated (1 \u2212 2)")
-        axes.set_xlabel(f"\u03b2 (degrees): bank {first} at negative angles, bank {second} at positive")
+                  linewidth=1, markersize=5, label="1 measured")
+        axes.plot(beta, [-row["tipping_mm"] for row in rows], "^--", color=_WARM, linewidth=1, markersize=5,
+                  label="2 tipping")
+        axes.plot(beta, [row["compensated_mm"] for row in rows], "o-", color=_ACCENT, linewidth=1.4, markersize=5,
+                  label="3 compensated")
+        axes.set_xlabel(f"\u03b2 (\u00b0): bank {first} negative, bank {second} positive")
         axes.set_ylabel("distortion (mm)")
-        if print_:
-            # fewer ticks on paper: every text of a figure costs the PDF renderer
-            axes.set_xticks([-45, -22.5, 0, 22.5, 45])
-            axes.yaxis.set_major_locator(MaxNLocator(5))
-        else:
-            axes.set_xticks(range(-45, 46, 15))
-        axes.legend(loc="best", fontsize=8, frameon=False)
-        if not print_:  # on paper the axes and ticks suffice, and the PDF draws faster
-            axes.grid(True, color="#e3e7eb", linewidth=0.6)
-        figure.subplots_adjust(**_MARGINS)
+        axes.set_xticks(range(-45, 46, 15))
+        axes.yaxis.set_major_locator(MaxNLocator(5))
+        axes.grid(True, **_GRID)
+        # above the axes, in one row: never over a curve
+        axes.legend(loc="lower left", bbox_to_anchor=(-0.02, 1.0), ncol=3, frameon=False, handlelength=1.8,
+                    columnspacing=1.0, borderaxespad=0.3, handletextpad=0.4)
+        figure.subplots_adjust(left=0.17, right=0.97, bottom=0.16, top=0.87)
         return _svg(figure, print_=print_)
 
 
 def figure3_svg(result: dict, *, print_=False) -> str:
-    """Figure 3 of a plate: the fiducial axes, the diameters, each diameter's
-    component c of the tipping along it, the resultant d and its components
-    along the fiducial axes (x toward A, y toward C)."""
+    return _svg(figure3(result), print_=print_)
+
+
+def figure3(result: dict) -> Figure:
+    """Figure 3 of a plate: the fiducial axes, the diameters, each diameter's component c of the tipping
+    along it, the resultant d and its components along the fiducial axes (x toward A, y toward C).
+    The labels are placed where they meet no other label and no line (``_place``)."""
     x, y = result["tipping"]["center_image_mm"]["x"], result["tipping"]["center_image_mm"]["y"]
     size = max(math.hypot(x, y), *(abs(d["f_tan_epsilon_mm"]) for d in result["diameters"]), 0.05)
     reach = 1.45 * size
     with rc_context(_STYLE):
-        figure = Figure(figsize=(4.8, 4.8))
+        figure = Figure(figsize=(4.4, 4.4))
         axes = figure.add_subplot()
         axes.set_aspect("equal")
         axes.set_xlim(-reach, reach)
@@ -123,57 +135,143 @@ def figure3_svg(result: dict, *, print_=False) -> str:
             spine.set_visible(False)
         axes.set_xticks([])
         axes.set_yticks([])
-        # the fiducial axes A-B and C-D
-        axes.plot([-reach, reach], [0, 0], color=_MUTED, linewidth=0.9)
-        axes.plot([0, 0], [-reach, reach], color=_MUTED, linewidth=0.9)
+        segments, arrows = [], []  # what a label should not cross, and must not, in data coordinates
+
+        def line(start, end, **style):
+            axes.plot([start[0], end[0]], [start[1], end[1]], **style)
+            segments.append((start, end))
+
+        def arrow(start, end, color, width):
+            _arrow(axes, start, end, color, width)
+            arrows.append((start, end))
+
+        # the fiducial axes A-B and C-D, their marks at the ends
+        line((-reach, 0), (reach, 0), color=_MUTED, linewidth=0.9)
+        line((0, -reach), (0, reach), color=_MUTED, linewidth=0.9)
         for label, (lx, ly) in {"A": (1, 0), "B": (-1, 0), "C": (0, 1), "D": (0, -1)}.items():
-            axes.annotate(label, (lx * reach * 0.97, ly * reach * 0.97), ha="center", va="center",
+            axes.annotate(label, (lx * reach * 0.95, ly * reach * 0.95), ha="center", va="center",
                           fontsize=11, fontweight="bold", color=_INK,
                           bbox={"boxstyle": "circle,pad=0.2", "fc": "white", "ec": _MUTED})
-        # the diameters, each with its component c toward its second bank
+        labels = []  # (text, anchor, style), placed after every line is drawn
         for diameter in result["diameters"]:
             first, second = diameter["banks"]
             angle = math.radians(diameter["second_bank_azimuth_deg"])
             ux, uy = math.cos(angle), math.sin(angle)
-            axes.plot([-ux * reach, ux * reach], [-uy * reach, uy * reach], color=_MUTED, linewidth=0.7,
-                      linestyle=(0, (6, 3)))
-            axes.annotate(second, (ux * reach * 0.86, uy * reach * 0.86), ha="center", va="center", color=_MUTED)
-            axes.annotate(first, (-ux * reach * 0.86, -uy * reach * 0.86), ha="center", va="center", color=_MUTED)
+            line((-ux * reach * 0.8, -uy * reach * 0.8), (ux * reach * 0.8, uy * reach * 0.8), color=_MUTED,
+                 linewidth=0.7, linestyle=(0, (6, 3)))
+            labels += [(second, (ux * reach * 0.8, uy * reach * 0.8), {"color": _MUTED}),
+                       (first, (-ux * reach * 0.8, -uy * reach * 0.8), {"color": _MUTED})]
             c = diameter["f_tan_epsilon_mm"]
-            _arrow(axes, (0, 0), (c * ux, c * uy), _WARM, 1.4)
-            # labelled on the left of its arrow: beside the middle, or past the tip of a short one
-            along = 0.55 if abs(c) > 0.3 * size else 1.0 + 0.25 * size / max(abs(c), 1e-9)
-            side = math.copysign(14, c)
-            axes.annotate(f"{first}-{second}: {c:.3f}", (along * c * ux, along * c * uy), textcoords="offset points",
-                          xytext=(-uy * side, ux * side), ha="center", va="center", color=_WARM, fontsize=8)
+            arrow((0, 0), (c * ux, c * uy), _WARM, 1.4)
+            labels.append((f"{first}-{second}: {c:.3f}", [(t * c * ux, t * c * uy) for t in (0.5, 0.75, 0.25, 1.0)],
+                           {"color": _WARM}))
         # the resultant and its components along the fiducial axes
-        axes.plot([x, x], [0, y], color=_ACCENT, linewidth=0.8, linestyle=":")
-        axes.plot([0, x], [y, y], color=_ACCENT, linewidth=0.8, linestyle=":")
-        _arrow(axes, (0, 0), (x, y), _ACCENT, 2.0)
-        axes.annotate(f"central image\nd = {math.hypot(x, y):.3f} mm", (x, y), textcoords="offset points",
-                      xytext=(8 if x >= 0 else -8, -10 if y < 0 else 10), ha="left" if x >= 0 else "right",
-                      va="top" if y < 0 else "bottom", color=_ACCENT, fontweight="bold", fontsize=8)
+        line((x, 0), (x, y), color=_ACCENT, linewidth=0.8, linestyle=":")
+        line((0, y), (x, y), color=_ACCENT, linewidth=0.8, linestyle=":")
+        arrow((0, 0), (x, y), _ACCENT, 2.0)
         axes.plot([0], [0], "o", color=_INK, markersize=3)
-        axes.annotate("point of symmetry", (0, 0), textcoords="offset points", xytext=(-6 if x >= 0 else 6, 8),
-                      ha="right" if x >= 0 else "left", color=_INK, fontsize=7)
-        axes.annotate(f"{abs(x):.3f} toward {'A' if x >= 0 else 'B'}", (x / 2, 0), textcoords="offset points",
-                      xytext=(0, 8 if y < 0 else -14), ha="center", color=_ACCENT, fontsize=8)
-        axes.annotate(f"{abs(y):.3f} toward {'C' if y >= 0 else 'D'}", (0, y / 2), textcoords="offset points",
-                      xytext=(-8 if x > 0 else 8, 0), ha="right" if x > 0 else "left", va="center",
-                      color=_ACCENT, fontsize=8)
-        figure.subplots_adjust(**_MARGINS)
-        return _svg(figure, print_=print_)
+        labels = [(f"central image\nd = {math.hypot(x, y):.3f} mm", (x, y), {"color": _ACCENT, "fontweight": "bold"}),
+                  *labels,
+                  (f"{abs(x):.3f} toward {'A' if x >= 0 else 'B'}", [(t * x, y) for t in (0.5, 0.25, 0.75)],
+                   {"color": _ACCENT}),
+                  (f"{abs(y):.3f} toward {'C' if y >= 0 else 'D'}", [(x, t * y) for t in (0.5, 0.25, 0.75)],
+                   {"color": _ACCENT}),
+                  ("point of symmetry", (0, 0), {"color": _INK})]
+        figure.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.98)  # before the labels are placed
+        _place(figure, axes, labels, segments, arrows)
+        return figure
 
 
-def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0, *, print_=False) -> str:
-    """The fiducial frame of the certified document's ``fiducials``: left, the marks to scale with
-    lines A-B and C-D and the fiducial centre FC; right, the centre magnified (micrometres), with the
-    PPA and the point of symmetry and their expanded uncertainties U as circles' radii per axis."""
+def _place(figure: Figure, axes, labels, segments, arrows=()) -> None:
+    """Annotate each of ``labels`` (text, anchor or list of anchors in data coordinates, style), in order,
+    at the first of the places around an anchor (nearest first) where its box meets no text already there,
+    no arrow and no segment (the guide lines) and stays inside the figure; failing that, where it meets the
+    fewest, a text, an arrow or the edge counting ten times a guide line, which the label's white halo
+    keeps legible. Each label is measured once; its places are worked out from its size."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.transforms import Bbox
+
+    renderer = FigureCanvasAgg(figure).get_renderer()
+    figure.draw_without_rendering()  # the aspect applied, the circled marks' patches in place
+    points = figure.dpi / 72
+    pad = 3 * points  # three points of clear space
+    display = axes.transData.transform
+    lines = [(display(a), display(b)) for a, b in segments]
+    hard = [(display(a), display(b)) for a, b in arrows]
+    taken = [_box(text, renderer) for text in axes.texts if text.get_text()]
+    inside = figure.bbox.padded(-pad)
+    halo = {"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.85}
+    for text, anchors, style in labels:
+        anchors = anchors if isinstance(anchors, list) else [anchors]
+        sample = axes.annotate(text, anchors[0], **style)
+        extent = sample.get_window_extent(renderer)
+        sample.remove()
+        edge = 0.1 * sample.get_fontsize() * points + pad  # the halo and the clear space
+        width, height = extent.width + 2 * edge, extent.height + 2 * edge
+        best = None
+        for distance in (4, 9, 15, 22, 30, 40, 52):
+            for anchor in anchors:
+                ax, ay = display(anchor)
+                for step in range(16):
+                    turn = math.radians(22.5 * step)
+                    dx, dy = distance * math.cos(turn), distance * math.sin(turn)
+                    ha = "left" if dx > 0.5 else "right" if dx < -0.5 else "center"
+                    va = "bottom" if dy > 0.5 else "top" if dy < -0.5 else "center"
+                    # the text starts (left), centres or ends (right) at the offset; the box is wider by edge
+                    x = ax + dx * points - {"left": edge, "center": width / 2, "right": width - edge}[ha]
+                    y = ay + dy * points - {"bottom": edge, "center": height / 2, "top": height - edge}[va]
+                    box = Bbox.from_bounds(x, y, width, height)
+                    clashes = (10 * sum(box.overlaps(other) for other in taken) + sum(_crosses(box, *s) for s in lines)
+                               + 10 * sum(_crosses(box, *s) for s in hard)
+                               + 10 * (not (inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1))))
+                    if best is None or clashes < best[0]:
+                        best = (clashes, {"xy": anchor, "xytext": (dx, dy), "ha": ha, "va": va}, box)
+                    if clashes == 0:
+                        break
+                if best[0] == 0:
+                    break
+            if best[0] == 0:
+                break
+        axes.annotate(text, textcoords="offset points", **best[1], **style, bbox=halo)
+        taken.append(best[2])
+
+
+def _box(text, renderer):
+    """A text's extent on the figure, with its bbox patch (the circled marks) where it has one."""
+    patch = text.get_bbox_patch()
+    return (patch or text).get_window_extent(renderer)
+
+
+def _crosses(box, start, end) -> bool:
+    """Whether the segment from ``start`` to ``end`` meets the box (Liang-Barsky clipping)."""
+    (x0, y0), (x1, y1) = start, end
+    dx, dy = x1 - x0, y1 - y0
+    low, high = 0.0, 1.0
+    for p, q in ((-dx, x0 - box.x0), (dx, box.x1 - x0), (-dy, y0 - box.y0), (dy, box.y1 - y0)):
+        if p == 0:
+            if q < 0:
+                return False
+        else:
+            t = q / p
+            if p < 0:
+                low = max(low, t)
+            else:
+                high = min(high, t)
+            if low > high:
+                return False
+    return True
+
+
+def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0, *, print_=False) -> list[str]:
+    """The fiducial frame of the certified document's ``fiducials``, in two figures side by side (one
+    above the other on a phone): the marks to scale with lines A-B and C-D and the fiducial centre FC;
+    and the centre magnified (micrometres), with the PPA and the point of symmetry and their expanded
+    uncertainties U as bars."""
     marks = {mark["name"]: (mark["x_mm"], mark["y_mm"]) for mark in fiducials["marks"]}
     with rc_context(_STYLE):
-        figure = Figure(figsize=(7.6, 3.9))
-        frame, centre = figure.add_subplot(1, 2, 1), figure.add_subplot(1, 2, 2)
-        reach = 1.18 * max(max(abs(v) for v in point) for point in marks.values())
+        figure = Figure(figsize=(3.7, 3.7))
+        frame = figure.add_subplot()
+        reach = 1.2 * max(max(abs(v) for v in point) for point in marks.values())
         frame.set_aspect("equal")
         frame.set_xlim(-reach, reach)
         frame.set_ylim(-reach, reach)
@@ -187,12 +285,15 @@ def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0, *, print_=False)
             outward = math.atan2(y, x)
             frame.annotate(name, (x, y), textcoords="offset points", xytext=(11 * math.cos(outward),
                                                                              11 * math.sin(outward)),
-                           ha="center", va="center", fontsize=9, fontweight="bold" if collimation else "normal",
+                           ha="center", va="center", fontweight="bold" if collimation else "normal",
                            color=_INK if collimation else _ACCENT)
         frame.plot([0], [0], "o", color=_WARM, markersize=3)
-        frame.annotate("FC", (0, 0), textcoords="offset points", xytext=(6, 6), color=_WARM, fontsize=8)
-        frame.tick_params(labelsize=7)
+        frame.annotate("FC", (0, 0), textcoords="offset points", xytext=(6, 6), color=_WARM)
+        figure.subplots_adjust(left=0.17, right=0.97, bottom=0.1, top=0.9)
+        panels = [_svg(figure, print_=print_)]
 
+        figure = Figure(figsize=(3.7, 3.7))
+        centre = figure.add_subplot()
         centre.set_aspect("equal")
         centre.set_title("At the centre (µm from FC)")
         points = [("FC", (0.0, 0.0), None, _WARM)]
@@ -207,22 +308,22 @@ def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0, *, print_=False)
         centre.set_ylim(-span, span)
         centre.axhline(0, color=_MUTED, linewidth=0.7)
         centre.axvline(0, color=_MUTED, linewidth=0.7)
-        centre.annotate("toward A", (span, 0), textcoords="offset points", xytext=(-2, 4), ha="right",
-                        fontsize=7, color=_MUTED)
-        centre.annotate("toward C", (0, span), textcoords="offset points", xytext=(4, -10), ha="left",
-                        fontsize=7, color=_MUTED)
-        for index, (label, (x, y), u, color) in enumerate(points):
+        centre.annotate("toward A", (span, 0), textcoords="offset points", xytext=(-2, 4), ha="right", color=_MUTED)
+        centre.annotate("toward C", (0, span), textcoords="offset points", xytext=(4, -12), ha="left", color=_MUTED)
+        segments = [((-span, 0), (span, 0)), ((0, -span), (0, span))]
+        for _, (x, y), u, color in points:
             if u:
                 centre.errorbar([x], [y], xerr=[u[0]], yerr=[u[1]], fmt="o", color=color, markersize=4,
                                 capsize=3, linewidth=1)
+                segments += [((x - u[0], y), (x + u[0], y)), ((x, y - u[1]), (x, y + u[1]))]
             else:
                 centre.plot([x], [y], "o", color=color, markersize=4)
-            centre.annotate(label, (x, y), textcoords="offset points", xytext=(7, 7 - 12 * index), color=color,
-                            fontsize=8, fontweight="bold")
-        centre.tick_params(labelsize=7)
-        centre.grid(True, color="#e3e7eb", linewidth=0.6)
-        figure.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.9, wspace=0.25)
-        return _svg(figure, print_=print_)
+        centre.grid(True, **_GRID)
+        figure.subplots_adjust(left=0.17, right=0.97, bottom=0.1, top=0.9)  # before the labels are placed
+        _place(figure, centre, [(label, (x, y), {"color": color, "fontweight": "bold"})
+                                for label, (x, y), _, color in points], segments)
+        panels.append(_svg(figure, print_=print_))
+        return panels
 
 
 def cfl_trend_svg(points) -> str:
@@ -231,7 +332,7 @@ def cfl_trend_svg(points) -> str:
     from matplotlib.dates import AutoDateLocator, DateFormatter
 
     with rc_context(_STYLE):
-        figure = Figure(figsize=(6.4, 2.8))
+        figure = Figure(figsize=(4.8, 2.6))
         axes = figure.add_subplot()
         for issued, label in ((True, "issued"), (False, "not issued yet")):
             chosen = [p for p in points if p.issued == issued]
@@ -240,8 +341,7 @@ def cfl_trend_svg(points) -> str:
                               yerr=[p.expanded_mm for p in chosen], fmt="o", capsize=3, color=_ACCENT,
                               markerfacecolor=_ACCENT if issued else "white", label=label)
         for p in points:
-            axes.annotate(f"{p.cfl_mm:.3f}", (p.date, p.cfl_mm), textcoords="offset points", xytext=(7, 2),
-                          fontsize=8)
+            axes.annotate(f"{p.cfl_mm:.3f}", (p.date, p.cfl_mm), textcoords="offset points", xytext=(7, 2))
         values = [p.cfl_mm for p in points]
         widest = max(p.expanded_mm for p in points)
         middle = (max(values) + min(values)) / 2
@@ -258,10 +358,10 @@ def cfl_trend_svg(points) -> str:
             import datetime
 
             axes.set_xlim(min(dates) - datetime.timedelta(days=15), max(dates) + datetime.timedelta(days=15))
-        axes.grid(True, color="#e3e7eb", linewidth=0.6)
-        axes.margins(x=0.15)  # room for the value beside the last point
-        axes.legend(fontsize=8, loc="best", frameon=False)
-        figure.subplots_adjust(left=0.14, right=0.97, bottom=0.2, top=0.93)
+        axes.grid(True, **_GRID)
+        axes.margins(x=0.2)  # room for the value beside the last point
+        axes.legend(loc="best", frameon=False)
+        figure.subplots_adjust(left=0.19, right=0.97, bottom=0.2, top=0.95)
         return _svg(figure)
 
 
@@ -269,14 +369,15 @@ def _signed_beta(row: dict, first_bank: str) -> float:
     return -row["beta_deg"] if row["bank"] == first_bank else row["beta_deg"]
 
 
-def _arrow(axes, start, end, color, width):
+def _arrow(axes, start, end, color, width):  # an annotation with no text: its arrow
     axes.annotate("", xy=end, xytext=start,
                   arrowprops={"arrowstyle": "-|>", "color": color, "linewidth": width, "shrinkA": 0, "shrinkB": 0})
 
 
 def _svg(figure: Figure, *, print_: bool = False) -> str:
     buffer = io.StringIO()
-    FigureCanvasSVG(figure).print_svg(buffer, metadata={"Date": None})
+    with rc_context(_STYLE):  # text as text, and the hash salt: read when the figure is written
+        FigureCanvasSVG(figure).print_svg(buffer, metadata={"Date": None})
     text = buffer.getvalue()
     # Inline in HTML: no XML prolog or DOCTYPE; scale with the page.
     text = text[text.index("<svg"):]

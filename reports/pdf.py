@@ -103,9 +103,9 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "plates": plates,
         "certified": certified,
         "certified_error": certified_error,
-        "fiducial_figure": _data_url(plots.fiducial_figure(certified["fiducials"], certified["coverage_factor"],
-                                                           print_=True)) if certified and certified.get("fiducials")
-        else "",
+        "fiducial_figure": [_data_url(panel) for panel in plots.fiducial_figure(
+            certified["fiducials"], certified["coverage_factor"], print_=True)] if certified and certified.get(
+            "fiducials") else [],
         "conditions": calibration_conditions(calibration, certified["cfl_mm"]["value"] if certified else None),
         "verification_url": url,
         # the head of the audit chain, an anchor outside the database (calibration.audit)

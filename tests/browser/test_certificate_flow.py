@@ -1,4 +1,5 @@
-"""The demo draft calibration through review and issue in the browser, then the customer's download."""
+"""The demo draft calibration through review (sent back once, then accepted) and issue in the browser, then
+the customer's download and the QR code's link on a phone."""
 
 from django.core.management import call_command
 
@@ -25,6 +26,24 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
     page.click("button:has-text('Submit for review')")
     page.wait_for_selector("text=Submitted for review.")
     draft_url = page.url
+    log_out(page)
+
+    # the reviewer finds it in their queue and sends it back; the comment reaches the technician's dashboard
+    log_in(page, live_server, "reviewer")
+    page.click("nav >> text=Dashboard")
+    link = draft_url.removeprefix(live_server.url)
+    page.locator(f"section:has(h2:has-text('Awaiting your review')) a[href='{link}']").first.click()
+    page.fill("textarea[name=comment]", "Plate 2B: check the r-table of III-IV.")
+    page.click("button:has-text('Send back')")
+    page.wait_for_selector("text=Sent back.")
+    log_out(page)
+    log_in(page, live_server, "tech")
+    page.click("nav >> text=Dashboard")
+    sent_back = page.locator("section:has(h2:has-text('Sent back to you'))")
+    assert "Plate 2B: check the r-table of III-IV." in sent_back.inner_text()
+    sent_back.locator("a").first.click()
+    page.click("button:has-text('Submit for review')")
+    page.wait_for_selector("text=Submitted for review.")
     log_out(page)
 
     log_in(page, live_server, "reviewer")

@@ -43,6 +43,13 @@ LOW_CONTRAST = """() => {
   }
   return found.slice(0, 5);
 }"""
+# The figures' text as drawn (SVG text scales with its figure): at least the page's small text on a desktop
+# (12 px, 0.8 rem) and 9 px on a phone, where the figures scale to the screen.
+FIGURE_TEXT_PX = {1280: 12, 390: 9}
+SMALL_FIGURE_TEXT = """(least) => [...document.querySelectorAll("svg.plot text")].filter((t) => t.textContent.trim())
+    .map((t) => { const m = t.getScreenCTM(), size = parseFloat(getComputedStyle(t).fontSize);
+                  return [t.textContent.trim().slice(0, 20), size * Math.hypot(m.a, m.b)]; })
+    .filter(([, px]) => px < least)"""
 NO_ALT = """() => [...document.querySelectorAll("img")].filter((e) => !e.getAttribute("alt")).map((e) => e.src)"""
 
 
@@ -92,6 +99,7 @@ def test_every_page_fits_its_viewport_and_labels_its_fields(browser, live_server
             assert page.evaluate(UNLABELLED) == [], (role, name)
             assert page.evaluate(NO_ALT) == [], (role, name)
             assert page.evaluate(LOW_CONTRAST) == [], (role, name, width)
+            assert page.evaluate(SMALL_FIGURE_TEXT, FIGURE_TEXT_PX[width]) == [], (role, name, width)
             page.keyboard.press("Tab")  # the keyboard's first stop shows where it is
             focused = page.evaluate("(s => s.outlineStyle + ' ' + s.outlineWidth)"
                                     "(getComputedStyle(document.activeElement))")
