@@ -6,7 +6,7 @@ from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerSplitVie
 from calibration.permissions import RolePermission
 from config.dashboard import dashboard
 from config.health import healthz
-from config.views import PasswordSetView, home
+from config.views import PasswordChangeView, PasswordSetView, home
 
 urlpatterns = [
     path("", home, name="home"),
@@ -16,6 +16,7 @@ urlpatterns = [
     path("", include("audit.urls")),
     path("accounts/reset/<uidb64>/<token>/", PasswordSetView.as_view(), name="password_reset_confirm"),
     path("accounts/login/", auth_views.LoginView.as_view(), name="login"),
+    path("accounts/password/", PasswordChangeView.as_view(), name="password_change"),
     path("accounts/logout/", auth_views.LogoutView.as_view(), name="logout"),
     path("api/v1/", include("calibration.api_urls")),
     path("api/v1/", include("reports.api_urls")),

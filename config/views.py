@@ -17,6 +17,18 @@ def home(request):
     return dashboard(request)
 
 
+class PasswordChangeView(auth_views.PasswordChangeView):
+    """A logged-in user changes their password in the lab's own page (their other sessions end), and is
+    told so where they start."""
+
+    success_url = reverse_lazy("home")
+
+    def form_valid(self, form):
+        response = super().form_valid(form)
+        messages.success(self.request, "Your password is changed. Your other sessions are logged out.")
+        return response
+
+
 class PasswordSetView(auth_views.PasswordResetConfirmView):
     """The invitation link: the new user chooses a password in the lab's own page, then logs in (told so)."""
 

@@ -76,6 +76,7 @@ ACCESS = {
     "reports:verify": ("get", ROLES, "public"),
     "reports:verify-number": ("get", ROLES, "public"),
     "login": ("get", ROLES, "public"),
+    "password_change": ("get", (*STAFF, "Customer"), "page"),
     "logout": ("post", ROLES, "public"),
     "password_reset_confirm": ("get", ROLES, "public"),
     "api-token": ("post", ROLES, "public"),

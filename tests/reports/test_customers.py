@@ -141,3 +141,27 @@ def test_an_invited_user_chooses_a_password_that_the_validators_accept(client, i
                                       "new_password2": "plates-and-collimators-42"})
     assert response.status_code == 302
     assert User.objects.get(username="fresh").check_password("plates-and-collimators-42")
+
+
+def test_a_user_changes_their_password_in_the_labs_page_and_other_sessions_end(client, issued):
+    from django.test import Client
+
+    user = services.customer_invite(customer=issued.calibration.camera.customer, username="ops",
+                                    password="first-password-of-ops")
+    elsewhere = Client()
+    elsewhere.force_login(user)
+    client.force_login(user)
+    page = client.get(reverse("password_change")).content.decode()
+    assert "Change your password" in page and "Django administration" not in page
+    assert 'href="/accounts/password/"' in page  # in the navigation
+    refused = client.post(reverse("password_change"), {"old_password": "wrong", "new_password1": "x",
+                                                       "new_password2": "x"})
+    assert refused.status_code == 200 and 'role="alert"' in refused.content.decode()
+    assert User.objects.get(pk=user.pk).check_password("first-password-of-ops")
+    response = client.post(reverse("password_change"), {
+        "old_password": "first-password-of-ops", "new_password1": "plates-and-collimators-42",
+        "new_password2": "plates-and-collimators-42"}, follow=True)
+    assert "Your password is changed." in response.content.decode()
+    assert response.redirect_chain[-1][0] == reverse("reports:portal")  # where a customer starts
+    assert User.objects.get(pk=user.pk).check_password("plates-and-collimators-42")
+    assert elsewhere.get(reverse("reports:portal")).status_code == 302  # the other session is logged out
