@@ -89,8 +89,8 @@ def _search(queryset, search: str, fields: tuple[str, ...]):
 
 def _sorted(queryset, sort: str, allowed: dict[str, tuple[str, ...]], default: str):
     key = sort.lstrip("-")
-    if key not in allowed:
-        key, sort = default, default
+    if key not in allowed:  # an unknown column: the default order (which may be descending)
+        key, sort = default.lstrip("-"), default
     # The primary key breaks ties in the same direction, so an index serves both.
     order = (*allowed[key], "pk")
     if sort.startswith("-"):

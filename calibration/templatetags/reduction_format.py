@@ -25,6 +25,16 @@ def deg(value):
 
 
 @register.filter
+def beta(value):
+    """A nominal field angle in a column: one decimal (7.5, 15.0, 22.5), so that the column aligns; three
+    where the angle needs them."""
+    if value is None or value == "":
+        return "–"
+    value = float(value)
+    return f"{value:.1f}" if abs(value * 10 - round(value * 10)) < 1e-9 else f"{value:.3f}"
+
+
+@register.filter
 def minutes(value):
     """Degrees shown as arc-minutes."""
     return _fixed(None if value is None else float(value) * 60.0, 1)

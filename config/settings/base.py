@@ -63,6 +63,8 @@ MIDDLEWARE = [
     # bodies capped before a view reads them (after authentication: staff may send more)
     "config.security.RequestSizeMiddleware",
     "django.contrib.messages.middleware.MessageMiddleware",
+    # the list a user last saw, where a record's breadcrumbs start
+    "calibration.breadcrumbs.RememberListMiddleware",
     "django.middleware.clickjacking.XFrameOptionsMiddleware",
     # who made a change, for the field-level history of every record
     "simple_history.middleware.HistoryRequestMiddleware",

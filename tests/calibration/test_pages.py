@@ -446,3 +446,44 @@ def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, 
         "roles": ["Technician"], "active": "on", "title": "x" * 101}, follow=True)
     assert "A title has at most 100 characters." in response.content.decode()
     assert list(signer.groups.values_list("name", flat=True)) == ["Signatory"]  # nothing saved halfway
+
+
+def test_breadcrumbs_place_the_record_and_start_from_the_list_the_user_came_from(staff_client, reduced_plate):
+    plate = reduced_plate
+    calibration, camera = plate.calibration, plate.calibration.camera
+
+    def crumbs(url):
+        html = staff_client.get(url).content.decode()
+        nav = re.search(r'<nav class="breadcrumbs"[^>]*>(.*?)</nav>', html, re.S).group(1)
+        return re.findall(r'<a href="([^"]*)">([^<]*)</a>', nav), re.search(r'aria-current="page">([^<]*)<', nav)[1]
+
+    links, here = crumbs(plate.get_absolute_url())  # straight to the page: its usual list
+    assert links == [("/calibrations/", "Calibrations"), (camera.customer.get_absolute_url(), str(camera.customer)),
+                     (camera.get_absolute_url(), str(camera)),
+                     (calibration.get_absolute_url(), f"Calibration #{calibration.pk}")]
+    assert here == f"Plate {plate.label}"
+    # an unknown column sorts by the default, newest first (it was a 500)
+    assert staff_client.get("/calibrations/?sort=-calibrated_on").status_code == 200
+    staff_client.get("/calibrations/?q=4711&sort=-calibrated")  # a search: the way back keeps it
+    links, _ = crumbs(plate.get_absolute_url())
+    assert links[0] == ("/calibrations/?q=4711&amp;sort=-calibrated", "Calibrations")
+    assert crumbs(calibration.get_absolute_url())[0][0] == links[0]  # and on the way down, page after page
+    staff_client.get("/dashboard/")
+    assert crumbs(camera.get_absolute_url())[0][0] == ("/dashboard/", "Dashboard")
+    staff_client.get("/calibrators/")  # a list that does not lead to cameras leaves their usual one
+    assert crumbs(camera.get_absolute_url())[0][0] == ("/cameras/", "Cameras")
+    calibrator = calibration.configuration.calibrator
+    assert crumbs(calibrator.get_absolute_url()) == ([("/calibrators/", "Calibrators")], str(calibrator))
+    form = staff_client.get(reverse("calibration:camera-edit", args=[camera.pk])).content.decode()
+    assert f'<a href="{camera.get_absolute_url()}">{camera}</a>' in form and "Edit" in form
+
+
+def test_a_column_of_nominal_field_angles_has_one_format(staff_client, reduced_plate):
+    calibrator = reduced_plate.calibration.configuration.calibrator
+    html = staff_client.get(calibrator.get_absolute_url()).content.decode()
+    nominal = re.findall(r'<tr><td>[IV]+</td><td class="num">[^<]*</td><td class="num">([^<]*)</td>', html)
+    assert len(nominal) == 24 and all(re.fullmatch(r"\d+\.\d", v) for v in nominal), nominal  # 15.0, not 15
+    assert {"7.5", "15.0", "45.0"} <= set(nominal)
+    plate = staff_client.get(reduced_plate.get_absolute_url()).content.decode()
+    table5 = re.findall(r'<tr(?: class="used")?><td class="num">([^<]*)</td><td class="num">', plate)
+    assert table5 and all(re.fullmatch(r"\d+\.\d", v) for v in table5), table5

@@ -1,0 +1,70 @@
+"""Breadcrumbs: a record's place (customer › camera › calibration › plate, or a calibrator), led by the
+list the user last came from (the dashboard, a search of the calibrations, a page of cameras), whose link
+returns to it as it was, query and page included."""
+
+from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+
+# The lists a trail may start from, by URL name, with their names in the trail.
+LISTS = {"home": "Dashboard", "dashboard": "Dashboard", "calibration:calibrations": "Calibrations",
+         "calibration:cameras": "Cameras", "calibration:customers": "Customers",
+         "calibration:calibrators": "Calibrators", "audit:events": "Audit log"}
+SESSION_KEY = "breadcrumbs_list"
+DEFAULT_LIST = {Customer: "calibration:customers", Camera: "calibration:cameras",
+                Calibration: "calibration:calibrations", Plate: "calibration:calibrations",
+                Calibrator: "calibration:calibrators"}
+
+
+class RememberListMiddleware:
+    """Keeps the last list page a user saw (its URL name and full path) in their session."""
+
+    def __init__(self, get_response):
+        self.get_response = get_response
+
+    def __call__(self, request):
+        response = self.get_response(request)
+        match = getattr(request, "resolver_match", None)
+        if (request.method == "GET" and response.status_code == 200 and match is not None
+                and match.view_name in LISTS and hasattr(request, "session")):
+            request.session[SESSION_KEY] = [match.view_name, request.get_full_path()]
+        return response
+
+
+def ancestors(obj) -> list:
+    """The record and the records it belongs to, outermost first."""
+    if isinstance(obj, Plate):
+        return [*ancestors(obj.calibration), obj]
+    if isinstance(obj, Calibration):
+        return [*ancestors(obj.camera), obj]
+    if isinstance(obj, Camera):
+        return [obj.customer, obj]
+    return [obj]
+
+
+def label(obj) -> str:
+    if isinstance(obj, Plate):
+        return f"Plate {obj.label}"
+    if isinstance(obj, Calibration):
+        return f"Calibration #{obj.pk}"
+    return str(obj)
+
+
+def trail(request, obj, last: str | None = None) -> list[tuple[str, str | None]]:
+    """(name, link) from the list the user came from to ``obj`` (or, with ``last``, to a page of it);
+    the current page has no link."""
+    from django.urls import reverse
+
+    remembered = request.session.get(SESSION_KEY) if hasattr(request, "session") else None
+    records = ancestors(obj)
+    # a list leads only the trails it can reach: the calibrators' list leads a calibrator's alone
+    calibrator_trail = isinstance(obj, Calibrator)
+    if remembered and (remembered[0] == "calibration:calibrators") == calibrator_trail:
+        lead = (LISTS[remembered[0]], remembered[1])
+    else:
+        name = DEFAULT_LIST.get(type(obj), "home")
+        lead = (LISTS[name], reverse(name))
+    steps = [lead] + [(label(r), r.get_absolute_url()) for r in records]
+    if last is None:
+        steps[-1] = (steps[-1][0], None)
+    else:
+        steps.append((last, None))
+    return steps
