@@ -1,6 +1,7 @@
 """Every page of the demo lab at 1280 and 390 px wide, as the technician, the auditor and the customer
-see it: no page wider than its viewport, a label for every field, a text for every image, text that
-meets WCAG AA contrast, a visible keyboard focus. The
+see it: no page wider than its viewport, no table cut off at its box's edge, figure text no smaller than
+the page's small text, a label for every field, a text for every image, text that meets WCAG AA
+contrast, a visible keyboard focus. The
 screenshots go to bench/out/screens/ (ignored by git), the CI run's artefacts."""
 
 from pathlib import Path
@@ -50,6 +51,25 @@ SMALL_FIGURE_TEXT = """(least) => [...document.querySelectorAll("svg.plot text")
     .map((t) => { const m = t.getScreenCTM(), size = parseFloat(getComputedStyle(t).fontSize);
                   return [t.textContent.trim().slice(0, 20), size * Math.hypot(m.a, m.b)]; })
     .filter(([, px]) => px < least)"""
+# A table wider than its box must scroll inside it, never be cut off at the box's edge.
+CLIPPED_TABLES = """() => [...document.querySelectorAll("table")].filter((t) => t.offsetParent !== null).filter((t) => {
+  const right = t.getBoundingClientRect().right;
+  for (let e = t.parentElement; e && e !== document.body; e = e.parentElement) {
+    const overflow = getComputedStyle(e).overflowX;
+    if (overflow === "auto" || overflow === "scroll") return false;
+    if (right > e.getBoundingClientRect().right + 1) return true;
+  }
+  return false;
+}).map((t) => (t.querySelector("th") || t).textContent.trim().slice(0, 30))"""
+# On a desktop every table fits its box: nothing to scroll sideways (a phone may scroll a table in its box).
+SCROLLING_TABLES = """() => [...document.querySelectorAll("table")].filter((t) => t.offsetParent !== null)
+  .filter((t) => {
+  for (let e = t; e && e !== document.body; e = e.parentElement) {
+    const overflow = getComputedStyle(e).overflowX;
+    if ((overflow === "auto" || overflow === "scroll") && e.scrollWidth > e.clientWidth + 1) return true;
+  }
+  return false;
+}).map((t) => (t.querySelector("th") || t).textContent.trim().slice(0, 30))"""
 NO_ALT = """() => [...document.querySelectorAll("img")].filter((e) => !e.getAttribute("alt")).map((e) => e.src)"""
 
 
@@ -100,6 +120,9 @@ def test_every_page_fits_its_viewport_and_labels_its_fields(browser, live_server
             assert page.evaluate(NO_ALT) == [], (role, name)
             assert page.evaluate(LOW_CONTRAST) == [], (role, name, width)
             assert page.evaluate(SMALL_FIGURE_TEXT, FIGURE_TEXT_PX[width]) == [], (role, name, width)
+            assert page.evaluate(CLIPPED_TABLES) == [], (role, name, width)
+            if width == 1280:
+                assert page.evaluate(SCROLLING_TABLES) == [], (role, name)
             page.keyboard.press("Tab")  # the keyboard's first stop shows where it is
             focused = page.evaluate("(s => s.outlineStyle + ' ' + s.outlineWidth)"
                                     "(getComputedStyle(document.activeElement))")
