@@ -43,7 +43,7 @@ _INK, _ACCENT, _WARM, _MUTED = "#1d2733", "#1f5f8b", "#b5542a", "#8a96a3"
 
 
 # Part of the cache key: change it when the drawing changes.
-FIGURES_VERSION = 2
+FIGURES_VERSION = 3
 
 
 def plate_figures(result: dict, *, print_: bool = False) -> dict:
@@ -51,7 +51,8 @@ def plate_figures(result: dict, *, print_: bool = False) -> dict:
 
     A stored reduction never changes, so its figures are drawn once and kept
     in the figures cache (``CACHES["figures"]``: the database's, shared by every server), keyed
-    by the document's own SHA-256.
+    by the document's own SHA-256. The page's drawing serves the print (``print_``) too: only the
+    font's name differs.
 
     Returns
     -------
@@ -59,26 +60,27 @@ def plate_figures(result: dict, *, print_: bool = False) -> dict:
         ``figure3``: SVG text; ``diameters``: [(diameter dict, Figure 5 SVG text)].
     """
     digest = hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()
-    key = f"plate-figures:{FIGURES_VERSION}:{'print' if print_ else 'screen'}:{digest}"
+    key = f"plate-figures:{FIGURES_VERSION}:{digest}"
     cache = caches["figures"]
     figures = cache.get(key)
     if figures is None:
-        figures = {"figure3": figure3_svg(result, print_=print_),
-                   "figure5": [figure5_svg(d, print_=print_) for d in result["diameters"]]}
+        figures = {"figure3": figure3_svg(result), "figure5": [figure5_svg(d) for d in result["diameters"]]}
         cache.set(key, figures, timeout=None)
-    return {"figure3": figures["figure3"], "diameters": list(zip(result["diameters"], figures["figure5"]))}
+    shown = _printed if print_ else str
+    return {"figure3": shown(figures["figure3"]),
+            "diameters": list(zip(result["diameters"], map(shown, figures["figure5"])))}
 
 
 def fiducial_figure(fiducials: dict, coverage_factor: float = 2.0, *, print_: bool = False) -> list[str]:
     """``fiducial_svg``'s two panels, drawn once per document and kept in the figures cache."""
     digest = hashlib.sha256(json.dumps([fiducials, coverage_factor], sort_keys=True).encode()).hexdigest()
-    key = f"fiducial-figure:{FIGURES_VERSION}:{'print' if print_ else 'screen'}:{digest}"
+    key = f"fiducial-figure:{FIGURES_VERSION}:{digest}"
     cache = caches["figures"]
-    svg = cache.get(key)
-    if svg is None:
-        svg = fiducial_svg(fiducials, coverage_factor, print_=print_)
-        cache.set(key, svg, timeout=None)
-    return svg
+    panels = cache.get(key)
+    if panels is None:
+        panels = fiducial_svg(fiducials, coverage_factor)
+        cache.set(key, panels, timeout=None)
+    return [_printed(panel) for panel in panels] if print_ else panels
 
 
 def figure5_svg(diameter: dict, *, print_=False) -> str:
@@ -374,6 +376,11 @@ def _arrow(axes, start, end, color, width):  # an annotation with no text: its a
                   arrowprops={"arrowstyle": "-|>", "color": color, "linewidth": width, "shrinkA": 0, "shrinkB": 0})
 
 
+def _printed(svg: str) -> str:
+    """A figure for the certificate, which embeds its own copy of DejaVu Sans under this name."""
+    return svg.replace("font-family: 'DejaVu Sans'", "font-family: 'Cert Sans'")
+
+
 def _svg(figure: Figure, *, print_: bool = False) -> str:
     buffer = io.StringIO()
     with rc_context(_STYLE):  # text as text, and the hash salt: read when the figure is written
@@ -382,6 +389,5 @@ def _svg(figure: Figure, *, print_: bool = False) -> str:
     # Inline in HTML: no XML prolog or DOCTYPE; scale with the page.
     text = text[text.index("<svg"):]
     if print_:
-        # The certificate embeds its own copy of DejaVu Sans under this name.
-        text = text.replace("font-family: 'DejaVu Sans'", "font-family: 'Cert Sans'")
+        text = _printed(text)
     return re.sub(r'<svg([^>]*?) width="[^"]*" height="[^"]*"', r'<svg\1 class="plot"', text, count=1)
