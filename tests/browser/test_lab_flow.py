@@ -108,6 +108,12 @@ def test_a_calibration_from_login_to_figure_5(page, live_server, technician, tmp
     box = page.locator("#reduce-again .form-errors").bounding_box()
     assert 0 <= box["y"] <= page.viewport_size["height"]  # in view, not 4,000 px down the page
 
+    # every plate reduced: the technician submits the calibration for review, and it leaves their hands
+    page.click("nav.breadcrumbs >> text=Calibration #")
+    page.click("button:has-text('Submit for review')")
+    page.wait_for_selector("text=Submitted for review.")
+    assert page.locator("button:has-text('Submit for review')").count() == 0
+
 
 def test_drag_and_drop_fills_the_file_picker(page, live_server, technician, configuration_plate):
     log_in(page, live_server)
