@@ -2,6 +2,8 @@
 list the user last came from (the dashboard, a search of the calibrations, a page of cameras), whose link
 returns to it as it was, query and page included."""
 
+from django.urls import reverse
+
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
 
 # The lists a trail may start from, by URL name, with their names in the trail.
@@ -51,8 +53,6 @@ def label(obj) -> str:
 def trail(request, obj, last: str | None = None) -> list[tuple[str, str | None]]:
     """(name, link) from the list the user came from to ``obj`` (or, with ``last``, to a page of it);
     the current page has no link."""
-    from django.urls import reverse
-
     remembered = request.session.get(SESSION_KEY) if hasattr(request, "session") else None
     records = ancestors(obj)
     # a list leads only the trails it can reach: the calibrators' list leads a calibrator's alone

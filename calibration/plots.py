@@ -211,31 +211,32 @@ def _place(figure: Figure, axes, labels, segments, arrows=()) -> None:
         edge = 0.1 * sample.get_fontsize() * points + pad  # the halo and the clear space
         width, height = extent.width + 2 * edge, extent.height + 2 * edge
         best = None
-        for distance in (4, 9, 15, 22, 30, 40, 52):
-            for anchor in anchors:
-                ax, ay = display(anchor)
-                for step in range(16):
-                    turn = math.radians(22.5 * step)
-                    dx, dy = distance * math.cos(turn), distance * math.sin(turn)
-                    ha = "left" if dx > 0.5 else "right" if dx < -0.5 else "center"
-                    va = "bottom" if dy > 0.5 else "top" if dy < -0.5 else "center"
-                    # the text starts (left), centres or ends (right) at the offset; the box is wider by edge
-                    x = ax + dx * points - {"left": edge, "center": width / 2, "right": width - edge}[ha]
-                    y = ay + dy * points - {"bottom": edge, "center": height / 2, "top": height - edge}[va]
-                    box = Bbox.from_bounds(x, y, width, height)
-                    clashes = (10 * sum(box.overlaps(other) for other in taken) + sum(_crosses(box, *s) for s in lines)
-                               + 10 * sum(_crosses(box, *s) for s in hard)
-                               + 10 * (not (inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1))))
-                    if best is None or clashes < best[0]:
-                        best = (clashes, {"xy": anchor, "xytext": (dx, dy), "ha": ha, "va": va}, box)
-                    if clashes == 0:
-                        break
-                if best[0] == 0:
-                    break
-            if best[0] == 0:
+        for anchor, dx, dy in _places(anchors):
+            ax, ay = display(anchor)
+            ha = "left" if dx > 0.5 else "right" if dx < -0.5 else "center"
+            va = "bottom" if dy > 0.5 else "top" if dy < -0.5 else "center"
+            # the text starts (left), centres or ends (right) at the offset; its box is wider by edge
+            box = Bbox.from_bounds(ax + dx * points - {"left": edge, "center": width / 2, "right": width - edge}[ha],
+                                   ay + dy * points - {"bottom": edge, "center": height / 2, "top": height - edge}[va],
+                                   width, height)
+            clashes = (10 * sum(box.overlaps(other) for other in taken) + sum(_crosses(box, *s) for s in lines)
+                       + 10 * sum(_crosses(box, *s) for s in hard)
+                       + 10 * (not (inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1))))
+            if best is None or clashes < best[0]:
+                best = (clashes, {"xy": anchor, "xytext": (dx, dy), "ha": ha, "va": va}, box)
+            if clashes == 0:
                 break
         axes.annotate(text, textcoords="offset points", **best[1], **style, bbox=halo)
         taken.append(best[2])
+
+
+def _places(anchors):
+    """Offsets (points) around each anchor: nearest first, in sixteen directions."""
+    for distance in (4, 9, 15, 22, 30, 40, 52):
+        for anchor in anchors:
+            for step in range(16):
+                turn = math.radians(22.5 * step)
+                yield anchor, distance * math.cos(turn), distance * math.sin(turn)
 
 
 def _box(text, renderer):
