@@ -40,7 +40,8 @@ class UnavailableMiddleware:
 
 def _styled_in_development(request, exception):
     """With DEBUG on (``make run``), Django would answer a 404 or 403 with its debug page, which lists
-    every URL of the site; only a superuser sees that. Everyone else gets the lab's own page."""
+    every URL of the site, and a server error with one that shows the settings; only a superuser sees
+    those. Everyone else gets the lab's own page, and a server error's traceback goes to the log."""
     from django.conf import settings
     from django.core.exceptions import PermissionDenied
     from django.http import Http404
@@ -53,7 +54,11 @@ def _styled_in_development(request, exception):
         from django.shortcuts import render
 
         return render(request, "403.html", {"exception": str(exception)}, status=403)
-    return None
+    if isinstance(exception, (Http404, PermissionDenied)):
+        return None  # an API refusal: DRF words it
+    logging.getLogger("django.request").error("Internal Server Error: %s", request.path, exc_info=exception,
+                                              extra={"status_code": 500, "request": request})
+    return server_error(request)
 
 
 def unavailable_response(request, exception):

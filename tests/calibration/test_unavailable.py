@@ -37,12 +37,25 @@ def test_a_lost_database_connection_is_a_503_in_the_api(client, tech):
                                          "seconds."}
 
 
-def test_other_errors_stay_500(client, tech):
+def test_other_errors_stay_500_on_the_labs_page_in_every_configuration(client, tech, settings, caplog):
+    from django.contrib.auth.models import User
+
     client.raise_request_exception = False
     client.force_login(tech)
+    for debug in (False, True):  # production, and make run's DEBUG
+        settings.DEBUG = debug
+        caplog.clear()
+        with mock.patch.object(selectors, "customers_list", side_effect=ZeroDivisionError):
+            response = client.get(reverse("calibration:customers"))
+        assert response.status_code == 500, debug
+        page = response.content.decode()
+        assert "Something went wrong" in page and "Traceback" not in page and "SECRET_KEY" not in page, debug
+        assert any(r.name == "django.request" and r.exc_info for r in caplog.records), debug  # the traceback, logged
+    # a superuser, and only a superuser, gets Django's debug page with DEBUG on
+    client.force_login(User.objects.create_superuser("root", password="x"))
     with mock.patch.object(selectors, "customers_list", side_effect=ZeroDivisionError):
         response = client.get(reverse("calibration:customers"))
-    assert response.status_code == 500
+    assert response.status_code == 500 and "ZeroDivisionError" in response.content.decode()
 
 
 def test_healthz(client, db, settings, tmp_path):
