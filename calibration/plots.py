@@ -43,7 +43,7 @@ _INK, _ACCENT, _WARM, _MUTED = "#1d2733", "#1f5f8b", "#b5542a", "#8a96a3"
 
 
 # Part of the cache key: change it when the drawing changes.
-FIGURES_VERSION = 3
+FIGURES_VERSION = 4
 
 
 def plate_figures(result: dict, *, print_: bool = False) -> dict:
@@ -389,6 +389,12 @@ def _svg(figure: Figure, *, print_: bool = False) -> str:
     text = buffer.getvalue()
     # Inline in HTML: no XML prolog or DOCTYPE; scale with the page.
     text = text[text.index("<svg"):]
+    # Several figures share a page: each figure's ids (matplotlib names them figure_1, axes_1, and its
+    # clip paths by their shape) get a prefix of the figure's own, and its references follow.
+    prefix = "f" + hashlib.sha256(text.encode()).hexdigest()[:10]
+    text = re.sub(r'\bid="([^"]+)"', rf'id="{prefix}-\1"', text)
+    text = re.sub(r"url\(#([^)]+)\)", rf"url(#{prefix}-\1)", text)
+    text = re.sub(r'href="#([^"]+)"', rf'href="#{prefix}-\1"', text)
     if print_:
         text = _printed(text)
     return re.sub(r'<svg([^>]*?) width="[^"]*" height="[^"]*"', r'<svg\1 class="plot"', text, count=1)

@@ -70,6 +70,30 @@ SCROLLING_TABLES = """() => [...document.querySelectorAll("table")].filter((t) =
   }
   return false;
 }).map((t) => (t.querySelector("th") || t).textContent.trim().slice(0, 30))"""
+# What axe-core's rules would also ask, written here (axe cannot be downloaded on this machine): the
+# page's language, one main landmark, one h1 and no skipped heading level, a name for every link and
+# button, and ids that are unique (a label's for="" must find one field).
+STRUCTURE = """() => {
+  const found = [];
+  if (!document.documentElement.lang) found.push("no lang");
+  const mains = document.querySelectorAll("main").length;
+  if (mains !== 1) found.push(`main landmarks: ${mains}`);
+  const headings = [...document.querySelectorAll("h1, h2, h3, h4, h5, h6")].filter((h) => h.offsetParent !== null);
+  if (headings.filter((h) => h.tagName === "H1").length !== 1) found.push("h1 count");
+  let level = 0;
+  for (const h of headings) {
+    const l = +h.tagName[1];
+    if (l > level + 1) found.push(`${h.tagName} after h${level}: ${h.textContent.trim().slice(0, 30)}`);
+    level = l;
+  }
+  for (const e of document.querySelectorAll("a[href], button")) {
+    const name = (e.getAttribute("aria-label") || e.textContent || e.title || "").trim();
+    if (!name && !e.querySelector("img[alt]:not([alt=''])")) found.push(`unnamed ${e.outerHTML.slice(0, 60)}`);
+  }
+  const ids = [...document.querySelectorAll("[id]")].map((e) => e.id);
+  for (const id of new Set(ids)) if (ids.filter((x) => x === id).length > 1) found.push(`id ${id} twice`);
+  return found.slice(0, 5);
+}"""
 NO_ALT = """() => [...document.querySelectorAll("img")].filter((e) => !e.getAttribute("alt")).map((e) => e.src)"""
 
 
@@ -118,6 +142,7 @@ def test_every_page_fits_its_viewport_and_labels_its_fields(browser, live_server
             assert wide <= width, f"{role}: {name} is {wide} px wide at {width} px"
             assert page.evaluate(UNLABELLED) == [], (role, name)
             assert page.evaluate(NO_ALT) == [], (role, name)
+            assert page.evaluate(STRUCTURE) == [], (role, name, width)
             assert page.evaluate(LOW_CONTRAST) == [], (role, name, width)
             assert page.evaluate(SMALL_FIGURE_TEXT, FIGURE_TEXT_PX[width]) == [], (role, name, width)
             assert page.evaluate(CLIPPED_TABLES) == [], (role, name, width)
