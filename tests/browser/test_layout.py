@@ -1,8 +1,9 @@
-"""Every page of the demo lab at 1280 and 390 px wide, as the technician, the auditor and the customer
-see it: no page wider than its viewport, no table cut off at its box's edge, figure text no smaller than
-the page's small text, a label for every field, a text for every image, text that meets WCAG AA
-contrast, a visible keyboard focus. The
-screenshots go to bench/out/screens/ (ignored by git), the CI run's artefacts."""
+"""Every page of the demo lab at 1280 and 390 px wide (the login page; the technician's pages and forms,
+the auditor's, the customer's and the lab administrator's; a 404), as each of them sees it: no page wider
+than its viewport, no table cut off at its box's edge (none scrolling on a desktop), figure text no
+smaller than the page's small text, a label for every field, a text for every image, text that meets
+WCAG AA contrast, a visible keyboard focus, and the structure axe would check. The screenshots go to
+bench/out/screens/ (ignored by git), the CI run's artefacts."""
 
 from pathlib import Path
 
@@ -117,26 +118,36 @@ def pages_of(role, demo):
              "camera": camera.get_absolute_url(), "calibrator": draft.configuration.calibrator.get_absolute_url(),
              "calibration-issued": issued.get_absolute_url(), "calibration-draft": draft.get_absolute_url()}
     pages |= {f"plate-{p.label}": p.get_absolute_url() for p in Plate.objects.filter(calibration=draft)}
+    pages |= {"customer-new": "/customers/new/", "camera-edit": f"/cameras/{camera.pk}/edit/",
+              "calibration-edit": f"/calibrations/{draft.pk}/edit/", "password": "/accounts/password/",
+              "not-found": "/no-such-page/"}
     if role == "auditor":  # the technician's pages, read only; and the audit log
         return {"dashboard": pages["dashboard"], "calibration-draft": pages["calibration-draft"],
                 "plate-1A": pages["plate-1A"], "audit": "/audit/"}
+    if role == "labadmin":
+        return {"staff": "/staff/", "calibrator-new": "/calibrators/new/"}
     return pages
 
 
 def test_every_page_fits_its_viewport_and_labels_its_fields(browser, live_server, demo):
     SCREENS.mkdir(parents=True, exist_ok=True)
-    for role, width in ((role, width) for role in ("tech", "auditor", "customer") for width in WIDTHS):
+    for role, width in ((role, width) for role in ("tech", "auditor", "customer", "labadmin") for width in WIDTHS):
         context = browser.new_context(viewport={"width": width, "height": 900})
         page = context.new_page()
         page.set_default_timeout(15_000)
         page.goto(f"{live_server.url}/accounts/login/")
+        if role == "tech":  # the login page itself, before anyone is logged in
+            page.screenshot(path=str(SCREENS / f"anonymous-login-{width}.png"))
+            assert page.evaluate("document.documentElement.scrollWidth") <= width
+            assert page.evaluate(UNLABELLED) == [] and page.evaluate(STRUCTURE) == []
+            assert page.evaluate(LOW_CONTRAST) == []
         page.fill("input[name=username]", role)
         page.fill("input[name=password]", "calibrate")
         page.click("button[type=submit]")
         page.wait_for_load_state()
         for name, url in pages_of(role, demo).items():
             response = page.goto(f"{live_server.url}{url}")
-            assert response.status == 200, (role, name)
+            assert response.status == (404 if name == "not-found" else 200), (role, name)
             page.screenshot(path=str(SCREENS / f"{role}-{name}-{width}.png"))
             wide = page.evaluate("document.documentElement.scrollWidth")
             assert wide <= width, f"{role}: {name} is {wide} px wide at {width} px"
