@@ -27,7 +27,9 @@ class RememberListMiddleware:
         match = getattr(request, "resolver_match", None)
         if (request.method == "GET" and response.status_code == 200 and match is not None
                 and match.view_name in LISTS and hasattr(request, "session")):
-            request.session[SESSION_KEY] = [match.view_name, request.get_full_path()]
+            seen = [match.view_name, request.get_full_path()]
+            if request.session.get(SESSION_KEY) != seen:  # the session is written only when it changes
+                request.session[SESSION_KEY] = seen
         return response
 
 
