@@ -10,6 +10,7 @@ import logging
 from django.db import InterfaceError, OperationalError
 from django.http import HttpResponse, JsonResponse
 from django.template.loader import render_to_string
+from django.views.debug import ExceptionReporter
 
 from calibration.storage import StoredFileDamaged
 
@@ -39,26 +40,34 @@ class UnavailableMiddleware:
 
 
 def _styled_in_development(request, exception):
-    """With DEBUG on (``make run``), Django would answer a 404 or 403 with its debug page, which lists
-    every URL of the site, and a server error with one that shows the settings; only a superuser sees
-    those. Everyone else gets the lab's own page, and a server error's traceback goes to the log."""
+    """With DEBUG on (``make run``), Django answers a 404 with its debug page, which lists every URL of
+    the site; only a superuser sees that. Everyone else gets the lab's own page. (A 403 is the lab's
+    403.html in every configuration; a server error's page is ``LabExceptionReporter``'s.)"""
     from django.conf import settings
-    from django.core.exceptions import PermissionDenied
     from django.http import Http404
 
-    if not settings.DEBUG or getattr(request, "user", None) is None or request.user.is_superuser:
-        return None
-    if isinstance(exception, Http404):
+    if settings.DEBUG and isinstance(exception, Http404) and not _superuser(request):
         return not_found(request, exception)
-    if isinstance(exception, PermissionDenied) and not request.path.startswith("/api/"):
-        from django.shortcuts import render
+    return None
 
-        return render(request, "403.html", {"exception": str(exception)}, status=403)
-    if isinstance(exception, (Http404, PermissionDenied)):
-        return None  # an API refusal: DRF words it
-    logging.getLogger("django.request").error("Internal Server Error: %s", request.path, exc_info=exception,
-                                              extra={"status_code": 500, "request": request})
-    return server_error(request)
+
+def _superuser(request) -> bool:
+    user = getattr(request, "user", None)
+    return user is not None and user.is_superuser
+
+
+class LabExceptionReporter(ExceptionReporter):
+    """Django's debug page of a failed request (DEBUG on, ``make run``), which shows the settings, for a
+    superuser; for everyone else the lab's own page, with the status Django chose (500, or 400 for a
+    suspicious request). Django logs the traceback either way (``django.request``)."""
+
+    def get_traceback_html(self):
+        return super().get_traceback_html() if _superuser(self.request) else render_to_string("500.html")
+
+    def get_traceback_text(self):
+        if _superuser(self.request):
+            return super().get_traceback_text()
+        return "The server failed to answer; the laboratory has been told.\n"
 
 
 def unavailable_response(request, exception):

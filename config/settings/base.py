@@ -26,6 +26,8 @@ from django.core.exceptions import ImproperlyConfigured
 BASE_DIR = Path(__file__).resolve().parent.parent.parent
 
 DEBUG = os.environ.get("DJANGO_DEBUG", "1") == "1"
+# With DEBUG on, a failed request's debug page (it shows the settings) is a superuser's alone (config/errors.py).
+DEFAULT_EXCEPTION_REPORTER = "config.errors.LabExceptionReporter"
 SECRET_KEY = os.environ.get("DJANGO_SECRET_KEY", "")
 if not SECRET_KEY:
     if not DEBUG:

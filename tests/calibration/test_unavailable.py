@@ -51,6 +51,13 @@ def test_other_errors_stay_500_on_the_labs_page_in_every_configuration(client, t
         page = response.content.decode()
         assert "Something went wrong" in page and "Traceback" not in page and "SECRET_KEY" not in page, debug
         assert any(r.name == "django.request" and r.exc_info for r in caplog.records), debug  # the traceback, logged
+    # a suspicious request keeps its 400, on the lab's page too
+    from django.core.exceptions import SuspiciousOperation
+
+    with mock.patch.object(selectors, "customers_list", side_effect=SuspiciousOperation("forged")):
+        response = client.get(reverse("calibration:customers"))
+    assert response.status_code == 400 and "Something went wrong" in response.content.decode()
+    assert "SECRET_KEY" not in response.content.decode()
     # a superuser, and only a superuser, gets Django's debug page with DEBUG on
     client.force_login(User.objects.create_superuser("root", password="x"))
     with mock.patch.object(selectors, "customers_list", side_effect=ZeroDivisionError):
