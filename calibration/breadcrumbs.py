@@ -45,11 +45,8 @@ def ancestors(obj) -> list:
 
 
 def label(obj) -> str:
-    if isinstance(obj, Plate):
-        return f"Plate {obj.label}"
-    if isinstance(obj, Calibration):
-        return f"Calibration #{obj.pk}"
-    return str(obj)
+    """A record's name in a trail: its own, but a calibration's number without its camera (named before it)."""
+    return f"Calibration #{obj.pk}" if isinstance(obj, Calibration) else str(obj)
 
 
 def trail(request, obj, last: str | None = None) -> list[tuple[str, str | None]]:

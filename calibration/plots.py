@@ -83,7 +83,7 @@ def fiducial_figure(fiducials: dict, coverage_factor: float = 2.0, *, print_: bo
     return [_printed(panel) for panel in panels] if print_ else panels
 
 
-def figure5_svg(diameter: dict, *, print_=False) -> str:
+def figure5_svg(diameter: dict) -> str:
     """Figure 5 of one diameter: distortion against beta, first bank at negative angles.
 
     Curve 1 (open circles): the measured distortion, column 1 of Table 8.
@@ -113,11 +113,11 @@ def figure5_svg(diameter: dict, *, print_=False) -> str:
         axes.legend(loc="lower left", bbox_to_anchor=(-0.02, 1.0), ncol=3, frameon=False, handlelength=1.8,
                     columnspacing=1.0, borderaxespad=0.3, handletextpad=0.4)
         figure.subplots_adjust(left=0.17, right=0.97, bottom=0.16, top=0.87)
-        return _svg(figure, print_=print_)
+        return _svg(figure)
 
 
-def figure3_svg(result: dict, *, print_=False) -> str:
-    return _svg(figure3(result), print_=print_)
+def figure3_svg(result: dict) -> str:
+    return _svg(figure3(result))
 
 
 def figure3(result: dict) -> Figure:
@@ -265,7 +265,7 @@ def _crosses(box, start, end) -> bool:
     return True
 
 
-def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0, *, print_=False) -> list[str]:
+def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0) -> list[str]:
     """The fiducial frame of the certified document's ``fiducials``, in two figures side by side (one
     above the other on a phone): the marks to scale with lines A-B and C-D and the fiducial centre FC;
     and the centre magnified (micrometres), with the PPA and the point of symmetry and their expanded
@@ -293,7 +293,7 @@ def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0, *, print_=False)
         frame.plot([0], [0], "o", color=_WARM, markersize=3)
         frame.annotate("FC", (0, 0), textcoords="offset points", xytext=(6, 6), color=_WARM)
         figure.subplots_adjust(left=0.17, right=0.97, bottom=0.1, top=0.9)
-        panels = [_svg(figure, print_=print_)]
+        panels = [_svg(figure)]
 
         figure = Figure(figsize=(3.7, 3.7))
         centre = figure.add_subplot()
@@ -325,7 +325,7 @@ def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0, *, print_=False)
         figure.subplots_adjust(left=0.17, right=0.97, bottom=0.1, top=0.9)  # before the labels are placed
         _place(figure, centre, [(label, (x, y), {"color": color, "fontweight": "bold"})
                                 for label, (x, y), _, color in points], segments)
-        panels.append(_svg(figure, print_=print_))
+        panels.append(_svg(figure))
         return panels
 
 
@@ -382,7 +382,7 @@ def _printed(svg: str) -> str:
     return svg.replace("font-family: 'DejaVu Sans'", "font-family: 'Cert Sans'")
 
 
-def _svg(figure: Figure, *, print_: bool = False) -> str:
+def _svg(figure: Figure) -> str:
     buffer = io.StringIO()
     with rc_context(_STYLE):  # text as text, and the hash salt: read when the figure is written
         FigureCanvasSVG(figure).print_svg(buffer, metadata={"Date": None})
@@ -395,6 +395,4 @@ def _svg(figure: Figure, *, print_: bool = False) -> str:
     text = re.sub(r'\bid="([^"]+)"', rf'id="{prefix}-\1"', text)
     text = re.sub(r"url\(#([^)]+)\)", rf"url(#{prefix}-\1)", text)
     text = re.sub(r'href="#([^"]+)"', rf'href="#{prefix}-\1"', text)
-    if print_:
-        text = _printed(text)
     return re.sub(r'<svg([^>]*?) width="[^"]*" height="[^"]*"', r'<svg\1 class="plot"', text, count=1)

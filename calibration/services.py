@@ -505,6 +505,10 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
     if account.pk == user.pk and (LAB_ADMIN not in roles or not active):
         raise AccountRefused("You cannot take the lab administrator role from yourself or deactivate yourself; "
                              "ask another lab administrator.")
+    if title is not None:
+        title = " ".join(title.split())
+        if len(title) > StaffProfile._meta.get_field("title").max_length:
+            raise AccountRefused("A title has at most 100 characters.")
     with transaction.atomic():
         account = User.objects.select_for_update().get(pk=account.pk)
         before = sorted(account.groups.filter(name__in=STAFF_ROLES).values_list("name", flat=True))
@@ -518,9 +522,7 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
             Token.objects.filter(user=account).delete()
         profile = StaffProfile.objects.filter(user=account).first()
         was_title = profile.title if profile else ""
-        title = was_title if title is None else " ".join(title.split())
-        if len(title) > StaffProfile._meta.get_field("title").max_length:
-            raise AccountRefused("A title has at most 100 characters.")
+        title = was_title if title is None else title
         if title != was_title:
             StaffProfile.objects.update_or_create(user=account, defaults={"title": title})
         if hasattr(account, "_lab_roles"):

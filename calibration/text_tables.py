@@ -17,7 +17,7 @@ def row(cells, places: int = 4, minus: str = "-", width: int = WIDTH) -> str:
     return "".join(cell(c, places, minus).rjust(width) for c in cells).rstrip()
 
 
-def table5_lines(diameter: dict, *, places: int = 4, minus: str = "-") -> list[str]:
+def table5_lines(diameter: dict) -> list[str]:
     """Table 5: beta, D of each side, half their difference and f tan epsilon; fit angles marked *."""
     first, second = diameter["banks"]
     lines = [
@@ -26,12 +26,12 @@ def table5_lines(diameter: dict, *, places: int = 4, minus: str = "-") -> list[s
     ]
     for r in diameter["rows"]:
         lines.append(row([f"{r['beta_deg']:g}{'*' if r['used'] else ' '}", r["d_first_mm"], r["d_second_mm"],
-                          r["half_difference_mm"], r["f_tan_epsilon_mm"]], places, minus))
-    lines.append(row(["mean*", "", "", "", diameter["f_tan_epsilon_mm"]], places, minus))
+                          r["half_difference_mm"], r["f_tan_epsilon_mm"]]))
+    lines.append(row(["mean*", "", "", "", diameter["f_tan_epsilon_mm"]]))
     return lines
 
 
-def table8_lines(diameter: dict, *, places: int = 4, minus: str = "-") -> list[str]:
+def table8_lines(diameter: dict) -> list[str]:
     """Table 8: the seven columns of METHOD.md step 5, side a downward, then side b upward."""
     lines = [
         row(["bank", "beta", "(1) D", "(2) tip", "(3) comp", "(4) mean", "(5) dep", "(6) dF t", "(7) CFL"]),
@@ -39,6 +39,5 @@ def table8_lines(diameter: dict, *, places: int = 4, minus: str = "-") -> list[s
     ]
     for r in diameter["table8"]:
         lines.append(row([r["bank"], f"{r['beta_deg']:g}", r["measured_mm"], r["tipping_mm"], r["compensated_mm"],
-                          r["averaged_mm"], r["departure_mm"], r["cfl_shift_mm"], r["cfl_distortion_mm"]],
-                         places, minus))
+                          r["averaged_mm"], r["departure_mm"], r["cfl_shift_mm"], r["cfl_distortion_mm"]]))
     return lines

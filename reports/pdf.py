@@ -19,7 +19,7 @@ from calibration import events, plots
 from calibration import reduction as core
 from calibration.certification import NotCertifiable, certified_figures
 from calibration.selectors import active_rtables, calibration_conditions, calibration_summary
-from calibration.text_tables import cell
+from calibration.templatetags.reduction_format import mm
 from reports.typeset import Column, Span, typeset
 
 STATIC_PREFIX = "static:"
@@ -114,18 +114,14 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
     }
 
 
-def _mm(value) -> str:
-    return cell(value, 3, minus="\u2212")
-
-
 def table5(d: dict):
     """Table 5 of a diameter (Washer): the tipping from opposite images, the fit angles ticked."""
     first, second = d["banks"]
     columns = [Column(("β", "(°)"), "decimal"), Column((f"D {first}", "(mm)")), Column((f"D {second}", "(mm)")),
                Column(("(D₂ − D₁)/2", "(mm)")), Column(("f tan ε", "(mm)")), Column(("Fit", ""), "left")]
-    rows = [[f"{r['beta_deg']:g}", _mm(r["d_first_mm"]), _mm(r["d_second_mm"]), _mm(r["half_difference_mm"]),
-             _mm(r["f_tan_epsilon_mm"]), "✓" if r["used"] else None] for r in d["rows"]]
-    return typeset(columns, [rows, [[Span("Mean of the fit angles", 4), _mm(d["f_tan_epsilon_mm"])]]])
+    rows = [[f"{r['beta_deg']:g}", mm(r["d_first_mm"]), mm(r["d_second_mm"]), mm(r["half_difference_mm"]),
+             mm(r["f_tan_epsilon_mm"]), "✓" if r["used"] else None] for r in d["rows"]]
+    return typeset(columns, [rows, [[Span("Mean of the fit angles", 4), mm(d["f_tan_epsilon_mm"])]]])
 
 
 def table8(d: dict):
@@ -137,7 +133,7 @@ def table8(d: dict):
     groups: dict[str, list] = {}
     for r in d["table8"]:
         groups.setdefault(r["bank"], [[Span(f"Bank {r['bank']}", len(columns))]]).append(
-            [f"{r['beta_deg']:g}"] + [_mm(r[k]) for k in ("measured_mm", "tipping_mm", "compensated_mm", "averaged_mm",
+            [f"{r['beta_deg']:g}"] + [mm(r[k]) for k in ("measured_mm", "tipping_mm", "compensated_mm", "averaged_mm",
                                                            "departure_mm", "cfl_shift_mm", "cfl_distortion_mm")])
     return typeset(columns, list(groups.values()))
 

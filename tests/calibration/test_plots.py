@@ -72,7 +72,7 @@ def font_sizes(svg: str) -> list[float]:
     return [float(size) for size in re.findall(r"font-size: ([\d.]+)px", svg)]
 
 
-def test_every_figure_text_is_at_least_the_minimum(seed_calibrator):
+def test_every_figure_text_is_at_least_the_minimum(seed_calibrator, db):  # db: the figures cache
     rng = np.random.default_rng(7)
     result = random_plate(rng, seed_calibrator)
     fiducials = {"marks": [{"name": n, "x_mm": x, "y_mm": y} for n, x, y in (
@@ -91,6 +91,7 @@ def test_every_figure_text_is_at_least_the_minimum(seed_calibrator):
         assert len(sizes) >= 5, name
         assert min(sizes) >= plots.MIN_TEXT_PT, (name, min(sizes))
     # the page's and the print's figures are one drawing: only the font's name differs
-    assert plots.figure5_svg(result["diameters"][0], print_=True).replace("Cert Sans", "DejaVu Sans") == \
-        plots.figure5_svg(result["diameters"][0])
+    page, paper = plots.plate_figures(result), plots.plate_figures(result, print_=True)
+    assert "Cert Sans" in paper["figure3"] and "DejaVu Sans" not in paper["figure3"]
+    assert paper["figure3"].replace("Cert Sans", "DejaVu Sans") == page["figure3"]
 
