@@ -28,7 +28,14 @@ UNCERTAINTY_INPUTS = (
     ("u_center_mm", "LAB_U_CENTER_MM"),
     ("scale_ppm", "LAB_SCALE_PPM"),
     ("flatness_mm", "LAB_FLATNESS_MM"),
+    ("u_tip_repeat_deg", "LAB_U_TIP_REPEAT_DEG"),
+    ("u_temperature_c", "LAB_U_TEMPERATURE_C"),
+    ("expansion_ppm_per_k", "LAB_EXPANSION_PPM_PER_K"),
+    ("decentring_mm", "LAB_DECENTRING_MM"),
 )
+# Inputs that evaluations before adjustment 2.0 did not have: what those evaluations were computed with.
+BEFORE_2_0 = {"u_tip_repeat_deg": 0.0, "u_temperature_c": 0.0, "expansion_ppm_per_k": 0.0, "decentring_mm": 0.0,
+              "temperature_c": 20.0, "asymmetry": "never"}
 # Laboratory settings the adjustment reads besides the configuration's uncertainties.
 LAB_INPUTS = (("u_fiducial_mm", "LAB_U_FIDUCIAL_MM"),)
 
@@ -74,6 +81,9 @@ def evaluation_inputs(calibration):
     inputs = {
         "cfl_criterion": calibration.cfl_criterion,
         "fit_min_deg": calibration.fit_min_deg,
+        # the temperature recorded for the calibration (r corrected to 20 degC); not recorded: 20, uncorrected
+        "temperature_c": float(calibration.temperature_c) if calibration.temperature_c is not None else 20.0,
+        "asymmetry": "test",
         **uncertainty_inputs(calibration.configuration),
         "field_angles_deg": [float(a) for a in settings.LAB_FIELD_ANGLES_DEG],
         **{name: float(getattr(settings, setting)) for name, setting in LAB_INPUTS},
@@ -104,7 +114,8 @@ def adjusted_figures(calibration, plates, inputs) -> dict:
 def adjust(configuration, plates, inputs: dict) -> dict:
     """The adjustment document of plates given as (label, reduction, r-tables, fiducial file or None),
     with the parameters and uncertainties of ``inputs``; each plate's entry carries its label."""
-    parameters = {name: inputs[name] for name in ("cfl_criterion", "fit_min_deg", *dict(UNCERTAINTY_INPUTS))}
+    names = ("cfl_criterion", "fit_min_deg", "temperature_c", "asymmetry", *dict(UNCERTAINTY_INPUTS))
+    parameters = {name: inputs[name] if name in inputs else BEFORE_2_0[name] for name in names}
     parameters["field_angles_deg"] = inputs.get("field_angles_deg", ())  # absent from evaluations before 1.1
     for name, setting in LAB_INPUTS:  # absent from evaluations before 1.2: then the setting of the day
         parameters[name] = float(inputs.get(name, getattr(settings, setting)))

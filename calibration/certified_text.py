@@ -1,63 +1,82 @@
 """The certified figures of a calibration adjustment as aligned plain text.
 
 The layout of ``manage.py certify``: what a certificate would state, from the
-document of ``CalibrationAdjustment.to_dict()``.
+document of ``CalibrationAdjustment.to_dict()``. Every figure is given with one
+expanded uncertainty U = k u, k from its effective degrees of freedom.
 """
 
 from calibration.text_tables import cell
 
+Z_95 = 1.959964  # k of documents before adjustment 2.0, which carry no k of their own
+
+
+def expanded(q: dict) -> float:
+    return q.get("expanded_uncertainty", q.get("coverage_factor", Z_95) * q["standard_uncertainty"])
+
+
+def basis(q: dict) -> str:
+    """k and the degrees of freedom it comes from."""
+    dof = q.get("effective_dof")
+    return f"k = {q.get('coverage_factor', Z_95):.2f}, nu = {'inf' if dof is None else f'{dof:.0f}'}"
+
 
 def certified_lines(document: dict) -> list[str]:
-    k = document["coverage_factor"]
     check = document["model_check"]
 
     def quantity(label, q, unit, places=4, factor=1.0):
         value, u = q["value"] * factor, q["standard_uncertainty"] * factor
-        low, high = (bound * factor for bound in q["interval_95"])
-        return (f"  {label:<34}{cell(value, places):>12} {unit:<4} u {cell(u, places):>8}   "
-                f"U (k = {k:g}) {cell(k * u, places):>8}   95 % [{cell(low, places)}, {cell(high, places)}]")
+        return (f"  {label:<34}{cell(value, places):>12} {unit:<4} U {cell(expanded(q) * factor, places):>8}"
+                f"   ({basis(q)}; u {cell(u, places)})")
 
     lines = [
         f"Certified figures  (CFL criterion {document['cfl_criterion']}, {len(document['plates'])} plate(s); "
         f"{document['method']})",
+        f"  {document.get('expanded_uncertainty_basis', 'U = 2 u')}",
         quantity("calibrated focal length (CFL)", document["cfl_mm"], "mm"),
         quantity("principal distance f", document["principal_distance_mm"], "mm"),
     ]
     pos = document["point_of_symmetry_mm"]
     if pos is None:
-        lines.append("  point of symmetry                 not separable from the set-up's tip: "
-                     "the plates span one orientation")
+        lines.append("  point of symmetry from the PPA      not determined: the plates span one orientation "
+                     "(in the fiducial frame below, with fiducial files)")
     else:
         lines.append(quantity("point of symmetry x (from PPA)", pos["x"], "mm"))
         lines.append(quantity("point of symmetry y (from PPA)", pos["y"], "mm"))
+        lines += region_lines(pos.get("region_95"))
     tipping = document["tipping"]
-    azimuth = "no azimuth: |T| < 2 u" if tipping["azimuth_deg"] is None else f"azimuth {tipping['azimuth_deg']:.1f} deg"
+    azimuth = tipping.get("azimuth")
+    if tipping["azimuth_deg"] is None:
+        toward = "no azimuth: |T| < 2 u"
+    elif azimuth:
+        toward = f"azimuth {azimuth['value']:.1f} deg, U {expanded(azimuth):.1f} deg"
+    else:
+        toward = f"azimuth {tipping['azimuth_deg']:.1f} deg"
     lines.append(quantity("tipping of the set-up (diagnostic)", tipping["epsilon_deg"], "'", 2, 60.0)
-                 + f"   {azimuth} (calibrator frame)")
-    lines += ["", "  Distortion referred to the CFL (radial, positive outward)",
-              "      beta        mm         u   U (k = 2)"]
+                 + f"   {toward} (calibrator frame)")
+    lines += model_lines(document)
+    lines += ["", "  Distortion referred to the CFL (radial, positive outward; the mean of the semi-diagonals)",
+              "      beta        mm         U   basis"]
     for row in document["distortion"]:
         q = row["mm"]
-        lines.append(f"  {row['beta_deg']:>8g}{cell(q['value'], 4):>10}{cell(q['standard_uncertainty'], 4):>10}"
-                     f"{cell(k * q['standard_uncertainty'], 4):>10}")
+        lines.append(f"  {row['beta_deg']:>8g}{cell(q['value'], 4):>10}{cell(expanded(q), 4):>10}   {basis(q)}")
     if document.get("distortion_at_angles"):
         lines += ["", "  Distortion at the field angles, referred to the CFL (um)",
-                  "      beta        um         U (k = 2)"]
+                  "      beta        um         U"]
         for row in document["distortion_at_angles"]:
-            value_um, u_um = row["mm"]["value"] * 1000, row["mm"]["standard_uncertainty"] * 1000
-            lines.append(f"  {row['beta_deg']:>8g}{value_um:>10.1f}{k * u_um:>12.1f}")
+            value_um, u_um = row["mm"]["value"] * 1000, expanded(row["mm"]) * 1000
+            lines.append(f"  {row['beta_deg']:>8g}{value_um:>10.1f}{u_um:>10.1f}")
+        asymmetric = document.get("distortion_model", {}).get("asymmetry_used")
+        if asymmetric:
+            lines.append("  The lens's diameters differ (2-theta term): the distortion per semi-diagonal is the "
+                         "certified result; the mean curve and its CFL are derived from it.")
         for entry in document.get("distortion_semi_diagonals", []):
             name = ("mean of the semi-diagonals" if entry["azimuth_deg"] is None else
                     f"semi-diagonal {entry['azimuth_deg']:g} deg (" + ", ".join(
                         f"{m['bank']} at {m['orientation_deg']:g}" for m in entry["measured_by"]) + ")")
             lines.append(f"  {name}: " + "  ".join(
-                f"{row['mm']['value'] * 1000:.1f} (U {k * row['mm']['standard_uncertainty'] * 1000:.1f})"
+                f"{row['mm']['value'] * 1000:.1f} (U {expanded(row['mm']) * 1000:.1f})"
                 for row in entry["distortion"]))
-        coefficients = document["coefficients"]
-        lines += ["", "  Coefficients: " + coefficients["polynomial"]]
-        for name, unit in coefficients["units"].items():
-            q = coefficients[name]
-            lines.append(f"  {name:<4}{q['value']:>14.6e} {unit:<6} u {q['standard_uncertainty']:.3e}")
+        lines += coefficient_lines(document["coefficients"])
     lines += fiducial_lines(document.get("fiducials"), quantity)
     width = max(len(line["source"]) for line in document["budget"]) + 2
     lines += ["", "  Uncertainty budget (standard uncertainties, mm)",
@@ -70,9 +89,63 @@ def certified_lines(document: dict) -> list[str]:
                f"{check['uncertainty_scale']:.2f}" if check["failed"] else "passed")
     lines += ["", f"  Model check: sigma0 {check['sigma0']:.3f}, {check['dof']} degrees of freedom, "
               f"p = {check['p_value']:.3g}: {verdict}"]
+    noise = document.get("reading_noise")
+    if noise and noise.get("type_a_mm") is not None:
+        lines.append(f"  u(r): stated {noise['stated_mm'] * 1000:.1f} um; Type A from the plates "
+                     f"{noise['type_a_mm'] * 1000:.1f} um ({noise['type_a_dof']} degrees of freedom)")
     for plate in document["plates"]:
         rms_um = plate["residual_rms_mm"] * 1000
         lines.append(f"  plate at {plate['orientation_deg']:g} deg: residual RMS {rms_um:.1f} um")
+    return lines
+
+
+def region_lines(region: dict | None) -> list[str]:
+    if not region:
+        return []
+    major, minor = (axis * 1000 for axis in region["semi_axes_mm"])
+    return [f"  95 % region: ellipse, semi-axes {major:.1f} and {minor:.1f} um, major axis at "
+            f"{region['orientation_deg']:.0f} deg from +x"]
+
+
+def model_lines(document: dict) -> list[str]:
+    """Which distortion terms were used and the test that chose them."""
+    selection = document.get("distortion_model", {}).get("selection")
+    if not selection:
+        return []
+    lines = ["", f"  Distortion model: {', '.join(selection['terms'])} (asymmetry: {selection['asymmetry']})"]
+    test = selection.get("test")
+    if test and "statistic" in test:
+        statistic = "inf" if test["statistic"] is None else f"{test['statistic']:.1f}"
+        p = "-" if test["p_value"] is None else f"{test['p_value']:.2g}"
+        lines.append(f"  {test['name']}: F = {statistic} on ({test['dof'][0]}, {test['dof'][1]}) dof, p = {p} at "
+                     f"level {test['level']:g}; sigma0 radial {test['sigma0_radial']:.2f}, with 2-theta "
+                     f"{test['sigma0_with_asymmetry']:.2f}")
+    elif test:
+        lines.append(f"  2-theta term {test['note']}")
+    if selection.get("asymmetry_used"):
+        amplitude = document.get("asymmetry_at_angles", [])
+        lines.append("  2-theta term 100 (e3 s^3 + e5 s^5) sin 2 theta (um): " + "  ".join(
+            f"{row['beta_deg']:g}: {row['mm']['value'] * 1000:.1f} (U {expanded(row['mm']) * 1000:.1f})"
+            for row in amplitude))
+        lines.append(f"  {selection['orientation_note']}")
+    return lines
+
+
+def coefficient_lines(coefficients: dict) -> list[str]:
+    lines = ["", "  Coefficients: " + coefficients["polynomial"],
+             "  (as displacements; the USGS correction convention states them with the opposite sign)",
+             f"  {'':<4}{'displacement':>14} {'':<6} {'U':>10} {'correction':>14}"]
+    corrections = coefficients.get("correction_convention", {})
+    for name, unit in coefficients["units"].items():
+        q = coefficients[name]
+        correction = corrections.get(name, -q["value"])
+        lines.append(f"  {name:<4}{q['value']:>14.6e} {unit:<6} {expanded(q):>10.3e} {correction:>14.6e}")
+    correlation = coefficients.get("correlation")
+    if correlation:
+        lines.append("  correlation " + "  ".join(f"{name:>6}" for name in correlation["names"]))
+        for name, row in zip(correlation["names"], correlation["matrix"]):
+            lines.append(f"  {name:>11} " + "  ".join(f"{value:>6.3f}" for value in row))
+    lines.append(f"  decentring: {coefficients['decentring']}")
     return lines
 
 
@@ -85,13 +158,17 @@ def fiducial_lines(fiducials: dict | None, quantity) -> list[str]:
                  "interval_95": [bound - 90.0 for bound in angle["interval_95"]]}
     lines = ["", f"  Fiducials ({fiducials['plates_used']} plate(s); {fiducials['frame']})",
              quantity("angle between the lines - 90 deg", departure, "\"", 1, 3600.0),
-             "      mark        x mm        y mm"]
-    lines += [f"  {mark['name']:>8}{cell(mark['x_mm'], 3):>12}{cell(mark['y_mm'], 3):>12}"
-              for mark in fiducials["marks"]]
-    lines += [f"  distance {d['from']}-{d['to']}: {cell(d['mm'], 3)} mm" for d in fiducials["distances"]]
+             "      mark        x mm        y mm      U mm"]
+    for mark in fiducials["marks"]:
+        u = "" if "x" not in mark else cell(max(expanded(mark["x"]), expanded(mark["y"])), 4)
+        lines.append(f"  {mark['name']:>8}{cell(mark['x_mm'], 3):>12}{cell(mark['y_mm'], 3):>12}{u:>10}")
+    for d in fiducials["distances"]:
+        u = f" (U {cell(expanded(d['quantity']), 4)})" if "quantity" in d else ""
+        lines.append(f"  distance {d['from']}-{d['to']}: {cell(d['mm'], 3)} mm{u}")
     for label, key in (("PPA", "ppa_mm"), ("symmetry", "point_of_symmetry_mm")):
         if fiducials[key] is not None:
             lines += [quantity(f"{label} {axis}, fiducial frame", fiducials[key][axis], "mm", 4) for axis in "xy"]
-    if not fiducials["ppa_separate_from_symmetry"]:
-        lines.append("  one orientation: the PPA is not told from the point of symmetry (stated at it)")
+            lines += region_lines(fiducials[key].get("region_95"))
+    if not fiducials.get("ppa_determined", fiducials["ppa_separate_from_symmetry"]):
+        lines.append("  PPA: " + (fiducials.get("ppa_statement") or "not determined with one orientation"))
     return lines

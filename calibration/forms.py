@@ -51,9 +51,21 @@ class CalibratorConfigurationForm(forms.Form):
     scale_ppm = forms.FloatField(required=False, min_value=0.0, label="u(scale) (ppm)",
                                  help_text="The comparator's scale; empty: the laboratory's setting")
     flatness_mm = forms.FloatField(required=False, min_value=0.0, label="u(flatness) (mm)",
-                                   help_text="The plates' flatness; empty: the laboratory's setting")
+                                   help_text="Each plate's emulsion dome h, z = h (ρ/f)²; empty: the laboratory's")
+    u_tip_repeat_deg = forms.FloatField(required=False, min_value=0.0, label="u(tip repeatability) (°)",
+                                        help_text="Each plate's own set-up tip about the common one, per "
+                                                  "component; empty: the laboratory's setting")
+    u_temperature_c = forms.FloatField(required=False, min_value=0.0, label="u(temperature) (°C)",
+                                       help_text="The plates' temperature on the comparator; empty: the laboratory's")
+    expansion_ppm_per_k = forms.FloatField(required=False, min_value=-100.0, max_value=100.0,
+                                           label="Expansion, plate less scale (ppm/K)",
+                                           help_text="r is corrected to 20 °C with it; empty: the laboratory's")
+    decentring_mm = forms.FloatField(required=False, min_value=0.0, label="Decentring bound (mm)",
+                                     help_text="The lens's decentring profile at the largest angle, at most; "
+                                               "budgeted on the point of symmetry; empty: the laboratory's")
 
-    UNCERTAINTIES = ("u_r_mm", "u_beta_deg", "u_center_mm", "scale_ppm", "flatness_mm")
+    UNCERTAINTIES = ("u_r_mm", "u_beta_deg", "u_center_mm", "scale_ppm", "flatness_mm", "u_tip_repeat_deg",
+                     "u_temperature_c", "expansion_ppm_per_k", "decentring_mm")
 
     def clean_file(self):
         file = self.cleaned_data["file"]

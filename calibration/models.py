@@ -131,7 +131,20 @@ class CalibratorConfiguration(ReceivedFile):
     scale_ppm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
                                   help_text="Standard uncertainty of the comparator's scale (ppm)")
     flatness_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
-                                    help_text="Standard uncertainty of the plates' flatness (mm)")
+                                    help_text="Standard uncertainty of each plate's emulsion dome (mm)")
+    u_tip_repeat_deg = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                         help_text="Standard uncertainty, per component, of each plate's own "
+                                                   "set-up tip about the common one (degrees)")
+    u_temperature_c = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                        help_text="Standard uncertainty of the plates' temperature on the "
+                                                  "comparator (°C)")
+    expansion_ppm_per_k = models.FloatField(null=True, blank=True,
+                                            validators=[MinValueValidator(-100.0), MaxValueValidator(100.0)],
+                                            help_text="Expansion of the plate glass less that of the comparator's "
+                                                      "scale (ppm/K)")
+    decentring_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                      help_text="Stated bound on the lens's decentring profile at the largest "
+                                                "angle (mm); not determined from radial r-tables")
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
 

@@ -303,9 +303,10 @@ def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0) -> list[str]:
         for label, key, color in (("PPA", "ppa_mm", _ACCENT), ("PS", "point_of_symmetry_mm", _INK)):
             if fiducials.get(key):
                 q = fiducials[key]
+                # each axis's own U (k from its degrees of freedom; documents before 2.0: coverage_factor u)
                 points.append((label, (q["x"]["value"] * 1000, q["y"]["value"] * 1000),
-                               (q["x"]["standard_uncertainty"] * coverage_factor * 1000,
-                                q["y"]["standard_uncertainty"] * coverage_factor * 1000), color))
+                               tuple(q[axis].get("expanded_uncertainty", q[axis]["standard_uncertainty"]
+                                                 * coverage_factor) * 1000 for axis in "xy"), color))
         span = max([3.0] + [abs(v) + (u[i] if u else 0) for _, p, u, _ in points for i, v in enumerate(p)]) * 1.35
         centre.set_xlim(-span, span)
         centre.set_ylim(-span, span)

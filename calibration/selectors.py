@@ -230,8 +230,9 @@ def certified_cfl_points(history: list[CalibrationSummary]) -> list[CflPoint]:
         if calibration.calibrated_on is None or not evaluations:
             continue
         cfl = evaluations[0].result["cfl_mm"]
-        k = evaluations[0].result.get("coverage_factor", 2.0)
-        points.append(CflPoint(calibration.calibrated_on, cfl["value"], k * cfl["standard_uncertainty"],
+        # its own U (k from its degrees of freedom); evaluations before adjustment 2.0 printed k = 2
+        expanded = cfl.get("expanded_uncertainty", 2.0 * cfl["standard_uncertainty"])
+        points.append(CflPoint(calibration.calibrated_on, cfl["value"], expanded,
                                calibration.status == Calibration.Status.ISSUED))
     return points
 

@@ -105,8 +105,9 @@ def calibrator_configuration_create(
     """A new configuration of ``calibrator`` from a calibrator file.
 
     ``uncertainties`` may give the configuration's own standard uncertainties
-    (``u_r_mm``, ``u_beta_deg``, ``u_center_mm``, ``scale_ppm``, ``flatness_mm``);
-    those left out or None are the laboratory's settings.
+    (``u_r_mm``, ``u_beta_deg``, ``u_center_mm``, ``scale_ppm``, ``flatness_mm``, ``u_tip_repeat_deg``,
+    ``u_temperature_c``, ``decentring_mm``) and ``expansion_ppm_per_k``; those left out or None are the
+    laboratory's settings.
 
     Raises
     ------

@@ -43,6 +43,15 @@ def seed_rtables(seed_calibrator):
 
 
 @pytest.fixture
+def seed_plates(seed_calibrator):
+    """The seed paper's two plates as the adjustment takes them: 1A at 0 degrees, 2B at 180."""
+    from calibration.reduction import read_rtable
+
+    return [(orientation, [read_rtable(folder / name, seed_calibrator) for name in ("I-II.csv", "III-IV.csv")])
+            for orientation, folder in ((0.0, SEED), (180.0, factories.SEED_2B))]
+
+
+@pytest.fixture
 def seed_files():
     return factories.seed_files()
 

@@ -20,11 +20,12 @@ from calibration.roles import AUDITOR, CUSTOMER, DEMO_USERS, LAB_ADMIN, REVIEWER
 from reports import services as workflow
 
 __all__ = ["AUDITOR", "CUSTOMER", "DEMO_USERS", "LAB_ADMIN", "REVIEWER", "SIGNATORY", "TECHNICIAN", "PASSWORD",
-           "SEED", "FIDUCIALS", "fiducial_file",
+           "SEED", "SEED_2B", "FIDUCIALS", "fiducial_file",
            "make_user", "grant", "people", "lab_configuration", "seed_files", "new_camera", "new_calibration",
            "accepted", "issue", "a_calibrator", "module_world"]
 
 SEED = Path(__file__).resolve().parent.parent / "calibration" / "demo" / "seed-plate-1A"
+SEED_2B = SEED.parent / "seed-plate-2B"  # the paper's Table 4: the same camera turned 180 degrees
 FIDUCIALS = SEED.parent / "fiducials"  # the demo's illustrative fiducial files of plates 1A and 2B
 PASSWORD = "sign-here-2026"  # every test user's; the signatory signs with it
 
@@ -79,7 +80,8 @@ def fiducial_file(label: str) -> lab.UploadedFile:
 def new_calibration(configuration, seed_dir: Path = SEED, user=None, *, customer_name="Aero Survey", serial="4711",
                     plates=("1A",), upload=True, fiducials=False):
     """A calibration in progress with its plates (``B`` plates turned 180°), their r-tables uploaded and reduced
-    (and with ``fiducials`` each plate's fiducial file)."""
+    (and with ``fiducials`` each plate's fiducial file). From the seed folder, a ``B`` plate's r-tables are
+    plate 2B's; from another folder, that folder's."""
     camera = new_camera(customer_name=customer_name, serial=serial, user=user)
     calibration = lab.calibration_create(fields={
         "camera": camera, "configuration": configuration, "received_on": datetime.date(2026, 12, 1),
@@ -88,8 +90,9 @@ def new_calibration(configuration, seed_dir: Path = SEED, user=None, *, customer
         plate = lab.plate_create(calibration=calibration, label=label,
                                  orientation_deg=180.0 if label.endswith("B") else 0.0, user=user)
         if upload:
+            folder = SEED_2B if seed_dir == SEED and label.endswith("B") else seed_dir
             lab.rtables_upload(plate=plate, user=user,
-                               files=seed_files(seed_dir) + ([fiducial_file(label)] if fiducials else []))
+                               files=seed_files(folder) + ([fiducial_file(label)] if fiducials else []))
     return calibration
 
 

@@ -6,7 +6,7 @@ package imports nothing of it. ``../shared/METHOD.md`` (copied into the
 repository as ``docs/METHOD.md``) is its contract.
 """
 
-from .adjustment import CalibrationAdjustment, Quantity, adjust_calibration
+from .adjustment import ASYMMETRY_CHOICES, CalibrationAdjustment, Quantity, adjust_calibration, fiducial_marks
 from .errors import CalibratorError, FiducialError, ReductionInputError, RTableError
 from .fiducials import FiducialFile, FiducialFrame, fiducial_frame
 from .focal_length import (
@@ -23,6 +23,7 @@ from .resolving import Reading, awar, check_readings
 from .uncertainty import Uncertainty, monte_carlo
 
 __all__ = [
+    "ASYMMETRY_CHOICES",
     "CFL_CRITERIA",
     "CFL_CRITERION_LABELS",
     "DEFAULT_CFL_CRITERION",
@@ -49,6 +50,7 @@ __all__ = [
     "awar",
     "check_readings",
     "fiducial_frame",
+    "fiducial_marks",
     "is_fiducial_file",
     "monte_carlo",
     "read_calibrator",

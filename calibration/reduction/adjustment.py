@@ -6,12 +6,18 @@ calibration, with an exact 3-D model of calibrator and camera:
 - each collimator's direction from its calibrated angle, the angles being
   parameters tied to the calibrator file by pseudo-observations (one
   calibrator: their errors are common to every plate);
-- a tip T fixed to the calibrator set-up and a camera-fixed deviation P
+- a tip T fixed to the calibrator set-up, each plate's own departure from it
+  (tip repeatability, with pseudo-observations), and a camera-fixed deviation P
   (separable only when the plates span two or more orientations);
-- the principal distance f and a radial distortion polynomial about the
-  point of symmetry;
+- the principal distance f, a radial distortion polynomial about the point of
+  symmetry and, when a test of nested models asks for it, a 2-theta term (the
+  two diameters of a real lens differ);
 - the error of pointing each plate's central image, with its own
   pseudo-observation.
+
+What the r-tables cannot see (the comparator's scale, its temperature, each
+plate's emulsion dome, the lens's decentring) is budgeted with its own
+correlation structure: one scale for every plate, one dome per plate.
 
 Part 1's reduction (``reduce_plate``) gives the starting values and stays the
 laboratory's first look at each plate. The Jacobian is exact, by complex-step
@@ -23,7 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import optimize, special, stats
 
 from .coefficients import COEFFICIENT_NAMES, COEFFICIENT_UNITS, USUAL_FIELD_ANGLES_DEG, field_angles
 from .fiducials import CENTRAL, COLLIMATION_MARKS, CORNER_MARKS, fiducial_frame, mark_distances
@@ -37,43 +43,100 @@ RHO_SCALE_MM = 100.0
 # Three radial terms (rho^3, rho^5, rho^7) represent the lenses of aerial
 # mapping cameras to well under a micrometre over 45 degrees (METHOD.md part 2).
 RADIAL_TERMS = 3
-COVERAGE_FACTOR = 2.0  # U = k u, as printed on the certificate
-Z_95 = float(stats.norm.ppf(0.975))  # the 95 % interval of a normal distribution: +- 1.960 u
+# The 2-theta term 100 (e3 s^3 + e5 s^5) sin 2 theta: two coefficients.
+ASYMMETRY_NAMES = ("e3", "e5")
+# "test": the 2-theta term is used when the F test of nested models asks for it at this level.
+ASYMMETRY_CHOICES = ("test", "always", "never")
+MODEL_TEST_LEVEL = 0.01
+COVERAGE_PROBABILITY = 0.95
+Z_95 = float(stats.norm.ppf(0.975))  # k for infinite degrees of freedom: 1.960
+# The 2-D 95 % region of a normal vector: its covariance ellipse scaled by sqrt(chi2_2(0.95)) = 2.448.
+CHI2_2_95 = float(stats.chi2.ppf(COVERAGE_PROBABILITY, 2))
 # |T| below this many standard uncertainties has no meaningful azimuth.
 AZIMUTH_MIN_SIGMAS = 2.0
 # A calibration is separable into T and P when two orientations differ by more than this.
 ORIENTATION_SLACK_DEG = 1e-6
 _COMPLEX_STEP = 1e-30
 # Stored with every evaluation, so a certified figure can be traced to the code that made it.
-ADJUSTMENT_VERSION = "1.2.0"  # 1.1: distortion at the field angles, coefficients; 1.2: fiducials
+# 1.1: distortion at the field angles, coefficients; 1.2: fiducials; 2.0: the 2-theta term and its test,
+# tip repeatability, per-plate dome, temperature, decentring bound, k from effective degrees of freedom.
+ADJUSTMENT_VERSION = "2.0.0"
 # Central differences on the comparator coordinates of the marks (mm): smooth functions of them.
 _MARK_STEP_MM = 1e-5
 FIDUCIAL_FRAME = "origin FC (where lines A-B and C-D cross), +x along B->A, +y perpendicular toward C"
-METHOD_NAME = "weighted least-squares adjustment of all plates, linear propagation (JCGM 100)"
+METHOD_NAME = ("weighted least-squares adjustment of all plates, linear propagation (JCGM 100), "
+               "k from the effective degrees of freedom (Welch-Satterthwaite)")
+# Where the basis of every expanded uncertainty is stated.
+EXPANDED_BASIS = ("U = k u, k the Student t factor for a coverage probability of 95 % at the effective degrees "
+                  "of freedom (Welch-Satterthwaite, JCGM 100 G.4); 1.960 where they are infinite")
+DECENTRING_STATEMENT = ("not determined from radial r-tables: its radial part, 3 (P1 x + P2 y) rho, moves the "
+                        "images like a tip and so the point of symmetry by 3 P f^2; budgeted from the stated bound")
+
+
+def coverage_factor(effective_dof: float | None) -> float:
+    """k for a 95 % interval at ``effective_dof`` (None: infinite)."""
+    if effective_dof is None or not math.isfinite(effective_dof):
+        return Z_95
+    return float(special.stdtrit(effective_dof, 0.5 + COVERAGE_PROBABILITY / 2))  # Student's t quantile
 
 
 @dataclass(frozen=True)
 class Quantity:
-    """A certified value with its standard uncertainty (k = 1)."""
+    """A certified value with its standard uncertainty and the effective degrees of freedom of that
+    uncertainty (None: infinite), from which its coverage factor for 95 % comes."""
 
     value: float
     standard_uncertainty: float
+    effective_dof: float | None = None
+
+    @property
+    def coverage_factor(self) -> float:
+        return coverage_factor(self.effective_dof)
+
+    @property
+    def expanded_uncertainty(self) -> float:
+        return self.coverage_factor * self.standard_uncertainty
 
     @property
     def interval_95(self) -> tuple[float, float]:
-        half = Z_95 * self.standard_uncertainty
+        half = self.expanded_uncertainty
         return self.value - half, self.value + half
 
+    def scaled(self, factor: float) -> "Quantity":
+        return Quantity(self.value * factor, self.standard_uncertainty * abs(factor), self.effective_dof)
+
     def to_dict(self) -> dict:
-        low, high = self.interval_95
-        return {"value": self.value, "standard_uncertainty": self.standard_uncertainty, "interval_95": [low, high]}
+        k = self.coverage_factor
+        half = k * self.standard_uncertainty
+        return {"value": self.value, "standard_uncertainty": self.standard_uncertainty,
+                "coverage_factor": k, "effective_dof": self.effective_dof,
+                "expanded_uncertainty": half, "coverage_probability": COVERAGE_PROBABILITY,
+                "interval_95": [self.value - half, self.value + half]}
+
+
+def region_95(covariance: np.ndarray, effective_dof: float | None) -> dict:
+    """The 95 % region of a 2-D estimate: an ellipse, its semi-axes (mm) and the major axis's direction
+    (degrees counter-clockwise from +x). With finite degrees of freedom the factor is Hotelling's,
+    sqrt(2 F(0.95; 2, nu)), else sqrt(chi2_2(0.95))."""
+    if effective_dof is None or not math.isfinite(effective_dof):
+        factor = math.sqrt(CHI2_2_95)
+    else:
+        factor = math.sqrt(2 * stats.f.ppf(COVERAGE_PROBABILITY, 2, effective_dof))
+    values, vectors = np.linalg.eigh(np.asarray(covariance, dtype=float))
+    values = np.clip(values, 0.0, None)
+    major = vectors[:, 1]
+    return {"semi_axes_mm": [float(factor * math.sqrt(values[1])), float(factor * math.sqrt(values[0]))],
+            "orientation_deg": float(math.degrees(math.atan2(major[1], major[0])) % 180.0),
+            "factor": factor, "coverage_probability": COVERAGE_PROBABILITY,
+            "correlation": float(covariance[0, 1] / math.sqrt(covariance[0, 0] * covariance[1, 1]))
+            if covariance[0, 0] > 0 and covariance[1, 1] > 0 else 0.0}
 
 
 @dataclass(frozen=True)
 class BudgetLine:
-    """One source of uncertainty: its own standard uncertainty and what it adds
-    (k = 1, mm) to the CFL, to the distortion at the largest angle and to the
-    point of symmetry (root sum of squares of x and y)."""
+    """One source of uncertainty: its own standard uncertainty, how it acts (its correlation
+    structure), its degrees of freedom (None: infinite), and what it adds (k = 1, mm) to the CFL,
+    to the distortion at the largest angle and to the point of symmetry (root sum of squares of x and y)."""
 
     source: str
     standard_uncertainty: float
@@ -81,9 +144,12 @@ class BudgetLine:
     cfl_mm: float
     distortion_max_angle_mm: float
     point_of_symmetry_mm: float | None
+    structure: str = ""
+    dof: int | None = None
 
     def to_dict(self) -> dict:
         return {"source": self.source, "standard_uncertainty": self.standard_uncertainty, "unit": self.unit,
+                "structure": self.structure, "dof": self.dof,
                 "cfl_mm": self.cfl_mm, "distortion_max_angle_mm": self.distortion_max_angle_mm,
                 "point_of_symmetry_mm": self.point_of_symmetry_mm}
 
@@ -96,12 +162,16 @@ class PlateFit:
     residual_rms_mm: float
     residuals: tuple[tuple[str, float, float], ...]  # (bank, nominal angle, residual mm)
     pointing_error_mm: tuple[float, float]
+    tip_departure_deg: tuple[float, float] = (0.0, 0.0)  # the plate's own tip about the common one
+    dome_mm: float = 0.0  # the plate's emulsion dome h, as adjusted
 
     def to_dict(self) -> dict:
         return {
             "orientation_deg": self.orientation_deg,
             "residual_rms_mm": self.residual_rms_mm,
             "pointing_error_mm": {"x": self.pointing_error_mm[0], "y": self.pointing_error_mm[1]},
+            "tip_departure_deg": {"x": self.tip_departure_deg[0], "y": self.tip_departure_deg[1]},
+            "dome_mm": self.dome_mm,
             "residuals": [{"bank": bank, "beta_deg": beta, "mm": mm} for bank, beta, mm in self.residuals],
         }
 
@@ -133,42 +203,67 @@ class CalibrationAdjustment:
     coefficient_covariance: tuple[tuple[float, ...], ...] = ()
     semi_diagonals: tuple = ()  # the document's "distortion_semi_diagonals"
     fiducials: dict | None = None  # the document's "fiducials" (None without fiducial files)
+    tipping_azimuth: Quantity | None = None  # degrees, calibrator frame
+    point_of_symmetry_region: dict | None = None  # region_95 of the point of symmetry from the PPA
+    model_selection: dict | None = None  # which distortion terms, and the test that chose them
+    asymmetry: tuple[tuple[float, Quantity], ...] = ()  # (field angle, 100 (e3 s^3 + e5 s^5)), when used
+    reading_noise: dict | None = None  # u(r) stated, and its Type A estimate from the plates
 
     @property
     def model_check_failed(self) -> bool:
         """The chi-squared test rejects the model at the 1 % level: the plates disagree."""
         return self.p_value < 0.01
 
+    @property
+    def asymmetry_used(self) -> bool:
+        return bool(self.asymmetry)
+
     def to_dict(self) -> dict:
         pos = self.point_of_symmetry_mm
+        names = COEFFICIENT_NAMES[:RADIAL_TERMS + 1]
+        covariance = np.array(self.coefficient_covariance)[:RADIAL_TERMS + 1, :RADIAL_TERMS + 1]
+        sd = np.sqrt(np.diag(covariance))
+        correlation = covariance / np.outer(sd, sd) if np.all(sd > 0) else np.eye(len(names))
         return {
             "method": METHOD_NAME,
             "cfl_criterion": self.cfl_criterion,
             "fit_min_deg": self.fit_min_deg,
             "inputs": dict(self.inputs),
-            "coverage_factor": COVERAGE_FACTOR,
+            # the factor of an infinite number of degrees of freedom; each quantity carries its own
+            "coverage_factor": Z_95,
+            "coverage_probability": COVERAGE_PROBABILITY,
+            "expanded_uncertainty_basis": EXPANDED_BASIS,
             "cfl_mm": self.cfl_mm.to_dict(),
             "principal_distance_mm": self.principal_distance_mm.to_dict(),
             "distortion": [{"beta_deg": beta, "mm": q.to_dict()} for beta, q in self.distortion],
-            "point_of_symmetry_mm": None if pos is None else {"x": pos[0].to_dict(), "y": pos[1].to_dict()},
+            "point_of_symmetry_mm": None if pos is None else {"x": pos[0].to_dict(), "y": pos[1].to_dict(),
+                                                              "region_95": self.point_of_symmetry_region},
             "tipping": {"epsilon_deg": self.epsilon_deg.to_dict(), "azimuth_deg": self.tipping_azimuth_deg,
+                        "azimuth": None if self.tipping_azimuth is None else self.tipping_azimuth.to_dict(),
                         "frame": "calibrator", "separable_from_camera": self.separable},
             "model_check": {"sigma0": self.sigma0, "dof": self.dof, "chi2": self.chi2, "p_value": self.p_value,
-                            "failed": self.model_check_failed, "uncertainty_scale": self.uncertainty_scale},
+                            "failed": self.model_check_failed, "uncertainty_scale": self.uncertainty_scale,
+                            "level": 0.01},
+            "reading_noise": self.reading_noise,
             "budget": [line.to_dict() for line in self.budget],
             "plates": [plate.to_dict() for plate in self.plates],
             "distortion_model": {"terms": len(self.radial_coefficients), "rho_scale_mm": RHO_SCALE_MM,
-                                 "coefficients": list(self.radial_coefficients)},
+                                 "coefficients": list(self.radial_coefficients),
+                                 "asymmetry_used": self.asymmetry_used,
+                                 "selection": self.model_selection},
             "distortion_at_angles": [{"beta_deg": beta, "mm": q.to_dict()} for beta, q in self.distortion_at_angles],
+            "asymmetry_at_angles": [{"beta_deg": beta, "mm": q.to_dict()} for beta, q in self.asymmetry],
             "distortion_semi_diagonals": list(self.semi_diagonals),
             "coefficients": {
                 **{name: q.to_dict() for name, q in zip(COEFFICIENT_NAMES, self.coefficients)},
                 "units": dict(zip(COEFFICIENT_NAMES, COEFFICIENT_UNITS)),
                 "covariance": [list(row) for row in self.coefficient_covariance],
+                "correlation": {"names": list(names), "matrix": [[float(v) for v in row] for row in correlation]},
                 "polynomial": "Delta r = K0 rho + K1 rho^3 + K2 rho^5 + K3 rho^7 + K4 rho^9; rho = CFL tan beta "
                               "and Delta r in mm, positive outward; K4 = 0: the model has three radial terms",
-                "decentring": "not stated: with r along four semi-diagonals, P1 and P2 are not separable "
-                              "from the deviation of the axis (the point of symmetry)",
+                # the USGS states coefficients as corrections of the measured position: the opposite sign
+                "correction_convention": {name: -q.value for name, q in zip(COEFFICIENT_NAMES, self.coefficients)},
+                "decentring": DECENTRING_STATEMENT,
             },
             "fiducials": self.fiducials,
         }
@@ -185,6 +280,12 @@ def adjust_calibration(
     u_center_mm: float = 0.001,
     scale_ppm: float = 0.0,
     flatness_mm: float = 0.0,
+    u_tip_repeat_deg: float = 0.0,
+    temperature_c: float = 20.0,
+    u_temperature_c: float = 0.0,
+    expansion_ppm_per_k: float = 0.0,
+    decentring_mm: float = 0.0,
+    asymmetry: str = "test",
     field_angles_deg=USUAL_FIELD_ANGLES_DEG,
     fiducials=None,
     u_fiducial_mm: float = 0.001,
@@ -208,9 +309,23 @@ def adjust_calibration(
     u_center_mm : float
         Standard uncertainty of pointing the central image, per coordinate.
     scale_ppm : float
-        Standard uncertainty of the comparator's scale (ppm): every r scaled by 1 + s.
+        Standard uncertainty of the comparator's scale (ppm): one s for every plate, every r scaled by 1 + s.
     flatness_mm : float
-        Standard uncertainty of the plate's flatness: an image moved radially by dz tan beta.
+        Standard uncertainty of each plate's emulsion dome h_j, z_j(rho) = h_j (rho / f)^2: every image
+        of plate j moved radially by -z_j tan(beta); one h_j per plate.
+    u_tip_repeat_deg : float
+        Standard uncertainty, per component, of each plate's own set-up tip about the common T
+        (degrees): parameters with pseudo-observations, as the pointing errors.
+    temperature_c, u_temperature_c, expansion_ppm_per_k : float
+        The temperature of the plates on the comparator, its standard uncertainty, and the expansion
+        of the plate glass less that of the comparator's scale (ppm/K): every r is corrected to 20 degC
+        by 1 - alpha (t - 20), and alpha u(t) budgeted as a scale common to every plate.
+    decentring_mm : float
+        A stated bound on the lens's decentring profile sqrt(P1^2 + P2^2) rho^2 at the largest nominal
+        angle (mm): not determined from radial r-tables, budgeted (rectangular) on the point of symmetry.
+    asymmetry : {"test", "always", "never"}
+        The 2-theta term 100 (e3 s^3 + e5 s^5) sin 2 theta: used when the F test of nested models
+        rejects the radial model at the 1 % level ("test"), or always, or never.
     field_angles_deg : sequence of float
         Where the distortion is stated besides the nominal angles (those beyond the
         calibrator's largest angle are left out).
@@ -236,11 +351,17 @@ def adjust_calibration(
     """
     if cfl_criterion not in CFL_CRITERIA:
         raise ValueError(f"unknown CFL criterion {cfl_criterion!r}; expected one of {CFL_CRITERIA}")
+    if asymmetry not in ASYMMETRY_CHOICES:
+        raise ValueError(f"unknown asymmetry choice {asymmetry!r}; expected one of {ASYMMETRY_CHOICES}")
     uncertainties = {"u_r_mm": u_r_mm, "u_beta_deg": u_beta_deg, "u_center_mm": u_center_mm,
-                     "scale_ppm": scale_ppm, "flatness_mm": flatness_mm}
+                     "scale_ppm": scale_ppm, "flatness_mm": flatness_mm, "u_tip_repeat_deg": u_tip_repeat_deg,
+                     "u_temperature_c": u_temperature_c, "decentring_mm": decentring_mm}
     for name, value in {**uncertainties, "u_fiducial_mm": u_fiducial_mm}.items():
         if not (math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a finite number, not negative; got {value!r}")
+    for name, value in (("temperature_c", temperature_c), ("expansion_ppm_per_k", expansion_ppm_per_k)):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be a finite number; got {value!r}")
     if u_r_mm <= 0:
         raise ValueError("u_r_mm must be above 0: it weighs every measured r")
     plates = [(float(orientation), list(tables)) for orientation, tables in plates]
@@ -248,24 +369,83 @@ def adjust_calibration(
         raise ValueError("a calibration needs at least one plate")
     starts = [reduce_plate(calibrator, tables, orientation_deg=orientation, fit_min_deg=fit_min_deg,
                            cfl_criterion=cfl_criterion) for orientation, tables in plates]
-    model = _Model(calibrator, plates, u_r_mm=u_r_mm, u_beta_deg=u_beta_deg, u_center_mm=u_center_mm,
-                   field_angles_deg=field_angles_deg)
     fiducials = list(fiducials) if fiducials is not None else [None] * len(plates)
     if len(fiducials) != len(plates):
         raise ValueError(f"{len(fiducials)} fiducial entries for {len(plates)} plates; give one per plate (or None)")
+    # r corrected to 20 degC: the plate glass and the comparator's scale expand differently
+    thermal = 1.0 - expansion_ppm_per_k * 1e-6 * (temperature_c - 20.0)
+    options = {"u_r_mm": u_r_mm, "u_beta_deg": u_beta_deg, "u_center_mm": u_center_mm,
+               "u_tip_repeat_deg": u_tip_repeat_deg, "flatness_mm": flatness_mm, "field_angles_deg": field_angles_deg,
+               "r_factor": thermal}
+    model = _Model(calibrator, plates, asymmetry=False, **options)
     solution = _solve(model, model.start(starts))
+    selection = {"radial_terms": RADIAL_TERMS, "asymmetry": asymmetry, "test": None}
+    if asymmetry != "never":
+        wider = _Model(calibrator, plates, asymmetry=True, **options)
+        if not wider.asymmetry_observable:
+            selection["test"] = {"note": "not testable: no bank lies near a diagonal (sin 2 theta = 0)"}
+        else:
+            wide_solution = _solve(wider, wider.widen(solution[0]))
+            test = _nested_test(model, solution, wider, wide_solution)
+            selection["test"] = test
+            if asymmetry == "always" or test["rejects_radial"]:
+                model, solution = wider, wide_solution
+    selection["asymmetry_used"] = model.asymmetry
+    selection["terms"] = ["K1", "K2", "K3"] + (list(ASYMMETRY_NAMES) if model.asymmetry else [])
+    selection["orientation_note"] = _asymmetry_frame_note(model)
+    uncertainties |= {"temperature_c": temperature_c, "expansion_ppm_per_k": expansion_ppm_per_k,
+                      "asymmetry": asymmetry}
     return _certify(model, solution, starts, cfl_criterion=cfl_criterion, fit_min_deg=fit_min_deg,
-                    uncertainties=uncertainties, fiducials=fiducials, u_fiducial_mm=u_fiducial_mm)
+                    uncertainties=uncertainties, fiducials=fiducials, u_fiducial_mm=u_fiducial_mm,
+                    selection=selection)
+
+
+def _nested_test(narrow, narrow_solution, wide, wide_solution) -> dict:
+    """The F test of the radial model (narrow) against the one with the 2-theta term (wide):
+    F = ((chi2_0 - chi2_1) / q) / (chi2_1 / nu_1), q = 2 added parameters, at MODEL_TEST_LEVEL."""
+    chi2_0 = float(narrow_solution[1] @ narrow_solution[1])
+    chi2_1 = float(wide_solution[1] @ wide_solution[1])
+    added = wide.size - narrow.size
+    dof_0, dof_1 = narrow.n_obs - narrow.size, wide.n_obs - wide.size
+    if dof_1 <= 0:
+        statistic, p_value = float("nan"), float("nan")
+    elif chi2_1 <= 1e-18 * wide.n_obs:  # noise-free data: either model fits exactly, or only the wider one does
+        statistic = float("inf") if chi2_0 > 1e-12 * narrow.n_obs else 0.0
+        p_value = 0.0 if statistic else 1.0
+    else:
+        statistic = max(chi2_0 - chi2_1, 0.0) / added / (chi2_1 / dof_1)
+        p_value = float(stats.f.sf(statistic, added, dof_1))
+    rejects = bool(p_value < MODEL_TEST_LEVEL)
+    return {"name": "F test of nested models (radial against radial + 2-theta)", "level": MODEL_TEST_LEVEL,
+            "statistic": statistic if math.isfinite(statistic) else None, "dof": [added, dof_1],
+            "p_value": p_value if math.isfinite(p_value) else None, "rejects_radial": rejects,
+            "sigma0_radial": math.sqrt(chi2_0 / dof_0) if dof_0 > 0 else None,
+            "sigma0_with_asymmetry": math.sqrt(chi2_1 / dof_1) if dof_1 > 0 else None}
+
+
+def _asymmetry_frame_note(model) -> str:
+    """Whether a 2-theta pattern can be told camera-fixed from calibrator-fixed with these orientations."""
+    doubled = {round((2 * w) % 360.0, 6) % 360.0 for w in model.orientations_deg}
+    if len(doubled) >= 2 and any(_angle_apart_deg(a, b) > 1.0 for a in doubled for b in doubled):
+        return ("the plates' orientations differ by other than 0 or 180 degrees: a 2-theta pattern fixed to "
+                "the camera is told from one fixed to the calibrator (modelled as the lens's)")
+    which = "with one orientation" if not model.separable else "with plates at 0 and 180 degrees only"
+    return (f"{which}, a 2-theta pattern cannot be told camera-fixed (the lens) from calibrator-fixed (the "
+            "collimators): it is stated as the lens's; plates at 90 degrees tell them apart")
 
 
 class _Model:
     """The observation equations of METHOD.md part 2, evaluated for a batch of
     parameter vectors at once (rows of X, real or complex)."""
 
-    def __init__(self, calibrator, plates, *, u_r_mm, u_beta_deg, u_center_mm, field_angles_deg=()):
+    def __init__(self, calibrator, plates, *, u_r_mm, u_beta_deg, u_center_mm, u_tip_repeat_deg=0.0,
+                 flatness_mm=0.0, asymmetry=False, field_angles_deg=(), r_factor=1.0):
         self.u_r_mm = u_r_mm
+        self.flatness_mm = flatness_mm
         self.u_beta_rad = math.radians(u_beta_deg)
         self.u_center_mm = u_center_mm
+        self.u_tip_rad = math.radians(u_tip_repeat_deg)
+        self.asymmetry = asymmetry
         self.orientations_deg = tuple(orientation for orientation, _ in plates)
         distinct = []
         for orientation in self.orientations_deg:
@@ -296,25 +476,45 @@ class _Model:
         self.plate_index = np.array(plate_index)
         self.collimator_index = np.array(collimator_index)
         self.cos_azimuth, self.sin_azimuth = np.cos(azimuth), np.sin(azimuth)
-        self.r_obs_mm = np.array(r_obs)
+        self.r_measured_mm = np.array(r_obs)
+        self.r_obs_mm = self.r_measured_mm * r_factor
         omega = np.radians(self.orientations_deg)
         # R_z(-omega): the camera turned counter-clockwise by omega (METHOD.md part 2).
         self.turn = np.array([[[math.cos(w), math.sin(w), 0.0], [-math.sin(w), math.cos(w), 0.0], [0.0, 0.0, 1.0]]
                               for w in omega])
+        # sin 2 theta of each image's semi-diagonal in the camera (the 2-theta term is seen where it is not 0)
+        camera_azimuth = np.array(azimuth) - omega[self.plate_index]
+        self.asymmetry_observable = bool(np.max(np.abs(np.sin(2 * camera_azimuth))) > 0.5)
 
-        # The parameter vector: f, K1..K3, T, P (when separable), pointing errors
-        # (in units of u_center), calibrated angles (corrections in units of u_beta).
+        # The parameter vector: f, K1..K3, e3 and e5 (with the 2-theta term), T, P (when separable), then
+        # the parameters with pseudo-observations: each plate's tip departure (units of u_tip), each plate's
+        # emulsion dome (units of u_flatness), pointing errors (units of u_center), calibrated angles
+        # (corrections in units of u_beta).
         # An input whose uncertainty is zero is held fixed, not estimated.
         self.n_plates = len(plates)
+        self.n_repeat = 2 * self.n_plates if self.u_tip_rad > 0 else 0
+        self.n_dome = self.n_plates if flatness_mm > 0 else 0
         self.n_pointing = 2 * self.n_plates if u_center_mm > 0 else 0
         self.n_angles = len(beta_file) if self.u_beta_rad > 0 else 0
         self.i_k = 1
-        self.i_t = self.i_k + RADIAL_TERMS
+        self.i_e = self.i_k + RADIAL_TERMS
+        self.i_t = self.i_e + (len(ASYMMETRY_NAMES) if asymmetry else 0)
         self.i_p = self.i_t + 2
         self.i_w = self.i_p + (2 if self.separable else 0)
-        self.i_z = self.i_w + self.n_pointing
+        self.i_h = self.i_w + self.n_repeat
+        self.i_c = self.i_h + self.n_dome
+        self.i_z = self.i_c + self.n_pointing
         self.size = self.i_z + self.n_angles
         self.n_r = len(r_obs)
+        self.n_obs = self.n_r + self.size - self.i_w
+        # the columns of ``certified``
+        n, m = len(self.nominal_deg), len(self.field_deg)
+        self.columns = {"cfl": 0, "f": 1, "distortion": slice(2, 2 + n), "symmetry": slice(2 + n, 4 + n),
+                        "epsilon": 4 + n, "field": slice(5 + n, 5 + n + m),
+                        "coefficients": slice(5 + n + m, 6 + n + m + RADIAL_TERMS),
+                        "tip": slice(6 + n + m + RADIAL_TERMS, 8 + n + m + RADIAL_TERMS),
+                        "asymmetry": slice(8 + n + m + RADIAL_TERMS, 8 + n + 2 * m + RADIAL_TERMS),
+                        "asymmetry_coefficients": slice(8 + n + 2 * m + RADIAL_TERMS, 10 + n + 2 * m + RADIAL_TERMS)}
 
     def start(self, starts) -> np.ndarray:
         """Starting values from Part 1: f = EFL_mean, T from d turned by +omega, P the rest, K from the curve."""
@@ -332,23 +532,36 @@ class _Model:
         curve = np.concatenate([result.averaged_mm for result in starts])
         x2 = (rho / RHO_SCALE_MM) ** 2
         basis = np.stack([rho * x2**i for i in range(1, RADIAL_TERMS + 1)], axis=1)
-        x[self.i_k:self.i_t] = np.linalg.lstsq(basis, curve, rcond=None)[0]
+        x[self.i_k:self.i_e] = np.linalg.lstsq(basis, curve, rcond=None)[0]
         return x
+
+    def widen(self, narrow_x: np.ndarray) -> np.ndarray:
+        """The solution of the radial model as a start of this one: e3 = e5 = 0 inserted."""
+        return np.insert(narrow_x, self.i_e, np.zeros(self.i_t - self.i_e))
 
     def parts(self, X):
         """The parameters of a batch X (B, size) by name."""
         batch = X.shape[0]
         zeros = np.zeros((batch, 2), dtype=X.dtype)
-        pointing = (X[:, self.i_w:self.i_z].reshape(batch, self.n_plates, 2) * self.u_center_mm
-                    if self.n_pointing else np.zeros((batch, self.n_plates, 2), dtype=X.dtype))
+        per_plate = np.zeros((batch, self.n_plates, 2), dtype=X.dtype)
+        pointing = (X[:, self.i_c:self.i_z].reshape(batch, self.n_plates, 2) * self.u_center_mm
+                    if self.n_pointing else per_plate)
+        repeat = (X[:, self.i_w:self.i_h].reshape(batch, self.n_plates, 2) * self.u_tip_rad
+                  if self.n_repeat else per_plate)
         beta = self.beta_file_rad + (X[:, self.i_z:] * self.u_beta_rad if self.n_angles else 0.0)
-        return {"f": X[:, 0], "k": X[:, self.i_k:self.i_t], "tip": X[:, self.i_t:self.i_t + 2],
+        dome = X[:, self.i_h:self.i_c] * self.flatness_mm if self.n_dome else np.zeros((batch, self.n_plates))
+        tip = X[:, self.i_t:self.i_t + 2]
+        return {"f": X[:, 0], "k": X[:, self.i_k:self.i_e], "e": X[:, self.i_e:self.i_t], "tip": tip,
+                "tips": tip[:, None, :] + repeat, "repeat": repeat, "dome": dome,
                 "deviation": X[:, self.i_p:self.i_p + 2] if self.separable else zeros,
                 "pointing": pointing, "beta": np.broadcast_to(beta, (batch, len(self.beta_file_rad)))}
 
     def _chain(self, p):
-        """v = R_P R_z(-omega) R_T u for every plate: (B, plates, 3, 3)."""
-        return np.einsum("bij,pjk,bkl->bpil", rotation(p["deviation"]), self.turn, rotation(p["tip"]))
+        """v = R_P R_z(-omega) R_Tj u for every plate, T_j its own tip: (B, plates, 3, 3)."""
+        tips = p["tips"]
+        batch = tips.shape[0]
+        own = rotation(tips.reshape(-1, 2)).reshape(batch, self.n_plates, 3, 3)
+        return np.einsum("bij,pjk,bpkl->bpil", rotation(p["deviation"]), self.turn, own)
 
     def central_images(self, X) -> np.ndarray:
         """Each plate's central image as pointed, relative to the point of symmetry: (B, plates, 2)."""
@@ -358,7 +571,7 @@ class _Model:
     @staticmethod
     def _central(p, chain) -> np.ndarray:
         axis = chain[..., 2]  # the central collimator's ray u0 = (0, 0, 1) on every plate
-        return distort(p["f"][:, None, None] * axis[..., :2] / axis[..., 2:], p["k"]) + p["pointing"]
+        return distort(p["f"][:, None, None] * axis[..., :2] / axis[..., 2:], p["k"], p["e"]) + p["pointing"]
 
     def ppa(self, X) -> np.ndarray:
         """The principal point of autocollimation relative to the point of symmetry: (B, 2)."""
@@ -373,7 +586,11 @@ class _Model:
         chain = self._chain(p)
         v = np.einsum("bnij,bnj->bni", chain[:, self.plate_index], u)
         f = p["f"][:, None, None]
-        images = distort(f * v[..., :2] / v[..., 2:], p["k"])
+        images = distort(f * v[..., :2] / v[..., 2:], p["k"], p["e"])
+        if self.n_dome:
+            # the emulsion's dome z = h (rho/f)^2 moves an image radially by -z tan beta' = -h rho^3 / f^3
+            rho2 = (images * images).sum(axis=-1)
+            images = images * (1.0 - p["dome"][:, self.plate_index] * rho2 / f[..., 0] ** 3)[..., None]
         offset = images - self._central(p, chain)[:, self.plate_index]
         return np.sqrt((offset * offset).sum(axis=-1))
 
@@ -383,17 +600,63 @@ class _Model:
         return np.concatenate([r, X[:, self.i_w:]], axis=1)
 
     def residuals_and_jacobian(self, x):
-        """Residuals and their exact Jacobian by complex steps, in one batch of evaluations."""
-        X = np.tile(x.astype(complex), (self.size, 1))
-        X[np.arange(self.size), np.arange(self.size)] += 1j * _COMPLEX_STEP
-        values = self.residuals(X)
-        return values[0].real, (values.imag / _COMPLEX_STEP).T
+        """Residuals and their exact Jacobian by complex steps, in one batch of evaluations. Each r depends
+        on one collimator's angle, and on one plate's pointing error, tip departure and dome: those columns
+        are stepped together, a group at a time (Curtis, Powell and Reid), so the batch holds the few core
+        parameters and a handful of groups rather than every parameter."""
+        seeds, rows, columns, groups = self._jacobian_groups()
+        X = np.tile(x.astype(complex), (1 + len(seeds), 1))
+        X[1:] += 1j * _COMPLEX_STEP * seeds
+        r = self.predicted_r_mm(X)
+        derivative = r[1:].imag / (_COMPLEX_STEP * self.u_r_mm)  # (groups, n_r)
+        jacobian = np.zeros((self.n_obs, self.size))
+        jacobian[rows, columns] = derivative[groups, rows]
+        # the pseudo-observations are the parameters themselves, in units of their u
+        pseudo = np.arange(self.size - self.i_w)
+        jacobian[self.n_r + pseudo, self.i_w + pseudo] = 1.0
+        residuals = np.concatenate([(r[0].real - self.r_obs_mm) / self.u_r_mm, x[self.i_w:]])
+        return residuals, jacobian
+
+    def residuals_only(self, x) -> np.ndarray:
+        return self.residuals(x[None, :])[0]
+
+    def _jacobian_groups(self):
+        """The complex steps (groups, size) and, for every nonzero of the r rows of the Jacobian, its row,
+        column and group."""
+        if getattr(self, "_groups", None) is not None:
+            return self._groups
+        n_r = self.n_r
+        every = np.arange(n_r)
+        seeds, rows, columns, groups = [], [], [], []
+
+        def group(pairs):
+            """A group of (column, the rows it moves)."""
+            seed = np.zeros(self.size)
+            for column, moved in pairs:
+                seed[column] = 1.0
+                rows.append(moved)
+                columns.append(np.full(len(moved), column))
+                groups.append(np.full(len(moved), len(seeds)))
+            seeds.append(seed)
+
+        for column in range(self.i_w):  # f, K, e, T, P: every r
+            group([(column, every)])
+        plates = [np.flatnonzero(self.plate_index == j) for j in range(self.n_plates)]
+        for start, count, width in ((self.i_w, self.n_repeat, 2), (self.i_h, self.n_dome, 1),
+                                    (self.i_c, self.n_pointing, 2)):
+            for component in range(width if count else 0):
+                group([(start + width * j + component, plates[j]) for j in range(self.n_plates)])
+        if self.n_angles:
+            group([(self.i_z + k, np.flatnonzero(self.collimator_index == k)) for k in range(self.n_angles)])
+        self._groups = (np.array(seeds), np.concatenate(rows), np.concatenate(columns), np.concatenate(groups))
+        return self._groups
 
     def certified(self, X, criterion: str) -> np.ndarray:
-        """The certified figures of each parameter vector of the batch (real), as
-        columns: CFL, f, the distortion referred to the CFL at every nominal angle,
-        the point of symmetry (x, y) relative to the PPA, |T| in radians, the distortion
-        at every field angle, and the coefficients K0..K3 of the polynomial in rho at the CFL."""
+        """The certified figures of each parameter vector of the batch (real), as the columns of
+        ``self.columns``: CFL, f, the distortion referred to the CFL at every nominal angle, the point
+        of symmetry (x, y) relative to the PPA, |T| in radians, the distortion at every field angle,
+        the coefficients K0..K3 of the polynomial in rho at the CFL, T's components (rad), the 2-theta
+        term's amplitude 100 (e3 s^3 + e5 s^5) at every field angle (zero without it), and e3, e5."""
         p = self.parts(X)
         t = np.tan(np.radians(self.nominal_deg))
         f = p["f"][:, None]
@@ -409,26 +672,36 @@ class _Model:
         s = f / (f - shift[:, None])
         powers = np.arange(1, RADIAL_TERMS + 1)
         higher = s ** (2 * powers + 1) * p["k"] / RHO_SCALE_MM ** (2 * powers)
+        e = p["e"] if self.asymmetry else np.zeros((X.shape[0], len(ASYMMETRY_NAMES)))
+        asymmetry = _radial_distortion(f * t_field, e)  # rho x^2 (e3 + e5 x^2) = 100 (e3 s^3 + e5 s^5)
         return np.column_stack([p["f"] - shift, p["f"], distortion, -ppa, np.hypot(*p["tip"].T), at_field,
-                                s - 1.0, higher])
+                                s - 1.0, higher, p["tip"], asymmetry, e])
+
+
+# sin(e)/e = sum (-s)^k / (2k+1)! and (1 - cos e)/e^2 = sum (-s)^k / (2k+2)!, s = e^2: eight terms reach
+# double precision for any tip below several degrees.
+_SIN_SERIES = tuple(1.0 / math.factorial(2 * k + 1) for k in range(8))
+_COS_SERIES = tuple(1.0 / math.factorial(2 * k + 2) for k in range(8))
 
 
 def rotation(tip) -> np.ndarray:
     """The rotation that takes +z toward azimuth psi by the angle e, for tip = e (cos psi, sin psi):
-    (B, 2) -> (B, 3, 3). Rodrigues' formula with its coefficients as power series in e^2,
-    so that it is analytic at e = 0 and takes complex steps."""
+    (B, 2) -> (B, 3, 3). Rodrigues' formula R = I + a K + b K^2, K the cross-product matrix of the axis
+    (-ay, ax, 0) times e, with a = sin(e)/e and b = (1 - cos e)/e^2 as power series in e^2, so that it is
+    analytic at e = 0 and takes complex steps."""
     ax, ay = tip[:, 0], tip[:, 1]
     s = ax * ax + ay * ay
-    sin_over_e = np.zeros_like(s)
-    one_minus_cos_over_e2 = np.zeros_like(s)
-    for k in range(7, -1, -1):  # Horner: sum (-s)^k / (2k+1)! and sum (-s)^k / (2k+2)!
-        sin_over_e = sin_over_e * -s + 1.0 / math.factorial(2 * k + 1)
-        one_minus_cos_over_e2 = one_minus_cos_over_e2 * -s + 1.0 / math.factorial(2 * k + 2)
-    zero = np.zeros_like(s)
-    skew = np.stack([np.stack([zero, zero, ax], -1), np.stack([zero, zero, ay], -1),
-                     np.stack([-ax, -ay, zero], -1)], -2)
-    eye = np.broadcast_to(np.eye(3), skew.shape)
-    return eye + sin_over_e[:, None, None] * skew + one_minus_cos_over_e2[:, None, None] * (skew @ skew)
+    a = np.zeros_like(s)
+    b = np.zeros_like(s)
+    for sin_term, cos_term in zip(reversed(_SIN_SERIES), reversed(_COS_SERIES)):  # Horner
+        a = a * -s + sin_term
+        b = b * -s + cos_term
+    result = np.empty(tip.shape[:-1] + (3, 3), dtype=np.result_type(tip, float))
+    bxy = -b * ax * ay
+    result[:, 0, 0], result[:, 0, 1], result[:, 0, 2] = 1.0 - b * ax * ax, bxy, a * ax
+    result[:, 1, 0], result[:, 1, 1], result[:, 1, 2] = bxy, 1.0 - b * ay * ay, a * ay
+    result[:, 2, 0], result[:, 2, 1], result[:, 2, 2] = -a * ax, -a * ay, 1.0 - b * s
+    return result
 
 
 def _tilted_axis(tip) -> np.ndarray:
@@ -446,38 +719,105 @@ def _radial_distortion(rho, k) -> np.ndarray:
     return rho * factor
 
 
-def distort(q, k) -> np.ndarray:
-    """Ideal images q (B, ..., 2) moved radially about the point of symmetry: q (1 + Delta(rho) / rho)."""
+def distort(q, k, e=None) -> np.ndarray:
+    """Ideal images q (B, ..., 2) moved radially about the point of symmetry: q (1 + Delta(rho, theta) / rho),
+    Delta the radial polynomial plus, with e = (e3, e5), the 2-theta term 100 (e3 s^3 + e5 s^5) sin 2 theta,
+    s = rho / 100: over rho it is 2 q_x q_y (e3 + e5 x^2) / 100^2, a polynomial in q (analytic, no square root)."""
     x2 = (q * q).sum(axis=-1) / RHO_SCALE_MM**2
     factor = np.zeros_like(x2)
     shape = (k.shape[0],) + (1,) * (x2.ndim - 1)
     for i in range(k.shape[-1] - 1, -1, -1):
         factor = (factor + k[:, i].reshape(shape)) * x2
+    if e is not None and e.shape[-1]:
+        factor = factor + 2.0 * q[..., 0] * q[..., 1] / RHO_SCALE_MM**2 * (
+            e[:, 0].reshape(shape) + e[:, 1].reshape(shape) * x2)
     return q * (1.0 + factor)[..., None]
 
 
 def _solve(model: _Model, start: np.ndarray):
     """The least-squares solution, with the Jacobian there. Tolerances near double
     precision: on noise-free data scipy's defaults stop micrometres early."""
-    cache = {}
-
-    def evaluate(x):
-        key = x.tobytes()
-        if key not in cache:
-            cache.clear()
-            cache[key] = model.residuals_and_jacobian(x)
-        return cache[key]
-
-    fit = optimize.least_squares(lambda x: evaluate(x)[0], start, jac=lambda x: evaluate(x)[1], method="lm",
-                                 x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+    fit = optimize.least_squares(model.residuals_only, start, jac=lambda x: model.residuals_and_jacobian(x)[1],
+                                 method="lm", x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
     if fit.status <= 0 or not np.all(np.isfinite(fit.x)):
         raise ValueError("the adjustment did not converge: check the plates' orientations and r-tables")
     residuals, jacobian = model.residuals_and_jacobian(fit.x)
     return fit.x, residuals, jacobian
 
 
-def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainties, fiducials=(),
-             u_fiducial_mm=0.0) -> CalibrationAdjustment:
+class _Propagation:
+    """Every source's share of the covariance of figures g, from their sensitivity S = dg/dy to the weighted
+    observations y (r, then the pseudo-observations), JCGM 100:
+
+    - the adjustment's sources (r random, tip repeatability and dome of each plate, pointing, calibrated
+      angles): S S', grown by sigma0^2 (Birge) when the residuals scatter more than the stated u allow;
+      then with the fit's degrees of freedom;
+    - what r cannot see, each with its correlation structure: the comparator's scale and its temperature
+      (one mode common to every r of every plate, and to the fiducial marks), the decentring bound (on
+      the point of symmetry only)."""
+
+    def __init__(self, model, uncertainties, scale, dof):
+        self.model, self.scale, self.dof = model, scale, dof
+        n_r = model.n_r
+        start = n_r
+        self.rows = {}
+        for name, count in (("repeat", model.n_repeat), ("flatness", model.n_dome), ("pointing", model.n_pointing),
+                            ("angles", model.n_angles)):
+            self.rows[name] = slice(start, start + count)
+            start += count
+        self.rows["r"] = slice(0, n_r)
+        r = model.r_obs_mm / model.u_r_mm
+        self.temperature_ppm = abs(uncertainties["expansion_ppm_per_k"]) * uncertainties["u_temperature_c"]
+        self.scale_ppm = uncertainties["scale_ppm"]
+        self.shares = {"scale": r[:, None] * self.scale_ppm * 1e-6,
+                       "temperature": r[:, None] * self.temperature_ppm * 1e-6}
+        # decentring's radial part 3 r (P1 x + P2 y) is a tip's pattern: it moves the point of symmetry by
+        # 3 f^2 P; |P| <= b / rho_max^2, uniform on that disc: u per axis = 3 f^2 |P|max / 2
+        tan_max = math.tan(math.radians(float(model.nominal_deg[-1])))
+        self.u_decentring_mm = 1.5 * uncertainties["decentring_mm"] / tan_max**2
+
+    def covariance(self, sensitivity, *, scale_extra=None, temperature_extra=None, symmetry_rows=()):
+        """(covariance, the adjustment's unscaled share, each source's variances) of the figures."""
+        on_r = sensitivity[:, self.rows["r"]]
+        parts = {name: (sensitivity[:, rows] ** 2).sum(axis=1) for name, rows in self.rows.items()}
+        adjustment = sensitivity @ sensitivity.T
+        common = {}
+        for name, extra in (("scale", scale_extra), ("temperature", temperature_extra)):
+            shift = (on_r @ self.shares[name])[:, 0]
+            common[name] = shift + (0.0 if extra is None else extra)
+        decentring = np.zeros(len(sensitivity))
+        decentring[list(symmetry_rows)] = self.u_decentring_mm
+        covariance = (self.scale**2 * adjustment + np.outer(common["scale"], common["scale"])
+                      + np.outer(common["temperature"], common["temperature"]) + np.diag(decentring**2))
+        parts |= {"scale": common["scale"] ** 2, "temperature": common["temperature"] ** 2,
+                  "decentring": decentring**2}
+        return covariance, adjustment, parts
+
+    def effective_dof(self, variance, adjustment_variance):
+        """Welch-Satterthwaite: only the Birge-scaled share is estimated from the data (nu = the fit's dof);
+        every other source, and the adjustment's share when sigma0 <= 1, has infinite degrees of freedom."""
+        if self.scale <= 1.0 or self.dof <= 0:
+            return None
+        estimated = self.scale**2 * adjustment_variance
+        if estimated <= 0:
+            return None
+        return float(variance**2 / (estimated**2 / self.dof))
+
+    def quantities(self, values, sensitivity, **options) -> tuple[list[Quantity], np.ndarray, np.ndarray]:
+        covariance, adjustment, _ = self.covariance(sensitivity, **options)
+        result = [Quantity(float(v), float(math.sqrt(max(covariance[i, i], 0.0))),
+                           self.effective_dof(covariance[i, i], adjustment[i, i])) for i, v in enumerate(values)]
+        return result, covariance, adjustment
+
+    def region(self, covariance, adjustment, rows) -> dict:
+        block = covariance[np.ix_(rows, rows)]
+        dofs = [self.effective_dof(covariance[i, i], adjustment[i, i]) for i in rows]
+        finite = [d for d in dofs if d is not None]
+        return region_95(block, min(finite) if finite else None)
+
+
+def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainties, fiducials, u_fiducial_mm,
+             selection) -> CalibrationAdjustment:
     x, residuals, jacobian = solution
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
     if singular[-1] <= singular[0] * 1e-12:
@@ -490,79 +830,81 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
     chi2 = float(residuals @ residuals)
     sigma0 = math.sqrt(chi2 / dof) if dof > 0 else float("nan")
     p_value = float(stats.chi2.sf(chi2, dof)) if dof > 0 else float("nan")
-    scale = max(1.0, sigma0) if dof > 0 else 1.0
+    # A model check that passes leaves the stated (a priori) uncertainties, with infinite degrees of freedom;
+    # one that fails (p < 1 %) replaces them by the data's own scatter, the Birge ratio sigma0, estimated with
+    # the fit's degrees of freedom (JCGM 100 G.4: k from Student's t). Scaling whenever sigma0 > 1 would
+    # widen the intervals of every second calibration that agrees with its model.
+    scale = sigma0 if dof > 0 and p_value < 0.01 and sigma0 > 1.0 else 1.0
 
     values = model.certified(x[None, :], cfl_criterion)[0]
     gradient = _gradient(model, x, covariance_root, cfl_criterion)  # (figures, parameters)
-    n_r = model.n_r
-    rows = {
-        "comparator r (random)": slice(0, n_r),
-        "pointing of the central image": slice(n_r, n_r + model.n_pointing),
-        "calibrated collimator angles (common to every plate)": slice(n_r + model.n_pointing, n_obs),
-    }
-    # Each source's contribution to every certified figure, as its own covariance matrix.
-    sensitivity = gradient @ gain
-    contributions = {name: (sensitivity[:, rows[name]] ** 2).sum(axis=1) for name in rows}
-    tan_beta = np.tan(model.beta_file_rad[model.collimator_index])  # each image's calibrated angle
-    # what a comparator scale error and the plate's flatness do to each weighted r
-    r_shares = {"scale": (model.r_obs_mm / model.u_r_mm) * uncertainties["scale_ppm"] * 1e-6,
-                "flatness": uncertainties["flatness_mm"] * tan_beta / model.u_r_mm}
-    scale_shift = sensitivity[:, :n_r] @ r_shares["scale"]
-    flatness = sensitivity[:, :n_r] * r_shares["flatness"]
-    variance_adjustment = sum(contributions.values())
-    lines = [
-        ("comparator r (random)", uncertainties["u_r_mm"], "mm", contributions["comparator r (random)"]),
-        ("calibrated collimator angles (common to every plate)", uncertainties["u_beta_deg"], "deg",
-         contributions["calibrated collimator angles (common to every plate)"]),
-        ("pointing of the central image", uncertainties["u_center_mm"], "mm",
-         contributions["pointing of the central image"]),
-        ("comparator scale", uncertainties["scale_ppm"], "ppm", scale_shift**2),
-        ("plate flatness", uncertainties["flatness_mm"], "mm", (flatness**2).sum(axis=1)),
-    ]
-    if scale > 1.0:
-        # The residuals scatter more than the stated u allow: the adjustment's share grows by sigma0^2
-        # (the Birge ratio), stated as the r scatter that it amounts to.
-        lines.append((f"model discrepancy (residuals beyond the stated u, sigma0 = {sigma0:.2f})",
-                      uncertainties["u_r_mm"] * math.sqrt(scale**2 - 1.0), "mm",
-                      (scale**2 - 1.0) * variance_adjustment))
-    variance = sum(line[3] for line in lines)
-    u = np.sqrt(variance)
-    # The coefficients' covariance, source by source as their variances above.
-    i_coef = len(values) - RADIAL_TERMS - 1
-    block = slice(i_coef, len(values))
-    adjustment_part = sensitivity[block] @ sensitivity[block].T
-    covariance = (scale**2 * adjustment_part + np.outer(scale_shift[block], scale_shift[block])
-                  + flatness[block] @ flatness[block].T)
+    sensitivity = gradient @ gain  # d(figure) / d(weighted observation)
+    propagation = _Propagation(model, uncertainties, scale, dof)
+    columns = model.columns
+    symmetry_rows = range(columns["symmetry"].start, columns["symmetry"].stop) if model.separable else ()
+    figures, covariance, adjustment = propagation.quantities(values, sensitivity, symmetry_rows=symmetry_rows)
+    _, _, parts = propagation.covariance(sensitivity, symmetry_rows=symmetry_rows)
+
+    def rows(name):
+        return figures[columns[name]]
 
     n_angles = len(model.nominal_deg)
-    i_pos = 2 + n_angles
+    i_last, i_pos = 1 + n_angles, columns["symmetry"].start
+    sources = [
+        ("comparator r (random)", uncertainties["u_r_mm"], "mm", "independent for every r", "r"),
+        ("calibrated collimator angles (common to every plate)", uncertainties["u_beta_deg"], "deg",
+         "one error per collimator, the same on every plate", "angles"),
+        ("pointing of the central image", uncertainties["u_center_mm"], "mm", "per plate and coordinate",
+         "pointing"),
+        ("set-up tip repeatability (each plate's tip about the common one)", uncertainties["u_tip_repeat_deg"],
+         "deg", "per plate and component (parameters with pseudo-observations)", "repeat"),
+        ("comparator scale", uncertainties["scale_ppm"], "ppm", "one s for every r of every plate (and the marks)",
+         "scale"),
+        ("temperature (plate glass against the comparator's scale)", uncertainties["u_temperature_c"], "degC",
+         f"a scale common to every plate: {uncertainties['expansion_ppm_per_k']:g} ppm/K x u(t)", "temperature"),
+        ("plate flatness (emulsion dome h (rho/f)^2)", uncertainties["flatness_mm"], "mm",
+         "one dome per plate, common to its images (parameters with pseudo-observations)", "flatness"),
+        ("lens decentring (not determined; stated bound on its profile)", uncertainties["decentring_mm"], "mm",
+         "rectangular on a disc; the point of symmetry only", "decentring"),
+    ]
+    lines = [(name, value, unit, structure, None, parts[key]) for name, value, unit, structure, key in sources]
+    if scale > 1.0:
+        # The residuals scatter more than the stated u allow: the adjustment's share grows by sigma0^2
+        # (the Birge ratio), stated as the r scatter that it amounts to; estimated with the fit's dof.
+        variance_adjustment = sum(parts[key] for key in ("r", "angles", "pointing", "repeat", "flatness"))
+        lines.append((f"model discrepancy (residuals beyond the stated u, sigma0 = {sigma0:.2f})",
+                      uncertainties["u_r_mm"] * math.sqrt(scale**2 - 1.0), "mm",
+                      "the adjustment's share grown by sigma0^2 (Birge ratio)", dof,
+                      (scale**2 - 1.0) * variance_adjustment))
     budget = tuple(
-        BudgetLine(source=name, standard_uncertainty=value, unit=unit, cfl_mm=float(math.sqrt(part[0])),
-                   distortion_max_angle_mm=float(math.sqrt(part[i_pos - 1])),
+        BudgetLine(source=name, standard_uncertainty=value, unit=unit, structure=structure, dof=line_dof,
+                   cfl_mm=float(math.sqrt(part[0])), distortion_max_angle_mm=float(math.sqrt(part[i_last])),
                    point_of_symmetry_mm=float(math.sqrt(part[i_pos] + part[i_pos + 1])) if model.separable else None)
-        for name, value, unit, part in lines
+        for name, value, unit, structure, line_dof, part in lines
     )
 
-    def quantity(i, factor=1.0):
-        return Quantity(float(values[i] * factor), float(u[i] * factor))
-
     tip = x[model.i_t:model.i_t + 2]
-    epsilon = quantity(i_pos + 2, 180.0 / math.pi)
-    azimuth = None
+    epsilon = figures[columns["epsilon"]].scaled(180.0 / math.pi)
+    azimuth = azimuth_quantity = None
     if epsilon.value > AZIMUTH_MIN_SIGMAS * epsilon.standard_uncertainty:
         azimuth = math.degrees(math.atan2(tip[1], tip[0])) % 360.0
+        # d psi = (-T_y dT_x + T_x dT_y) / |T|^2
+        g = np.zeros(len(values))
+        g[columns["tip"]] = np.array([-tip[1], tip[0]]) / (tip @ tip)
+        variance, share = g @ covariance @ g, g @ adjustment @ g
+        azimuth_quantity = Quantity(azimuth, math.degrees(math.sqrt(variance)),
+                                    propagation.effective_dof(variance, share))
 
-    field = slice(i_pos + 3, i_pos + 3 + len(model.field_deg))
-    semi_diagonals = _semi_diagonals(model, residuals, jacobian, gain, sensitivity[field], values[field], scale=scale,
-                                     r_shares=r_shares)
+    coefficient_block = columns["coefficients"]
+    coefficient_covariance = covariance[coefficient_block, coefficient_block]
+    semi_diagonals = _semi_diagonals(model, residuals, jacobian, gain, sensitivity, values, propagation)
     fiducial_figures = None
     if any(item is not None for item in fiducials):
-        fiducial_figures = _fiducial_figures(model, x, gain, scale, r_shares, fiducials, u_fiducial_mm=u_fiducial_mm,
-                                             scale_ppm=uncertainties["scale_ppm"])
+        fiducial_figures = _fiducial_figures(model, x, gain, propagation, fiducials, u_fiducial_mm=u_fiducial_mm)
 
     predicted = model.predicted_r_mm(x[None, :])[0]
     r_residuals = predicted - model.r_obs_mm
-    pointing = model.parts(x[None, :])["pointing"][0]
+    parameters = model.parts(x[None, :])
     plates = []
     for j, orientation in enumerate(model.orientations_deg):
         mine = np.flatnonzero(model.plate_index == j)
@@ -570,18 +912,33 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
             orientation_deg=orientation,
             residual_rms_mm=float(np.sqrt(np.mean(r_residuals[mine] ** 2))),
             residuals=tuple((model.labels[i][0], float(model.labels[i][1]), float(r_residuals[i])) for i in mine),
-            pointing_error_mm=(float(pointing[j, 0]), float(pointing[j, 1])),
+            pointing_error_mm=tuple(float(v) for v in parameters["pointing"][0, j]),
+            tip_departure_deg=tuple(float(math.degrees(v)) for v in parameters["repeat"][0, j]),
+            dome_mm=float(parameters["dome"][0, j]),
         ))
+    # Type A: the scatter of the residuals of all plates pooled, as a standard deviation of one r
+    reading_noise = {"stated_mm": uncertainties["u_r_mm"],
+                     "type_a_mm": uncertainties["u_r_mm"] * sigma0 if dof > 0 else None, "type_a_dof": dof,
+                     "basis": f"pooled residuals of the adjustment of {model.n_plates} plate(s) "
+                              f"({model.n_r} r, {dof} degrees of freedom): u(r) x sigma0"}
+    asymmetry = ()
+    if model.asymmetry:
+        asymmetry = tuple((float(beta), q) for beta, q in zip(model.field_deg, rows("asymmetry")))
+        selection = selection | {"coefficients": {name: q.to_dict() for name, q in
+                                                  zip(ASYMMETRY_NAMES, rows("asymmetry_coefficients"))}}
     return CalibrationAdjustment(
         cfl_criterion=cfl_criterion,
         fit_min_deg=float(fit_min_deg),
         inputs=dict(uncertainties),
-        cfl_mm=quantity(0),
-        principal_distance_mm=quantity(1),
-        distortion=tuple((float(beta), quantity(2 + i)) for i, beta in enumerate(model.nominal_deg)),
-        point_of_symmetry_mm=(quantity(i_pos), quantity(i_pos + 1)) if model.separable else None,
+        cfl_mm=figures[columns["cfl"]],
+        principal_distance_mm=figures[columns["f"]],
+        distortion=tuple((float(beta), q) for beta, q in zip(model.nominal_deg, rows("distortion"))),
+        point_of_symmetry_mm=tuple(rows("symmetry")) if model.separable else None,
+        point_of_symmetry_region=propagation.region(covariance, adjustment, list(symmetry_rows))
+        if model.separable else None,
         epsilon_deg=epsilon,
         tipping_azimuth_deg=azimuth,
+        tipping_azimuth=azimuth_quantity,
         separable=model.separable,
         sigma0=sigma0,
         dof=dof,
@@ -590,26 +947,29 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
         uncertainty_scale=scale,
         budget=budget,
         plates=tuple(plates),
-        radial_coefficients=tuple(float(k) for k in x[model.i_k:model.i_t]),
-        distortion_at_angles=tuple((float(beta), quantity(i_pos + 3 + i)) for i, beta in enumerate(model.field_deg)),
-        coefficients=tuple(quantity(i_coef + i) for i in range(RADIAL_TERMS + 1)) + (Quantity(0.0, 0.0),),
+        radial_coefficients=tuple(float(k) for k in x[model.i_k:model.i_e]),
+        distortion_at_angles=tuple((float(beta), q) for beta, q in zip(model.field_deg, rows("field"))),
+        coefficients=tuple(rows("coefficients")) + (Quantity(0.0, 0.0),),
         coefficient_covariance=tuple(
-            tuple(float(covariance[i, j]) if i <= RADIAL_TERMS and j <= RADIAL_TERMS else 0.0
+            tuple(float(coefficient_covariance[i, j]) if i <= RADIAL_TERMS and j <= RADIAL_TERMS else 0.0
                   for j in range(RADIAL_TERMS + 2)) for i in range(RADIAL_TERMS + 2)),
         semi_diagonals=semi_diagonals,
         fiducials=fiducial_figures,
+        model_selection=selection,
+        asymmetry=asymmetry,
+        reading_noise=reading_noise,
     )
 
 
-def _semi_diagonals(model, residuals, jacobian, gain, field_sensitivity, field_values, *, scale,
-                    r_shares) -> tuple:
+def _semi_diagonals(model, residuals, jacobian, gain, sensitivity, values, propagation) -> tuple:
     """The distortion at the field angles along each semi-diagonal of the camera, as its images measured it,
-    and their mean: the certified curve plus that semi-diagonal's own departure from the model (its residuals
-    r(measured) - r(model), interpolated in beta between its collimators, zero at the axis; the mean of the
-    plates that put a bank there). Each is a linear function of the observations, so its uncertainty comes by
-    the same propagation as the certified figures: S = D(beta; theta) - u_r sum c_i eps_i, with eps the weighted
-    residuals, dS/dy = dD/dy - u_r c'(J gain - I)."""
+    and their mean: the certified curve plus the 2-theta term at that azimuth (when used) plus that
+    semi-diagonal's own departure from the model (its residuals r(measured) - r(model), interpolated in beta
+    between its collimators, zero at the axis; the mean of the plates that put a bank there). Each is a linear
+    function of the observations, so its uncertainty comes by the same propagation as the certified figures:
+    S = D(beta; theta) - u_r sum c_i eps_i, with eps the weighted residuals, dS/dy = dD/dy - u_r c'(J gain - I)."""
     n_r = model.n_r
+    field, asymmetry = model.columns["field"], model.columns["asymmetry"]
     azimuth = np.degrees(np.arctan2(model.sin_azimuth, model.cos_azimuth))
     camera_azimuth = np.round((azimuth - np.asarray(model.orientations_deg)[model.plate_index]) % 360.0, 6) % 360.0
     nominal = np.array([label[1] for label in model.labels])
@@ -638,39 +998,34 @@ def _semi_diagonals(model, residuals, jacobian, gain, field_sensitivity, field_v
     d_eps = jacobian[:n_r] @ gain
     d_eps[:, :n_r] -= np.eye(n_r)
 
-    def figure(c):
-        value = field_values - model.u_r_mm * (c @ residuals[:n_r])
-        sensitivity = field_sensitivity - model.u_r_mm * (c @ d_eps)
-        adjustment, scale_shift, flatness_part = _propagated(model, sensitivity, r_shares, scale)
-        variance = adjustment + scale_shift**2 + flatness_part
-        return [{"beta_deg": float(beta), "mm": Quantity(float(v), float(math.sqrt(w))).to_dict()}
-                for beta, v, w in zip(model.field_deg, value, variance)]
+    def figure(c, sin_2theta):
+        value = values[field] + sin_2theta * values[asymmetry] - model.u_r_mm * (c @ residuals[:n_r])
+        rows = sensitivity[field] + sin_2theta * sensitivity[asymmetry] - model.u_r_mm * (c @ d_eps)
+        quantities, _, _ = propagation.quantities(value, rows)
+        return [{"beta_deg": float(beta), "mm": q.to_dict()} for beta, q in zip(model.field_deg, quantities)]
 
-    entries = [{"azimuth_deg": float(a), "measured_by": banks, "distortion": figure(c)}
+    entries = [{"azimuth_deg": float(a), "measured_by": banks, "certified": model.asymmetry,
+                "distortion": figure(c, math.sin(math.radians(2 * a)) if model.asymmetry else 0.0)}
                for a, (c, banks) in lines.items()]
     mean = sum(c for c, _ in lines.values()) / len(lines)
-    entries.append({"azimuth_deg": None, "measured_by": "mean of the semi-diagonals", "distortion": figure(mean)})
+    entries.append({"azimuth_deg": None, "measured_by": "mean of the semi-diagonals", "certified": False,
+                    "distortion": figure(mean, 0.0)})
     return tuple(entries)
 
 
-def _propagated(model, sensitivity, r_shares, scale):
-    """A figure's variance from its sensitivity to the weighted observations (figures, observations):
-    the adjustment's share grown by the Birge ratio, the comparator scale's shift (linear, to be added to
-    other scale shifts before squaring) and the flatness's variance."""
-    on_r = sensitivity[:, :model.n_r]
-    return ((sensitivity**2).sum(axis=1) * scale**2, on_r @ r_shares["scale"],
-            ((on_r * r_shares["flatness"]) ** 2).sum(axis=1))
-
-
-def _plate_fiducials(coordinates: dict, central_model_mm: np.ndarray) -> dict:
-    """One plate's figures from its marks' comparator coordinates {name: (..., 2)}, with the
-    model's central image relative to the point of symmetry fixed: the angle between the lines,
-    the marks in the fiducial frame and, with a central image, the point of symmetry there.
-    A batch of coordinates (perturbed copies) gives a batch of figures."""
+def _plate_fiducials(coordinates: dict, central_model_mm=None) -> dict:
+    """One plate's figures from its marks' comparator coordinates {name: (..., 2)}: the angle between the
+    lines, the marks in the fiducial frame, their distances and, with a central image and the model's
+    central image relative to the point of symmetry, the point of symmetry there. A batch of coordinates
+    (perturbed copies) gives a batch of figures."""
     frame = fiducial_frame(coordinates)
     figures = {"angle": np.asarray(frame.angle_between_lines_deg)[..., None], "centre": frame.centre}
-    figures |= {name: frame.to_frame(point) for name, point in coordinates.items() if name != CENTRAL}
-    if CENTRAL in coordinates:
+    marks = {name: frame.to_frame(point) for name, point in coordinates.items() if name != CENTRAL}
+    figures |= marks
+    pairs = mark_distances({name: point.reshape(-1, 2)[0] for name, point in marks.items()})
+    for a, b, _ in pairs:
+        figures[("distance", a, b)] = np.hypot(*np.moveaxis(marks[a] - marks[b], -1, 0))[..., None]
+    if CENTRAL in coordinates and central_model_mm is not None:
         figures["symmetry"] = frame.to_frame(coordinates[CENTRAL]) - central_model_mm
     return figures
 
@@ -691,12 +1046,77 @@ def _perturbed(coordinates: dict) -> tuple[dict, list[str]]:
     return batch, marks
 
 
-def _fiducial_figures(model, x, gain, scale, r_shares, fiducials, *, u_fiducial_mm, scale_ppm) -> dict:
-    """The "fiducials" of the document: the plates' fiducial frames, the PPA and the point of symmetry in
-    them, each with its uncertainty. Every figure is a mean over the plates that have it. Its variance:
-    the adjustment's share (its parameters' covariance, through the model's central image and PPA, grown
-    by the Birge ratio like every figure), the comparator's scale (on r and on the marks together), the
-    plate's flatness (on r), and the pointing of the marks (u_fiducial_mm per coordinate, independent)."""
+class _PlateMarks:
+    """The figures of the plates' fiducial files and what the marks' pointing and the comparator's scale
+    do to them: per plate its figures, their mark-pointing variance (central differences on each mark
+    coordinate, u_fiducial_mm each, independent; the central image's own pointing error is the adjustment's,
+    not a mark's) and their change per ppm of scale (every comparator coordinate scaled, the central image's
+    too). Every figure of the calibration is the mean of the plates that have it."""
+
+    def __init__(self, files, central_models, *, u_fiducial_mm, scale_ppm, temperature_ppm, r_factor=1.0):
+        self.scale_ppm, self.temperature_ppm = scale_ppm, temperature_ppm
+        self.plates = []
+        for item, central in zip(files, central_models):
+            # the marks were read on the comparator of the r: the same correction to 20 degC
+            coordinates = {name: point * r_factor for name, point in item.coordinates().items()}
+            batch, marks = _perturbed(coordinates)
+            computed = _plate_fiducials(batch, central)
+            figures = {key: value[0] for key, value in computed.items()}
+            variance = {}
+            for key, value in computed.items():
+                plus, minus = value[1:1 + 4 * len(marks):2], value[2:2 + 4 * len(marks):2]
+                variance[key] = (((plus - minus) / (2 * _MARK_STEP_MM) * u_fiducial_mm) ** 2).sum(axis=0)
+            per_ppm = {key: (value[-2] - value[-1]) / 2 for key, value in computed.items()}
+            self.plates.append((figures, variance, per_ppm))
+
+    def mean_of(self, key):
+        """The figure's mean over the plates that have it, its mark-pointing variance and its change per ppm."""
+        having = [(figures[key], variance[key], per_ppm[key]) for figures, variance, per_ppm in self.plates
+                  if key in figures]
+        n = len(having)
+        return sum(v for v, _, _ in having) / n, sum(m for _, m, _ in having) / n**2, sum(p for _, _, p in having) / n
+
+    def quantities(self, key) -> list[Quantity]:
+        """A figure of the marks alone: pointing, scale and temperature; infinite degrees of freedom."""
+        value, mark_variance, ppm = self.mean_of(key)
+        common = (ppm * self.scale_ppm) ** 2 + (ppm * self.temperature_ppm) ** 2
+        return [Quantity(float(v), float(math.sqrt(max(m + c, 0.0)))) for v, m, c in zip(value, mark_variance, common)]
+
+    def keys(self):
+        return {key for figures, _, _ in self.plates for key in figures}
+
+    def frame_figures(self) -> dict:
+        """The angle between the lines, the marks in the frame and their distances, each with its uncertainty."""
+        keys = self.keys()
+        order = COLLIMATION_MARKS + CORNER_MARKS
+        names = sorted((key for key in keys if isinstance(key, str) and key in order), key=order.index)
+        distances = sorted((key for key in keys if isinstance(key, tuple)),
+                           key=lambda key: (order.index(key[1]) > 3, order.index(key[1]), order.index(key[2])))
+        marks = {name: self.quantities(name) for name in names}
+        return {
+            "angle_between_lines_deg": self.quantities("angle")[0].to_dict(),
+            "marks": [{"name": name, "x_mm": x_q.value, "y_mm": y_q.value, "x": x_q.to_dict(), "y": y_q.to_dict()}
+                      for name, (x_q, y_q) in marks.items()],
+            "distances": [{"from": a, "to": b, "mm": q.value, "quantity": q.to_dict()}
+                          for (_, a, b), q in ((key, self.quantities(key)[0]) for key in distances)],
+        }
+
+
+def fiducial_marks(files, *, u_fiducial_mm: float = 0.001, scale_ppm: float = 0.0) -> dict:
+    """The fiducial frame's figures of plates' fiducial files alone (no adjustment): the angle between the
+    lines, every mark in the frame and the distances between marks, each the mean of the plates with its
+    uncertainty (mark pointing u_fiducial_mm per coordinate, the comparator's scale)."""
+    return _PlateMarks(files, [None] * len(files), u_fiducial_mm=u_fiducial_mm, scale_ppm=scale_ppm,
+                       temperature_ppm=0.0).frame_figures()
+
+
+def _fiducial_figures(model, x, gain, propagation, fiducials, *, u_fiducial_mm) -> dict:
+    """The "fiducials" of the document: the plates' fiducial frames, the marks, their distances, the
+    point of symmetry and (with two orientations) the PPA in them, each with its uncertainty. Every figure
+    is a mean over the plates that have it. The positions' variance: the adjustment's share (its parameters'
+    covariance, through the model's central image and PPA, grown by the Birge ratio like every figure),
+    the comparator's scale and temperature (on r and on the marks together), the decentring bound (the
+    point of symmetry), and the pointing of the marks."""
     X = np.tile(x.astype(complex), (model.size, 1))
     X[np.arange(model.size), np.arange(model.size)] += 1j * _COMPLEX_STEP
     central = model.central_images(x[None, :])[0]
@@ -705,67 +1125,52 @@ def _fiducial_figures(model, x, gain, scale, r_shares, fiducials, *, u_fiducial_
     d_ppa = model.ppa(X).imag / _COMPLEX_STEP  # (parameters, 2)
 
     used = [j for j, item in enumerate(fiducials) if item is not None]
-    plates = []  # per plate: its figures, their mark-pointing variance, their change with the comparator scale
-    for j in used:
-        batch, marks = _perturbed(fiducials[j].coordinates())
-        computed = _plate_fiducials(batch, central[j])
-        figures = {key: value[0] for key, value in computed.items()}
-        # d(figure) / d(each mark coordinate) by central differences; the central image's own
-        # pointing error is the adjustment's (delta_j), not a mark's
-        mark_variance = {}
-        for key, value in computed.items():
-            plus, minus = value[1:1 + 4 * len(marks):2], value[2:2 + 4 * len(marks):2]
-            mark_variance[key] = (((plus - minus) / (2 * _MARK_STEP_MM) * u_fiducial_mm) ** 2).sum(axis=0)
-        # every comparator coordinate scaled by 1 +- 1e-6 (the central image's too): per ppm
-        per_ppm = {key: (value[-2] - value[-1]) / 2 for key, value in computed.items()}
-        plates.append((j, figures, mark_variance, per_ppm))
-
-    def mean_of(key):
-        """The figure's mean over the plates that have it, its mark-pointing variance and its scale share."""
-        having = [(figures[key], marks[key], per_ppm[key]) for _, figures, marks, per_ppm in plates if key in figures]
-        n = len(having)
-        return (sum(v for v, _, _ in having) / n, sum(m for _, m, _ in having) / n**2,
-                sum(p for _, _, p in having) / n * scale_ppm)
-
-    with_central = [j for j, figures, _, _ in plates if "symmetry" in figures]
+    r_factor = float(model.r_obs_mm[0] / model.r_measured_mm[0]) if model.r_measured_mm[0] else 1.0
+    plates = _PlateMarks([fiducials[j] for j in used], [central[j] for j in used], u_fiducial_mm=u_fiducial_mm,
+                         scale_ppm=propagation.scale_ppm, temperature_ppm=propagation.temperature_ppm,
+                         r_factor=r_factor)
+    with_central = [j for j, (figures, _, _) in zip(used, plates.plates) if "symmetry" in figures]
     per_plate = [{
         "orientation_deg": model.orientations_deg[j],
         "centre_mm": [float(v) for v in figures["centre"]],
         "angle_between_lines_deg": float(figures["angle"][0]),
-        "ppa_mm": dict(zip("xy", (float(v) for v in figures["symmetry"] + ppa_rel))) if "symmetry" in figures
-        else None,
-    } for j, figures, _, _ in plates]
+        "ppa_mm": dict(zip("xy", (float(v) for v in figures["symmetry"] + ppa_rel)))
+        if "symmetry" in figures and model.separable else None,
+    } for j, (figures, _, _) in zip(used, plates.plates)]
 
-    def quantity(value, variance) -> Quantity:
-        return Quantity(float(value), float(math.sqrt(max(variance, 0.0))))
-
-    def positions(offset, d_offset):
-        """Mean over the plates of (central image in the frame - model central image) + offset."""
+    def positions(offset, d_offset, symmetry_rows):
+        """Mean over the plates of (central image in the frame - model central image) + offset, with its region."""
         if not with_central:
             return None
-        symmetry, mark_variance, scale_share = mean_of("symmetry")
+        symmetry, mark_variance, ppm = plates.mean_of("symmetry")
         d_mean = -np.mean(d_central[:, with_central], axis=1) + d_offset  # (parameters, 2)
-        adjustment, scale_shift, flatness = _propagated(model, d_mean.T @ gain, r_shares, scale)
-        variance = adjustment + (scale_shift + scale_share) ** 2 + flatness + mark_variance
-        return {axis: quantity(symmetry[i] + offset[i], variance[i]) for i, axis in enumerate("xy")}
+        quantities, covariance, adjustment = propagation.quantities(
+            symmetry + offset, d_mean.T @ gain, scale_extra=ppm * propagation.scale_ppm,
+            temperature_extra=ppm * propagation.temperature_ppm, symmetry_rows=symmetry_rows)
+        covariance = covariance + np.diag(mark_variance)
+        quantities = [Quantity(q.value, float(math.sqrt(covariance[i, i])),
+                               propagation.effective_dof(covariance[i, i], adjustment[i, i]))
+                      for i, q in enumerate(quantities)]
+        return {**{axis: q.to_dict() for axis, q in zip("xy", quantities)},
+                "region_95": propagation.region(covariance, adjustment, [0, 1])}
 
-    names = {key for _, figures, _, _ in plates for key in figures} - {"angle", "symmetry", "centre"}
-    marks = {name: mean_of(name)[0] for name in sorted(names, key=(COLLIMATION_MARKS + CORNER_MARKS).index)}
-    angle, angle_marks, angle_scale = mean_of("angle")
-    ppa = positions(ppa_rel, d_ppa)
-    symmetry = positions(np.zeros(2), np.zeros_like(d_ppa)) if model.separable else None
+    # the PPA in the fiducial frame is where the untipped camera's axis meets the plate: the decentring,
+    # which moves the point of symmetry against the deviation P, leaves it where it is
+    ppa = positions(ppa_rel, d_ppa, ()) if model.separable else None
+    symmetry = positions(np.zeros(2), np.zeros_like(d_ppa), (0, 1))
     return {
         "frame": FIDUCIAL_FRAME,
         "u_fiducial_mm": u_fiducial_mm,
-        "plates_used": len(plates),
-        "angle_between_lines_deg": quantity(angle[0], angle_marks[0] + angle_scale[0] ** 2).to_dict(),
-        "marks": [{"name": name, "x_mm": float(point[0]), "y_mm": float(point[1])} for name, point in marks.items()],
-        "distances": [{"from": a, "to": b, "mm": mm} for a, b, mm in mark_distances(marks)],
-        "ppa_mm": None if ppa is None else {axis: q.to_dict() for axis, q in ppa.items()},
-        # with one orientation the camera's deviation is not told from the set-up's tip (P held at 0):
-        # the PPA stated is then where the point of symmetry is too
+        "plates_used": len(used),
+        **plates.frame_figures(),
+        "ppa_mm": ppa,
+        "ppa_determined": model.separable,
+        "ppa_statement": None if model.separable else (
+            "not determined: with one orientation the camera's deviation is not told from the set-up's tip; "
+            "the point of symmetry is given in the fiducial frame"),
+        # kept for documents before 2.0: the PPA stated apart from the point of symmetry
         "ppa_separate_from_symmetry": model.separable,
-        "point_of_symmetry_mm": None if symmetry is None else {axis: q.to_dict() for axis, q in symmetry.items()},
+        "point_of_symmetry_mm": symmetry,
         "plates": per_plate,
     }
 
@@ -775,7 +1180,7 @@ def _gradient(model, x, covariance_root, criterion) -> np.ndarray:
     standard deviation wide: the balanced CFL is piecewise linear, not differentiable."""
     width = 1e-3 * np.sqrt((covariance_root**2).sum(axis=1))
     steps = np.diag(np.where(width > 0, width, 1e-9))
-    # Only f, K, T and P enter the certified figures.
+    # Only f, K, e, T and P enter the certified figures.
     used = slice(0, model.i_w)
     plus = model.certified(x + steps[used], criterion)
     minus = model.certified(x - steps[used], criterion)

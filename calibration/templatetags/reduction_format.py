@@ -52,6 +52,23 @@ def times(value, factor):
 
 
 @register.filter
+def expanded(q):
+    """A quantity's expanded uncertainty U = k u (documents before adjustment 2.0 printed k = 2)."""
+    if not q:
+        return None
+    return q.get("expanded_uncertainty", 2.0 * q["standard_uncertainty"])
+
+
+@register.filter
+def basis(q):
+    """The basis of a quantity's U: its k and the effective degrees of freedom k comes from."""
+    if not q or "coverage_factor" not in q:
+        return "k = 2"
+    dof = q.get("effective_dof")
+    return f"k = {q['coverage_factor']:.2f}, ν = {'∞' if dof is None else f'{dof:.0f}'}"
+
+
+@register.filter
 def sci(value, places=4):
     """A coefficient in scientific notation, with a true minus sign: 2.2461e−07."""
     if value is None or value == "":
@@ -94,7 +111,9 @@ def departure_arcsec(angle_deg):
 
 @register.filter
 def get(mapping, key):
-    """``mapping[key]`` in a template (a key that is a variable)."""
+    """``mapping[key]`` in a template (a key that is a variable); a list takes an index."""
+    if isinstance(mapping, (list, tuple)):
+        return mapping[key] if isinstance(key, int) and -len(mapping) <= key < len(mapping) else None
     return mapping.get(key) if hasattr(mapping, "get") else None
 
 

@@ -249,6 +249,10 @@ LAB_U_BETA_DEG = float(os.environ.get("LAB_U_BETA_DEG", str(1.0 / 3600)))
 LAB_U_CENTER_MM = float(os.environ.get("LAB_U_CENTER_MM", "0.001"))
 LAB_SCALE_PPM = float(os.environ.get("LAB_SCALE_PPM", "0"))
 LAB_FLATNESS_MM = float(os.environ.get("LAB_FLATNESS_MM", "0"))
+LAB_U_TIP_REPEAT_DEG = float(os.environ.get("LAB_U_TIP_REPEAT_DEG", "0"))
+LAB_U_TEMPERATURE_C = float(os.environ.get("LAB_U_TEMPERATURE_C", "0"))
+LAB_EXPANSION_PPM_PER_K = float(os.environ.get("LAB_EXPANSION_PPM_PER_K", "0"))
+LAB_DECENTRING_MM = float(os.environ.get("LAB_DECENTRING_MM", "0"))
 # The standard uncertainty of pointing a fiducial mark on the comparator, per coordinate (mm).
 LAB_U_FIDUCIAL_MM = float(os.environ.get("LAB_U_FIDUCIAL_MM", "0.001"))
 # Where certificates state the distortion besides the calibrator's own angles (degrees, comma-separated).

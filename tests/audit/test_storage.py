@@ -20,7 +20,7 @@ def on_disk(name: str) -> bytes:
 
 
 def test_files_are_stored_as_received_once_under_their_sha256(lab_setup, seed_dir, people):
-    new_calibration(lab_setup, seed_dir, people["tech"], plates=("1A", "2B"))
+    new_calibration(lab_setup, seed_dir, people["tech"], plates=("1A", "3A"))  # both plates read from 1A's files
     rtables = list(RTable.objects.all())
     assert len(rtables) == 4  # the same two files for both plates: four records ...
     assert len({r.stored_as for r in rtables}) == 2  # ... and two stored files

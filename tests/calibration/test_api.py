@@ -138,11 +138,12 @@ def test_the_fiducial_file_goes_with_the_rtables(api, plate, seed_dir):
     assert body["fiducials"]["file_name"] == "1A-fiducials.csv" and len(body["rtables"]) == 2
     assert body["cfl_mm"] == pytest.approx(153.292, abs=5e-4)
     certified = api.get(reverse("api-calibration-certified", args=[plate.calibration_id])).json()
-    ppa = certified["fiducials"]["ppa_mm"]
-    # one plate: the PPA is stated at the point of symmetry, which the demo's files put at (+0.004, -0.003) mm
-    # with two plates; one plate's tip takes the camera's deviation too (within the 10 um of their U)
-    assert not certified["fiducials"]["ppa_separate_from_symmetry"]
-    assert abs(ppa["x"]["value"] - 0.004) < 0.01 and ppa["x"]["standard_uncertainty"] > 0
+    symmetry = certified["fiducials"]["point_of_symmetry_mm"]
+    # one plate: the PPA is not determined; the point of symmetry is given in the fiducial frame, where the
+    # demo's files put it with two plates, (+0.004, -0.003) mm (one plate's tip takes the camera's deviation
+    # too: within the 10 um of their U)
+    assert certified["fiducials"]["ppa_mm"] is None and not certified["fiducials"]["ppa_determined"]
+    assert abs(symmetry["x"]["value"] - 0.004) < 0.01 and symmetry["x"]["expanded_uncertainty"] > 0
     bad = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"files": [
         csv_file("f.csv", b"point,x_mm,y_mm\nA,1,0\nB,-1,0\nC,0,1\nD,1,-5\n")]}, format="multipart")
     assert bad.status_code == 400

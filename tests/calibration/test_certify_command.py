@@ -1,7 +1,9 @@
 """``manage.py certify``: the adjustment of all plates from files, tables or JSON, one line per bad input."""
 
 import json
+import re
 from io import StringIO
+from pathlib import Path
 
 import pytest
 from django.core.management import call_command
@@ -17,24 +19,56 @@ def run_certify(*args):
     return status, out.getvalue(), err.getvalue()
 
 
-def seed_plates(seed_dir, *orientations):
+SHARED = Path(__file__).resolve().parents[3] / "shared" / "data"
+
+
+def plate_args(seed_dir, *orientations):
+    """The seed plates on the command line: 1A at 0 degrees, 2B (its own folder) at 180."""
     args = ["--calibrator", str(seed_dir / "calibrator.csv")]
     for orientation in orientations:
-        args += ["--plate", orientation, str(seed_dir / "I-II.csv"), str(seed_dir / "III-IV.csv")]
+        folder = seed_dir.parent / "seed-plate-2B" if orientation == "180" else seed_dir
+        args += ["--plate", orientation, str(folder / "I-II.csv"), str(folder / "III-IV.csv")]
     return args
 
 
-def test_json_document_of_two_plates(seed_dir, seed_calibrator, seed_rtables):
+def test_json_document_of_two_plates(seed_dir, seed_calibrator, seed_plates):
     from calibration.reduction import adjust_calibration
 
-    status, out, err = run_certify(*seed_plates(seed_dir, "0", "180"), "--u-r-mm", "0.011", "--json")
+    status, out, err = run_certify(*plate_args(seed_dir, "0", "180"), "--json")
     assert status == 0 and err == ""
     document = json.loads(out)
-    expected = adjust_calibration(seed_calibrator, [(0.0, seed_rtables), (180.0, seed_rtables)], u_r_mm=0.011)
+    expected = adjust_calibration(seed_calibrator, seed_plates)
     assert document["cfl_mm"]["value"] == pytest.approx(expected.cfl_mm.value, abs=1e-12)
-    assert document["inputs"]["u_r_mm"] == 0.011
+    assert document["inputs"]["u_r_mm"] == 0.002
     assert document["point_of_symmetry_mm"]["x"]["standard_uncertainty"] > 0
     assert [p["orientation_deg"] for p in document["plates"]] == [0.0, 180.0]
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data is the lab's copy of the paper; CI has it")
+def test_the_repository_copies_of_the_seed_plates_are_the_shared_data(seed_dir):
+    for label in ("1A", "2B"):
+        for name in ("I-II.csv", "III-IV.csv", "calibrator.csv"):
+            assert (seed_dir.parent / f"seed-plate-{label}" / name).read_bytes() == (
+                SHARED / f"seed-plate-{label}" / name).read_bytes()
+
+
+def test_the_seed_plates_at_the_defaults_meet_the_issue(seed_dir):
+    """``certify`` on 1A (0) + 2B (180) at the defaults: sigma0 1.0-2.5, CFL 153.280-153.290, the point of
+    symmetry (-0.0024, -0.0128) +- 0.004 mm, the tip 0.256 +- 0.003 degrees, k and nu on every quantity."""
+    status, out, err = run_certify(*plate_args(seed_dir, "0", "180"), "--json")
+    document = json.loads(out)
+    assert 1.0 <= document["model_check"]["sigma0"] <= 2.5
+    assert 153.280 <= document["cfl_mm"]["value"] <= 153.290
+    pos = document["point_of_symmetry_mm"]
+    assert abs(pos["x"]["value"] + 0.0024) <= 0.004 and abs(pos["y"]["value"] + 0.0128) <= 0.004
+    assert abs(document["tipping"]["epsilon_deg"]["value"] - 0.256) <= 0.003
+    assert "region_95" in pos and {"coverage_factor", "effective_dof"} <= set(document["cfl_mm"])
+    status, out, _ = run_certify(*plate_args(seed_dir, "0", "180"), "--scale-ppm", "1", "--flatness-mm", "0.002",
+                                 "--u-tip-repeat-deg", "0.0006", "--temperature-c", "22", "--u-temperature-c", "0.5",
+                                 "--expansion-ppm-per-k", "-2", "--decentring-mm", "0.002", "--json")
+    inputs = json.loads(out)["inputs"]
+    assert status == 0 and inputs["u_tip_repeat_deg"] == 0.0006 and inputs["temperature_c"] == 22.0
+    assert inputs["expansion_ppm_per_k"] == -2.0 and inputs["decentring_mm"] == 0.002
 
 
 def test_a_plates_fiducial_file_is_recognised_by_its_header(seed_dir):
@@ -42,16 +76,17 @@ def test_a_plates_fiducial_file_is_recognised_by_its_header(seed_dir):
 
     args = ["--calibrator", str(seed_dir / "calibrator.csv")]
     for orientation, label in (("0", "1A"), ("180", "2B")):
-        args += ["--plate", orientation, str(seed_dir / "I-II.csv"), str(FIDUCIALS / f"{label}-fiducials.csv"),
-                 str(seed_dir / "III-IV.csv")]
-    status, out, err = run_certify(*args, "--u-r-mm", "0.011", "--json")
+        folder = seed_dir.parent / f"seed-plate-{label}"
+        args += ["--plate", orientation, str(folder / "I-II.csv"), str(FIDUCIALS / f"{label}-fiducials.csv"),
+                 str(folder / "III-IV.csv")]
+    status, out, err = run_certify(*args, "--json")
     assert status == 0 and err == ""
     fiducials = json.loads(out)["fiducials"]
     assert fiducials["plates_used"] == 2
     # the demo's files place the point of symmetry at (+0.004, -0.003) mm (calibration/demo/fiducials)
     assert [fiducials["point_of_symmetry_mm"][axis]["value"] for axis in "xy"] == pytest.approx([0.004, -0.003],
                                                                                                abs=0.0003)
-    status, out, _ = run_certify(*args, "--u-r-mm", "0.011")
+    status, out, _ = run_certify(*args)
     assert status == 0 and "Fiducials (2 plate(s)" in out and "PPA x, fiducial frame" in out
     twice = args[:4] + [str(FIDUCIALS / "1A-fiducials.csv"), str(FIDUCIALS / "2B-fiducials.csv")]
     status, _, err = run_certify(*twice)
@@ -59,13 +94,14 @@ def test_a_plates_fiducial_file_is_recognised_by_its_header(seed_dir):
 
 
 def test_tables_for_a_person(seed_dir):
-    status, out, _ = run_certify(*seed_plates(seed_dir, "0"), "--cfl", "least-squares")
+    status, out, _ = run_certify(*plate_args(seed_dir, "0"), "--cfl", "least-squares")
     assert status == 0
     assert "CFL criterion least-squares, 1 plate(s)" in out
-    assert "calibrated focal length (CFL)" in out and "153.2" in out
-    assert "not separable from the set-up's tip" in out
+    assert re.search(r"calibrated focal length \(CFL\)\s+153\.3\d{3} mm", out)
+    assert "not determined: the plates span one orientation" in out
     assert "Uncertainty budget" in out and "calibrated collimator angles (common to every plate)" in out
     assert "Model check: sigma0" in out and "FAILED" in out
+    assert "F test of nested models" in out and "Type A from the plates" in out
 
 
 @pytest.mark.parametrize(("args", "message"), [

@@ -97,33 +97,63 @@ class CalibrationSetup:
     true angles, which may differ from the calibrator file's."""
 
     def __init__(self, f_mm, distortion, *, tip_deg=0.0, tip_azimuth_deg=0.0, deviation_deg=0.0,
-                 deviation_azimuth_deg=0.0):
+                 deviation_azimuth_deg=0.0, asymmetry=None):
         self.f_mm = f_mm
         self.distortion = distortion
+        # a lens whose diameters differ: asymmetry(rho) sin 2 theta added to the radial distortion,
+        # theta the ideal image's azimuth about the point of symmetry in the camera
+        self.asymmetry = asymmetry
         self.tip = rotation_taking_z_to(direction(tip_deg, tip_azimuth_deg))
         self.deviation = rotation_taking_z_to(direction(deviation_deg, deviation_azimuth_deg))
         self.tip_deg = tip_deg
         self.deviation_deg, self.deviation_azimuth_deg = deviation_deg, deviation_azimuth_deg
 
-    def image(self, u: np.ndarray, orientation_deg: float) -> np.ndarray:
-        v = self.deviation @ turn_about_z(-orientation_deg) @ self.tip @ u
-        q = self.f_mm * v[:2] / v[2]
-        rho = float(np.hypot(*q))
-        return q if rho == 0 else q * (1.0 + self.distortion(rho) / rho)
-
-    def images(self, u: np.ndarray, orientation_deg: float) -> np.ndarray:
-        """``image`` of many directions at once: u (n, 3) -> (n, 2), the same arithmetic."""
-        v = u @ (self.deviation @ turn_about_z(-orientation_deg) @ self.tip).T
-        q = self.f_mm * v[:, :2] / v[:, 2:]
+    def _lens(self, q: np.ndarray) -> np.ndarray:
+        """Ideal images q (n, 2) about the point of symmetry, displaced by the lens."""
         rho = np.hypot(q[:, 0], q[:, 1])
         factor = np.ones_like(rho)
         moved = rho > 0
-        factor[moved] = 1.0 + np.array([self.distortion(float(r)) for r in rho[moved]]) / rho[moved]
+        shift = np.array([self.distortion(float(r)) for r in rho[moved]])
+        if self.asymmetry is not None:
+            theta = np.arctan2(q[moved, 1], q[moved, 0])
+            shift = shift + np.array([self.asymmetry(float(r)) for r in rho[moved]]) * np.sin(2 * theta)
+        factor[moved] = 1.0 + shift / rho[moved]
         return q * factor[:, None]
 
+    def image(self, u: np.ndarray, orientation_deg: float, tip_departure=None) -> np.ndarray:
+        return self.images(np.asarray(u, dtype=float)[None, :], orientation_deg, tip_departure)[0]
+
+    def images(self, u: np.ndarray, orientation_deg: float, tip_departure=None, dome_mm=0.0) -> np.ndarray:
+        """Images of many directions u (n, 3) -> (n, 2). ``tip_departure`` is a small rotation (3, 3) of the
+        set-up for this plate alone; ``dome_mm`` the plate's emulsion dome h: the emulsion stands
+        z = h (rho/f)^2 off the focal plane, so the ray, at tan(beta') = rho/f, meets it displaced
+        radially by -z rho/f."""
+        tip = self.tip if tip_departure is None else tip_departure @ self.tip
+        v = u @ (self.deviation @ turn_about_z(-orientation_deg) @ tip).T
+        images = self._lens(self.f_mm * v[:, :2] / v[:, 2:])
+        if dome_mm:
+            rho = np.hypot(images[:, 0], images[:, 1])
+            images = images * (1.0 - dome_mm * (rho / self.f_mm) ** 2 / self.f_mm)[:, None]
+        return images
+
+    def expose_central(self, orientation_deg, tip_departure_deg=(0.0, 0.0), dome_mm=0.0) -> np.ndarray:
+        """The plate's central image about the point of symmetry, before pointing: as ``expose`` makes it."""
+        return self.images(np.array([[0.0, 0.0, 1.0]]), orientation_deg, self._departure(tip_departure_deg),
+                           dome_mm)[0]
+
+    @staticmethod
+    def _departure(tip_departure_deg):
+        if not any(tip_departure_deg):
+            return None
+        dx, dy = (math.radians(v) for v in tip_departure_deg)
+        return rotation_taking_z_to(direction(math.degrees(math.hypot(dx, dy)), math.degrees(math.atan2(dy, dx))))
+
     def expose(self, calibrator, orientation_deg, *, true_angles=None, pointing_mm=(0.0, 0.0),
-               noise_mm=0.0, rng=None) -> list[RTable]:
-        central = self.image(np.array([0.0, 0.0, 1.0]), orientation_deg) + np.asarray(pointing_mm)
+               noise_mm=0.0, rng=None, tip_departure_deg=(0.0, 0.0), dome_mm=0.0, scale=0.0) -> list[RTable]:
+        """The r-tables of one plate. Besides noise: the plate's own tip departure (x, y components, degrees,
+        calibrator frame) from the set-up's, its emulsion dome, and the comparator's scale error (r x (1 + s))."""
+        departure = self._departure(tip_departure_deg)
+        central = self.expose_central(orientation_deg, tip_departure_deg, dome_mm) + np.asarray(pointing_mm)
         tables = []
         for first, second in calibrator.diameters:
             banks = [calibrator.bank(first), calibrator.bank(second)]
@@ -131,8 +161,9 @@ class CalibrationSetup:
             r = []
             for bank in banks:
                 true = [(true_angles or {}).get((bank.name, beta), bank.calibrated_angle_deg(beta)) for beta in angles]
-                images = self.images(np.array([direction(t, bank.azimuth_deg) for t in true]), orientation_deg)
-                values = np.hypot(*(images - central).T)
+                images = self.images(np.array([direction(t, bank.azimuth_deg) for t in true]), orientation_deg,
+                                     departure, dome_mm)
+                values = np.hypot(*(images - central).T) * (1.0 + scale)
                 if noise_mm:  # one draw per image, in the order of the images
                     values = values + np.array([rng.normal(0.0, noise_mm) for _ in angles])
                 r.append(tuple(float(value) for value in values))
@@ -158,6 +189,14 @@ class CalibrationSetup:
                 "epsilon_deg": self.tip_deg}
 
 
+def asymmetric_term(e3, e5=0.0, scale_mm=100.0):
+    """The amplitude of a 2-theta term: 100 (e3 s^3 + e5 s^5), s = rho / scale_mm."""
+    def amplitude(rho):
+        s = rho / scale_mm
+        return scale_mm * (e3 * s**3 + e5 * s**5)
+    return amplitude
+
+
 def polynomial_lens(k1, k2=0.0, k3=0.0, scale_mm=100.0):
     """Delta(rho) = rho (k1 x^2 + k2 x^4 + k3 x^6), x = rho / scale_mm."""
     def distortion(rho):
@@ -180,25 +219,28 @@ FIDUCIAL_MARKS_MM = {
 
 def fiducial_file(setup: CalibrationSetup, orientation_deg, *, symmetry_mm, marks_mm=FIDUCIAL_MARKS_MM,
                   placement_deg=0.0, shift_mm=(0.0, 0.0), mirrored=False, pointing_mm=(0.0, 0.0),
-                  noise_mm=0.0, rng=None, central=True):
+                  noise_mm=0.0, rng=None, central=True, central_image_mm=None, scale=0.0):
     """The fiducial file of a plate: its marks and central image as a comparator reads them. The point
     of symmetry sits at ``symmetry_mm`` in the fiducial frame; the plate lies on the comparator turned by
     ``placement_deg``, shifted, and read from the other side if ``mirrored``. The marks carry pointing noise;
-    the central image is pointed as for the r-tables (``pointing_mm``, as given to ``expose``)."""
+    the central image is pointed as for the r-tables (``pointing_mm``, as given to ``expose``), at
+    ``central_image_mm`` from the point of symmetry when the plate's exposure moved it (its own tip). The
+    comparator's scale error ``scale`` multiplies every coordinate it reads."""
     from calibration.reduction import FiducialFile
 
     c, s = math.cos(math.radians(placement_deg)), math.sin(math.radians(placement_deg))
     turn = np.array([[c, -s], [s, c]]) @ np.diag([1.0, -1.0 if mirrored else 1.0])
 
     def on_comparator(point):
-        return turn @ np.asarray(point, dtype=float) + np.asarray(shift_mm)
+        return (turn @ np.asarray(point, dtype=float) + np.asarray(shift_mm)) * (1.0 + scale)
 
     points = []
     for name, mark in marks_mm.items():
         measured = on_comparator(mark) + (rng.normal(0.0, noise_mm, 2) if noise_mm else 0.0)
         points.append((name, float(measured[0]), float(measured[1])))
     if central:
-        image = setup.image(np.array([0.0, 0.0, 1.0]), orientation_deg) + np.asarray(pointing_mm)
+        image = (setup.image(np.array([0.0, 0.0, 1.0]), orientation_deg) if central_image_mm is None
+                 else np.asarray(central_image_mm)) + np.asarray(pointing_mm)
         points.append(("central", *(float(v) for v in on_comparator(np.asarray(symmetry_mm) + image))))
     return FiducialFile(source=f"fiducials-{orientation_deg:g}.csv",
                         points=tuple((name, x, y, line) for line, (name, x, y) in enumerate(points, start=2)))

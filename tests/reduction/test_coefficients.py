@@ -74,4 +74,4 @@ def test_the_coefficients_covariance_holds_their_uncertainties(seed_calibrator, 
     u = np.array([coefficients[name]["standard_uncertainty"] for name in ("K0", "K1", "K2", "K3", "K4")])
     np.testing.assert_allclose(np.sqrt(np.diag(covariance)), u, rtol=1e-9)
     assert np.linalg.eigvalsh(covariance[:4, :4] / np.outer(u[:4], u[:4])).min() > -1e-9  # positive semi-definite
-    assert "not separable" in coefficients["decentring"]
+    assert "not determined from radial r-tables" in coefficients["decentring"]

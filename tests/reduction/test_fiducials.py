@@ -9,6 +9,7 @@ import openpyxl
 import pytest
 
 from calibration.reduction import FiducialError, adjust_calibration, is_fiducial_file, read_fiducials
+from calibration.reduction.adjustment import fiducial_marks
 from calibration.reduction.fiducials import check_marks
 from tests.reduction.forward_model import (
     FIDUCIAL_MARKS_MM,
@@ -127,14 +128,23 @@ def test_exact_without_pointing_errors_and_the_certified_offset_agrees(seed_cali
     assert relative == pytest.approx(np.subtract(symmetry, ppa), abs=1e-9)
 
 
-def test_one_orientation_states_the_ppa_at_the_point_of_symmetry(seed_calibrator):
-    setup = camera(deviation_deg=0.0)
+# T alone stands for R_P R_T with one orientation: exact without a deviation; with one of 0.01 degree the
+# two tips' composition has a twist about the axis (about e p / 2) that T cannot hold, 0.2 um at the point.
+@pytest.mark.parametrize(("deviation_deg", "tolerance_mm"), [(0.0, 1e-8), (0.01, 5e-7)])
+def test_one_orientation_determines_the_point_of_symmetry_not_the_ppa(seed_calibrator, deviation_deg, tolerance_mm):
+    """With one orientation the camera's deviation is not told from the set-up's tip: the PPA is "not
+    determined" (it lay f tan p from the point of symmetry, 27 um at 0.01 degree, where a 5 um U was once
+    printed), and the point of symmetry is given in the fiducial frame."""
+    setup = camera(deviation_deg=deviation_deg)
     plates = [(0.0, setup.expose(seed_calibrator, 0.0))]
     document = adjust_calibration(seed_calibrator, plates,
                                   fiducials=[fiducial_file(setup, 0.0, symmetry_mm=SYMMETRY)]).to_dict()
     found = document["fiducials"]
-    assert found["point_of_symmetry_mm"] is None and not found["ppa_separate_from_symmetry"]
-    assert [found["ppa_mm"][axis]["value"] for axis in "xy"] == pytest.approx(SYMMETRY, abs=1e-9)
+    assert found["ppa_mm"] is None and not found["ppa_determined"] and "not determined" in found["ppa_statement"]
+    assert [found["point_of_symmetry_mm"][axis]["value"] for axis in "xy"] == pytest.approx(SYMMETRY,
+                                                                                           abs=tolerance_mm)
+    assert found["point_of_symmetry_mm"]["region_95"]["semi_axes_mm"][0] > 0
+    assert found["plates"][0]["ppa_mm"] is None
 
 
 def test_plates_without_fiducial_files(seed_calibrator):
@@ -157,3 +167,33 @@ def test_the_marks_uncertainty_reaches_the_angle(seed_calibrator):
     found = adjust_calibration(seed_calibrator, plates, fiducials=[made], u_fiducial_mm=0.002).to_dict()["fiducials"]
     expected = math.degrees(0.002 * math.sqrt(2 / 226.0**2 + 2 / 226.0**2))
     assert found["angle_between_lines_deg"]["standard_uncertainty"] == pytest.approx(expected, rel=0.01)
+
+
+def test_95_percent_intervals_of_the_marks_figures_cover_the_truth(seed_calibrator):
+    """The frame's own figures (the angle between the lines, every mark in the frame, the distances), from
+    two plates laid anywhere on the comparator, either side up, each mark pointed with u and the comparator's
+    scale off by a 5 ppm draw: over 4,000 simulated pairs their 95 % intervals hold the truth 94 to 96 % of
+    the time (3.4 binomial standard deviations each side)."""
+    rng = np.random.default_rng(21)
+    setup = camera()
+    truth = {"angle": SQUARENESS_DEG, "A x": FIDUCIAL_MARKS_MM["A"][0], "C y": FIDUCIAL_MARKS_MM["C"][1],
+             "1 y": FIDUCIAL_MARKS_MM["1"][1], "C x": FIDUCIAL_MARKS_MM["C"][0],
+             "A-B": FIDUCIAL_MARKS_MM["A"][0] - FIDUCIAL_MARKS_MM["B"][0],
+             "1-2": float(np.hypot(*np.subtract(FIDUCIAL_MARKS_MM["1"], FIDUCIAL_MARKS_MM["2"])))}
+    covered = {name: [] for name in truth}
+    for _ in range(4000):
+        scale = rng.normal(0.0, 5e-6)
+        files = [fiducial_file(setup, omega, symmetry_mm=SYMMETRY, placement_deg=rng.uniform(0, 360),
+                               shift_mm=rng.uniform(100, 200, 2), mirrored=bool(rng.integers(2)), noise_mm=0.001,
+                               rng=rng, scale=scale) for omega in (0.0, 180.0)]
+        found = fiducial_marks(files, u_fiducial_mm=0.001, scale_ppm=5.0)
+        marks = {mark["name"]: mark for mark in found["marks"]}
+        distances = {(d["from"], d["to"]): d["quantity"] for d in found["distances"]}
+        figures = {"angle": found["angle_between_lines_deg"], "A x": marks["A"]["x"], "C y": marks["C"]["y"],
+                   "1 y": marks["1"]["y"], "C x": marks["C"]["x"], "A-B": distances[("A", "B")],
+                   "1-2": distances.get(("1", "2")) or distances[("2", "1")]}
+        for name, q in figures.items():
+            assert q["effective_dof"] is None and q["coverage_factor"] == pytest.approx(1.959964, abs=1e-6)
+            covered[name].append(abs(q["value"] - truth[name]) <= q["expanded_uncertainty"])
+    for name, hits in covered.items():
+        assert 0.94 <= np.mean(hits) <= 0.96, (name, np.mean(hits))

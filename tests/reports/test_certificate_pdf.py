@@ -45,8 +45,12 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     assert issued.certified.calibration == issued.calibration
     cfl = certified["cfl_mm"]
     low, high = cfl["interval_95"]
-    assert re.search(rf"Calibrated focal length \(CFL\)\s+{cfl['value']:.3f} mm\s+± "
-                     rf"{2 * cfl['standard_uncertainty']:.3f} mm\s+{low:.3f} to {high:.3f} mm", text)
+    k, dof = cfl["coverage_factor"], "∞" if cfl["effective_dof"] is None else f"{cfl['effective_dof']:.0f}"
+    # with the 2-theta term the CFL is the mean curve's (the label wraps: "..., of the / mean curve")
+    assert re.search(rf"Calibrated focal length \(CFL\)(, of the)?\s+{cfl['value']:.3f} mm\s+± "
+                     rf"{cfl['expanded_uncertainty']:.3f} mm\s+k = {k:.2f}, ν = {dof}\s+{low:.3f} to {high:.3f} mm",
+                     text)
+    assert cfl["expanded_uncertainty"] == pytest.approx(k * cfl["standard_uncertainty"])
     assert abs(cfl["value"] - 153.288) < 0.001  # the adjustment's CFL, free of Part 1's tipping bias
     assert "Not determined: every plate was exposed at one orientation" in " ".join(text.split())
     # Table 1: distortion referred to the certified CFL with U at every angle
@@ -56,7 +60,7 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     assert re.search(r"Bank I\s+45\s+−0\.829\s+0\.677\s+−0\.151\s+−0\.172\s+0\.020\s+0\.058\s+−0\.114", text)
     flat = body_text(pages)  # phrases may wrap across lines and pages
     assert "Signed by Signatory Tester, Signatory" in flat
-    assert "linear propagation (JCGM 100)" in flat and "k = 2" in flat
+    assert "linear propagation (JCGM 100)" in flat and "Student t factor for a coverage probability of 95 %" in flat
     assert "Statement of uncertainty" in flat and "Uncertainty budget" in flat
     for line in certified["budget"]:  # a cell may wrap: its first two words stay together
         assert " ".join(line["source"].split()[:2]) in flat, line["source"]
@@ -205,5 +209,5 @@ def test_the_conditions_and_the_signatorys_title_are_printed_and_an_empty_one_is
         return f"{value:.{places}e}".replace("-", "−")
 
     k1 = document["coefficients"]["K1"]
-    assert f"K1 {sci(k1['value'], 4)} mm⁻² {sci(2 * k1['standard_uncertainty'], 2)}" in text
+    assert f"K1 {sci(k1['value'], 4)} mm⁻² {sci(k1['expanded_uncertainty'], 2)} {sci(-k1['value'], 4)}" in text
 

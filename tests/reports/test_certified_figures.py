@@ -18,19 +18,23 @@ def two_plates(lab_setup, seed_dir, people):
     return new_calibration(lab_setup, seed_dir, people["tech"], plates=("1A", "2B"))
 
 
-def test_the_api_answers_the_adjustment_of_all_plates(two_plates, people, seed_calibrator, seed_rtables):
+def test_the_api_answers_the_adjustment_of_all_plates(two_plates, people, seed_calibrator, seed_plates):
     api = APIClient()
     api.force_authenticate(people["reviewer"])
     response = api.get(reverse("api-calibration-certified", args=[two_plates.pk]))
     assert response.status_code == 200
     document = response.json()
-    expected = adjust_calibration(seed_calibrator, [(0.0, seed_rtables), (180.0, seed_rtables)], u_beta_deg=1 / 3600)
+    # the calibration's temperature, 20.5 degC, corrects nothing: the laboratory states no expansion
+    expected = adjust_calibration(seed_calibrator, seed_plates, u_beta_deg=1 / 3600, temperature_c=20.5)
     assert document["cfl_mm"]["value"] == pytest.approx(expected.cfl_mm.value, abs=1e-12)
     assert [p["label"] for p in document["plates"]] == ["1A", "2B"]
     assert document["point_of_symmetry_mm"]["y"]["standard_uncertainty"] == pytest.approx(
         expected.point_of_symmetry_mm[1].standard_uncertainty)
     assert document["inputs"] == {"u_r_mm": 0.002, "u_beta_deg": pytest.approx(1 / 3600), "u_center_mm": 0.001,
-                                  "scale_ppm": 0.0, "flatness_mm": 0.0}
+                                  "scale_ppm": 0.0, "flatness_mm": 0.0, "u_tip_repeat_deg": 0.0,
+                                  "u_temperature_c": 0.0, "decentring_mm": 0.0, "temperature_c": 20.5,
+                                  "expansion_ppm_per_k": 0.0, "asymmetry": "test"}
+    assert document["distortion_model"]["asymmetry_used"]  # the seed's diameters differ
 
 
 def test_the_api_answers_404_while_a_plate_lacks_its_reduction(two_plates, people):
@@ -59,26 +63,31 @@ def test_the_configurations_own_uncertainties_are_used(seed_dir, people, lab_set
     configuration = lab.calibrator_configuration_create(
         calibrator=lab_setup.calibrator, file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv")
                                                               .read_bytes()),
-        uncertainties={"u_r_mm": 0.011, "scale_ppm": 3.0})
+        uncertainties={"u_r_mm": 0.003, "scale_ppm": 3.0, "u_tip_repeat_deg": 0.0005, "expansion_ppm_per_k": -2.0})
     calibration = new_calibration(configuration, seed_dir, people["tech"], plates=("1A", "2B"))
     document = certified_figures(calibration)
-    assert document["inputs"]["u_r_mm"] == 0.011 and document["inputs"]["scale_ppm"] == 3.0
-    assert not document["model_check"]["failed"]  # what the seed data support
+    inputs = document["inputs"]
+    assert inputs["u_r_mm"] == 0.003 and inputs["scale_ppm"] == 3.0 and inputs["u_tip_repeat_deg"] == 0.0005
+    assert inputs["expansion_ppm_per_k"] == -2.0 and inputs["temperature_c"] == 20.5
+    # a stated u(r) of 3 um does not make the seed's check pass: it stays failed, to be decided by a person
+    assert document["model_check"]["failed"]
 
 
 def test_the_page_shows_the_certified_figures_and_warns_when_the_plates_disagree(client, two_plates, people):
     client.force_login(people["reviewer"])
     page = client.get(two_plates.get_absolute_url()).content.decode()
     assert "Certified figures" in page and "Point of symmetry x from the PPA (toward A)" in page
-    assert "The plates disagree with the model." in page  # u(r) 0.002 mm: sigma0 about 4.5
+    assert "The model check failed." in page  # u(r) 0.002 mm: sigma0 1.9 with the 2-theta term
+    assert "Terms used: <strong>K1, K2, K3, e3, e5</strong>" in page and "F test of nested models" in page
+    assert "Type A from the plates" in page and "Correlation of the coefficients" in page
     assert "Uncertainty budget" in page and "calibrated collimator angles (common to every plate)" in page
     assert "model discrepancy" in page
 
 
-def test_one_orientation_says_the_point_of_symmetry_is_not_separable(client, calibration, people):
+def test_one_orientation_says_the_point_of_symmetry_is_not_determined(client, calibration, people):
     client.force_login(people["tech"])
     page = client.get(calibration.get_absolute_url()).content.decode()
-    assert "not separable: the plates span one orientation" in page
+    assert "not determined: the plates span one orientation" in page
 
 
 def test_a_calibration_moved_to_another_configuration_is_not_certified(two_plates, people, seed_dir):

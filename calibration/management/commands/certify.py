@@ -40,7 +40,22 @@ class Command(BaseCommand):
         parser.add_argument("--scale-ppm", type=_finite, default=0.0, metavar="PPM",
                             help="standard uncertainty of the comparator scale (default 0)")
         parser.add_argument("--flatness-mm", type=_finite, default=0.0, metavar="MM",
-                            help="standard uncertainty of the plate's flatness (default 0)")
+                            help="standard uncertainty of each plate's emulsion dome, z = h (rho/f)^2 (default 0)")
+        parser.add_argument("--u-tip-repeat-deg", type=_finite, default=0.0, metavar="DEG",
+                            help="standard uncertainty, per component, of each plate's own tip about the "
+                                 "common one (default 0)")
+        parser.add_argument("--temperature-c", type=_finite, default=20.0, metavar="DEGC",
+                            help="temperature of the plates on the comparator; r is corrected to 20 (default 20)")
+        parser.add_argument("--u-temperature-c", type=_finite, default=0.0, metavar="DEGC",
+                            help="standard uncertainty of that temperature (default 0)")
+        parser.add_argument("--expansion-ppm-per-k", type=_finite, default=0.0, metavar="PPM",
+                            help="expansion of the plate glass less that of the comparator's scale (default 0)")
+        parser.add_argument("--decentring-mm", type=_finite, default=0.0, metavar="MM",
+                            help="stated bound on the lens's decentring profile at the largest angle; "
+                                 "budgeted on the point of symmetry (default 0)")
+        parser.add_argument("--asymmetry", choices=core.ASYMMETRY_CHOICES, default="test",
+                            help="the 2-theta term: used when the F test at 1 %% asks for it (test, the default), "
+                                 "always or never")
         parser.add_argument("--u-fiducial-mm", type=_finite, default=0.001, metavar="MM",
                             help="standard uncertainty of pointing a fiducial mark (default 0.001)")
         parser.add_argument("--json", action="store_true", help="print the certified document as JSON")
@@ -61,7 +76,10 @@ class Command(BaseCommand):
             adjustment = core.adjust_calibration(
                 calibrator, plates, cfl_criterion=options["cfl"], fit_min_deg=options["fit_min_deg"],
                 u_r_mm=options["u_r_mm"], u_beta_deg=options["u_beta_deg"], u_center_mm=options["u_center_mm"],
-                scale_ppm=options["scale_ppm"], flatness_mm=options["flatness_mm"], fiducials=fiducials,
+                scale_ppm=options["scale_ppm"], flatness_mm=options["flatness_mm"],
+                u_tip_repeat_deg=options["u_tip_repeat_deg"], temperature_c=options["temperature_c"],
+                u_temperature_c=options["u_temperature_c"], expansion_ppm_per_k=options["expansion_ppm_per_k"],
+                decentring_mm=options["decentring_mm"], asymmetry=options["asymmetry"], fiducials=fiducials,
                 u_fiducial_mm=options["u_fiducial_mm"],
             )
         except core.ReductionInputError as error:

@@ -18,8 +18,11 @@ from calibration.models import Calibrator, Camera, Customer
 from calibration.roles import CUSTOMER, DEMO_USERS
 from reports import services as workflow
 
-SEED = Path(__file__).resolve().parents[3] / "calibration" / "demo" / "seed-plate-1A"
-FIDUCIALS = SEED.parent / "fiducials"
+DEMO = Path(__file__).resolve().parents[3] / "calibration" / "demo"
+SEED = DEMO / "seed-plate-1A"
+# The paper's two plates: 1A at 0 degrees and 2B, its Table 4, the camera turned 180 degrees.
+PLATES = (("1A", 0.0, DEMO / "seed-plate-1A"), ("2B", 180.0, DEMO / "seed-plate-2B"))
+FIDUCIALS = DEMO / "fiducials"
 DEMO_PASSWORD = "calibrate"
 DEMO_CALIBRATOR_SERIAL = "DEMO-MC-01"
 # Who signs the demo's certificates, as they print it.
@@ -28,7 +31,11 @@ DEMO_PEOPLE = {
     "tech": {"first_name": "Terry", "last_name": "Tech"},
     "reviewer": {"first_name": "Robin", "last_name": "Review"},
 }
-DEMO_U_R_MM = 0.011
+# What the demo's comparator and set-up state of themselves: illustrative values of equipment of this class,
+# never chosen to make a check pass (u(r) is the laboratory's 2 um; the model check on the seed plates fails,
+# sigma0 1.9, and stays failed until a person decides).
+DEMO_BUDGETS = {"scale_ppm": 1.0, "flatness_mm": 0.002, "u_tip_repeat_deg": 2.0 / 3600, "u_temperature_c": 0.5,
+                "decentring_mm": 0.002}
 
 
 class Command(BaseCommand):
@@ -57,10 +64,9 @@ class Command(BaseCommand):
             calibrator=calibrator,
             file=services.UploadedFile("calibrator.csv", (SEED / "calibrator.csv").read_bytes()),
             user=users["tech"],
-            traceability="Collimator angles from the seed calibration of Washer (1956), demo only",
-            # What the seed plate supports: with 0.011 mm the adjustment's model check passes
-            # (sigma0 1.06, p 0.29); the laboratory default of 0.002 mm leaves sigma0 at 4.5.
-            uncertainties={"u_r_mm": DEMO_U_R_MM},
+            traceability="Collimator angles from the seed calibration of Washer (1956); comparator scale, "
+                         "plate flatness, tip repeatability and decentring bound illustrative: demo only",
+            uncertainties=DEMO_BUDGETS,
         )
         customer = services.record_create(model=Customer, fields={
             "name": "Demo Aerial Survey Ltd", "address": "1 Airfield Road\nDemo Town", "contact": "survey@example.org"})
@@ -82,14 +88,13 @@ class Command(BaseCommand):
         calibration = services.calibration_create(fields={
             "camera": camera, "configuration": configuration, "received_on": day - datetime.timedelta(days=2),
             "calibrated_on": day, "temperature_c": 20.5}, technician=technician, user=technician)
-        # The paper publishes plate 1A only; the check plate at 180 degrees re-uses its r-tables
-        # (said in its notes), so that the demo shows a point of symmetry certified from two orientations;
-        # its fiducial files are made up (calibration/demo/fiducials/README.md).
-        for label, orientation, notes in (("1A", 0.0, ""),
-                                          ("2B", 180.0, "Demo: the r-tables of plate 1A, camera turned 180°")):
+        # The paper's plates 1A and 2B (its Table 4, the check negative turned 180 degrees); their
+        # fiducial files are made up (calibration/demo/fiducials/README.md).
+        for label, orientation, folder in PLATES:
+            notes = "Washer (1956), Table 4: the check negative" if label == "2B" else ""
             plate = services.plate_create(calibration=calibration, label=label, orientation_deg=orientation,
                                           notes=notes, user=technician)
-            files = [services.UploadedFile(name, (SEED / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")]
+            files = [services.UploadedFile(name, (folder / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")]
             fiducials = FIDUCIALS / f"{label}-fiducials.csv"  # illustrative (fiducials/README.md)
             services.rtables_upload(plate=plate, user=technician,
                                     files=files + [services.UploadedFile(fiducials.name, fiducials.read_bytes())])
