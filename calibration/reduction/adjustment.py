@@ -385,11 +385,15 @@ def adjust_calibration(
         if not wider.asymmetry_observable:
             selection["test"] = {"note": "not testable: no bank lies near a diagonal (sin 2 theta = 0)"}
         else:
-            wide_solution = _solve(wider, wider.widen(solution[0]))
-            test = _nested_test(model, solution, wider, wide_solution)
-            selection["test"] = test
-            if asymmetry == "always" or test["rejects_radial"]:
-                model, solution = wider, wide_solution
+            try:
+                wide_solution = _solve(wider, wider.widen(solution[0]))
+            except ValueError as error:  # the radial model stands; say why the wider one does not
+                selection["test"] = {"note": f"not testable: {error}"}
+            else:
+                test = _nested_test(model, solution, wider, wide_solution)
+                selection["test"] = test
+                if asymmetry == "always" or test["rejects_radial"]:
+                    model, solution = wider, wide_solution
     selection["asymmetry_used"] = model.asymmetry
     selection["terms"] = ["K1", "K2", "K3"] + (list(ASYMMETRY_NAMES) if model.asymmetry else [])
     selection["orientation_note"] = _asymmetry_frame_note(model)
@@ -803,11 +807,13 @@ class _Propagation:
             return None
         return float(variance**2 / (estimated**2 / self.dof))
 
-    def quantities(self, values, sensitivity, **options) -> tuple[list[Quantity], np.ndarray, np.ndarray]:
-        covariance, adjustment, _ = self.covariance(sensitivity, **options)
+    def quantities(self, values, sensitivity, **options):
+        """The figures as Quantities, with their covariance, the adjustment's unscaled share and each
+        source's variances."""
+        covariance, adjustment, parts = self.covariance(sensitivity, **options)
         result = [Quantity(float(v), float(math.sqrt(max(covariance[i, i], 0.0))),
                            self.effective_dof(covariance[i, i], adjustment[i, i])) for i, v in enumerate(values)]
-        return result, covariance, adjustment
+        return result, covariance, adjustment, parts
 
     def region(self, covariance, adjustment, rows) -> dict:
         block = covariance[np.ix_(rows, rows)]
@@ -842,8 +848,7 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
     propagation = _Propagation(model, uncertainties, scale, dof)
     columns = model.columns
     symmetry_rows = range(columns["symmetry"].start, columns["symmetry"].stop) if model.separable else ()
-    figures, covariance, adjustment = propagation.quantities(values, sensitivity, symmetry_rows=symmetry_rows)
-    _, _, parts = propagation.covariance(sensitivity, symmetry_rows=symmetry_rows)
+    figures, covariance, adjustment, parts = propagation.quantities(values, sensitivity, symmetry_rows=symmetry_rows)
 
     def rows(name):
         return figures[columns[name]]
@@ -1001,7 +1006,7 @@ def _semi_diagonals(model, residuals, jacobian, gain, sensitivity, values, propa
     def figure(c, sin_2theta):
         value = values[field] + sin_2theta * values[asymmetry] - model.u_r_mm * (c @ residuals[:n_r])
         rows = sensitivity[field] + sin_2theta * sensitivity[asymmetry] - model.u_r_mm * (c @ d_eps)
-        quantities, _, _ = propagation.quantities(value, rows)
+        quantities, *_ = propagation.quantities(value, rows)
         return [{"beta_deg": float(beta), "mm": q.to_dict()} for beta, q in zip(model.field_deg, quantities)]
 
     entries = [{"azimuth_deg": float(a), "measured_by": banks, "certified": model.asymmetry,
@@ -1144,7 +1149,7 @@ def _fiducial_figures(model, x, gain, propagation, fiducials, *, u_fiducial_mm) 
             return None
         symmetry, mark_variance, ppm = plates.mean_of("symmetry")
         d_mean = -np.mean(d_central[:, with_central], axis=1) + d_offset  # (parameters, 2)
-        quantities, covariance, adjustment = propagation.quantities(
+        quantities, covariance, adjustment, _ = propagation.quantities(
             symmetry + offset, d_mean.T @ gain, scale_extra=ppm * propagation.scale_ppm,
             temperature_extra=ppm * propagation.temperature_ppm, symmetry_rows=symmetry_rows)
         covariance = covariance + np.diag(mark_variance)

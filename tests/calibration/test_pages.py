@@ -342,6 +342,23 @@ def test_load_demo_creates_the_lab_once(db):
         assert user.check_password("calibrate") and list(user.groups.values_list("name", flat=True)) == [role]
 
 
+def test_the_demo_is_the_papers_two_plates_at_the_labs_u(db):
+    """The demo's two-plate calibration is plates 1A and 2B of the paper, no plate repeating another's
+    r-tables; u(r) is at most 3 um (never a value chosen to pass the check) and sigma0 at most 2.5."""
+    from calibration.certification import certified_figures
+
+    call_command("load_demo")
+    for calibration in Calibration.objects.all():
+        digests = [sorted(RTable.objects.filter(plate=plate).values_list("sha256", flat=True))
+                   for plate in calibration.plates.order_by("label")]
+        assert [p.label for p in calibration.plates.order_by("label")] == ["1A", "2B"]
+        assert len({tuple(d) for d in digests}) == len(digests) and len({h for d in digests for h in d}) == 4
+        document = certified_figures(calibration)
+        assert document["inputs"]["u_r_mm"] <= 0.003
+        assert document["model_check"]["sigma0"] <= 2.5 and document["distortion_model"]["asymmetry_used"]
+        assert document["model_check"]["failed"]  # the seed's check fails at the lab's u(r); it stays failed
+
+
 def test_demo_plate_page_renders_for_the_demo_technician(client, db):
     call_command("load_demo")
     response = client.post(reverse("login"), {"username": "tech", "password": "calibrate"})
