@@ -1,6 +1,6 @@
 """Benchmark of the calibration adjustment (METHOD.md part 2): speed and coverage.
 
-    .venv/bin/python bench/adjust.py [--repeats 200] [--calibrations 1000] [--cases NAME ...]
+    .venv/bin/python bench/adjust.py [--repeats 200] [--calibrations 1000] [--cases NAME ...] [--seed-offset 0]
 
 1. Speed: ``adjust_calibration`` on the seed's two plates (1A at 0 degrees, 2B at 180) with
    every term (the F test and its 2-theta term, tip repeatability and domes as parameters,
@@ -38,6 +38,8 @@ def main():
     parser.add_argument("--repeats", type=int, default=200)
     parser.add_argument("--calibrations", type=int, default=1000)
     parser.add_argument("--cases", nargs="*", default=list(COVERAGE_CASES), help="coverage cases (default: all)")
+    parser.add_argument("--seed-offset", type=int, default=0,
+                        help="added to each case's seed: independent draws from those the suite checks")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -57,6 +59,7 @@ def main():
               f"90th percentile {times[int(0.9 * len(times))] * 1000:.1f} ms ({args.repeats} runs, one core)")
     for case in args.cases:
         seed, options = COVERAGE_CASES[case]
+        seed += args.seed_offset
         start = time.perf_counter()
         result = coverage(calibrator, seed, args.calibrations, **options)
         print(f"\ncoverage, {case}, over {args.calibrations} calibrations (seed {seed}, "

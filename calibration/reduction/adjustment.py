@@ -262,7 +262,8 @@ class CalibrationAdjustment:
                 "polynomial": "Delta r = K0 rho + K1 rho^3 + K2 rho^5 + K3 rho^7 + K4 rho^9; rho = CFL tan beta "
                               "and Delta r in mm, positive outward; K4 = 0: the model has three radial terms",
                 # the USGS states coefficients as corrections of the measured position: the opposite sign
-                "correction_convention": {name: -q.value for name, q in zip(COEFFICIENT_NAMES, self.coefficients)},
+                "correction_convention": {name: -q.value if q.value else 0.0
+                                          for name, q in zip(COEFFICIENT_NAMES, self.coefficients)},
                 "decentring": DECENTRING_STATEMENT,
             },
             "fiducials": self.fiducials,

@@ -65,7 +65,14 @@ def basis(q):
     if not q or "coverage_factor" not in q:
         return "k = 2"
     dof = q.get("effective_dof")
-    return f"k = {q['coverage_factor']:.2f}, ν = {'∞' if dof is None else f'{dof:.0f}'}"
+    text = f"k = {q['coverage_factor']:.2f}, ν = {'∞' if dof is None else f'{dof:.0f}'}"
+    return text.replace(" = ", "\u00a0=\u00a0")  # "k = 2.02" and "ν = 38" never break
+
+
+@register.filter
+def fixed3(value):
+    """A dimensionless figure (a correlation) to 0.001, with a true minus sign."""
+    return _fixed(value, 3)
 
 
 @register.filter

@@ -48,8 +48,8 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     k, dof = cfl["coverage_factor"], "∞" if cfl["effective_dof"] is None else f"{cfl['effective_dof']:.0f}"
     # with the 2-theta term the CFL is the mean curve's (the label wraps: "..., of the / mean curve")
     assert re.search(rf"Calibrated focal length \(CFL\)(, of the)?\s+{cfl['value']:.3f} mm\s+± "
-                     rf"{cfl['expanded_uncertainty']:.3f} mm\s+k = {k:.2f}, ν = {dof}\s+{low:.3f} to {high:.3f} mm",
-                     text)
+                     rf"{cfl['expanded_uncertainty']:.3f} mm\s+k\s=\s{k:.2f},\sν\s=\s{dof}\s+"
+                     rf"{low:.3f} to {high:.3f} mm", text)
     assert cfl["expanded_uncertainty"] == pytest.approx(k * cfl["standard_uncertainty"])
     assert abs(cfl["value"] - 153.288) < 0.001  # the adjustment's CFL, free of Part 1's tipping bias
     assert "Not determined: every plate was exposed at one orientation" in " ".join(text.split())
