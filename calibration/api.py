@@ -6,7 +6,7 @@ Same services and selectors as the pages. A refused file answers 400 with
 
 from django.core.exceptions import ValidationError as DjangoValidationError
 from django.shortcuts import get_object_or_404
-from drf_spectacular.utils import OpenApiResponse, extend_schema, inline_serializer
+from drf_spectacular.utils import OpenApiResponse, extend_schema, extend_schema_field, inline_serializer
 from rest_framework import generics, serializers, status
 from rest_framework.authtoken.models import Token
 from rest_framework.authtoken.views import ObtainAuthToken
@@ -22,6 +22,7 @@ from calibration.clients import client_address
 from calibration.forms import MAX_FILES_PER_UPLOAD
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
+from calibration.readiness import readiness
 from calibration.reduction import MAX_FILE_BYTES
 from calibration.tokens import token_ttl
 
@@ -274,8 +275,24 @@ class CalibrationList(SearchableList):
                                            through="api")
 
 
+class CalibrationDetailSerializer(CalibrationSerializer):
+    readiness = serializers.SerializerMethodField(
+        help_text="What stands between the calibration and its certificate: blocking and advisory items, "
+                  "each with its reason and how to fix it")
+
+    class Meta(CalibrationSerializer.Meta):
+        fields = [*CalibrationSerializer.Meta.fields, "readiness"]
+
+    @extend_schema_field(inline_serializer("Readiness", {
+        "ready": serializers.BooleanField(),
+        "blocking": serializers.ListField(child=serializers.DictField()),
+        "advisory": serializers.ListField(child=serializers.DictField())}))
+    def get_readiness(self, calibration) -> dict:
+        return readiness(calibration).to_dict()
+
+
 class CalibrationDetail(generics.RetrieveAPIView):
-    serializer_class = CalibrationSerializer
+    serializer_class = CalibrationDetailSerializer
     queryset = Calibration.objects.all()
 
 

@@ -59,8 +59,12 @@ def certified_figures(calibration) -> dict:
     there is one, else computed and not stored (pages and the API never write; the service
     ``calibration.services.certified_evaluation`` stores it)."""
     plates, inputs, _, key = evaluation_inputs(calibration)
-    stored = stored_evaluation(calibration, key)
-    return stored.result if stored is not None else adjusted_figures(calibration, plates, inputs)
+    # one computation per instance and inputs: the page, its readiness list and its panel ask in one request
+    memo = calibration.__dict__.setdefault("_certified_figures", {})
+    if key not in memo:
+        stored = stored_evaluation(calibration, key)
+        memo[key] = stored.result if stored is not None else adjusted_figures(calibration, plates, inputs)
+    return memo[key]
 
 
 def stored_evaluation(calibration, key: str) -> CertifiedEvaluation | None:

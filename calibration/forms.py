@@ -42,6 +42,8 @@ class CalibratorConfigurationForm(forms.Form):
                                    help_text="Reference of the calibrator's own calibration")
     calibrated_on = forms.DateField(required=False, widget=forms.DateInput(attrs={"type": "date"}),
                                     help_text="Date of the calibrator's own calibration")
+    calibration_due = forms.DateField(required=False, widget=forms.DateInput(attrs={"type": "date"}),
+                                      help_text="When it falls due: no calibration after it is certified on it")
     u_r_mm = forms.FloatField(required=False, min_value=1e-6, label="u(r) (mm)",
                               help_text="Standard uncertainty of one measured r; empty: the laboratory's setting")
     u_beta_deg = forms.FloatField(required=False, min_value=0.0, label="u(β) (°)",
@@ -66,6 +68,13 @@ class CalibratorConfigurationForm(forms.Form):
 
     UNCERTAINTIES = ("u_r_mm", "u_beta_deg", "u_center_mm", "scale_ppm", "flatness_mm", "u_tip_repeat_deg",
                      "u_temperature_c", "expansion_ppm_per_k", "decentring_mm")
+
+    def clean(self):
+        cleaned = super().clean()
+        done, due = cleaned.get("calibrated_on"), cleaned.get("calibration_due")
+        if done and due and due < done:
+            self.add_error("calibration_due", "The due date is before the calibrator's calibration date.")
+        return cleaned
 
     def clean_file(self):
         file = self.cleaned_data["file"]

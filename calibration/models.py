@@ -145,6 +145,9 @@ class CalibratorConfiguration(ReceivedFile):
     decentring_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
                                       help_text="Stated bound on the lens's decentring profile at the largest "
                                                 "angle (mm); not determined from radial r-tables")
+    calibration_due = models.DateField(null=True, blank=True,
+                                       help_text="When the calibrator's own calibration falls due: no calibration "
+                                                 "after it is certified on this configuration")
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
 
@@ -153,6 +156,9 @@ class CalibratorConfiguration(ReceivedFile):
     class Meta:
         ordering = ["calibrator", "-created_at"]
         get_latest_by = "created_at"
+        constraints = [models.CheckConstraint(
+            condition=models.Q(calibration_due__isnull=True) | models.Q(calibrated_on__isnull=True)
+            | models.Q(calibration_due__gte=models.F("calibrated_on")), name="configuration_due_after_calibration")]
 
     def __str__(self):
         return f"{self.calibrator.name}: {self.file_name} ({self.created_at:%Y-%m-%d %H:%M})"
@@ -459,3 +465,29 @@ class CertifiedEvaluation(models.Model):
 
     def __str__(self):
         return f"Certified figures of {self.calibration}"
+
+
+class ModelCheckDecision(models.Model):
+    """A reviewer's decision on a failed model check of one evaluation (its ``inputs_key``): the cause they
+    found and what is done. Only "issue with the Birge-scaled uncertainty" lets the calibration go on; the
+    decision is printed on the certificate. New inputs (a plate remeasured, another parameter) are a new
+    evaluation, which needs its own decision."""
+
+    class Decision(models.TextChoices):
+        ISSUE_SCALED = "issue_scaled", "Issue with the Birge-scaled uncertainty"
+        REFIT = "refit", "Refit with another model"
+        REMEASURE = "remeasure", "Remeasure"
+
+    calibration = models.ForeignKey(Calibration, on_delete=models.PROTECT, related_name="model_check_decisions")
+    inputs_key = models.CharField(max_length=64, help_text="The evaluation decided on")
+    cause = models.TextField(help_text="What the residuals say: the cause the reviewer found")
+    decision = models.CharField(max_length=20, choices=Decision.choices)
+    decided_by = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+")
+    decided_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        ordering = ["calibration", "-decided_at", "-id"]
+        constraints = [models.CheckConstraint(condition=~models.Q(cause=""), name="decision_states_its_cause")]
+
+    def __str__(self):
+        return f"{self.get_decision_display()} ({self.calibration})"

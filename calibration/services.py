@@ -100,6 +100,7 @@ def calibrator_configuration_create(
     user=None,
     traceability: str = "",
     calibrated_on=None,
+    calibration_due=None,
     uncertainties: dict | None = None,
 ) -> CalibratorConfiguration:
     """A new configuration of ``calibrator`` from a calibrator file.
@@ -127,6 +128,7 @@ def calibrator_configuration_create(
             **_stored("calibrators", file),
             traceability=traceability,
             calibrated_on=calibrated_on,
+            calibration_due=calibration_due,
             created_by=user,
             **(uncertainties or {}),
         )

@@ -191,6 +191,7 @@ def calibrator_configuration_create(request, pk: int):
             services.calibrator_configuration_create(
                 calibrator=calibrator, file=_uploaded(form.cleaned_data["file"]), user=request.user,
                 traceability=form.cleaned_data["traceability"], calibrated_on=form.cleaned_data["calibrated_on"],
+                calibration_due=form.cleaned_data["calibration_due"],
                 uncertainties={name: form.cleaned_data[name] for name in form.UNCERTAINTIES},
             )
         except services.UploadRejected as rejected:

@@ -53,6 +53,17 @@ def review(user, calibration: Calibration, known_contributors: set[int] | None =
     return ALLOWED
 
 
+def decide_model_check(user, calibration: Calibration) -> Ability:
+    """A reviewer who did not measure it records the decision on a failed model check, before issue."""
+    if calibration.status in (Calibration.Status.ACCEPTED, Calibration.Status.ISSUED):
+        return Ability(False, "The decision on the model check is taken before the calibration is accepted.")
+    if not may(user, "review"):
+        return Ability(False, "Only a reviewer decides on a failed model check.")
+    if user.pk in contributors(calibration):
+        return refused("You uploaded or reduced plates of this calibration; another reviewer must decide.")
+    return ALLOWED
+
+
 def lab_address() -> Ability:
     return ALLOWED if settings.LAB_ADDRESS.strip() else refused(LAB_ADDRESS_MISSING)
 
@@ -85,6 +96,7 @@ def for_calibration(user, calibration: Calibration, current_certificate=None) ->
         "submit": submit(user, calibration),
         "review": review(user, calibration),
         "issue": issue(user, calibration),
+        "decide": decide_model_check(user, calibration),
         "amend": amend(user, current_certificate) if current_certificate is not None else Ability(False),
         "reverify": may(user, "reverify"),
     }

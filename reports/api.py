@@ -10,7 +10,7 @@ from rest_framework.permissions import BasePermission
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
-from calibration.models import Calibration
+from calibration.models import Calibration, ModelCheckDecision
 from calibration.permissions import REVIEWER, SIGNATORY, TECHNICIAN, is_lab_staff
 from reports import selectors, services
 from reports.models import Certificate
@@ -131,7 +131,10 @@ def _state(calibration, certificate=None, code=status.HTTP_200_OK):
 
 
 def _refused(error):
-    return Response({"detail": str(error)}, status=status.HTTP_409_CONFLICT)
+    body = {"detail": str(error)}
+    if error.items:  # refused by the readiness list: every blocking item, with how to fix it
+        body["blocking"] = [item.to_dict() for item in error.items]
+    return Response(body, status=status.HTTP_409_CONFLICT)
 
 
 class Submit(APIView):
@@ -165,6 +168,29 @@ class Review(APIView):
         except services.WorkflowError as error:
             return _refused(error)
         return _state(calibration)
+
+
+class DecisionSerializer(serializers.Serializer):
+    cause = serializers.CharField(max_length=2000, help_text="What the residuals show")
+    decision = serializers.ChoiceField(choices=ModelCheckDecision.Decision.choices)
+
+
+class ModelCheckDecisionView(APIView):
+    """A reviewer's decision on a failed model check (only "issue_scaled" lets the calibration go on)."""
+
+    write_roles = (REVIEWER,)
+
+    @extend_schema(request=DecisionSerializer, responses={201: STATE, 409: OpenApiResponse(description="Not allowed")})
+    def post(self, request, pk: int):
+        serializer = DecisionSerializer(data=request.data)
+        serializer.is_valid(raise_exception=True)
+        calibration = get_object_or_404(Calibration, pk=pk)
+        try:
+            services.model_check_decide(calibration=calibration, user=request.user, **serializer.validated_data)
+        except services.WorkflowError as error:
+            return _refused(error)
+        calibration.refresh_from_db()
+        return _state(calibration, code=status.HTTP_201_CREATED)
 
 
 class IssueSerializer(serializers.Serializer):

@@ -11,4 +11,6 @@ urlpatterns = [
     path("calibrations/<int:pk>/submit/", api.Submit.as_view(), name="api-submit"),
     path("calibrations/<int:pk>/review/", api.Review.as_view(), name="api-review"),
     path("calibrations/<int:pk>/issue/", api.Issue.as_view(), name="api-issue"),
+    path("calibrations/<int:pk>/model-check-decision/", api.ModelCheckDecisionView.as_view(),
+         name="api-model-check-decision"),
 ]

@@ -92,6 +92,7 @@ class WorkflowEvent(models.Model):
         RETURNED = "returned", "Sent back"
         ISSUED = "issued", "Certificate issued"
         AMENDED = "amended", "Certificate amended"
+        DECIDED = "decided", "Model check decided"
 
     calibration = models.ForeignKey(Calibration, on_delete=models.PROTECT, related_name="workflow_events")
     kind = models.CharField(max_length=20, choices=Kind)

@@ -17,7 +17,8 @@ from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherRespons
 
 from calibration import events, plots
 from calibration import reduction as core
-from calibration.certification import NotCertifiable, certified_figures
+from calibration.certification import NotCertifiable, certified_figures, evaluation_inputs
+from calibration.readiness import model_check_decision
 from calibration.selectors import active_rtables, calibration_conditions, calibration_summary
 from calibration.templatetags.reduction_format import mm
 from reports.typeset import Column, Span, typeset
@@ -100,6 +101,9 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "signatory": signatory,
         "signatory_role": signatory_role,
         "draft": draft,
+        # a demo laboratory's certificates are specimens: its address and fiducial files are illustrative
+        "specimen": settings.LAB_DEMO and not draft,
+        "decision": _decision(calibration, certified),
         "plates": plates,
         "certified": certified,
         "certified_error": certified_error,
@@ -112,6 +116,17 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "audit_anchor": "" if draft else events.anchor_text(),
         "qr_svg": segno.make(url, error="m").svg_inline(scale=3, border=0) if url else "",
     }
+
+
+def _decision(calibration, certified):
+    """The reviewer's recorded decision on a failed model check of the evaluation the certificate states."""
+    if not certified or not certified["model_check"]["failed"]:
+        return None
+    try:
+        key = evaluation_inputs(calibration)[3]
+    except NotCertifiable:
+        return None
+    return model_check_decision(calibration, key)
 
 
 def table5(d: dict):

@@ -17,7 +17,8 @@ from django.utils import timezone
 from calibration import events, plots, storage
 from calibration.certification import NotCertifiable
 from calibration.events import EventKind
-from calibration.models import Calibration
+from calibration.models import Calibration, ModelCheckDecision
+from calibration.readiness import readiness
 from calibration.roles import CUSTOMER, SIGNATORY
 from calibration.selectors import calibration_summary
 from calibration.services import account_create, certified_evaluation
@@ -27,7 +28,12 @@ from reports.pdf import render_certificate
 
 
 class WorkflowError(Exception):
-    """A workflow step that is not allowed now, with the reason in words."""
+    """A workflow step that is not allowed now, with the reason in words (and, refused by the readiness
+    list, its blocking items)."""
+
+    def __init__(self, message: str, items=()):
+        super().__init__(message)
+        self.items = tuple(items)
 
 
 def _locked(calibration: Calibration) -> Calibration:
@@ -39,11 +45,19 @@ def _check(ability) -> None:
         raise WorkflowError(ability.reason)
 
 
+def _ready(calibration: Calibration) -> None:
+    """Submit, Accept and Issue refuse while a blocking item of the readiness list stands, with every reason."""
+    found = readiness(calibration)
+    if not found.ready:
+        raise WorkflowError(found.refusal(), found.blocking)
+
+
 def calibration_submit(*, calibration: Calibration, user) -> Calibration:
     with transaction.atomic():
         calibration = _locked(calibration)
         _check(abilities.submit(user, calibration))
         _certified(calibration)  # the reviewer reviews the certified figures: they must exist
+        _ready(calibration)
         calibration.status = Calibration.Status.SUBMITTED
         calibration.save(update_fields=["status"])
         WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.SUBMITTED, user=user)
@@ -57,6 +71,8 @@ def calibration_review(*, calibration: Calibration, user, accept: bool, comment:
         _check(abilities.review(user, calibration))
         if not accept and not comment.strip():
             raise WorkflowError("Say why the calibration is sent back.")
+        if accept:
+            _ready(calibration)
         calibration.status = Calibration.Status.ACCEPTED if accept else Calibration.Status.IN_PROGRESS
         calibration.save(update_fields=["status"])
         WorkflowEvent.objects.create(
@@ -68,6 +84,33 @@ def calibration_review(*, calibration: Calibration, user, accept: bool, comment:
     if accept:
         _prepare_issue(calibration)  # so that issuing it renders in well under 1.5 s on any server
     return calibration
+
+
+def model_check_decide(*, calibration: Calibration, user, cause: str, decision: str) -> ModelCheckDecision:
+    """A reviewer records why the model check of the calibration's current evaluation failed and what is
+    done: refit with another model, remeasure, or issue with the Birge-scaled uncertainty (the one decision
+    that lets it go on, printed on the certificate). An audit event; the evaluation is stored first."""
+    cause = cause.strip()
+    if not cause:
+        raise WorkflowError("Say what the residuals show: the cause of the failed model check.")
+    if decision not in ModelCheckDecision.Decision.values:
+        raise WorkflowError(f"Choose a decision: {', '.join(ModelCheckDecision.Decision.labels)}.")
+    with transaction.atomic():
+        calibration = _locked(calibration)
+        _check(abilities.decide_model_check(user, calibration))
+        evaluation = _certified(calibration)
+        if not evaluation.result["model_check"]["failed"]:
+            raise WorkflowError("The model check passed: there is nothing to decide.")
+        record = ModelCheckDecision(calibration=calibration, inputs_key=evaluation.inputs_key, cause=cause,
+                                    decision=decision, decided_by=user)
+        record.full_clean()
+        record.save()
+        WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.DECIDED, user=user,
+                                     comment=f"{record.get_decision_display()}: {cause}")
+        events.record(EventKind.REVIEW, user=user, obj=calibration, data={
+            "model_check_decision": decision, "cause": cause, "inputs_key": evaluation.inputs_key,
+            "sigma0": evaluation.result["model_check"]["sigma0"]})
+    return record
 
 
 def _prepare_issue(calibration: Calibration) -> None:
@@ -115,6 +158,7 @@ def certificate_issue(*, calibration: Calibration, user, password: str, request=
     with transaction.atomic():
         calibration = _locked(calibration)
         _check(abilities.issue(user, calibration))
+        _ready(calibration)
         current = calibration.certificates.filter(superseded_at__isnull=True).first()
         if current is not None:  # whatever moved its status back: it is issued once, then amended
             raise WorkflowError(f"Calibration #{calibration.pk} already has certificate {current}; "

@@ -71,6 +71,19 @@ def calibration_review(request, pk: int):
     return _back(request, calibration, "Accepted; a signatory may issue it." if accept else "Sent back.")
 
 
+@action_required("review")
+@require_POST
+def model_check_decision(request, pk: int):
+    calibration = get_object_or_404(Calibration, pk=pk)
+    try:
+        record = services.model_check_decide(calibration=calibration, user=request.user,
+                                             cause=request.POST.get("cause", "")[:2000],
+                                             decision=request.POST.get("decision", ""))
+    except services.WorkflowError as error:
+        return _back(request, calibration, str(error), error=True)
+    return _back(request, calibration, f"Recorded: {record.get_decision_display()}.")
+
+
 @action_required("issue")
 @require_POST
 def calibration_issue(request, pk: int):

@@ -22,7 +22,7 @@ from reports import services as workflow
 __all__ = ["AUDITOR", "CUSTOMER", "DEMO_USERS", "LAB_ADMIN", "REVIEWER", "SIGNATORY", "TECHNICIAN", "PASSWORD",
            "SEED", "SEED_2B", "FIDUCIALS", "fiducial_file",
            "make_user", "grant", "people", "lab_configuration", "seed_files", "new_camera", "new_calibration",
-           "accepted", "issue", "a_calibrator", "module_world"]
+           "accepted", "decided", "issue", "a_calibrator", "module_world", "SEED_DECISION"]
 
 SEED = Path(__file__).resolve().parent.parent / "calibration" / "demo" / "seed-plate-1A"
 SEED_2B = SEED.parent / "seed-plate-2B"  # the paper's Table 4: the same camera turned 180 degrees
@@ -96,7 +96,24 @@ def new_calibration(configuration, seed_dir: Path = SEED, user=None, *, customer
     return calibration
 
 
+# What a reviewer records when the seed's model check fails (the lens's diameters differ beyond the model):
+# the calibrations of the tests that go on to issue take this decision, as a laboratory would.
+SEED_DECISION = ("The residuals keep a difference between the diameters, the same on every plate: a lens "
+                 "asymmetry the model holds only in part; issued with the data's own scatter.")
+
+
+def decided(calibration, people):
+    """The reviewer's decision on a failed model check, when the calibration's check fails."""
+    from calibration.certification import certified_figures
+
+    if certified_figures(calibration)["model_check"]["failed"]:
+        workflow.model_check_decide(calibration=calibration, user=people["reviewer"], cause=SEED_DECISION,
+                                    decision="issue_scaled")
+    return calibration
+
+
 def accepted(calibration, people):
+    decided(calibration, people)
     workflow.calibration_submit(calibration=calibration, user=people["tech"])
     workflow.calibration_review(calibration=calibration, user=people["reviewer"], accept=True)
     calibration.refresh_from_db()

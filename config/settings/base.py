@@ -10,6 +10,7 @@ embedded SQLite database.
     DJANGO_DEBUG         "1" (default) or "0"
     DJANGO_ALLOWED_HOSTS comma-separated (default: localhost,127.0.0.1)
     LAB_NAME, LAB_ADDRESS  the laboratory's name and address
+    LAB_DEMO             1: a demo laboratory, its certificates printed SPECIMEN (default 1 here, 0 in production)
     MEDIA_ROOT           where uploaded files and issued PDFs are kept (default: media/)
     DJANGO_STORAGE_BACKEND, DJANGO_STORAGE_OPTIONS  another storage for them
 """
@@ -199,6 +200,9 @@ FILE_UPLOAD_MAX_MEMORY_SIZE = 2 * 1024 * 1024
 
 LAB_NAME = os.environ.get("LAB_NAME", "Camera Calibration Laboratory")
 LAB_ADDRESS = os.environ.get("LAB_ADDRESS", "1 Demo Road, Demo Town (the demo lab; set LAB_ADDRESS)")
+# A demo or development laboratory (make run): its certificates are printed SPECIMEN, and the placeholder
+# address above is allowed. Production (config/settings/production.py) is never a demo unless LAB_DEMO=1.
+LAB_DEMO = os.environ.get("LAB_DEMO", "1") == "1"
 
 REST_FRAMEWORK = {
     "DEFAULT_AUTHENTICATION_CLASSES": [

@@ -56,5 +56,6 @@ WHITENOISE_SKIP_COMPRESS_EXTENSIONS = ["jpg", "jpeg", "png", "gif", "webp", "zip
 
 # No demo address on a real certificate: without LAB_ADDRESS nothing is issued (reports/services.py).
 LAB_ADDRESS = os.environ.get("LAB_ADDRESS", "")
+LAB_DEMO = os.environ.get("LAB_DEMO", "0") == "1"
 
 from config.logging import LOGGING  # noqa: E402,F401

@@ -2,6 +2,8 @@
 
 from django import template
 
+from calibration.models import Calibration, ModelCheckDecision
+from calibration.readiness import readiness
 from reports import abilities
 from reports.models import WorkflowEvent
 from reports.selectors import calibration_certificates
@@ -13,8 +15,13 @@ register = template.Library()
 def workflow_panel(context, calibration):
     certificates = list(calibration_certificates(calibration))
     current = next((c for c in certificates if c.is_current), None)
+    checklist = readiness(calibration) if calibration.status != Calibration.Status.ISSUED else None
     return {
         "calibration": calibration,
+        "readiness": checklist,
+        "model_check_failed": checklist is not None and any(
+            item.key in ("model_check_failed", "model_check_decided") for item in checklist.items),
+        "decisions": ModelCheckDecision.Decision.choices,
         "certificates": certificates,
         "can": abilities.for_calibration(context["request"].user, calibration, current),
         "events": WorkflowEvent.objects.filter(calibration=calibration).select_related("user"),

@@ -104,8 +104,10 @@ def test_state_changes_need_the_csrf_token(technician, plate):
 
 def test_a_timeline_names_a_status_as_its_pages_do(client, technician, plate, seed_files):
     from reports import services as workflow
+    from tests.factories import REVIEWER, decided, make_user
 
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    decided(plate.calibration, {"reviewer": make_user("decider", REVIEWER)})
     workflow.calibration_submit(calibration=plate.calibration, user=technician)
     client.force_login(grant(technician, "Auditor"))
     html = client.get(reverse("audit:timeline", args=["calibration", plate.calibration_id])).content.decode()

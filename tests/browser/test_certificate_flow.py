@@ -23,9 +23,28 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
     log_in(page, live_server, "tech")
     page.click("nav >> text=Calibrations")
     page.locator("tr:has-text('In progress') a").first.click()
+    draft_url = page.url
+    # the readiness list stands at the top of the page: the seed's model check failed, nobody has decided
+    readiness = page.locator("#readiness")
+    assert readiness.bounding_box()["y"] < page.locator("#certified").bounding_box()["y"]
+    assert "The model check failed" in readiness.inner_text()
+    page.click("button:has-text('Submit for review')")
+    page.wait_for_selector("text=Not ready: the model check failed")
+    log_out(page)
+
+    # a reviewer records the cause and the decision; then the list is clear and the technician submits
+    log_in(page, live_server, "reviewer")
+    page.goto(draft_url)
+    page.fill("#decision-cause", "The diameters differ beyond the 2-theta term, on both plates.")
+    page.select_option("#decision-choice", "issue_scaled")
+    page.click("button:has-text('Record the decision')")
+    page.wait_for_selector("text=Recorded: Issue with the Birge-scaled uncertainty.")
+    assert "Ready:" in page.locator("#readiness").inner_text()
+    log_out(page)
+    log_in(page, live_server, "tech")
+    page.goto(draft_url)
     page.click("button:has-text('Submit for review')")
     page.wait_for_selector("text=Submitted for review.")
-    draft_url = page.url
     log_out(page)
 
     # the reviewer finds it in their queue and sends it back; the comment reaches the technician's dashboard

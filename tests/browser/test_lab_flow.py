@@ -108,11 +108,15 @@ def test_a_calibration_from_login_to_figure_5(page, live_server, technician, tmp
     box = page.locator("#reduce-again .form-errors").bounding_box()
     assert 0 <= box["y"] <= page.viewport_size["height"]  # in view, not 4,000 px down the page
 
-    # every plate reduced: the technician submits the calibration for review, and it leaves their hands
+    # every plate reduced: the readiness list at the top of the calibration page says what still blocks it
+    # (one plate of the seed: its model check fails), and submitting is refused with that reason
     page.click("nav.breadcrumbs >> text=Calibration #")
+    readiness = page.locator("#readiness")
+    assert "The model check failed" in readiness.inner_text() and "one orientation" in readiness.inner_text()
+    assert readiness.bounding_box()["y"] < page.locator("#certified").bounding_box()["y"]
     page.click("button:has-text('Submit for review')")
-    page.wait_for_selector("text=Submitted for review.")
-    assert page.locator("button:has-text('Submit for review')").count() == 0
+    page.wait_for_selector("text=Not ready: the model check failed")
+    assert page.locator("button:has-text('Submit for review')").count() == 1  # still in the technician's hands
 
 
 def test_drag_and_drop_fills_the_file_picker(page, live_server, technician, configuration_plate):

@@ -149,6 +149,22 @@ def test_a_bad_calibrator_file_is_shown_with_its_line(staff_client, configuratio
     assert counts() == before
 
 
+def test_a_calibrator_due_before_its_calibration_is_refused_at_its_field(staff_client, configuration, technician,
+                                                                         seed_dir):
+    grant(technician, "Lab administrator")
+    before = counts()
+    url = reverse("calibration:configuration-new", args=[configuration.calibrator.pk])
+    response = staff_client.post(url, {"file": upload("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
+                                       "calibrated_on": "2026-06-01", "calibration_due": "2026-05-31"})
+    assert response.status_code == 400
+    assert "The due date is before the calibrator&#x27;s calibration date." in response.content.decode()
+    assert counts() == before
+    response = staff_client.post(url, {"file": upload("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
+                                       "calibrated_on": "2026-06-01", "calibration_due": "2027-06-01"})
+    assert response.status_code == 302
+    assert configuration.calibrator.configurations.order_by("-id").first().calibration_due.isoformat() == "2027-06-01"
+
+
 def test_uploading_both_rtables_shows_the_reduction_and_figures(staff_client, plate, seed_dir):
     response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
         "files": [upload("I-II.csv", (seed_dir / "I-II.csv").read_bytes()),

@@ -63,6 +63,7 @@ ACCESS = {
     "reports:submit": ("post", (TECH,), "page"),
     "reports:review": ("post", (REVIEWER,), "page"),
     "reports:issue": ("post", (SIGNATORY,), "page"),
+    "reports:model-check": ("post", (REVIEWER,), "page"),
     "reports:amend": ("post", (SIGNATORY,), "page"),
     "reports:preview": ("get", STAFF, "page"),
     "reports:pdf": ("get", STAFF, "page"),
@@ -99,6 +100,7 @@ ACCESS = {
     "api-submit": ("post", (TECH,), "api"),
     "api-review": ("post", (REVIEWER,), "api"),
     "api-issue": ("post", (SIGNATORY,), "api"),
+    "api-model-check-decision": ("post", (REVIEWER,), "api"),
     "api-certificates": ("get", (*STAFF, "Customer"), "cert"),
     "api-certificate": ("get", (*STAFF, "Customer"), "cert"),
     "api-certificate-pdf": ("get", (*STAFF, "Customer"), "cert"),
@@ -112,9 +114,9 @@ OBJECT_OF = {
     "customer": ("customer", "customer-edit", "invite", "api-customer"),
     "camera": ("camera", "camera-edit", "portal-camera", "api-camera"),
     "calibrator": ("calibrator", "calibrator-edit", "configuration-new", "api-calibrator"),
-    "calibration": ("calibration", "calibration-edit", "plate-new", "submit", "review", "issue", "preview",
-                    "api-calibration", "api-plates", "api-calibration-certified",
-                    "api-submit", "api-review", "api-issue", "timeline"),
+    "calibration": ("calibration", "calibration-edit", "plate-new", "submit", "review", "issue", "model-check",
+                    "preview", "api-calibration", "api-plates", "api-calibration-certified",
+                    "api-submit", "api-review", "api-issue", "api-model-check-decision", "timeline"),
     "plate": ("plate", "plate-upload", "plate-reduce", "api-plate", "api-plate-rtables", "api-plate-reduction"),
 }
 

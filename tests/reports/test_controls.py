@@ -13,7 +13,16 @@ from calibration.models import Calibration
 from calibration.roles import AUDITOR, CUSTOMER, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
 from reports import services
 from reports.models import CustomerMembership
-from tests.factories import PASSWORD, SEED, accepted, lab_configuration, make_user, module_world, new_calibration
+from tests.factories import (
+    PASSWORD,
+    SEED,
+    accepted,
+    decided,
+    lab_configuration,
+    make_user,
+    module_world,
+    new_calibration,
+)
 
 ROLES = (TECHNICIAN, REVIEWER, SIGNATORY, LAB_ADMIN, AUDITOR, CUSTOMER, "Technician and reviewer")
 LOG_OUT = "/accounts/logout/"
@@ -57,6 +66,7 @@ def world(django_db_setup, django_db_blocker, tmp_path_factory):
                                           upload=state != "empty")
             if state == "submitted":  # "both" reduced its plate again: they may not review it
                 lab.plate_reduce(plate=calibration.plates.get(), user=people["both"])
+                decided(calibration, people)
                 services.calibration_submit(calibration=calibration, user=people["tech"])
             elif state in ("accepted", "issued"):
                 accepted(calibration, people)

@@ -91,6 +91,13 @@ def test_the_api_workflow_and_certificate_revisions(lab_setup, seed_dir, people)
     calibration = new_calibration(lab_setup, seed_dir, people["tech"])
     api = APIClient()
     api.force_authenticate(people["tech"])
+    refused = api.post(reverse("api-submit", args=[calibration.pk]))
+    assert refused.status_code == 409 and [item["key"] for item in refused.json()["blocking"]] == ["model_check_failed"]
+    api.force_authenticate(people["reviewer"])
+    decision = api.post(reverse("api-model-check-decision", args=[calibration.pk]),
+                        {"cause": "the diameters differ beyond the model", "decision": "issue_scaled"}, format="json")
+    assert decision.status_code == 201
+    api.force_authenticate(people["tech"])
     assert api.post(reverse("api-submit", args=[calibration.pk])).json()["status"] == "submitted"
     api.force_authenticate(people["reviewer"])
     response = api.post(reverse("api-review", args=[calibration.pk]), {"accept": True, "comment": "fine"},

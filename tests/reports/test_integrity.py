@@ -12,7 +12,7 @@ from calibration.models import Calibration, Camera, Customer, Plate
 from reports import services
 from reports.models import Certificate, CustomerMembership
 from reports.reverify import reverify_certificate
-from tests.factories import PASSWORD, make_user, new_calibration
+from tests.factories import PASSWORD, decided, make_user, new_calibration
 
 
 def camera_form(camera, **changes):
@@ -129,6 +129,7 @@ def test_reverify_checks_the_stated_configuration(issued, seed_dir):
 def test_a_two_customer_world_keeps_each_certificate_with_its_customer(lab_setup, seed_dir, people):
     first = new_calibration(lab_setup, seed_dir, people["tech"], customer_name="A Survey", serial="A-1")
     assert Certificate.objects.count() == 0
+    decided(first, people)
     services.calibration_submit(calibration=first, user=people["tech"])
     services.calibration_review(calibration=first, user=people["reviewer"], accept=True)
     certificate = services.certificate_issue(calibration=first, user=people["signatory"], password=PASSWORD)

@@ -11,7 +11,7 @@ from calibration import services as lab
 from calibration.models import Calibration, Plate, Reduction
 from reports import services
 from reports.models import Certificate, WorkflowEvent
-from tests.factories import PASSWORD, accepted, new_calibration
+from tests.factories import PASSWORD, accepted, decided, new_calibration
 
 
 def test_submit_needs_a_technician_and_reduced_plates(calibration, people, lab_setup, seed_dir):
@@ -24,6 +24,7 @@ def test_submit_needs_a_technician_and_reduced_plates(calibration, people, lab_s
 
 def test_a_reviewer_never_reviews_what_they_uploaded_or_reduced(lab_setup, seed_dir, people):
     calibration = new_calibration(lab_setup, seed_dir, people["both"])  # uploaded by a technician-reviewer
+    decided(calibration, people)
     services.calibration_submit(calibration=calibration, user=people["both"])
     with pytest.raises(services.WorkflowError, match="another reviewer must review it"):
         services.calibration_review(calibration=calibration, user=people["both"], accept=True)
@@ -34,7 +35,8 @@ def test_a_reviewer_never_reviews_what_they_uploaded_or_reduced(lab_setup, seed_
 
 
 def test_a_reduction_by_another_person_also_bars_them_from_review(calibration, people):
-    lab.plate_reduce(plate=calibration.plates.get(), user=people["both"], fit_min_deg=22.5)
+    lab.plate_reduce(plate=calibration.plates.get(), user=people["both"], fit_min_deg=20.0)
+    decided(calibration, people)
     services.calibration_submit(calibration=calibration, user=people["tech"])
     with pytest.raises(services.WorkflowError, match="another reviewer"):
         services.calibration_review(calibration=calibration, user=people["both"], accept=True)
@@ -62,6 +64,7 @@ def test_acceptance_prepares_the_certificate_so_that_issuing_only_lays_it_out(ca
 
 
 def test_sending_back_needs_a_comment_and_reopens_the_calibration(calibration, people):
+    decided(calibration, people)
     services.calibration_submit(calibration=calibration, user=people["tech"])
     with pytest.raises(services.WorkflowError, match="Say why"):
         services.calibration_review(calibration=calibration, user=people["reviewer"], accept=False)
@@ -69,7 +72,8 @@ def test_sending_back_needs_a_comment_and_reopens_the_calibration(calibration, p
                                 comment="Plate 1A r at 7.5 looks off; remeasure.")
     calibration.refresh_from_db()
     assert calibration.status == "in_progress"
-    assert [e.kind for e in WorkflowEvent.objects.filter(calibration=calibration)] == ["submitted", "returned"]
+    assert [e.kind for e in WorkflowEvent.objects.filter(calibration=calibration)] == ["decided", "submitted",
+                                                                                       "returned"]
 
 
 def test_issue_needs_a_signatory_with_the_right_password(calibration, people):
@@ -165,6 +169,7 @@ def test_verification_page_for_valid_superseded_unknown_and_tampered(client, iss
 
 
 def test_the_workflow_through_the_pages(client, calibration, people):
+    decided(calibration, people)
     client.force_login(people["tech"])
     response = client.post(reverse("reports:submit", args=[calibration.pk]), follow=True)
     assert "Submitted for review." in response.content.decode()
@@ -202,8 +207,8 @@ def test_the_workflow_downloads_and_checks_are_in_the_audit_log(client, issued, 
 def test_no_certificate_without_the_laboratorys_address(calibration, people, settings):
     from tests.factories import accepted
 
-    settings.LAB_ADDRESS = "  "
     calibration = accepted(calibration, people)
+    settings.LAB_ADDRESS = "  "
     with pytest.raises(services.WorkflowError, match="laboratory's address is not set"):
         services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
     assert calibration.certificates.count() == 0
@@ -228,7 +233,7 @@ def test_a_calibration_sent_back_reaches_its_technicians_dashboard(client, lab_s
     from reports import services as workflow_services
     from tests.factories import new_calibration as fresh
 
-    calibration = fresh(lab_setup, user=people["tech"])
+    calibration = decided(fresh(lab_setup, user=people["tech"]), people)
     workflow_services.calibration_submit(calibration=calibration, user=people["tech"])
     workflow_services.calibration_review(calibration=calibration, user=people["reviewer"], accept=False,
                                 comment="Plate 1A: the III-IV table is the one of another plate.")

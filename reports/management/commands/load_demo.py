@@ -78,6 +78,13 @@ class Command(BaseCommand):
             if role == CUSTOMER:
                 users[name] = workflow.customer_invite(customer=customer, username=name, password=DEMO_PASSWORD)
         issued = self._calibration(camera, configuration, users["tech"], datetime.date(2026, 11, 2))
+        # The seed's model check fails at the lab's u(r) (sigma0 1.8 with the 2-theta term): the reviewer
+        # records the cause and the decision, which the certificate prints. The draft calibration below is
+        # left undecided, so that the demo shows the gate.
+        workflow.model_check_decide(calibration=issued, user=users["reviewer"], decision="issue_scaled", cause=(
+            "The residuals keep a difference between the diameters beyond the 2-theta term, the same on both "
+            "plates (up to 8 um at 37.5 degrees): a lens asymmetry the model holds only in part. Issued with "
+            "the Birge-scaled uncertainty."))
         workflow.calibration_submit(calibration=issued, user=users["tech"])
         workflow.calibration_review(calibration=issued, user=users["reviewer"], accept=True,
                                     comment="Tables 5 and 8 checked against the plate.")

@@ -1,0 +1,204 @@
+"""Readiness: what stands between a calibration and its certificate, computed in one place.
+
+A checklist of items, each blocking or advisory, with its reason and how to
+fix it (ISO/IEC 17025 7.7: the validity of results before release). Submit,
+Accept and Issue refuse while a blocking item stands (reports/services.py);
+the calibration page and ``GET /api/v1/calibrations/{id}/`` show the list.
+"""
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from django.conf import settings
+
+from calibration.certification import NotCertifiable, certified_figures, evaluation_inputs
+from calibration.models import Calibration, ModelCheckDecision
+from calibration.selectors import (
+    active_fiducial_file,
+    active_rtables,
+    calibration_summary,
+    core_calibrator,
+    core_rtable,
+)
+
+# The address base settings carry for the demo and development; never on a real certificate.
+DEMO_ADDRESS = "1 Demo Road, Demo Town (the demo lab; set LAB_ADDRESS)"
+
+
+@dataclass(frozen=True)
+class Item:
+    key: str
+    blocking: bool
+    reason: str
+    fix: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Readiness:
+    items: tuple[Item, ...]
+
+    @property
+    def blocking(self) -> tuple[Item, ...]:
+        return tuple(item for item in self.items if item.blocking)
+
+    @property
+    def advisory(self) -> tuple[Item, ...]:
+        return tuple(item for item in self.items if not item.blocking)
+
+    @property
+    def ready(self) -> bool:
+        return not self.blocking
+
+    def refusal(self) -> str:
+        """Every blocking reason, for a refused Submit, Accept or Issue."""
+        return "Not ready: " + " ".join(f"{item.reason}." for item in self.blocking)
+
+    def to_dict(self) -> dict:
+        return {"ready": self.ready, "blocking": [item.to_dict() for item in self.blocking],
+                "advisory": [item.to_dict() for item in self.advisory]}
+
+
+def readiness(calibration: Calibration) -> Readiness:
+    """The checklist of ``calibration`` as it is now (reads only)."""
+    summary = calibration_summary(calibration)
+    items = []
+    items += _repeated_rtables(calibration, summary)
+    items += _parameters(calibration, summary)
+    items += _model_check(calibration)
+    items += _equipment(calibration)
+    items += _laboratory()
+    items += _advisories(calibration, summary)
+    return Readiness(tuple(items))
+
+
+def _repeated_rtables(calibration, summary) -> list[Item]:
+    """Two plates, or two diameters, with the same r-tables (the same file, or the same values): one
+    exposure certified as two."""
+    tables = []  # (plate label, diameter, sha256, values)
+    calibrator = None
+    for entry in summary.plates:
+        for rtable in active_rtables(entry.plate):
+            if calibrator is None:
+                calibrator = core_calibrator(calibration.configuration)
+            try:
+                parsed = core_rtable(rtable, calibrator)
+                values = tuple(np.round(np.concatenate([parsed.r_first_mm, parsed.r_second_mm]), 6))
+            except ValueError:  # a file the configuration no longer reads: compared by its bytes only
+                values = None
+            tables.append((entry.plate.label, rtable.diameter, rtable.sha256, values))
+    found, seen = [], []
+    for label, diameter, sha256, values in tables:
+        for other_label, other_diameter, other_sha, other_values in seen:
+            if sha256 == other_sha or (values is not None and values == other_values):
+                what = "the same file" if sha256 == other_sha else "the same values"
+                if label == other_label:
+                    found.append(Item("repeated_rtables", True,
+                                      f"plate {label}: diameter {diameter} repeats diameter {other_diameter} "
+                                      f"({what})", f"upload plate {label}'s own r-table of {diameter}"))
+                else:
+                    found.append(Item("repeated_rtables", True,
+                                      f"plate {label} repeats plate {other_label}'s r-tables ({diameter}, {what})",
+                                      f"upload plate {label}'s own r-tables, or delete the plate"))
+                break
+        seen.append((label, diameter, sha256, values))
+    return found
+
+
+def _parameters(calibration, summary) -> list[Item]:
+    """Every plate reduced on the calibration's configuration and with its parameters."""
+    found = []
+    for entry in summary.plates:
+        reduction = entry.reduction
+        if reduction is None:
+            found.append(Item("unreduced_plate", True, f"plate {entry.plate.label} has no reduction yet",
+                              "upload its r-tables"))
+            continue
+        if reduction.configuration_id != calibration.configuration_id:
+            found.append(Item("other_configuration", True,
+                              f"plate {entry.plate.label} was reduced on another calibrator configuration",
+                              "reduce it again on the calibration's"))
+        if (reduction.fit_min_deg != calibration.fit_min_deg
+                or reduction.cfl_criterion != calibration.cfl_criterion):
+            found.append(Item("other_parameters", True,
+                              f"plate {entry.plate.label} was reduced with fit angles from "
+                              f"{reduction.fit_min_deg:g}° and the {reduction.cfl_criterion} criterion, the "
+                              f"calibration's are {calibration.fit_min_deg:g}° and {calibration.cfl_criterion}",
+                              "reduce it again with the calibration's parameters"))
+    return found
+
+
+def model_check_decision(calibration: Calibration, inputs_key: str) -> ModelCheckDecision | None:
+    """The reviewer's latest decision on the evaluation of these inputs."""
+    return calibration.model_check_decisions.filter(inputs_key=inputs_key).select_related("decided_by").first()
+
+
+def _model_check(calibration) -> list[Item]:
+    try:
+        document = certified_figures(calibration)
+        key = evaluation_inputs(calibration)[3]
+    except NotCertifiable as reason:
+        return [Item("not_certifiable", True, f"the certified figures cannot be computed: {reason}",
+                     "complete or correct the plates")]
+    check = document["model_check"]
+    if not check["failed"]:
+        return []
+    decision = model_check_decision(calibration, key)
+    if decision is not None and decision.decision == ModelCheckDecision.Decision.ISSUE_SCALED:
+        return [Item("model_check_decided", False,
+                     f"the model check failed (σ̂₀ {check['sigma0']:.2f}); {decision.decided_by} decided "
+                     f"“{decision.get_decision_display()}”: {decision.cause}", "printed on the certificate")]
+    what = (f"; {decision.decided_by} decided “{decision.get_decision_display()}”" if decision is not None else "")
+    return [Item("model_check_failed", True,
+                 f"the model check failed (σ̂₀ {check['sigma0']:.2f}, p = {check['p_value']:.2g} < 0.01){what}",
+                 "a reviewer records the cause and a decision: refit with another model, remeasure, or issue "
+                 "with the Birge-scaled uncertainty")]
+
+
+def _equipment(calibration) -> list[Item]:
+    configuration = calibration.configuration
+    due, day = configuration.calibration_due, calibration.calibrated_on
+    if due is None:
+        return [Item("calibrator_due_unknown", False, "the calibrator's calibration due date is not recorded",
+                     "record it on a new configuration of the calibrator")]
+    if day is not None and day > due:
+        return [Item("calibrator_overdue", True,
+                     f"the calibrator {configuration.calibrator.serial} was due for calibration on {due:%Y-%m-%d}, "
+                     f"before this calibration's date {day:%Y-%m-%d}",
+                     "calibrate the calibrator and upload its new configuration")]
+    return []
+
+
+def _laboratory() -> list[Item]:
+    found = []
+    if not settings.LAB_NAME.strip() or not settings.LAB_ADDRESS.strip():
+        found.append(Item("laboratory_unset", True, "the laboratory's name or address is not set",
+                          "set LAB_NAME and LAB_ADDRESS (README, Production)"))
+    elif settings.LAB_ADDRESS.strip() == DEMO_ADDRESS and not settings.LAB_DEMO:
+        found.append(Item("laboratory_placeholder", True, "the laboratory's address is the demo's placeholder",
+                          "set LAB_ADDRESS (README, Production)"))
+    return found
+
+
+def _advisories(calibration, summary) -> list[Item]:
+    found = []
+    plates = [entry.plate for entry in summary.plates]
+    without = [plate.label for plate in plates if active_fiducial_file(plate) is None]
+    if plates and without:
+        found.append(Item("no_fiducials", False, f"no fiducial file for plate{'s' if len(without) > 1 else ''} "
+                                                 f"{', '.join(without)}: the PPA is stated “not determined”",
+                          "upload the plate's fiducial file (point,x_mm,y_mm)"))
+    missing = [name for name, value in (("filter", calibration.filter_name),
+                                        ("resolving power (for the AWAR)", calibration.resolving_power),
+                                        ("shutter", calibration.shutter)) if not value]
+    if missing:
+        found.append(Item("conditions_incomplete", False, f"conditions not given: {', '.join(missing)}",
+                          "enter them on the calibration's edit page"))
+    orientations = {round(plate.orientation_deg % 360.0, 6) for plate in plates}
+    if len(plates) >= 1 and len(orientations) == 1:
+        found.append(Item("one_orientation", False,
+                          "every plate has one orientation: the point of symmetry is not told from the PPA",
+                          "add a plate with the camera turned 180°"))
+    return found
