@@ -508,6 +508,13 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
     if account.pk == user.pk and (LAB_ADMIN not in roles or not active):
         raise AccountRefused("You cannot take the lab administrator role from yourself or deactivate yourself; "
                              "ask another lab administrator.")
+    # ISO/IEC 17025 6.2: nobody authorises themselves; a lab administrator gives roles to others only
+    held = set(account.groups.filter(name__in=STAFF_ROLES).values_list("name", flat=True))
+    if account.pk == user.pk and set(roles) - held:
+        raise AccountRefused(f"You cannot give yourself the role {sorted(set(roles) - held)[0]}; "
+                             "another lab administrator authorises you.")
+    if account.is_superuser and not user.is_superuser:
+        raise AccountRefused("That account is a superuser's, above a lab administrator's: it is not changed here.")
     if title is not None:
         title = " ".join(title.split())
         if len(title) > StaffProfile._meta.get_field("title").max_length:

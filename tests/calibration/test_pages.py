@@ -462,6 +462,21 @@ def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, 
                                                                               "active": "on"}, follow=True)
     assert "You cannot take the lab administrator role from yourself" in response.content.decode()
     assert admin.groups.filter(name=LAB_ADMIN).exists()
+    # nobody authorises themselves: the administrator (a signatory too) gives himself no Technician role
+    from audit.models import AuditEvent
+
+    events = AuditEvent.objects.count()
+    response = client.post(reverse("calibration:staff-edit", args=[admin.pk]),
+                           {"roles": [LAB_ADMIN, "Technician", "Signatory"], "active": "on"}, follow=True)
+    assert "You cannot give yourself the role Technician" in response.content.decode()
+    assert set(admin.groups.values_list("name", flat=True)) == {LAB_ADMIN, "Signatory"}
+    assert AuditEvent.objects.count() == events
+    # nor changes a superuser's account
+    root = User.objects.create_superuser("root", password="x")
+    response = client.post(reverse("calibration:staff-edit", args=[root.pk]), {"roles": [], "active": ""},
+                           follow=True)
+    root.refresh_from_db()
+    assert root.is_active and "superuser" in response.content.decode()
     # the title a signatory's certificates print: given at the invitation, changed on the page, audited
     client.post(reverse("calibration:staff"), {"username": "newsig", "roles": ["Signatory"],
                                                "title": "Deputy head of the laboratory"})
