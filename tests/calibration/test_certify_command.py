@@ -1,5 +1,6 @@
 """``manage.py certify``: the adjustment of all plates from files, tables or JSON, one line per bad input."""
 
+import hashlib
 import json
 import re
 from io import StringIO
@@ -19,7 +20,7 @@ def run_certify(*args):
     return status, out.getvalue(), err.getvalue()
 
 
-SHARED = Path(__file__).resolve().parents[3] / "shared" / "data"
+SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 
 
 def plate_args(seed_dir, *orientations):
@@ -44,12 +45,25 @@ def test_json_document_of_two_plates(seed_dir, seed_calibrator, seed_plates):
     assert [p["orientation_deg"] for p in document["plates"]] == [0.0, 180.0]
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data is the lab's copy of the paper; CI has it")
-def test_the_repository_copies_of_the_seed_plates_are_the_shared_data(seed_dir):
-    for label in ("1A", "2B"):
-        for name in ("I-II.csv", "III-IV.csv", "calibrator.csv"):
-            assert (seed_dir.parent / f"seed-plate-{label}" / name).read_bytes() == (
-                SHARED / f"seed-plate-{label}" / name).read_bytes()
+# The paper's plates as ../shared/data holds them (SHA-256): the repository's copies are those bytes.
+SEED_DIGESTS = {
+    "seed-plate-1A/I-II.csv": "b89ceaa3a9bc187151bc827989c95c019272f59b9cd9168a151a519b2dfb9fc8",
+    "seed-plate-1A/III-IV.csv": "01632c785f58ec657223a3e0d8b063d3b623df427ee7cf32b22b0dbe2cdada46",
+    "seed-plate-1A/calibrator.csv": "cf4dc61d24d7c3ac887be437910bca37f6b2f15699a065bfac3ae376936a367a",
+    "seed-plate-2B/I-II.csv": "3a0c8901be16b1b3e9b2f0c57ecd2dbb633ecac28dc741bdbce17df1a12e7bba",
+    "seed-plate-2B/III-IV.csv": "a545ee5499d3f929589e214685f5e016705b36203db04727cc54c48bc317658a",
+    "seed-plate-2B/calibrator.csv": "cf4dc61d24d7c3ac887be437910bca37f6b2f15699a065bfac3ae376936a367a",
+}
+
+
+def test_the_repository_copies_of_the_seed_plates_are_the_papers(seed_dir):
+    """The copies the product ships are the shared data's bytes (checked against ../shared/data itself
+    where it stands beside the repository, as on the developers' and CI's machines)."""
+    for name, digest in SEED_DIGESTS.items():
+        copy = (seed_dir.parent / name).read_bytes()
+        assert hashlib.sha256(copy).hexdigest() == digest, name
+        if SHARED.is_dir():
+            assert copy == (SHARED / name).read_bytes(), name
 
 
 def test_the_seed_plates_at_the_defaults_meet_the_issue(seed_dir):
