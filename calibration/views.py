@@ -8,6 +8,7 @@ from django.db.models import Q
 from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
+from django.utils.http import content_disposition_header
 from django.views.decorators.http import require_POST
 
 from calibration import abilities, once, plots, selectors, services
@@ -331,9 +332,18 @@ def received_file(request, pk: int, kind: str, file_pk: int):
         raise Http404("No such kind of file")
     record = get_object_or_404(model, pk=file_pk, plate_id=pk)
     response = HttpResponse(bytes(record.content), content_type="application/octet-stream")
-    response["Content-Disposition"] = f'attachment; filename="{record.file_name}"'
+    response["Content-Disposition"] = content_disposition_header(True, download_name(record.file_name))
     response["X-Content-SHA256"] = record.sha256
     return response
+
+
+def download_name(name: str) -> str:
+    """An uploaded file's name as a download names it: its last path part, with every character that could
+    end or extend the header (quotes, semicolons, backslashes, controls) replaced, so that a name such as
+    'I-II.csv"; filename*=UTF-8''evil.hta' downloads as one harmless name."""
+    base = name.replace("\\", "/").rsplit("/", 1)[-1]
+    cleaned = "".join(c if (c.isalnum() or c in "._- ()") else "_" for c in base).strip(" .") or "file"
+    return cleaned[:200]
 
 
 @action_required("calibration")

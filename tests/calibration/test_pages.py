@@ -420,6 +420,21 @@ def test_a_received_file_downloads_as_received(staff_client, reduced_plate, seed
     assert staff_client.get(reverse("calibration:received-file", args=[reduced_plate.pk, "pdf", 1])).status_code == 404
 
 
+@pytest.mark.parametrize(("received", "downloads_as"), [
+    ('I-II.csv"; filename*=UTF-8\'\'evil.hta', 'attachment; filename="I-II.csv__ filename__UTF-8__evil.hta"'),
+    ("..\\..\\plates/I-II.csv", 'attachment; filename="I-II.csv"'),
+    ("Tafel α.csv", "attachment; filename*=utf-8''Tafel%20%CE%B1.csv"),
+])
+def test_a_received_files_name_cannot_change_the_download_header(staff_client, reduced_plate, received, downloads_as):
+    """The name a file arrived under is kept as received, but the download header is built by Django from a
+    cleaned name: a quote cannot close the filename and add a filename* (it downloaded as evil.hta)."""
+    rtable = reduced_plate.rtables.get(diameter="I-II")
+    type(rtable).objects.filter(pk=rtable.pk).update(file_name=received)
+    response = staff_client.get(reverse("calibration:received-file", args=[reduced_plate.pk, "rtable", rtable.pk]))
+    assert response.status_code == 200 and response["Content-Disposition"] == downloads_as
+    assert type(rtable).objects.get(pk=rtable.pk).file_name == received
+
+
 def test_every_form_page_has_a_way_back(staff_client, reduced_plate):
     calibration = reduced_plate.calibration
     for url, back in ((reverse("calibration:customer-new"), reverse("calibration:customers")),
