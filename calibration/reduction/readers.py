@@ -614,6 +614,27 @@ def _check_xlsx_container(name, data, error):
     if total > MAX_XLSX_UNCOMPRESSED:
         raise error(name, 1, f"the workbook unpacks to {total // 1024} KiB, more than "
                              f"{MAX_XLSX_UNCOMPRESSED // 1024} KiB; save the r-table alone in a new workbook")
+    _refuse_formulas(name, data, members, error)
+
+
+# A cell's formula in a sheet's XML: <c r="C2" ...><f>1+1</f><v>2</v></c> (or <x:f ...>, a shared one).
+_FORMULA_CELL = re.compile(rb'<(?:\w+:)?c\b[^>]*\br="([A-Z]{1,3})(\d+)"[^>]*>(?:(?!</(?:\w+:)?c>).)*?<(?:\w+:)?f[\s>/]',
+                           re.DOTALL)
+
+
+def _refuse_formulas(name, data, members, error):
+    """A workbook is read for the values it saved; a cell that computes them (or a live HYPERLINK) would be
+    kept, as received, beside values the laboratory never checked: refused, naming the cell."""
+    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+        for member in members:
+            if not (member.filename.startswith("xl/worksheets/") and member.filename.endswith(".xml")):
+                continue
+            found = _FORMULA_CELL.search(archive.read(member))
+            if found:
+                column, row = found.group(1).decode(), int(found.group(2))
+                sheet = "" if member.filename.endswith("/sheet1.xml") else f" of {member.filename.rsplit('/', 1)[-1]}"
+                raise error(name, row, f"cell {column}{row}{sheet} holds a formula; the laboratory reduces the "
+                                       "values a file states: save the r-table with values only")
 
 
 def _xlsx_rows(name, data, error):

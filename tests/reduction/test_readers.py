@@ -124,11 +124,29 @@ def test_an_xlsx_with_an_entity_bomb_is_refused_not_expanded(seed_calibrator):
         read_rtable(target.getvalue(), seed_calibrator, name="bomb.xlsx")
 
 
-def test_xlsx_formulas_are_not_evaluated(seed_calibrator):
-    """Only the values a spreadsheet saved are read; a formula nobody computed reads as empty."""
-    rows = [["bank", "beta_deg", "r_mm"], ["I", 45.0, "=1+1"]]
-    with pytest.raises(RTableError, match=r"formula.xlsx:2: expected 3 values \(bank,beta_deg,r_mm\), got 2"):
+@pytest.mark.parametrize(("rows", "where"), [
+    ([["bank", "beta_deg", "r_mm"], ["I", 45.0, "=1+1"]], "formula.xlsx:2: cell C2 holds a formula"),
+    ([["bank", "beta_deg", "r_mm"], ["I", 45.0, 152.368], ["I", 37.5, "=238.0019+100"]],
+     "formula.xlsx:3: cell C3 holds a formula"),
+    ([["bank", "beta_deg", "r_mm"], ["I", 45.0, '=HYPERLINK("http://example.org","152.368")']],
+     "formula.xlsx:2: cell C2 holds a formula"),
+])
+def test_xlsx_cells_with_formulas_are_refused(seed_calibrator, rows, where):
+    """The lab reduces the values a file states; a formula (its cached value unchecked, or a live link) is
+    refused at its cell, not read for its cached value and kept."""
+    with pytest.raises(RTableError, match=re.escape(where) + ".*save the r-table with values only"):
         read_rtable(xlsx_bytes(rows), seed_calibrator, name="formula.xlsx")
+
+
+def test_a_formula_in_another_sheet_is_refused_too(seed_calibrator, seed_dir):
+    workbook = openpyxl.Workbook()
+    for row in csv_rows(seed_dir / "I-II.csv"):
+        workbook.active.append(row)
+    workbook.create_sheet("notes")["A1"] = '=HYPERLINK("http://example.org","see")'
+    buffer = io.BytesIO()
+    workbook.save(buffer)
+    with pytest.raises(RTableError, match=r"formula.xlsx:1: cell A1 of sheet2.xml holds a formula"):
+        read_rtable(buffer.getvalue(), seed_calibrator, name="formula.xlsx")
 
 
 @pytest.mark.parametrize("bank", ["$\\X^$", "I II", "ＩＩ", "I\u200b", "A" * 11, "I-II", "<b>"])
