@@ -58,13 +58,18 @@ def certified_figures(calibration) -> dict:
     they are now, each plate's entry with its label. A read: the stored evaluation when
     there is one, else computed and not stored (pages and the API never write; the service
     ``calibration.services.certified_evaluation`` stores it)."""
+    return certified_figures_and_key(calibration)[0]
+
+
+def certified_figures_and_key(calibration) -> tuple[dict, str]:
+    """``certified_figures`` and the inputs key of the evaluation it is (what a decision on it names)."""
     plates, inputs, _, key = evaluation_inputs(calibration)
     # one computation per instance and inputs: the page, its readiness list and its panel ask in one request
     memo = calibration.__dict__.setdefault("_certified_figures", {})
     if key not in memo:
         stored = stored_evaluation(calibration, key)
         memo[key] = stored.result if stored is not None else adjusted_figures(calibration, plates, inputs)
-    return memo[key]
+    return memo[key], key
 
 
 def stored_evaluation(calibration, key: str) -> CertifiedEvaluation | None:

@@ -5,19 +5,16 @@ document of ``CalibrationAdjustment.to_dict()``. Every figure is given with one
 expanded uncertainty U = k u, k from its effective degrees of freedom.
 """
 
+from calibration.templatetags.reduction_format import expanded
 from calibration.text_tables import cell
-
-Z_95 = 1.959964  # k of documents before adjustment 2.0, which carry no k of their own
-
-
-def expanded(q: dict) -> float:
-    return q.get("expanded_uncertainty", q.get("coverage_factor", Z_95) * q["standard_uncertainty"])
 
 
 def basis(q: dict) -> str:
-    """k and the degrees of freedom it comes from."""
+    """k and the degrees of freedom it comes from (documents before adjustment 2.0 printed k = 2)."""
+    if "coverage_factor" not in q:
+        return "k = 2"
     dof = q.get("effective_dof")
-    return f"k = {q.get('coverage_factor', Z_95):.2f}, nu = {'inf' if dof is None else f'{dof:.0f}'}"
+    return f"k = {q['coverage_factor']:.2f}, nu = {'inf' if dof is None else f'{dof:.0f}'}"
 
 
 def certified_lines(document: dict) -> list[str]:

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from django.conf import settings
 
-from calibration.certification import NotCertifiable, certified_figures, evaluation_inputs
+from calibration.certification import NotCertifiable, certified_figures_and_key
 from calibration.models import Calibration, ModelCheckDecision
 from calibration.selectors import (
     active_fiducial_file,
@@ -19,10 +19,8 @@ from calibration.selectors import (
     calibration_summary,
     core_calibrator,
     core_rtable,
+    model_check_decision,
 )
-
-# The address base settings carry for the demo and development; never on a real certificate.
-DEMO_ADDRESS = "1 Demo Road, Demo Town (the demo lab; set LAB_ADDRESS)"
 
 
 @dataclass(frozen=True)
@@ -130,15 +128,9 @@ def _parameters(calibration, summary) -> list[Item]:
     return found
 
 
-def model_check_decision(calibration: Calibration, inputs_key: str) -> ModelCheckDecision | None:
-    """The reviewer's latest decision on the evaluation of these inputs."""
-    return calibration.model_check_decisions.filter(inputs_key=inputs_key).select_related("decided_by").first()
-
-
 def _model_check(calibration) -> list[Item]:
     try:
-        document = certified_figures(calibration)
-        key = evaluation_inputs(calibration)[3]
+        document, key = certified_figures_and_key(calibration)
     except NotCertifiable as reason:
         return [Item("not_certifiable", True, f"the certified figures cannot be computed: {reason}",
                      "complete or correct the plates")]
@@ -176,7 +168,7 @@ def _laboratory() -> list[Item]:
     if not settings.LAB_NAME.strip() or not settings.LAB_ADDRESS.strip():
         found.append(Item("laboratory_unset", True, "the laboratory's name or address is not set",
                           "set LAB_NAME and LAB_ADDRESS (README, Production)"))
-    elif settings.LAB_ADDRESS.strip() == DEMO_ADDRESS and not settings.LAB_DEMO:
+    elif settings.LAB_ADDRESS.strip() == settings.LAB_DEMO_ADDRESS and not settings.LAB_DEMO:
         found.append(Item("laboratory_placeholder", True, "the laboratory's address is the demo's placeholder",
                           "set LAB_ADDRESS (README, Production)"))
     return found
@@ -186,7 +178,7 @@ def _advisories(calibration, summary) -> list[Item]:
     found = []
     plates = [entry.plate for entry in summary.plates]
     without = [plate.label for plate in plates if active_fiducial_file(plate) is None]
-    if plates and without:
+    if without:
         found.append(Item("no_fiducials", False, f"no fiducial file for plate{'s' if len(without) > 1 else ''} "
                                                  f"{', '.join(without)}: the PPA is stated “not determined”",
                           "upload the plate's fiducial file (point,x_mm,y_mm)"))
@@ -197,7 +189,7 @@ def _advisories(calibration, summary) -> list[Item]:
         found.append(Item("conditions_incomplete", False, f"conditions not given: {', '.join(missing)}",
                           "enter them on the calibration's edit page"))
     orientations = {round(plate.orientation_deg % 360.0, 6) for plate in plates}
-    if len(plates) >= 1 and len(orientations) == 1:
+    if len(orientations) == 1:
         found.append(Item("one_orientation", False,
                           "every plate has one orientation: the point of symmetry is not told from the PPA",
                           "add a plate with the camera turned 180°"))

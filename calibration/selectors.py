@@ -19,6 +19,7 @@ from calibration.models import (
     CertifiedEvaluation,
     Customer,
     FiducialFile,
+    ModelCheckDecision,
     Plate,
     Reduction,
     RTable,
@@ -67,6 +68,11 @@ def plate_fiducials(plate: Plate) -> dict | None:
             "points": [{"name": name, "line": line, "comparator_mm": (x, y),
                         "frame_mm": tuple(float(v) for v in frame.to_frame((x, y)))}
                        for name, x, y, line in fiducials.points]}
+
+
+def model_check_decision(calibration: Calibration, inputs_key: str) -> ModelCheckDecision | None:
+    """The reviewer's latest decision on the failed model check of the evaluation of these inputs."""
+    return calibration.model_check_decisions.filter(inputs_key=inputs_key).select_related("decided_by").first()
 
 
 def active_rtables(plate: Plate) -> QuerySet[RTable]:

@@ -53,13 +53,13 @@ def review(user, calibration: Calibration, known_contributors: set[int] | None =
     return ALLOWED
 
 
-def decide_model_check(user, calibration: Calibration) -> Ability:
+def decide_model_check(user, calibration: Calibration, known_contributors: set[int] | None = None) -> Ability:
     """A reviewer who did not measure it records the decision on a failed model check, before issue."""
     if calibration.status in (Calibration.Status.ACCEPTED, Calibration.Status.ISSUED):
         return Ability(False, "The decision on the model check is taken before the calibration is accepted.")
     if not may(user, "review"):
         return Ability(False, "Only a reviewer decides on a failed model check.")
-    if user.pk in contributors(calibration):
+    if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
         return refused("You uploaded or reduced plates of this calibration; another reviewer must decide.")
     return ALLOWED
 
@@ -91,12 +91,13 @@ def amend(user, certificate) -> Ability:
 
 def for_calibration(user, calibration: Calibration, current_certificate=None) -> dict[str, Ability]:
     """Every action of the calibration's page."""
+    measured_by = contributors(calibration)  # once for the two abilities that ask
     return {
         "change": change_calibration(user, calibration),
         "submit": submit(user, calibration),
-        "review": review(user, calibration),
+        "review": review(user, calibration, measured_by),
         "issue": issue(user, calibration),
-        "decide": decide_model_check(user, calibration),
+        "decide": decide_model_check(user, calibration, measured_by),
         "amend": amend(user, current_certificate) if current_certificate is not None else Ability(False),
         "reverify": may(user, "reverify"),
     }

@@ -17,9 +17,8 @@ from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherRespons
 
 from calibration import events, plots
 from calibration import reduction as core
-from calibration.certification import NotCertifiable, certified_figures, evaluation_inputs
-from calibration.readiness import model_check_decision
-from calibration.selectors import active_rtables, calibration_conditions, calibration_summary
+from calibration.certification import NotCertifiable, certified_figures_and_key
+from calibration.selectors import active_rtables, calibration_conditions, calibration_summary, model_check_decision
 from calibration.templatetags.reduction_format import mm
 from reports.typeset import Column, Span, typeset
 
@@ -82,9 +81,9 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
                         for r in active_rtables(item.plate)],
         })
     try:
-        certified, certified_error = certified_figures(calibration), ""
+        (certified, key), certified_error = certified_figures_and_key(calibration), ""
     except NotCertifiable as reason:  # only a draft gets here: issuing refuses it first
-        certified, certified_error = None, str(reason)
+        (certified, key), certified_error = (None, None), str(reason)
     url = verification_url(number, verification_key) if number else ""
     return {
         "lab_name": settings.LAB_NAME,
@@ -103,7 +102,9 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "draft": draft,
         # a demo laboratory's certificates are specimens: its address and fiducial files are illustrative
         "specimen": settings.LAB_DEMO and not draft,
-        "decision": _decision(calibration, certified),
+        # the reviewer's decision on a failed model check of the evaluation the certificate states
+        "decision": model_check_decision(calibration, key) if certified and certified["model_check"]["failed"]
+        else None,
         "plates": plates,
         "certified": certified,
         "certified_error": certified_error,
@@ -116,17 +117,6 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "audit_anchor": "" if draft else events.anchor_text(),
         "qr_svg": segno.make(url, error="m").svg_inline(scale=3, border=0) if url else "",
     }
-
-
-def _decision(calibration, certified):
-    """The reviewer's recorded decision on a failed model check of the evaluation the certificate states."""
-    if not certified or not certified["model_check"]["failed"]:
-        return None
-    try:
-        key = evaluation_inputs(calibration)[3]
-    except NotCertifiable:
-        return None
-    return model_check_decision(calibration, key)
 
 
 def table5(d: dict):

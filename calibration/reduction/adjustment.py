@@ -481,6 +481,7 @@ class _Model:
         self.plate_index = np.array(plate_index)
         self.collimator_index = np.array(collimator_index)
         self.cos_azimuth, self.sin_azimuth = np.cos(azimuth), np.sin(azimuth)
+        self.r_factor = r_factor  # the correction to 20 degC, for the marks read on the same comparator
         self.r_measured_mm = np.array(r_obs)
         self.r_obs_mm = self.r_measured_mm * r_factor
         omega = np.radians(self.orientations_deg)
@@ -1131,10 +1132,9 @@ def _fiducial_figures(model, x, gain, propagation, fiducials, *, u_fiducial_mm) 
     d_ppa = model.ppa(X).imag / _COMPLEX_STEP  # (parameters, 2)
 
     used = [j for j, item in enumerate(fiducials) if item is not None]
-    r_factor = float(model.r_obs_mm[0] / model.r_measured_mm[0]) if model.r_measured_mm[0] else 1.0
     plates = _PlateMarks([fiducials[j] for j in used], [central[j] for j in used], u_fiducial_mm=u_fiducial_mm,
                          scale_ppm=propagation.scale_ppm, temperature_ppm=propagation.temperature_ppm,
-                         r_factor=r_factor)
+                         r_factor=model.r_factor)
     with_central = [j for j, (figures, _, _) in zip(used, plates.plates) if "symmetry" in figures]
     per_plate = [{
         "orientation_deg": model.orientations_deg[j],

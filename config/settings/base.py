@@ -199,7 +199,9 @@ DATA_UPLOAD_MAX_MEMORY_SIZE = 25 * 1024 * 1024
 FILE_UPLOAD_MAX_MEMORY_SIZE = 2 * 1024 * 1024
 
 LAB_NAME = os.environ.get("LAB_NAME", "Camera Calibration Laboratory")
-LAB_ADDRESS = os.environ.get("LAB_ADDRESS", "1 Demo Road, Demo Town (the demo lab; set LAB_ADDRESS)")
+# The placeholder of the demo and development, never on a real certificate (calibration/readiness.py).
+LAB_DEMO_ADDRESS = "1 Demo Road, Demo Town (the demo lab; set LAB_ADDRESS)"
+LAB_ADDRESS = os.environ.get("LAB_ADDRESS", LAB_DEMO_ADDRESS)
 # A demo or development laboratory (make run): its certificates are printed SPECIMEN, and the placeholder
 # address above is allowed. Production (config/settings/production.py) is never a demo unless LAB_DEMO=1.
 LAB_DEMO = os.environ.get("LAB_DEMO", "1") == "1"

@@ -10,7 +10,7 @@ from rest_framework.test import APIClient
 
 from calibration import services as lab
 from calibration.models import Calibration, CalibratorConfiguration, ModelCheckDecision
-from calibration.readiness import DEMO_ADDRESS, readiness
+from calibration.readiness import readiness
 from reports import services
 from tests.factories import PASSWORD, SEED_DECISION, decided, new_calibration
 
@@ -77,7 +77,7 @@ def _undecided(calibration, settings):
 
 
 def _placeholder(calibration, settings):
-    settings.LAB_DEMO, settings.LAB_ADDRESS = False, DEMO_ADDRESS
+    settings.LAB_DEMO, settings.LAB_ADDRESS = False, settings.LAB_DEMO_ADDRESS
 
 
 def _other_parameters(calibration, settings):
