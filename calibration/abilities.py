@@ -19,13 +19,15 @@ ACTION_ROLES = {
     "review": (REVIEWER,),
     "issue": (SIGNATORY,),
     "amend": (SIGNATORY,),
+    "revise": (TECHNICIAN, SIGNATORY),  # open a revision of an issued calibration to correct its certificate
     "invite": (LAB_ADMIN,),
     "accounts": (LAB_ADMIN,),  # staff accounts: invite, roles, deactivate
     "audit": (AUDITOR, LAB_ADMIN),
     "reverify": (AUDITOR, LAB_ADMIN),
 }
 _WHO = {"record": "a technician", "calibrator": "a lab administrator", "calibration": "a technician",
-        "review": "a reviewer", "issue": "a signatory", "amend": "a signatory", "invite": "a lab administrator",
+        "review": "a reviewer", "issue": "a signatory", "amend": "a signatory",
+        "revise": "a technician or a signatory", "invite": "a lab administrator",
         "accounts": "a lab administrator",
         "audit": "an auditor or a lab administrator", "reverify": "an auditor or a lab administrator"}
 

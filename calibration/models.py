@@ -227,11 +227,18 @@ class Calibration(models.Model):
     shutter = models.CharField(max_length=100, blank=True)
     aperture = models.CharField(max_length=50, blank=True, help_text="e.g. f/5.6")
     light_source = models.CharField(max_length=100, blank=True)
+    # A revision: the draft copy of an issued calibration that an amendment corrects (ISO/IEC 17025 7.8.8).
+    # Its certificate is the next revision of the number the revised calibration's current one carries.
+    revises = models.ForeignKey("self", null=True, blank=True, on_delete=models.PROTECT, related_name="revisions",
+                                help_text="The issued calibration this one corrects")
+    amendment_reason = models.TextField(blank=True, help_text="For a revision: why the certificate is amended")
 
     history = HistoricalRecords()
 
     class Meta:
         ordering = ["-created_at"]
+        constraints = [models.CheckConstraint(condition=Q(revises__isnull=True) | ~Q(amendment_reason=""),
+                                              name="revision_states_its_reason")]
         indexes = [
             models.Index(fields=["created_at", "id"], name="calibration_created"),
             models.Index(fields=["status", "created_at"], name="calibration_status_created"),
@@ -270,6 +277,12 @@ class Calibration(models.Model):
 
     def get_absolute_url(self):
         return reverse("calibration:calibration", args=[self.pk])
+
+
+# What a revision copies of the calibration it corrects: its conditions and parameters (not its status).
+REVISION_FIELDS = ("camera", "configuration", "received_on", "calibrated_on", "temperature_c", "notes",
+                   "cfl_criterion", "fit_min_deg", "resolving_power", "filter_name", "filter_wedge_arcsec",
+                   "magazine", "platen_flatness_um", "shutter", "aperture", "light_source")
 
 
 class Plate(models.Model):

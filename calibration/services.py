@@ -20,6 +20,7 @@ from calibration import reduction as core
 from calibration.certification import adjusted_figures, evaluation_inputs, stored_evaluation
 from calibration.events import EventKind
 from calibration.models import (
+    REVISION_FIELDS,
     Calibration,
     Calibrator,
     CalibratorConfiguration,
@@ -401,6 +402,53 @@ def record_update(*, obj: Record, fields: dict, user=None) -> Record:
 def calibration_create(*, fields: dict, technician, user=None, through: str = "") -> Calibration:
     """A new calibration in progress, measured by ``technician``."""
     return record_create(model=Calibration, fields={**fields, "technician": technician}, user=user, through=through)
+
+
+def calibration_revise(*, calibration: Calibration, user, reason: str) -> Calibration:
+    """A new calibration in progress that corrects ``calibration`` (issued): a draft copy of its conditions,
+    its plates, their active files (the same stored bytes, under new rows that keep who uploaded them) and
+    their current reductions (the same results, made by the same people). The technician then changes what
+    was wrong (replace an r-table, add a fiducial file, fix a condition) and it goes through readiness,
+    review and issue again; the revised calibration and its records are not touched. Runs in the caller's
+    transaction."""
+    revision = Calibration(**{name: getattr(calibration, name) for name in REVISION_FIELDS},
+                           technician=user, revises=calibration, amendment_reason=reason)
+    revision.full_clean()
+    revision.save()
+    copied = {"plates": 0, "rtables": 0, "fiducial_files": 0, "reductions": 0}
+    for plate in calibration.plates.order_by("label"):
+        new_plate = Plate.objects.create(calibration=revision, label=plate.label,
+                                         orientation_deg=plate.orientation_deg, notes=plate.notes)
+        copied["plates"] += 1
+        rtables = {}
+        for rtable in active_rtables(plate):
+            rtables[rtable.pk] = copy = RTable.objects.create(
+                plate=new_plate, diameter=rtable.diameter, file_name=rtable.file_name, stored_as=rtable.stored_as,
+                sha256=rtable.sha256, uploaded_by=rtable.uploaded_by)
+            bulk_create_with_history([
+                Measurement(rtable=copy, bank=m.bank, beta_nominal_deg=m.beta_nominal_deg, r_mm=m.r_mm, line=m.line)
+                for m in rtable.measurements.all()], Measurement, default_user=user)
+            copied["rtables"] += 1
+        fiducials = active_fiducial_file(plate)
+        if fiducials is not None:
+            FiducialFile.objects.create(plate=new_plate, file_name=fiducials.file_name,
+                                        stored_as=fiducials.stored_as, sha256=fiducials.sha256,
+                                        uploaded_by=fiducials.uploaded_by)
+            copied["fiducial_files"] += 1
+        reduction = plate.reductions.first()  # the plate's current one
+        if reduction is not None and set(reduction.rtables.values_list("pk", flat=True)) <= set(rtables):
+            copy = Reduction.objects.create(
+                plate=new_plate, configuration=reduction.configuration, orientation_deg=reduction.orientation_deg,
+                fit_min_deg=reduction.fit_min_deg, cfl_criterion=reduction.cfl_criterion,
+                reducer_version=reduction.reducer_version, result=reduction.result, efl_mm=reduction.efl_mm,
+                cfl_mm=reduction.cfl_mm, epsilon_deg=reduction.epsilon_deg,
+                point_of_symmetry_x_mm=reduction.point_of_symmetry_x_mm,
+                point_of_symmetry_y_mm=reduction.point_of_symmetry_y_mm, created_by=reduction.created_by)
+            copy.rtables.set([rtables[pk] for pk in reduction.rtables.values_list("pk", flat=True)])
+            copied["reductions"] += 1
+    events.record(EventKind.RECORD, user=user, obj=revision, data={
+        "action": "revision", "revises": calibration.pk, "reason": reason, "copied": copied})
+    return revision
 
 
 def calibrator_create(*, fields: dict, user=None, file: UploadedFile | None = None, traceability: str = "",

@@ -86,6 +86,27 @@ def amend(user, certificate) -> Ability:
         return signing
     if certificate.superseded_at is not None:
         return Ability(False, f"Revision {certificate.revision} is already superseded; amend the current one.")
+    if (open_ := open_revision(certificate)) is not None:
+        return refused(f"Calibration #{open_.pk} is correcting {certificate.number}: its certificate will be "
+                       "the next revision.")
+    return ALLOWED
+
+
+def open_revision(certificate):
+    """The calibration's open revision (not yet issued), if any: one correction at a time."""
+    return (Calibration.objects.filter(revises=certificate.calibration).exclude(status=Calibration.Status.ISSUED)
+            .first())
+
+
+def revise(user, certificate) -> Ability:
+    """Open a revision of the certificate's calibration to correct its results (a technician or signatory)."""
+    if not (role := may(user, "revise")):
+        return role
+    if certificate.superseded_at is not None:
+        return Ability(False, f"Revision {certificate.revision} is already superseded; amend the current one.")
+    if (open_ := open_revision(certificate)) is not None:
+        return refused(f"Calibration #{open_.pk} already corrects {certificate.number}: finish it, or send it "
+                       "back, before another correction.")
     return ALLOWED
 
 
@@ -99,5 +120,6 @@ def for_calibration(user, calibration: Calibration, current_certificate=None) ->
         "issue": issue(user, calibration),
         "decide": decide_model_check(user, calibration, measured_by),
         "amend": amend(user, current_certificate) if current_certificate is not None else Ability(False),
+        "revise": revise(user, current_certificate) if current_certificate is not None else Ability(False),
         "reverify": may(user, "reverify"),
     }

@@ -212,3 +212,36 @@ class Issue(APIView):
             return _refused(error)
         calibration.refresh_from_db()
         return _state(calibration, certificate, status.HTTP_201_CREATED)
+
+
+class AmendmentSerializer(serializers.Serializer):
+    reason = serializers.CharField(max_length=2000, help_text="What is wrong, and why it is corrected")
+
+
+REVISION = inline_serializer("Revision", {
+    "calibration": serializers.IntegerField(help_text="The revision: a calibration in progress to correct"),
+    "revises": serializers.IntegerField(), "number": serializers.CharField(),
+    "amends_revision": serializers.IntegerField()})
+
+
+class Amendments(APIView):
+    """Open a revision of the certificate's calibration to correct it: a draft copy of its plates, files,
+    reductions and conditions, which goes through readiness, review and issue again; its certificate is the
+    next revision of the number. The issued PDF is not touched."""
+
+    write_roles = (TECHNICIAN, SIGNATORY)
+
+    @extend_schema(request=AmendmentSerializer,
+                   responses={201: REVISION, 404: OpenApiResponse(description="No such current certificate"),
+                              409: OpenApiResponse(description="Not allowed now")})
+    def post(self, request, number: str):
+        serializer = AmendmentSerializer(data=request.data)
+        serializer.is_valid(raise_exception=True)
+        certificate = get_object_or_404(Certificate, number=number, superseded_at__isnull=True)
+        try:
+            revision = services.amendment_open(certificate=certificate, user=request.user,
+                                               reason=serializer.validated_data["reason"])
+        except services.WorkflowError as error:
+            return _refused(error)
+        return Response({"calibration": revision.pk, "revises": certificate.calibration_id, "number": number,
+                         "amends_revision": certificate.revision}, status=status.HTTP_201_CREATED)

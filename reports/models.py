@@ -93,6 +93,7 @@ class WorkflowEvent(models.Model):
         ISSUED = "issued", "Certificate issued"
         AMENDED = "amended", "Certificate amended"
         DECIDED = "decided", "Model check decided"
+        REVISION = "revision", "Revision opened to correct the certificate"
 
     calibration = models.ForeignKey(Calibration, on_delete=models.PROTECT, related_name="workflow_events")
     kind = models.CharField(max_length=20, choices=Kind)

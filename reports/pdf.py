@@ -20,6 +20,7 @@ from calibration import reduction as core
 from calibration.certification import NotCertifiable, certified_figures_and_key
 from calibration.selectors import active_rtables, calibration_conditions, calibration_summary, model_check_decision
 from calibration.templatetags.reduction_format import mm
+from reports.selectors import amendment_changes
 from reports.typeset import Column, Span, typeset
 
 STATIC_PREFIX = "static:"
@@ -96,6 +97,7 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "revision": revision,
         "amends": amends,
         "reason": reason,
+        "changes": amendment_changes(amends, calibration, certified) if amends is not None else None,
         "issued_at": issued_at,
         "signatory": signatory,
         "signatory_role": signatory_role,

@@ -2,7 +2,7 @@
 
 from django.http import Http404
 
-from calibration.models import Camera
+from calibration.models import REVISION_FIELDS, Camera
 from calibration.reduction.camera_model import CertifiedLens, Fit, fit_camera_model
 from calibration.selectors import format_size_mm
 from reports.models import Certificate
@@ -69,3 +69,87 @@ def camera_model(certificate: Certificate, target: str, pixel_mm) -> Fit:
 
 def camera_model_name(certificate: Certificate, target: str) -> str:
     return f"{certificate.number}-rev{certificate.revision}-{CAMERA_MODEL_FILES[target][0]}"
+
+
+def revised_certificate(calibration) -> Certificate | None:
+    """The current certificate a revision corrects (None for a calibration that revises nothing)."""
+    if calibration.revises_id is None:
+        return None
+    return Certificate.objects.filter(calibration=calibration.revises_id, superseded_at__isnull=True).first()
+
+
+def _figures(document: dict | None) -> dict[str, tuple[str, float, str]]:
+    """The headline figures of a certified document, by name: (label, value, unit)."""
+    if not document:
+        return {}
+    found = {"cfl": ("CFL", document["cfl_mm"]["value"], "mm"),
+             "f": ("Principal distance", document["principal_distance_mm"]["value"], "mm"),
+             "sigma0": ("σ̂₀ of the adjustment", document["model_check"]["sigma0"], "")}
+    fiducials = document.get("fiducials") or {}
+    frames = [("PoS", "point of symmetry from the PPA", document.get("point_of_symmetry_mm"))]
+    frames += [(label, "fiducial frame", fiducials.get(key)) for label, key in
+               (("PPA", "ppa_mm"), ("PoS", "point_of_symmetry_mm"))]
+    for label, frame, point in frames:
+        for axis in "xy" if point else ():
+            found[f"{label}-{frame}-{axis}"] = (f"{label} {axis} ({frame})", point[axis]["value"], "mm")
+    for row in document.get("distortion_at_angles") or document["distortion"]:
+        found[f"d{row['beta_deg']:g}"] = (f"Distortion at {row['beta_deg']:g}°", row["mm"]["value"] * 1000.0, "µm")
+    return found
+
+
+def _files(calibration) -> dict[tuple[str, str], tuple[str, str]]:
+    """The active files of a calibration's plates: (plate, diameter or "fiducials") -> (name, SHA-256)."""
+    found = {}
+    for plate in calibration.plates.prefetch_related("rtables", "fiducial_files"):
+        for record in plate.rtables.all():
+            if record.superseded_at is None:
+                found[(plate.label, record.diameter)] = (record.file_name, record.sha256)
+        for record in plate.fiducial_files.all():
+            if record.superseded_at is None:
+                found[(plate.label, "fiducials")] = (record.file_name, record.sha256)
+    return found
+
+
+def amendment_changes(amends: Certificate, calibration, document: dict | None) -> dict:
+    """What an amendment changes: nothing of the results when it is issued from the same calibration (an
+    administrative amendment); for a revision, every headline figure old -> new and every file replaced,
+    added or removed (by plate and diameter, compared by SHA-256)."""
+    if amends.calibration_id == calibration.pk:
+        return {"administrative": True, "figures": [], "files": []}
+    old = _figures(amends.certified.result if amends.certified else None)
+    new = _figures(document)
+    figures = []
+    for key in list(new) + [key for key in old if key not in new]:
+        label, _, unit = new.get(key) or old[key]
+        was, now = (old[key][1] if key in old else None), (new[key][1] if key in new else None)
+        places = {"mm": 4, "µm": 1}.get(unit, 2)  # as the certificate prints them
+        change = None if was is None or now is None else now - was
+        if change is None or round(abs(change), places) > 0:
+            figures.append({"label": label, "unit": unit, "places": places, "old": was, "new": now,
+                            "change": change})
+    before, after = _files(amends.calibration), _files(calibration)
+    files = []
+    for key in sorted(set(before) | set(after)):
+        was, now = before.get(key), after.get(key)
+        if was != now:
+            files.append({"plate": key[0], "what": key[1], "old": was[0] if was else None,
+                          "new": now[0] if now else None,
+                          "old_sha256": was[1] if was else "", "new_sha256": now[1] if now else ""})
+    return {"administrative": False, "figures": figures, "files": files,
+            "conditions": _condition_changes(amends.calibration, calibration)}
+
+
+def _condition_changes(old, new) -> list[dict]:
+    found = []
+    for name in REVISION_FIELDS:
+        if name in ("camera", "configuration", "resolving_power") or getattr(old, name) == getattr(new, name):
+            continue
+        found.append({"label": new._meta.get_field(name).verbose_name.capitalize(),
+                      "old": getattr(old, name), "new": getattr(new, name)})
+    if old.configuration_id != new.configuration_id:
+        found.append({"label": "Calibrator configuration", "old": old.configuration.file_name,
+                      "new": new.configuration.file_name})
+    if old.resolving_power != new.resolving_power:
+        found.append({"label": "Resolving power readings", "old": len(old.resolving_power or []),
+                      "new": len(new.resolving_power or [])})
+    return found

@@ -21,7 +21,7 @@ from calibration.models import Calibration, ModelCheckDecision
 from calibration.readiness import readiness
 from calibration.roles import CUSTOMER, SIGNATORY
 from calibration.selectors import calibration_summary
-from calibration.services import account_create, certified_evaluation
+from calibration.services import account_create, calibration_revise, certified_evaluation
 from reports import abilities
 from reports.models import Certificate, CertificateCounter, CustomerMembership, WorkflowEvent
 from reports.pdf import render_certificate
@@ -164,19 +164,71 @@ def certificate_issue(*, calibration: Calibration, user, password: str, request=
             raise WorkflowError(f"Calibration #{calibration.pk} already has certificate {current}; "
                                 "a correction is an amendment of it.")
         now = timezone.now()
-        number = _next_number(now.year)
-        certificate = _store(calibration=calibration, number=number, revision=0, user=user, issued_at=now)
+        if calibration.revises_id is not None:
+            certificate = _issue_revision(calibration=calibration, user=user, now=now)
+        else:
+            number = _next_number(now.year)
+            certificate = _store(calibration=calibration, number=number, revision=0, user=user, issued_at=now)
+            WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.ISSUED, user=user,
+                                         comment=number)
+            events.record(EventKind.ISSUE, user=user, obj=certificate,
+                         data={"number": number, "revision": 0, "sha256": certificate.sha256})
         calibration.status = Calibration.Status.ISSUED
         calibration.save(update_fields=["status"])
-        WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.ISSUED, user=user,
-                                     comment=number)
-        events.record(EventKind.ISSUE, user=user, obj=certificate,
-                     data={"number": number, "revision": 0, "sha256": certificate.sha256})
     return certificate
 
 
+def amendment_open(*, certificate: Certificate, user, reason: str) -> Calibration:
+    """Open a revision of an issued certificate's calibration to correct it (ISO/IEC 17025 7.8.8): a draft
+    copy of its plates, files, reductions and conditions (``calibration_revise``) that the technician
+    changes and that goes through readiness, review and issue again. Its certificate is the next revision
+    of the number, states the reason and what changed, and supersedes the current one, whose PDF stays as
+    issued. An audit event."""
+    reason = reason.strip()
+    if not reason:
+        raise WorkflowError("An amendment needs its reason: what is wrong, and why it is corrected.")
+    with transaction.atomic():
+        current = Certificate.objects.select_for_update().get(pk=certificate.pk)
+        _locked(current.calibration)  # one revision at a time: a second request waits, then is refused
+        _check(abilities.revise(user, current))
+        revision = calibration_revise(calibration=current.calibration, user=user, reason=reason)
+        for calibration, comment in ((current.calibration, f"revision #{revision.pk} opened to correct "
+                                                           f"{current}: {reason}"),
+                                     (revision, f"opened to correct {current}: {reason}")):
+            WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.REVISION, user=user,
+                                         comment=comment)
+        events.record(EventKind.AMENDMENT, user=user, obj=current, data={
+            "action": "revision opened", "number": current.number, "revision": current.revision,
+            "calibration": revision.pk, "reason": reason})
+    return revision
+
+
+def _issue_revision(*, calibration: Calibration, user, now) -> Certificate:
+    """The certificate of a revision: the next revision of the number it corrects, superseding it."""
+    revised = (Certificate.objects.select_for_update()
+               .filter(calibration=calibration.revises_id, superseded_at__isnull=True).first())
+    if revised is None:
+        raise WorkflowError(f"Calibration #{calibration.revises_id}, which this one corrects, has no current "
+                            "certificate to amend.")
+    revised.superseded_at = now  # recorded in its history; its PDF bytes never change
+    revised.save(update_fields=["superseded_at"])
+    amendment = _store(calibration=calibration, number=revised.number, revision=revised.revision + 1, user=user,
+                       issued_at=now, amends=revised, reason=calibration.amendment_reason)
+    comment = f"{revised.number} amendment {amendment.revision}: {calibration.amendment_reason}"
+    for corrected in (calibration, revised.calibration):
+        WorkflowEvent.objects.create(calibration=corrected, kind=WorkflowEvent.Kind.AMENDED, user=user,
+                                     comment=comment)
+    events.record(EventKind.AMENDMENT, user=user, obj=amendment, data={
+        "number": amendment.number, "revision": amendment.revision, "supersedes": revised.sha256,
+        "sha256": amendment.sha256, "reason": calibration.amendment_reason, "calibration": calibration.pk,
+        "corrects": revised.calibration_id})
+    return amendment
+
+
 def certificate_amend(*, certificate: Certificate, user, password: str, reason: str, request=None) -> Certificate:
-    """A new revision of an issued certificate; the earlier one is marked superseded, its bytes untouched."""
+    """An administrative amendment (an address, a name): a new revision of an issued certificate from the same
+    calibration, which says it changes no result; the earlier one is marked superseded, its bytes untouched.
+    A correction of results opens a revision instead (``amendment_open``)."""
     _check_signatory(user, password, request)
     if not reason.strip():
         raise WorkflowError("An amendment needs its reason: what changed and why.")

@@ -13,6 +13,7 @@ urlpatterns = [
     path("certificates/<str:number>/pdf/", views.certificate_pdf, name="pdf"),
     path("certificates/<str:number>/camera-model/", views.certificate_camera_model, name="camera-model"),
     path("certificates/<str:number>/amend/", views.certificate_amend, name="amend"),
+    path("certificates/<str:number>/revise/", views.amendment_open, name="revise"),
     path("certificates/<str:number>/reverify/", views.certificate_reverify, name="reverify"),
     path("customers/<int:pk>/invite/", views.customer_invite, name="invite"),
     path("portal/", views.portal, name="portal"),

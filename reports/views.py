@@ -113,14 +113,31 @@ def certificate_amend(request, number: str):
     return _back(request, certificate.calibration, f"Issued amendment {amendment.revision} to {number}.")
 
 
+@action_required("revise")
+@require_POST
+def amendment_open(request, number: str):
+    """Open a revision of the certificate's calibration to correct it; the user goes to the revision."""
+    certificate = get_object_or_404(Certificate, number=number, superseded_at__isnull=True)
+    try:
+        revision = services.amendment_open(certificate=certificate, user=request.user,
+                                           reason=request.POST.get("reason", "")[:2000])
+    except services.WorkflowError as error:
+        return _back(request, certificate.calibration, str(error), error=True)
+    return _back(request, revision, f"Calibration #{revision.pk} opened to correct {number}: change what was "
+                                    "wrong, then submit it; its certificate will be the next revision.")
+
+
 @staff_required
 def calibration_preview(request, pk: int):
     """The draft certificate, watermarked DRAFT; never stored."""
     calibration = get_object_or_404(Calibration, pk=pk)
     if not any(p.reductions.exists() for p in calibration.plates.all()):
         raise Http404("No reduced plate yet")
-    pdf = render_certificate(calibration=calibration, number=None, revision=0, issued_at=timezone.now(),
-                             signatory=request.user, signatory_role="", draft=True)
+    amends = selectors.revised_certificate(calibration)
+    pdf = render_certificate(calibration=calibration, number=amends.number if amends else None,
+                             revision=amends.revision + 1 if amends else 0, issued_at=timezone.now(),
+                             signatory=request.user, signatory_role="", draft=True, amends=amends,
+                             reason=calibration.amendment_reason)
     response = HttpResponse(pdf, content_type="application/pdf")
     response["Content-Disposition"] = f'inline; filename="draft-calibration-{calibration.pk}.pdf"'
     return response

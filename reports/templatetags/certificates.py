@@ -6,7 +6,7 @@ from calibration.models import Calibration, ModelCheckDecision
 from calibration.readiness import readiness
 from reports import abilities
 from reports.models import WorkflowEvent
-from reports.selectors import calibration_certificates
+from reports.selectors import calibration_certificates, revised_certificate
 
 register = template.Library()
 
@@ -18,6 +18,8 @@ def workflow_panel(context, calibration):
     checklist = readiness(calibration) if calibration.status != Calibration.Status.ISSUED else None
     return {
         "calibration": calibration,
+        "revised": {"certificate": revised_certificate(calibration)} if calibration.revises_id else None,
+        "revisions": calibration.revisions.order_by("created_at"),
         "readiness": checklist,
         "model_check_failed": checklist is not None and any(
             item.key in ("model_check_failed", "model_check_decided") for item in checklist.items),

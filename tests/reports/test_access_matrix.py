@@ -65,6 +65,7 @@ ACCESS = {
     "reports:issue": ("post", (SIGNATORY,), "page"),
     "reports:model-check": ("post", (REVIEWER,), "page"),
     "reports:amend": ("post", (SIGNATORY,), "page"),
+    "reports:revise": ("post", (TECH, SIGNATORY), "page"),
     "reports:preview": ("get", STAFF, "page"),
     "reports:pdf": ("get", STAFF, "page"),
     "reports:camera-model": ("get", STAFF, "page"),
@@ -101,6 +102,7 @@ ACCESS = {
     "api-review": ("post", (REVIEWER,), "api"),
     "api-issue": ("post", (SIGNATORY,), "api"),
     "api-model-check-decision": ("post", (REVIEWER,), "api"),
+    "api-amendments": ("post", (TECH, SIGNATORY), "api"),
     "api-certificates": ("get", (*STAFF, "Customer"), "cert"),
     "api-certificate": ("get", (*STAFF, "Customer"), "cert"),
     "api-certificate-pdf": ("get", (*STAFF, "Customer"), "cert"),
@@ -193,7 +195,8 @@ def concrete_url(name, certificate):
             return reverse(name, args=[objects[kind].pk])
     if short in ("camera-model", "portal-camera-model", "api-certificate-camera-model"):
         return reverse(name, args=[certificate.number]) + "?format=colmap&pixel_mm=0.012"
-    if short in ("pdf", "amend", "reverify", "portal-pdf", "verify", "api-certificate", "api-certificate-pdf"):
+    if short in ("pdf", "amend", "revise", "api-amendments", "reverify", "portal-pdf", "verify", "api-certificate",
+                 "api-certificate-pdf"):
         return reverse(name, args=[certificate.number])
     return reverse(name)
 

@@ -1,0 +1,182 @@
+"""Amendments that correct (ISO/IEC 17025 7.8.8): an amendment of results opens a revision of the
+calibration, a draft copy that the technician corrects and that is reviewed and signed again; its
+certificate states what it amends, why, and what changed, while the earlier PDF stays as issued."""
+
+import hashlib
+import subprocess
+
+import pytest
+from django.urls import reverse
+from rest_framework.test import APIClient
+
+from calibration import services as lab
+from calibration import storage
+from calibration.models import Calibration, Reduction
+from calibration.selectors import active_rtables
+from reports import abilities, services
+from reports.models import Certificate
+from tests.factories import PASSWORD, accepted, new_calibration, seed_files
+
+REASON = "Plate 1A's r-table I-II was typed with r at I 30° 0.020 mm long; the comparator's printout corrects it."
+
+
+def pdf_text(pdf: bytes, tmp_path) -> str:
+    path = tmp_path / "amendment.pdf"
+    path.write_bytes(pdf)
+    return " ".join(subprocess.run(["pdftotext", str(path), "-"], capture_output=True, check=True,
+                                   text=True).stdout.split())
+
+
+def mistyped_files():
+    """The seed's r-tables with one r of bank I at 30° typed 0.020 mm long (a wrong reading)."""
+    good = seed_files()
+    header, *rows = good[0].content.decode().splitlines()
+    wrong = [f"{bank},{beta},{float(r) + 0.020:.4f}" if (bank, beta) == ("I", "30") else f"{bank},{beta},{r}"
+             for bank, beta, r in (row.split(",") for row in rows)]
+    assert wrong != rows  # the seed has the row this changes
+    return [lab.UploadedFile("I-II.csv", ("\n".join([header, *wrong]) + "\n").encode()), good[1]]
+
+
+@pytest.fixture
+def wrongly_issued(lab_setup, people):
+    """A certificate issued from a plate whose r-table I-II carries a mistyped r."""
+    calibration = new_calibration(lab_setup, user=people["tech"], upload=False)
+    lab.rtables_upload(plate=calibration.plates.get(), files=mistyped_files(), user=people["tech"])
+    return services.certificate_issue(calibration=accepted(calibration, people), user=people["signatory"],
+                                      password=PASSWORD)
+
+
+def opened(certificate, user):
+    api = APIClient()
+    api.force_authenticate(user)
+    return api.post(reverse("api-amendments", args=[certificate.number]), {"reason": REASON}, format="json")
+
+
+def test_the_api_opens_a_revision_that_copies_the_calibration_and_leaves_the_certificate(wrongly_issued, people):
+    issued_bytes = bytes(wrongly_issued.pdf)
+    response = opened(wrongly_issued, people["tech"])
+    assert response.status_code == 201, response.content
+    body = response.json()
+    revision = Calibration.objects.get(pk=body["calibration"])
+    original = wrongly_issued.calibration
+    assert body == {"calibration": revision.pk, "revises": original.pk, "number": wrongly_issued.number,
+                    "amends_revision": 0}
+    assert (revision.revises, revision.amendment_reason, revision.status) == (original, REASON, "in_progress")
+    for name in ("camera_id", "configuration_id", "calibrated_on", "temperature_c", "cfl_criterion", "fit_min_deg"):
+        assert getattr(revision, name) == getattr(original, name), name
+    old_plate, new_plate = original.plates.get(), revision.plates.get()
+    assert (new_plate.label, new_plate.orientation_deg) == (old_plate.label, old_plate.orientation_deg)
+    # the same files (bytes and digests), under new rows that keep who uploaded them
+    assert ([(r.diameter, r.sha256, r.stored_as, r.uploaded_by) for r in active_rtables(new_plate)]
+            == [(r.diameter, r.sha256, r.stored_as, r.uploaded_by) for r in active_rtables(old_plate)])
+    assert new_plate.rtables.first().measurements.count() == old_plate.rtables.first().measurements.count()
+    copy, made = new_plate.reductions.get(), old_plate.reductions.get()
+    assert (copy.result, copy.cfl_mm, copy.created_by) == (made.result, made.cfl_mm, made.created_by)
+    assert set(copy.rtables.all()) == set(active_rtables(new_plate))
+    # the issued certificate and calibration are as they were
+    wrongly_issued.refresh_from_db()
+    original.refresh_from_db()
+    assert wrongly_issued.superseded_at is None and original.status == Calibration.Status.ISSUED
+    assert bytes(wrongly_issued.pdf) == issued_bytes
+    assert hashlib.sha256(storage.read(wrongly_issued.stored_as, wrongly_issued.sha256)).hexdigest() == \
+        wrongly_issued.sha256
+
+
+def test_the_corrected_revision_is_reviewed_signed_and_states_what_changed(wrongly_issued, people, tmp_path):
+    issued_bytes = bytes(wrongly_issued.pdf)
+    old_cfl = wrongly_issued.certified.result["cfl_mm"]["value"]
+    revision = Calibration.objects.get(pk=opened(wrongly_issued, people["tech"]).json()["calibration"])
+    plate = revision.plates.get()
+    reduction = lab.rtables_upload(plate=plate, files=seed_files()[:1], user=people["tech"])  # the right I-II
+    assert reduction is not None and reduction.plate == plate
+    amendment = services.certificate_issue(calibration=accepted(revision, people), user=people["signatory"],
+                                           password=PASSWORD)
+    wrongly_issued.refresh_from_db()
+    assert (amendment.number, amendment.revision, amendment.amends) == (wrongly_issued.number, 1, wrongly_issued)
+    assert amendment.calibration == revision and amendment.customer == wrongly_issued.customer
+    assert wrongly_issued.superseded_at is not None and bytes(wrongly_issued.pdf) == issued_bytes
+    revision.refresh_from_db()
+    assert revision.status == Calibration.Status.ISSUED
+    new_cfl = amendment.certified.result["cfl_mm"]["value"]
+    assert abs(new_cfl - old_cfl) > 5e-5  # the correction moves the certified CFL
+    text = pdf_text(bytes(amendment.pdf), tmp_path)
+    assert f"Amendment 1 to certificate {wrongly_issued.number}" in text
+    assert REASON in text
+    assert f"CFL (mm) {old_cfl:.4f} {new_cfl:.4f} {new_cfl - old_cfl:.4f}" in text
+    assert "Files replaced: plate 1A r-table I-II: I-II.csv" in text
+    assert "changes no result" not in text
+    # the earlier certificate's calibration says what corrected it; the revision is not issued twice
+    assert original_history(wrongly_issued.calibration)[-1].startswith(f"{wrongly_issued.number} amendment 1")
+    with pytest.raises(services.WorkflowError, match="Only a calibration accepted in review can be issued"):
+        services.certificate_issue(calibration=revision, user=people["signatory"], password=PASSWORD)
+
+
+def original_history(calibration) -> list[str]:
+    return [event.comment for event in calibration.workflow_events.order_by("created_at", "id")]
+
+
+def test_a_revision_goes_through_readiness_and_review_again(wrongly_issued, people):
+    revision = services.amendment_open(certificate=wrongly_issued, user=people["tech"], reason=REASON)
+    # the copied reductions keep their makers: the technician who measured still cannot review it
+    assert not abilities.review(people["tech"], revision)
+    with pytest.raises(services.WorkflowError, match="Only a calibration accepted in review can be issued"):
+        services.certificate_issue(calibration=revision, user=people["signatory"], password=PASSWORD)
+    # a blocking item refuses its submission like any calibration's: here a repeated r-table
+    header, *rows = mistyped_files()[0].content.decode().splitlines()  # the revision's own I-II
+    banks = {"I": "III", "II": "IV"}
+    copied = [header] + [banks[row.split(",")[0]] + row[row.index(","):] for row in rows]
+    lab.rtables_upload(plate=revision.plates.get(), files=[lab.UploadedFile(
+        "III-IV.csv", ("\n".join(copied) + "\n").encode())], user=people["tech"])
+    with pytest.raises(services.WorkflowError, match="repeats diameter I-II"):
+        services.calibration_submit(calibration=revision, user=people["tech"])
+
+
+def test_one_correction_at_a_time_and_no_administrative_amendment_beside_it(wrongly_issued, people):
+    first = services.amendment_open(certificate=wrongly_issued, user=people["tech"], reason=REASON)
+    response = opened(wrongly_issued, people["signatory"])
+    assert response.status_code == 409 and f"Calibration #{first.pk} already corrects" in response.json()["detail"]
+    with pytest.raises(services.WorkflowError, match=f"Calibration #{first.pk} is correcting"):
+        services.certificate_amend(certificate=wrongly_issued, user=people["signatory"], password=PASSWORD,
+                                   reason="the customer's address")
+    assert Calibration.objects.filter(revises=wrongly_issued.calibration).count() == 1
+
+
+def test_a_revision_needs_its_reason_and_the_right_role(wrongly_issued, people):
+    before = Calibration.objects.count()
+    api = APIClient()
+    api.force_authenticate(people["tech"])
+    response = api.post(reverse("api-amendments", args=[wrongly_issued.number]), {"reason": "  "}, format="json")
+    assert response.status_code == 400 and "reason" in response.json()
+    with pytest.raises(services.WorkflowError, match="needs its reason"):
+        services.amendment_open(certificate=wrongly_issued, user=people["tech"], reason=" ")
+    with pytest.raises(services.WorkflowError, match="a technician or a signatory"):
+        services.amendment_open(certificate=wrongly_issued, user=people["reviewer"], reason=REASON)
+    assert Calibration.objects.count() == before
+    assert api.post(reverse("api-amendments", args=["CAL-1999-0001"]), {"reason": REASON},
+                    format="json").status_code == 404
+
+
+def test_an_administrative_amendment_says_it_changes_no_result(issued, people, tmp_path):
+    amendment = services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD,
+                                           reason="The customer's address was misspelt.")
+    text = pdf_text(bytes(amendment.pdf), tmp_path)
+    assert "This amendment changes no result" in text and "Files replaced" not in text
+
+
+def test_the_page_opens_a_revision_and_shows_it_on_both_calibrations(wrongly_issued, people, client):
+    client.force_login(people["tech"])
+    page = client.get(wrongly_issued.calibration.get_absolute_url()).content.decode()
+    assert reverse("reports:revise", args=[wrongly_issued.number]) in page
+    response = client.post(reverse("reports:revise", args=[wrongly_issued.number]), {"reason": REASON})
+    revision = Calibration.objects.get(revises=wrongly_issued.calibration)
+    assert response.status_code == 302 and response.url == revision.get_absolute_url()
+    page = client.get(revision.get_absolute_url()).content.decode()
+    assert "A revision</strong> of" in page and f"{wrongly_issued.number} revision 1" in page
+    page = client.get(wrongly_issued.calibration.get_absolute_url()).content.decode()
+    assert f"Corrected by <a href=\"{revision.get_absolute_url()}\">calibration #{revision.pk}</a>" in page
+    assert reverse("reports:revise", args=[wrongly_issued.number]) not in page  # one at a time
+    # the draft of the revision previews as the amendment it will be
+    preview = client.get(reverse("reports:preview", args=[revision.pk]))
+    assert preview.status_code == 200 and preview["Content-Type"] == "application/pdf"
+    assert Reduction.objects.filter(plate__calibration=revision).count() == 1
+    assert Certificate.objects.count() == 1
