@@ -124,15 +124,42 @@ class CollimatorSerializer(serializers.Serializer):
     beta_deg = serializers.FloatField()
 
 
+# What a calibrator's current configuration states of its own calibration (read with the calibrator).
+CONFIGURATION_FACTS = ("traceability", "calibrated_on", "calibration_due")
+
+
 class CalibratorSerializer(serializers.ModelSerializer):
     file = serializers.FileField(write_only=True, allow_empty_file=True, help_text="The calibrator file (CSV or XLSX)")
-    traceability = serializers.CharField(write_only=True, required=False, allow_blank=True, max_length=500)
+    traceability = serializers.CharField(write_only=True, required=False, allow_blank=True, max_length=500,
+                                         help_text="Reference of the calibrator's own calibration")
+    calibrated_on = serializers.DateField(write_only=True, required=False, allow_null=True,
+                                          help_text="Date of the calibrator's own calibration")
+    calibration_due = serializers.DateField(write_only=True, required=False, allow_null=True,
+                                            help_text="When it falls due: no calibration after it is certified on "
+                                                      "this configuration")
     configuration = serializers.SerializerMethodField()
     collimators = serializers.SerializerMethodField()
 
     class Meta:
         model = Calibrator
-        fields = ["id", "name", "serial", "location", "file", "traceability", "configuration", "collimators"]
+        fields = ["id", "name", "serial", "location", "file", "traceability", "calibrated_on", "calibration_due",
+                  "configuration", "collimators"]
+
+    def validate(self, data):
+        done, due = data.get("calibrated_on"), data.get("calibration_due")
+        if done and due and due < done:
+            raise serializers.ValidationError({"calibration_due": "The due date is before the calibrator's "
+                                                                  "calibration date."})
+        return data
+
+    def to_representation(self, calibrator):
+        # the traceability and dates are the current configuration's (a new configuration revises them)
+        data = super().to_representation(calibrator)
+        current = self._current(calibrator)
+        for name in CONFIGURATION_FACTS:
+            value = getattr(current, name) if current is not None else None
+            data[name] = value.isoformat() if hasattr(value, "isoformat") else value
+        return data
 
     def _current(self, calibrator):
         configurations = getattr(calibrator, "configurations_newest_first", None)
@@ -164,8 +191,8 @@ class CalibrationSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Calibration
-        fields = ["id", "camera", "calibrator", "configuration", "received_on", "calibrated_on", "temperature_c",
-                  "notes", "status", "technician", *CONDITIONS]
+        fields = ["id", "camera", "calibrator", "configuration", "comparator", "thermometer", "received_on",
+                  "calibrated_on", "temperature_c", "notes", "status", "technician", *CONDITIONS]
         read_only_fields = ["configuration", "status", "technician"]
 
     def validate_calibrator(self, calibrator):
@@ -175,7 +202,8 @@ class CalibrationSerializer(serializers.ModelSerializer):
         return configuration
 
     def validate(self, data):
-        candidate = Calibration(**{name: data.get(name) for name in ("received_on", "calibrated_on", "temperature_c")},
+        candidate = Calibration(**{name: data.get(name) for name in ("received_on", "calibrated_on", "temperature_c",
+                                                                     "comparator", "thermometer")},
                                 resolving_power=data.get("resolving_power") or [])
         try:
             candidate.clean()  # the model's rule, as the page's form applies it
@@ -252,7 +280,7 @@ class CalibratorList(generics.ListCreateAPIView):
             calibrator = services.calibrator_create(
                 fields={"name": data["name"], "serial": data["serial"], "location": data.get("location", "")},
                 file=uploaded(data["file"]), traceability=data.get("traceability", ""), user=request.user,
-                through="api")
+                calibrated_on=data.get("calibrated_on"), calibration_due=data.get("calibration_due"), through="api")
         except services.UploadRejected as error:
             return rejected(error.errors)
         except DjangoValidationError as error:
@@ -263,6 +291,42 @@ class CalibratorList(generics.ListCreateAPIView):
 class CalibratorDetail(generics.RetrieveAPIView):
     serializer_class = CalibratorSerializer
     queryset = Calibrator.objects.all()
+
+
+class ConfigurationSerializer(serializers.Serializer):
+    file = serializers.FileField(allow_empty_file=True, help_text="The calibrator file (CSV or XLSX)")
+    traceability = serializers.CharField(required=False, allow_blank=True, max_length=500, default="")
+    calibrated_on = serializers.DateField(required=False, allow_null=True, default=None)
+    calibration_due = serializers.DateField(required=False, allow_null=True, default=None)
+
+    validate = CalibratorSerializer.validate
+
+
+class CalibratorConfigurations(generics.GenericAPIView):
+    """A new configuration of a calibrator: its revised angles, and its new calibration (traceability,
+    ``calibrated_on``, ``calibration_due``). Configurations are never edited; calibrations keep theirs."""
+
+    write_roles = (LAB_ADMIN,)
+    serializer_class = ConfigurationSerializer
+    parser_classes = [MultiPartParser, FormParser]
+    queryset = Calibrator.objects.all()
+
+    @extend_schema(responses={201: CalibratorSerializer, 400: OpenApiResponse(ERRORS)})
+    def post(self, request, pk: int):
+        calibrator = self.get_object()
+        serializer = self.get_serializer(data=request.data)
+        if not serializer.is_valid():
+            return invalid_upload(serializer)
+        data = serializer.validated_data
+        try:
+            services.calibrator_configuration_create(
+                calibrator=calibrator, file=uploaded(data["file"]), traceability=data["traceability"],
+                calibrated_on=data["calibrated_on"], calibration_due=data["calibration_due"], user=request.user)
+        except services.UploadRejected as error:
+            return rejected(error.errors)
+        except DjangoValidationError as error:
+            raise serializers.ValidationError(error.message_dict) from None
+        return Response(CalibratorSerializer(calibrator).data, status=status.HTTP_201_CREATED)
 
 
 class CalibrationList(SearchableList):

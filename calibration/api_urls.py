@@ -10,6 +10,8 @@ urlpatterns = [
     path("cameras/<int:pk>/", api.CameraDetail.as_view(), name="api-camera"),
     path("calibrators/", api.CalibratorList.as_view(), name="api-calibrators"),
     path("calibrators/<int:pk>/", api.CalibratorDetail.as_view(), name="api-calibrator"),
+    path("calibrators/<int:pk>/configurations/", api.CalibratorConfigurations.as_view(),
+         name="api-calibrator-configurations"),
     path("calibrations/", api.CalibrationList.as_view(), name="api-calibrations"),
     path("calibrations/<int:pk>/", api.CalibrationDetail.as_view(), name="api-calibration"),
     path("calibrations/<int:pk>/plates/", api.PlateList.as_view(), name="api-plates"),

@@ -4,16 +4,18 @@ returns to it as it was, query and page included."""
 
 from django.urls import reverse
 
-from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+from calibration.models import Calibration, Calibrator, Camera, Customer, Equipment, Plate
 
 # The lists a trail may start from, by URL name, with their names in the trail.
 LISTS = {"home": "Dashboard", "dashboard": "Dashboard", "calibration:calibrations": "Calibrations",
          "calibration:cameras": "Cameras", "calibration:customers": "Customers",
-         "calibration:calibrators": "Calibrators", "audit:events": "Audit log"}
+         "calibration:calibrators": "Calibrators", "calibration:equipment": "Equipment", "audit:events": "Audit log"}
 SESSION_KEY = "breadcrumbs_list"
 DEFAULT_LIST = {Customer: "calibration:customers", Camera: "calibration:cameras",
                 Calibration: "calibration:calibrations", Plate: "calibration:calibrations",
-                Calibrator: "calibration:calibrators"}
+                Calibrator: "calibration:calibrators", Equipment: "calibration:equipment"}
+# Records outside the customer › camera › calibration tree, each led by its own list only.
+STANDALONE = {Calibrator: "calibration:calibrators", Equipment: "calibration:equipment"}
 
 
 class RememberListMiddleware:
@@ -55,8 +57,8 @@ def trail(request, obj, last: str | None = None) -> list[tuple[str, str | None]]
     remembered = request.session.get(SESSION_KEY) if hasattr(request, "session") else None
     records = ancestors(obj)
     # a list leads only the trails it can reach: the calibrators' list leads a calibrator's alone
-    calibrator_trail = isinstance(obj, Calibrator)
-    if remembered and (remembered[0] == "calibration:calibrators") == calibrator_trail:
+    own = STANDALONE.get(type(obj))
+    if remembered and (remembered[0] == own if own else remembered[0] not in STANDALONE.values()):
         lead = (LISTS[remembered[0]], remembered[1])
     else:
         name = DEFAULT_LIST.get(type(obj), "home")

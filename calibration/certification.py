@@ -16,6 +16,7 @@ from calibration.reduction.adjustment import ADJUSTMENT_VERSION
 from calibration.selectors import (
     active_fiducial_file,
     calibration_summary,
+    certificate_in_force,
     core_calibrator,
     core_fiducials,
     core_rtable,
@@ -44,13 +45,48 @@ class NotCertifiable(Exception):
     """The calibration's plates cannot be adjusted yet; the message says why."""
 
 
-def uncertainty_inputs(configuration) -> dict:
-    """The standard uncertainties for a configuration: its own, else the laboratory's."""
+# How a certificate names each input, and its unit.
+INPUT_LABELS = {"u_r_mm": ("u(r)", "mm"), "u_beta_deg": ("u(β)", "°"), "u_center_mm": ("u(central image)", "mm"),
+                "scale_ppm": ("u(scale)", "ppm"), "flatness_mm": ("u(flatness)", "mm"),
+                "u_tip_repeat_deg": ("u(tip repeatability)", "°"), "u_temperature_c": ("u(temperature)", "°C"),
+                "expansion_ppm_per_k": ("expansion, plate less scale", "ppm/K"),
+                "decentring_mm": ("decentring bound", "mm")}
+# The inputs a comparator's calibration certificate states: (input of the adjustment, field of the certificate).
+COMPARATOR_INPUTS = (("u_r_mm", "repeatability_mm"), ("scale_ppm", "scale_ppm"), ("flatness_mm", "flatness_mm"))
+
+
+def uncertainty_inputs(configuration, comparator_certificate=None) -> dict:
+    """The standard uncertainties for a configuration: what the comparator's certificate in force states,
+    else the configuration's own, else the laboratory's."""
     values = {}
     for name, setting in UNCERTAINTY_INPUTS:
         own = getattr(configuration, name)
         values[name] = float(own if own is not None else getattr(settings, setting))
+    for name, field in COMPARATOR_INPUTS if comparator_certificate is not None else ():
+        if (stated := getattr(comparator_certificate, field)) is not None:
+            values[name] = float(stated)
     return values
+
+
+def uncertainty_sources(calibration) -> list[dict]:
+    """Where each input of the budget comes from, named for the certificate: {input, value, source}."""
+    configuration = calibration.configuration
+    comparator = certificate_in_force(calibration.comparator, calibration.calibrated_on)
+    found = []
+    for name, setting in UNCERTAINTY_INPUTS:
+        field = dict(COMPARATOR_INPUTS).get(name)
+        if comparator is not None and field and getattr(comparator, field) is not None:
+            value = getattr(comparator, field)
+            source = (f"{calibration.comparator}, {comparator.issuer} certificate {comparator.number} of "
+                      f"{comparator.calibrated_on:%Y-%m-%d}")
+        elif getattr(configuration, name) is not None:
+            value, source = getattr(configuration, name), (f"calibrator {configuration.calibrator.serial}, "
+                                                           f"configuration {configuration.file_name}")
+        else:
+            value, source = getattr(settings, setting), f"the laboratory's stated value ({setting})"
+        label, unit = INPUT_LABELS[name]
+        found.append({"input": name, "label": label, "unit": unit, "value": float(value), "source": source})
+    return found
 
 
 def certified_figures(calibration) -> dict:
@@ -93,7 +129,8 @@ def evaluation_inputs(calibration):
         # the temperature recorded for the calibration (r corrected to 20 degC); not recorded: 20, uncorrected
         "temperature_c": float(calibration.temperature_c) if calibration.temperature_c is not None else 20.0,
         "asymmetry": "test",
-        **uncertainty_inputs(calibration.configuration),
+        **uncertainty_inputs(calibration.configuration,
+                             certificate_in_force(calibration.comparator, calibration.calibrated_on)),
         "field_angles_deg": [float(a) for a in settings.LAB_FIELD_ANGLES_DEG],
         **{name: float(getattr(settings, setting)) for name, setting in LAB_INPUTS},
     }

@@ -7,7 +7,7 @@ from django.contrib.auth.models import User
 from django.contrib.auth.validators import UnicodeUsernameValidator
 
 from calibration import reduction as core
-from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+from calibration.models import Calibration, Calibrator, Camera, Customer, Equipment, EquipmentCertificate, Plate
 from calibration.reduction import MAX_FILE_BYTES
 from calibration.roles import STAFF_ROLES
 
@@ -33,6 +33,35 @@ class CalibratorForm(forms.ModelForm):
     class Meta:
         model = Calibrator
         fields = ["name", "serial", "location"]
+
+
+class EquipmentForm(forms.ModelForm):
+    class Meta:
+        model = Equipment
+        fields = ["kind", "name", "serial", "location"]
+
+
+class EquipmentCertificateForm(forms.ModelForm):
+    """A calibration certificate of a comparator or thermometer, with its file as received."""
+
+    file = forms.FileField(label="The certificate's file (PDF or scan), as received")
+
+    class Meta:
+        model = EquipmentCertificate
+        fields = ["issuer", "number", "calibrated_on", "calibration_due", "traceability", "repeatability_mm",
+                  "scale_ppm", "flatness_mm"]
+        widgets = {"calibrated_on": forms.DateInput(attrs={"type": "date"}),
+                   "calibration_due": forms.DateInput(attrs={"type": "date"}),
+                   "traceability": forms.Textarea(attrs={"rows": 2})}
+        labels = {"repeatability_mm": "Repeatability u(r) (mm)", "scale_ppm": "u(scale) (ppm)",
+                  "flatness_mm": "u(stage flatness) (mm)"}
+
+    def __init__(self, *args, equipment=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.instance.equipment = equipment
+        if equipment is not None and equipment.kind != Equipment.Kind.COMPARATOR:
+            for name in ("repeatability_mm", "scale_ppm", "flatness_mm"):
+                del self.fields[name]
 
 
 class CalibratorConfigurationForm(forms.Form):
@@ -116,7 +145,8 @@ class CalibrationForm(forms.ModelForm):
 
     class Meta:
         model = Calibration
-        fields = ["camera", "configuration", "received_on", "calibrated_on", "temperature_c", "cfl_criterion",
+        fields = ["camera", "configuration", "comparator", "thermometer", "received_on", "calibrated_on",
+                  "temperature_c", "cfl_criterion",
                   "fit_min_deg", "resolving_power", "filter_name", "filter_wedge_arcsec", "magazine",
                   "platen_flatness_um", "shutter", "aperture", "light_source", "notes"]
         labels = {"configuration": "Calibrator configuration", "temperature_c": "Temperature (°C)"}

@@ -164,6 +164,79 @@ class CalibratorConfiguration(ReceivedFile):
         return f"{self.calibrator.name}: {self.file_name} ({self.created_at:%Y-%m-%d %H:%M})"
 
 
+class Equipment(models.Model):
+    """A measuring instrument of the laboratory besides the calibrator (ISO/IEC 17025 6.4): the comparator
+    that measures the plates, the thermometer that gives the calibration's temperature. Its calibration
+    certificates are kept as received; the one in force on a calibration's date is the one that counts."""
+
+    class Kind(models.TextChoices):
+        COMPARATOR = "comparator", "Comparator"
+        THERMOMETER = "thermometer", "Thermometer"
+
+    kind = models.CharField(max_length=20, choices=Kind.choices)
+    name = models.CharField(max_length=200)
+    serial = models.CharField(max_length=100)
+    location = models.CharField(max_length=200, blank=True)
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    history = HistoricalRecords()
+
+    class Meta:
+        ordering = ["kind", "name", "serial"]
+        verbose_name_plural = "equipment"
+        constraints = [models.UniqueConstraint(fields=["kind", "serial"], name="equipment_unique_serial")]
+
+    def __str__(self):
+        return f"{self.get_kind_display().lower()} {self.name} s/n {self.serial}"
+
+    def get_absolute_url(self):
+        return reverse("calibration:equipment-item", args=[self.pk])
+
+
+class EquipmentCertificate(ReceivedFile):
+    """The calibration certificate of a comparator or thermometer, the file as received, with what it states:
+    who issued it, its number, the dates, the traceability, and (a comparator's) the standard uncertainties
+    the calibration adjustment takes from it. A new calibration is a new certificate; both stay."""
+
+    equipment = models.ForeignKey(Equipment, on_delete=models.PROTECT, related_name="certificates")
+    issuer = models.CharField(max_length=200, help_text="The laboratory that calibrated it")
+    number = models.CharField(max_length=100, help_text="The certificate's number")
+    calibrated_on = models.DateField()
+    calibration_due = models.DateField()
+    traceability = models.TextField(help_text="To what national standards its values are traceable, and how")
+    repeatability_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(1e-6)],
+                                         help_text="A comparator's: standard uncertainty of one measured r (mm)")
+    scale_ppm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                  help_text="A comparator's: standard uncertainty of its scale (ppm)")
+    flatness_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                    help_text="A comparator's: standard uncertainty of its stage's flatness, "
+                                              "per plate (mm)")
+    created_at = models.DateTimeField(auto_now_add=True)
+    created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
+
+    history = HistoricalRecords()
+
+    class Meta:
+        ordering = ["equipment", "-calibrated_on", "-id"]
+        constraints = [
+            models.UniqueConstraint(fields=["equipment", "number"], name="equipment_certificate_unique_number"),
+            models.CheckConstraint(condition=Q(calibration_due__gte=models.F("calibrated_on")),
+                                   name="equipment_due_after_calibration"),
+        ]
+
+    def __str__(self):
+        return f"{self.issuer} certificate {self.number} ({self.calibrated_on:%Y-%m-%d})"
+
+    def clean(self):
+        if self.calibrated_on and self.calibration_due and self.calibration_due < self.calibrated_on:
+            raise ValidationError({"calibration_due": "The due date is before the calibration date."})
+        if self.equipment_id and self.equipment.kind != Equipment.Kind.COMPARATOR:
+            given = [name for name in ("repeatability_mm", "scale_ppm", "flatness_mm")
+                     if getattr(self, name) is not None]
+            if given:
+                raise ValidationError({given[0]: "Only a comparator's certificate states this."})
+
+
 class Collimator(models.Model):
     """One row of a configuration's calibrator file, parsed."""
 
@@ -229,6 +302,12 @@ class Calibration(models.Model):
     light_source = models.CharField(max_length=100, blank=True)
     # A revision: the draft copy of an issued calibration that an amendment corrects (ISO/IEC 17025 7.8.8).
     # Its certificate is the next revision of the number the revised calibration's current one carries.
+    comparator = models.ForeignKey(Equipment, null=True, blank=True, on_delete=models.PROTECT, related_name="+",
+                                   limit_choices_to={"kind": Equipment.Kind.COMPARATOR},
+                                   help_text="The comparator that measured the plates")
+    thermometer = models.ForeignKey(Equipment, null=True, blank=True, on_delete=models.PROTECT, related_name="+",
+                                    limit_choices_to={"kind": Equipment.Kind.THERMOMETER},
+                                    help_text="The thermometer that gave the temperature")
     revises = models.ForeignKey("self", null=True, blank=True, on_delete=models.PROTECT, related_name="revisions",
                                 help_text="The issued calibration this one corrects")
     amendment_reason = models.TextField(blank=True, help_text="For a revision: why the certificate is amended")
@@ -252,6 +331,7 @@ class Calibration(models.Model):
         # The one place of this rule: the page's form and the API's serializer both call it.
         if self.received_on and self.calibrated_on and self.calibrated_on < self.received_on:
             raise ValidationError({"calibrated_on": "The calibration date is before the date the camera was received."})
+        self._check_equipment()
         try:
             readings = self.resolving_power_readings()
             core.check_readings(readings)  # the core's rule on the angles and the readings
@@ -261,6 +341,12 @@ class Calibration(models.Model):
         # stored as the three numbers of each reading, nothing else
         self.resolving_power = [{"beta_deg": r.beta_deg, "radial_lpmm": r.radial_lpmm,
                                  "tangential_lpmm": r.tangential_lpmm} for r in readings]
+
+    def _check_equipment(self):
+        for name, kind in (("comparator", Equipment.Kind.COMPARATOR), ("thermometer", Equipment.Kind.THERMOMETER)):
+            item = getattr(self, name)
+            if item is not None and item.kind != kind:
+                raise ValidationError({name: f"{item} is not a {kind.label.lower()}."})
 
     def resolving_power_readings(self) -> list:
         """The resolving power as the core's readings (empty when none was entered)."""
@@ -280,7 +366,8 @@ class Calibration(models.Model):
 
 
 # What a revision copies of the calibration it corrects: its conditions and parameters (not its status).
-REVISION_FIELDS = ("camera", "configuration", "received_on", "calibrated_on", "temperature_c", "notes",
+REVISION_FIELDS = ("camera", "configuration", "comparator", "thermometer", "received_on", "calibrated_on",
+                   "temperature_c", "notes",
                    "cfl_criterion", "fit_min_deg", "resolving_power", "filter_name", "filter_wedge_arcsec",
                    "magazine", "platen_flatness_um", "shutter", "aperture", "light_source")
 

@@ -17,6 +17,7 @@ from calibration.selectors import (
     active_fiducial_file,
     active_rtables,
     calibration_summary,
+    certificate_in_force,
     core_calibrator,
     core_rtable,
     model_check_decision,
@@ -150,17 +151,35 @@ def _model_check(calibration) -> list[Item]:
 
 
 def _equipment(calibration) -> list[Item]:
+    """The calibrator, comparator and thermometer used: calibrated, and not past due on the calibration's date
+    (ISO/IEC 17025 6.4, 6.5)."""
     configuration = calibration.configuration
     due, day = configuration.calibration_due, calibration.calibrated_on
+    found = []
     if due is None:
-        return [Item("calibrator_due_unknown", False, "the calibrator's calibration due date is not recorded",
-                     "record it on a new configuration of the calibrator")]
-    if day is not None and day > due:
-        return [Item("calibrator_overdue", True,
-                     f"the calibrator {configuration.calibrator.serial} was due for calibration on {due:%Y-%m-%d}, "
-                     f"before this calibration's date {day:%Y-%m-%d}",
-                     "calibrate the calibrator and upload its new configuration")]
-    return []
+        found.append(Item("calibrator_due_unknown", False, "the calibrator's calibration due date is not recorded",
+                          "record it on a new configuration of the calibrator"))
+    elif day is not None and day > due:
+        found.append(Item("calibrator_overdue", True,
+                          f"the calibrator {configuration.calibrator.serial} was due for calibration on "
+                          f"{due:%Y-%m-%d}, before this calibration's date {day:%Y-%m-%d}",
+                          "calibrate the calibrator and upload its new configuration"))
+    for item, kind in ((calibration.comparator, "comparator"), (calibration.thermometer, "thermometer")):
+        if item is None:
+            found.append(Item(f"{kind}_unknown", False, f"the {kind} used is not recorded",
+                              f"choose it on the calibration's edit page (Equipment lists the lab's {kind}s)"))
+            continue
+        certificate = certificate_in_force(item, day)
+        if certificate is None:
+            when = f"on {day:%Y-%m-%d}" if day else "on file"
+            found.append(Item(f"{kind}_uncalibrated", True, f"the {item} has no calibration certificate {when}",
+                              "record its calibration certificate on its equipment page"))
+        elif day is not None and day > certificate.calibration_due:
+            found.append(Item(f"{kind}_overdue", True,
+                              f"the {item} was due for calibration on {certificate.calibration_due:%Y-%m-%d} "
+                              f"({certificate}), before this calibration's date {day:%Y-%m-%d}",
+                              f"calibrate the {kind} and record its new certificate"))
+    return found
 
 
 def _laboratory() -> list[Item]:

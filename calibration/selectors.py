@@ -4,6 +4,7 @@ List selectors fetch what their page shows in a fixed number of queries,
 whatever the number of rows.
 """
 
+import datetime
 import re
 from dataclasses import dataclass
 from statistics import mean
@@ -18,6 +19,8 @@ from calibration.models import (
     Camera,
     CertifiedEvaluation,
     Customer,
+    Equipment,
+    EquipmentCertificate,
     FiducialFile,
     ModelCheckDecision,
     Plate,
@@ -73,6 +76,52 @@ def plate_fiducials(plate: Plate) -> dict | None:
 def model_check_decision(calibration: Calibration, inputs_key: str) -> ModelCheckDecision | None:
     """The reviewer's latest decision on the failed model check of the evaluation of these inputs."""
     return calibration.model_check_decisions.filter(inputs_key=inputs_key).select_related("decided_by").first()
+
+
+def equipment_with_certificates():
+    return Equipment.objects.prefetch_related(Prefetch(
+        "certificates", queryset=EquipmentCertificate.objects.order_by("-calibrated_on", "-id")))
+
+
+def certificate_in_force(equipment, day):
+    """The calibration certificate of ``equipment`` in force on ``day`` (None when none was: not yet calibrated
+    then, or no certificate on file): the newest calibrated on or before it. Without a day, the newest."""
+    if equipment is None:
+        return None
+    certificates = equipment.certificates.all()
+    if day is not None:
+        certificates = certificates.filter(calibrated_on__lte=day)
+    return certificates.order_by("-calibrated_on", "-id").first()
+
+
+DUE_WARNING_DAYS = 30
+
+
+def equipment_falling_due(today, within_days: int = DUE_WARNING_DAYS) -> list[dict]:
+    """The calibrators, comparators and thermometers whose calibration falls due within ``within_days`` of
+    ``today`` or is past due, soonest first, and those with no due date on file:
+    {item, what, due, days (to it), overdue_days}."""
+    horizon = today + datetime.timedelta(days=within_days)
+    found = []
+    for calibrator in Calibrator.objects.prefetch_related(newest_configuration_prefetch()):
+        configurations = calibrator.configurations_newest_first
+        if configurations:
+            found.append({"item": calibrator, "what": "calibrator", "due": configurations[0].calibration_due})
+    for item in equipment_with_certificates():
+        newest = next(iter(item.certificates.all()), None)
+        found.append({"item": item, "what": item.get_kind_display().lower(),
+                      "due": newest.calibration_due if newest else None})
+    due = [{**row, "days": (row["due"] - today).days if row["due"] else None,
+            "overdue_days": (today - row["due"]).days if row["due"] and row["due"] < today else 0}
+           for row in found if row["due"] is None or row["due"] <= horizon]
+    return sorted(due, key=lambda row: (row["due"] is not None, row["due"] or today))
+
+
+def equipment_used(calibration) -> list[dict]:
+    """The comparator and thermometer a calibration records, each with its certificate in force on its date."""
+    return [{"role": role, "item": item, "certificate": certificate_in_force(item, calibration.calibrated_on)}
+            for role, item in (("Comparator", calibration.comparator), ("Thermometer", calibration.thermometer))
+            if item is not None]
 
 
 def active_rtables(plate: Plate) -> QuerySet[RTable]:

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import PurePath
 
 from django.contrib.auth.models import Group, User
+from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
 from django.utils import timezone
 from rest_framework.authtoken.models import Token
@@ -28,6 +29,8 @@ from calibration.models import (
     CertifiedEvaluation,
     Collimator,
     Customer,
+    Equipment,
+    EquipmentCertificate,
     FiducialFile,
     Measurement,
     Plate,
@@ -58,7 +61,7 @@ def check_editable(calibration: Calibration) -> None:
 
 
 MAX_FILE_NAME = 255
-STORED_SUFFIXES = (".csv", ".xlsx", ".txt")
+STORED_SUFFIXES = (".csv", ".xlsx", ".txt", ".pdf")
 
 
 def _name_error(file, error_class):
@@ -150,6 +153,41 @@ def calibrator_configuration_create(
                      data={"calibrator": calibrator.serial, "file": file.name, "sha256": configuration.sha256})
         _store_files([(file, configuration)])
     return configuration
+
+
+MAX_EQUIPMENT_CERTIFICATE_BYTES = 20 * 1024 * 1024
+
+
+def equipment_certificate_create(*, equipment: Equipment, file: UploadedFile, fields: dict,
+                                 user=None) -> EquipmentCertificate:
+    """Record the calibration certificate of a comparator or thermometer, with its file as received (any
+    format: a PDF, a scan) and what it states (``fields``: issuer, number, calibrated_on, calibration_due,
+    traceability, and a comparator's repeatability_mm, scale_ppm, flatness_mm). Nothing is saved when a
+    field is refused.
+
+    Raises
+    ------
+    django.core.exceptions.ValidationError
+        A field refused (by name), or the file empty or too large (``file``).
+    """
+    if not file.content:
+        raise ValidationError({"file": f"{file.name}: the file is empty."})
+    if len(file.content) > MAX_EQUIPMENT_CERTIFICATE_BYTES:
+        raise ValidationError({"file": f"{file.name}: larger than {MAX_EQUIPMENT_CERTIFICATE_BYTES // 2**20} MB."})
+    if len(file.name) > MAX_FILE_NAME:
+        raise ValidationError({"file": f"the file name is longer than {MAX_FILE_NAME} characters; rename it."})
+    with transaction.atomic():
+        record = EquipmentCertificate(equipment=equipment, file_name=file.name,
+                                      **_stored("equipment", file), created_by=user, **fields)
+        record.full_clean()
+        record.save()
+        events.record(EventKind.RECORD, user=user, obj=record, data={
+            "action": "equipment certificate", "equipment": equipment.pk, "kind": equipment.kind,
+            "number": record.number, "issuer": record.issuer, "calibrated_on": str(record.calibrated_on),
+            "calibration_due": str(record.calibration_due), "file": record.file_name, "sha256": record.sha256,
+            **{name: fields.get(name) for name in ("repeatability_mm", "scale_ppm", "flatness_mm")}})
+        _store_files([(file, record)])
+    return record
 
 
 def rtables_upload(
@@ -452,7 +490,7 @@ def calibration_revise(*, calibration: Calibration, user, reason: str) -> Calibr
 
 
 def calibrator_create(*, fields: dict, user=None, file: UploadedFile | None = None, traceability: str = "",
-                      through: str = "") -> Calibrator:
+                      calibrated_on=None, calibration_due=None, through: str = "") -> Calibrator:
     """A new calibrator; with ``file``, its first configuration in the same transaction.
 
     Raises
@@ -463,7 +501,8 @@ def calibrator_create(*, fields: dict, user=None, file: UploadedFile | None = No
     with transaction.atomic():
         calibrator = record_create(model=Calibrator, fields=fields, user=user, through=through)
         if file is not None:
-            calibrator_configuration_create(calibrator=calibrator, file=file, user=user, traceability=traceability)
+            calibrator_configuration_create(calibrator=calibrator, file=file, user=user, traceability=traceability,
+                                            calibrated_on=calibrated_on, calibration_due=calibration_due)
     return calibrator
 
 

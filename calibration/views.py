@@ -8,6 +8,7 @@ from django.db.models import Q
 from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
+from django.utils import timezone
 from django.utils.http import content_disposition_header
 from django.views.decorators.http import require_POST
 
@@ -22,12 +23,24 @@ from calibration.forms import (
     CalibratorForm,
     CameraForm,
     CustomerForm,
+    EquipmentCertificateForm,
+    EquipmentForm,
     PlateForm,
     ReductionParametersForm,
     RTableUploadForm,
     StaffInviteForm,
 )
-from calibration.models import Calibration, Calibrator, Camera, Customer, FiducialFile, Plate, RTable
+from calibration.models import (
+    Calibration,
+    Calibrator,
+    Camera,
+    Customer,
+    Equipment,
+    EquipmentCertificate,
+    FiducialFile,
+    Plate,
+    RTable,
+)
 from calibration.permissions import staff_required
 from calibration.reduction import MAX_FILE_BYTES
 from calibration.roles import STAFF_ROLES
@@ -202,6 +215,67 @@ def calibrator_configuration_create(request, pk: int):
             return redirect(calibrator)
     return render(request, "calibration/calibrator_detail.html", _calibrator_context(calibrator, form, errors),
                   status=400)
+
+
+# --- equipment: comparators and thermometers ---------------------------------
+
+
+@staff_required
+def equipment_list(request):
+    return render(request, "calibration/equipment_list.html", {
+        "equipment": selectors.equipment_with_certificates(), "today": timezone.localdate()})
+
+
+@action_required("calibrator")
+def equipment_form(request, pk: int | None = None):
+    item = get_object_or_404(Equipment, pk=pk) if pk else None
+    form = EquipmentForm(request.POST if request.method == "POST" else None, instance=item)
+    return _save_form(request, form, "calibration/form.html",
+                      {"title": f"{'Edit' if item else 'New'} equipment", "back": item,
+                       "cancel": item.get_absolute_url() if item else reverse("calibration:equipment")},
+                      "Saved the {obj}. Record its calibration certificate below.")
+
+
+@staff_required
+def equipment_detail(request, pk: int):
+    item = get_object_or_404(Equipment, pk=pk)
+    return render(request, "calibration/equipment_detail.html", _equipment_context(
+        item, EquipmentCertificateForm(equipment=item)))
+
+
+def _equipment_context(item, form):
+    return {"item": item, "certificates": list(item.certificates.select_related("created_by")),
+            "in_force": selectors.certificate_in_force(item, timezone.localdate()), "form": form,
+            "today": timezone.localdate()}
+
+
+@action_required("calibrator")
+@require_POST
+def equipment_certificate_create(request, pk: int):
+    item = get_object_or_404(Equipment, pk=pk)
+    form = EquipmentCertificateForm(request.POST, request.FILES, equipment=item)
+    if form.is_valid():
+        try:
+            services.equipment_certificate_create(
+                equipment=item, file=_uploaded(form.cleaned_data["file"]), user=request.user,
+                fields={name: form.cleaned_data[name] for name in form._meta.fields if name in form.fields})
+        except ValidationError as invalid:
+            for field, errors in invalid.message_dict.items():
+                form.add_error(field if field in form.fields else None, errors)
+        else:
+            messages.success(request, f"Recorded the calibration certificate of {item}.")
+            return redirect(item)
+    return render(request, "calibration/equipment_detail.html", _equipment_context(item, form), status=400)
+
+
+@staff_required
+def equipment_certificate_file(request, pk: int, certificate_pk: int):
+    """An equipment certificate's file, exactly as received (its bytes checked against its SHA-256)."""
+    record = get_object_or_404(EquipmentCertificate, pk=certificate_pk, equipment_id=pk)
+    response = HttpResponse(bytes(record.content), content_type="application/octet-stream")
+    response["Content-Disposition"] = content_disposition_header(True, download_name(record.file_name))
+    response["X-Content-SHA256"] = record.sha256
+    return response
 
 
 # --- calibrations and plates -------------------------------------------------

@@ -7,6 +7,7 @@ It sits in the top layer because a queue crosses the apps: calibrations
 from django.contrib.auth.models import User
 from django.db.models import Prefetch, Q
 from django.shortcuts import render
+from django.utils import timezone
 
 from audit.models import AuditEvent
 from calibration import abilities as record_abilities
@@ -73,6 +74,8 @@ def dashboard(request):
                              .select_related("calibration__camera").order_by("-issued_at")[:10])
     if record_abilities.may(user, "calibrator"):
         context["calibrators"] = selectors.calibrators_list()
+        context["falling_due"] = selectors.equipment_falling_due(timezone.localdate())
+        context["due_days"] = selectors.DUE_WARNING_DAYS
         context["accounts"] = (User.objects.filter(groups__name__in=STAFF_ROLES, is_active=True).distinct()
                                .prefetch_related("groups").order_by("username"))
     return render(request, "dashboard.html", context)

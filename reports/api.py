@@ -218,7 +218,7 @@ class AmendmentSerializer(serializers.Serializer):
     reason = serializers.CharField(max_length=2000, help_text="What is wrong, and why it is corrected")
 
 
-REVISION = inline_serializer("Revision", {
+REVISION = inline_serializer("OpenedRevision", {
     "calibration": serializers.IntegerField(help_text="The revision: a calibration in progress to correct"),
     "revises": serializers.IntegerField(), "number": serializers.CharField(),
     "amends_revision": serializers.IntegerField()})

@@ -17,8 +17,14 @@ from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherRespons
 
 from calibration import events, plots
 from calibration import reduction as core
-from calibration.certification import NotCertifiable, certified_figures_and_key
-from calibration.selectors import active_rtables, calibration_conditions, calibration_summary, model_check_decision
+from calibration.certification import NotCertifiable, certified_figures_and_key, uncertainty_sources
+from calibration.selectors import (
+    active_rtables,
+    calibration_conditions,
+    calibration_summary,
+    equipment_used,
+    model_check_decision,
+)
 from calibration.templatetags.reduction_format import mm
 from reports.selectors import amendment_changes
 from reports.typeset import Column, Span, typeset
@@ -113,6 +119,9 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "fiducial_figure": [_data_url(panel) for panel in plots.fiducial_figure(
             certified["fiducials"], certified["coverage_factor"], print_=True)] if certified and certified.get(
             "fiducials") else [],
+        "equipment": equipment_used(calibration),
+        "budget_sources": [{**row, "value": certified["inputs"].get(row["input"], row["value"])}
+                           for row in uncertainty_sources(calibration)] if certified else [],
         "conditions": calibration_conditions(calibration, certified["cfl_mm"]["value"] if certified else None),
         "verification_url": url,
         # the head of the audit chain, an anchor outside the database (calibration.audit)

@@ -15,14 +15,14 @@ from django.db import transaction
 from django.test import override_settings
 
 from calibration import services as lab
-from calibration.models import Calibrator, Camera, Customer
+from calibration.models import Calibrator, Camera, Customer, Equipment
 from calibration.roles import AUDITOR, CUSTOMER, DEMO_USERS, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
 from reports import services as workflow
 
 __all__ = ["AUDITOR", "CUSTOMER", "DEMO_USERS", "LAB_ADMIN", "REVIEWER", "SIGNATORY", "TECHNICIAN", "PASSWORD",
            "SEED", "SEED_2B", "FIDUCIALS", "fiducial_file",
            "make_user", "grant", "people", "lab_configuration", "seed_files", "new_camera", "new_calibration",
-           "accepted", "decided", "issue", "a_calibrator", "module_world", "SEED_DECISION"]
+           "accepted", "decided", "issue", "a_calibrator", "a_comparator", "module_world", "SEED_DECISION"]
 
 SEED = Path(__file__).resolve().parent.parent / "calibration" / "demo" / "seed-plate-1A"
 SEED_2B = SEED.parent / "seed-plate-2B"  # the paper's Table 4: the same camera turned 180 degrees
@@ -123,6 +123,19 @@ def accepted(calibration, people):
 def issue(calibration, people):
     return workflow.certificate_issue(calibration=accepted(calibration, people), user=people["signatory"],
                                       password=PASSWORD)
+
+
+def a_comparator(serial: str = "PK-1", user=None, **stated) -> Equipment:
+    """A comparator with one calibration certificate, in force from 2026-01-15 to 2027-01-15 (``stated``: the
+    certificate's fields, e.g. repeatability_mm)."""
+    comparator = lab.record_create(model=Equipment, fields={"kind": "comparator", "name": "Zeiss PK 1",
+                                                             "serial": serial}, user=user)
+    lab.equipment_certificate_create(equipment=comparator, user=user, file=lab.UploadedFile(
+        f"{serial}-certificate.pdf", b"%PDF-1.4 the comparator's certificate, as received"), fields={
+        "issuer": "National Metrology Institute", "number": f"NMI-{serial}", "traceability": "to the SI metre "
+        "through the NMI's laser interferometer", "calibrated_on": datetime.date(2026, 1, 15),
+        "calibration_due": datetime.date(2027, 1, 15), **stated})
+    return comparator
 
 
 def a_calibrator(serial: str, user=None) -> Calibrator:

@@ -23,7 +23,16 @@ from rest_framework.test import APIClient
 from calibration import services as lab
 from reports import services
 from reports.models import CustomerMembership
-from tests.factories import PASSWORD, SEED, accepted, lab_configuration, make_user, module_world, new_calibration
+from tests.factories import (
+    PASSWORD,
+    SEED,
+    a_comparator,
+    accepted,
+    lab_configuration,
+    make_user,
+    module_world,
+    new_calibration,
+)
 
 TECH, REVIEWER, SIGNATORY, ADMIN, AUDITOR = "Technician", "Reviewer", "Signatory", "Lab administrator", "Auditor"
 STAFF = (TECH, REVIEWER, SIGNATORY, ADMIN, AUDITOR)
@@ -46,6 +55,12 @@ ACCESS = {
     "calibration:calibrator-new": ("get", (ADMIN,), "page"),
     "calibration:calibrator-edit": ("get", (ADMIN,), "page"),
     "calibration:configuration-new": ("post", (ADMIN,), "page"),
+    "calibration:equipment": ("get", STAFF, "page"),
+    "calibration:equipment-new": ("get", (ADMIN,), "page"),
+    "calibration:equipment-item": ("get", STAFF, "page"),
+    "calibration:equipment-edit": ("get", (ADMIN,), "page"),
+    "calibration:equipment-certificate-new": ("post", (ADMIN,), "page"),
+    "calibration:equipment-certificate-file": ("get", STAFF, "page"),
     "calibration:calibrations": ("get", STAFF, "page"),
     "calibration:calibration": ("get", STAFF, "page"),
     "calibration:calibration-new": ("get", (TECH,), "page"),
@@ -91,6 +106,7 @@ ACCESS = {
     "api-camera": ("get", STAFF, "api"),
     "api-calibrators": ("get", STAFF, "api"),
     "api-calibrator": ("get", STAFF, "api"),
+    "api-calibrator-configurations": ("post", (ADMIN,), "api"),
     "api-calibrations": ("get", STAFF, "api"),
     "api-calibration": ("get", STAFF, "api"),
     "api-plates": ("get", STAFF, "api"),
@@ -115,7 +131,9 @@ API_WRITES = {"api-customers": (TECH,), "api-cameras": (TECH,), "api-calibrators
 OBJECT_OF = {
     "customer": ("customer", "customer-edit", "invite", "api-customer"),
     "camera": ("camera", "camera-edit", "portal-camera", "api-camera"),
-    "calibrator": ("calibrator", "calibrator-edit", "configuration-new", "api-calibrator"),
+    "calibrator": ("calibrator", "calibrator-edit", "configuration-new", "api-calibrator",
+                   "api-calibrator-configurations"),
+    "equipment": ("equipment-item", "equipment-edit", "equipment-certificate-new"),
     "calibration": ("calibration", "calibration-edit", "plate-new", "submit", "review", "issue", "model-check",
                     "preview", "api-calibration", "api-plates", "api-calibration-certified",
                     "api-submit", "api-review", "api-issue", "api-model-check-decision", "timeline"),
@@ -153,8 +171,10 @@ def world(django_db_setup, django_db_blocker, tmp_path_factory):
                                fiducials=True)
         theirs = new_calibration(configuration, SEED, people["tech"], customer_name="Other Survey",
                                  serial="OTH-1", fiducials=True)
+        comparator = a_comparator()
         for calibration in (mine, theirs):  # a format, so that the certificates give camera models
             lab.record_update(obj=calibration.camera, fields={"format": "230 x 230 mm"}, user=people["tech"])
+            lab.record_update(obj=calibration, fields={"comparator": comparator}, user=people["tech"])
         certificates = {}
         for key, calibration in (("own", mine), ("other", theirs)):
             certificates[key] = services.certificate_issue(calibration=accepted(calibration, people),
@@ -177,7 +197,7 @@ def concrete_url(name, certificate):
     calibration = certificate.calibration
     objects = {"customer": calibration.camera.customer, "camera": calibration.camera,
                "calibrator": calibration.configuration.calibrator, "calibration": calibration,
-               "plate": calibration.plates.get()}
+               "plate": calibration.plates.get(), "equipment": calibration.comparator}
     short = name.split(":")[-1]
     if name == "admin":
         return "/admin/"
@@ -186,6 +206,9 @@ def concrete_url(name, certificate):
     if short == "received-file":
         rtable = calibration.plates.get().rtables.first()
         return reverse(name, args=[rtable.plate_id, "rtable", rtable.pk])
+    if short == "equipment-certificate-file":
+        record = calibration.comparator.certificates.get()
+        return reverse(name, args=[calibration.comparator_id, record.pk])
     if short == "timeline":
         return reverse(name, kwargs={"kind": "calibration", "pk": calibration.pk})
     if short == "password_reset_confirm":
