@@ -59,6 +59,25 @@ def may(user, action: str) -> Ability:
     return Ability(False, _only(action))
 
 
+WORK_OF = {"calibration": "reduce", "review": "review", "issue": "sign"}
+WORK_NAMES = {"reduce": "measure, reduce and submit calibrations", "review": "review calibrations",
+              "sign": "sign certificates"}
+
+
+def authorised(user, work: str) -> Ability:
+    """The person's authorisation for ``work`` in force today (ISO/IEC 17025 6.2.5): a role opens the pages,
+    a dated authorisation granted by another lab administrator lets them submit, review or sign."""
+    from django.utils import timezone
+
+    from calibration.selectors import authorisation_on
+
+    today = timezone.localdate()
+    if authorisation_on(user, work, today) is not None:
+        return ALLOWED
+    return refused(f"You are not authorised to {WORK_NAMES[work]} on {today:%Y-%m-%d}: a lab administrator "
+                   "records the authorisation, with its dates, on the staff page.")
+
+
 def _only(action: str) -> str:
     return f"Only {_WHO[action]} may do this."
 

@@ -1,6 +1,10 @@
-"""The link with which a new account chooses its password (an invitation): Django's password-reset token."""
+"""The invitation of a new account: a link with which it chooses its password (Django's password-reset
+token), mailed to the invitee alone. The one who invites never sees it, so an administrator cannot invite a
+puppet account and use it (ISO/IEC 17025 6.2: nobody authorises themselves)."""
 
+from django.conf import settings
 from django.contrib.auth.tokens import default_token_generator
+from django.core.mail import send_mail
 from django.urls import reverse
 from django.utils.encoding import force_bytes
 from django.utils.http import urlsafe_base64_encode
@@ -10,3 +14,15 @@ def set_password_link(request, user) -> str:
     return request.build_absolute_uri(reverse("password_reset_confirm", kwargs={
         "uidb64": urlsafe_base64_encode(force_bytes(user.pk)), "token": default_token_generator.make_token(user),
     }))
+
+
+def send_invitation(request, user) -> None:
+    """Mail ``user`` their link to choose a password (valid PASSWORD_RESET_TIMEOUT, once)."""
+    days = settings.PASSWORD_RESET_TIMEOUT / 86400
+    send_mail(
+        subject=f"Your account at {settings.LAB_NAME}",
+        message=(f"Hello {user.get_full_name() or user.username},\n\nan account '{user.username}' was opened for "
+                 f"you at {settings.LAB_NAME}. Choose its password here (the link works once, for "
+                 f"{days:g} day{'s' if days != 1 else ''}):\n\n{set_password_link(request, user)}\n\n"
+                 "If you did not expect this, ignore this mail.\n"),
+        from_email=settings.DEFAULT_FROM_EMAIL, recipient_list=[user.email], fail_silently=False)

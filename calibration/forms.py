@@ -7,7 +7,16 @@ from django.contrib.auth.models import User
 from django.contrib.auth.validators import UnicodeUsernameValidator
 
 from calibration import reduction as core
-from calibration.models import Calibration, Calibrator, Camera, Customer, Equipment, EquipmentCertificate, Plate
+from calibration.models import (
+    Authorisation,
+    Calibration,
+    Calibrator,
+    Camera,
+    Customer,
+    Equipment,
+    EquipmentCertificate,
+    Plate,
+)
 from calibration.reduction import MAX_FILE_BYTES
 from calibration.roles import STAFF_ROLES
 
@@ -240,10 +249,11 @@ class RTableUploadForm(ReductionParametersForm):
 
 
 class AccountInviteForm(forms.Form):
-    """A new account's username and e-mail address (a customer user's, or a colleague's)."""
+    """A new account's username and e-mail address (a customer user's, or a colleague's): the invitation,
+    with its link to choose a password, goes to that address."""
 
     username = forms.CharField(max_length=150)
-    email = forms.EmailField()
+    email = forms.EmailField(help_text="The invitation is mailed here, to the invitee alone")
 
     def clean_username(self):
         """Django's username rules, after the NFKC normalisation Django applies when it saves one
@@ -259,12 +269,33 @@ class AccountInviteForm(forms.Form):
 
 
 class StaffInviteForm(AccountInviteForm):
-    """A colleague: their name and roles besides; the e-mail address is optional."""
+    """A colleague: their name and roles besides."""
 
     first_name = forms.CharField(max_length=150, required=False)
     last_name = forms.CharField(max_length=150, required=False)
-    email = forms.EmailField(required=False)
     title = forms.CharField(max_length=100, required=False,
                             help_text="What a signatory's certificates print after their name, e.g. Head of the "
                                       "calibration laboratory; without it, \u201cSignatory\u201d.")
     roles = forms.MultipleChoiceField(choices=[(r, r) for r in STAFF_ROLES], widget=forms.CheckboxSelectMultiple)
+
+
+class AuthorisationForm(forms.Form):
+    """Authorise a colleague for one kind of work, from a day until a last day (or until revoked)."""
+
+    account = forms.ModelChoiceField(queryset=User.objects.none(), label="Person")
+    work = forms.ChoiceField(choices=Authorisation.Work.choices)
+    valid_from = forms.DateField(label="From", widget=forms.DateInput(attrs={"type": "date"}))
+    valid_until = forms.DateField(label="Until (the last day)", required=False,
+                                  widget=forms.DateInput(attrs={"type": "date"}),
+                                  help_text="Empty: until revoked")
+
+    def __init__(self, *args, accounts=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.fields["account"].queryset = accounts if accounts is not None else User.objects.none()
+
+    def clean(self):
+        cleaned = super().clean()
+        start, end = cleaned.get("valid_from"), cleaned.get("valid_until")
+        if start and end and end < start:
+            self.add_error("valid_until", "The last day is before the first.")
+        return cleaned

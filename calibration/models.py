@@ -535,6 +535,48 @@ class StaffProfile(models.Model):
         return f"{self.user}: {self.title}"
 
 
+class Authorisation(models.Model):
+    """What a person is authorised to do (ISO/IEC 17025 6.2.5, 6.2.6): one kind of work, from a date until a
+    last day (or further notice), granted by a lab administrator other than themselves. A role opens the pages;
+    the authorisation in force on the day is what lets a person submit, review or sign. Revoking it records
+    the day it stops (the record stays); a new period is a new authorisation."""
+
+    class Work(models.TextChoices):
+        REDUCE = "reduce", "Measure, reduce and submit"
+        REVIEW = "review", "Review"
+        SIGN = "sign", "Sign certificates"
+
+    user = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="authorisations")
+    work = models.CharField(max_length=20, choices=Work.choices)
+    valid_from = models.DateField()
+    valid_until = models.DateField(null=True, blank=True, help_text="The last day; empty: until revoked")
+    granted_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
+                                   related_name="+", help_text="Empty: recorded from a role held before "
+                                                               "authorisations were kept")
+    granted_at = models.DateTimeField(auto_now_add=True)
+    revoked_on = models.DateField(null=True, blank=True, help_text="The first day it no longer holds")
+    revoked_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
+                                   related_name="+")
+
+    history = HistoricalRecords()
+
+    class Meta:
+        ordering = ["user", "work", "-valid_from", "-id"]
+        constraints = [
+            models.CheckConstraint(condition=Q(valid_until__isnull=True) | Q(valid_until__gte=models.F("valid_from")),
+                                   name="authorisation_until_after_from"),
+            models.CheckConstraint(condition=~Q(granted_by=models.F("user")), name="authorisation_not_self_granted"),
+        ]
+
+    def __str__(self):
+        until = f" to {self.valid_until:%Y-%m-%d}" if self.valid_until else ""
+        return f"{self.get_work_display()} from {self.valid_from:%Y-%m-%d}{until}"
+
+    def holds_on(self, day) -> bool:
+        return (self.valid_from <= day and (self.valid_until is None or day <= self.valid_until)
+                and (self.revoked_on is None or day < self.revoked_on))
+
+
 # Accounts and their roles (groups) keep a history too: who was given which
 # role, and when. Passwords and login times are left out of it.
 register(

@@ -13,6 +13,7 @@ from django.db.models import Count, Prefetch, Q, QuerySet
 
 from calibration import reduction as core
 from calibration.models import (
+    Authorisation,
     Calibration,
     Calibrator,
     CalibratorConfiguration,
@@ -122,6 +123,16 @@ def equipment_used(calibration) -> list[dict]:
     return [{"role": role, "item": item, "certificate": certificate_in_force(item, calibration.calibrated_on)}
             for role, item in (("Comparator", calibration.comparator), ("Thermometer", calibration.thermometer))
             if item is not None]
+
+
+def authorisation_on(user, work: str, day) -> Authorisation | None:
+    """The authorisation of ``user`` for ``work`` in force on ``day`` (None when there is none)."""
+    if user is None or not user.is_authenticated:
+        return None
+    candidates = (Authorisation.objects.filter(user=user, work=work, valid_from__lte=day)
+                  .filter(Q(valid_until__isnull=True) | Q(valid_until__gte=day))
+                  .filter(Q(revoked_on__isnull=True) | Q(revoked_on__gt=day)))
+    return candidates.order_by("-valid_from", "-id").first()
 
 
 def active_rtables(plate: Plate) -> QuerySet[RTable]:

@@ -22,6 +22,7 @@ from calibration.certification import adjusted_figures, evaluation_inputs, store
 from calibration.events import EventKind
 from calibration.models import (
     REVISION_FIELDS,
+    Authorisation,
     Calibration,
     Calibrator,
     CalibratorConfiguration,
@@ -39,8 +40,14 @@ from calibration.models import (
     RTable,
     StaffProfile,
 )
-from calibration.roles import LAB_ADMIN, STAFF_ROLES
-from calibration.selectors import active_fiducial_file, active_rtables, core_calibrator, core_rtable
+from calibration.roles import LAB_ADMIN, REVIEWER, SIGNATORY, STAFF_ROLES, TECHNICIAN
+from calibration.selectors import (
+    active_fiducial_file,
+    active_rtables,
+    authorisation_on,
+    core_calibrator,
+    core_rtable,
+)
 from calibration.tokens import fresh_token
 
 
@@ -575,9 +582,75 @@ def account_create(*, username: str, roles: tuple[str, ...] = (), password: str 
             account.set_unusable_password()
             account.save(update_fields=["password"])
         account.groups.add(*(Group.objects.get_or_create(name=role)[0] for role in roles))
+        _authorise_roles(account, roles, (), user)
         events.record(EventKind.RECORD, user=user, obj=account, data={
             "action": "created", "username": username, "roles": list(roles)})
     return account
+
+
+# The work each role does, for which a person holding it needs an authorisation in force (ISO/IEC 17025 6.2).
+ROLE_WORK = {TECHNICIAN: Authorisation.Work.REDUCE, REVIEWER: Authorisation.Work.REVIEW,
+             SIGNATORY: Authorisation.Work.SIGN}
+
+
+def authorisation_grant(*, account: User, work: str, valid_from, valid_until=None, user) -> Authorisation:
+    """Authorise ``account`` for ``work`` from ``valid_from`` until ``valid_until`` (the last day; None: until
+    revoked), granted by ``user``: a lab administrator, never for themselves. An audit event.
+
+    Raises
+    ------
+    AccountRefused
+        A grant to oneself, by someone who is not a lab administrator, or to a customer's account.
+    django.core.exceptions.ValidationError
+        The dates or the work refused (by field).
+    """
+    if account.pk == user.pk:
+        raise AccountRefused("Nobody authorises themselves: another lab administrator grants your authorisation.")
+    if not abilities.may(user, "accounts"):
+        raise AccountRefused("Only a lab administrator grants authorisations.")
+    if hasattr(account, "membership"):
+        raise AccountRefused("A customer's account does no work of the laboratory.")
+    with transaction.atomic():
+        record = Authorisation(user=account, work=work, valid_from=valid_from, valid_until=valid_until,
+                               granted_by=user)
+        record.full_clean()
+        record.save()
+        events.record(EventKind.RECORD, user=user, obj=record, data={
+            "action": "authorised", "username": account.username, "work": work, "valid_from": str(valid_from),
+            "valid_until": str(valid_until) if valid_until else None})
+    return record
+
+
+def authorisation_revoke(*, authorisation: Authorisation, user, on=None) -> Authorisation:
+    """End an authorisation from ``on`` (default today: it no longer holds today); the record stays."""
+    if not abilities.may(user, "accounts"):
+        raise AccountRefused("Only a lab administrator revokes authorisations.")
+    on = on or timezone.localdate()
+    with transaction.atomic():
+        record = Authorisation.objects.select_for_update().get(pk=authorisation.pk)
+        if record.revoked_on is not None and record.revoked_on <= on:
+            return record
+        record.revoked_on, record.revoked_by = on, user
+        record.save(update_fields=["revoked_on", "revoked_by"])
+        events.record(EventKind.RECORD, user=user, obj=record, data={
+            "action": "authorisation revoked", "username": record.user.username, "work": record.work,
+            "revoked_on": str(on)})
+    return record
+
+
+def _authorise_roles(account: User, added, removed, user) -> None:
+    """A role given is its work authorised from today (granted by ``user``); a role taken, its authorisations
+    revoked from today."""
+    today = timezone.localdate()
+    granted_by = user if user is not None and user.pk != account.pk else None
+    for role in added:
+        if role in ROLE_WORK and authorisation_on(account, ROLE_WORK[role], today) is None:
+            Authorisation.objects.create(user=account, work=ROLE_WORK[role], valid_from=today, granted_by=granted_by)
+    for role in removed:
+        if role in ROLE_WORK:
+            for record in Authorisation.objects.filter(user=account, work=ROLE_WORK[role], revoked_on__isnull=True):
+                record.revoked_on, record.revoked_by = today, user
+                record.save(update_fields=["revoked_on", "revoked_by"])  # in its history
 
 
 class AccountRefused(Exception):
@@ -607,10 +680,17 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
         if len(title) > StaffProfile._meta.get_field("title").max_length:
             raise AccountRefused("A title has at most 100 characters.")
     with transaction.atomic():
+        # One change of accounts at a time (the lab administrators' group row is the lock): two administrators
+        # removing each other at once are served one after the other, and the second is refused below.
+        Group.objects.get_or_create(name=LAB_ADMIN)
+        admins = Group.objects.select_for_update().get(name=LAB_ADMIN)
+        if not user.is_superuser and not admins.user_set.filter(pk=user.pk, is_active=True).exists():
+            raise AccountRefused("You are no longer an active lab administrator: nothing was changed.")
         account = User.objects.select_for_update().get(pk=account.pk)
         before = sorted(account.groups.filter(name__in=STAFF_ROLES).values_list("name", flat=True))
         account.groups.remove(*Group.objects.filter(name__in=set(STAFF_ROLES) - set(roles)))
         account.groups.add(*(Group.objects.get_or_create(name=role)[0] for role in roles))
+        _authorise_roles(account, set(roles) - set(before), set(before) - set(roles), user)
         was_active = account.is_active
         if was_active != active:
             account.is_active = active
@@ -622,6 +702,9 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
         title = was_title if title is None else title
         if title != was_title:
             StaffProfile.objects.update_or_create(user=account, defaults={"title": title})
+        if not admins.user_set.filter(is_active=True).exists():
+            raise AccountRefused(f"That would leave the laboratory without an active lab administrator: "
+                                 f"{account.username} stays one until another is appointed.")
         if hasattr(account, "_lab_roles"):
             del account._lab_roles
         events.record(EventKind.RECORD, user=user, obj=account, data={

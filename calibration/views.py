@@ -15,9 +15,10 @@ from django.views.decorators.http import require_POST
 from calibration import abilities, once, plots, selectors, services
 from calibration import reduction as core
 from calibration.abilities import action_required
-from calibration.accounts import set_password_link
+from calibration.accounts import send_invitation
 from calibration.certification import NotCertifiable, certified_figures, uncertainty_inputs
 from calibration.forms import (
+    AuthorisationForm,
     CalibrationForm,
     CalibratorConfigurationForm,
     CalibratorForm,
@@ -31,6 +32,7 @@ from calibration.forms import (
     StaffInviteForm,
 )
 from calibration.models import (
+    Authorisation,
     Calibration,
     Calibrator,
     Camera,
@@ -479,13 +481,52 @@ def _plate_action(request, pk: int, form, act, name: str):
 # --- staff accounts (the lab administrator) ---------------------------------
 
 
-def _staff_page(request, invite_form, link=None, status=200):
-    accounts = (User.objects.filter(Q(groups__name__in=STAFF_ROLES) | Q(is_active=False)).distinct()
-                .exclude(membership__isnull=False).prefetch_related("groups").select_related("staff_profile")
-                .order_by("username"))
+def _staff_accounts():
+    return (User.objects.filter(Q(groups__name__in=STAFF_ROLES) | Q(is_active=False)).distinct()
+            .exclude(membership__isnull=False).exclude(is_superuser=True).order_by("username"))
+
+
+def _staff_page(request, invite_form, status=200, authorisation_form=None):
+    accounts = _staff_accounts().prefetch_related("groups").select_related("staff_profile")
     rows = [(account, {g.name for g in account.groups.all()}) for account in accounts]
-    return render(request, "calibration/staff.html", {"rows": rows, "roles": STAFF_ROLES, "form": invite_form,
-                                                      "link": link}, status=status)
+    today = timezone.localdate()
+    authorisations = [(record, record.holds_on(today)) for record in Authorisation.objects.filter(
+        user__in=[account for account, _ in rows]).select_related("user", "granted_by", "revoked_by")]
+    return render(request, "calibration/staff.html", {
+        "rows": rows, "roles": STAFF_ROLES, "form": invite_form, "authorisations": authorisations,
+        "authorisation_form": authorisation_form or AuthorisationForm(accounts=_staff_accounts(),
+                                                                      initial={"valid_from": today})},
+        status=status)
+
+
+@action_required("accounts")
+@require_POST
+def staff_authorisation_grant(request):
+    form = AuthorisationForm(request.POST, accounts=_staff_accounts())
+    if form.is_valid():
+        data = form.cleaned_data
+        try:
+            record = services.authorisation_grant(account=data["account"], work=data["work"],
+                                                  valid_from=data["valid_from"], valid_until=data["valid_until"],
+                                                  user=request.user)
+        except services.AccountRefused as refused:
+            form.add_error("account", str(refused))
+        except ValidationError as invalid:
+            for field, errors in invalid.message_dict.items():
+                form.add_error(field if field in form.fields else None, errors)
+        else:
+            messages.success(request, f"Authorised {record.user.username}: {record}.")
+            return redirect("calibration:staff")
+    return _staff_page(request, StaffInviteForm(), status=400, authorisation_form=form)
+
+
+@action_required("accounts")
+@require_POST
+def staff_authorisation_revoke(request, pk: int):
+    record = get_object_or_404(Authorisation, pk=pk, user__in=_staff_accounts())
+    services.authorisation_revoke(authorisation=record, user=request.user)
+    messages.success(request, f"Revoked from today: {record.user.username}, {record.get_work_display().lower()}.")
+    return redirect("calibration:staff")
 
 
 @action_required("accounts")
@@ -499,8 +540,10 @@ def staff_accounts(request):
     account = services.account_create(username=data["username"], roles=tuple(data["roles"]), email=data["email"],
                                       first_name=data["first_name"], last_name=data["last_name"], title=data["title"],
                                       user=request.user)
-    messages.success(request, f"Invited {account.username}. Send them the link below to choose a password.")
-    return _staff_page(request, StaffInviteForm(), link=set_password_link(request, account))
+    send_invitation(request, account)
+    messages.success(request, f"Invited {account.username}: the link to choose a password was mailed to "
+                              f"{account.email}, to them alone.")
+    return redirect("calibration:staff")
 
 
 @action_required("accounts")

@@ -7,7 +7,7 @@ ability is allowed, and the reason when the user can act on it).
 
 from django.conf import settings
 
-from calibration.abilities import ALLOWED, Ability, change_calibration, may, refused
+from calibration.abilities import ALLOWED, Ability, authorised, change_calibration, may, refused
 from calibration.models import Calibration, FiducialFile, Reduction, RTable
 from calibration.selectors import calibration_summary
 
@@ -36,6 +36,8 @@ def submit(user, calibration: Calibration) -> Ability:
                               f"{calibration.get_status_display().lower()}.")
     if not may(user, "calibration"):
         return Ability(False, "Only a technician submits a calibration for review.")
+    if not (work := authorised(user, "reduce")):
+        return work
     summary = calibration_summary(calibration)
     if not summary.plates or any(p.reduction is None for p in summary.plates):
         return refused("Every plate needs a reduction before the calibration is submitted.")
@@ -48,6 +50,8 @@ def review(user, calibration: Calibration, known_contributors: set[int] | None =
         return Ability(False, "Only a submitted calibration can be reviewed.")
     if not may(user, "review"):
         return Ability(False, "Only a reviewer reviews a calibration.")
+    if not (work := authorised(user, "review")):
+        return work
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
         return refused("You uploaded or reduced plates of this calibration; another reviewer must review it.")
     return ALLOWED
@@ -59,6 +63,8 @@ def decide_model_check(user, calibration: Calibration, known_contributors: set[i
         return Ability(False, "The decision on the model check is taken before the calibration is accepted.")
     if not may(user, "review"):
         return Ability(False, "Only a reviewer decides on a failed model check.")
+    if not (work := authorised(user, "review")):
+        return work
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
         return refused("You uploaded or reduced plates of this calibration; another reviewer must decide.")
     return ALLOWED
@@ -72,6 +78,8 @@ def sign(user) -> Ability:
     """Sign a certificate (issue or amend): a signatory's, while the laboratory's address is set."""
     if not may(user, "issue"):
         return Ability(False, "Only a signatory issues certificates.")
+    if not (work := authorised(user, "sign")):
+        return work
     return lab_address()
 
 

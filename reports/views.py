@@ -15,7 +15,7 @@ from django.views.decorators.http import require_POST
 
 from calibration import once
 from calibration.abilities import action_required
-from calibration.accounts import set_password_link
+from calibration.accounts import send_invitation
 from calibration.clients import client_address
 from calibration.forms import AccountInviteForm
 from calibration.models import Calibration, Camera, Customer
@@ -170,14 +170,15 @@ def certificate_reverify(request, number: str):
 def customer_invite(request, pk: int):
     customer = get_object_or_404(Customer, pk=pk)
     form = AccountInviteForm(request.POST if request.method == "POST" else None)
-    link = None
     if request.method == "POST" and form.is_valid():
         user = services.customer_invite(customer=customer, username=form.cleaned_data["username"],
                                         email=form.cleaned_data["email"], invited_by=request.user)
-        link = set_password_link(request, user)
-        messages.success(request, f"Invited {user.username}. Send them the link below to choose a password.")
-    return render(request, "reports/invite.html", {"customer": customer, "form": form, "link": link},
-                  status=400 if request.method == "POST" and not form.is_valid() else 200)
+        send_invitation(request, user)
+        messages.success(request, f"Invited {user.username}: the link to choose a password was mailed to "
+                                  f"{user.email}, to them alone.")
+        return redirect(customer)
+    return render(request, "reports/invite.html", {"customer": customer, "form": form},
+                  status=400 if request.method == "POST" else 200)
 
 
 def _membership(request) -> CustomerMembership:

@@ -15,14 +15,15 @@ from django.db import transaction
 from django.test import override_settings
 
 from calibration import services as lab
-from calibration.models import Calibrator, Camera, Customer, Equipment
+from calibration.models import Authorisation, Calibrator, Camera, Customer, Equipment
 from calibration.roles import AUDITOR, CUSTOMER, DEMO_USERS, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
 from reports import services as workflow
 
 __all__ = ["AUDITOR", "CUSTOMER", "DEMO_USERS", "LAB_ADMIN", "REVIEWER", "SIGNATORY", "TECHNICIAN", "PASSWORD",
            "SEED", "SEED_2B", "FIDUCIALS", "fiducial_file",
            "make_user", "grant", "people", "lab_configuration", "seed_files", "new_camera", "new_calibration",
-           "accepted", "decided", "issue", "a_calibrator", "a_comparator", "module_world", "SEED_DECISION"]
+           "accepted", "decided", "issue", "a_calibrator", "a_comparator", "invitation_link", "module_world",
+           "SEED_DECISION", "AUTHORISED_FROM"]
 
 SEED = Path(__file__).resolve().parent.parent / "calibration" / "demo" / "seed-plate-1A"
 SEED_2B = SEED.parent / "seed-plate-2B"  # the paper's Table 4: the same camera turned 180 degrees
@@ -35,10 +36,18 @@ def make_user(name: str, *roles: str) -> User:
     return grant(user, *roles)
 
 
+# The day from which the test world's people are authorised for their roles' work.
+AUTHORISED_FROM = datetime.date(2020, 1, 1)
+
+
 def grant(user: User, *roles: str) -> User:
-    """Give a user more roles (one person may hold several)."""
+    """Give a user more roles (one person may hold several), each with its work authorised from 2020 on, as a
+    lab administrator would record it."""
     for role in roles:
         user.groups.add(Group.objects.get_or_create(name=role)[0])
+        if role in lab.ROLE_WORK:
+            Authorisation.objects.get_or_create(user=user, work=lab.ROLE_WORK[role],
+                                                defaults={"valid_from": AUTHORISED_FROM})
     if hasattr(user, "_lab_roles"):
         del user._lab_roles
     return user
@@ -136,6 +145,17 @@ def a_comparator(serial: str = "PK-1", user=None, **stated) -> Equipment:
         "through the NMI's laser interferometer", "calibrated_on": datetime.date(2026, 1, 15),
         "calibration_due": datetime.date(2027, 1, 15), **stated})
     return comparator
+
+
+def invitation_link(email: str) -> str:
+    """The set-password link of the last invitation mailed to ``email`` (Django's test outbox)."""
+    import re
+
+    from django.core import mail
+
+    sent = [message for message in mail.outbox if email in message.to]
+    assert sent, f"no invitation was mailed to {email}"
+    return re.search(r"https?://\S+/accounts/reset/\S+", sent[-1].body).group(0)
 
 
 def a_calibrator(serial: str, user=None) -> Calibrator:

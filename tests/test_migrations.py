@@ -16,7 +16,8 @@ from calibration.models import CalibratorConfiguration, Customer
 # The newest migrations of the previous release (before the audit app).
 PREVIOUS_RELEASE = [("calibration", "0013_keyed_audit"), ("reports", "0007_verification_key")]
 # The newest of each app, which the current models describe.
-LATEST = [("calibration", "0021_equipment"), ("reports", "0010_revision_event"), ("audit", "0001_initial")]
+LATEST = [("calibration", "0023_authorise_existing_roles"), ("reports", "0010_revision_event"),
+          ("audit", "0001_initial")]
 
 
 @pytest.mark.django_db

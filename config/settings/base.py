@@ -237,6 +237,21 @@ SPECTACULAR_SETTINGS = {
 
 # The address of this site as customers reach it, for the verification link on certificates.
 SITE_URL = os.environ.get("SITE_URL", "http://127.0.0.1:8000")
+
+# Invitations (the link with which a new account chooses its password) go to the invitee by email, never
+# to the page of the one who invited them. Unset, the mails are written as files under var/mail/ (the demo's
+# outbox, README "Accounts"); production sets EMAIL_BACKEND=django.core.mail.backends.smtp.EmailBackend
+# with EMAIL_HOST, EMAIL_PORT, EMAIL_HOST_USER, EMAIL_HOST_PASSWORD, EMAIL_USE_TLS.
+EMAIL_BACKEND = os.environ.get("EMAIL_BACKEND", "django.core.mail.backends.filebased.EmailBackend")
+EMAIL_FILE_PATH = os.environ.get("EMAIL_FILE_PATH", str(BASE_DIR / "var" / "mail"))
+EMAIL_HOST = os.environ.get("EMAIL_HOST", "localhost")
+EMAIL_PORT = int(os.environ.get("EMAIL_PORT", "25"))
+EMAIL_HOST_USER = os.environ.get("EMAIL_HOST_USER", "")
+EMAIL_HOST_PASSWORD = os.environ.get("EMAIL_HOST_PASSWORD", "")
+EMAIL_USE_TLS = os.environ.get("EMAIL_USE_TLS", "0") == "1"
+DEFAULT_FROM_EMAIL = os.environ.get("DEFAULT_FROM_EMAIL", "calibration-lab@localhost")
+# An invitation's (and a password reset's) link works once, for a day.
+PASSWORD_RESET_TIMEOUT = int(os.environ.get("PASSWORD_RESET_TIMEOUT_S", str(24 * 3600)))
 # The laboratory's standard uncertainties, for a calibrator configuration that states none
 # of its own: one measured r (comparator, random), one calibrated collimator angle, pointing
 # the central image, the comparator's scale, the plates' flatness. The calibration

@@ -3,9 +3,10 @@
 from pathlib import Path
 
 import pytest
-from django.contrib.auth.models import Group, User
+from django.contrib.auth.models import User
 
 from calibration.models import Plate, Reduction, RTable
+from tests.factories import grant
 
 SEED = Path(__file__).resolve().parents[2] / "calibration" / "demo" / "seed-plate-1A"
 
@@ -13,9 +14,7 @@ SEED = Path(__file__).resolve().parents[2] / "calibration" / "demo" / "seed-plat
 @pytest.fixture
 def technician(transactional_db):
     user = User.objects.create_user("tech", password="calibrate-browser")
-    for role in ("Technician", "Lab administrator"):  # this technician also looks after the calibrators
-        user.groups.add(Group.objects.get_or_create(name=role)[0])
-    return user
+    return grant(user, "Technician", "Lab administrator")  # this technician also looks after the calibrators
 
 
 def log_in(page, live_server):

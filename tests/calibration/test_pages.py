@@ -448,7 +448,7 @@ def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, 
     from rest_framework.authtoken.models import Token
 
     from calibration.roles import LAB_ADMIN, REVIEWER
-    from tests.factories import grant
+    from tests.factories import grant, invitation_link
 
     admin = grant(people["signatory"], LAB_ADMIN)
     client.force_login(people["tech"])
@@ -456,13 +456,17 @@ def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, 
     client.force_login(admin)
     page = client.get(reverse("calibration:staff")).content.decode()
     assert 'href="/staff/"' in page and "tech" in page
-    # invite a colleague: an account without a password, and the link to choose one
+    # invite a colleague: an account without a password, and the link to choose one mailed to them alone
     response = client.post(reverse("calibration:staff"), {"username": "newrev", "roles": [REVIEWER],
-                                                          "first_name": "New", "last_name": "Reviewer"})
-    assert response.status_code == 200 and "/accounts/reset/" in response.context["link"]
+                                                          "first_name": "New", "last_name": "Reviewer",
+                                                          "email": "newrev@example.org"}, follow=True)
+    link = invitation_link("newrev@example.org")
+    assert response.status_code == 200 and "/accounts/reset/" in link
+    assert link not in response.content.decode() and "mailed to newrev@example.org" in response.content.decode()
     invited = User.objects.get(username="newrev")
     assert not invited.has_usable_password() and list(invited.groups.values_list("name", flat=True)) == [REVIEWER]
-    assert client.post(reverse("calibration:staff"), {"username": "NEWREV", "roles": [REVIEWER]}).status_code == 400
+    assert client.post(reverse("calibration:staff"), {"username": "NEWREV", "roles": [REVIEWER],
+                                                      "email": "x@example.org"}).status_code == 400
     # give a role, take one, deactivate: the account keeps its work, loses its tokens
     tech = people["tech"]
     Token.objects.create(user=tech)
@@ -494,6 +498,7 @@ def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, 
     assert root.is_active and "superuser" in response.content.decode()
     # the title a signatory's certificates print: given at the invitation, changed on the page, audited
     client.post(reverse("calibration:staff"), {"username": "newsig", "roles": ["Signatory"],
+                                               "email": "newsig@example.org",
                                                "title": "Deputy head of the laboratory"})
     signer = User.objects.get(username="newsig")
     assert signer.staff_profile.title == "Deputy head of the laboratory"

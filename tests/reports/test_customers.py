@@ -6,7 +6,7 @@ from rest_framework.test import APIClient
 
 from reports import services
 from reports.models import CustomerMembership
-from tests.factories import PASSWORD, accepted, make_user, new_calibration
+from tests.factories import PASSWORD, accepted, invitation_link, make_user, new_calibration
 
 
 def other_customers_certificate(lab_setup, seed_dir, people):
@@ -63,12 +63,12 @@ def test_staff_invite_a_customer_user(client, issued, people):
     client.force_login(grant(people["tech"], "Lab administrator"))
     customer = issued.calibration.camera.customer
     response = client.post(reverse("reports:invite", args=[customer.pk]),
-                           {"username": "newclient", "email": "new@example.org"})
+                           {"username": "newclient", "email": "new@example.org"}, follow=True)
     assert response.status_code == 200
     membership = CustomerMembership.objects.get(user__username="newclient")
     assert membership.customer == customer and not membership.user.has_usable_password()
-    link = response.context["link"]
-    assert "/accounts/reset/" in link
+    link = invitation_link("new@example.org")  # mailed to the invitee; the inviter's page never shows it
+    assert "/accounts/reset/" in link and link not in response.content.decode()
     # the new user chooses a password on the lab's own page, then is told to log in
     client.logout()
     from urllib.parse import urlsplit
@@ -135,8 +135,9 @@ def test_an_invited_user_chooses_a_password_that_the_validators_accept(client, i
     from tests.factories import grant
 
     client.force_login(grant(people["tech"], "Lab administrator"))
-    link = client.post(reverse("reports:invite", args=[issued.calibration.camera.customer_id]),
-                       {"username": "fresh", "email": "fresh@example.org"}).context["link"]
+    client.post(reverse("reports:invite", args=[issued.calibration.camera.customer_id]),
+                {"username": "fresh", "email": "fresh@example.org"})
+    link = invitation_link("fresh@example.org")
     client.logout()
     path = link.split("testserver", 1)[1]
     form_url = client.get(path, follow=True).redirect_chain[-1][0]

@@ -1,0 +1,131 @@
+"""Staff authorisation (ISO/IEC 17025 6.2.5, 6.2.6): the work a person is authorised for, from and to dates,
+granted by another lab administrator and audited; a role without an authorisation in force submits, reviews
+and signs nothing; administrators neither authorise themselves nor leave the laboratory without one."""
+
+import datetime
+
+import pytest
+from django.contrib.auth.models import Group, User
+from django.db import IntegrityError, transaction
+from django.urls import reverse
+from django.utils import timezone
+
+from audit.models import AuditEvent
+from calibration import services as lab
+from calibration.models import Authorisation
+from calibration.roles import LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
+from reports import abilities, services
+from tests.factories import PASSWORD, accepted, decided, make_user
+
+TODAY = timezone.localdate()
+DAY = datetime.timedelta(days=1)
+
+
+def bare(name: str, *roles: str) -> User:
+    """An account holding roles but no authorisation (as a role given outside the services would be)."""
+    user = User.objects.create_user(name, password=PASSWORD)
+    user.groups.add(*(Group.objects.get_or_create(name=role)[0] for role in roles))
+    return user
+
+
+@pytest.fixture
+def admin(db):
+    return make_user("labadmin", LAB_ADMIN)
+
+
+@pytest.mark.parametrize("period", ["none", "expired", "revoked today", "from tomorrow"])
+def test_a_signatory_without_an_authorisation_in_force_on_the_day_signs_nothing(calibration, people, admin,
+                                                                                period):
+    signer = bare("newsig", SIGNATORY)
+    if period == "expired":
+        lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY - 30 * DAY, valid_until=TODAY - DAY,
+                                user=admin)
+    elif period == "revoked today":
+        record = lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY - 30 * DAY, user=admin)
+        lab.authorisation_revoke(authorisation=record, user=admin)
+    elif period == "from tomorrow":
+        lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY + DAY, user=admin)
+    accepted(calibration, people)
+    with pytest.raises(services.WorkflowError, match=f"You are not authorised to sign certificates on {TODAY}"):
+        services.certificate_issue(calibration=calibration, user=signer, password=PASSWORD)
+    calibration.refresh_from_db()
+    assert calibration.status == "accepted" and not calibration.certificates.exists()
+    lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY, valid_until=TODAY, user=admin)
+    assert services.certificate_issue(calibration=calibration, user=signer, password=PASSWORD).revision == 0
+
+
+def test_review_and_submission_need_their_authorisations_too(calibration, people, admin):
+    technician, reviewer = bare("tech2", TECHNICIAN), bare("rev2", REVIEWER)
+    decided(calibration, people)
+    assert "not authorised to measure, reduce and submit" in abilities.submit(technician, calibration).reason
+    calibration = services.calibration_submit(calibration=calibration, user=people["tech"])
+    refusal = abilities.review(reviewer, calibration)
+    assert not refusal and refusal.actionable and "not authorised to review calibrations" in refusal.reason
+    with pytest.raises(services.WorkflowError, match="not authorised to review"):
+        services.calibration_review(calibration=calibration, user=reviewer, accept=True)
+    lab.authorisation_grant(account=reviewer, work="review", valid_from=TODAY, user=admin)
+    services.calibration_review(calibration=calibration, user=reviewer, accept=True)
+
+
+def test_nobody_authorises_themselves_and_only_an_administrator_authorises(admin, people):
+    with pytest.raises(lab.AccountRefused, match="Nobody authorises themselves"):
+        lab.authorisation_grant(account=admin, work="sign", valid_from=TODAY, user=admin)
+    with pytest.raises(lab.AccountRefused, match="Only a lab administrator"):
+        lab.authorisation_grant(account=people["tech"], work="sign", valid_from=TODAY, user=people["reviewer"])
+    with pytest.raises(IntegrityError), transaction.atomic():  # and the database refuses it too
+        Authorisation.objects.create(user=admin, work="sign", valid_from=TODAY, granted_by=admin)
+    assert not Authorisation.objects.filter(user=admin).exists()
+
+
+def test_roles_given_and_taken_on_the_staff_page_authorise_and_revoke_their_work_audited(admin, people):
+    tech = people["tech"]
+    lab.account_update(account=tech, roles=(TECHNICIAN, SIGNATORY), active=True, user=admin)
+    record = Authorisation.objects.get(user=tech, work="sign")
+    assert (record.valid_from, record.granted_by, record.revoked_on) == (TODAY, admin, None)
+    lab.account_update(account=tech, roles=(TECHNICIAN,), active=True, user=admin)
+    record.refresh_from_db()
+    assert (record.revoked_on, record.revoked_by) == (TODAY, admin) and not record.holds_on(TODAY)
+    assert record.history.count() == 2  # created, then revoked: nothing silently changed
+    granted = lab.authorisation_grant(account=tech, work="review", valid_from=TODAY, valid_until=TODAY + 90 * DAY,
+                                      user=admin)
+    event = AuditEvent.objects.order_by("-id").first()
+    assert event.data == {"action": "authorised", "username": "tech", "work": "review", "valid_from": str(TODAY),
+                          "valid_until": str(TODAY + 90 * DAY)} and event.username == "labadmin"
+    assert granted.holds_on(TODAY + 90 * DAY) and not granted.holds_on(TODAY + 91 * DAY)
+
+
+def test_two_administrators_cannot_remove_each_other_and_leave_none(admin, db):
+    other = make_user("otheradmin", LAB_ADMIN)
+    # both opened the staff page; the first removes the second's role ...
+    lab.account_update(account=other, roles=(), active=True, user=admin)
+    # ... and the second's request, served after it, is refused: they are no longer an administrator
+    with pytest.raises(lab.AccountRefused, match="no longer an active lab administrator"):
+        lab.account_update(account=admin, roles=(), active=True, user=other)
+    assert admin.groups.filter(name=LAB_ADMIN).exists()
+    root = User.objects.create_superuser("root", password=PASSWORD)
+    with pytest.raises(lab.AccountRefused, match="without an active lab administrator"):
+        lab.account_update(account=admin, roles=(), active=True, user=root)
+    assert admin.groups.filter(name=LAB_ADMIN).exists() and User.objects.get(pk=admin.pk).is_active
+
+
+def test_the_staff_page_lists_grants_and_revokes_authorisations(admin, people, client):
+    client.force_login(admin)
+    page = client.get(reverse("calibration:staff")).content.decode()
+    assert 'id="authorisations"' in page and "Sign certificates" in page
+    response = client.post(reverse("calibration:authorisation-new"), {
+        "account": people["reviewer"].pk, "work": "sign", "valid_from": TODAY.isoformat(),
+        "valid_until": (TODAY - DAY).isoformat()})
+    assert response.status_code == 400 and "The last day is before the first." in response.content.decode()
+    response = client.post(reverse("calibration:authorisation-new"), {
+        "account": admin.pk, "work": "sign", "valid_from": TODAY.isoformat()})
+    assert response.status_code == 400 and "Nobody authorises themselves" in response.content.decode()
+    response = client.post(reverse("calibration:authorisation-new"), {
+        "account": people["reviewer"].pk, "work": "sign", "valid_from": TODAY.isoformat()})
+    assert response.status_code == 302
+    record = Authorisation.objects.get(user=people["reviewer"], work="sign")
+    assert record.granted_by == admin
+    client.post(reverse("calibration:authorisation-revoke", args=[record.pk]))
+    record.refresh_from_db()
+    assert record.revoked_on == TODAY
+    client.force_login(people["tech"])
+    assert client.post(reverse("calibration:authorisation-new"), {}).status_code == 403
