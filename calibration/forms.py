@@ -16,6 +16,7 @@ from calibration.models import (
     Equipment,
     EquipmentCertificate,
     Plate,
+    Specification,
 )
 from calibration.reduction import MAX_FILE_BYTES
 from calibration.roles import STAFF_ROLES
@@ -299,3 +300,11 @@ class AuthorisationForm(forms.Form):
         if start and end and end < start:
             self.add_error("valid_until", "The last day is before the first.")
         return cleaned
+
+
+class SpecificationForm(forms.ModelForm):
+    """The customer's limits and the decision rule agreed with them; an empty limit is not judged."""
+
+    class Meta:
+        model = Specification
+        fields = ["rule", "agreed_with", *Specification.LIMITS]

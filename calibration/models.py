@@ -372,6 +372,55 @@ REVISION_FIELDS = ("camera", "configuration", "comparator", "thermometer", "rece
                    "magazine", "platen_flatness_um", "shutter", "aperture", "light_source")
 
 
+class Specification(models.Model):
+    """A customer's specification for a calibration (ISO/IEC 17025 7.8.6): the limits the camera is to meet
+    and the decision rule agreed with the customer (ILAC-G8:09/2019). Each limit left empty is not judged;
+    with no specification, a certificate states no conformity."""
+
+    class Rule(models.TextChoices):
+        SIMPLE = "simple", "Simple acceptance (w = 0)"
+        GUARDED = "guarded", "Guarded acceptance (w = U)"
+
+    calibration = models.OneToOneField(Calibration, on_delete=models.PROTECT, related_name="specification")
+    rule = models.CharField(max_length=20, choices=Rule.choices, verbose_name="Decision rule")
+    agreed_with = models.CharField(max_length=200, help_text="Who at the customer agreed the rule, and where "
+                                                             "(e.g. the order's number)")
+    cfl_min_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.001)],
+                                   verbose_name="CFL at least (mm)")
+    cfl_max_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.001)],
+                                   verbose_name="CFL at most (mm)")
+    distortion_max_um = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                          verbose_name="Largest |distortion| at most (µm)")
+    ppa_offset_max_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                          verbose_name="PPA from the fiducial centre at most (mm)")
+    resolving_power_min_lpmm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+                                                 verbose_name="AWAR at least (lines/mm)")
+    created_at = models.DateTimeField(auto_now_add=True)
+    created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
+                                   related_name="+")
+
+    history = HistoricalRecords()
+
+    LIMITS = ("cfl_min_mm", "cfl_max_mm", "distortion_max_um", "ppa_offset_max_mm", "resolving_power_min_lpmm")
+
+    class Meta:
+        constraints = [models.CheckConstraint(
+            condition=(Q(cfl_min_mm__isnull=True) | Q(cfl_max_mm__isnull=True)
+                       | Q(cfl_max_mm__gte=models.F("cfl_min_mm"))), name="specification_cfl_range")]
+
+    def __str__(self):
+        return f"Specification of {self.calibration} ({self.get_rule_display()})"
+
+    def get_absolute_url(self):
+        return self.calibration.get_absolute_url()
+
+    def clean(self):
+        if self.cfl_min_mm is not None and self.cfl_max_mm is not None and self.cfl_max_mm < self.cfl_min_mm:
+            raise ValidationError({"cfl_max_mm": "The upper limit of the CFL is below its lower limit."})
+        if all(getattr(self, name) is None for name in self.LIMITS):
+            raise ValidationError("A specification states at least one limit.")
+
+
 class Plate(models.Model):
     """One exposure of the camera on the calibrator (1A, 2B, ...)."""
 

@@ -38,6 +38,7 @@ from calibration.models import (
     PlateFile,
     Reduction,
     RTable,
+    Specification,
     StaffProfile,
 )
 from calibration.roles import LAB_ADMIN, REVIEWER, SIGNATORY, STAFF_ROLES, TECHNICIAN
@@ -491,6 +492,10 @@ def calibration_revise(*, calibration: Calibration, user, reason: str) -> Calibr
                 point_of_symmetry_y_mm=reduction.point_of_symmetry_y_mm, created_by=reduction.created_by)
             copy.rtables.set([rtables[pk] for pk in reduction.rtables.values_list("pk", flat=True)])
             copied["reductions"] += 1
+    specification = Specification.objects.filter(calibration=calibration).first()
+    if specification is not None:  # the limits and the rule agreed with the customer stay, to be changed
+        Specification.objects.create(calibration=revision, created_by=user, **{
+            name: getattr(specification, name) for name in ("rule", "agreed_with", *Specification.LIMITS)})
     events.record(EventKind.RECORD, user=user, obj=revision, data={
         "action": "revision", "revises": calibration.pk, "reason": reason, "copied": copied})
     return revision
@@ -513,7 +518,20 @@ def calibrator_create(*, fields: dict, user=None, file: UploadedFile | None = No
     return calibrator
 
 
+def specification_record(*, calibration: Calibration, fields: dict, user=None) -> Specification:
+    """Record (or change) the customer's specification of a calibration in progress: its limits and the
+    decision rule agreed with the customer. Audited; a change is in its history."""
+    check_editable(calibration)
+    existing = Specification.objects.filter(calibration=calibration).first()
+    if existing is not None:
+        return record_update(obj=existing, fields=fields, user=user)
+    return record_create(model=Specification, fields={**fields, "calibration": calibration, "created_by": user},
+                         user=user)
+
+
 def _check_record_change(before, changes: dict) -> None:
+    if isinstance(before, Specification):
+        check_editable(before.calibration)
     if isinstance(before, Calibration):
         check_editable(before)
         if "configuration" in changes and before.plates.filter(reductions__isnull=False).exists():

@@ -30,6 +30,7 @@ urlpatterns = [
     path("calibrations/<int:pk>/", views.calibration_detail, name="calibration"),
     path("calibrations/<int:pk>/edit/", views.calibration_form, name="calibration-edit"),
     path("calibrations/<int:pk>/plates/", views.plate_create, name="plate-new"),
+    path("calibrations/<int:pk>/specification/", views.specification_form, name="specification"),
     path("plates/<int:pk>/", views.plate_detail, name="plate"),
     path("plates/<int:pk>/rtables/", views.plate_upload, name="plate-upload"),
     path("staff/", views.staff_accounts, name="staff"),

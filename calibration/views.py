@@ -17,6 +17,7 @@ from calibration import reduction as core
 from calibration.abilities import action_required
 from calibration.accounts import send_invitation
 from calibration.certification import NotCertifiable, certified_figures, uncertainty_inputs
+from calibration.conformity import calibration_conformity
 from calibration.forms import (
     AuthorisationForm,
     CalibrationForm,
@@ -29,6 +30,7 @@ from calibration.forms import (
     PlateForm,
     ReductionParametersForm,
     RTableUploadForm,
+    SpecificationForm,
     StaffInviteForm,
 )
 from calibration.models import (
@@ -42,6 +44,7 @@ from calibration.models import (
     FiducialFile,
     Plate,
     RTable,
+    Specification,
 )
 from calibration.permissions import staff_required
 from calibration.reduction import MAX_FILE_BYTES
@@ -308,12 +311,30 @@ def _calibration_context(request, calibration, plate_form) -> dict:
     except NotCertifiable as reason:
         certified, certified_error = None, str(reason)
     fiducials = certified and certified.get("fiducials")
+    conditions = selectors.calibration_conditions(calibration, certified["cfl_mm"]["value"] if certified else None)
     return {"calibration": calibration, "summary": selectors.calibration_summary(calibration),
             "can": {"change": abilities.change_calibration(request.user, calibration)},
             "plate_form": plate_form, "certified": certified, "certified_error": certified_error,
             "fiducial_svg": plots.fiducial_figure(fiducials, certified["coverage_factor"]) if fiducials else "",
-            "conditions": selectors.calibration_conditions(calibration, certified["cfl_mm"]["value"]
-                                                           if certified else None)}
+            "conditions": conditions, "conformity": calibration_conformity(calibration, certified, conditions)}
+
+
+@action_required("calibration")
+def specification_form(request, pk: int):
+    """The customer's specification of a calibration: its limits and the decision rule agreed."""
+    calibration = get_object_or_404(Calibration, pk=pk)
+    if not calibration.is_editable:
+        messages.error(request, f"Calibration #{calibration.pk} is {calibration.get_status_display().lower()}; "
+                                "its specification can no longer change.")
+        return redirect(calibration)
+    existing = Specification.objects.filter(calibration=calibration).first()
+    form = SpecificationForm(request.POST if request.method == "POST" else None, instance=existing)
+    form.instance.calibration = calibration
+    return _save_form(request, form, "calibration/form.html",
+                      {"title": "Customer's specification", "back": calibration,
+                       "cancel": calibration.get_absolute_url()},
+                      "Saved the customer's specification.", create=lambda fields: services.specification_record(
+                          calibration=calibration, fields=fields, user=request.user))
 
 
 @action_required("calibration")

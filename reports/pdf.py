@@ -18,6 +18,7 @@ from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherRespons
 from calibration import events, plots
 from calibration import reduction as core
 from calibration.certification import NotCertifiable, certified_figures_and_key, uncertainty_sources
+from calibration.conformity import calibration_conformity
 from calibration.selectors import (
     active_rtables,
     calibration_conditions,
@@ -92,6 +93,7 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
     except NotCertifiable as reason:  # only a draft gets here: issuing refuses it first
         (certified, key), certified_error = (None, None), str(reason)
     url = verification_url(number, verification_key) if number else ""
+    conditions = calibration_conditions(calibration, certified["cfl_mm"]["value"] if certified else None)
     return {
         "lab_name": settings.LAB_NAME,
         "lab_address": settings.LAB_ADDRESS,
@@ -122,7 +124,8 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "equipment": equipment_used(calibration),
         "budget_sources": [{**row, "value": certified["inputs"].get(row["input"], row["value"])}
                            for row in uncertainty_sources(calibration)] if certified else [],
-        "conditions": calibration_conditions(calibration, certified["cfl_mm"]["value"] if certified else None),
+        "conditions": conditions,
+        "conformity": calibration_conformity(calibration, certified, conditions),
         "verification_url": url,
         # the head of the audit chain, an anchor outside the database (calibration.audit)
         "audit_anchor": "" if draft else events.anchor_text(),

@@ -72,6 +72,9 @@ ACCESS = {
     "calibration:received-file": ("get", STAFF, "page"),
     "calibration:staff": ("get", (ADMIN,), "page"),
     "calibration:staff-edit": ("post", (ADMIN,), "page"),
+    "calibration:authorisation-new": ("post", (ADMIN,), "page"),
+    "calibration:authorisation-revoke": ("post", (ADMIN,), "page"),
+    "calibration:specification": ("get", (TECH,), "page"),
     "audit:events": ("get", (AUDITOR, ADMIN), "page"),
     "audit:events-csv": ("get", (AUDITOR, ADMIN), "page"),
     "audit:timeline": ("get", (AUDITOR, ADMIN), "page"),
@@ -134,8 +137,8 @@ OBJECT_OF = {
     "calibrator": ("calibrator", "calibrator-edit", "configuration-new", "api-calibrator",
                    "api-calibrator-configurations"),
     "equipment": ("equipment-item", "equipment-edit", "equipment-certificate-new"),
-    "calibration": ("calibration", "calibration-edit", "plate-new", "submit", "review", "issue", "model-check",
-                    "preview", "api-calibration", "api-plates", "api-calibration-certified",
+    "calibration": ("calibration", "calibration-edit", "specification", "plate-new", "submit", "review", "issue",
+                    "model-check", "preview", "api-calibration", "api-plates", "api-calibration-certified",
                     "api-submit", "api-review", "api-issue", "api-model-check-decision", "timeline"),
     "plate": ("plate", "plate-upload", "plate-reduce", "api-plate", "api-plate-rtables", "api-plate-reduction"),
 }
@@ -206,6 +209,10 @@ def concrete_url(name, certificate):
     if short == "received-file":
         rtable = calibration.plates.get().rtables.first()
         return reverse(name, args=[rtable.plate_id, "rtable", rtable.pk])
+    if short == "authorisation-revoke":
+        from calibration.models import Authorisation
+
+        return reverse(name, args=[Authorisation.objects.get(user__username="tech").pk])
     if short == "equipment-certificate-file":
         record = calibration.comparator.certificates.get()
         return reverse(name, args=[calibration.comparator_id, record.pk])
