@@ -125,7 +125,8 @@ class CollimatorSerializer(serializers.Serializer):
 
 
 # What a calibrator's current configuration states of its own calibration (read with the calibrator).
-CONFIGURATION_FACTS = ("traceability", "calibrated_on", "calibration_due")
+CONFIGURATION_FACTS = ("traceability", "calibrated_on", "calibration_due", "certificate_issuer", "certificate_number",
+                       "certificate_sha256")
 
 
 class CalibratorSerializer(serializers.ModelSerializer):
@@ -137,13 +138,19 @@ class CalibratorSerializer(serializers.ModelSerializer):
     calibration_due = serializers.DateField(write_only=True, required=False, allow_null=True,
                                             help_text="When it falls due: no calibration after it is certified on "
                                                       "this configuration")
+    certificate_issuer = serializers.CharField(write_only=True, required=False, allow_blank=True, max_length=200,
+                                               help_text="Who calibrated the calibrator")
+    certificate_number = serializers.CharField(write_only=True, required=False, allow_blank=True, max_length=100)
+    certificate_file = serializers.FileField(write_only=True, required=False,
+                                             help_text="The calibrator's own certificate (PDF or scan), kept as "
+                                                       "received")
     configuration = serializers.SerializerMethodField()
     collimators = serializers.SerializerMethodField()
 
     class Meta:
         model = Calibrator
         fields = ["id", "name", "serial", "location", "file", "traceability", "calibrated_on", "calibration_due",
-                  "configuration", "collimators"]
+                  "certificate_issuer", "certificate_number", "certificate_file", "configuration", "collimators"]
 
     def validate(self, data):
         done, due = data.get("calibrated_on"), data.get("calibration_due")
@@ -280,7 +287,8 @@ class CalibratorList(generics.ListCreateAPIView):
             calibrator = services.calibrator_create(
                 fields={"name": data["name"], "serial": data["serial"], "location": data.get("location", "")},
                 file=uploaded(data["file"]), traceability=data.get("traceability", ""), user=request.user,
-                calibrated_on=data.get("calibrated_on"), calibration_due=data.get("calibration_due"), through="api")
+                calibrated_on=data.get("calibrated_on"), calibration_due=data.get("calibration_due"),
+                certificate=certificate_of(data), through="api")
         except services.UploadRejected as error:
             return rejected(error.errors)
         except DjangoValidationError as error:
@@ -298,8 +306,19 @@ class ConfigurationSerializer(serializers.Serializer):
     traceability = serializers.CharField(required=False, allow_blank=True, max_length=500, default="")
     calibrated_on = serializers.DateField(required=False, allow_null=True, default=None)
     calibration_due = serializers.DateField(required=False, allow_null=True, default=None)
+    certificate_issuer = serializers.CharField(required=False, allow_blank=True, max_length=200, default="")
+    certificate_number = serializers.CharField(required=False, allow_blank=True, max_length=100, default="")
+    certificate_file = serializers.FileField(required=False)
 
     validate = CalibratorSerializer.validate
+
+
+def certificate_of(data: dict) -> dict:
+    """The calibrator's own certificate from an upload's fields (its file kept as received)."""
+    found = {"issuer": data.get("certificate_issuer", ""), "number": data.get("certificate_number", "")}
+    if data.get("certificate_file") is not None:
+        found["file"] = uploaded(data["certificate_file"])
+    return found
 
 
 class CalibratorConfigurations(generics.GenericAPIView):
@@ -321,7 +340,8 @@ class CalibratorConfigurations(generics.GenericAPIView):
         try:
             services.calibrator_configuration_create(
                 calibrator=calibrator, file=uploaded(data["file"]), traceability=data["traceability"],
-                calibrated_on=data["calibrated_on"], calibration_due=data["calibration_due"], user=request.user)
+                calibrated_on=data["calibrated_on"], calibration_due=data["calibration_due"], user=request.user,
+                certificate=certificate_of(data))
         except services.UploadRejected as error:
             return rejected(error.errors)
         except DjangoValidationError as error:

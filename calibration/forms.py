@@ -83,6 +83,11 @@ class CalibratorConfigurationForm(forms.Form):
                                     help_text="Date of the calibrator's own calibration")
     calibration_due = forms.DateField(required=False, widget=forms.DateInput(attrs={"type": "date"}),
                                       help_text="When it falls due: no calibration after it is certified on it")
+    certificate_issuer = forms.CharField(required=False, max_length=200, label="Certificate issued by",
+                                         help_text="Who calibrated the calibrator")
+    certificate_number = forms.CharField(required=False, max_length=100, label="Certificate number")
+    certificate_file = forms.FileField(required=False, label="The calibrator's certificate (PDF or scan)",
+                                       help_text="Kept as received")
     u_r_mm = forms.FloatField(required=False, min_value=1e-6, label="u(r) (mm)",
                               help_text="Standard uncertainty of one measured r; empty: the laboratory's setting")
     u_beta_deg = forms.FloatField(required=False, min_value=0.0, label="u(β) (°)",

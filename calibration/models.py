@@ -148,6 +148,13 @@ class CalibratorConfiguration(ReceivedFile):
     calibration_due = models.DateField(null=True, blank=True,
                                        help_text="When the calibrator's own calibration falls due: no calibration "
                                                  "after it is certified on this configuration")
+    # The calibrator's own calibration certificate, which gave these angles: who issued it, its number, and its
+    # file as received (kept like every received file: by its SHA-256, never edited).
+    certificate_issuer = models.CharField(max_length=200, blank=True, help_text="Who calibrated the calibrator")
+    certificate_number = models.CharField(max_length=100, blank=True)
+    certificate_file_name = models.CharField(max_length=255, blank=True)
+    certificate_stored_as = models.CharField(max_length=200, blank=True, editable=False)
+    certificate_sha256 = models.CharField(max_length=64, blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT)
 

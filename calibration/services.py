@@ -114,6 +114,7 @@ def calibrator_configuration_create(
     calibrated_on=None,
     calibration_due=None,
     uncertainties: dict | None = None,
+    certificate: dict | None = None,
 ) -> CalibratorConfiguration:
     """A new configuration of ``calibrator`` from a calibrator file.
 
@@ -122,11 +123,20 @@ def calibrator_configuration_create(
     ``u_temperature_c``, ``decentring_mm``) and ``expansion_ppm_per_k``; those left out or None are the
     laboratory's settings.
 
+    ``certificate`` may give the calibrator's own calibration certificate: ``issuer``, ``number`` and
+    ``file`` (an UploadedFile, kept as received).
+
     Raises
     ------
     UploadRejected
         The file is not a calibrator file; nothing is saved.
     """
+    certificate = dict(certificate or {})
+    certificate_file = certificate.pop("file", None)
+    if certificate_file is not None and (not certificate_file.content or len(certificate_file.name) > MAX_FILE_NAME
+                                         or len(certificate_file.content) > MAX_EQUIPMENT_CERTIFICATE_BYTES):
+        raise UploadRejected([core.CalibratorError(certificate_file.name[:40], None, "the calibrator's certificate "
+                                                   "file is empty, too large or has too long a name")])
     if (error := _name_error(file, core.CalibratorError)) is not None:
         raise UploadRejected([error])
     try:
@@ -142,8 +152,15 @@ def calibrator_configuration_create(
             calibrated_on=calibrated_on,
             calibration_due=calibration_due,
             created_by=user,
+            certificate_issuer=certificate.get("issuer", ""),
+            certificate_number=certificate.get("number", ""),
             **(uncertainties or {}),
         )
+        if certificate_file is not None:
+            stored = _stored("calibrator-certificates", certificate_file)
+            configuration.certificate_file_name = certificate_file.name
+            configuration.certificate_stored_as = stored["stored_as"]
+            configuration.certificate_sha256 = stored["sha256"]
         configuration.full_clean()
         configuration.save()
         bulk_create_with_history([
@@ -157,9 +174,18 @@ def calibrator_configuration_create(
             for bank in parsed.banks
             for collimator in bank.collimators
         ], Collimator, default_user=user)
-        events.record(EventKind.CONFIGURATION, user=user, obj=configuration,
-                     data={"calibrator": calibrator.serial, "file": file.name, "sha256": configuration.sha256})
+        events.record(EventKind.CONFIGURATION, user=user, obj=configuration, data={
+            "calibrator": calibrator.serial, "file": file.name, "sha256": configuration.sha256,
+            "calibrated_on": str(calibrated_on) if calibrated_on else None,
+            "calibration_due": str(calibration_due) if calibration_due else None,
+            **({"certificate": {"issuer": configuration.certificate_issuer,
+                                "number": configuration.certificate_number,
+                                "file": configuration.certificate_file_name,
+                                "sha256": configuration.certificate_sha256}} if configuration.certificate_issuer
+               or configuration.certificate_number or certificate_file else {})})
         _store_files([(file, configuration)])
+        if certificate_file is not None:
+            storage.put(configuration.certificate_stored_as, certificate_file.content, configuration.certificate_sha256)
     return configuration
 
 
@@ -502,7 +528,8 @@ def calibration_revise(*, calibration: Calibration, user, reason: str) -> Calibr
 
 
 def calibrator_create(*, fields: dict, user=None, file: UploadedFile | None = None, traceability: str = "",
-                      calibrated_on=None, calibration_due=None, through: str = "") -> Calibrator:
+                      calibrated_on=None, calibration_due=None, certificate: dict | None = None,
+                      through: str = "") -> Calibrator:
     """A new calibrator; with ``file``, its first configuration in the same transaction.
 
     Raises
@@ -514,7 +541,8 @@ def calibrator_create(*, fields: dict, user=None, file: UploadedFile | None = No
         calibrator = record_create(model=Calibrator, fields=fields, user=user, through=through)
         if file is not None:
             calibrator_configuration_create(calibrator=calibrator, file=file, user=user, traceability=traceability,
-                                            calibrated_on=calibrated_on, calibration_due=calibration_due)
+                                            calibrated_on=calibrated_on, calibration_due=calibration_due,
+                                            certificate=certificate)
     return calibrator
 
 

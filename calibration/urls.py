@@ -18,6 +18,8 @@ urlpatterns = [
     path("calibrators/<int:pk>/", views.calibrator_detail, name="calibrator"),
     path("calibrators/<int:pk>/edit/", views.calibrator_form, name="calibrator-edit"),
     path("calibrators/<int:pk>/configurations/", views.calibrator_configuration_create, name="configuration-new"),
+    path("calibrators/<int:pk>/configurations/<int:configuration_pk>/certificate/",
+         views.configuration_certificate_file, name="configuration-certificate"),
     path("equipment/", views.equipment_list, name="equipment"),
     path("equipment/new/", views.equipment_form, name="equipment-new"),
     path("equipment/<int:pk>/", views.equipment_detail, name="equipment-item"),

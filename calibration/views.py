@@ -12,7 +12,7 @@ from django.utils import timezone
 from django.utils.http import content_disposition_header
 from django.views.decorators.http import require_POST
 
-from calibration import abilities, once, plots, selectors, services
+from calibration import abilities, once, plots, selectors, services, storage
 from calibration import reduction as core
 from calibration.abilities import action_required
 from calibration.accounts import send_invitation
@@ -37,6 +37,7 @@ from calibration.models import (
     Authorisation,
     Calibration,
     Calibrator,
+    CalibratorConfiguration,
     Camera,
     Customer,
     Equipment,
@@ -212,6 +213,10 @@ def calibrator_configuration_create(request, pk: int):
                 traceability=form.cleaned_data["traceability"], calibrated_on=form.cleaned_data["calibrated_on"],
                 calibration_due=form.cleaned_data["calibration_due"],
                 uncertainties={name: form.cleaned_data[name] for name in form.UNCERTAINTIES},
+                certificate={"issuer": form.cleaned_data["certificate_issuer"],
+                             "number": form.cleaned_data["certificate_number"],
+                             **({"file": _uploaded(form.cleaned_data["certificate_file"])}
+                                if form.cleaned_data["certificate_file"] else {})},
             )
         except services.UploadRejected as rejected:
             errors = rejected.errors
@@ -271,6 +276,19 @@ def equipment_certificate_create(request, pk: int):
             messages.success(request, f"Recorded the calibration certificate of {item}.")
             return redirect(item)
     return render(request, "calibration/equipment_detail.html", _equipment_context(item, form), status=400)
+
+
+@staff_required
+def configuration_certificate_file(request, pk: int, configuration_pk: int):
+    """A calibrator configuration's own calibration certificate, exactly as received (checked by its SHA-256)."""
+    record = get_object_or_404(CalibratorConfiguration, pk=configuration_pk, calibrator_id=pk)
+    if not record.certificate_stored_as:
+        raise Http404("No certificate file recorded")
+    response = HttpResponse(storage.read(record.certificate_stored_as, record.certificate_sha256),
+                            content_type="application/octet-stream")
+    response["Content-Disposition"] = content_disposition_header(True, download_name(record.certificate_file_name))
+    response["X-Content-SHA256"] = record.certificate_sha256
+    return response
 
 
 @staff_required

@@ -67,7 +67,9 @@ def lab_configuration(seed_dir: Path = SEED, *, serial="SEED-R", user=None):
     calibrator = lab.calibrator_create(fields={"name": "Seed calibrator", "serial": serial}, user=user)
     return lab.calibrator_configuration_create(
         calibrator=calibrator, file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
-        traceability="Calibration report MC-2025-17", user=user,
+        traceability="Calibration report MC-2025-17", user=user, certificate={
+            "issuer": "Calibrator Services Ltd", "number": "MC-2025-17",
+            "file": lab.UploadedFile("MC-2025-17.pdf", b"%PDF-1.4 the calibrator's certificate, as received")},
     )
 
 

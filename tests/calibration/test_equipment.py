@@ -3,6 +3,7 @@ thermometer with their calibration certificates, what falls due, what overdue eq
 comparator's stated uncertainties in the adjustment's budget, named on the certificate."""
 
 import datetime
+import hashlib
 import subprocess
 
 import pytest
@@ -54,6 +55,32 @@ def test_the_calibrator_api_takes_and_shows_its_calibration_dates(admin):
     assert response.json()["calibration_due"] == "2028-01-05" and response.json()["configuration"] != \
         body["configuration"]
     assert api.get(reverse("api-calibrator", args=[body["id"]])).json()["calibrated_on"] == "2027-01-05"
+
+
+def test_the_calibrators_own_certificate_is_kept_as_received_and_printed(admin, people, client, tmp_path):
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    scan = b"%PDF-1.4 the calibrator's certificate MC-18"
+    with calibrator_file() as file:
+        body = api_as(admin).post(reverse("api-calibrators"), {
+            "name": "Multicollimator", "serial": "MC-9", "file": file, "calibrated_on": "2026-01-10",
+            "calibration_due": "2027-01-10", "certificate_issuer": "Optics Lab GmbH", "certificate_number": "MC-18",
+            "certificate_file": SimpleUploadedFile("mc-18.pdf", scan)}, format="multipart").json()
+    assert (body["certificate_issuer"], body["certificate_number"]) == ("Optics Lab GmbH", "MC-18")
+    assert body["certificate_sha256"] == hashlib.sha256(scan).hexdigest()
+    client.force_login(people["tech"])
+    download = client.get(reverse("calibration:configuration-certificate", args=[body["id"], body["configuration"]]))
+    assert download.status_code == 200 and download.content == scan
+    from calibration.models import CalibratorConfiguration
+
+    calibration = new_calibration(CalibratorConfiguration.objects.get(pk=body["configuration"]), user=people["tech"])
+    certificate = services.certificate_issue(calibration=accepted(calibration, people), user=people["signatory"],
+                                             password=PASSWORD)
+    path = tmp_path / "c.pdf"
+    path.write_bytes(bytes(certificate.pdf))
+    text = " ".join(subprocess.run(["pdftotext", str(path), "-"], capture_output=True, check=True,
+                                   text=True).stdout.split())
+    assert "calibrator's own calibration (Optics Lab GmbH certificate MC-18), dated 2026-01-10, due 2027-01-10" in text
 
 
 def test_a_due_date_before_the_calibration_is_refused_at_its_field_and_nothing_is_saved(admin):

@@ -55,6 +55,7 @@ ACCESS = {
     "calibration:calibrator-new": ("get", (ADMIN,), "page"),
     "calibration:calibrator-edit": ("get", (ADMIN,), "page"),
     "calibration:configuration-new": ("post", (ADMIN,), "page"),
+    "calibration:configuration-certificate": ("get", STAFF, "page"),
     "calibration:equipment": ("get", STAFF, "page"),
     "calibration:equipment-new": ("get", (ADMIN,), "page"),
     "calibration:equipment-item": ("get", STAFF, "page"),
@@ -209,6 +210,8 @@ def concrete_url(name, certificate):
     if short == "received-file":
         rtable = calibration.plates.get().rtables.first()
         return reverse(name, args=[rtable.plate_id, "rtable", rtable.pk])
+    if short == "configuration-certificate":
+        return reverse(name, args=[calibration.configuration.calibrator_id, calibration.configuration_id])
     if short == "authorisation-revoke":
         from calibration.models import Authorisation
 

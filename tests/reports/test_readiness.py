@@ -9,10 +9,10 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from calibration import services as lab
-from calibration.models import Calibration, CalibratorConfiguration, ModelCheckDecision
+from calibration.models import Calibration, CalibratorConfiguration, Equipment, ModelCheckDecision
 from calibration.readiness import readiness
 from reports import services
-from tests.factories import PASSWORD, SEED_DECISION, decided, new_calibration
+from tests.factories import PASSWORD, SEED_DECISION, a_comparator, decided, new_calibration
 
 
 def keys(calibration, blocking=True):
@@ -84,8 +84,20 @@ def _other_parameters(calibration, settings):
     Calibration.objects.filter(pk=calibration.pk).update(fit_min_deg=22.5)
 
 
+def _comparator_overdue(calibration, settings):
+    """The comparator used, whose certificate (2026-01-15 to 2027-01-15) was past due on the calibration's date."""
+    Calibration.objects.filter(pk=calibration.pk).update(comparator=a_comparator(), calibrated_on=datetime.date(
+        2027, 2, 1))
+
+
+def _thermometer_uncalibrated(calibration, settings):
+    thermometer = lab.record_create(model=Equipment, fields={"kind": "thermometer", "name": "Pt100", "serial": "T"})
+    Calibration.objects.filter(pk=calibration.pk).update(thermometer=thermometer)
+
+
 BLOCKERS = {"calibrator_overdue": _overdue, "model_check_failed": _undecided,
-            "laboratory_placeholder": _placeholder, "other_parameters": _other_parameters}
+            "laboratory_placeholder": _placeholder, "other_parameters": _other_parameters,
+            "comparator_overdue": _comparator_overdue, "thermometer_uncalibrated": _thermometer_uncalibrated}
 
 
 @pytest.mark.parametrize("step", ["submit", "accept", "issue"])
