@@ -25,7 +25,7 @@ from django.utils import timezone
 
 from audit import log as audit
 from calibration import storage
-from calibration.models import CalibratorConfiguration, FiducialFile, RTable
+from calibration.models import CalibratorConfiguration, EquipmentCertificate, FiducialFile, RTable
 from reports.models import Certificate
 
 SQLITE = "django.db.backends.sqlite3"
@@ -112,9 +112,14 @@ def _add(archive: tarfile.TarFile, name: str, content: bytes) -> None:
 
 
 def stored_files() -> dict[str, str]:
-    """Every stored file the database refers to: its name and SHA-256."""
-    return {name: digest for model in (CalibratorConfiguration, RTable, FiducialFile, Certificate)
-            for name, digest in model.objects.order_by("pk").values_list("stored_as", "sha256")}
+    """Every stored file the database refers to: its name and SHA-256 (received files, equipment certificates,
+    calibrators' own certificates and issued PDFs)."""
+    found = {name: digest for model in (CalibratorConfiguration, RTable, FiducialFile, EquipmentCertificate,
+                                        Certificate)
+             for name, digest in model.objects.order_by("pk").values_list("stored_as", "sha256")}
+    found.update(CalibratorConfiguration.objects.exclude(certificate_stored_as="").order_by("pk")
+                 .values_list("certificate_stored_as", "certificate_sha256"))
+    return found
 
 
 def check_stored_files(referred: dict[str, str]) -> tuple[list[str], list[str]]:

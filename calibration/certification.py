@@ -77,7 +77,7 @@ def uncertainty_sources(calibration) -> list[dict]:
         field = dict(COMPARATOR_INPUTS).get(name)
         if comparator is not None and field and getattr(comparator, field) is not None:
             value = getattr(comparator, field)
-            source = (f"{calibration.comparator}, {comparator.issuer} certificate {comparator.number} of "
+            source = (f"comparator {calibration.comparator}, {comparator.issuer} certificate {comparator.number} of "
                       f"{comparator.calibrated_on:%Y-%m-%d}")
         elif getattr(configuration, name) is not None:
             value, source = getattr(configuration, name), (f"calibrator {configuration.calibrator.serial}, "

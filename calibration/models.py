@@ -194,7 +194,7 @@ class Equipment(models.Model):
         constraints = [models.UniqueConstraint(fields=["kind", "serial"], name="equipment_unique_serial")]
 
     def __str__(self):
-        return f"{self.get_kind_display().lower()} {self.name} s/n {self.serial}"
+        return f"{self.name} s/n {self.serial}"
 
     def get_absolute_url(self):
         return reverse("calibration:equipment-item", args=[self.pk])
@@ -353,7 +353,8 @@ class Calibration(models.Model):
         for name, kind in (("comparator", Equipment.Kind.COMPARATOR), ("thermometer", Equipment.Kind.THERMOMETER)):
             item = getattr(self, name)
             if item is not None and item.kind != kind:
-                raise ValidationError({name: f"{item} is not a {kind.label.lower()}."})
+                raise ValidationError({name: f"{item} is a {item.get_kind_display().lower()}, not a "
+                                             f"{kind.label.lower()}."})
 
     def resolving_power_readings(self) -> list:
         """The resolving power as the core's readings (empty when none was entered)."""

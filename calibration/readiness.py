@@ -172,11 +172,11 @@ def _equipment(calibration) -> list[Item]:
         certificate = certificate_in_force(item, day)
         if certificate is None:
             when = f"on {day:%Y-%m-%d}" if day else "on file"
-            found.append(Item(f"{kind}_uncalibrated", True, f"the {item} has no calibration certificate {when}",
+            found.append(Item(f"{kind}_uncalibrated", True, f"the {kind} {item} has no calibration certificate {when}",
                               "record its calibration certificate on its equipment page"))
         elif day is not None and day > certificate.calibration_due:
             found.append(Item(f"{kind}_overdue", True,
-                              f"the {item} was due for calibration on {certificate.calibration_due:%Y-%m-%d} "
+                              f"the {kind} {item} was due for calibration on {certificate.calibration_due:%Y-%m-%d} "
                               f"({certificate}), before this calibration's date {day:%Y-%m-%d}",
                               f"calibrate the {kind} and record its new certificate"))
     return found

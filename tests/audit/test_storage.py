@@ -56,7 +56,31 @@ def test_verify_storage_passes_and_lists_unreferenced_files(issued):
     call_command("verify_storage", stdout=out)
     lines = out.getvalue().splitlines()
     assert lines[0].startswith("unreferenced: rtables/")
-    assert lines[-1] == "The file storage is intact: 4 files, 1 unreferenced."
+    # the calibrator file and its own certificate, two r-tables, the certificate PDF
+    assert lines[-1] == "The file storage is intact: 5 files, 1 unreferenced."
+
+
+def test_verify_storage_checks_equipment_and_calibrator_certificates(issued):
+    from calibration.models import CalibratorConfiguration
+    from tests.factories import a_comparator
+
+    record = a_comparator().certificates.get()
+    assert call_verify() == 0
+    configuration = CalibratorConfiguration.objects.get()
+    for name in (record.stored_as, configuration.certificate_stored_as):
+        path = Path(settings.MEDIA_ROOT) / name
+        kept = path.read_bytes()
+        path.write_bytes(kept + b" changed")
+        assert call_verify() == 1, name
+        path.write_bytes(kept)
+
+
+def call_verify() -> int:
+    try:
+        call_command("verify_storage", stdout=StringIO(), stderr=StringIO())
+    except SystemExit as stopped:
+        return stopped.code
+    return 0
 
 
 def test_a_half_written_file_is_written_again():

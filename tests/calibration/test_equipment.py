@@ -218,5 +218,5 @@ def test_the_pages_record_equipment_and_its_certificate_and_the_dashboard_lists_
 def test_a_thermometer_is_not_a_comparator(lab_setup, people):
     calibration = new_calibration(lab_setup, user=people["tech"], upload=False)
     thermometer = lab.record_create(model=Equipment, fields={"kind": "thermometer", "name": "Pt100", "serial": "T"})
-    with pytest.raises(ValidationError, match="is not a comparator"):
+    with pytest.raises(ValidationError, match="is a thermometer, not a comparator"):
         lab.record_update(obj=calibration, fields={"comparator": thermometer})

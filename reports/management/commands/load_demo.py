@@ -14,7 +14,7 @@ from django.core.management.base import BaseCommand
 from django.db import transaction
 
 from calibration import services
-from calibration.models import Calibrator, Camera, Customer
+from calibration.models import Calibrator, Camera, Customer, Equipment
 from calibration.roles import CUSTOMER, DEMO_USERS
 from reports import services as workflow
 
@@ -34,6 +34,7 @@ DEMO_PEOPLE = {
 # What the demo's comparator and set-up state of themselves: illustrative values of equipment of this class,
 # never chosen to make a check pass (u(r) is the laboratory's 2 um; the model check on the seed plates fails,
 # sigma0 1.9, and stays failed until a person decides).
+DEMO_CERTIFICATE = b"DEMO ONLY: an illustrative calibration certificate of %s. It certifies nothing.\n"
 DEMO_BUDGETS = {"scale_ppm": 1.0, "flatness_mm": 0.002, "u_tip_repeat_deg": 2.0 / 3600, "u_temperature_c": 0.5,
                 "decentring_mm": 0.002}
 
@@ -67,7 +68,11 @@ class Command(BaseCommand):
             traceability="Collimator angles from the seed calibration of Washer (1956); comparator scale, "
                          "plate flatness, tip repeatability and decentring bound illustrative: demo only",
             uncertainties=DEMO_BUDGETS,
+            calibrated_on=datetime.date(2026, 1, 10), calibration_due=datetime.date(2027, 1, 10),
+            certificate={"issuer": "Demo Calibration Services (illustrative)", "number": "DEMO-MC-2026",
+                         "file": services.UploadedFile("DEMO-MC-2026.txt", DEMO_CERTIFICATE % b"the calibrator")},
         )
+        equipment = self._equipment(users["labadmin"])
         customer = services.record_create(model=Customer, fields={
             "name": "Demo Aerial Survey Ltd", "address": "1 Airfield Road\nDemo Town", "contact": "survey@example.org"})
         camera = services.record_create(model=Camera, fields={
@@ -77,7 +82,7 @@ class Command(BaseCommand):
         for name, role in DEMO_USERS.items():
             if role == CUSTOMER:
                 users[name] = workflow.customer_invite(customer=customer, username=name, password=DEMO_PASSWORD)
-        issued = self._calibration(camera, configuration, users["tech"], datetime.date(2026, 11, 2))
+        issued = self._calibration(camera, configuration, users["tech"], datetime.date(2026, 11, 2), equipment)
         # The seed's model check fails at the lab's u(r) (sigma0 1.8 with the 2-theta term): the reviewer
         # records the cause and the decision, which the certificate prints. The draft calibration below is
         # left undecided, so that the demo shows the gate.
@@ -89,12 +94,30 @@ class Command(BaseCommand):
         workflow.calibration_review(calibration=issued, user=users["reviewer"], accept=True,
                                     comment="Tables 5 and 8 checked against the plate.")
         workflow.certificate_issue(calibration=issued, user=users["signatory"], password=DEMO_PASSWORD)
-        self._calibration(camera, configuration, users["tech"], datetime.date(2026, 12, 3))
+        self._calibration(camera, configuration, users["tech"], datetime.date(2026, 12, 3), equipment)
 
-    def _calibration(self, camera, configuration, technician, day):
+    def _equipment(self, admin) -> dict:
+        """The demo's comparator and thermometer, each with an illustrative certificate (it states no figure:
+        the budget keeps the configuration's values)."""
+        found = {}
+        for kind, name, serial, traceability in (
+                ("comparator", "Demo stereo comparator", "DEMO-CMP-1", "to the SI metre (illustrative)"),
+                ("thermometer", "Demo Pt100 thermometer", "DEMO-T-1", "to ITS-90 (illustrative)")):
+            item = services.record_create(model=Equipment, fields={"kind": kind, "name": name, "serial": serial,
+                                                                   "location": "Optics hall"}, user=admin)
+            services.equipment_certificate_create(
+                equipment=item, user=admin, file=services.UploadedFile(f"{serial}-2026.txt",
+                                                                       DEMO_CERTIFICATE % name.encode()),
+                fields={"issuer": "Demo Calibration Services (illustrative)", "number": f"{serial}-2026",
+                        "calibrated_on": datetime.date(2026, 1, 15), "calibration_due": datetime.date(2027, 1, 15),
+                        "traceability": traceability})
+            found[kind] = item
+        return found
+
+    def _calibration(self, camera, configuration, technician, day, equipment):
         calibration = services.calibration_create(fields={
             "camera": camera, "configuration": configuration, "received_on": day - datetime.timedelta(days=2),
-            "calibrated_on": day, "temperature_c": 20.5}, technician=technician, user=technician)
+            "calibrated_on": day, "temperature_c": 20.5, **equipment}, technician=technician, user=technician)
         # The paper's plates 1A and 2B (its Table 4, the check negative turned 180 degrees); their
         # fiducial files are made up (calibration/demo/fiducials/README.md).
         for label, orientation, folder in PLATES:
