@@ -1,4 +1,5 @@
 from django.apps import AppConfig
+from django.core import checks
 
 
 class AuditConfig(AppConfig):
@@ -10,3 +11,18 @@ class AuditConfig(AppConfig):
         from calibration import events
 
         events.install(log)  # the domain apps' events are written here
+
+
+@checks.register(checks.Tags.security)
+def audit_keys_check(app_configs, **kwargs):
+    """``AUDIT_KEYS`` well formed: every entry id:secret, each secret of at least 32 bytes."""
+    from django.conf import settings
+    from django.core.exceptions import ImproperlyConfigured
+
+    from audit.keys import parse_audit_keys
+
+    try:
+        parse_audit_keys(settings.AUDIT_KEYS)
+    except ImproperlyConfigured as error:
+        return [checks.Error(str(error), id="audit.E001")]
+    return []

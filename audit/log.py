@@ -21,10 +21,10 @@ import re
 import zlib
 
 from django.conf import settings
-from django.core.exceptions import ImproperlyConfigured
 from django.db import transaction
 from django.utils import timezone
 
+from audit.keys import parse_audit_keys
 from audit.models import AuditChain, AuditEvent
 
 GENESIS = "0" * 64
@@ -32,15 +32,8 @@ ANCHOR = re.compile(rb"audit-head (\d+) ([0-9a-f]{64})")
 
 
 def audit_keys() -> dict[str, bytes]:
-    """The keys by id, from ``AUDIT_KEYS`` ("id:secret,id:secret"; the first signs new events)."""
-    keys = {}
-    for item in settings.AUDIT_KEYS.split(","):
-        key_id, _, secret = item.strip().partition(":")
-        if key_id and secret:
-            keys[key_id] = secret.encode()
-    if not keys:
-        raise ImproperlyConfigured("AUDIT_KEYS holds no key: set it as id:secret (README, Serving in production)")
-    return keys
+    """The keys by id, from ``AUDIT_KEYS`` (``parse_audit_keys``)."""
+    return parse_audit_keys(settings.AUDIT_KEYS)
 
 
 def current_key_id() -> str:

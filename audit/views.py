@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 
 from django.core.exceptions import FieldDoesNotExist
 from django.core.paginator import Paginator
@@ -59,8 +60,14 @@ def event_list(request):
                   {"page": page, "params": params, "kinds": AuditEvent.Kind.choices})
 
 
+# Inside a cell, a formula after a separator: a spreadsheet that splits on ';' (or ',' or a tab) would run it
+# as its own cell ("x;=cmd|..."). A sign before a digit is a number, not a formula.
+INNER_FORMULA = re.compile(r"([;,\t\r\n]\s*)(=|@|[+-](?![\d.\s]))")
+
+
 def neutralised(value) -> str:
     text = "" if value is None else str(value)
+    text = INNER_FORMULA.sub(r"\1'\2", text)
     return "'" + text if text.startswith(FORMULA_STARTS) else text
 
 

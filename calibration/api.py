@@ -11,7 +11,7 @@ from rest_framework import generics, serializers, status
 from rest_framework.authtoken.models import Token
 from rest_framework.authtoken.views import ObtainAuthToken
 from rest_framework.exceptions import APIException
-from rest_framework.parsers import FormParser, JSONParser, MultiPartParser
+from rest_framework.parsers import FormParser, MultiPartParser
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
@@ -21,6 +21,7 @@ from calibration.certification import NotCertifiable, certified_figures
 from calibration.clients import client_address
 from calibration.forms import MAX_FILES_PER_UPLOAD
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction
+from calibration.parsers import StrictJSONParser
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
 from calibration.readiness import readiness
 from calibration.reduction import MAX_FILE_BYTES
@@ -79,7 +80,7 @@ class TokenView(ObtainAuthToken):
     Throttled like every login: after repeated failures the username is locked
     from that address for a while (429), even for the right password."""
 
-    parser_classes = [JSONParser, FormParser, MultiPartParser]
+    parser_classes = [StrictJSONParser, FormParser, MultiPartParser]
 
     def post(self, request, *args, **kwargs):
         serializer = self.get_serializer(data=request.data)

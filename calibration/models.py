@@ -634,6 +634,18 @@ class Authorisation(models.Model):
                 and (self.revoked_on is None or day < self.revoked_on))
 
 
+class RateWindow(models.Model):
+    """A counter of requests in one window of time (the verify page's limit per address and minute): counted
+    with an atomic UPDATE, so that parallel requests cannot pass the limit together, whatever the cache."""
+
+    key = models.CharField(max_length=200, unique=True)
+    count = models.PositiveIntegerField(default=0)
+    expires_at = models.DateTimeField(db_index=True)
+
+    def __str__(self):
+        return f"{self.key}: {self.count}"
+
+
 # Accounts and their roles (groups) keep a history too: who was given which
 # role, and when. Passwords and login times are left out of it.
 register(

@@ -8,11 +8,31 @@ more), so guessing stops, while locking a signatory out from everywhere takes
 that many failures, not five.
 """
 
+import datetime
+
 from axes.models import AccessAttempt
 from django.conf import settings
 from django.core.exceptions import PermissionDenied
-from django.db.models import Sum
+from django.db import transaction
+from django.db.models import F, Sum
 from django.utils import timezone
+
+from calibration.models import RateWindow
+
+
+def count_hit(key: str, window_s: int) -> int:
+    """Count one request under ``key`` in the current window of ``window_s`` seconds; the count so far, this
+    request included. The increment is one UPDATE in the database, so N parallel requests count N."""
+    now = timezone.now()
+    start = int(now.timestamp() // window_s) * window_s
+    window_key = f"{key}:{start}"
+    expires = datetime.datetime.fromtimestamp(start + window_s, tz=datetime.UTC)
+    with transaction.atomic():
+        row, created = RateWindow.objects.get_or_create(key=window_key, defaults={"expires_at": expires})
+        if created:  # a new window: the expired ones go
+            RateWindow.objects.filter(expires_at__lt=now).delete()
+        RateWindow.objects.filter(pk=row.pk).update(count=F("count") + 1)
+        return RateWindow.objects.filter(pk=row.pk).values_list("count", flat=True).get()
 
 
 def username_failures(username: str) -> int:

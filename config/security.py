@@ -55,9 +55,8 @@ class RequestSizeMiddleware:
         if length <= settings.MAX_ANONYMOUS_REQUEST_BYTES and not chunked:
             return self.get_response(request)  # most requests: no need to know who sent them
         try:
-            # an API token is checked later, by the view: its header alone earns the larger limit
-            signed_in = (request.META.get("HTTP_AUTHORIZATION", "").startswith("Token ")
-                         or request.user.is_authenticated)
+            # a valid API token earns the larger limit; a header alone does not
+            signed_in = request.user.is_authenticated or _valid_token(request.META.get("HTTP_AUTHORIZATION", ""))
         except (OperationalError, InterfaceError) as error:  # the session lives in the database
             return unavailable_response(request, error)
         limit = settings.MAX_REQUEST_BYTES if signed_in else settings.MAX_ANONYMOUS_REQUEST_BYTES
@@ -67,3 +66,74 @@ class RequestSizeMiddleware:
                 return JsonResponse({"detail": message}, status=413)
             return render(request, "413.html", {"message": message}, status=413)
         return self.get_response(request)
+
+
+def _valid_token(header: str) -> bool:
+    """An ``Authorization: Token <key>`` header with a live token of an active account."""
+    from rest_framework.exceptions import AuthenticationFailed
+
+    from calibration.tokens import ExpiringTokenAuthentication
+
+    kind, _, key = header.partition(" ")
+    if kind != "Token" or not key.strip():
+        return False
+    try:
+        ExpiringTokenAuthentication().authenticate_credentials(key.strip())
+    except AuthenticationFailed:
+        return False
+    return True
+
+
+NUL_REFUSED = "The request holds a NUL character (%00), which no field of this site accepts."
+
+
+class NulByteMiddleware:
+    """Refuse a NUL character in the path, the query or a form field with 400, before a view passes it to
+    the database (PostgreSQL refuses NUL in text: it would be a 500)."""
+
+    def __init__(self, get_response):
+        self.get_response = get_response
+
+    def __call__(self, request):
+        if "\x00" in request.path or "%00" in request.META.get("QUERY_STRING", "") or any(
+                "\x00" in value for values in request.GET.lists() for value in values[1]):
+            return _bad_request(request, NUL_REFUSED)
+        return self.get_response(request)
+
+    def process_view(self, request, view, args, kwargs):
+        if request.method == "POST" and request.content_type in ("application/x-www-form-urlencoded",
+                                                                 "multipart/form-data"):
+            if any("\x00" in value for _, values in request.POST.lists() for value in values):
+                return _bad_request(request, NUL_REFUSED)
+        return None
+
+    def process_exception(self, request, exception):
+        # a NUL inside a JSON body reaches the driver: psycopg refuses it before PostgreSQL sees it
+        if isinstance(exception, ValueError) and "NUL (0x00)" in str(exception):
+            return _bad_request(request, NUL_REFUSED)
+        return None
+
+
+def _bad_request(request, message: str):
+    from django.http import HttpResponseBadRequest, JsonResponse
+
+    if request.path.startswith("/api/"):
+        return JsonResponse({"detail": message}, status=400)
+    return HttpResponseBadRequest(message, content_type="text/plain; charset=utf-8")
+
+
+class PrivateCacheMiddleware:
+    """What a signed-in user sees is theirs alone: no shared cache keeps it, no browser cache stores a page
+    (``private, no-store``); a PDF or file download may stay in the browser's own cache (``private``)."""
+
+    def __init__(self, get_response):
+        self.get_response = get_response
+
+    def __call__(self, request):
+        response = self.get_response(request)
+        user = getattr(request, "user", None)
+        if "Cache-Control" not in response.headers and (
+                (user is not None and user.is_authenticated) or request.META.get("HTTP_AUTHORIZATION")):
+            download = response.headers.get("Content-Disposition", "").startswith(("attachment", "inline"))
+            response.headers["Cache-Control"] = "private" if download else "private, no-store"
+        return response

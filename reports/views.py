@@ -1,12 +1,12 @@
 """Certificates: the workflow actions, previews, downloads, verification and the customers' portal."""
 
 import hashlib
+import re
 import secrets
 
 from django.conf import settings
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required
-from django.core.cache import cache
 from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
@@ -20,6 +20,7 @@ from calibration.clients import client_address
 from calibration.forms import AccountInviteForm
 from calibration.models import Calibration, Camera, Customer
 from calibration.permissions import staff_required
+from calibration.throttling import count_hit
 from reports import selectors, services
 from reports.api import camera_model_response
 from reports.models import Certificate, CustomerMembership
@@ -282,18 +283,15 @@ def verify(request, number: str):
 
 def verify_number(request):
     """The verify page's own form: a number typed in goes to that number's page."""
-    number = request.GET.get("number", "").strip().upper()
+    number = request.GET.get("number", "").strip().upper()[:20]
+    if number and not re.fullmatch(r"[A-Z0-9-]+", number):
+        return render(request, "reports/verify.html", {"number": "", "ask": True, "number_error": (
+            "A certificate number has letters, digits and hyphens only, such as CAL-2026-0001.")}, status=400)
     if number:
-        return redirect("reports:verify", number=number[:20])
+        return redirect("reports:verify", number=number)
     return render(request, "reports/verify.html", {"number": "", "ask": True})
 
 
 def _verification_throttled(request) -> bool:
-    """More than VERIFY_RATE_PER_MINUTE requests from one address in this minute (shared cache)."""
-    bucket = f"verify:{client_address(request)}:{int(timezone.now().timestamp() // 60)}"
-    if cache.add(bucket, 1, timeout=120):
-        return False
-    try:
-        return cache.incr(bucket) > settings.VERIFY_RATE_PER_MINUTE
-    except ValueError:  # expired between the two calls
-        return False
+    """More than VERIFY_RATE_PER_MINUTE requests from one address in this minute (counted atomically)."""
+    return count_hit(f"verify:{client_address(request)}", 60) > settings.VERIFY_RATE_PER_MINUTE

@@ -58,11 +58,15 @@ INSTALLED_APPS = [
 MIDDLEWARE = [
     "django.middleware.security.SecurityMiddleware",
     "config.security.SecurityHeadersMiddleware",
+    # NUL characters refused with 400 before anything passes them to the database
+    "config.security.NulByteMiddleware",
     "config.errors.UnavailableMiddleware",
     "django.contrib.sessions.middleware.SessionMiddleware",
     "django.middleware.common.CommonMiddleware",
     "django.middleware.csrf.CsrfViewMiddleware",
     "django.contrib.auth.middleware.AuthenticationMiddleware",
+    # Cache-Control: private, no-store on what a signed-in user sees (private on their downloads)
+    "config.security.PrivateCacheMiddleware",
     # bodies capped before a view reads them (after authentication: staff may send more)
     "config.security.RequestSizeMiddleware",
     "django.contrib.messages.middleware.MessageMiddleware",
@@ -216,7 +220,7 @@ REST_FRAMEWORK = {
     "PAGE_SIZE": 50,
     "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
     "DEFAULT_PARSER_CLASSES": [
-        "rest_framework.parsers.JSONParser",
+        "calibration.parsers.StrictJSONParser",
         "rest_framework.parsers.MultiPartParser",
         "rest_framework.parsers.FormParser",
     ],

@@ -21,6 +21,9 @@ if not os.environ.get("DJANGO_SECRET_KEY"):
     raise ImproperlyConfigured("DJANGO_SECRET_KEY must be set in production")
 if not os.environ.get("AUDIT_KEYS"):
     raise ImproperlyConfigured("AUDIT_KEYS must be set in production (id:secret; README, Serving in production)")
+from audit.keys import parse_audit_keys  # noqa: E402 - no model is imported: it only reads the value
+
+parse_audit_keys(os.environ["AUDIT_KEYS"])  # a malformed list or a short secret stops the server here
 if not os.environ.get("DJANGO_ALLOWED_HOSTS"):
     raise ImproperlyConfigured("DJANGO_ALLOWED_HOSTS must name this site's host names")
 if not os.environ.get("SITE_URL"):

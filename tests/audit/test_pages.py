@@ -2,6 +2,7 @@
 
 import csv
 import io
+import re
 
 from django.urls import reverse
 
@@ -40,6 +41,25 @@ def test_csv_export_neutralises_formulas(client, technician):
 
     data = [json.loads(row[6]) for row in rows[1:] if row[6]]  # the data column is JSON, not a Python repr
     assert {"note": "+1"} in data
+
+
+def test_csv_export_neutralises_a_formula_after_a_separator(client, technician):
+    """Opened in a locale that splits on ';' (or ',', a tab), "x;=cmd|..." would run its second cell."""
+    from audit.views import neutralised
+
+    audit.record(AuditEvent.Kind.LOGIN_FAILED, username="x;=cmd|' /C calc'!A0", data={"dx": [1, -2, +3.5]})
+    client.force_login(grant(technician, "Auditor"))
+    rows = list(csv.reader(io.StringIO(client.get(reverse("audit:events-csv")).content.decode())))
+    import json
+
+    for row in rows[1:]:
+        for cell in row:
+            for part in re.split(r"[;,\t]", cell):
+                assert not part.lstrip().startswith(("=", "@")), cell
+    assert "x;'=cmd|' /C calc'!A0" in {row[3] for row in rows[1:]}
+    assert {"dx": [1, -2, 3.5]} in [json.loads(row[6]) for row in rows[1:] if row[6]]  # numbers stay numbers
+    assert neutralised("a,-cmd") == "a,'-cmd" and neutralised("a, +HYPERLINK(x)") == "a, '+HYPERLINK(x)"
+    assert neutralised("1;2;-3") == "1;2;-3"
 
 
 def test_the_events_page_shows_data_as_json_and_links_objects(client, technician, plate, seed_files):

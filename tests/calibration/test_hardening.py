@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from django.urls import reverse
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,6 +40,27 @@ def test_production_settings_refuse_to_start_without_a_secret_key():
     done = subprocess.run([sys.executable, "manage.py", "check"], cwd=ROOT, env=env, capture_output=True, text=True,
                           timeout=120)
     assert done.returncode != 0 and "SITE_URL must be the address customers reach" in done.stderr
+
+
+@pytest.mark.parametrize("keys, reason", [
+    ("k1:a", "the secret has 1 bytes; at least 32"),
+    ("k1:" + "s" * 40 + ",k2", "AUDIT_KEYS entry 2 is not id:secret"),  # a comma that would cut a key
+    ("k1:" + "s" * 40 + ",k1:" + "t" * 40, "the id 'k1' is used twice"),
+])
+def test_production_settings_refuse_a_short_or_malformed_audit_key(keys, reason):
+    env = production_environment(DJANGO_SECRET_KEY=secrets.token_urlsafe(50), AUDIT_KEYS=keys)
+    done = subprocess.run([sys.executable, "manage.py", "check", "--deploy"], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode != 0 and reason in done.stderr, done.stderr
+
+
+def test_the_system_check_refuses_a_short_audit_key_in_any_environment(settings):
+    from audit.apps import audit_keys_check
+
+    settings.AUDIT_KEYS = "dev:short"
+    assert [error.id for error in audit_keys_check(None)] == ["audit.E001"]
+    settings.AUDIT_KEYS = "dev:" + "x" * 32
+    assert audit_keys_check(None) == []
 
 
 def test_pages_send_the_security_headers(client, technician):

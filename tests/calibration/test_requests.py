@@ -1,0 +1,100 @@
+"""Requests an attacker shapes (issue #23): NUL characters, a number that is not one, a token header that is
+not a token, the verify limit under parallel requests, and what caches may keep of a signed-in user's pages."""
+
+import threading
+
+import pytest
+from django.db import connection
+from django.urls import reverse
+from rest_framework.test import APIClient
+
+from calibration.models import Customer, RateWindow
+from calibration.throttling import count_hit
+
+
+@pytest.mark.parametrize("url", ["/verify/%00/", "/calibrations/?q=%00", "/customers/?q=a%00b",
+                                 "/api/v1/customers/?q=%00", "/verify/?number=%00"])
+def test_a_nul_in_the_path_or_the_query_is_400_never_500(client, people, url):
+    client.force_login(people["tech"])
+    response = client.get(url)
+    assert response.status_code == 400, (url, response.status_code)
+    assert "NUL character" in response.content.decode()
+
+
+def test_a_nul_in_a_form_field_or_a_json_string_is_400_and_nothing_is_saved(client, people):
+    client.force_login(people["tech"])
+    response = client.post(reverse("calibration:customer-new"), {"name": "Aero\x00Survey"})
+    assert response.status_code == 400 and "NUL character" in response.content.decode()
+    api = APIClient()
+    api.force_authenticate(people["tech"])
+    response = api.post(reverse("api-customers"), {"name": "Aero\x00Survey", "address": ["x"]}, format="json")
+    assert response.status_code == 400 and "NUL character" in response.json()["detail"]
+    response = api.post(reverse("api-customers"), {"name": "Aero Survey", "contact": {"k\x00": 1}}, format="json")
+    assert response.status_code == 400
+    assert not Customer.objects.exists()
+
+
+def test_a_number_with_a_slash_is_told_what_a_number_is(client):
+    response = client.get(reverse("reports:verify-number"), {"number": "a/b"})
+    assert response.status_code == 400
+    assert "letters, digits and hyphens only" in response.content.decode()
+    assert client.get(reverse("reports:verify-number"), {"number": "cal-2026-0001"}).url == \
+        reverse("reports:verify", args=["CAL-2026-0001"])
+
+
+def test_only_a_live_token_earns_the_larger_body_limit(client, people, settings):
+    from rest_framework.authtoken.models import Token
+
+    settings.MAX_ANONYMOUS_REQUEST_BYTES, settings.MAX_REQUEST_BYTES = 1000, 100_000
+    body = b"{" + b" " * 5000 + b"}"
+    for header in ("Token anything", "Token ", "Bearer x"):
+        response = client.generic("POST", reverse("api-customers"), body, content_type="application/json",
+                                  HTTP_AUTHORIZATION=header)
+        assert response.status_code == 413, header
+    token = Token.objects.create(user=people["tech"])
+    response = client.generic("POST", reverse("api-customers"), body, content_type="application/json",
+                              HTTP_AUTHORIZATION=f"Token {token.key}")
+    assert response.status_code == 400  # read, and refused for what it says (no name), not for its size
+
+
+def test_signed_in_pages_are_not_kept_by_caches_and_downloads_stay_private(client, issued, people):
+    client.force_login(people["tech"])
+    for url in (reverse("home"), reverse("calibration:calibrations"), issued.calibration.get_absolute_url()):
+        assert client.get(url)["Cache-Control"] == "private, no-store", url
+    pdf = client.get(reverse("reports:pdf", args=[issued.number]))
+    assert pdf.status_code == 200 and pdf["Cache-Control"] == "private"
+    client.force_login(people["tech"])
+    from tests.factories import LAB_ADMIN, make_user
+
+    client.force_login(make_user("labadmin", LAB_ADMIN))
+    assert client.get(reverse("calibration:staff"))["Cache-Control"] == "private, no-store"
+    assert client.get(reverse("audit:events-csv"))["Cache-Control"] in ("private", "private, no-store")
+    client.logout()
+    assert "Cache-Control" not in client.get(reverse("reports:verify-number")).headers
+
+
+@pytest.mark.django_db(transaction=True)
+def test_the_verify_limit_holds_under_parallel_requests():
+    """40 requests at once, from one address: the counter gives each its own count, 1 to 40, so a limit
+    of 20 lets exactly 20 through (the old cache.add/incr let 24 to 40 through)."""
+    counts, errors = [], []
+    start = threading.Barrier(40)
+
+    def one():
+        try:
+            start.wait()
+            counts.append(count_hit("verify:192.0.2.7", 60))
+        except Exception as error:  # noqa: BLE001 - reported below
+            errors.append(error)
+        finally:
+            connection.close()
+
+    threads = [threading.Thread(target=one) for _ in range(40)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert errors == []
+    assert sorted(counts) == list(range(1, 41))
+    assert sum(count <= 20 for count in counts) == 20
+    assert RateWindow.objects.get().count == 40
