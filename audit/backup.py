@@ -52,6 +52,9 @@ def _pg_arguments(db) -> list[str]:
 def create_backup(output: Path) -> dict:
     """Write a backup archive to ``output``; the manifest it contains."""
     db = _settings()
+    # The anchor first: every event up to it is in the copy made after it (read after the copy, it could name
+    # an event the copy lacks, and the restored lab would raise a false alarm).
+    head = audit.anchor_text()
     with tempfile.TemporaryDirectory() as scratch:
         if db["ENGINE"] == SQLITE:
             copy = Path(scratch) / "database.sqlite3"
@@ -72,7 +75,7 @@ def create_backup(output: Path) -> dict:
         files = stored_files()  # read after the copy: a superset of what the copy refers to
         manifest = {"engine": db["ENGINE"], "created_at": timezone.now().isoformat(), "file": copy.name,
                     "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data), "files": files,
-                    "audit_head": audit.anchor_text()}  # an anchor of the audit chain, kept outside the database
+                    "audit_head": head}  # an anchor of the audit chain, kept outside the database
         manifest["signature"] = _manifest_signature(manifest)
         output.parent.mkdir(parents=True, exist_ok=True)
         with tarfile.open(output, "w:gz") as archive:
@@ -136,12 +139,23 @@ def check_stored_files(referred: dict[str, str]) -> tuple[list[str], list[str]]:
     return problems, unreferenced
 
 
-def restore_backup(archive_path: Path) -> dict:
-    """Replace the database's contents with a backup's; the backup's manifest."""
+def restore_backup(archive_path: Path, *, older: bool = False) -> dict:
+    """Replace the database's contents with a backup's; the backup's manifest.
+
+    A backup older than the lab as it is (its audit chain ends before the lab's) is refused unless ``older``:
+    restoring it loses what came after, certificates numbered since included (the counter goes back)."""
     db = _settings()
     with tarfile.open(archive_path, "r:gz") as archive, tempfile.TemporaryDirectory() as scratch:
         manifest = json.loads(archive.extractfile("manifest.json").read())
         _check_signature(manifest)
+        backup_head = audit.anchors_in(manifest.get("audit_head", "").encode())
+        backup_id = backup_head[0][0] if backup_head else 0
+        lab_id = audit.head()[0]
+        if lab_id > backup_id and not older:
+            raise BackupError(f"the backup ends at audit event {backup_id}, the laboratory is at event {lab_id}: it "
+                              "is older than the lab, and restoring it would lose what came after (certificates "
+                              "issued since included, and their numbers would be drawn again). Restore it with "
+                              "--older if that is what you want.")
         if manifest["engine"] != db["ENGINE"]:
             raise BackupError(f"the backup is of {manifest['engine']}, the database is {db['ENGINE']}")
         archive.extract(manifest["file"], scratch, filter="data")

@@ -115,11 +115,12 @@ class NulByteMiddleware:
 
 
 def _bad_request(request, message: str):
-    from django.http import HttpResponseBadRequest, JsonResponse
+    from django.http import JsonResponse
+    from django.shortcuts import render
 
     if request.path.startswith("/api/"):
         return JsonResponse({"detail": message}, status=400)
-    return HttpResponseBadRequest(message, content_type="text/plain; charset=utf-8")
+    return render(request, "400.html", {"message": message}, status=400)
 
 
 class PrivateCacheMiddleware:
@@ -131,7 +132,9 @@ class PrivateCacheMiddleware:
 
     def __call__(self, request):
         response = self.get_response(request)
-        user = getattr(request, "user", None)
+        # the user as the request found it (evaluated by the view or a middleware): never loaded here, so a
+        # lost database while the session is read stays the 503 it was
+        user = getattr(request, "_cached_user", None)
         if "Cache-Control" not in response.headers and (
                 (user is not None and user.is_authenticated) or request.META.get("HTTP_AUTHORIZATION")):
             download = response.headers.get("Content-Disposition", "").startswith(("attachment", "inline"))

@@ -190,6 +190,8 @@ STATIC_ROOT = Path(os.environ.get("DJANGO_STATIC_ROOT", BASE_DIR / "staticfiles"
 #   DJANGO_STORAGE_BACKEND=storages.backends.s3.S3Storage
 #   DJANGO_STORAGE_OPTIONS='{"bucket_name": "lab-files"}'
 MEDIA_ROOT = Path(os.environ.get("MEDIA_ROOT", BASE_DIR / "media"))
+# Where ``manage.py backup`` writes by default, and where ``verify_audit`` looks for the newest backup's anchor.
+BACKUP_DIR = Path(os.environ.get("BACKUP_DIR", BASE_DIR / "backups"))
 STORAGES = {
     "default": {
         "BACKEND": os.environ.get("DJANGO_STORAGE_BACKEND", "django.core.files.storage.FileSystemStorage"),

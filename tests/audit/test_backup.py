@@ -94,3 +94,52 @@ def test_restore_refuses_an_archive_whose_stored_file_was_changed(issued, tmp_pa
     with pytest.raises(CommandError, match=f"file {issued.stored_as} does not match"):
         call_command("restore", str(damaged))
     assert every_row() == before
+
+
+
+@pytest.mark.django_db(transaction=True)
+def test_an_older_backup_does_not_restore_over_a_newer_lab_unless_asked(issued, people, tmp_path):
+    from django.core.management.base import CommandError
+
+    archive = tmp_path / "lab.tar.gz"
+    call_command("backup", "--output", str(archive), stdout=StringIO())
+    newer = services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD,
+                                       reason="the address")
+    with pytest.raises(CommandError, match="older than the lab, and restoring it would lose what came after"):
+        call_command("restore", str(archive), stdout=StringIO())
+    assert Certificate.objects.filter(pk=newer.pk).exists()  # nothing was restored
+    call_command("restore", str(archive), "--older", stdout=StringIO())
+    assert not Certificate.objects.filter(pk=newer.pk).exists()
+    assert verify() == []
+
+
+@pytest.mark.django_db(transaction=True)
+def test_the_backups_anchor_is_read_before_its_copy(issued, tmp_path, monkeypatch):
+    """An event written while the copy is made must not be named by the anchor: the anchor is the head
+    before the copy, so the restored chain always holds it."""
+    from audit import backup
+    from audit import log as audit
+    from calibration import events
+    from calibration.events import EventKind
+
+    copy = backup.sqlite3.connect if connection.vendor == "sqlite" else None
+    head_before = audit.head()
+    real_run = backup.subprocess.run
+
+    def copying_while_the_lab_works(*args, **kwargs):
+        events.record(EventKind.RECORD, data={"action": "written during the copy"})
+        return real_run(*args, **kwargs)
+
+    if copy is not None:
+        real_connect = backup.sqlite3.connect
+
+        def connect(*args, **kwargs):
+            events.record(EventKind.RECORD, data={"action": "written during the copy"})
+            return real_connect(*args, **kwargs)
+
+        monkeypatch.setattr(backup.sqlite3, "connect", connect)
+    else:
+        monkeypatch.setattr(backup.subprocess, "run", copying_while_the_lab_works)
+    manifest = backup.create_backup(tmp_path / "lab.tar.gz")
+    assert manifest["audit_head"] == f"audit-head {head_before[0]} {head_before[1]}"
+    assert audit.head()[0] == head_before[0] + 1

@@ -49,7 +49,7 @@ def test_events_are_keyed_and_the_issued_pdf_carries_an_anchor(issued, tmp_path)
     anchors = audit.anchors_in(bytes(issued.pdf))
     assert len(anchors) == 1 and anchors[0][0] > 0
     status, out = run_verify("--anchor", anchor_file(tmp_path, issued))
-    assert status == 0 and "1 anchor(s) held" in out
+    assert status == 0 and "2 anchor(s) held" in out  # the one given, and the same PDF found in the storage
 
 
 def test_an_edited_event_re_chained_with_the_public_hash_is_caught(issued):
@@ -73,10 +73,42 @@ def test_deleting_the_newest_events_and_moving_the_head_is_caught_by_an_anchor(i
         cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id >= %s", [anchored])
     survivor = AuditEvent.objects.order_by("-id").first()
     AuditChain.objects.filter(pk=1).update(last_id=survivor.id, last_hash=survivor.hash)
-    assert run_verify()[0] == 0  # without an anchor the shortened chain is consistent
+    # verify_audit finds the issued PDF's anchor in the file storage itself: no --anchor needed
+    status, out = run_verify()
+    assert status == 1 and f"anchor: event {anchored} is recorded outside the database" in out
+    assert f"Newest anchor found outside the database: event {anchored} (the issued PDF certificates/" in out
     status, out = run_verify("--anchor", anchor)
     assert status == 1 and f"anchor: event {anchored} is recorded outside the database" in out
     assert anchored <= newest
+
+
+def test_deleting_every_event_is_caught_without_being_told_where_to_look(issued):
+    assert run_verify()[0] == 0
+    AuditEvent.objects.all().delete()
+    AuditChain.objects.all().delete()
+    status, out = run_verify()
+    assert status == 1 and "is recorded outside the database but no longer in the chain" in out
+    assert "intact" not in out
+
+
+@pytest.mark.django_db(transaction=True)
+def test_the_newest_backup_in_the_backup_folder_is_an_anchor_too(issued, tmp_path, settings):
+    settings.BACKUP_DIR = tmp_path / "backups"
+    call_command("backup", stdout=StringIO())
+    head = audit.head()[0]
+    # the PDFs are gone too: only the backup, outside the database, remembers the head
+    from django.core.files.storage import storages
+
+    from calibration import storage
+
+    for name in storage.all_names("certificates"):
+        storages["default"].delete(name)
+    with connection.cursor() as cursor:
+        cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id >= %s", [head])
+    survivor = AuditEvent.objects.order_by("-id").first()
+    AuditChain.objects.filter(pk=1).update(last_id=survivor.id, last_hash=survivor.hash)
+    status, out = run_verify()
+    assert status == 1 and f"event {head} (the backup lab-" in out
 
 
 @pytest.mark.django_db(transaction=True)

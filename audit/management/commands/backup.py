@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError
 from django.utils import timezone
 
@@ -15,7 +16,7 @@ class Command(BaseCommand):
         parser.add_argument("--output", type=Path)
 
     def handle(self, *args, output, **options):
-        output = output or Path("backups") / f"lab-{timezone.now():%Y%m%d-%H%M%S}.tar.gz"
+        output = output or Path(settings.BACKUP_DIR) / f"lab-{timezone.now():%Y%m%d-%H%M%S}.tar.gz"
         try:
             manifest = create_backup(output)
         except BackupError as error:

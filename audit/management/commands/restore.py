@@ -13,12 +13,16 @@ class Command(BaseCommand):
 
     def add_arguments(self, parser):
         parser.add_argument("archive", type=Path)
+        parser.add_argument("--older", action="store_true",
+                            help="restore a backup older than the lab as it is (what came after is lost)")
 
-    def handle(self, *args, archive, **options):
+    def handle(self, *args, archive, older=False, **options):
         if not archive.is_file():
             raise CommandError(f"{archive}: no such file")
         try:
-            manifest = restore_backup(archive)
-        except (BackupError, KeyError, OSError, ValueError, tarfile.TarError) as error:
+            manifest = restore_backup(archive, older=older)
+        except BackupError as error:
+            raise CommandError(f"{archive}: {error}") from None
+        except (KeyError, OSError, ValueError, tarfile.TarError) as error:
             raise CommandError(f"{archive}: not a backup of this laboratory ({error})") from None
         self.stdout.write(f"Restored the backup of {manifest['created_at']} from {archive}")

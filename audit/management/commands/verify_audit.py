@@ -3,17 +3,24 @@
 An anchor is a file that holds ``audit-head ID HASH`` lines, written outside the
 database: a backup archive's manifest, an issued certificate's PDF (its
 metadata), or ``manage.py verify_audit --print-anchor`` kept elsewhere (cron).
-Each anchor's event must still be in the chain with that hash.
+Each anchor's event must still be in the chain with that hash. Besides those
+given, it finds the newest itself, outside the database: the newest issued PDFs
+in the file storage (by the time they were written) and the newest backups in
+``BACKUP_DIR``, so that deleting the newest events (or all of them) is caught
+without being told where to look.
 """
 
 import sys
 import tarfile
 from pathlib import Path
 
+from django.conf import settings
+from django.core.files.storage import storages
 from django.core.management.base import BaseCommand
 
 from audit.log import anchor_text, anchors_in, verify
 from audit.models import AuditEvent
+from calibration import storage
 
 
 class Command(BaseCommand):
@@ -35,6 +42,11 @@ class Command(BaseCommand):
                 self.stderr.write(f"{name}: holds no 'audit-head ID HASH' anchor")
                 sys.exit(2)
             anchors += found
+        found_here = newest_anchors()
+        if found_here:
+            event_id, _, source = max(found_here)
+            self.stdout.write(f"Newest anchor found outside the database: event {event_id} ({source}).")
+        anchors += [(event_id, digest) for event_id, digest, _ in found_here]
         problems = verify(anchors)
         if problems:
             for problem in problems:
@@ -49,3 +61,42 @@ def _anchor_bytes(path: Path) -> bytes:
         with tarfile.open(path) as archive:
             return archive.extractfile("manifest.json").read()
     return path.read_bytes()
+
+
+NEWEST = 20  # how many of the newest PDFs and backups are read for their anchors
+
+
+def newest_anchors() -> list[tuple[int, str, str]]:
+    """(event id, hash, where) of the anchors in the newest issued PDFs of the file storage and the newest
+    backups of BACKUP_DIR: files the database does not hold, so that a cut chain cannot hide them."""
+    found = []
+    for name in _newest_stored("certificates"):
+        try:
+            found += [(event_id, digest, f"the issued PDF {name}") for event_id, digest in anchors_in(_read(name))]
+        except OSError:
+            continue
+    folder = Path(settings.BACKUP_DIR)
+    archives = sorted(folder.glob("*.tar.gz"), key=lambda p: p.stat().st_mtime, reverse=True)[:NEWEST] \
+        if folder.is_dir() else []
+    for path in archives:
+        try:
+            found += [(event_id, digest, f"the backup {path.name}") for event_id, digest in
+                      anchors_in(_anchor_bytes(path))]
+        except (OSError, KeyError, tarfile.TarError):
+            continue
+    return found
+
+
+def _newest_stored(folder: str) -> list[str]:
+    backend = storages["default"]
+    names = storage.all_names(folder)
+    try:
+        names.sort(key=backend.get_modified_time, reverse=True)
+    except NotImplementedError:  # a storage without times: every file is read
+        return names
+    return names[:NEWEST]
+
+
+def _read(name: str) -> bytes:
+    with storages["default"].open(name, "rb") as handle:
+        return handle.read()
