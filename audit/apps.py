@@ -11,6 +11,7 @@ class AuditConfig(AppConfig):
         from calibration import events
 
         events.install(log)  # the domain apps' events are written here
+        signals.connect_seals()  # every save of a sealed record appends its seal
 
 
 @checks.register(checks.Tags.security)

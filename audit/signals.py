@@ -1,10 +1,14 @@
-"""Logins and failed logins go to the audit log (Django announces them as signals)."""
+"""Logins and failed logins go to the audit log (Django announces them as signals), and every save of a
+sealed record appends its seal (audit/seals.py)."""
 
 from axes.signals import user_locked_out
-from django.contrib.auth.signals import user_logged_in, user_login_failed
+from django.contrib.auth import get_user_model
+from django.contrib.auth.signals import user_logged_in, user_logged_out, user_login_failed
+from django.db.models.signals import m2m_changed, post_save, pre_save
 from django.dispatch import receiver
 
 from audit import log as audit
+from audit import seals
 from audit.models import AuditEvent
 from calibration.clients import client_address
 
@@ -20,6 +24,30 @@ def login_failed(sender, credentials, request=None, **kwargs):
                  data={"address": _address(request)})
 
 
+@receiver(user_logged_out, dispatch_uid="audit-logout")
+def logout(sender, request, user, **kwargs):
+    if user is not None:
+        audit.record(AuditEvent.Kind.LOGOUT, user=user, data={"address": _address(request)})
+
+
+@receiver(pre_save, sender=get_user_model(), dispatch_uid="audit-password-before")
+def _password_before(sender, instance, raw=False, **kwargs):
+    if raw or instance.pk is None:
+        instance._audit_password_changed = instance.pk is None and instance.has_usable_password()
+        return
+    stored = sender.objects.filter(pk=instance.pk).values_list("password", flat=True).first()
+    instance._audit_password_changed = stored is not None and stored != instance.password
+
+
+@receiver(post_save, sender=get_user_model(), dispatch_uid="audit-password-after")
+def _password_after(sender, instance, created, raw=False, **kwargs):
+    if raw or not getattr(instance, "_audit_password_changed", False):
+        return
+    instance._audit_password_changed = False
+    audit.record(AuditEvent.Kind.PASSWORD, username=instance.get_username(), obj=instance, data={
+        "usable": instance.has_usable_password(), "created": created})
+
+
 @receiver(user_locked_out, dispatch_uid="audit-lockout")
 def locked_out(sender, request, username, ip_address, **kwargs):
     audit.record(AuditEvent.Kind.LOCKOUT, username=str(username or "")[:150], data={"address": ip_address})
@@ -27,3 +55,26 @@ def locked_out(sender, request, username, ip_address, **kwargs):
 
 def _address(request) -> str:
     return client_address(request)
+
+
+def _seal_saved(sender, instance, raw=False, update_fields=None, **kwargs):
+    if raw or (update_fields is not None and set(update_fields) <= {"last_login"}):
+        return  # a fixture being loaded; a login's time, which nothing rests on
+    seals.seal(instance)
+
+
+def _seal_roles(sender, instance, action, reverse, pk_set, **kwargs):
+    if action not in ("post_add", "post_remove", "post_clear"):
+        return
+    User = get_user_model()
+    users = [instance] if not reverse else list(User.objects.filter(pk__in=pk_set or ()))
+    for user in users:
+        if hasattr(user, "_prefetched_objects_cache"):
+            user._prefetched_objects_cache.pop("groups", None)
+        seals.seal(user)
+
+
+def connect_seals():
+    for model in seals.sealed_models():
+        post_save.connect(_seal_saved, sender=model, dispatch_uid=f"seal-{model._meta.label_lower}")
+    m2m_changed.connect(_seal_roles, sender=get_user_model().groups.through, dispatch_uid="seal-roles")

@@ -18,6 +18,8 @@ class EventKind(models.TextChoices):
     LOGIN = "login", "Login"
     LOGIN_FAILED = "login_failed", "Failed login"
     LOCKOUT = "lockout", "Account locked after failed logins"
+    LOGOUT = "logout", "Logout"
+    PASSWORD = "password", "Password set or changed"
     UPLOAD = "upload", "R-table upload"
     CONFIGURATION = "configuration", "Calibrator configuration"
     REDUCTION = "reduction", "Reduction"
@@ -28,6 +30,7 @@ class EventKind(models.TextChoices):
     DOWNLOAD = "download", "Certificate download"
     VERIFICATION = "verification", "Verification check"
     RECORD = "record", "Record created or changed"
+    SEAL = "seal", "Record sealed"
 
 
 class EventLog(Protocol):

@@ -269,6 +269,10 @@ class AccountInviteForm(forms.Form):
             raise forms.ValidationError("A username may not hold invisible or control characters.")
         username = User.normalize_username(typed)
         UnicodeUsernameValidator()(username)
+        scripts = sorted({unicodedata.name(ch, "?").split(" ")[0] for ch in username if ch.isalpha()})
+        if len(scripts) > 1:  # 'rеviewer' with a Cyrillic е looks like 'reviewer' and is another account
+            raise forms.ValidationError(f"A username may not mix scripts ({', '.join(scripts).lower()}): it would "
+                                        "look like another. Use letters of one script.")
         if User.objects.filter(username__iexact=username).exists():
             raise forms.ValidationError(f"The username {username!r} is taken.")
         return username

@@ -7,6 +7,7 @@ with the inputs and parameters it used, so that what a page shows today it
 shows next year.
 """
 
+import re
 from decimal import Decimal
 
 from django.conf import settings
@@ -40,6 +41,20 @@ class Customer(models.Model):
         return reverse("calibration:customer", args=[self.pk])
 
 
+# A camera's format as a certificate states it: width x height in mm, each side 10 to 500 mm.
+CAMERA_FORMAT = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*[x×]\s*(\d+(?:\.\d+)?)\s*mm\s*$", re.IGNORECASE)
+FORMAT_SIDE_MM = (10.0, 500.0)
+
+
+def validate_camera_format(text: str) -> None:
+    match = CAMERA_FORMAT.match(text or "")
+    if match is None:
+        raise ValidationError("State the format as width x height in mm, e.g. 230 x 230 mm.")
+    low, high = FORMAT_SIDE_MM
+    if not all(low <= float(side) <= high for side in match.groups()):
+        raise ValidationError(f"Each side of the format is {low:g} to {high:g} mm; {text.strip()} is not a camera's.")
+
+
 class Camera(models.Model):
     customer = models.ForeignKey(Customer, on_delete=models.PROTECT, related_name="cameras")
     make = models.CharField(max_length=100)
@@ -51,7 +66,8 @@ class Camera(models.Model):
     nominal_focal_length_mm = models.DecimalField(
         max_digits=7, decimal_places=3, validators=[MinValueValidator(Decimal("0.001"), "A focal length is positive.")]
     )
-    format = models.CharField(max_length=50, blank=True, help_text="e.g. 230 x 230 mm")
+    format = models.CharField(max_length=50, blank=True, validators=[validate_camera_format],
+                              help_text="width x height in mm, e.g. 230 x 230 mm")
 
     history = HistoricalRecords()
 

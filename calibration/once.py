@@ -22,4 +22,16 @@ def first_time(request) -> bool:
     token = request.POST.get(FIELD, "")
     if not token:
         return True
-    return cache.add(f"once:{token[:64]}", True, timeout=TTL_S)
+    return cache.add(_key(token), True, timeout=TTL_S)
+
+
+def release(request) -> None:
+    """The action of this request was refused (nothing was done): its token may act again, so that the same
+    form, corrected or simply sent again, is not answered "already received"."""
+    token = request.POST.get(FIELD, "")
+    if token:
+        cache.delete(_key(token))
+
+
+def _key(token: str) -> str:
+    return f"once:{token[:64]}"

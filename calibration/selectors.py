@@ -5,7 +5,6 @@ whatever the number of rows.
 """
 
 import datetime
-import re
 from dataclasses import dataclass
 from statistics import mean
 
@@ -13,6 +12,7 @@ from django.db.models import Count, Prefetch, Q, QuerySet
 
 from calibration import reduction as core
 from calibration.models import (
+    CAMERA_FORMAT,
     Authorisation,
     Calibration,
     Calibrator,
@@ -333,7 +333,7 @@ def plate_rtables_history(plate: Plate) -> QuerySet[RTable]:
 
 
 
-FORMAT = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*[x×]\s*(\d+(?:\.\d+)?)\s*mm\s*$", re.IGNORECASE)
+FORMAT = CAMERA_FORMAT
 
 
 def format_size_mm(text: str) -> tuple[float, float] | None:

@@ -508,11 +508,13 @@ def _plate_action(request, pk: int, form, act, name: str):
         except services.UploadRejected as rejected:
             errors = rejected.errors
         except services.CalibrationFrozen as frozen:
+            once.release(request)
             messages.error(request, str(frozen))
             return redirect(plate)
         else:
             messages.success(request, message)
             return redirect(plate)
+    once.release(request)  # refused: nothing was stored, the same form may be sent again
     return _plate_page(request, selectors.plate_detail(pk), status=400, **{f"{name}_form": form,
                                                                             f"{name}_errors": errors})
 

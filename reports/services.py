@@ -142,6 +142,10 @@ def _check_signatory(user, password: str, request=None):
         signed = user.check_password(password)
     if not signed:
         raise WorkflowError("The password is not right; the certificate was not signed.")
+    if request is not None:  # a right password ends the count of wrong ones, as a login does
+        from axes.utils import reset
+
+        reset(ip=getattr(request, "axes_ip_address", None), username=user.get_username())
 
 
 def _next_number(year: int) -> str:

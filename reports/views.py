@@ -95,6 +95,7 @@ def calibration_issue(request, pk: int):
         certificate = services.certificate_issue(calibration=calibration, user=request.user,
                                                  password=request.POST.get("password", ""), request=request)
     except services.WorkflowError as error:
+        once.release(request)  # nothing was signed: a corrected password may sign with the same form
         return _back(request, calibration, str(error), error=True)
     return _back(request, calibration, f"Issued certificate {certificate.number}.")
 
@@ -110,6 +111,7 @@ def certificate_amend(request, number: str):
                                                password=request.POST.get("password", ""),
                                                reason=request.POST.get("reason", "")[:2000], request=request)
     except services.WorkflowError as error:
+        once.release(request)
         return _back(request, certificate.calibration, str(error), error=True)
     return _back(request, certificate.calibration, f"Issued amendment {amendment.revision} to {number}.")
 

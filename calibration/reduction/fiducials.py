@@ -32,6 +32,10 @@ MAX_LINE_DEPARTURE_DEG = 5.0
 # The central image of any mapping camera falls within a millimetre or two of the
 # fiducial centre; further off it is another point.
 MAX_CENTRAL_OFFSET_MM = 5.0
+# A comparator's stage is well under a metre; an aerial camera's marks lie 20 to 300 mm apart (a 230 mm format
+# has them about 226 mm apart). Coordinates beyond the range, or marks too close to make a frame, are typos.
+MAX_COORDINATE_MM = 1000.0
+MIN_MARK_SEPARATION_MM = 10.0
 
 
 @dataclass(frozen=True)
@@ -93,10 +97,20 @@ def check_marks(fiducials: FiducialFile) -> FiducialFrame:
         raise FiducialError(fiducials.source, fiducials.header_line,
                             f"missing the collimation mark{'s' if len(missing) > 1 else ''} {', '.join(missing)}: "
                             "the fiducial centre is where lines A-B and C-D cross")
+    for name, x, y, line in fiducials.points:
+        if not (abs(x) <= MAX_COORDINATE_MM and abs(y) <= MAX_COORDINATE_MM):
+            raise FiducialError(fiducials.source, line,
+                                f"point {name} at ({x:g}, {y:g}) mm lies beyond ±{MAX_COORDINATE_MM:g} mm: no "
+                                "comparator measures there (a typo, or another unit?)")
     for first, second in (("A", "B"), ("C", "D")):
         if np.allclose(points[first], points[second], rtol=0, atol=1e-9):
             raise FiducialError(fiducials.source, lines[second],
                                 f"marks {first} and {second} are at the same point; they make no line")
+        apart = float(np.hypot(*np.subtract(points[first], points[second])))
+        if apart < MIN_MARK_SEPARATION_MM:
+            raise FiducialError(fiducials.source, lines[second],
+                                f"marks {first} and {second} are {apart:.4g} mm apart, less than "
+                                f"{MIN_MARK_SEPARATION_MM:g} mm: no camera's marks are (a typo, or another unit?)")
     with np.errstate(divide="ignore", invalid="ignore"):
         frame = fiducial_frame(points)
     angle = float(frame.angle_between_lines_deg)

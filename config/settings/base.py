@@ -256,6 +256,9 @@ EMAIL_HOST_USER = os.environ.get("EMAIL_HOST_USER", "")
 EMAIL_HOST_PASSWORD = os.environ.get("EMAIL_HOST_PASSWORD", "")
 EMAIL_USE_TLS = os.environ.get("EMAIL_USE_TLS", "0") == "1"
 DEFAULT_FROM_EMAIL = os.environ.get("DEFAULT_FROM_EMAIL", "calibration-lab@localhost")
+# A session ends after SESSION_IDLE_S (default 30 minutes) without a request: each request renews it.
+SESSION_COOKIE_AGE = int(os.environ.get("SESSION_IDLE_S", str(30 * 60)))
+SESSION_SAVE_EVERY_REQUEST = True
 # An invitation's (and a password reset's) link works once, for a day.
 PASSWORD_RESET_TIMEOUT = int(os.environ.get("PASSWORD_RESET_TIMEOUT_S", str(24 * 3600)))
 # The laboratory's standard uncertainties, for a calibrator configuration that states none

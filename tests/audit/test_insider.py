@@ -59,6 +59,17 @@ def test_an_edited_event_re_chained_with_the_public_hash_is_caught(issued):
     assert status == 1 and "event 2: its hash is not keyed" in out
 
 
+def test_a_re_chain_that_keeps_the_key_id_is_caught_by_the_hmac_itself(issued):
+    """The insider leaves ``key_id`` as it was, so the unkeyed rule does not apply: only the HMAC, which they
+    cannot compute without the key, catches the rewritten event (with sign() a plain SHA-256 this fails)."""
+    AuditEvent.objects.filter(id=2).update(username="mallory")
+    rechain_with_the_public_hash(from_id=2)
+    AuditEvent.objects.update(key_id=audit.current_key_id())
+    status, out = run_verify()
+    assert status == 1 and "event 2: its content does not match its hash" in out
+    assert "its hash is not keyed" not in out
+
+
 def test_the_whole_log_rewritten_without_the_key_is_caught(issued):
     rechain_with_the_public_hash(from_id=1)
     status, out = run_verify()

@@ -15,7 +15,8 @@ from tests.factories import PASSWORD
 
 
 def kinds():
-    return list(AuditEvent.objects.order_by("id").values_list("kind", flat=True))
+    """The kinds of the events in order, without the seals that records' saves append (tests/audit/test_seals.py)."""
+    return list(AuditEvent.objects.exclude(kind="seal").order_by("id").values_list("kind", flat=True))
 
 
 def run_verify():

@@ -98,3 +98,27 @@ def test_the_verify_limit_holds_under_parallel_requests():
     assert sorted(counts) == list(range(1, 41))
     assert sum(count <= 20 for count in counts) == 20
     assert RateWindow.objects.get().count == 40
+
+
+@pytest.mark.parametrize("text, reason", [
+    ("0 x 0 mm", "Each side of the format is 10 to 500 mm"),
+    ("230x230", "State the format as width x height in mm"),
+    ("1e9 x 1e9 mm", "State the format as width x height in mm"),
+])
+def test_a_camera_format_is_width_by_height_in_mm_of_a_camera(client, people, text, reason):
+    """A '0 x 0 mm' format made camera models with an RMS of 1e-17 px (issue #23)."""
+    client.force_login(people["tech"])
+    customer = Customer.objects.create(name="Aero Survey")
+    response = client.post(reverse("calibration:camera-new"), {
+        "customer": customer.pk, "make": "Wild", "model": "RC8", "serial": "1", "nominal_focal_length_mm": "152.4",
+        "format": text})
+    assert response.status_code == 400 and reason in response.content.decode()
+    api = APIClient()
+    api.force_authenticate(people["tech"])
+    response = api.post(reverse("api-cameras"), {"customer": customer.pk, "make": "Wild", "model": "RC8",
+                                                  "serial": "1", "nominal_focal_length_mm": "152.4",
+                                                  "format": text}, format="json")
+    assert response.status_code == 400 and reason in str(response.json()["format"])
+    assert api.post(reverse("api-cameras"), {"customer": customer.pk, "make": "Wild", "model": "RC8",
+                                             "serial": "1", "nominal_focal_length_mm": "152.4",
+                                             "format": "230 x 230 mm"}, format="json").status_code == 201

@@ -92,3 +92,32 @@ def test_one_username_is_refused_everywhere_after_many_failures_from_many_addres
     assert log_in_from("192.0.2.200")  # the right password still works (a success resets nothing here)
     fail_from(8)
     assert not log_in_from("192.0.2.201")  # 8 failures of one username: refused from everywhere
+
+
+def test_a_right_signing_password_ends_the_count_of_wrong_ones(client, calibration, people):
+    """Four typos, then the right password: the count starts again, so one more typo does not lock the
+    signatory out for the cool-off (issue #23)."""
+    from axes.models import AccessAttempt
+
+    from tests.factories import accepted
+
+    accepted(calibration, people)
+    client.force_login(people["signatory"])
+    url = reverse("reports:issue", args=[calibration.pk])
+    for _ in range(LIMIT - 1):
+        client.post(url, {"password": "typo"})
+    assert AccessAttempt.objects.filter(username="signatory").exists()
+    assert "Issued certificate" in client.post(url, {"password": PASSWORD}, follow=True).content.decode()
+    assert not AccessAttempt.objects.filter(username="signatory").exists()
+
+
+def test_logouts_and_password_changes_are_audit_events(client, technician):
+    client.force_login(technician)
+    response = client.post(reverse("password_change"), {
+        "old_password": PASSWORD, "new_password1": "a-new-passphrase-2026", "new_password2": "a-new-passphrase-2026"})
+    assert response.status_code == 302
+    changed = AuditEvent.objects.filter(kind="password", username="tech").last()
+    assert changed is not None and changed.data == {"usable": True, "created": False}
+    assert technician.password not in str(changed.data)
+    client.post(reverse("logout"))
+    assert AuditEvent.objects.filter(kind="logout", username="tech").exists()

@@ -64,7 +64,10 @@ def test_the_reader_reads_csv_semicolons_and_xlsx():
     ("point,x_mm,y_mm\nA,1,0\nB,-1,0\nC,0,1\nA,0,-1\n", 5, "point A repeats line 2"),
     ("point,x_mm,y_mm\nA,1,0\nB,-1,0\nC,0,1\n", 1, "missing the collimation mark D"),
     ("point,x_mm,y_mm\nA,1,0\nB,1,0\nC,0,1\nD,0,-1\n", 3, "marks A and B are at the same point"),
-    ("point,x_mm,y_mm\nA,1,0\nB,-1,0\nC,2,0.001\nD,-2,0.001\n", 5, "lines A-B and C-D are parallel"),
+    ("point,x_mm,y_mm\nA,100,0\nB,-100,0\nC,200,0.1\nD,-200,0.1\n", 5, "lines A-B and C-D are parallel"),
+    ("point,x_mm,y_mm\nA,1e200,0\nB,-100,0\nC,0,100\nD,0,-100\n", 2, "lies beyond ±1000 mm"),
+    ("point,x_mm,y_mm\nA,0.0001,0\nB,-0.0001,0\nC,0,0.0001\nD,0,-0.0001\n", 3,
+     "marks A and B are 0.0002 mm apart, less than 10 mm"),  # a 0.2 um frame: a typo, or another unit
     ("point,x_mm,y_mm\nA,100,0\nB,-100,0\nC,10,100\nD,-10,-100\n", 5, "cross at 84.29 degrees"),
     ("point,x_mm,y_mm\nA,100,0\nB,-100,0\nC,0,100\nD,0,-100\ncentral,7,0\n", 6, "7.0 mm from the fiducial centre"),
     ("point,x_mm,y_mm\nA,1,zero\n", 2, "y_mm 'zero' is not a number"),

@@ -140,6 +140,7 @@ def test_a_two_customer_world_keeps_each_certificate_with_its_customer(lab_setup
     ("tech\u200b", "invisible or control characters"),
     ("ｔｅｃｈ", "The username &#x27;tech&#x27; is taken."),  # NFKC: the same name as the technician's
     ("new client", "Enter a valid username"),
+    ("r\u0435viewer", "may not mix scripts (cyrillic, latin)"),  # a Cyrillic е: a look-alike of 'reviewer'
 ])
 def test_invited_usernames_follow_djangos_rules_after_normalisation(client, issued, people, typed, message):
     from tests.factories import grant

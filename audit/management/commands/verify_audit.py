@@ -18,13 +18,16 @@ from django.conf import settings
 from django.core.files.storage import storages
 from django.core.management.base import BaseCommand
 
+from audit import seals
 from audit.log import anchor_text, anchors_in, verify
 from audit.models import AuditEvent
 from calibration import storage
 
 
 class Command(BaseCommand):
-    help = "Check that no audit event was changed, deleted or re-chained."
+    help = ("Check that no audit event was changed, deleted or re-chained, and that every sealed record (issued "
+            "certificates, stored files' hashes, accounts' credentials and roles, authorisations) agrees with "
+            "its newest seal.")
 
     def add_arguments(self, parser):
         parser.add_argument("--anchor", action="append", default=[], metavar="FILE",
@@ -47,7 +50,7 @@ class Command(BaseCommand):
             event_id, _, source = max(found_here)
             self.stdout.write(f"Newest anchor found outside the database: event {event_id} ({source}).")
         anchors += [(event_id, digest) for event_id, digest, _ in found_here]
-        problems = verify(anchors)
+        problems = verify(anchors) + seals.check()
         if problems:
             for problem in problems:
                 self.stderr.write(problem)

@@ -1,0 +1,53 @@
+"""One submission per form (calibration/once.py): a second post of the same form acts not at all, and a
+refused one may be sent again (issue #23: the upload's double post had no test; a failed signature burned
+its token)."""
+
+from django.core.files.uploadedfile import SimpleUploadedFile
+from django.urls import reverse
+
+from calibration import once
+from calibration.models import Reduction, RTable
+from reports.models import Certificate
+from tests.factories import PASSWORD, SEED, accepted
+
+
+def files(first=None):
+    return [SimpleUploadedFile("I-II.csv", first or (SEED / "I-II.csv").read_bytes(), "text/csv"),
+            SimpleUploadedFile("III-IV.csv", (SEED / "III-IV.csv").read_bytes(), "text/csv")]
+
+
+def test_the_same_upload_posted_twice_stores_two_rtables_and_one_reduction(client, plate, technician):
+    client.force_login(technician)
+    token = once.new_token()
+    url = reverse("calibration:plate-upload", args=[plate.pk])
+    form = {"fit_min_deg": "20", "cfl_criterion": "balanced", once.FIELD: token}
+    first = client.post(url, {**form, "files": files()}, follow=True)
+    second = client.post(url, {**form, "files": files()}, follow=True)
+    assert "Stored 2 r-tables and reduced the plate." in first.content.decode()
+    assert "That upload was already received" in second.content.decode()
+    assert RTable.objects.filter(plate=plate).count() == 2
+    assert Reduction.objects.filter(plate=plate).count() == 1
+
+
+def test_a_refused_upload_may_be_sent_again_with_the_same_form(client, plate, technician):
+    client.force_login(technician)
+    token = once.new_token()
+    url = reverse("calibration:plate-upload", args=[plate.pk])
+    form = {"fit_min_deg": "20", "cfl_criterion": "balanced", once.FIELD: token}
+    refused = client.post(url, {**form, "files": files(b"bank,beta_nominal_deg,r_mm\nI,7.5,x\n")})
+    assert refused.status_code == 400 and not RTable.objects.filter(plate=plate).exists()
+    again = client.post(url, {**form, "files": files()}, follow=True)
+    assert "Stored 2 r-tables and reduced the plate." in again.content.decode()
+
+
+def test_a_wrong_password_does_not_burn_the_signing_form(client, calibration, people):
+    accepted(calibration, people)
+    client.force_login(people["signatory"])
+    token = once.new_token()
+    url = reverse("reports:issue", args=[calibration.pk])
+    wrong = client.post(url, {"password": "not it", once.FIELD: token}, follow=True)
+    assert "The password is not right" in wrong.content.decode() and not Certificate.objects.exists()
+    right = client.post(url, {"password": PASSWORD, once.FIELD: token}, follow=True)
+    assert "Issued certificate CAL-" in right.content.decode()
+    twice = client.post(url, {"password": PASSWORD, once.FIELD: token}, follow=True)
+    assert "already received" in twice.content.decode() and Certificate.objects.count() == 1
