@@ -1,4 +1,5 @@
 from django.contrib import admin
+from django.core.exceptions import ValidationError
 
 from calibration import models, services
 from calibration.services import CAMERA_IDENTITY
@@ -15,7 +16,26 @@ class ReadOnlyAdmin(admin.ModelAdmin):
 
 
 class AuditedAdmin(admin.ModelAdmin):
-    """A change made in the admin is an audit event too, as it is on the pages."""
+    """A change made in the admin is an audit event too, as it is on the pages, and the services' rules
+    refuse it as a form error (never a 500)."""
+
+    def get_form(self, request, obj=None, **kwargs):
+        form = super().get_form(request, obj, **kwargs)
+
+        class ServicesRules(form):
+            def clean(self):
+                cleaned = super().clean()
+                if self.instance.pk is not None:
+                    before = type(self.instance).objects.get(pk=self.instance.pk)
+                    changes = {name: [getattr(before, name, None), cleaned[name]] for name in self.changed_data
+                               if name in cleaned}
+                    try:
+                        services.check_record_change(before, changes)
+                    except (services.RecordRefused, services.CalibrationFrozen) as refused:
+                        raise ValidationError(str(refused)) from None
+                return cleaned
+
+        return ServicesRules
 
     def save_model(self, request, obj, form, change):
         """Through the record services, as on the pages (their rules, their audit event)."""
@@ -80,6 +100,9 @@ class CalibrationAdmin(AuditedAdmin):
 @admin.register(models.Plate)
 class PlateAdmin(AuditedAdmin):
     list_display = ["label", "calibration", "orientation_deg"]
+
+    def get_readonly_fields(self, request, obj=None):
+        return ("calibration",) if obj is not None else ()  # a plate never moves to another calibration
 
     def has_change_permission(self, request, obj=None):
         return obj is None or obj.calibration.is_editable

@@ -3,6 +3,7 @@
 import unicodedata
 
 from django import forms
+from django.contrib.auth.forms import AuthenticationForm
 from django.contrib.auth.models import User
 from django.contrib.auth.validators import UnicodeUsernameValidator
 
@@ -317,3 +318,18 @@ class SpecificationForm(forms.ModelForm):
     class Meta:
         model = Specification
         fields = ["rule", "agreed_with", *Specification.LIMITS]
+
+
+class LoginForm(AuthenticationForm):
+    """Django's login form, which says when the account is locked username-wide (calibration/throttling.py)
+    rather than that the password is wrong."""
+
+    def clean(self):
+        try:
+            return super().clean()
+        except forms.ValidationError:
+            if getattr(self.request, "username_locked", False):
+                from calibration.throttling import username_locked_message
+
+                raise forms.ValidationError(username_locked_message(), code="locked") from None
+            raise

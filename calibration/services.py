@@ -462,7 +462,7 @@ def record_update(*, obj: Record, fields: dict, user=None) -> Record:
         record = model.objects.select_for_update().get(pk=obj.pk)
         pairs = {name: (_plain(getattr(record, name)), _plain(value)) for name, value in fields.items()}
         changes = {name: [old, new] for name, (old, new) in pairs.items() if old != new}
-        _check_record_change(record, changes)
+        check_record_change(record, changes)
         for name, value in fields.items():
             setattr(record, name, value)
         record.full_clean()
@@ -557,7 +557,14 @@ def specification_record(*, calibration: Calibration, fields: dict, user=None) -
                          user=user)
 
 
-def _check_record_change(before, changes: dict) -> None:
+def check_record_change(before, changes: dict) -> None:
+    """The services' rules on changing a record (``changes``: field -> [old, new]); RecordRefused or
+    CalibrationFrozen with the reason. The admin's forms ask it too, so that a refusal is a form error there."""
+    if isinstance(before, Plate) and "calibration" in changes:
+        raise RecordRefused(f"Plate {before.label} belongs to calibration #{before.calibration_id}: a plate, its "
+                            "files and its reductions never move to another calibration. Add a plate there.")
+    if isinstance(before, Plate):
+        check_editable(before.calibration)
     if isinstance(before, Specification):
         check_editable(before.calibration)
     if isinstance(before, Calibration):

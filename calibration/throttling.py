@@ -46,7 +46,26 @@ class UsernameThrottleBackend:
     """Checked before the password: PermissionDenied stops Django's authentication there."""
 
     def authenticate(self, request, username=None, password=None, **kwargs):
-        if username and username_failures(username) >= settings.AXES_USERNAME_FAILURE_LIMIT:
+        if username and (failures := username_failures(username)) >= settings.AXES_USERNAME_FAILURE_LIMIT:
+            if request is not None:
+                request.username_locked = True  # the login form and the signing form say so
+            if failures == settings.AXES_USERNAME_FAILURE_LIMIT:  # the first refusal: one audit event
+                from calibration import events
+                from calibration.events import EventKind
+
+                events.record(EventKind.LOCKOUT, username=str(username)[:150], data={
+                    "scope": "username, from every address", "failures": failures,
+                    "minutes": settings.AXES_COOLOFF_TIME * 60})
             raise PermissionDenied("too many failed logins for this username")
         return None
+
+
+USERNAME_LOCKED = ("This account is locked for {minutes:g} minutes after {limit} failed logins from several "
+                   "addresses, even for the right password. Try again later, or ask the laboratory's "
+                   "administrator.")
+
+
+def username_locked_message() -> str:
+    return USERNAME_LOCKED.format(minutes=settings.AXES_COOLOFF_TIME * 60,
+                                  limit=settings.AXES_USERNAME_FAILURE_LIMIT)
     # No get_user: sessions are never this backend's (Django then asks the next one).

@@ -140,3 +140,41 @@ class PrivateCacheMiddleware:
             download = response.headers.get("Content-Disposition", "").startswith(("attachment", "inline"))
             response.headers["Cache-Control"] = "private" if download else "private, no-store"
         return response
+
+
+class IdleTimeoutMiddleware:
+    """A signed-in session unused for ``SESSION_IDLE_S`` ends: the next request is logged out and, for a page,
+    sent to the login page saying why. The time of the last request is written at most once a minute, so most
+    requests write nothing to the session."""
+
+    KEY = "last_seen"
+
+    def __init__(self, get_response):
+        self.get_response = get_response
+
+    def __call__(self, request):
+        import time
+
+        from django.conf import settings
+        from django.contrib import messages
+        from django.contrib.auth import logout
+        from django.contrib.auth.views import redirect_to_login
+        from django.db import InterfaceError, OperationalError
+
+        from config.errors import unavailable_response
+
+        try:
+            if request.user.is_authenticated:
+                now = int(time.time())
+                last = request.session.get(self.KEY)
+                if last is not None and now - last > settings.SESSION_IDLE_S:
+                    logout(request)
+                    if request.method == "GET" and not request.path.startswith("/api/"):
+                        messages.info(request, f"You were logged out after {settings.SESSION_IDLE_S // 60} minutes "
+                                               "without activity; log in again.")
+                        return redirect_to_login(request.get_full_path())
+                elif last is None or now - last >= 60:
+                    request.session[self.KEY] = now
+        except (OperationalError, InterfaceError) as error:  # the session lives in the database
+            return unavailable_response(request, error)
+        return self.get_response(request)

@@ -126,10 +126,10 @@ class CustomerMembership(models.Model):
 
 
 class UncertaintyEvaluation(models.Model):
-    """The Monte Carlo evaluation of a reduction's uncertainty, kept with its inputs.
+    """The Monte Carlo evaluation of a reduction's uncertainty, kept with its inputs: the records of
+    certificates issued before the calibration adjustment (nothing writes it any more; the rows stay).
 
-    ``result`` holds the standard uncertainties of the key figures; computed
-    once per reduction and set of inputs, so the certificate is repeatable."""
+    ``result`` holds the standard uncertainties of the key figures."""
 
     reduction = models.ForeignKey(Reduction, on_delete=models.PROTECT, related_name="uncertainties")
     u_r_mm = models.FloatField(help_text="Standard uncertainty of a measured r")

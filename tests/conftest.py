@@ -9,7 +9,8 @@ from tests import factories
 
 # A developer's run tries 30 examples per fuzzer; CI 500 (HYPOTHESIS_PROFILE=ci, .ci/run).
 hypothesis_settings.register_profile("dev", max_examples=30, deadline=None)
-hypothesis_settings.register_profile("ci", max_examples=500, deadline=None, print_blob=True)
+# CI's runs are repeatable: the same examples every run (derandomize), so a failure is seen again
+hypothesis_settings.register_profile("ci", max_examples=500, deadline=None, print_blob=True, derandomize=True)
 hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
 
 grant = factories.grant

@@ -22,6 +22,7 @@ WRITERS = {
     "calibration/tokens.py": "an API token found expired, or its owner logged out, is deleted where it is found",
     "calibration/management/commands/seed_lab.py": "bench data in bulk, thousands of rows at once (bench/)",
     "calibration/storage.py": "the file storage: files, not rows (the services call it, last in their transaction)",
+    "calibration/once.py": "the once-tokens of forms, in the cache: not records of the lab",
     "calibration/throttling.py": "a rate counter, one atomic UPDATE per counted request: not a record of the lab",
 }
 

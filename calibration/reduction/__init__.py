@@ -20,7 +20,6 @@ from .inputs import Bank, Calibrator, Collimator, RTable
 from .plate import DiameterResult, PlateResult, reduce_plate, semi_diagonal_distortion
 from .readers import MAX_FILE_BYTES, is_fiducial_file, read_calibrator, read_fiducials, read_plate_file, read_rtable
 from .resolving import Reading, awar, check_readings
-from .uncertainty import Uncertainty, monte_carlo
 
 __all__ = [
     "ASYMMETRY_CHOICES",
@@ -45,14 +44,12 @@ __all__ = [
     "Reading",
     "Quantity",
     "ReductionInputError",
-    "Uncertainty",
     "adjust_calibration",
     "awar",
     "check_readings",
     "fiducial_frame",
     "fiducial_marks",
     "is_fiducial_file",
-    "monte_carlo",
     "read_calibrator",
     "read_fiducials",
     "read_plate_file",

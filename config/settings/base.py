@@ -70,6 +70,8 @@ MIDDLEWARE = [
     # bodies capped before a view reads them (after authentication: staff may send more)
     "config.security.RequestSizeMiddleware",
     "django.contrib.messages.middleware.MessageMiddleware",
+    # a signed-in session idle for SESSION_IDLE_S ends (it says so in a message)
+    "config.security.IdleTimeoutMiddleware",
     # the list a user last saw, where a record's breadcrumbs start
     "calibration.breadcrumbs.RememberListMiddleware",
     "django.middleware.clickjacking.XFrameOptionsMiddleware",
@@ -256,15 +258,16 @@ EMAIL_HOST_USER = os.environ.get("EMAIL_HOST_USER", "")
 EMAIL_HOST_PASSWORD = os.environ.get("EMAIL_HOST_PASSWORD", "")
 EMAIL_USE_TLS = os.environ.get("EMAIL_USE_TLS", "0") == "1"
 DEFAULT_FROM_EMAIL = os.environ.get("DEFAULT_FROM_EMAIL", "calibration-lab@localhost")
-# A session ends after SESSION_IDLE_S (default 30 minutes) without a request: each request renews it.
-SESSION_COOKIE_AGE = int(os.environ.get("SESSION_IDLE_S", str(30 * 60)))
-SESSION_SAVE_EVERY_REQUEST = True
+# A session ends after SESSION_IDLE_S (default 30 minutes) without a request (config.security.IdleTimeout
+# Middleware), and after a working day in any case.
+SESSION_IDLE_S = int(os.environ.get("SESSION_IDLE_S", str(30 * 60)))
+SESSION_COOKIE_AGE = int(os.environ.get("SESSION_MAX_AGE_S", str(12 * 3600)))
 # An invitation's (and a password reset's) link works once, for a day.
 PASSWORD_RESET_TIMEOUT = int(os.environ.get("PASSWORD_RESET_TIMEOUT_S", str(24 * 3600)))
 # The laboratory's standard uncertainties, for a calibrator configuration that states none
 # of its own: one measured r (comparator, random), one calibrated collimator angle, pointing
 # the central image, the comparator's scale, the plates' flatness. The calibration
-# adjustment (certified figures) uses all five; the per-plate Monte Carlo the first two.
+# adjustment (certified figures) uses them all.
 # Keys of the audit log's HMAC chain and of backup manifests: "id:secret[,id:secret...]", the
 # first signs; older ones stay to verify what they signed. Never stored in the database.
 # In development a key is derived from SECRET_KEY; production requires AUDIT_KEYS.
@@ -288,4 +291,3 @@ LAB_U_FIDUCIAL_MM = float(os.environ.get("LAB_U_FIDUCIAL_MM", "0.001"))
 # Where certificates state the distortion besides the calibrator's own angles (degrees, comma-separated).
 LAB_FIELD_ANGLES_DEG = tuple(float(a) for a in os.environ.get("LAB_FIELD_ANGLES_DEG", "7.5,15,22.5,30,35,40").split(",")
                              if a.strip())
-LAB_MC_DRAWS = int(os.environ.get("LAB_MC_DRAWS", "2000"))

@@ -9,8 +9,6 @@ from config.settings.base import *  # noqa: F403
 # PBKDF2 is slow on purpose; tests that log users in need not be.
 PASSWORD_HASHERS = ["django.contrib.auth.hashers.MD5PasswordHasher"]
 
-# The per-plate Monte Carlo in tests: fewer trials (the MC itself is tested with 2000).
-LAB_MC_DRAWS = 200
 
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":  # noqa: F405
     # A file, not shared memory, so that parallel transactions wait for each other; one per test

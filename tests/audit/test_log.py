@@ -15,8 +15,10 @@ from tests.factories import PASSWORD
 
 
 def kinds():
-    """The kinds of the events in order, without the seals that records' saves append (tests/audit/test_seals.py)."""
-    return list(AuditEvent.objects.exclude(kind="seal").order_by("id").values_list("kind", flat=True))
+    """The kinds of the events in order, without the seals that records' saves append (tests/audit/test_seals.py)
+    and the test accounts' passwords being set."""
+    return list(AuditEvent.objects.exclude(kind__in=("seal", "password")).order_by("id")
+                .values_list("kind", flat=True))
 
 
 def run_verify():

@@ -145,7 +145,7 @@ def test_the_fiducial_file_goes_with_the_rtables(api, plate, seed_dir):
     assert certified["fiducials"]["ppa_mm"] is None and not certified["fiducials"]["ppa_determined"]
     assert abs(symmetry["x"]["value"] - 0.004) < 0.01 and symmetry["x"]["expanded_uncertainty"] > 0
     bad = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"files": [
-        csv_file("f.csv", b"point,x_mm,y_mm\nA,1,0\nB,-1,0\nC,0,1\nD,1,-5\n")]}, format="multipart")
+        csv_file("f.csv", b"point,x_mm,y_mm\nA,100,0\nB,-100,0\nC,0,100\nD,100,-500\n")]}, format="multipart")
     assert bad.status_code == 400
     assert bad.json()["errors"][0]["file"] == "f.csv" and bad.json()["errors"][0]["line"] == 5
     assert "lines A-B and C-D cross at" in bad.json()["errors"][0]["message"]

@@ -9,6 +9,8 @@ import json
 
 import pytest
 from django.core.files.uploadedfile import SimpleUploadedFile
+from django.db import transaction
+from django.test import Client
 from django.urls import reverse
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -71,12 +73,20 @@ def targets(plate, seed_files, technician):
     return plate, calibration, calibration.camera.customer, calibration.configuration.calibrator
 
 
-@settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                    HealthCheck.too_slow])
+# The fixtures build the world once per test function; each example then runs in a savepoint of its own,
+# rolled back at its end, with a client of its own: examples share nothing but that world, so the
+# function-scoped fixtures hypothesis warns about are sound here (the health check is told so).
+@settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data())
-def test_random_requests_never_crash_and_rejected_ones_change_nothing(client, technician, targets, data):
-    grant(technician, "Lab administrator")
-    client.force_login(technician)
+def test_random_requests_never_crash_and_rejected_ones_change_nothing(technician, targets, data):
+    with transaction.atomic():
+        one_example(technician, targets, data)
+        transaction.set_rollback(True)
+
+
+def one_example(technician, targets, data):
+    client = Client()
+    client.force_login(grant(technician, "Lab administrator"))
     how, url, payload = data.draw(request_case(*targets))
     before = snapshot()
     if how == "json":

@@ -122,3 +122,23 @@ def test_a_camera_format_is_width_by_height_in_mm_of_a_camera(client, people, te
     assert api.post(reverse("api-cameras"), {"customer": customer.pk, "make": "Wild", "model": "RC8",
                                              "serial": "1", "nominal_focal_length_mm": "152.4",
                                              "format": "230 x 230 mm"}, format="json").status_code == 201
+
+
+def test_a_session_idle_for_half_an_hour_ends(client, people, settings):
+    import time
+
+    client.force_login(people["tech"])
+    assert client.get(reverse("home")).status_code == 200
+    session = client.session
+    session["last_seen"] = int(time.time()) - settings.SESSION_IDLE_S - 5
+    session.save()
+    response = client.get(reverse("calibration:calibrations"), follow=True)
+    assert response.redirect_chain[0][0].startswith(reverse("login"))
+    assert "You were logged out after 30 minutes without activity" in response.content.decode()
+    assert "_auth_user_id" not in client.session
+    # a session used within the half hour goes on
+    client.force_login(people["tech"])
+    session = client.session
+    session["last_seen"] = int(time.time()) - settings.SESSION_IDLE_S + 60
+    session.save()
+    assert client.get(reverse("calibration:calibrations")).status_code == 200

@@ -92,6 +92,12 @@ def test_one_username_is_refused_everywhere_after_many_failures_from_many_addres
     assert log_in_from("192.0.2.200")  # the right password still works (a success resets nothing here)
     fail_from(8)
     assert not log_in_from("192.0.2.201")  # 8 failures of one username: refused from everywhere
+    # ... and told so, not that the password is wrong; the username-wide lock is an audit event
+    page = client.post(reverse("login"), {"username": "tech", "password": PASSWORD},
+                       REMOTE_ADDR="192.0.2.202").content.decode()
+    assert "This account is locked for 15 minutes after 8 failed logins from several addresses" in page
+    locks = AuditEvent.objects.filter(kind="lockout", username="tech", data__scope="username, from every address")
+    assert locks.count() == 1
 
 
 def test_a_right_signing_password_ends_the_count_of_wrong_ones(client, calibration, people):

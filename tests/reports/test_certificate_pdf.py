@@ -51,7 +51,8 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
                      rf"{cfl['expanded_uncertainty']:.3f} mm\s+k\s=\s{k:.2f},\sν\s=\s{dof}\s+"
                      rf"{low:.3f} to {high:.3f} mm", text)
     assert cfl["expanded_uncertainty"] == pytest.approx(k * cfl["standard_uncertainty"])
-    assert abs(cfl["value"] - 153.288) < 0.001  # the adjustment's CFL, free of Part 1's tipping bias
+    # the certificate's CFL is the core's adjustment of the seed plate's own files with the stored inputs
+    assert cfl["value"] == pytest.approx(direct_adjustment(issued.certified.inputs)["cfl_mm"]["value"], abs=1e-9)
     assert "Not determined: every plate was exposed at one orientation" in " ".join(text.split())
     # Table 1: distortion referred to the certified CFL with U at every angle
     distortion = " ".join(f"{row['mm']['value']:.3f}".replace("-", "−") for row in certified["distortion"])
@@ -211,3 +212,19 @@ def test_the_conditions_and_the_signatorys_title_are_printed_and_an_empty_one_is
     k1 = document["coefficients"]["K1"]
     assert f"K1 {sci(k1['value'], 4)} mm⁻² {sci(k1['expanded_uncertainty'], 2)} {sci(-k1['value'], 4)}" in text
 
+
+
+def direct_adjustment(inputs: dict) -> dict:
+    """The core's calibration adjustment of plate 1A read from the repository's files (not the database),
+    with the evaluation's inputs: what the certificate must state."""
+    from calibration import reduction as core
+    from calibration.certification import UNCERTAINTY_INPUTS
+    from tests.factories import SEED
+
+    calibrator = core.read_calibrator((SEED / "calibrator.csv").read_bytes(), name="calibrator.csv")
+    tables = [core.read_rtable((SEED / name).read_bytes(), calibrator, name=name) for name in ("I-II.csv",
+                                                                                               "III-IV.csv")]
+    names = ("cfl_criterion", "fit_min_deg", "temperature_c", "asymmetry", "field_angles_deg", "u_fiducial_mm",
+             *dict(UNCERTAINTY_INPUTS))
+    return core.adjust_calibration(calibrator, [(0.0, tables)], fiducials=[None],
+                                   **{name: inputs[name] for name in names}).to_dict()

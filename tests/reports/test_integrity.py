@@ -47,10 +47,11 @@ def test_an_issued_cameras_identity_cannot_change(client, issued, people):
     camera.refresh_from_db()
     assert camera.serial == "4711" and camera.customer.name == "Aero Survey"
     # what is not identity may change, and the change is an audit event with old and new values
-    response = client.post(reverse("calibration:camera-edit", args=[camera.pk]), camera_form(camera, format="23 cm"))
+    response = client.post(reverse("calibration:camera-edit", args=[camera.pk]),
+                           camera_form(camera, format="230 x 230 mm"))
     assert response.status_code == 302
     event = AuditEvent.objects.filter(kind=AuditEvent.Kind.RECORD, object_id=str(camera.pk)).last()
-    assert event.username == "tech" and event.data["changes"]["format"] == ["", "23 cm"]
+    assert event.username == "tech" and event.data["changes"]["format"] == ["", "230 x 230 mm"]
 
 
 def test_issued_certificates_read_their_snapshot_never_the_live_records(client, issued, people):
@@ -201,7 +202,8 @@ def test_verification_shows_details_only_with_the_printed_key(client, issued, tm
     url = reverse("reports:verify", args=[issued.number])
     assert len(issued.verification_key) >= 16
     plain = client.get(url).content.decode()
-    assert "valid" in plain and "4711" not in plain and issued.sha256 not in plain
+    assert '<td class="verdict">valid</td>' in plain  # the cell itself: "invalid" would not match
+    assert "4711" not in plain and issued.sha256 not in plain
     assert "4711" not in client.get(url + "?key=guess").content.decode()
     keyed = client.get(url + f"?key={issued.verification_key}").content.decode()
     assert "4711" in keyed and issued.sha256 in keyed
