@@ -55,7 +55,8 @@ def case(rng: random.Random) -> tuple[str, bytes]:
     seed_rows = [line.split(",") for line in (SEED / "I-II.csv").read_text().split()]
     rows = [seed_rows[0]] + [[b, float(beta), float(r)] for b, beta, r in seed_rows[1:]]
     data = base_workbook(rows)
-    kind = rng.choice(["dimension", "last-row", "wide-row", "shared-strings", "inflating", "gaps"])
+    kind = rng.choice(["dimension", "last-row", "wide-row", "shared-strings", "inflating", "gaps", "styles",
+                       "tiny-strings"])
     if kind == "dimension":
         return kind, rewrite(data, lambda s: s.replace('<dimension ref="A1:C13" />', '<dimension ref="A1:XFD1048576"/>')
                              .replace('<dimension ref="A1:C13"/>', '<dimension ref="A1:XFD1048576"/>'))
@@ -70,11 +71,31 @@ def case(rng: random.Random) -> tuple[str, bytes]:
         count = rng.choice([10_000, 50_000, 200_000])
         strings = "".join(f"<si><t>{'x' * rng.randint(1, 30)}</t></si>" for _ in range(count))
         return kind, rewrite(data, extra=[("xl/sharedStrings.xml", f'<sst count="{count}">{strings}</sst>')])
+    if kind == "styles":  # thousands of cell formats and fonts: parsed whole before the first row
+        count = rng.choice([5_000, 20_000, 40_000])
+        return kind, _styles(data, count)
+    if kind == "tiny-strings":  # as many shared strings as fit in the container's cap
+        count = rng.choice([50_000, 150_000])
+        return kind, rewrite(data, extra=[("xl/sharedStrings.xml", f'<sst count="{count}">' + "<si><t/></si>" * count
+                                           + "</sst>")])
     if kind == "inflating":
         return kind, rewrite(data, extra=[("xl/media/padding.bin", b"\0" * rng.choice([3, 50, 200]) * 1024 * 1024)])
     gaps = sorted(rng.sample(range(14, 1_000_000), 500))
     rows_xml = "".join(f'<row r="{r}"><c r="A{r}"><v>0</v></c></row>' for r in gaps)
     return kind, rewrite(data, lambda s: s.replace("</sheetData>", rows_xml + "</sheetData>"))
+
+
+def _styles(data: bytes, count: int) -> bytes:
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(data)) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            content = zin.read(item.filename)
+            if item.filename == "xl/styles.xml":
+                xfs = '<xf numFmtId="0" fontId="0" fillId="0" borderId="0" xfId="0"/>' * count
+                content = content.decode().replace('<cellXfs count="1">', f'<cellXfs count="{count + 1}">' + xfs)
+                content = content.encode()
+            zout.writestr(item, content)
+    return out.getvalue()
 
 
 def _column(index: int) -> str:

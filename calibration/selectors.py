@@ -4,10 +4,14 @@ List selectors fetch what their page shows in a fixed number of queries,
 whatever the number of rows.
 """
 
+import contextlib
+import contextvars
 import datetime
+import hashlib
 from dataclasses import dataclass
 from statistics import mean
 
+from django.core.cache import caches
 from django.db.models import Count, Prefetch, Q, QuerySet
 
 from calibration import reduction as core
@@ -32,13 +36,62 @@ from calibration.models import (
 KEY_FIGURES = ("efl_mm", "cfl_mm", "epsilon_deg", "point_of_symmetry_x_mm", "point_of_symmetry_y_mm")
 
 
+# What a stored file was read as, kept by its SHA-256 in the shared cache (CACHES["figures"]): a file is
+# parsed once, at upload or at its first use, and not again on every page that shows it; a slow workbook
+# costs its reader once. ``from_storage()`` reads every file again, checked against its SHA-256 (reverify).
+_FROM_STORAGE = contextvars.ContextVar("from_storage", default=False)
+PARSED_FILE_TTL_S = None  # for good: the bytes behind a SHA-256 never change
+
+
+@contextlib.contextmanager
+def from_storage():
+    """Within it, stored files are read and parsed again, never taken from the cache."""
+    token = _FROM_STORAGE.set(True)
+    try:
+        yield
+    finally:
+        _FROM_STORAGE.reset(token)
+
+
+def _parsed(key: str, parse):
+    if _FROM_STORAGE.get():
+        return parse()
+    cache = caches["figures"]
+    found = cache.get(key)
+    if found is None:
+        found = parse()
+        cache.set(key, found, timeout=PARSED_FILE_TTL_S)
+    return found
+
+
+def calibrator_digest(calibrator: core.Calibrator) -> str:
+    return hashlib.sha256(repr(calibrator).encode()).hexdigest()[:32]
+
+
+def _named(name: str) -> str:
+    """A file's name in a cache key (the messages name the file as it was uploaded), as hex."""
+    return hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:16]
+
+
+def _rtable_key(sha256: str, name: str, calibrator: core.Calibrator) -> str:
+    return f"parsed:rtable:{sha256}:{_named(name)}:{calibrator_digest(calibrator)}"
+
+
+def remember_rtable(rtable: RTable, calibrator: core.Calibrator, table: core.RTable) -> None:
+    """Keep what an upload just read (services.rtables_upload), so that no page reads the file again."""
+    caches["figures"].set(_rtable_key(rtable.sha256, rtable.file_name, calibrator), table, timeout=PARSED_FILE_TTL_S)
+
+
 def core_calibrator(configuration: CalibratorConfiguration) -> core.Calibrator:
-    """The calibrator of the numerical core, read again from the stored file."""
-    return core.read_calibrator(bytes(configuration.content), name=configuration.file_name)
+    """The calibrator of the numerical core, as read from the stored file."""
+    return _parsed(f"parsed:calibrator:{configuration.sha256}:{_named(configuration.file_name)}",
+                   lambda: core.read_calibrator(bytes(configuration.content), name=configuration.file_name))
 
 
 def core_rtable(rtable: RTable, calibrator: core.Calibrator) -> core.RTable:
-    return core.read_rtable(bytes(rtable.content), calibrator, name=rtable.file_name)
+    """The r-table as the core reads it with ``calibrator``, as read from the stored file."""
+    return _parsed(_rtable_key(rtable.sha256, rtable.file_name, calibrator),
+                   lambda: core.read_rtable(bytes(rtable.content), calibrator, name=rtable.file_name))
 
 
 def reduction_core_inputs(reduction: Reduction) -> tuple[core.Calibrator, list[core.RTable]]:
@@ -52,7 +105,8 @@ def core_fiducials(fiducial_file: FiducialFile | None) -> core.FiducialFile | No
     """The core's fiducial file, read again from the stored file (None for None)."""
     if fiducial_file is None:
         return None
-    return core.read_fiducials(bytes(fiducial_file.content), name=fiducial_file.file_name)
+    return _parsed(f"parsed:fiducials:{fiducial_file.sha256}:{_named(fiducial_file.file_name)}",
+                   lambda: core.read_fiducials(bytes(fiducial_file.content), name=fiducial_file.file_name))
 
 
 def active_fiducial_file(plate: Plate) -> FiducialFile | None:

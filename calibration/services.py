@@ -48,6 +48,7 @@ from calibration.selectors import (
     authorisation_on,
     core_calibrator,
     core_rtable,
+    remember_rtable,
 )
 from calibration.tokens import fresh_token
 
@@ -302,6 +303,7 @@ def rtables_upload(
             rtable.save()
             new_files.append((file, rtable))
             just_read[rtable.pk] = table
+            remember_rtable(rtable, calibrator, table)  # read once: no page reads the file again
             events.record(EventKind.UPLOAD, user=user, obj=rtable, data={
                 "plate": plate.pk, "diameter": rtable.diameter, "file": rtable.file_name, "sha256": rtable.sha256,
                 "supersedes": old.pk if old else None,

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from calibration import reduction as core
 from calibration.certification import adjust, stated_fiducial_file
-from calibration.selectors import reduction_core_inputs
+from calibration.selectors import from_storage, reduction_core_inputs
 
 TOLERANCE_MM = 0.0005
 TOLERANCE_DEG = 0.0001
@@ -30,6 +30,13 @@ class Difference:
 
 
 def reverify_certificate(certificate) -> list[Difference]:
+    """Every figure of the certificate, recomputed from its stored files read again (never from the cache of
+    parsed files), each checked against its SHA-256."""
+    with from_storage():
+        return _reverify(certificate)
+
+
+def _reverify(certificate) -> list[Difference]:
     differences = []
     for reduction in certificate.reductions.select_related("plate", "configuration"):
         calibrator, tables = reduction_core_inputs(reduction)

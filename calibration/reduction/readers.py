@@ -30,6 +30,10 @@ MAX_COLUMNS = 16
 # An r-table workbook unpacks to about 10 KiB in about ten parts.
 MAX_XLSX_UNCOMPRESSED = 2 * 1024 * 1024
 MAX_XLSX_MEMBERS = 64
+# openpyxl parses these whole before it reads a row (no deadline reaches them): each is capped by itself. An
+# r-table's styles take a few KiB, its shared strings less (20,000 cell formats took 0.6 s, and a slower
+# server 5 s, in 1.3 MB of styles).
+MAX_XLSX_PART_BYTES = {"xl/styles.xml": 256 * 1024, "xl/sharedStrings.xml": 256 * 1024}
 # The time one workbook may take to read, whatever it holds (an r-table takes milliseconds).
 MAX_READ_SECONDS = 5.0
 
@@ -610,6 +614,12 @@ def _check_xlsx_container(name, data, error):
     if len(members) > MAX_XLSX_MEMBERS:
         raise error(name, 1, f"the workbook holds {len(members)} parts; an r-table's has about ten "
                              f"(at most {MAX_XLSX_MEMBERS})")
+    for member in members:
+        limit = MAX_XLSX_PART_BYTES.get(member.filename)
+        if limit is not None and member.file_size > limit:
+            raise error(name, 1, f"the workbook's {member.filename.rsplit('/', 1)[-1]} unpacks to "
+                                 f"{member.file_size // 1024} KiB, more than {limit // 1024} KiB (an r-table's takes a "
+                                 "few); save the r-table alone in a new workbook")
     total = sum(member.file_size for member in members)
     if total > MAX_XLSX_UNCOMPRESSED:
         raise error(name, 1, f"the workbook unpacks to {total // 1024} KiB, more than "

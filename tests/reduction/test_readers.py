@@ -202,11 +202,39 @@ def test_a_workbook_that_unpacks_to_megabytes_is_refused_before_it_is_parsed(tmp
             zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             zout.writestr(item, zin.read(item.filename))
-        zout.writestr("xl/sharedStrings.xml", "<sst>" + "<si><t>x</t></si>" * 400_000 + "</sst>")
+        zout.writestr("xl/media/padding.bin", b"\0" * 3 * 1024 * 1024)
     path = tmp_path / "strings.xlsx"
     path.write_bytes(target.getvalue())
     assert path.stat().st_size < 100_000
     with pytest.raises(RTableError, match=r"strings.xlsx:1: the workbook unpacks to \d+ KiB, more than 2048 KiB"):
+        read_rtable(path, seed_calibrator)
+
+
+@pytest.mark.parametrize("part, content", [
+    ("xl/sharedStrings.xml", "<sst>" + "<si><t>x</t></si>" * 40_000 + "</sst>"),
+    ("xl/styles.xml", None),  # 20,000 cell formats: parsed whole by openpyxl before the first row
+])
+def test_the_parts_openpyxl_parses_whole_are_capped_each(tmp_path, seed_calibrator, part, content):
+    """An 8 KiB workbook whose styles took 5 s to parse on a server (issue #23): refused at the container."""
+    import zipfile
+
+    target = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(xlsx_bytes([["bank", "beta_deg", "r_mm"]]))) as zin, \
+            zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "xl/styles.xml" and content is None:
+                xfs = '<xf numFmtId="0" fontId="0" fillId="0" borderId="0" xfId="0"/>' * 20_000
+                data = data.decode().replace('<cellXfs count="1">', '<cellXfs count="20001">' + xfs).encode()
+            if item.filename != part or content is None:
+                zout.writestr(item, data)
+        if content is not None:
+            zout.writestr(part, content)
+    path = tmp_path / "parts.xlsx"
+    path.write_bytes(target.getvalue())
+    assert path.stat().st_size < 20_000
+    name = part.rsplit("/", 1)[-1]
+    with pytest.raises(RTableError, match=rf"parts.xlsx:1: the workbook's {name} unpacks to \d+ KiB, more than 256"):
         read_rtable(path, seed_calibrator)
 
 
