@@ -4,6 +4,8 @@ Same services and selectors as the pages. A refused file answers 400 with
 ``{"errors": [{"file": ..., "line": ..., "message": ...}]}`` and saves nothing.
 """
 
+from decimal import Decimal
+
 from django.core.exceptions import ValidationError as DjangoValidationError
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import OpenApiResponse, extend_schema, extend_schema_field, inline_serializer
@@ -111,7 +113,17 @@ class CustomerSerializer(serializers.ModelSerializer):
         fields = ["id", "name", "address", "contact"]
 
 
+@extend_schema_field({"type": "string", "format": "decimal", "pattern": r"^\d{1,4}(\.\d{1,3})?$",
+                      "example": "152.400"})
+class FocalLengthField(serializers.DecimalField):
+    """A focal length in mm, up to 9999.999: the schema's pattern asks for at least one digit (DRF's own
+    allows an empty string, which the API then refuses)."""
+
+
 class CameraSerializer(serializers.ModelSerializer):
+    nominal_focal_length_mm = FocalLengthField(max_digits=7, decimal_places=3, min_value=Decimal("0.001"),
+                                               help_text="The nominal focal length (mm), e.g. 152.400")
+
     class Meta:
         model = Camera
         fields = ["id", "customer", "make", "model", "serial", "lens_make", "lens_model", "lens_serial",
@@ -273,7 +285,7 @@ class CameraDetail(generics.RetrieveAPIView):
 class CalibratorList(generics.ListCreateAPIView):
     write_roles = (LAB_ADMIN,)
     serializer_class = CalibratorSerializer
-    parser_classes = [MultiPartParser, FormParser]
+    parser_classes = [MultiPartParser]  # a file upload: multipart only (the schema offers no other)
 
     def get_queryset(self):
         return selectors.calibrators_list().prefetch_related(selectors.newest_configuration_prefetch())
@@ -328,7 +340,7 @@ class CalibratorConfigurations(generics.GenericAPIView):
 
     write_roles = (LAB_ADMIN,)
     serializer_class = ConfigurationSerializer
-    parser_classes = [MultiPartParser, FormParser]
+    parser_classes = [MultiPartParser]  # a file upload: multipart only (the schema offers no other)
     queryset = Calibrator.objects.all()
 
     @extend_schema(responses={201: CalibratorSerializer, 400: OpenApiResponse(ERRORS)})
@@ -422,7 +434,7 @@ class RTableUploadSerializer(serializers.Serializer):
 
 class PlateRTables(APIView):
     write_roles = (TECHNICIAN,)
-    parser_classes = [MultiPartParser, FormParser]
+    parser_classes = [MultiPartParser]  # a file upload: multipart only (the schema offers no other)
 
     @extend_schema(
         request=RTableUploadSerializer,

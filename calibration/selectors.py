@@ -260,14 +260,15 @@ def calibrator_configurations(calibrator: Calibrator) -> QuerySet[CalibratorConf
 def calibrations_list(*, search: str = "", status: str = "", sort: str = "-created") -> QuerySet[Calibration]:
     # Plates are prefetched for the page shown, not counted over the whole table.
     queryset = Calibration.objects.select_related("camera__customer", "configuration__calibrator").prefetch_related(
-        Prefetch("plates", queryset=Plate.objects.order_by("label"))
-    )
+        Prefetch("plates", queryset=Plate.objects.order_by("label")), "certificates")
     if status:
         queryset = queryset.filter(status=status)
     if search.strip():
-        # Find the cameras first (thousands of rows), then their calibrations by index.
+        # Find the cameras first (thousands of rows), then their calibrations by index; or a certificate's
+        # number (CAL-2026-0002), which finds the calibrations it was issued from (every revision's)
         cameras = _search(Camera.objects.all(), search, ("serial", "make", "model", "customer__name"))
-        queryset = queryset.filter(camera__in=cameras.values("pk"))
+        numbered = Calibration.objects.filter(certificates__number__iexact=search.strip()).values("pk")
+        queryset = queryset.filter(Q(camera__in=cameras.values("pk")) | Q(pk__in=numbered))
     return _sorted(queryset, sort, CALIBRATION_SORTS, "-created")
 
 

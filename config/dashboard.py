@@ -26,7 +26,7 @@ QUEUE_WINDOW = 200
 def _calibrations(status, *where):
     return (Calibration.objects.filter(*where, status=status)
             .select_related("camera__customer", "configuration__calibrator", "technician")
-            .prefetch_related("plates", Prefetch("workflow_events", queryset=WorkflowEvent.objects
+            .prefetch_related("plates", "certificates", Prefetch("workflow_events", queryset=WorkflowEvent.objects
                                                  .select_related("user").order_by("-created_at", "-id"),
                                                  to_attr="events_newest_first"))
             .order_by("-created_at", "-id")[:QUEUE_WINDOW])

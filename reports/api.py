@@ -91,8 +91,9 @@ class CertificateCameraModel(APIView):
 
     @extend_schema(
         parameters=[OpenApiParameter("format", str, enum=list(selectors.CAMERA_MODEL_FILES), required=True),
-                    OpenApiParameter("pixel_mm", float, required=True,
-                                     description="The pixel size of the scan or digital back (mm), e.g. 0.012"),
+                    OpenApiParameter("pixel_mm", {"type": "number", "minimum": 0.001, "maximum": 1}, required=True,
+                                     description="The pixel size of the scan or digital back (mm), 0.001 to 1, "
+                                                 "e.g. 0.012"),
                     OpenApiParameter("revision", int, required=False)],
         responses={(200, "text/plain"): OpenApiResponse(response=OpenApiTypes.STR,
                                                         description="The camera model file: OpenCV FileStorage "

@@ -142,3 +142,12 @@ def test_a_session_idle_for_half_an_hour_ends(client, people, settings):
     session["last_seen"] = int(time.time()) - settings.SESSION_IDLE_S + 60
     session.save()
     assert client.get(reverse("calibration:calibrations")).status_code == 200
+
+
+def test_staff_find_a_calibration_by_its_certificate_number(client, issued, people):
+    """Issue #22, 6: "CAL-2026-0002" found nothing on the calibrations list, which had no certificate column."""
+    client.force_login(people["tech"])
+    page = client.get(reverse("calibration:calibrations"), {"q": issued.number.lower()}).content.decode()
+    assert f'href="{issued.calibration.get_absolute_url()}"' in page and f"<td>{issued.number}</td>" in page
+    assert "None." not in client.get(reverse("calibration:calibrations"), {"q": issued.number}).content.decode()
+    assert "None." in client.get(reverse("calibration:calibrations"), {"q": "CAL-1999-0001"}).content.decode()
