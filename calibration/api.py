@@ -10,7 +10,6 @@ from django.core.exceptions import ValidationError as DjangoValidationError
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import OpenApiResponse, extend_schema, extend_schema_field, inline_serializer
 from rest_framework import generics, serializers, status
-from rest_framework.authtoken.models import Token
 from rest_framework.authtoken.views import ObtainAuthToken
 from rest_framework.exceptions import APIException
 from rest_framework.parsers import FormParser, MultiPartParser
@@ -22,7 +21,7 @@ from calibration import selectors, services
 from calibration.certification import NotCertifiable, certified_figures
 from calibration.clients import client_address
 from calibration.forms import MAX_FILES_PER_UPLOAD
-from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction
+from calibration.models import ApiToken, Calibration, Calibrator, Camera, Customer, Plate, Reduction
 from calibration.parsers import StrictJSONParser
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
 from calibration.readiness import readiness
@@ -93,14 +92,14 @@ class TokenView(ObtainAuthToken):
         if not valid:
             raise serializers.ValidationError(serializer.errors)
         user = serializer.validated_data["user"]
-        token = services.token_issue(user=user, address=client_address(request))
-        return Response({"token": token.key, "expires_at": token.created + token_ttl()})
+        token, key = services.token_issue(user=user, address=client_address(request))
+        return Response({"token": key, "expires_at": token.created_at + token_ttl()})
 
     @extend_schema(request=None, responses={204: OpenApiResponse(description="The token is revoked"),
                                             401: OpenApiResponse(description="Not authenticated by a token")})
     def delete(self, request, *args, **kwargs):
         """Revoke the token that authenticated this request."""
-        if not isinstance(request.auth, Token):
+        if not isinstance(request.auth, ApiToken):
             return Response({"detail": "Authenticate with the token to revoke it."},
                             status=status.HTTP_401_UNAUTHORIZED)
         services.token_revoke(token=request.auth, user=request.user)

@@ -13,7 +13,6 @@ from django.contrib.auth.models import Group, User
 from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
 from django.utils import timezone
-from rest_framework.authtoken.models import Token
 from simple_history.utils import bulk_create_with_history
 
 from calibration import abilities, events, storage
@@ -22,6 +21,7 @@ from calibration.certification import adjusted_figures, evaluation_inputs, store
 from calibration.events import EventKind
 from calibration.models import (
     REVISION_FIELDS,
+    ApiToken,
     Authorisation,
     Calibration,
     Calibrator,
@@ -50,7 +50,7 @@ from calibration.selectors import (
     core_rtable,
     remember_rtable,
 )
-from calibration.tokens import fresh_token
+from calibration.tokens import new_token
 
 
 @dataclass(frozen=True)
@@ -587,18 +587,21 @@ def _plain(value):
     return value.pk if hasattr(value, "pk") else value
 
 
-def token_issue(*, user, address: str = "") -> Token:
-    """The user's API token (a new one when the old has expired), and the login in the audit log."""
+def token_issue(*, user, address: str = "") -> tuple[ApiToken, str]:
+    """A new API token of the user (one per device that asks) and its key, shown once; the login in the
+    audit log, with the token's prefix."""
     with transaction.atomic():
-        token = fresh_token(user)
-        events.record(EventKind.LOGIN, user=user, data={"via": "api-token", "address": address})
-    return token
+        token, key = new_token(user)
+        events.record(EventKind.LOGIN, user=user, data={"via": "api-token", "address": address,
+                                                        "token": token.prefix})
+    return token, key
 
 
-def token_revoke(*, token: Token, user) -> None:
+def token_revoke(*, token: ApiToken, user) -> None:
     with transaction.atomic():
+        prefix = token.prefix
         token.delete()
-        events.record(EventKind.LOGIN, user=user, data={"via": "api-token", "revoked": True})
+        events.record(EventKind.LOGOUT, user=user, data={"via": "api-token", "token": prefix})
 
 
 def certified_evaluation(*, calibration: Calibration) -> CertifiedEvaluation:
@@ -751,7 +754,7 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
             account.is_active = active
             account.save(update_fields=["is_active"])
         if not active:
-            Token.objects.filter(user=account).delete()
+            ApiToken.objects.filter(user=account).delete()
         profile = StaffProfile.objects.filter(user=account).first()
         was_title = profile.title if profile else ""
         title = was_title if title is None else title

@@ -1,10 +1,13 @@
-"""API tokens that expire, and end with the session's owner's say-so.
+"""API tokens: hashed, one per device, expiring, and ended by their owner's say-so.
 
-A token lives ``API_TOKEN_TTL_S`` seconds from when it was issued (default
-eight hours, a working day); ``DELETE /api/v1/token/`` revokes it; logging out
-and changing the password revoke every token of the account.
+``POST /api/v1/token/`` issues a new key each time it is asked (one per device or script) and stores only
+its SHA-256 (``ApiToken``): the key is shown once. A token lives ``API_TOKEN_TTL_S`` seconds from when it
+was issued (default eight hours, a working day); ``DELETE /api/v1/token/`` revokes the one it is sent
+with; logging out, changing the password and deactivating the account revoke every token of the account.
 """
 
+import hashlib
+import secrets
 from datetime import timedelta
 
 from django.conf import settings
@@ -13,37 +16,63 @@ from django.contrib.auth.signals import user_logged_out
 from django.db.models.signals import pre_save
 from django.dispatch import receiver
 from django.utils import timezone
-from rest_framework.authentication import TokenAuthentication
-from rest_framework.authtoken.models import Token
+from rest_framework.authentication import BaseAuthentication, get_authorization_header
 from rest_framework.exceptions import AuthenticationFailed
+
+from calibration.models import ApiToken
+
+KEYWORD = "Token"
 
 
 def token_ttl() -> timedelta:
     return timedelta(seconds=settings.API_TOKEN_TTL_S)
 
 
-def fresh_token(user) -> Token:
-    """The user's token, a new one when the old has expired."""
-    token = Token.objects.filter(user=user).first()
-    if token is not None and token.created + token_ttl() <= timezone.now():
+def digest_of(key: str) -> str:
+    return hashlib.sha256(key.encode()).hexdigest()
+
+
+def new_token(user) -> tuple[ApiToken, str]:
+    """A new token of ``user`` and its key (the key is not stored: only its SHA-256)."""
+    key = secrets.token_urlsafe(32)
+    return ApiToken.objects.create(user=user, digest=digest_of(key), prefix=key[:8]), key
+
+
+def token_for_key(key: str) -> ApiToken:
+    """The live token of an active account with this key; AuthenticationFailed with the reason otherwise."""
+    token = ApiToken.objects.select_related("user").filter(digest=digest_of(key)).first()
+    if token is None or not token.user.is_active:
+        raise AuthenticationFailed("Invalid token.")
+    if token.created_at + token_ttl() <= timezone.now():
         token.delete()
-        token = None
-    return token or Token.objects.create(user=user)
+        raise AuthenticationFailed("The token has expired; ask for a new one at /api/v1/token/.")
+    return token
 
 
-class ExpiringTokenAuthentication(TokenAuthentication):
-    def authenticate_credentials(self, key):
-        user, token = super().authenticate_credentials(key)
-        if token.created + token_ttl() <= timezone.now():
-            token.delete()
-            raise AuthenticationFailed("The token has expired; ask for a new one at /api/v1/token/.")
-        return user, token
+class HashedTokenAuthentication(BaseAuthentication):
+    """``Authorization: Token <key>``, checked against the stored SHA-256 of every live token."""
+
+    def authenticate(self, request):
+        parts = get_authorization_header(request).split()
+        if not parts or parts[0].lower() != KEYWORD.lower().encode():
+            return None
+        if len(parts) != 2:
+            raise AuthenticationFailed("Invalid token header: 'Token <key>', one key, no spaces.")
+        try:
+            key = parts[1].decode()
+        except UnicodeError:
+            raise AuthenticationFailed("Invalid token header: the key is not text.") from None
+        token = token_for_key(key)
+        return token.user, token
+
+    def authenticate_header(self, request):
+        return KEYWORD
 
 
 @receiver(user_logged_out, dispatch_uid="revoke-tokens-on-logout")
 def revoke_on_logout(sender, request, user, **kwargs):
     if user is not None:
-        Token.objects.filter(user=user).delete()
+        ApiToken.objects.filter(user=user).delete()
 
 
 @receiver(pre_save, sender=get_user_model(), dispatch_uid="revoke-tokens-on-password-change")
@@ -52,4 +81,4 @@ def revoke_on_password_change(sender, instance, **kwargs):
         return
     stored = sender.objects.filter(pk=instance.pk).values_list("password", flat=True).first()
     if stored is not None and stored != instance.password:
-        Token.objects.filter(user_id=instance.pk).delete()
+        ApiToken.objects.filter(user_id=instance.pk).delete()

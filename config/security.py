@@ -72,13 +72,13 @@ def _valid_token(header: str) -> bool:
     """An ``Authorization: Token <key>`` header with a live token of an active account."""
     from rest_framework.exceptions import AuthenticationFailed
 
-    from calibration.tokens import ExpiringTokenAuthentication
+    from calibration.tokens import token_for_key
 
     kind, _, key = header.partition(" ")
     if kind != "Token" or not key.strip():
         return False
     try:
-        ExpiringTokenAuthentication().authenticate_credentials(key.strip())
+        token_for_key(key.strip())
     except AuthenticationFailed:
         return False
     return True

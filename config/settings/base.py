@@ -216,7 +216,7 @@ LAB_DEMO = os.environ.get("LAB_DEMO", "1") == "1"
 
 REST_FRAMEWORK = {
     "DEFAULT_AUTHENTICATION_CLASSES": [
-        "calibration.tokens.ExpiringTokenAuthentication",
+        "calibration.tokens.HashedTokenAuthentication",
         "rest_framework.authentication.SessionAuthentication",
     ],
     "DEFAULT_PERMISSION_CLASSES": ["calibration.permissions.RolePermission"],

@@ -178,7 +178,9 @@ def test_tokens_expire_are_revoked_and_end_with_a_password_change(client, settin
     import datetime
 
     from django.contrib.auth.models import Group, User
-    from rest_framework.authtoken.models import Token
+
+    from calibration.models import ApiToken
+    from calibration.tokens import digest_of
 
     user = User.objects.create_user("tokentech", password="long-enough-pass-1")
     user.groups.add(Group.objects.get_or_create(name="Technician")[0])
@@ -194,15 +196,21 @@ def test_tokens_expire_are_revoked_and_end_with_a_password_change(client, settin
 
     key = token()
     assert status_with(key) == 200
-    Token.objects.filter(key=key).update(created=Token.objects.get(key=key).created - datetime.timedelta(
+    # only the key's SHA-256 is stored: a copy of the database holds no usable token
+    stored = ApiToken.objects.get(user=user)
+    assert stored.digest == digest_of(key) and key not in str(list(ApiToken.objects.values()))
+    assert status_with(stored.digest) == 401
+    ApiToken.objects.filter(pk=stored.pk).update(created_at=stored.created_at - datetime.timedelta(
         seconds=settings.API_TOKEN_TTL_S + 1))
     assert status_with(key) == 401  # expired
-    assert token() != key  # a new one replaces it
+    assert token() != key  # a new one
 
-    key = token()
+    # one token per device: a second leaves the first working, and revoking one leaves the other
+    key, other = token(), token()
+    assert key != other and status_with(key) == status_with(other) == 200
     revoker = APIClient(HTTP_AUTHORIZATION=f"Token {key}")
     assert revoker.delete(reverse("api-token")).status_code == 204
-    assert status_with(key) == 401
+    assert status_with(key) == 401 and status_with(other) == 200
 
     key = token()
     user.set_password("another-long-pass-2")

@@ -331,7 +331,7 @@ def test_plate_page_without_reduction_says_so(staff_client, plate):
 def test_dashboard_lists_calibrations_with_a_constant_number_of_queries(
     staff_client, reduced_plate, django_assert_max_num_queries
 ):
-    with django_assert_max_num_queries(10):
+    with django_assert_max_num_queries(11):  # one of them the certificates of the rows shown
         response = staff_client.get(reverse("dashboard"))
     assert response.status_code == 200
     assert [c.pk for c in response.context["queues"]["in_progress"]] == [reduced_plate.calibration_id]
@@ -445,9 +445,9 @@ def test_every_form_page_has_a_way_back(staff_client, reduced_plate):
 
 
 def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, people):
-    from rest_framework.authtoken.models import Token
-
+    from calibration.models import ApiToken
     from calibration.roles import LAB_ADMIN, REVIEWER
+    from calibration.tokens import new_token
     from tests.factories import grant, invitation_link
 
     admin = grant(people["signatory"], LAB_ADMIN)
@@ -469,12 +469,12 @@ def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, 
                                                       "email": "x@example.org"}).status_code == 400
     # give a role, take one, deactivate: the account keeps its work, loses its tokens
     tech = people["tech"]
-    Token.objects.create(user=tech)
+    new_token(tech)
     client.post(reverse("calibration:staff-edit", args=[tech.pk]), {"roles": ["Technician", REVIEWER], "active": "on"})
     assert set(tech.groups.values_list("name", flat=True)) == {"Technician", REVIEWER}
     client.post(reverse("calibration:staff-edit", args=[tech.pk]), {"roles": ["Technician"]})
     tech.refresh_from_db()
-    assert not tech.is_active and not Token.objects.filter(user=tech).exists()
+    assert not tech.is_active and not ApiToken.objects.filter(user=tech).exists()
     assert set(tech.groups.values_list("name", flat=True)) == {"Technician"}
     # nobody locks themselves out
     response = client.post(reverse("calibration:staff-edit", args=[admin.pk]), {"roles": ["Signatory"],

@@ -43,7 +43,7 @@ def test_a_number_with_a_slash_is_told_what_a_number_is(client):
 
 
 def test_only_a_live_token_earns_the_larger_body_limit(client, people, settings):
-    from rest_framework.authtoken.models import Token
+    from calibration.tokens import new_token
 
     settings.MAX_ANONYMOUS_REQUEST_BYTES, settings.MAX_REQUEST_BYTES = 1000, 100_000
     body = b"{" + b" " * 5000 + b"}"
@@ -51,9 +51,9 @@ def test_only_a_live_token_earns_the_larger_body_limit(client, people, settings)
         response = client.generic("POST", reverse("api-customers"), body, content_type="application/json",
                                   HTTP_AUTHORIZATION=header)
         assert response.status_code == 413, header
-    token = Token.objects.create(user=people["tech"])
+    _, key = new_token(people["tech"])
     response = client.generic("POST", reverse("api-customers"), body, content_type="application/json",
-                              HTTP_AUTHORIZATION=f"Token {token.key}")
+                              HTTP_AUTHORIZATION=f"Token {key}")
     assert response.status_code == 400  # read, and refused for what it says (no name), not for its size
 
 
