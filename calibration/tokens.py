@@ -16,12 +16,10 @@ from django.contrib.auth.signals import user_logged_out
 from django.db.models.signals import pre_save
 from django.dispatch import receiver
 from django.utils import timezone
-from rest_framework.authentication import BaseAuthentication, get_authorization_header
+from rest_framework.authentication import TokenAuthentication
 from rest_framework.exceptions import AuthenticationFailed
 
 from calibration.models import ApiToken
-
-KEYWORD = "Token"
 
 
 def token_ttl() -> timedelta:
@@ -49,24 +47,13 @@ def token_for_key(key: str) -> ApiToken:
     return token
 
 
-class HashedTokenAuthentication(BaseAuthentication):
-    """``Authorization: Token <key>``, checked against the stored SHA-256 of every live token."""
+class HashedTokenAuthentication(TokenAuthentication):
+    """``Authorization: Token <key>`` (DRF's header parsing), the key checked against the stored SHA-256 of
+    every live token instead of a key stored in clear."""
 
-    def authenticate(self, request):
-        parts = get_authorization_header(request).split()
-        if not parts or parts[0].lower() != KEYWORD.lower().encode():
-            return None
-        if len(parts) != 2:
-            raise AuthenticationFailed("Invalid token header: 'Token <key>', one key, no spaces.")
-        try:
-            key = parts[1].decode()
-        except UnicodeError:
-            raise AuthenticationFailed("Invalid token header: the key is not text.") from None
+    def authenticate_credentials(self, key):
         token = token_for_key(key)
         return token.user, token
-
-    def authenticate_header(self, request):
-        return KEYWORD
 
 
 @receiver(user_logged_out, dispatch_uid="revoke-tokens-on-logout")
