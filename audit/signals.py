@@ -20,8 +20,9 @@ def login(sender, request, user, **kwargs):
 
 @receiver(user_login_failed, dispatch_uid="audit-login-failed")
 def login_failed(sender, credentials, request=None, **kwargs):
-    audit.record(AuditEvent.Kind.LOGIN_FAILED, username=str(credentials.get("username", ""))[:150],
-                 data={"address": _address(request)})
+    # a wrong password typed to sign a certificate is not a failed login (reports/services.py says which)
+    kind = AuditEvent.Kind.SIGN_FAILED if credentials.get("purpose") == "signing" else AuditEvent.Kind.LOGIN_FAILED
+    audit.record(kind, username=str(credentials.get("username", ""))[:150], data={"address": _address(request)})
 
 
 @receiver(user_logged_out, dispatch_uid="audit-logout")

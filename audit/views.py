@@ -113,16 +113,26 @@ def _history_entries(record_label, history):
 
 
 def _calibration_records(calibration):
+    """The calibration's records with their histories, and the objects whose audit events belong to its
+    timeline: the calibration, its plates, r-tables, fiducial files, reductions and certificates."""
     records = [(str(calibration), calibration.history.all())]
+    objects = [calibration]
     for plate in calibration.plates.all():
         records.append((f"Plate {plate.label}", plate.history.all()))
+        objects.append(plate)
         for rtable in plate.rtables.all():
             records.append((f"R-table {rtable.file_name} (plate {plate.label})", rtable.history.all()))
+            objects.append(rtable)
+        for fiducials in plate.fiducial_files.all():
+            records.append((f"Fiducial file {fiducials.file_name} (plate {plate.label})", fiducials.history.all()))
+            objects.append(fiducials)
         for reduction in plate.reductions.all():
             records.append((f"Reduction {reduction.pk} (plate {plate.label})", reduction.history.all()))
+            objects.append(reduction)
     for certificate in calibration.certificates.all():
         records.append((str(certificate), certificate.history.all()))
-    return records
+        objects.append(certificate)
+    return records, [(obj._meta.label_lower, obj.pk) for obj in objects]
 
 
 @action_required("audit")
@@ -130,10 +140,10 @@ def timeline(request, kind: str, pk: int):
     if kind == "camera":
         camera = get_object_or_404(Camera, pk=pk)
         subject, records = str(camera), [(str(camera), camera.history.all())]
+        objects = [("calibration.camera", camera.pk)]
         for calibration in camera.calibrations.all():
-            records += _calibration_records(calibration)
-        objects = [("calibration.camera", camera.pk)] + [("calibration.calibration", c.pk)
-                                                        for c in camera.calibrations.all()]
+            more_records, more_objects = _calibration_records(calibration)
+            records, objects = records + more_records, objects + more_objects
     elif kind == "certificate":
         certificate = get_object_or_404(Certificate, pk=pk)
         revisions = Certificate.objects.filter(number=certificate.number).order_by("revision")
@@ -142,8 +152,8 @@ def timeline(request, kind: str, pk: int):
         objects = [(certificate._meta.label_lower, revision.pk) for revision in revisions]
     elif kind == "calibration":
         calibration = get_object_or_404(Calibration, pk=pk)
-        subject, records = str(calibration), _calibration_records(calibration)
-        objects = [("calibration.calibration", calibration.pk)]
+        subject = str(calibration)
+        records, objects = _calibration_records(calibration)
     else:
         raise Http404("No such timeline")
     entries = [entry for label, history in records for entry in _history_entries(label, history)]

@@ -442,6 +442,8 @@ class PlateRTables(APIView):
                                                     "diameter still lacks an r-table or when only the fiducial "
                                                     "file (header point,x_mm,y_mm) was sent; with the plate's "
                                                     "active r-tables and fiducial file"),
+                   200: OpenApiResponse(description="Every file is already the plate's, byte for byte: nothing "
+                                                    "was stored (detail, unchanged: the file names)"),
                    400: OpenApiResponse(ERRORS)},
     )
     def post(self, request, pk: int):
@@ -462,6 +464,8 @@ class PlateRTables(APIView):
             return rejected(error.errors)
         except services.CalibrationFrozen as error:
             raise Frozen(str(error)) from None
+        except services.NothingChanged as unchanged:
+            return Response({"detail": str(unchanged), "unchanged": unchanged.names}, status=status.HTTP_200_OK)
         stored = {
             "rtables": [{"id": r.pk, "diameter": r.diameter, "file_name": r.file_name, "sha256": r.sha256}
                         for r in selectors.active_rtables(plate)],

@@ -17,6 +17,7 @@ from django.db import models
 class EventKind(models.TextChoices):
     LOGIN = "login", "Login"
     LOGIN_FAILED = "login_failed", "Failed login"
+    SIGN_FAILED = "sign_failed", "Wrong signing password"
     LOCKOUT = "lockout", "Account locked after failed logins"
     LOGOUT = "logout", "Logout"
     PASSWORD = "password", "Password set or changed"

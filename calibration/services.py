@@ -80,6 +80,18 @@ def _name_error(file, error_class):
     return None
 
 
+class NothingChanged(Exception):
+    """Every file of an upload is already the plate's, byte for byte: nothing was stored."""
+
+    def __init__(self, names: list[str]):
+        self.names = names
+        super().__init__(f"{', '.join(names)}: already uploaded, nothing changed.")
+
+
+def _sha256(file) -> str:
+    return hashlib.sha256(file.content).hexdigest()
+
+
 class UploadRejected(Exception):
     """The upload was refused; ``errors`` are the reasons, file by file."""
 
@@ -286,6 +298,16 @@ def rtables_upload(
         # Lock the calibration and look again: a submission may have come in meanwhile.
         check_editable(Calibration.objects.select_for_update().get(pk=plate.calibration_id))
         previous = {rtable.diameter: rtable for rtable in active_rtables(plate).select_for_update()}
+        # A file identical to the active one of its diameter (or the plate's fiducial file) changes nothing:
+        # it is not stored again, and supersedes nothing.
+        fiducial_now = active_fiducial_file(plate)
+        same = [file for file, table in parsed if previous.get(table.diameter_name) is not None
+                and previous[table.diameter_name].sha256 == _sha256(file)]
+        same += [file for file, _ in fiducials if fiducial_now is not None and fiducial_now.sha256 == _sha256(file)]
+        parsed = [(file, table) for file, table in parsed if not any(file is other for other in same)]
+        fiducials = [(file, read) for file, read in fiducials if not any(file is other for other in same)]
+        if same and not parsed and not fiducials:
+            raise NothingChanged([file.name for file in same])
         now = timezone.now()
         just_read = {}  # the files of this upload, already read: not read again to reduce
         new_files = []

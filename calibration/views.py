@@ -511,6 +511,9 @@ def _plate_action(request, pk: int, form, act, name: str):
             once.release(request)
             messages.error(request, str(frozen))
             return redirect(plate)
+        except services.NothingChanged as unchanged:
+            messages.info(request, str(unchanged))
+            return redirect(plate)
         else:
             messages.success(request, message)
             return redirect(plate)

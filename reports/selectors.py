@@ -56,15 +56,29 @@ def camera_model(certificate: Certificate, target: str, pixel_mm) -> Fit:
         pixel = float(pixel_mm)
     except (TypeError, ValueError):
         raise ValueError(f"pixel_mm must be a number in mm (e.g. 0.012 for 12 um pixels); got {pixel_mm!r}") from None
+    lens = certified_lens(certificate)
+    return fit_camera_model(lens, target, pixel, source=f"certificate {certificate.number} "
+                                                        f"revision {certificate.revision}")
+
+
+def certified_lens(certificate: Certificate) -> CertifiedLens:
+    """The lens a certificate certifies, in its stated format; ValueError says why there is none."""
     if certificate.certified is None:
         raise ValueError("this certificate predates the calibration adjustment: it certifies no camera model")
     stated = certificate.snapshot.get("camera", {}).get("format", "")
     size = format_size_mm(stated)
     if size is None:
         raise ValueError(f"the certificate states the format {stated!r}, not as 'W x H mm': the image size is unknown")
-    lens = CertifiedLens.from_document(certificate.certified.result, width_mm=size[0], height_mm=size[1])
-    return fit_camera_model(lens, target, pixel, source=f"certificate {certificate.number} "
-                                                        f"revision {certificate.revision}")
+    return CertifiedLens.from_document(certificate.certified.result, width_mm=size[0], height_mm=size[1])
+
+
+def camera_model_unavailable(certificate: Certificate) -> str:
+    """Why the certificate gives no camera model ("" when it does): shown instead of a form that would fail."""
+    try:
+        certified_lens(certificate)
+    except ValueError as reason:
+        return str(reason)
+    return ""
 
 
 def camera_model_name(certificate: Certificate, target: str) -> str:

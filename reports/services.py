@@ -135,7 +135,8 @@ def _check_signatory(user, password: str, request=None):
     if not password:  # not a failed login: nothing was typed
         raise WorkflowError("Type your password to sign.")
     if request is not None:
-        signed = authenticate(request=request, username=user.get_username(), password=password) is not None
+        signed = authenticate(request=request, username=user.get_username(), password=password,
+                              purpose="signing") is not None
         if getattr(request, "axes_locked_out", False):
             raise WorkflowError("Too many failed passwords: signing is locked for a while.")
         if getattr(request, "username_locked", False):

@@ -14,6 +14,8 @@ OBJECT_PAGES = {
     "calibration.calibrator": "calibration:calibrator",
     "calibration.calibration": "calibration:calibration",
     "calibration.plate": "calibration:plate",
+    "calibration.equipment": "calibration:equipment-item",
+    "reports.certificate": ("audit:timeline", "certificate"),  # its timeline: every revision, every event
 }
 
 
@@ -30,6 +32,8 @@ def object_url(event) -> str:
     if name is None or not str(event.object_id).isdigit():
         return ""
     try:
+        if isinstance(name, tuple):
+            return reverse(name[0], kwargs={"kind": name[1], "pk": int(event.object_id)})
         return reverse(name, args=[int(event.object_id)])
     except NoReverseMatch:
         return ""

@@ -132,3 +132,11 @@ def unit(text):
     """A unit as printed: "mm^-2" as mm⁻²."""
     base, _, power = str(text).partition("^")
     return base + power.translate(SUPERSCRIPTS)
+
+
+@register.filter
+def rss_xy(point):
+    """The root sum of squares of a point's x and y standard uncertainties (the budget's convention)."""
+    if not point:
+        return None
+    return (point["x"]["standard_uncertainty"] ** 2 + point["y"]["standard_uncertainty"] ** 2) ** 0.5

@@ -6,7 +6,7 @@ from calibration.models import Calibration, ModelCheckDecision
 from calibration.readiness import readiness
 from reports import abilities
 from reports.models import WorkflowEvent
-from reports.selectors import calibration_certificates, revised_certificate
+from reports.selectors import calibration_certificates, camera_model_unavailable, revised_certificate
 
 register = template.Library()
 
@@ -30,3 +30,9 @@ def workflow_panel(context, calibration):
         "csrf_token": context.get("csrf_token"),
         "request": context.get("request"),
     }
+
+
+@register.filter
+def camera_model_reason(certificate) -> str:
+    """Why a certificate gives no camera model, or "" (reports.selectors.camera_model_unavailable)."""
+    return camera_model_unavailable(certificate)

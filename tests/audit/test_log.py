@@ -100,7 +100,8 @@ def test_superseding_an_rtable_is_in_its_history_and_its_bytes_stay(plate, seed_
     from calibration.models import RTable
 
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
-    services.rtables_upload(plate=plate, files=seed_files[:1], user=technician)
+    again = services.UploadedFile("I-II.csv", seed_files[0].content + b"\n")  # other bytes: a new file
+    services.rtables_upload(plate=plate, files=[again], user=technician)
     old = RTable.objects.filter(diameter="I-II").order_by("id").first()
     assert bytes(old.content) == seed_files[0].content
     assert [h.history_type for h in old.history.order_by("history_id")] == ["+", "~"]

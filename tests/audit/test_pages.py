@@ -73,6 +73,24 @@ def test_the_events_page_shows_data_as_json_and_links_objects(client, technician
         html or f'<a href="/plates/{plate.pk}/">calibration.plate {plate.pk}</a>' in html
 
 
+def test_the_dashboard_links_objects_and_the_timeline_holds_the_files_events(client, issued, people):
+    """Issue #22, 11: objects read "reports.certificate 4", unlinked; timelines left out fiducial uploads."""
+    from calibration import services as lab
+    from reports import services as workflow
+    from tests.factories import LAB_ADMIN, fiducial_file, make_user
+
+    client.force_login(make_user("labadmin", LAB_ADMIN))
+    page = client.get(reverse("dashboard")).content.decode()
+    timeline = reverse("audit:timeline", args=["certificate", issued.pk])
+    assert f'<a href="{timeline}">reports.certificate {issued.pk}</a>' in page
+    revision = workflow.amendment_open(certificate=issued, user=people["tech"], reason="add the fiducial file")
+    lab.rtables_upload(plate=revision.plates.get(), files=[fiducial_file("1A")], user=people["tech"])
+    response = client.get(reverse("audit:timeline", args=["calibration", revision.pk]))
+    kinds = [(e.kind, e.object_type) for e in response.context["events"]]
+    assert ("upload", "calibration.fiducialfile") in kinds and ("reduction", "calibration.reduction") not in kinds
+    assert "Fiducial file 1A-fiducials.csv (plate 1A)" in response.content.decode()
+
+
 def test_the_timeline_shows_who_changed_what(client, technician, plate, seed_files):
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
     client.force_login(grant(technician, "Auditor"))

@@ -51,3 +51,24 @@ def test_a_wrong_password_does_not_burn_the_signing_form(client, calibration, pe
     assert "Issued certificate CAL-" in right.content.decode()
     twice = client.post(url, {"password": PASSWORD, once.FIELD: token}, follow=True)
     assert "already received" in twice.content.decode() and Certificate.objects.count() == 1
+
+
+def test_an_identical_file_uploaded_again_changes_nothing(client, plate, technician):
+    """Issue #22, 7: re-uploading the same file made a superseded twin and a new reduction."""
+    from rest_framework.test import APIClient
+
+    client.force_login(technician)
+    url = reverse("calibration:plate-upload", args=[plate.pk])
+    form = {"fit_min_deg": "20", "cfl_criterion": "balanced"}
+    client.post(url, {**form, "files": files()})
+    again = client.post(url, {**form, "files": files()}, follow=True)
+    assert "I-II.csv, III-IV.csv: already uploaded, nothing changed." in again.content.decode()
+    api = APIClient()
+    api.force_authenticate(technician)
+    response = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"files": files()[:1]}, format="multipart")
+    assert response.status_code == 200 and response.json()["unchanged"] == ["I-II.csv"]
+    assert RTable.objects.filter(plate=plate).count() == 2 and Reduction.objects.filter(plate=plate).count() == 1
+    # one identical and one new: only the new one is stored, and the plate reduced again
+    changed = files((SEED / "I-II.csv").read_bytes() + b"\n")
+    client.post(url, {**form, "files": changed})
+    assert RTable.objects.filter(plate=plate).count() == 3 and Reduction.objects.filter(plate=plate).count() == 2

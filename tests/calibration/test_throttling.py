@@ -113,6 +113,9 @@ def test_a_right_signing_password_ends_the_count_of_wrong_ones(client, calibrati
     for _ in range(LIMIT - 1):
         client.post(url, {"password": "typo"})
     assert AccessAttempt.objects.filter(username="signatory").exists()
+    # a wrong signing password is its own event, not a failed login (issue #22, 11)
+    assert AuditEvent.objects.filter(kind="sign_failed", username="signatory").count() == LIMIT - 1
+    assert not AuditEvent.objects.filter(kind="login_failed", username="signatory").exists()
     assert "Issued certificate" in client.post(url, {"password": PASSWORD}, follow=True).content.decode()
     assert not AccessAttempt.objects.filter(username="signatory").exists()
 

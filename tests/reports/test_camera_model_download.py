@@ -4,6 +4,7 @@ the file the libraries read, its name, and a 400 or a message with the reason wh
 import cv2
 import numpy as np
 import pytest
+from django.test import Client
 from django.urls import reverse
 from rest_framework.test import APIClient
 
@@ -105,6 +106,12 @@ def test_another_customer_gets_404_and_a_certificate_without_fiducials_says_why(
                          {"format": "opencv", "pixel_mm": "0.012"})
     assert response.status_code == 400
     assert "places no point of symmetry in the fiducial frame" in response.json()["detail"]
+    # the pages say why instead of offering a form that would fail (issue #22, 13)
+    client = Client()
+    client.force_login(workflow.customer_invite(customer=plain.customer, username="ops2", password=PASSWORD))
+    page = client.get(reverse("reports:portal-camera", args=[plain.calibration.camera_id])).content.decode()
+    assert f"No camera model from {plain.number}: the certificate places no point of symmetry" in page
+    assert 'name="pixel_mm"' not in page
 
 
 def test_the_portal_and_the_lab_pages_offer_the_model(client, certificate, people):

@@ -41,6 +41,9 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
         assert f"Page {i} of {len(pages)}" in page, i
     text = "\n".join(pages)
     assert "Report of Calibration" in text
+    # a coefficient outside the model is "not estimated", never 0 ± 0 (issue #22, 12)
+    assert issued.certified.result["coefficients"]["K4"]["standard_uncertainty"] == 0
+    assert re.search(r"K4\s+not estimated \(not a term of the model\)", text)
     certified = issued.certified.result
     assert issued.certified.calibration == issued.calibration
     cfl = certified["cfl_mm"]

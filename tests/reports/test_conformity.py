@@ -84,6 +84,15 @@ def test_a_cfl_inside_the_guard_band_is_printed_with_each_rule(two_plates, peopl
     assert verdict in text
     assert ("ILAC-G8:09/2019, 4.2.2" if rule == "guarded" else "ILAC-G8:09/2019, 4.2.1") in text
     assert "agreed with Aero Survey, order 77" in text
+    # the budget's point-of-symmetry column has its total, the root sum of squares of x and y (issue #22, 12)
+    pos = certificate.certified.result["point_of_symmetry_mm"]
+    total = math.hypot(pos["x"]["standard_uncertainty"], pos["y"]["standard_uncertainty"])
+    path = tmp_path / "layout.pdf"
+    path.write_bytes(bytes(certificate.pdf))
+    layout = subprocess.run(["pdftotext", "-layout", str(path), "-"], capture_output=True, check=True,
+                            text=True).stdout
+    combined = next(line for line in layout.splitlines() if line.strip().startswith("Combined"))
+    assert combined.split()[-1] == f"{total:.4f}", combined
     # the largest distortion, far inside 500 um, conforms by either rule
     assert "Largest |distortion|" in text and text.count("Conforms") >= 1
 
