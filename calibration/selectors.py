@@ -300,6 +300,11 @@ class CalibrationSummary:
         return {name: mean(getattr(r, name) for r in self.reduced) for name in KEY_FIGURES}
 
     @property
+    def mixed_parameters(self) -> bool:
+        """Plates reduced with different CFL criteria or fit angles (their mean mixes them)."""
+        return len({(r.cfl_criterion, r.fit_min_deg) for r in self.reduced}) > 1
+
+    @property
     def figures(self) -> dict | None:
         """The calibration's key figures: the mean of its plates, or its one plate's."""
         if len(self.reduced) == 1:

@@ -151,3 +151,19 @@ def test_staff_find_a_calibration_by_its_certificate_number(client, issued, peop
     assert f'href="{issued.calibration.get_absolute_url()}"' in page and f"<td>{issued.number}</td>" in page
     assert "None." not in client.get(reverse("calibration:calibrations"), {"q": issued.number}).content.decode()
     assert "None." in client.get(reverse("calibration:calibrations"), {"q": "CAL-1999-0001"}).content.decode()
+
+
+def test_plates_show_their_parameters_and_a_mixed_mean_says_so(client, lab_setup, people):
+    """Issue #22, 4: a plate reduced again with other parameters was averaged silently."""
+    from calibration import services as lab
+    from tests.factories import new_calibration
+
+    calibration = new_calibration(lab_setup, user=people["tech"], plates=("1A", "2B"))
+    client.force_login(people["tech"])
+    page = client.get(calibration.get_absolute_url()).content.decode()
+    assert "<td>balanced, 20°</td>" in page and "this mean mixes them" not in page
+    lab.plate_reduce(plate=calibration.plates.get(label="2B"), user=people["tech"], fit_min_deg=22.5,
+                     cfl_criterion="balanced")
+    page = client.get(calibration.get_absolute_url()).content.decode()
+    assert "balanced, 22.5°" in page and "not the calibration's parameters" in page
+    assert "the plates were reduced with different parameters: this mean mixes them" in page
