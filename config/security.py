@@ -119,7 +119,9 @@ def _bad_request(request, message: str):
     from django.shortcuts import render
 
     if request.path.startswith("/api/"):
-        return JsonResponse({"detail": message}, status=400)
+        # both error shapes of the API: DRF's {"detail"} and the uploads' {"errors": [...]}
+        return JsonResponse({"detail": message, "errors": [{"file": "request", "line": None, "message": message}]},
+                            status=400)
     return render(request, "400.html", {"message": message}, status=400)
 
 

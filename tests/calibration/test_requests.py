@@ -167,3 +167,12 @@ def test_plates_show_their_parameters_and_a_mixed_mean_says_so(client, lab_setup
     page = client.get(calibration.get_absolute_url()).content.decode()
     assert "balanced, 22.5°" in page and "not the calibration's parameters" in page
     assert "the plates were reduced with different parameters: this mean mixes them" in page
+
+
+def test_a_nul_refused_at_an_upload_answers_in_the_uploads_error_shape(people, plate):
+    """schemathesis found it: an upload's 400 is documented as {"errors": [...]}."""
+    api = APIClient()
+    api.force_authenticate(people["tech"])
+    response = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"fit_min_deg": "\x00"}, format="multipart")
+    assert response.status_code == 400
+    assert response.json()["errors"][0]["message"].startswith("The request holds a NUL character")
