@@ -55,7 +55,8 @@ def test_staff_re_verify_a_certificate_from_its_page(client, issued, people):
     client.force_login(grant(people["reviewer"], "Auditor"))
     response = client.post(reverse("reports:reverify", args=[issued.number]), {"revision": "0"})
     assert response.status_code == 200
-    assert "Every certified figure was reproduced." in response.content.decode()
+    page = response.content.decode()
+    assert "Every certified figure was reproduced" in page and 'class="verdict-box good"' in page  # green
 
 
 def test_a_changed_certified_figure_is_listed(issued):
