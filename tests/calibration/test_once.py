@@ -72,3 +72,19 @@ def test_an_identical_file_uploaded_again_changes_nothing(client, plate, technic
     changed = files((SEED / "I-II.csv").read_bytes() + b"\n")
     client.post(url, {**form, "files": changed})
     assert RTable.objects.filter(plate=plate).count() == 3 and Reduction.objects.filter(plate=plate).count() == 2
+
+
+def test_the_token_alone_stops_a_second_amendment(client, issued, people):
+    """The workflow's state would not stop this one (an administrative amendment may follow another), so the
+    one-time token is what keeps a double post to one amendment (issue #23)."""
+    client.force_login(people["signatory"])
+    token = once.new_token()
+    url = reverse("reports:amend", args=[issued.number])
+    form = {"password": PASSWORD, "reason": "The customer's address was misspelt.", once.FIELD: token}
+    assert "Issued amendment 1" in client.post(url, form, follow=True).content.decode()
+    second = client.post(url, form, follow=True)
+    assert "already received" in second.content.decode()
+    assert Certificate.objects.filter(number=issued.number).count() == 2
+    # with a fresh token (a second, deliberate amendment) the workflow allows it: the token made the difference
+    assert "Issued amendment 2" in client.post(url, {**form, once.FIELD: once.new_token()},
+                                               follow=True).content.decode()
