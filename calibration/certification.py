@@ -55,38 +55,40 @@ INPUT_LABELS = {"u_r_mm": ("u(r)", "mm"), "u_beta_deg": ("u(β)", "°"), "u_cent
 COMPARATOR_INPUTS = (("u_r_mm", "repeatability_mm"), ("scale_ppm", "scale_ppm"), ("flatness_mm", "flatness_mm"))
 
 
+def _inputs_and_origins(configuration, comparator_certificate=None):
+    """(input, value, origin) of every uncertainty input, by the one rule of precedence: what the comparator's
+    certificate in force states ("comparator"), else the configuration's own value ("configuration"), else the
+    laboratory's setting (its name)."""
+    stated_by_comparator = dict(COMPARATOR_INPUTS)
+    for name, setting in UNCERTAINTY_INPUTS:
+        field = stated_by_comparator.get(name)
+        if comparator_certificate is not None and field and getattr(comparator_certificate, field) is not None:
+            yield name, getattr(comparator_certificate, field), "comparator"
+        elif getattr(configuration, name) is not None:
+            yield name, getattr(configuration, name), "configuration"
+        else:
+            yield name, getattr(settings, setting), setting
+
+
 def uncertainty_inputs(configuration, comparator_certificate=None) -> dict:
     """The standard uncertainties for a configuration: what the comparator's certificate in force states,
     else the configuration's own, else the laboratory's."""
-    values = {}
-    for name, setting in UNCERTAINTY_INPUTS:
-        own = getattr(configuration, name)
-        values[name] = float(own if own is not None else getattr(settings, setting))
-    for name, field in COMPARATOR_INPUTS if comparator_certificate is not None else ():
-        if (stated := getattr(comparator_certificate, field)) is not None:
-            values[name] = float(stated)
-    return values
+    return {name: float(value) for name, value, _ in _inputs_and_origins(configuration, comparator_certificate)}
 
 
 def uncertainty_sources(calibration) -> list[dict]:
-    """Where each input of the budget comes from, named for the certificate: {input, value, source}."""
+    """Where each input of the budget comes from, named for the certificate: {input, label, unit, value,
+    source}."""
     configuration = calibration.configuration
-    comparator = certificate_in_force(calibration.comparator, calibration.calibrated_on)
-    found = []
-    for name, setting in UNCERTAINTY_INPUTS:
-        field = dict(COMPARATOR_INPUTS).get(name)
-        if comparator is not None and field and getattr(comparator, field) is not None:
-            value = getattr(comparator, field)
-            source = (f"comparator {calibration.comparator}, {comparator.issuer} certificate {comparator.number} of "
-                      f"{comparator.calibrated_on:%Y-%m-%d}")
-        elif getattr(configuration, name) is not None:
-            value, source = getattr(configuration, name), (f"calibrator {configuration.calibrator.serial}, "
-                                                           f"configuration {configuration.file_name}")
-        else:
-            value, source = getattr(settings, setting), f"the laboratory's stated value ({setting})"
-        label, unit = INPUT_LABELS[name]
-        found.append({"input": name, "label": label, "unit": unit, "value": float(value), "source": source})
-    return found
+    certificate = certificate_in_force(calibration.comparator, calibration.calibrated_on)
+    named = {"configuration": f"calibrator {configuration.calibrator.serial}, configuration "
+                              f"{configuration.file_name}"}
+    if certificate is not None:
+        named["comparator"] = (f"comparator {calibration.comparator}, {certificate.issuer} certificate "
+                               f"{certificate.number} of {certificate.calibrated_on:%Y-%m-%d}")
+    return [{"input": name, "label": INPUT_LABELS[name][0], "unit": INPUT_LABELS[name][1], "value": float(value),
+             "source": named.get(origin, f"the laboratory's stated value ({origin})")}
+            for name, value, origin in _inputs_and_origins(configuration, certificate)]
 
 
 def certified_figures(calibration) -> dict:

@@ -608,6 +608,13 @@ class StaffProfile(models.Model):
         return f"{self.user}: {self.title}"
 
 
+class AuthorisationQuerySet(models.QuerySet):
+    def in_force(self, day):
+        """The authorisations that hold on ``day``: begun, not past their last day, not revoked by then."""
+        return (self.filter(valid_from__lte=day).filter(Q(valid_until__isnull=True) | Q(valid_until__gte=day))
+                .filter(Q(revoked_on__isnull=True) | Q(revoked_on__gt=day)))
+
+
 class Authorisation(models.Model):
     """What a person is authorised to do (ISO/IEC 17025 6.2.5, 6.2.6): one kind of work, from a date until a
     last day (or further notice), granted by a lab administrator other than themselves. A role opens the pages;
@@ -631,6 +638,7 @@ class Authorisation(models.Model):
     revoked_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
                                    related_name="+")
 
+    objects = AuthorisationQuerySet.as_manager()
     history = HistoricalRecords()
 
     class Meta:
@@ -645,9 +653,6 @@ class Authorisation(models.Model):
         until = f" to {self.valid_until:%Y-%m-%d}" if self.valid_until else ""
         return f"{self.get_work_display()} from {self.valid_from:%Y-%m-%d}{until}"
 
-    def holds_on(self, day) -> bool:
-        return (self.valid_from <= day and (self.valid_until is None or day <= self.valid_until)
-                and (self.revoked_on is None or day < self.revoked_on))
 
 
 class ApiToken(models.Model):

@@ -183,10 +183,7 @@ def authorisation_on(user, work: str, day) -> Authorisation | None:
     """The authorisation of ``user`` for ``work`` in force on ``day`` (None when there is none)."""
     if user is None or not user.is_authenticated:
         return None
-    candidates = (Authorisation.objects.filter(user=user, work=work, valid_from__lte=day)
-                  .filter(Q(valid_until__isnull=True) | Q(valid_until__gte=day))
-                  .filter(Q(revoked_on__isnull=True) | Q(revoked_on__gt=day)))
-    return candidates.order_by("-valid_from", "-id").first()
+    return Authorisation.objects.filter(user=user, work=work).in_force(day).order_by("-valid_from", "-id").first()
 
 
 def active_rtables(plate: Plate) -> QuerySet[RTable]:
@@ -393,12 +390,11 @@ def plate_rtables_history(plate: Plate) -> QuerySet[RTable]:
 
 
 
-FORMAT = CAMERA_FORMAT
 
 
 def format_size_mm(text: str) -> tuple[float, float] | None:
     """A format stated as "230 x 230 mm" (width x height), else None."""
-    match = FORMAT.match(text or "")
+    match = CAMERA_FORMAT.match(text or "")
     return None if match is None else (float(match.group(1)), float(match.group(2)))
 
 

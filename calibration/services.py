@@ -105,7 +105,7 @@ def _stored(folder: str, file: UploadedFile) -> dict:
 
     The bytes are written by ``_store_files`` as the last step of the
     transaction, once nothing can refuse the upload any more."""
-    digest = hashlib.sha256(file.content).hexdigest()
+    digest = _sha256(file)
     suffix = PurePath(file.name).suffix.lower()
     if suffix not in STORED_SUFFIXES:  # the stored name never carries what a user typed, only a known kind
         suffix = ".bin"
@@ -146,10 +146,9 @@ def calibrator_configuration_create(
     """
     certificate = dict(certificate or {})
     certificate_file = certificate.pop("file", None)
-    if certificate_file is not None and (not certificate_file.content or len(certificate_file.name) > MAX_FILE_NAME
-                                         or len(certificate_file.content) > MAX_EQUIPMENT_CERTIFICATE_BYTES):
-        raise UploadRejected([core.CalibratorError(certificate_file.name[:40], None, "the calibrator's certificate "
-                                                   "file is empty, too large or has too long a name")])
+    if certificate_file is not None and (problem := certificate_file_problem(certificate_file)):
+        raise UploadRejected([core.CalibratorError(certificate_file.name[:40], None,
+                                                   f"the calibrator's certificate: {problem}")])
     if (error := _name_error(file, core.CalibratorError)) is not None:
         raise UploadRejected([error])
     try:
@@ -205,6 +204,17 @@ def calibrator_configuration_create(
 MAX_EQUIPMENT_CERTIFICATE_BYTES = 20 * 1024 * 1024
 
 
+def certificate_file_problem(file: UploadedFile) -> str:
+    """Why a certificate's file (a PDF, a scan: any format, kept as received) is refused; "" when it is not."""
+    if not file.content:
+        return "the file is empty"
+    if len(file.content) > MAX_EQUIPMENT_CERTIFICATE_BYTES:
+        return f"the file is larger than {MAX_EQUIPMENT_CERTIFICATE_BYTES // 2**20} MB"
+    if len(file.name) > MAX_FILE_NAME:
+        return f"the file name is longer than {MAX_FILE_NAME} characters; rename it"
+    return ""
+
+
 def equipment_certificate_create(*, equipment: Equipment, file: UploadedFile, fields: dict,
                                  user=None) -> EquipmentCertificate:
     """Record the calibration certificate of a comparator or thermometer, with its file as received (any
@@ -217,12 +227,8 @@ def equipment_certificate_create(*, equipment: Equipment, file: UploadedFile, fi
     django.core.exceptions.ValidationError
         A field refused (by name), or the file empty or too large (``file``).
     """
-    if not file.content:
-        raise ValidationError({"file": f"{file.name}: the file is empty."})
-    if len(file.content) > MAX_EQUIPMENT_CERTIFICATE_BYTES:
-        raise ValidationError({"file": f"{file.name}: larger than {MAX_EQUIPMENT_CERTIFICATE_BYTES // 2**20} MB."})
-    if len(file.name) > MAX_FILE_NAME:
-        raise ValidationError({"file": f"the file name is longer than {MAX_FILE_NAME} characters; rename it."})
+    if problem := certificate_file_problem(file):
+        raise ValidationError({"file": f"{file.name[:60]}: {problem}."})
     with transaction.atomic():
         record = EquipmentCertificate(equipment=equipment, file_name=file.name,
                                       **_stored("equipment", file), created_by=user, **fields)
@@ -301,11 +307,11 @@ def rtables_upload(
         # A file identical to the active one of its diameter (or the plate's fiducial file) changes nothing:
         # it is not stored again, and supersedes nothing.
         fiducial_now = active_fiducial_file(plate)
-        same = [file for file, table in parsed if previous.get(table.diameter_name) is not None
-                and previous[table.diameter_name].sha256 == _sha256(file)]
-        same += [file for file, _ in fiducials if fiducial_now is not None and fiducial_now.sha256 == _sha256(file)]
-        parsed = [(file, table) for file, table in parsed if not any(file is other for other in same)]
-        fiducials = [(file, read) for file, read in fiducials if not any(file is other for other in same)]
+        same = [file for file, table in parsed if getattr(previous.get(table.diameter_name), "sha256", None)
+                == _sha256(file)]
+        same += [file for file, _ in fiducials if getattr(fiducial_now, "sha256", None) == _sha256(file)]
+        parsed = [pair for pair in parsed if pair[0] not in same]
+        fiducials = [pair for pair in fiducials if pair[0] not in same]
         if same and not parsed and not fiducials:
             raise NothingChanged([file.name for file in same])
         now = timezone.now()
@@ -587,9 +593,7 @@ def check_record_change(before, changes: dict) -> None:
     if isinstance(before, Plate) and "calibration" in changes:
         raise RecordRefused(f"Plate {before.label} belongs to calibration #{before.calibration_id}: a plate, its "
                             "files and its reductions never move to another calibration. Add a plate there.")
-    if isinstance(before, Plate):
-        check_editable(before.calibration)
-    if isinstance(before, Specification):
+    if isinstance(before, (Plate, Specification)):  # parts of a calibration change while it is editable
         check_editable(before.calibration)
     if isinstance(before, Calibration):
         check_editable(before)
@@ -710,12 +714,17 @@ def authorisation_revoke(*, authorisation: Authorisation, user, on=None) -> Auth
         record = Authorisation.objects.select_for_update().get(pk=authorisation.pk)
         if record.revoked_on is not None and record.revoked_on <= on:
             return record
-        record.revoked_on, record.revoked_by = on, user
-        record.save(update_fields=["revoked_on", "revoked_by"])
+        _revoke(record, user, on)
         events.record(EventKind.RECORD, user=user, obj=record, data={
             "action": "authorisation revoked", "username": record.user.username, "work": record.work,
             "revoked_on": str(on)})
     return record
+
+
+def _revoke(record: Authorisation, user, on) -> None:
+    """It no longer holds from ``on``: a change of the record, kept in its history (and sealed)."""
+    record.revoked_on, record.revoked_by = on, user
+    record.save(update_fields=["revoked_on", "revoked_by"])
 
 
 def _authorise_roles(account: User, added, removed, user) -> None:
@@ -729,8 +738,7 @@ def _authorise_roles(account: User, added, removed, user) -> None:
     for role in removed:
         if role in ROLE_WORK:
             for record in Authorisation.objects.filter(user=account, work=ROLE_WORK[role], revoked_on__isnull=True):
-                record.revoked_on, record.revoked_by = today, user
-                record.save(update_fields=["revoked_on", "revoked_by"])  # in its history
+                _revoke(record, user, today)
 
 
 class AccountRefused(Exception):

@@ -92,6 +92,12 @@ def _edit(request, model, form_class, pk, noun, message, initial=None):
                        "cancel": obj.get_absolute_url() if obj else reverse(f"calibration:{noun}s")}, message)
 
 
+def add_errors(form, invalid: ValidationError) -> None:
+    """A service's refusal onto the form: each message at its field, the rest above the form."""
+    for field, errors in invalid.message_dict.items():
+        form.add_error(field if field in form.fields else None, errors)
+
+
 def _save_form(request, form, template, context, message, create=None):
     """Validate a model form (the model's own rules) and hand its clean data to the record services;
     redirect to the object. ``create(fields)`` makes a new record (default: ``services.record_create``)."""
@@ -270,8 +276,7 @@ def equipment_certificate_create(request, pk: int):
                 equipment=item, file=_uploaded(form.cleaned_data["file"]), user=request.user,
                 fields={name: form.cleaned_data[name] for name in form._meta.fields if name in form.fields})
         except ValidationError as invalid:
-            for field, errors in invalid.message_dict.items():
-                form.add_error(field if field in form.fields else None, errors)
+            add_errors(form, invalid)
         else:
             messages.success(request, f"Recorded the calibration certificate of {item}.")
             return redirect(item)
@@ -284,21 +289,15 @@ def configuration_certificate_file(request, pk: int, configuration_pk: int):
     record = get_object_or_404(CalibratorConfiguration, pk=configuration_pk, calibrator_id=pk)
     if not record.certificate_stored_as:
         raise Http404("No certificate file recorded")
-    response = HttpResponse(storage.read(record.certificate_stored_as, record.certificate_sha256),
-                            content_type="application/octet-stream")
-    response["Content-Disposition"] = content_disposition_header(True, download_name(record.certificate_file_name))
-    response["X-Content-SHA256"] = record.certificate_sha256
-    return response
+    return file_download(storage.read(record.certificate_stored_as, record.certificate_sha256),
+                         record.certificate_file_name, record.certificate_sha256)
 
 
 @staff_required
 def equipment_certificate_file(request, pk: int, certificate_pk: int):
     """An equipment certificate's file, exactly as received (its bytes checked against its SHA-256)."""
     record = get_object_or_404(EquipmentCertificate, pk=certificate_pk, equipment_id=pk)
-    response = HttpResponse(bytes(record.content), content_type="application/octet-stream")
-    response["Content-Disposition"] = content_disposition_header(True, download_name(record.file_name))
-    response["X-Content-SHA256"] = record.sha256
-    return response
+    return file_download(bytes(record.content), record.file_name, record.sha256)
 
 
 # --- calibrations and plates -------------------------------------------------
@@ -446,9 +445,14 @@ def received_file(request, pk: int, kind: str, file_pk: int):
     if model is None:
         raise Http404("No such kind of file")
     record = get_object_or_404(model, pk=file_pk, plate_id=pk)
-    response = HttpResponse(bytes(record.content), content_type="application/octet-stream")
-    response["Content-Disposition"] = content_disposition_header(True, download_name(record.file_name))
-    response["X-Content-SHA256"] = record.sha256
+    return file_download(bytes(record.content), record.file_name, record.sha256)
+
+
+def file_download(content: bytes, name: str, sha256: str) -> HttpResponse:
+    """A file as received, as an attachment under a cleaned name, with its SHA-256 in a header."""
+    response = HttpResponse(content, content_type="application/octet-stream")
+    response["Content-Disposition"] = content_disposition_header(True, download_name(name))
+    response["X-Content-SHA256"] = sha256
     return response
 
 
@@ -534,8 +538,10 @@ def _staff_page(request, invite_form, status=200, authorisation_form=None):
     accounts = _staff_accounts().prefetch_related("groups").select_related("staff_profile")
     rows = [(account, {g.name for g in account.groups.all()}) for account in accounts]
     today = timezone.localdate()
-    authorisations = [(record, record.holds_on(today)) for record in Authorisation.objects.filter(
-        user__in=[account for account, _ in rows]).select_related("user", "granted_by", "revoked_by")]
+    shown = Authorisation.objects.filter(user__in=[account for account, _ in rows])
+    in_force = set(shown.in_force(today).values_list("pk", flat=True))
+    authorisations = [(record, record.pk in in_force)
+                      for record in shown.select_related("user", "granted_by", "revoked_by")]
     return render(request, "calibration/staff.html", {
         "rows": rows, "roles": STAFF_ROLES, "form": invite_form, "authorisations": authorisations,
         "authorisation_form": authorisation_form or AuthorisationForm(accounts=_staff_accounts(),
@@ -556,8 +562,7 @@ def staff_authorisation_grant(request):
         except services.AccountRefused as refused:
             form.add_error("account", str(refused))
         except ValidationError as invalid:
-            for field, errors in invalid.message_dict.items():
-                form.add_error(field if field in form.fields else None, errors)
+            add_errors(form, invalid)
         else:
             messages.success(request, f"Authorised {record.user.username}: {record}.")
             return redirect("calibration:staff")

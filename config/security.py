@@ -95,16 +95,14 @@ class NulByteMiddleware:
         self.get_response = get_response
 
     def __call__(self, request):
-        if "\x00" in request.path or "%00" in request.META.get("QUERY_STRING", "") or any(
-                "\x00" in value for values in request.GET.lists() for value in values[1]):
+        if "\x00" in request.path or _holds_nul(request.GET):
             return _bad_request(request, NUL_REFUSED)
         return self.get_response(request)
 
     def process_view(self, request, view, args, kwargs):
-        if request.method == "POST" and request.content_type in ("application/x-www-form-urlencoded",
-                                                                 "multipart/form-data"):
-            if any("\x00" in value for _, values in request.POST.lists() for value in values):
-                return _bad_request(request, NUL_REFUSED)
+        form = request.content_type in ("application/x-www-form-urlencoded", "multipart/form-data")
+        if request.method == "POST" and form and _holds_nul(request.POST):
+            return _bad_request(request, NUL_REFUSED)
         return None
 
     def process_exception(self, request, exception):
@@ -112,6 +110,11 @@ class NulByteMiddleware:
         if isinstance(exception, ValueError) and "NUL (0x00)" in str(exception):
             return _bad_request(request, NUL_REFUSED)
         return None
+
+
+def _holds_nul(query) -> bool:
+    """A NUL in a query's or a form's names or values."""
+    return any("\x00" in text for name, values in query.lists() for text in (name, *values))
 
 
 def _bad_request(request, message: str):

@@ -101,9 +101,12 @@ def amend(user, certificate) -> Ability:
 
 
 def open_revision(certificate):
-    """The calibration's open revision (not yet issued), if any: one correction at a time."""
-    return (Calibration.objects.filter(revises=certificate.calibration).exclude(status=Calibration.Status.ISSUED)
-            .first())
+    """The calibration's open revision (not yet issued), if any: one correction at a time. Asked once per
+    certificate object (the page's amend and revise abilities both ask)."""
+    if "_open_revision" not in certificate.__dict__:
+        certificate._open_revision = (Calibration.objects.filter(revises=certificate.calibration_id)
+                                      .exclude(status=Calibration.Status.ISSUED).first())
+    return certificate._open_revision
 
 
 def revise(user, certificate) -> Ability:

@@ -84,14 +84,16 @@ def test_roles_given_and_taken_on_the_staff_page_authorise_and_revoke_their_work
     assert (record.valid_from, record.granted_by, record.revoked_on) == (TODAY, admin, None)
     lab.account_update(account=tech, roles=(TECHNICIAN,), active=True, user=admin)
     record.refresh_from_db()
-    assert (record.revoked_on, record.revoked_by) == (TODAY, admin) and not record.holds_on(TODAY)
+    assert (record.revoked_on, record.revoked_by) == (TODAY, admin)
+    assert not Authorisation.objects.filter(pk=record.pk).in_force(TODAY).exists()
     assert record.history.count() == 2  # created, then revoked: nothing silently changed
     granted = lab.authorisation_grant(account=tech, work="review", valid_from=TODAY, valid_until=TODAY + 90 * DAY,
                                       user=admin)
     event = AuditEvent.objects.order_by("-id").first()
     assert event.data == {"action": "authorised", "username": "tech", "work": "review", "valid_from": str(TODAY),
                           "valid_until": str(TODAY + 90 * DAY)} and event.username == "labadmin"
-    assert granted.holds_on(TODAY + 90 * DAY) and not granted.holds_on(TODAY + 91 * DAY)
+    holds = Authorisation.objects.filter(pk=granted.pk).in_force
+    assert holds(TODAY + 90 * DAY).exists() and not holds(TODAY + 91 * DAY).exists()
 
 
 def test_two_administrators_cannot_remove_each_other_and_leave_none(admin, db):
