@@ -30,6 +30,7 @@ import csv
 import hashlib
 import json
 import os
+import secrets
 import shutil
 import signal
 import subprocess
@@ -258,7 +259,7 @@ def burst(plan) -> dict:
         files = [("files", (name, content, "text/csv")) for name, content in burst_files(k)]
         barrier.wait()
         answer = client.post(f"{HOST}/plates/{plan['burst_plate']}/rtables/", files=files, allow_redirects=False,
-                             data={"fit_min_deg": "20", "cfl_criterion": "balanced",
+                             data={"fit_min_deg": "20", "cfl_criterion": "balanced", "once": secrets.token_hex(16),
                                    "csrfmiddlewaretoken": client.cookies.get("csrftoken")}, timeout=60)
         uploads[k] = answer.status_code
 
@@ -266,7 +267,8 @@ def burst(plan) -> dict:
         client = signers[k]
         barrier.wait()
         answer = client.post(f"{HOST}/calibrations/{plan['to_sign'][k]}/issue/", allow_redirects=False, timeout=60,
-                             data={"password": PASSWORD, "csrfmiddlewaretoken": client.cookies.get("csrftoken")})
+                             data={"password": PASSWORD, "once": secrets.token_hex(16),
+                                   "csrfmiddlewaretoken": client.cookies.get("csrftoken")})
         issues[k] = answer.status_code
 
     threads = [threading.Thread(target=upload, args=(k,)) for k in range(BURST_UPLOADS)]

@@ -10,6 +10,7 @@ import json
 import os
 import random
 import re
+import secrets
 
 from locust import HttpUser, between, task
 from scratch import plain_http_cookie_jar
@@ -94,7 +95,7 @@ class Technician(LabUser):
         plate = random.choice(PLAN["upload_plates"])
         files = [("files", (name, content.encode(), "text/csv")) for name, content in PLAN["rtables"].items()]
         with self.client.post(f"/plates/{plate}/rtables/", name="technician: upload r-tables", files=files,
-                              data={"fit_min_deg": "20", "cfl_criterion": "balanced",
+                              data={"fit_min_deg": "20", "cfl_criterion": "balanced", "once": secrets.token_hex(16),
                                     "csrfmiddlewaretoken": self.csrf()},
                               allow_redirects=False, catch_response=True) as response:
             if response.status_code != 302:

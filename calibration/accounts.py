@@ -11,9 +11,10 @@ from django.utils.http import urlsafe_base64_encode
 
 
 def set_password_link(request, user) -> str:
-    return request.build_absolute_uri(reverse("password_reset_confirm", kwargs={
-        "uidb64": urlsafe_base64_encode(force_bytes(user.pk)), "token": default_token_generator.make_token(user),
-    }))
+    """The invitation page, with the token in the fragment: the browser keeps it, never sends it (it is
+    posted from the page, config.views.invitation), so no access log holds a working link."""
+    page = reverse("invitation", kwargs={"uidb64": urlsafe_base64_encode(force_bytes(user.pk))})
+    return f"{request.build_absolute_uri(page)}#{default_token_generator.make_token(user)}"
 
 
 def send_invitation(request, user) -> None:

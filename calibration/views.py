@@ -481,8 +481,8 @@ def plate_upload(request, pk: int):
             return f"{message}. The plate is reduced once every diameter has an r-table."
         return f"{message}; the certified figures now place the PPA in the fiducial frame."
 
-    if not once.first_time(request):
-        messages.info(request, "That upload was already received (pressed twice?); it was stored once.")
+    if refused := once.refusal(request):
+        (messages.error if refused == once.NO_TOKEN else messages.info)(request, refused)
         return redirect("calibration:plate", pk=pk)
     return _plate_action(request, pk, RTableUploadForm(request.POST, request.FILES), upload, "upload")
 

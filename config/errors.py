@@ -29,10 +29,16 @@ class UnavailableMiddleware:
 
     def __call__(self, request):
         response = self.get_response(request)
-        if (response.status_code == 404 and request.path.startswith("/api/")
-                and response.get("Content-Type", "").startswith("text/html")):
+        if response.status_code != 404 or not response.get("Content-Type", "").startswith("text/html"):
+            return response
+        if request.path.startswith("/api/"):
             # a URL under /api/ that matches nothing (a malformed id): JSON, in every configuration
             return JsonResponse({"detail": "Not found."}, status=404)
+        from django.conf import settings
+
+        if settings.DEBUG and not getattr(response, "lab_page", False) and not _superuser(request):
+            # an address that matches no URL pattern: with DEBUG on, Django's page lists them all
+            return not_found(request)
         return response
 
     def process_exception(self, request, exception):
@@ -93,7 +99,9 @@ def _json_or_page(request, status: int, detail: str, template: str):
         return JsonResponse({"detail": detail}, status=status)
     from django.shortcuts import render
 
-    return render(request, template, status=status)
+    response = render(request, template, status=status)
+    response.lab_page = True
+    return response
 
 
 def not_found(request, exception=None):

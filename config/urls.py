@@ -7,7 +7,7 @@ from calibration.forms import LoginForm
 from calibration.permissions import RolePermission
 from config.dashboard import dashboard
 from config.health import healthz
-from config.views import PasswordChangeView, PasswordSetView, home
+from config.views import PasswordChangeView, PasswordSetView, home, invitation
 
 urlpatterns = [
     path("", home, name="home"),
@@ -15,6 +15,7 @@ urlpatterns = [
     path("", include("calibration.urls")),
     path("", include("reports.urls")),
     path("", include("audit.urls")),
+    path("accounts/invitation/<uidb64>/", invitation, name="invitation"),
     path("accounts/reset/<uidb64>/<token>/", PasswordSetView.as_view(), name="password_reset_confirm"),
     path("accounts/login/", auth_views.LoginView.as_view(authentication_form=LoginForm), name="login"),
     path("accounts/password/", PasswordChangeView.as_view(), name="password_change"),

@@ -3,8 +3,12 @@
 from django.contrib import messages
 from django.contrib.auth import views as auth_views
 from django.contrib.auth.decorators import login_required
-from django.shortcuts import redirect
-from django.urls import reverse_lazy
+from django.contrib.auth.tokens import default_token_generator
+from django.contrib.auth.views import INTERNAL_RESET_SESSION_TOKEN
+from django.shortcuts import redirect, render
+from django.urls import reverse, reverse_lazy
+from django.views.decorators.cache import never_cache
+from django.views.decorators.debug import sensitive_post_parameters
 
 from config.dashboard import dashboard
 
@@ -29,10 +33,33 @@ class PasswordChangeView(auth_views.PasswordChangeView):
         return response
 
 
+@never_cache
+@sensitive_post_parameters("token")
+def invitation(request, uidb64: str):
+    """The invitation link: ``/accounts/invitation/<uid>/#<token>``. The token rides in the fragment, which no
+    browser sends, so it never reaches a request line or an access log; the page posts it (static/js/
+    invitation.js, or the code typed by hand), and a valid one becomes this session's, as Django's own
+    reset view keeps it, for the page where the password is chosen."""
+    if request.method == "POST":
+        token = request.POST.get("token", "").strip()[:100]
+        user = auth_views.PasswordResetConfirmView().get_user(uidb64)
+        if user is not None and default_token_generator.check_token(user, token):
+            request.session[INTERNAL_RESET_SESSION_TOKEN] = token
+            return redirect("password_reset_confirm", uidb64=uidb64, token=PasswordSetView.reset_url_token)
+        return render(request, "registration/password_reset_confirm.html", {"validlink": False}, status=400)
+    return render(request, "registration/invitation.html")
+
+
 class PasswordSetView(auth_views.PasswordResetConfirmView):
-    """The invitation link: the new user chooses a password in the lab's own page, then logs in (told so)."""
+    """Where the invited user chooses a password in the lab's own page, then logs in (told so). Only the
+    session's token counts: a token in the address (an old link's, or a guess) is not read."""
 
     success_url = reverse_lazy("login")
+
+    def dispatch(self, *args, **kwargs):
+        if kwargs["token"] != self.reset_url_token:
+            return redirect(reverse("invitation", kwargs={"uidb64": kwargs["uidb64"]}))
+        return super().dispatch(*args, **kwargs)
 
     def form_valid(self, form):
         response = super().form_valid(form)

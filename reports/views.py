@@ -28,7 +28,6 @@ from reports.pdf import render_certificate
 from reports.reverify import reverify_certificate
 
 MAX_VERIFY_BYTES = 20 * 1024 * 1024
-ALREADY_RECEIVED = "That request was already received (pressed twice?); it was carried out once, as shown below."
 
 
 def _pdf_response(request, certificate: Certificate, *, inline=False) -> HttpResponse:
@@ -89,8 +88,8 @@ def model_check_decision(request, pk: int):
 @require_POST
 def calibration_issue(request, pk: int):
     calibration = get_object_or_404(Calibration, pk=pk)
-    if not once.first_time(request):
-        return _back(request, calibration, ALREADY_RECEIVED)
+    if refused := once.refusal(request):
+        return _back(request, calibration, refused, error=refused == once.NO_TOKEN)
     try:
         certificate = services.certificate_issue(calibration=calibration, user=request.user,
                                                  password=request.POST.get("password", ""), request=request)
@@ -104,8 +103,8 @@ def calibration_issue(request, pk: int):
 @require_POST
 def certificate_amend(request, number: str):
     certificate = get_object_or_404(Certificate, number=number, superseded_at__isnull=True)
-    if not once.first_time(request):
-        return _back(request, certificate.calibration, ALREADY_RECEIVED)
+    if refused := once.refusal(request):
+        return _back(request, certificate.calibration, refused, error=refused == once.NO_TOKEN)
     try:
         amendment = services.certificate_amend(certificate=certificate, user=request.user,
                                                password=request.POST.get("password", ""),

@@ -22,13 +22,21 @@ from reports import services as workflow
 __all__ = ["AUDITOR", "CUSTOMER", "DEMO_USERS", "LAB_ADMIN", "REVIEWER", "SIGNATORY", "TECHNICIAN", "PASSWORD",
            "SEED", "SEED_2B", "FIDUCIALS", "fiducial_file",
            "make_user", "grant", "people", "lab_configuration", "seed_files", "new_camera", "new_calibration",
-           "accepted", "decided", "issue", "a_calibrator", "a_comparator", "invitation_link", "module_world",
+           "accepted", "decided", "issue", "a_calibrator", "a_comparator", "invitation_link", "accept_invitation",
+           "module_world", "once",
            "SEED_DECISION", "AUTHORISED_FROM"]
 
 SEED = Path(__file__).resolve().parent.parent / "calibration" / "demo" / "seed-plate-1A"
 SEED_2B = SEED.parent / "seed-plate-2B"  # the paper's Table 4: the same camera turned 180 degrees
 FIDUCIALS = SEED.parent / "fiducials"  # the demo's illustrative fiducial files of plates 1A and 2B
 PASSWORD = "sign-here-2026"  # every test user's; the signatory signs with it
+
+
+def once() -> dict[str, str]:
+    """The one-time token a page's slow form carries (calibration/once.py), for a test that posts it."""
+    from calibration import once as tokens
+
+    return {tokens.FIELD: tokens.new_token()}
 
 
 def make_user(name: str, *roles: str) -> User:
@@ -157,7 +165,17 @@ def invitation_link(email: str) -> str:
 
     sent = [message for message in mail.outbox if email in message.to]
     assert sent, f"no invitation was mailed to {email}"
-    return re.search(r"https?://\S+/accounts/reset/\S+", sent[-1].body).group(0)
+    return re.search(r"https?://\S+/accounts/invitation/\S+", sent[-1].body).group(0)
+
+
+def accept_invitation(client, link: str) -> str:
+    """Use an invitation ``link`` as its page does (its fragment's token posted): the set-password address."""
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(link)
+    response = client.post(parts.path, {"token": parts.fragment})
+    assert response.status_code == 302, response.content.decode()[:500]
+    return response["Location"]
 
 
 def a_calibrator(serial: str, user=None) -> Calibrator:

@@ -17,7 +17,7 @@ from calibration.models import CalibratorConfiguration, Customer
 PREVIOUS_RELEASE = [("calibration", "0013_keyed_audit"), ("reports", "0007_verification_key")]
 # The newest of each app, which the current models describe.
 LATEST = [("calibration", "0028_hashed_api_tokens"), ("reports", "0010_revision_event"),
-          ("audit", "0004_sign_failed_kind")]
+          ("audit", "0005_append_only")]
 
 
 @pytest.mark.django_db

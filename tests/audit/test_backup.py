@@ -30,7 +30,7 @@ def every_row() -> dict:
 
 
 @pytest.mark.django_db(transaction=True)
-def test_backup_and_restore_round_trip(issued, people, tmp_path):
+def test_backup_and_restore_round_trip(issued, people, tmp_path, table_owner):
     services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD, reason="typo")
     before = every_row()
     pdf_hashes = {c.pk: hashlib.sha256(bytes(c.pdf)).hexdigest() for c in Certificate.objects.all()}

@@ -14,6 +14,8 @@ from audit import backup
 from audit import log as audit
 from audit.models import AuditChain, AuditEvent
 
+pytestmark = pytest.mark.usefixtures("table_owner")  # tests/audit/conftest.py
+
 
 def run_verify(*args):
     out, err = StringIO(), StringIO()

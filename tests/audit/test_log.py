@@ -52,7 +52,7 @@ def test_a_rejected_upload_leaves_no_event(plate, seed_files):
     assert AuditEvent.objects.count() == before
 
 
-def test_the_chain_is_intact_and_names_the_first_broken_link(plate, seed_files, technician):
+def test_the_chain_is_intact_and_names_the_first_broken_link(plate, seed_files, technician, table_owner):
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
     status, out, _ = run_verify()
     assert status == 0 and f"intact: {AuditEvent.objects.count()} events" in out
@@ -64,7 +64,7 @@ def test_the_chain_is_intact_and_names_the_first_broken_link(plate, seed_files, 
     assert err.splitlines()[0] == "event 2: its content does not match its hash (changed after it was written)"
 
 
-def test_a_deleted_event_is_caught(plate, seed_files, technician):
+def test_a_deleted_event_is_caught(plate, seed_files, technician, table_owner):
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
     table = AuditEvent._meta.db_table
     with connection.cursor() as cursor:
@@ -74,13 +74,32 @@ def test_a_deleted_event_is_caught(plate, seed_files, technician):
     assert err.splitlines()[0] == "event 4: events 3 to 3 are missing"
 
 
-def test_deleting_the_last_event_is_caught_too(plate, seed_files, technician):
+def test_deleting_the_last_event_is_caught_too(plate, seed_files, technician, table_owner):
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
     with connection.cursor() as cursor:
         last = AuditEvent.objects.order_by("-id").first().id
         cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id = %s", [last])
     status, _, err = run_verify()
     assert status == 1 and f"the chain ends at event {last - 1}, but event {last} was the last written" in err
+
+
+def test_the_applications_connection_cannot_change_an_audit_event(plate, seed_files, technician):
+    """The database's own guard (audit/migrations/0005): an UPDATE of an event is refused on both engines, and
+    a DELETE on PostgreSQL (SQLite has no roles, and Django's flush of a test database deletes there)."""
+    from django.db import DatabaseError, transaction
+
+    services.rtables_upload(plate=plate, files=seed_files, user=technician)
+    table = AuditEvent._meta.db_table
+    before = AuditEvent.objects.get(id=2).username
+    statements = [f"UPDATE {table} SET username = 'mallory' WHERE id = 2"]
+    if connection.vendor == "postgresql":
+        statements.append(f"DELETE FROM {table} WHERE id = 2")
+    for statement in statements:
+        with pytest.raises(DatabaseError, match="append-only|permission denied"), transaction.atomic():
+            with connection.cursor() as cursor:
+                cursor.execute(statement)
+    assert AuditEvent.objects.get(id=2).username == before != "mallory"
+    assert run_verify()[0] == 0
 
 
 def test_every_change_to_a_record_keeps_who_when_and_before_and_after(client, technician, plate):

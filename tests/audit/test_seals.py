@@ -44,7 +44,7 @@ def test_an_issued_certificates_snapshot_edited_in_the_database_fails_verify_aud
     assert status == 1 and f"certificate {issued.pk}: differs from its seal" in out and "snapshot" in out
 
 
-def test_a_certificate_row_planted_without_the_application_has_no_seal(issued):
+def test_a_certificate_row_planted_without_the_application_has_no_seal(issued, table_owner):
     sql(f"UPDATE {Certificate._meta.db_table} SET signatory_role = %s WHERE id = %s", ["Director", issued.pk])
     assert "signatory_role" in run_verify()[1]
     AuditEvent.objects.filter(kind="seal", object_type="reports.certificate").delete()

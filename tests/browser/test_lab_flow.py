@@ -149,3 +149,28 @@ def configuration_plate(transactional_db, technician):
     calibration = Calibration.objects.create(camera=camera, configuration=configuration,
                                              calibrated_on=datetime.date(2026, 12, 3))
     return Plate.objects.create(calibration=calibration, label="1A")
+
+
+def test_an_invited_colleague_opens_the_mailed_link_and_chooses_a_password(page, live_server, technician):
+    """The link's token rides in its fragment; the page's script posts it (issue #23), and takes it out of
+    the address bar."""
+    from tests.factories import invitation_link
+
+    log_in(page, live_server)
+    page.goto(f"{live_server.url}/staff/")
+    fill(page, {"username": "newrev", "email": "newrev@example.org", "first_name": "New", "last_name": "Reviewer"})
+    invite = page.locator("form:has(button:has-text('Invite'))")
+    invite.locator("input[name=roles][value=Reviewer]").check()
+    invite.locator("button:has-text('Invite')").click()
+    page.wait_for_selector("text=mailed to newrev@example.org")
+    link = invitation_link("newrev@example.org").replace("http://testserver", live_server.url)
+    page.context.clear_cookies()
+    page.goto(link)
+    assert page.input_value("#id_token") == link.split("#", 1)[1] and "#" not in page.url
+    page.click("button:has-text('Continue')")
+    page.wait_for_selector("h1:has-text('Choose your password')")
+    page.fill("#id_new_password1", "plates-and-collimators-42")
+    page.fill("#id_new_password2", "plates-and-collimators-42")
+    page.click("button:has-text('Set my password')")
+    page.wait_for_selector("text=Your password is set. Log in with it.")
+    assert User.objects.get(username="newrev").check_password("plates-and-collimators-42")

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from calibration.models import Calibration, Customer
 from tests.conftest import lab_row_counts
-from tests.factories import grant
+from tests.factories import grant, once
 
 text = st.one_of(st.text(max_size=40), st.sampled_from(["", " ", "nan", "-1", "1e999", "0", "20", "balanced",
                                                         "least-squares", "2026-13-45", "x" * 300, "\x00"]))
@@ -46,7 +46,7 @@ def request_case(draw, plate, calibration, customer, calibrator):
          "nominal_focal_length_mm", "camera", "configuration", "received_on", "calibrated_on", "temperature_c",
          "label", "orientation_deg", "calibrator", "notes"]), max_size=6, unique=True))}
     if kind == "upload":
-        return "post", reverse("calibration:plate-upload", args=[plate.pk]), {**values, "files": files}
+        return "post", reverse("calibration:plate-upload", args=[plate.pk]), {**values, "files": files, **once()}
     if kind == "api-upload":
         return "api", reverse("api-plate-rtables", args=[plate.pk]), {**values, "files": files}
     if kind == "customer-edit":

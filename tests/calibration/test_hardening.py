@@ -83,18 +83,23 @@ def test_no_page_has_an_inline_script(client, technician, plate):
         assert not re.search(r"<script(?![^>]*\bsrc=)[^>]*>", html), url
 
 
-def test_with_debug_on_only_a_superuser_sees_the_debug_pages(client, settings, people):
+def test_with_debug_on_only_a_superuser_sees_the_debug_pages(client, settings, people, customer_user):
     """``make run`` runs with DEBUG on: Django's debug 404 lists every URL; nobody but a superuser sees it."""
     from django.contrib.auth.models import User
 
     settings.DEBUG = True
-    client.force_login(people["tech"])
-    for url in ("/calibrations/999999/", "/portal/"):
-        response = client.get(url)
-        html = response.content.decode()
-        assert response.status_code == 404 and "URLconf" not in html and "Not found" in html, url
+    unknown = ("/calibrations/999999/", "/portal/", "/verify/CAL-2026-0001/pdf/", "/no/such/page/")
+    for who in (None, customer_user, people["tech"]):  # anonymous, a customer, staff (issue #22, 9)
+        client.logout()
+        if who is not None:
+            client.force_login(who)
+        for url in unknown if who == people["tech"] else unknown[2:]:
+            response = client.get(url)
+            html = response.content.decode()
+            assert response.status_code == 404 and "URLconf" not in html and "Not found" in html, (who, url)
     response = client.get("/audit/")  # the technician's role may not open it
     assert response.status_code == 403 and "Only an auditor or a lab administrator may do this." in \
         response.content.decode()
     client.force_login(User.objects.create_superuser("root", password="x" * 12))
     assert "URLconf" in client.get("/calibrations/999999/").content.decode()
+    assert "URLconf" in client.get("/no/such/page/").content.decode()

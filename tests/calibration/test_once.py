@@ -24,9 +24,24 @@ def test_the_same_upload_posted_twice_stores_two_rtables_and_one_reduction(clien
     first = client.post(url, {**form, "files": files()}, follow=True)
     second = client.post(url, {**form, "files": files()}, follow=True)
     assert "Stored 2 r-tables and reduced the plate." in first.content.decode()
-    assert "That upload was already received" in second.content.decode()
+    assert "That request was already received" in second.content.decode()
     assert RTable.objects.filter(plate=plate).count() == 2
     assert Reduction.objects.filter(plate=plate).count() == 1
+
+
+def test_a_form_without_its_token_does_nothing(client, plate, calibration, technician, people):
+    """A stripped token field would let a double post through: the pages' forms must carry one (issue #23)."""
+    client.force_login(technician)
+    form = {"fit_min_deg": "20", "cfl_criterion": "balanced", "files": files()}
+    for token in ({}, {once.FIELD: ""}):
+        response = client.post(reverse("calibration:plate-upload", args=[plate.pk]), {**form, **token}, follow=True)
+        assert once.NO_TOKEN in response.content.decode().replace("&#x27;", "'")
+    assert not RTable.objects.filter(plate=plate).exists()
+    accepted(calibration, people)
+    client.force_login(people["signatory"])
+    response = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": PASSWORD}, follow=True)
+    assert once.NO_TOKEN in response.content.decode().replace("&#x27;", "'")
+    assert not Certificate.objects.exists()
 
 
 def test_a_refused_upload_may_be_sent_again_with_the_same_form(client, plate, technician):
@@ -60,8 +75,8 @@ def test_an_identical_file_uploaded_again_changes_nothing(client, plate, technic
     client.force_login(technician)
     url = reverse("calibration:plate-upload", args=[plate.pk])
     form = {"fit_min_deg": "20", "cfl_criterion": "balanced"}
-    client.post(url, {**form, "files": files()})
-    again = client.post(url, {**form, "files": files()}, follow=True)
+    client.post(url, {**form, "files": files(), once.FIELD: once.new_token()})
+    again = client.post(url, {**form, "files": files(), once.FIELD: once.new_token()}, follow=True)
     assert "I-II.csv, III-IV.csv: already uploaded, nothing changed." in again.content.decode()
     api = APIClient()
     api.force_authenticate(technician)
@@ -70,7 +85,7 @@ def test_an_identical_file_uploaded_again_changes_nothing(client, plate, technic
     assert RTable.objects.filter(plate=plate).count() == 2 and Reduction.objects.filter(plate=plate).count() == 1
     # one identical and one new: only the new one is stored, and the plate reduced again
     changed = files((SEED / "I-II.csv").read_bytes() + b"\n")
-    client.post(url, {**form, "files": changed})
+    client.post(url, {**form, "files": changed, once.FIELD: once.new_token()})
     assert RTable.objects.filter(plate=plate).count() == 3 and Reduction.objects.filter(plate=plate).count() == 2
 
 

@@ -14,7 +14,7 @@ from calibration import services
 from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction, RTable
 from calibration.roles import DEMO_USERS
 from tests.conftest import lab_row_counts as counts
-from tests.factories import grant
+from tests.factories import grant, once
 
 
 @pytest.fixture
@@ -169,7 +169,7 @@ def test_uploading_both_rtables_shows_the_reduction_and_figures(staff_client, pl
     response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
         "files": [upload("I-II.csv", (seed_dir / "I-II.csv").read_bytes()),
                   upload("III-IV.csv", (seed_dir / "III-IV.csv").read_bytes())],
-        "fit_min_deg": "20", "cfl_criterion": "balanced",
+        "fit_min_deg": "20", "cfl_criterion": "balanced", **once(),
     }, follow=True)
     assert response.status_code == 200
     html = response.content.decode()
@@ -195,7 +195,7 @@ def test_every_upload_error_is_shown_and_nothing_is_saved(staff_client, plate, s
     seed = (seed_dir / "I-II.csv").read_text()
     response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
         "files": [upload(name, make(seed)), upload("III-IV.csv", (seed_dir / "III-IV.csv").read_bytes())],
-        "fit_min_deg": "20", "cfl_criterion": "balanced",
+        "fit_min_deg": "20", "cfl_criterion": "balanced", **once(),
     })
     assert response.status_code == 400
     html = response.content.decode()
@@ -209,7 +209,7 @@ def test_all_errors_of_an_upload_are_listed(staff_client, plate, seed_dir):
     seed = (seed_dir / "I-II.csv").read_text()
     response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
         "files": [upload("a.csv", seed.replace("I,45,152.368", "I,45,-1")), upload("b.csv", "junk")],
-        "fit_min_deg": "20", "cfl_criterion": "balanced",
+        "fit_min_deg": "20", "cfl_criterion": "balanced", **once(),
     })
     errors = response.context["upload_errors"]
     assert [(e.source, e.line) for e in errors] == [("a.csv", 2), ("b.csv", 1)]
@@ -218,11 +218,11 @@ def test_all_errors_of_an_upload_are_listed(staff_client, plate, seed_dir):
 def test_an_upload_without_files_or_with_bad_parameters_is_a_form_error(staff_client, plate, seed_dir):
     before = counts()
     response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]),
-                                 {"fit_min_deg": "20", "cfl_criterion": "balanced"})
+                                 {"fit_min_deg": "20", "cfl_criterion": "balanced", **once()})
     assert response.status_code == 400 and "Choose one or more r-table files." in response.content.decode()
     response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]), {
         "files": [upload("I-II.csv", (seed_dir / "I-II.csv").read_bytes())],
-        "fit_min_deg": "nan", "cfl_criterion": "median",
+        "fit_min_deg": "nan", "cfl_criterion": "median", **once(),
     })
     assert response.status_code == 400
     assert set(response.context["upload_form"].errors) == {"fit_min_deg", "cfl_criterion"}
@@ -232,7 +232,7 @@ def test_an_upload_without_files_or_with_bad_parameters_is_a_form_error(staff_cl
 def test_too_many_files_are_refused(staff_client, plate, seed_dir):
     files = [upload(f"{i}.csv", (seed_dir / "I-II.csv").read_bytes()) for i in range(21)]
     response = staff_client.post(reverse("calibration:plate-upload", args=[plate.pk]),
-                                 {"files": files, "fit_min_deg": "20", "cfl_criterion": "balanced"})
+                                 {"files": files, "fit_min_deg": "20", "cfl_criterion": "balanced", **once()})
     assert response.status_code == 400
     assert "At most 20 files at once; 21 were sent." in response.content.decode()
 
@@ -461,7 +461,7 @@ def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, 
                                                           "first_name": "New", "last_name": "Reviewer",
                                                           "email": "newrev@example.org"}, follow=True)
     link = invitation_link("newrev@example.org")
-    assert response.status_code == 200 and "/accounts/reset/" in link
+    assert response.status_code == 200 and "/accounts/invitation/" in link
     assert link not in response.content.decode() and "mailed to newrev@example.org" in response.content.decode()
     invited = User.objects.get(username="newrev")
     assert not invited.has_usable_password() and list(invited.groups.values_list("name", flat=True)) == [REVIEWER]

@@ -5,7 +5,7 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from audit.models import AuditEvent
-from tests.factories import PASSWORD
+from tests.factories import PASSWORD, once
 
 LIMIT = 5
 
@@ -44,8 +44,8 @@ def test_the_signing_password_locks_too(client, db, seed_dir):
     client.force_login(people["signatory"])
     url = reverse("reports:issue", args=[calibration.pk])
     for _ in range(LIMIT):
-        client.post(url, {"password": "wrong"})
-    response = client.post(url, {"password": PASSWORD}, follow=True)
+        client.post(url, {"password": "wrong", **once()})
+    response = client.post(url, {"password": PASSWORD, **once()}, follow=True)
     assert "signing is locked for a while" in response.content.decode()
     calibration.refresh_from_db()
     assert calibration.status == "accepted" and not calibration.certificates.exists()
@@ -111,12 +111,12 @@ def test_a_right_signing_password_ends_the_count_of_wrong_ones(client, calibrati
     client.force_login(people["signatory"])
     url = reverse("reports:issue", args=[calibration.pk])
     for _ in range(LIMIT - 1):
-        client.post(url, {"password": "typo"})
+        client.post(url, {"password": "typo", **once()})
     assert AccessAttempt.objects.filter(username="signatory").exists()
     # a wrong signing password is its own event, not a failed login (issue #22, 11)
     assert AuditEvent.objects.filter(kind="sign_failed", username="signatory").count() == LIMIT - 1
     assert not AuditEvent.objects.filter(kind="login_failed", username="signatory").exists()
-    assert "Issued certificate" in client.post(url, {"password": PASSWORD}, follow=True).content.decode()
+    assert "Issued certificate" in client.post(url, {"password": PASSWORD, **once()}, follow=True).content.decode()
     assert not AccessAttempt.objects.filter(username="signatory").exists()
 
 

@@ -99,6 +99,7 @@ ACCESS = {
     "login": ("get", ROLES, "public"),
     "password_change": ("get", (*STAFF, "Customer"), "page"),
     "logout": ("post", ROLES, "public"),
+    "invitation": ("post", ROLES, "public"),
     "password_reset_confirm": ("get", ROLES, "public"),
     "api-token": ("post", ROLES, "public"),
     "healthz": ("get", ROLES, "public"),
@@ -221,6 +222,8 @@ def concrete_url(name, certificate):
         return reverse(name, args=[calibration.comparator_id, record.pk])
     if short == "timeline":
         return reverse(name, kwargs={"kind": "calibration", "pk": calibration.pk})
+    if short == "invitation":
+        return reverse(name, kwargs={"uidb64": "MQ"})
     if short == "password_reset_confirm":
         return reverse(name, kwargs={"uidb64": "MQ", "token": "not-a-token"})
     for kind, names in OBJECT_OF.items():

@@ -6,7 +6,7 @@ from rest_framework.test import APIClient
 
 from reports import services
 from reports.models import CustomerMembership
-from tests.factories import PASSWORD, accepted, invitation_link, make_user, new_calibration
+from tests.factories import PASSWORD, accept_invitation, accepted, invitation_link, make_user, new_calibration
 
 
 def other_customers_certificate(lab_setup, seed_dir, people):
@@ -68,17 +68,14 @@ def test_staff_invite_a_customer_user(client, issued, people):
     membership = CustomerMembership.objects.get(user__username="newclient")
     assert membership.customer == customer and not membership.user.has_usable_password()
     link = invitation_link("new@example.org")  # mailed to the invitee; the inviter's page never shows it
-    assert "/accounts/reset/" in link and link not in response.content.decode()
+    assert "/accounts/invitation/" in link and link not in response.content.decode()
     # the new user chooses a password on the lab's own page, then is told to log in
     client.logout()
-    from urllib.parse import urlsplit
-
-    page = client.get(urlsplit(link).path, follow=True)  # Django swaps the token for a session one
-    html = page.content.decode()
+    form_url = accept_invitation(client, link)  # the page posts the link's fragment: a session token
+    html = client.get(form_url).content.decode()
     assert "Choose your password" in html and "Django administration" not in html and "newclient" in html
-    done = client.post(page.redirect_chain[-1][0] if page.redirect_chain else page.request["PATH_INFO"],
-                       {"new_password1": "a-long-passphrase-2026", "new_password2": "a-long-passphrase-2026"},
-                       follow=True)
+    done = client.post(form_url, {"new_password1": "a-long-passphrase-2026",
+                                  "new_password2": "a-long-passphrase-2026"}, follow=True)
     assert "Your password is set. Log in with it." in done.content.decode()
     assert done.redirect_chain[-1][0] == reverse("login")
     client.force_login(people["tech"])
@@ -139,8 +136,7 @@ def test_an_invited_user_chooses_a_password_that_the_validators_accept(client, i
                 {"username": "fresh", "email": "fresh@example.org"})
     link = invitation_link("fresh@example.org")
     client.logout()
-    path = link.split("testserver", 1)[1]
-    form_url = client.get(path, follow=True).redirect_chain[-1][0]
+    form_url = accept_invitation(client, link)
     response = client.post(form_url, {"new_password1": "123", "new_password2": "123"})
     assert response.status_code == 200
     errors = " ".join(response.context["form"].errors["new_password2"])
@@ -149,6 +145,30 @@ def test_an_invited_user_chooses_a_password_that_the_validators_accept(client, i
                                       "new_password2": "plates-and-collimators-42"})
     assert response.status_code == 302
     assert User.objects.get(username="fresh").check_password("plates-and-collimators-42")
+
+
+def test_an_invitation_is_used_by_post_and_its_token_never_rides_in_an_address(client, issued, people):
+    """Issue #23: the token sat in the access log (a GET path) for days. It rides in the link's fragment,
+    which browsers do not send, and is posted; a token in the path is not read; a wrong one is refused."""
+    from urllib.parse import urlsplit
+
+    from tests.factories import grant
+
+    client.force_login(grant(people["tech"], "Lab administrator"))
+    client.post(reverse("reports:invite", args=[issued.calibration.camera.customer_id]),
+                {"username": "fresh", "email": "fresh@example.org"})
+    link = urlsplit(invitation_link("fresh@example.org"))
+    client.logout()
+    assert link.fragment and link.fragment not in link.path + link.query
+    page = client.get(link.path)
+    assert page.status_code == 200 and 'name="token"' in page.content.decode()
+    uid = link.path.rstrip("/").rsplit("/", 1)[1]
+    old_style = client.get(f"/accounts/reset/{uid}/{link.fragment}/")  # the token in the request line
+    assert old_style.status_code == 302 and old_style["Location"] == link.path
+    assert "_password_reset_token" not in client.session
+    wrong = client.post(link.path, {"token": link.fragment[:-1] + ("x" if link.fragment[-1] != "x" else "y")})
+    assert wrong.status_code == 400 and "This link no longer works" in wrong.content.decode()
+    assert "Choose your password" in client.get(accept_invitation(client, link.geturl())).content.decode()
 
 
 def test_a_user_changes_their_password_in_the_labs_page_and_other_sessions_end(client, issued):

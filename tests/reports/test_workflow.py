@@ -11,7 +11,7 @@ from calibration import services as lab
 from calibration.models import Calibration, Plate, Reduction
 from reports import services
 from reports.models import Certificate, WorkflowEvent
-from tests.factories import PASSWORD, accepted, decided, new_calibration
+from tests.factories import PASSWORD, accepted, decided, new_calibration, once
 
 
 def test_submit_needs_a_technician_and_reduced_plates(calibration, people, lab_setup, seed_dir):
@@ -176,9 +176,10 @@ def test_the_workflow_through_the_pages(client, calibration, people):
     client.force_login(people["reviewer"])
     client.post(reverse("reports:review", args=[calibration.pk]), {"decision": "accept", "comment": "ok"})
     client.force_login(people["signatory"])
-    response = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": "wrong"}, follow=True)
+    sign = reverse("reports:issue", args=[calibration.pk])
+    response = client.post(sign, {"password": "wrong", **once()}, follow=True)
     assert "password is not right" in response.content.decode()
-    response = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": PASSWORD}, follow=True)
+    response = client.post(sign, {"password": PASSWORD, **once()}, follow=True)
     certificate = Certificate.objects.get()
     assert f"Issued certificate {certificate.number}." in response.content.decode()
     response = client.get(reverse("reports:pdf", args=[certificate.number]))
@@ -221,7 +222,7 @@ def test_an_empty_signing_password_is_refused_without_counting_as_a_failed_login
     calibration = accepted(calibration, people)
     client.force_login(people["signatory"])
     failed = AuditEvent.objects.filter(kind=AuditEvent.Kind.LOGIN_FAILED).count()
-    response = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": ""}, follow=True)
+    response = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": "", **once()}, follow=True)
     assert "Type your password to sign." in response.content.decode()
     assert AuditEvent.objects.filter(kind=AuditEvent.Kind.LOGIN_FAILED).count() == failed
     assert calibration.certificates.count() == 0

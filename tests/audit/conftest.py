@@ -1,0 +1,27 @@
+"""The insider of these tests owns the tables: they lift the database's own guard on the audit log first
+(audit/migrations/0005_append_only), as such an insider can, to show what the keyed chain still catches."""
+
+import importlib
+
+import pytest
+from django.db import connection
+
+guard = importlib.import_module("audit.migrations.0005_append_only")
+
+
+@pytest.fixture
+def table_owner(db):
+    """The audit events may be updated and deleted during the test; the guard is put back after it."""
+    with connection.cursor() as cursor:
+        if connection.vendor == "postgresql":
+            cursor.execute(f"GRANT UPDATE, DELETE ON {guard.EVENTS} TO CURRENT_USER")
+        else:
+            cursor.execute(f"DROP TRIGGER IF EXISTS {guard.TRIGGER}")
+    yield
+    with connection.cursor() as cursor:
+        if connection.vendor == "postgresql":
+            cursor.execute(f"REVOKE UPDATE, DELETE ON {guard.EVENTS} FROM CURRENT_USER")
+        else:
+            cursor.execute(f"DROP TRIGGER IF EXISTS {guard.TRIGGER}")
+            cursor.execute(f"CREATE TRIGGER {guard.TRIGGER} BEFORE UPDATE ON {guard.EVENTS} "
+                           "BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END")
