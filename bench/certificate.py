@@ -7,7 +7,8 @@ with the demo's two-plate calibration (1A and 2B of the seed plate, with their
 fiducial files, and the conditions with resolving power: every section), renders
 it once (the calibration adjustment and the figures, as at the first
 preview), then times ``render_certificate``, the acceptance in review (which
-prepares a certificate: the stored adjustment and the figures), the issue of
+prepares a certificate: the stored adjustment and the figures), the first
+preview of a calibration nobody has looked at and a second one (cached), the issue of
 a prepared certificate, the download of the stored PDF through Django's
 test client, and the camera models (OpenCV, COLMAP, Metashape) of the issued
 certificate. Run by hand, never by the test suite.
@@ -73,6 +74,16 @@ def main():
         lab.rtables_upload(plate=plate, user=tech, files=[
             lab.UploadedFile("I-II.csv", (seed / "I-II.csv").read_bytes().replace(b"152.368", nudge)),
             lab.UploadedFile("III-IV.csv", (seed / "III-IV.csv").read_bytes())])
+    staff = Client()
+    staff.force_login(reviewer)
+    preview = reverse("reports:preview", args=[fresh.pk])
+    t0 = time.perf_counter()
+    assert staff.get(preview).status_code == 200
+    first_ms = (time.perf_counter() - t0) * 1000
+    print(f"first preview of a calibration nobody has looked at (adjustment, figures, typesetting): {first_ms:.0f} ms")
+    median, worst = median_ms(lambda: staff.get(preview), options.repeat)
+    print(f"preview again, nothing changed (from the cache): median {median:.0f} ms, max {worst:.0f} ms "
+          f"({median / first_ms:.0%} of the first)")
     services.calibration_submit(calibration=fresh, user=tech)
     t0 = time.perf_counter()
     services.calibration_review(calibration=fresh, user=reviewer, accept=True)

@@ -66,6 +66,7 @@ def readiness(calibration: Calibration) -> Readiness:
     items = []
     items += _repeated_rtables(calibration, summary)
     items += _parameters(calibration, summary)
+    items += _swapped_rows(summary)
     items += _model_check(calibration)
     items += _equipment(calibration)
     items += _laboratory()
@@ -126,6 +127,22 @@ def _parameters(calibration, summary) -> list[Item]:
                               f"{reduction.fit_min_deg:g}° and the {reduction.cfl_criterion} criterion, the "
                               f"calibration's are {calibration.fit_min_deg:g}° and {calibration.cfl_criterion}",
                               "reduce it again with the calibration's parameters"))
+    return found
+
+
+def _swapped_rows(summary) -> list[Item]:
+    """A pair of opposite images whose r changed places (calibration.reduction.plate.swapped_angles): the
+    tipping, and every certified figure it feeds, would be wrong."""
+    found = []
+    for entry in summary.plates:
+        for d in (entry.reduction.result["diameters"] if entry.reduction else []):
+            if d.get("swapped_beta_deg"):
+                angles = ", ".join(f"{b:g}°" for b in d["swapped_beta_deg"])
+                first, second = d["banks"]
+                found.append(Item("swapped_rows", True, f"plate {entry.plate.label}: the r of banks {first} and "
+                                  f"{second} look swapped in {d['source']} at {angles}",
+                                  f"check the rows of bank {first} and bank {second} at {angles}, correct the file "
+                                  "and upload it again"))
     return found
 
 

@@ -5,11 +5,13 @@ only the project's static files (fonts, stylesheet) and refuses anything else.
 """
 
 import base64
+import hashlib
 from pathlib import Path
 
 import segno
 from django.conf import settings
 from django.contrib.staticfiles import finders
+from django.core.cache import cache
 from django.template.loader import render_to_string
 from django.urls import reverse
 from weasyprint import HTML
@@ -184,9 +186,32 @@ def _image_cache() -> dict:
 
 def render_certificate(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,
                        reason="", draft=False, verification_key="") -> bytes:
-    html = render_to_string("reports/certificate.html", certificate_context(
+    return _pdf(certificate_html(
         calibration=calibration, number=number, revision=revision, issued_at=issued_at, signatory=signatory,
-        signatory_role=signatory_role, amends=amends, reason=reason, draft=draft, verification_key=verification_key,
-    ))
+        signatory_role=signatory_role, amends=amends, reason=reason, draft=draft, verification_key=verification_key))
+
+
+# A draft is the same PDF for the same page: its HTML (which holds every figure, table and file it shows, and
+# no time of day) is the hash of its inputs. Typesetting it is most of a preview's cost.
+DRAFT_TTL_S = 3600
+
+
+def render_draft(*, calibration, number, revision, issued_at, signatory, amends=None, reason="") -> bytes:
+    """The draft certificate, from the shared cache when nothing it shows has changed."""
+    html = certificate_html(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
+                            signatory=signatory, signatory_role="", amends=amends, reason=reason, draft=True)
+    key = "draft:" + hashlib.sha256(html.encode()).hexdigest()
+    pdf = cache.get(key)
+    if pdf is None:
+        pdf = _pdf(html)
+        cache.set(key, pdf, DRAFT_TTL_S)
+    return pdf
+
+
+def certificate_html(**context) -> str:
+    return render_to_string("reports/certificate.html", certificate_context(**context))
+
+
+def _pdf(html: str) -> bytes:
     return HTML(string=html, base_url=STATIC_PREFIX, url_fetcher=StaticOnlyFetcher(fail_on_errors=True)).write_pdf(
         cache=_image_cache())

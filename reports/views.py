@@ -24,7 +24,7 @@ from calibration.throttling import count_hit
 from reports import selectors, services
 from reports.api import camera_model_response
 from reports.models import Certificate, CustomerMembership
-from reports.pdf import render_certificate
+from reports.pdf import render_draft
 from reports.reverify import reverify_certificate
 
 MAX_VERIFY_BYTES = 20 * 1024 * 1024
@@ -136,10 +136,9 @@ def calibration_preview(request, pk: int):
     if not any(p.reductions.exists() for p in calibration.plates.all()):
         raise Http404("No reduced plate yet")
     amends = selectors.revised_certificate(calibration)
-    pdf = render_certificate(calibration=calibration, number=amends.number if amends else None,
-                             revision=amends.revision + 1 if amends else 0, issued_at=timezone.now(),
-                             signatory=request.user, signatory_role="", draft=True, amends=amends,
-                             reason=calibration.amendment_reason)
+    pdf = render_draft(calibration=calibration, number=amends.number if amends else None,
+                       revision=amends.revision + 1 if amends else 0, issued_at=timezone.now(),
+                       signatory=request.user, amends=amends, reason=calibration.amendment_reason)
     response = HttpResponse(pdf, content_type="application/pdf")
     response["Content-Disposition"] = f'inline; filename="draft-calibration-{calibration.pk}.pdf"'
     return response

@@ -23,6 +23,30 @@ from .tipping import resultant_displacement_mm, unit_vector
 # when the minimum is given as 20.0000000001 by a float round trip.
 _ANGLE_SLACK_DEG = 1e-9
 
+# A swapped pair is named when its half difference departs from the diameter's tipping by more than this
+# (mm; ten times a comparator's u(r)) and fits the swapped reading four times better.
+SWAP_MIN_DEPARTURE_MM = 0.04
+
+
+def swapped_angles(half_difference_mm: np.ndarray, t: np.ndarray, beta_nominal_deg: np.ndarray) -> list[float]:
+    """The nominal angles at which the two opposite images' r seem to have changed places (the banks swapped
+    in one row, or a pair mislabelled).
+
+    The tipping gives each angle a half difference h = c t^2 with one c for the diameter (step 4). Where the
+    r of the two banks are swapped, h has the opposite sign: it departs from c t^2 (c from the other angles'
+    median) by about 2 |h| and fits -c t^2. No lens does that; a swapped row moves epsilon (1A's I-II
+    swapped at 30 degrees: 0.2549 to 0.1265 degrees), and averaging hides it from the distortion."""
+    c = half_difference_mm / t**2
+    found = []
+    for j in range(len(c)):
+        if len(c) < 3:
+            break
+        expected = float(np.median(np.delete(c, j))) * t[j] ** 2
+        departure, as_swapped = abs(half_difference_mm[j] - expected), abs(half_difference_mm[j] + expected)
+        if departure > SWAP_MIN_DEPARTURE_MM and as_swapped < departure / 4:
+            found.append(float(beta_nominal_deg[j]))
+    return found
+
 
 @dataclass(frozen=True, eq=False)
 class DiameterResult:
@@ -62,6 +86,10 @@ class DiameterResult:
     @property
     def half_difference_mm(self) -> np.ndarray:
         return (self.d_second_mm - self.d_first_mm) / 2.0
+
+    @property
+    def swapped_beta_deg(self) -> list[float]:
+        return swapped_angles(self.half_difference_mm, self.t, self.beta_nominal_deg)
 
     @property
     def averaged_mm(self) -> np.ndarray:
@@ -142,6 +170,7 @@ class DiameterResult:
             "second_bank_azimuth_deg": self.second_bank_azimuth_deg,
             "rows": self.table5(),
             "table8": self.table8(),
+            "swapped_beta_deg": self.swapped_beta_deg,
         }
 
 

@@ -24,9 +24,21 @@
       });
     });
   });
+  // a link to something slow (the draft certificate): say so while it is on its way
+  document.querySelectorAll("a[data-busy]").forEach((link) => {
+    link.addEventListener("click", () => {
+      link.dataset.label = link.textContent;
+      link.textContent = link.dataset.busy;
+      link.setAttribute("aria-busy", "true");
+    });
+  });
   // back from the browser's cache (history): the form is usable again
   window.addEventListener("pageshow", (event) => {
     if (!event.persisted) return;
+    document.querySelectorAll("a[data-busy][aria-busy]").forEach((link) => {
+      link.removeAttribute("aria-busy");
+      if (link.dataset.label) link.textContent = link.dataset.label;
+    });
     document.querySelectorAll("form[data-busy][data-sent]").forEach((form) => {
       delete form.dataset.sent;
       form.removeAttribute("aria-busy");

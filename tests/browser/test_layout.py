@@ -95,6 +95,14 @@ STRUCTURE = """() => {
   for (const id of new Set(ids)) if (ids.filter((x) => x === id).length > 1) found.push(`id ${id} twice`);
   return found.slice(0, 5);
 }"""
+# Issue #22, 8: on the customers' pages and the public verify page nothing a person reads or presses lies
+# beyond the viewport, not even inside a box that scrolls sideways (a phone's tables become cards).
+BEYOND_VIEWPORT = """(width) => [...document.querySelectorAll("td, a, button, input")]
+    .filter((e) => e.offsetParent !== null && !e.closest("thead"))
+    .filter((e) => { const r = e.getBoundingClientRect();
+                     const spills = e.tagName === "TD" && e.scrollWidth > e.clientWidth + 1;
+                     return r.right > width + 1 || r.left < -1 || spills; })
+    .map((e) => `${e.tagName} ${e.textContent.trim().slice(0, 30)}`)"""
 NO_ALT = """() => [...document.querySelectorAll("img")].filter((e) => !e.getAttribute("alt")).map((e) => e.src)"""
 
 
@@ -141,6 +149,11 @@ def test_every_page_fits_its_viewport_and_labels_its_fields(browser, live_server
             assert page.evaluate("document.documentElement.scrollWidth") <= width
             assert page.evaluate(UNLABELLED) == [] and page.evaluate(STRUCTURE) == []
             assert page.evaluate(LOW_CONTRAST) == []
+            certificate = demo["certificate"]
+            page.goto(f"{live_server.url}/verify/{certificate.number}/")  # anyone's check of a number
+            page.screenshot(path=str(SCREENS / f"anonymous-verify-{width}.png"))
+            assert page.evaluate(BEYOND_VIEWPORT, width) == [], width
+            page.goto(f"{live_server.url}/accounts/login/")
         page.fill("input[name=username]", role)
         page.fill("input[name=password]", "calibrate")
         page.click("button[type=submit]")
@@ -159,6 +172,8 @@ def test_every_page_fits_its_viewport_and_labels_its_fields(browser, live_server
             assert page.evaluate(CLIPPED_TABLES) == [], (role, name, width)
             if width == 1280:
                 assert page.evaluate(SCROLLING_TABLES) == [], (role, name)
+            if role == "customer":
+                assert page.evaluate(BEYOND_VIEWPORT, width) == [], (role, name, width)
             page.keyboard.press("Tab")  # the keyboard's first stop shows where it is
             focused = page.evaluate("(s => s.outlineStyle + ' ' + s.outlineWidth)"
                                     "(getComputedStyle(document.activeElement))")

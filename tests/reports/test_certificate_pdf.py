@@ -69,7 +69,7 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     for line in certified["budget"]:  # a cell may wrap: its first two words stay together
         assert " ".join(line["source"].split()[:2]) in flat, line["source"]
     assert "model discrepancy" in flat
-    assert "Model check failed" in flat  # the seed plate at u(r) = 0.002 mm: sigma0 about 5
+    assert "Model check: failed" in flat  # the seed plate at u(r) = 0.002 mm: sigma0 about 5
     assert "NBS multicollimator method" in flat
     assert "least-squares adjustment of the measured r of all 1 plate together" in flat
     assert "balanced criterion" in flat
@@ -77,10 +77,29 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     assert "A positive orientation ω turns the camera" in flat
     assert "Calibration report MC-2025-17" in flat  # traceability
     assert "The results relate only to the item calibrated." in flat
-    assert "shall not be reproduced except in full" in flat
+    assert all("shall not be reproduced except in full" in page for page in pages)  # every page's footer
     assert f"/verify/{issued.number}/" in flat
     assert f"End of certificate {issued.number}" in pages[-1]
     assert "bank,beta_deg,r_mm" in text and "II,45,153.690" in text  # the raw r-tables
+
+
+def test_page_1_states_the_results_and_the_signature(issued, tmp_path):
+    """Issue #22, 1: the CFL was on page 2 and the signature on page 11. Page 1 gives the certified CFL with U,
+    the distortion at the field angles, the model check and the signature with the verification link; the
+    supporting data start after it, in an appendix."""
+    pages = pdf_pages_text(bytes(issued.pdf), tmp_path)
+    first = " ".join(pages[0].split())
+    certified = issued.certified.result
+    cfl = certified["cfl_mm"]
+    assert re.search(rf"Calibrated focal length \(CFL\) {cfl['value']:.3f} mm ± {cfl['expanded_uncertainty']:.3f} mm "
+                     rf"k = {cfl['coverage_factor']:.2f}", first), first
+    rows = certified["distortion_at_angles"] or certified["distortion"]
+    assert " ".join(f"{row['mm']['value'] * 1000:.1f}".replace("-", "−") for row in rows) in first
+    assert "Model check: failed" in first and "Signed by Signatory Tester, Signatory" in first
+    assert f"/verify/{issued.number}/" in first
+    assert "Appendix A" not in first and "1. Customer and instrument" not in first
+    assert "Appendix A. Plate 1A (orientation 0°)" in " ".join("\n".join(pages).split())
+    assert sum("Signed by" in page for page in pages) == 1  # stated once
 
 
 def test_pdf_pages_are_not_blank_and_the_plots_are_drawn(issued, tmp_path):

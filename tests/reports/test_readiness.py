@@ -208,3 +208,24 @@ def test_the_demo_issues_its_certificate_with_a_recorded_decision_and_leaves_the
     issued, draft = Calibration.objects.order_by("calibrated_on")
     assert issued.model_check_decisions.get().decision == "issue_scaled"
     assert "model_check_failed" in keys(draft)
+
+
+def test_banks_swapped_in_one_row_are_named_and_block_the_submission(client, plate, people, seed_dir):
+    """Issue #22, 5: banks I and II swapped at 30 degrees were accepted, and moved epsilon 0.2549 -> 0.1265."""
+    rows = (seed_dir / "I-II.csv").read_text().splitlines()
+    at_30 = {bank: next(i for i, row in enumerate(rows) if row.startswith(f"{bank},30,")) for bank in ("I", "II")}
+    r_first, r_second = (rows[at_30[bank]].rsplit(",", 1)[1] for bank in ("I", "II"))
+    rows[at_30["I"]], rows[at_30["II"]] = f"I,30,{r_second}", f"II,30,{r_first}"
+    lab.rtables_upload(plate=plate, user=people["tech"], files=[
+        lab.UploadedFile("I-II.csv", ("\n".join(rows) + "\n").encode()),
+        lab.UploadedFile("III-IV.csv", (seed_dir / "III-IV.csv").read_bytes())])
+    calibration = plate.calibration
+    decided(calibration, people)
+    found = readiness(calibration)
+    assert [item.key for item in found.blocking] == ["swapped_rows"]
+    assert "plate 1A: the r of banks I and II look swapped in I-II.csv at 30°" in found.refusal()
+    client.force_login(people["tech"])
+    html = client.get(plate.get_absolute_url()).content.decode()
+    assert "Banks I and II look swapped</strong> in I-II.csv at 30°" in html and html.count(">swapped?<") == 1
+    with pytest.raises(services.WorkflowError, match="look swapped"):
+        services.calibration_submit(calibration=calibration, user=people["tech"])
