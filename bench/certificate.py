@@ -51,7 +51,6 @@ def main():
     call_command("load_demo", verbosity=0)
     draft = Plate.objects.filter(calibration__status="in_progress").first().calibration  # plates 1A and 2B
     tech, reviewer, signatory = (User.objects.get(username=n) for n in ("tech", "reviewer", "signatory"))
-    seed = ROOT / "calibration" / "demo" / "seed-plate-1A"
     lab.record_update(obj=draft, user=tech, fields={
         "resolving_power": [{"beta_deg": b, "radial_lpmm": r, "tangential_lpmm": t}
                             for b, r, t in ((0.0, 56, 56), (15.0, 50, 45), (30.0, 40, 32), (40.0, 30, 25))],
@@ -69,11 +68,11 @@ def main():
 
     # A calibration whose plates nobody has previewed: the acceptance prepares it.
     fresh = Calibration.objects.create(camera=draft.camera, configuration=draft.configuration, technician=tech)
-    for label, orientation, nudge in (("1A", 0.0, b"152.369"), ("2B", 180.0, b"152.367")):
+    for label, orientation in (("1A", 0.0), ("2B", 180.0)):  # the paper's two plates, each its own files
         plate = Plate.objects.create(calibration=fresh, label=label, orientation_deg=orientation)
+        files = ROOT / "calibration" / "demo" / f"seed-plate-{label}"
         lab.rtables_upload(plate=plate, user=tech, files=[
-            lab.UploadedFile("I-II.csv", (seed / "I-II.csv").read_bytes().replace(b"152.368", nudge)),
-            lab.UploadedFile("III-IV.csv", (seed / "III-IV.csv").read_bytes())])
+            lab.UploadedFile(name, (files / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")])
     staff = Client()
     staff.force_login(reviewer)
     preview = reverse("reports:preview", args=[fresh.pk])
@@ -84,6 +83,8 @@ def main():
     median, worst = median_ms(lambda: staff.get(preview), options.repeat)
     print(f"preview again, nothing changed (from the cache): median {median:.0f} ms, max {worst:.0f} ms "
           f"({median / first_ms:.0%} of the first)")
+    services.model_check_decide(calibration=fresh, user=reviewer, decision="issue_scaled",
+                                cause="The diameters differ beyond the 2-theta term (bench).")
     services.calibration_submit(calibration=fresh, user=tech)
     t0 = time.perf_counter()
     services.calibration_review(calibration=fresh, user=reviewer, accept=True)

@@ -333,7 +333,8 @@ def _calibration_context(request, calibration, plate_form) -> dict:
             "can": {"change": abilities.change_calibration(request.user, calibration)},
             "plate_form": plate_form, "certified": certified, "certified_error": certified_error,
             "fiducial_svg": plots.fiducial_figure(fiducials, certified["coverage_factor"]) if fiducials else "",
-            "conditions": conditions, "conformity": calibration_conformity(calibration, certified, conditions)}
+            "conditions": conditions, "conformity": calibration_conformity(calibration, certified, conditions),
+            "panel_messages": True}  # the review and sign panel shows its own answers (reports.views._back)
 
 
 @action_required("calibration")

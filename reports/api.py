@@ -76,6 +76,27 @@ class CertificatePdf(APIView):
         return response
 
 
+class CertificateDcc(APIView):
+    """The certificate's Digital Calibration Certificate (PTB DCC 3.2.0, reports/dcc.py), validated before it
+    is answered."""
+
+    permission_classes = [IsStaffOrCustomer]
+
+    @extend_schema(parameters=[OpenApiParameter("revision", int, required=False)],
+                   responses={(200, "application/xml"): OpenApiResponse(description="The DCC (XML)")})
+    def get(self, request, number: str):
+        from reports import dcc
+
+        certificate = selectors.certificate_revision(number, request.query_params.get("revision"),
+                                                     customer=_scope(request))
+        document = dcc.dcc_document(certificate)
+        dcc.validate(document)
+        response = HttpResponse(document, content_type="application/xml; charset=utf-8")
+        response["Content-Disposition"] = (f'attachment; filename="{certificate.number}-rev{certificate.revision}'
+                                           '.dcc.xml"')
+        return response
+
+
 class _FormatNamesTheFile(DefaultContentNegotiation):
     """``?format=`` names the camera model's file format here, not DRF's renderer: errors are JSON."""
 

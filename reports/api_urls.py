@@ -6,6 +6,7 @@ urlpatterns = [
     path("certificates/", api.CertificateList.as_view(), name="api-certificates"),
     path("certificates/<str:number>/", api.CertificateDetail.as_view(), name="api-certificate"),
     path("certificates/<str:number>/pdf", api.CertificatePdf.as_view(), name="api-certificate-pdf"),
+    path("certificates/<str:number>/dcc", api.CertificateDcc.as_view(), name="api-certificate-dcc"),
     path("certificates/<str:number>/amendments/", api.Amendments.as_view(), name="api-amendments"),
     path("certificates/<str:number>/camera-model", api.CertificateCameraModel.as_view(),
          name="api-certificate-camera-model"),

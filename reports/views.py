@@ -40,8 +40,9 @@ def _pdf_response(request, certificate: Certificate, *, inline=False) -> HttpRes
 
 
 def _back(request, calibration, message, *, error=False):
-    (messages.error if error else messages.success)(request, message)
-    return redirect(calibration)
+    """Back to the calibration's review and sign panel, with the answer in it, in view (issue #22, 3)."""
+    (messages.error if error else messages.success)(request, message, extra_tags="workflow")
+    return redirect(calibration.get_absolute_url() + "#workflow")
 
 
 # --- workflow (staff) -------------------------------------------------------

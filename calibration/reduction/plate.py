@@ -41,7 +41,8 @@ def swapped_angles(half_difference_mm: np.ndarray, t: np.ndarray, beta_nominal_d
     for j in range(len(c)):
         if len(c) < 3:
             break
-        expected = float(np.median(np.delete(c, j))) * t[j] ** 2
+        others = np.arange(len(c)) != j
+        expected = float(np.median(c[others])) * t[j] ** 2
         departure, as_swapped = abs(half_difference_mm[j] - expected), abs(half_difference_mm[j] + expected)
         if departure > SWAP_MIN_DEPARTURE_MM and as_swapped < departure / 4:
             found.append(float(beta_nominal_deg[j]))

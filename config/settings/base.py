@@ -210,6 +210,8 @@ LAB_NAME = os.environ.get("LAB_NAME", "Camera Calibration Laboratory")
 # The placeholder of the demo and development, never on a real certificate (calibration/readiness.py).
 LAB_DEMO_ADDRESS = "1 Demo Road, Demo Town (the demo lab; set LAB_ADDRESS)"
 LAB_ADDRESS = os.environ.get("LAB_ADDRESS", LAB_DEMO_ADDRESS)
+# The laboratory's country (ISO 3166-1 alpha-2), for the machine-readable certificate (reports/dcc.py).
+LAB_COUNTRY = os.environ.get("LAB_COUNTRY", "XX")  # XX: not set
 # A demo or development laboratory (make run): its certificates are printed SPECIMEN, and the placeholder
 # address above is allowed. Production (config/settings/production.py) is never a demo unless LAB_DEMO=1.
 LAB_DEMO = os.environ.get("LAB_DEMO", "1") == "1"

@@ -28,6 +28,7 @@ def workflow_panel(context, calibration):
         "can": abilities.for_calibration(context["request"].user, calibration, current),
         "events": WorkflowEvent.objects.filter(calibration=calibration).select_related("user"),
         "csrf_token": context.get("csrf_token"),
+        "messages": context.get("messages"),  # the panel's own answers are shown in it (reports.views._back)
         "request": context.get("request"),
     }
 

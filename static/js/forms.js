@@ -1,7 +1,8 @@
 // Feedback where the eye is: a form's errors get the focus (and are announced: role="alert"),
 // and a slow action's form shows that it is busy and cannot be sent twice.
 (function () {
-  const errors = document.querySelector("[data-focus]");
+  // a summary marked data-focus, else the first field a form put its error on
+  const errors = document.querySelector("[data-focus]") || document.querySelector("ul.errorlist, .has-error");
   if (errors) {
     errors.scrollIntoView({ block: "center" });
     errors.focus({ preventScroll: true });

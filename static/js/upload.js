@@ -19,4 +19,10 @@
     show();
   });
   input.addEventListener("change", show);
+  // back to the page from the browser's history: the files were sent, the picker starts empty again
+  // (from the back-forward cache, or a reload whose form the browser refilled: either way it was sent)
+  window.addEventListener("pageshow", () => {
+    input.value = "";
+    show();
+  });
 })();

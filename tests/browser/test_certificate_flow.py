@@ -18,6 +18,12 @@ def log_out(page):
     page.click("button:has-text('Log out')")
 
 
+def in_view(page, locator) -> bool:
+    """The element lies wholly inside the window as the page now shows it (issue #22, 3)."""
+    box, height = locator.bounding_box(), page.viewport_size["height"]
+    return box is not None and 0 <= box["y"] and box["y"] + box["height"] <= height
+
+
 def test_review_issue_and_download_as_the_demo_customer(page, live_server, transactional_db):
     call_command("load_demo", verbosity=0)
     log_in(page, live_server, "tech")
@@ -29,7 +35,15 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
     assert readiness.bounding_box()["y"] < page.locator("#certified").bounding_box()["y"]
     assert "The model check failed" in readiness.inner_text()
     page.click("button:has-text('Submit for review')")
-    page.wait_for_selector("text=Not ready: the model check failed")
+    refusal = page.locator("#workflow .workflow-message.error")  # the answer in the panel, in view
+    refusal.wait_for()
+    assert refusal.inner_text().startswith("Not ready: the model check failed") and in_view(page, refusal)
+    # a plate label already taken: the error at its field, scrolled into view at the bottom of the page
+    page.fill("#id_label", "1A")
+    page.click("button:has-text('Add plate')")
+    field_error = page.locator("ul.errorlist").first
+    field_error.wait_for()
+    assert in_view(page, field_error), field_error.bounding_box()
     log_out(page)
 
     # a reviewer records the cause and the decision; then the list is clear and the technician submits
@@ -74,6 +88,11 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
 
     log_in(page, live_server, "signatory")
     page.goto(draft_url)
+    page.fill("input[name=password]", "not my password")
+    page.click("button:has-text('Issue certificate')")
+    wrong = page.locator("#workflow .workflow-message.error")
+    wrong.wait_for()
+    assert "password is not right" in wrong.inner_text() and in_view(page, wrong)
     page.fill("input[name=password]", "calibrate")
     before = Certificate.objects.count()
     # what the button says and whether it is disabled just after the press, kept across the navigation
@@ -84,7 +103,7 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
         }, 10);
     })""")
     page.dblclick("button:has-text('Issue certificate')")  # pressed twice: one certificate
-    page.wait_for_selector("text=Issued certificate CAL-")
+    page.wait_for_selector("text=Issued certificate CAL-", timeout=60_000)  # a loaded CI machine is slow
     assert page.evaluate("sessionStorage.getItem('busy')") == "Signing and issuing…|true"
     assert Certificate.objects.count() == before + 1
     certificate = Certificate.objects.order_by("-id").first()
@@ -112,3 +131,21 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
     assert green == "rgb(231, 244, 234)"
     assert phone.evaluate("document.documentElement.scrollWidth") <= 390
     phone.context.close()
+
+
+def test_the_auditor_follows_an_event_to_its_record_and_its_timeline(page, live_server, transactional_db):
+    """Issue #22, 11: objects in the log were not links; timelines left out the fiducial files."""
+    call_command("load_demo", verbosity=0)
+    certificate = Certificate.objects.get()
+    log_in(page, live_server, "auditor")
+    page.goto(f"{live_server.url}/audit/?object_type=reports.certificate&object_id={certificate.pk}")
+    link = page.locator("td a:has-text('reports.certificate')").first
+    link.click()
+    page.wait_for_selector("h1")
+    assert f"/audit/certificate/{certificate.pk}/" in page.url  # the certificate's timeline
+    assert "Certificate issued" in page.locator("main").inner_text()
+    page.goto(f"{live_server.url}/audit/calibration/{certificate.calibration_id}/")
+    assert "Fiducial file" in page.locator("main").inner_text()  # the fiducial uploads are in the timeline
+    page.goto(f"{live_server.url}/audit/")
+    page.locator("td a:has-text('calibration.calibration')").first.click()
+    page.wait_for_selector("h1:has-text('Calibration #')")

@@ -81,6 +81,19 @@ def test_a_calibration_from_login_to_figure_5(page, live_server, technician, tmp
     assert page.locator("figure.figure3 svg").is_visible()
     assert Reduction.objects.filter(plate__label="1A").count() == 1
 
+    # the same files again (issue #22, 7): nothing stored, said so; back in the history, the picker is empty
+    page.set_input_files("input[name=files]", [str(SEED / "I-II.csv"), str(SEED / "III-IV.csv")])
+    assert page.locator("#chosen").inner_text() == "I-II.csv, III-IV.csv"
+    page.click("button:has-text('Upload and reduce')")
+    page.wait_for_selector("text=I-II.csv, III-IV.csv: already uploaded, nothing changed.")
+    assert RTable.objects.count() == 2 and Reduction.objects.count() == 1
+    page.go_back()
+    page.wait_for_selector("h1:has-text('Plate 1A')")
+    assert page.evaluate("document.getElementById('id_files').files.length") == 0
+    assert page.locator("#chosen").inner_text() == ""
+    page.go_forward()
+    page.wait_for_selector("h1:has-text('Plate 1A')")
+
     # a broken file: its line is shown, nothing is saved
     broken = tmp_path / "I-II.csv"
     broken.write_text((SEED / "I-II.csv").read_text().replace("II,30,88.775", "II,30,eighty-eight"))
@@ -106,6 +119,20 @@ def test_a_calibration_from_login_to_figure_5(page, live_server, technician, tmp
     assert page.evaluate("document.activeElement.closest('#reduce-again') !== null")
     box = page.locator("#reduce-again .form-errors").bounding_box()
     assert 0 <= box["y"] <= page.viewport_size["height"]  # in view, not 4,000 px down the page
+
+    # reduced again with other parameters (issue #22, 4): the calibration page shows each plate's criterion
+    # and fit angles, marks the one that is not the calibration's, and readiness asks for it to be redone
+    page.fill("#reduce-again [name=fit_min_deg]", "15")
+    page.click("button:has-text('Reduce again')")
+    page.wait_for_selector("text=Reduced the plate again; the earlier reductions are kept.")
+    page.click("nav.breadcrumbs >> text=Calibration #")
+    marked = page.locator("td.warning[title^='not the calibration']")
+    assert marked.inner_text() == "balanced, 15°"
+    assert "reduced with fit angles from 15°" in page.locator("#readiness").inner_text()
+    page.go_back()
+    page.fill("#reduce-again [name=fit_min_deg]", "20")
+    page.click("button:has-text('Reduce again')")
+    page.wait_for_selector("text=Reduced the plate again; the earlier reductions are kept.")
 
     # every plate reduced: the readiness list at the top of the calibration page says what still blocks it
     # (one plate of the seed: its model check fails), and submitting is refused with that reason

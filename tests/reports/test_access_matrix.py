@@ -127,6 +127,7 @@ ACCESS = {
     "api-certificates": ("get", (*STAFF, "Customer"), "cert"),
     "api-certificate": ("get", (*STAFF, "Customer"), "cert"),
     "api-certificate-pdf": ("get", (*STAFF, "Customer"), "cert"),
+    "api-certificate-dcc": ("get", (*STAFF, "Customer"), "cert"),
     "api-certificate-camera-model": ("get", (*STAFF, "Customer"), "cert"),
     "admin": ("get", (), "admin"),
 }
@@ -232,7 +233,7 @@ def concrete_url(name, certificate):
     if short in ("camera-model", "portal-camera-model", "api-certificate-camera-model"):
         return reverse(name, args=[certificate.number]) + "?format=colmap&pixel_mm=0.012"
     if short in ("pdf", "amend", "revise", "api-amendments", "reverify", "portal-pdf", "verify", "api-certificate",
-                 "api-certificate-pdf"):
+                 "api-certificate-pdf", "api-certificate-dcc"):
         return reverse(name, args=[certificate.number])
     return reverse(name)
 

@@ -169,7 +169,7 @@ def test_the_page_opens_a_revision_and_shows_it_on_both_calibrations(wrongly_iss
     assert reverse("reports:revise", args=[wrongly_issued.number]) in page
     response = client.post(reverse("reports:revise", args=[wrongly_issued.number]), {"reason": REASON})
     revision = Calibration.objects.get(revises=wrongly_issued.calibration)
-    assert response.status_code == 302 and response.url == revision.get_absolute_url()
+    assert response.status_code == 302 and response.url == revision.get_absolute_url() + "#workflow"
     page = client.get(revision.get_absolute_url()).content.decode()
     assert "A revision</strong> of" in page and f"{wrongly_issued.number} revision 1" in page
     page = client.get(wrongly_issued.calibration.get_absolute_url()).content.decode()

@@ -50,15 +50,15 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     low, high = cfl["interval_95"]
     k, dof = cfl["coverage_factor"], "∞" if cfl["effective_dof"] is None else f"{cfl['effective_dof']:.0f}"
     # with the 2-theta term the CFL is the mean curve's (the label wraps: "..., of the / mean curve")
-    assert re.search(rf"Calibrated focal length \(CFL\)(, of the)?\s+{cfl['value']:.3f} mm\s+± "
-                     rf"{cfl['expanded_uncertainty']:.3f} mm\s+k\s=\s{k:.2f},\sν\s=\s{dof}\s+"
-                     rf"{low:.3f} to {high:.3f} mm", text)
+    assert re.search(rf"Calibrated focal length \(CFL\)(, of the)?\s+{cfl['value']:.3f}\s+± "
+                     rf"{cfl['expanded_uncertainty']:.3f}\s+mm\s+k\s=\s{k:.2f},\sν\s=\s{dof}\s+"
+                     rf"{low:.3f} … {high:.3f}", text)
     assert cfl["expanded_uncertainty"] == pytest.approx(k * cfl["standard_uncertainty"])
     # the certificate's CFL is the core's adjustment of the seed plate's own files with the stored inputs
     assert cfl["value"] == pytest.approx(direct_adjustment(issued.certified.inputs)["cfl_mm"]["value"], abs=1e-9)
-    assert "Not determined: every plate was exposed at one orientation" in " ".join(text.split())
+    assert "PoS from the PPA: not determined: every plate was exposed at one orientation" in " ".join(text.split())
     # Table 1: distortion referred to the certified CFL with U at every angle
-    distortion = " ".join(f"{row['mm']['value']:.3f}".replace("-", "−") for row in certified["distortion"])
+    distortion = " ".join(f"{row['mm']['value'] * 1000:.1f}".replace("-", "−") for row in certified["distortion"])
     assert distortion in " ".join(text.split())
     # Table 8 of plate 1A, I-II side I at 45 degrees: columns 1-7 (true minus signs)
     assert re.search(r"Bank I\s+45\s+−0\.829\s+0\.677\s+−0\.151\s+−0\.172\s+0\.020\s+0\.058\s+−0\.114", text)
@@ -91,7 +91,8 @@ def test_page_1_states_the_results_and_the_signature(issued, tmp_path):
     first = " ".join(pages[0].split())
     certified = issued.certified.result
     cfl = certified["cfl_mm"]
-    assert re.search(rf"Calibrated focal length \(CFL\) {cfl['value']:.3f} mm ± {cfl['expanded_uncertainty']:.3f} mm "
+    assert re.search(rf"Calibrated focal length \(CFL\)(, of the)? {cfl['value']:.3f} ± "
+                     rf"{cfl['expanded_uncertainty']:.3f} mm "
                      rf"k = {cfl['coverage_factor']:.2f}", first), first
     rows = certified["distortion_at_angles"] or certified["distortion"]
     assert " ".join(f"{row['mm']['value'] * 1000:.1f}".replace("-", "−") for row in rows) in first
@@ -164,10 +165,11 @@ def test_a_two_plate_certificate_certifies_the_point_of_symmetry(client, lab_set
     x = certificate.certified.result["point_of_symmetry_mm"]["x"]
     assert abs(x["value"]) < 0.01 and 2 * x["standard_uncertainty"] < 0.012  # micrometres, not a millimetre
     shown = f"{x['value']:.3f}".replace("-", "−").replace("−0.000", "0.000")  # the pages print no -0.000
-    assert f"Point of symmetry x (toward A) {shown} mm ± {2 * x['standard_uncertainty']:.3f} mm" in text
+    assert f"PoS x, from the PPA {shown} ± {x['expanded_uncertainty']:.3f} mm" in text
     assert "from the principal point of autocollimation (PPA)" in text
     assert "Plate 1A (orientation 0°)" in text and "Plate 2B (orientation 180°)" in text
-    assert "Tipping of the calibrator set-up (a diagnostic of the set-up, not a property of the camera)" in text
+    assert "Tip of the set-up ε (diagnostic) " in text
+    assert "The tip of the set-up is a diagnostic of the calibrator set-up, not a property of the camera" in text
 
 
 def test_draft_preview_is_watermarked_and_not_stored(client, calibration, people, tmp_path):

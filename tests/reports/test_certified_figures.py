@@ -76,7 +76,7 @@ def test_the_configurations_own_uncertainties_are_used(seed_dir, people, lab_set
 def test_the_page_shows_the_certified_figures_and_warns_when_the_plates_disagree(client, two_plates, people):
     client.force_login(people["reviewer"])
     page = client.get(two_plates.get_absolute_url()).content.decode()
-    assert "Certified figures" in page and "Point of symmetry x from the PPA (toward A)" in page
+    assert "Certified figures" in page and "PoS x, from the PPA</td>" in page
     assert "The model check failed." in page  # u(r) 0.002 mm: sigma0 1.9 with the 2-theta term
     assert "Terms used: <strong>K1, K2, K3, e3, e5</strong>" in page and "F test of nested models" in page
     assert "Type A from the plates" in page and "Correlation of the coefficients" in page

@@ -202,7 +202,7 @@ def test_verification_shows_details_only_with_the_printed_key(client, issued, tm
     url = reverse("reports:verify", args=[issued.number])
     assert len(issued.verification_key) >= 16
     plain = client.get(url).content.decode()
-    assert '<td class="verdict">valid</td>' in plain  # the cell itself: "invalid" would not match
+    assert '<td class="verdict" data-label="Status">valid</td>' in plain  # the cell itself, not "invalid"
     assert "4711" not in plain and issued.sha256 not in plain
     assert "4711" not in client.get(url + "?key=guess").content.decode()
     keyed = client.get(url + f"?key={issued.verification_key}").content.decode()
