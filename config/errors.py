@@ -37,24 +37,15 @@ class UnavailableMiddleware:
         from django.conf import settings
 
         if settings.DEBUG and not getattr(response, "lab_page", False) and not _superuser(request):
-            # an address that matches no URL pattern: with DEBUG on, Django's page lists them all
+            # With DEBUG on (``make run``) Django answers a 404, an unknown address or a view's Http404, with
+            # its debug page, which lists every URL of the site: a superuser's alone, everyone else gets the
+            # lab's page. (A 403 is the lab's 403.html in every configuration; a server error's page is
+            # ``LabExceptionReporter``'s.)
             return not_found(request)
         return response
 
     def process_exception(self, request, exception):
-        return unavailable_response(request, exception) or _styled_in_development(request, exception)
-
-
-def _styled_in_development(request, exception):
-    """With DEBUG on (``make run``), Django answers a 404 with its debug page, which lists every URL of
-    the site; only a superuser sees that. Everyone else gets the lab's own page. (A 403 is the lab's
-    403.html in every configuration; a server error's page is ``LabExceptionReporter``'s.)"""
-    from django.conf import settings
-    from django.http import Http404
-
-    if settings.DEBUG and isinstance(exception, Http404) and not _superuser(request):
-        return not_found(request, exception)
-    return None
+        return unavailable_response(request, exception)
 
 
 def _superuser(request) -> bool:

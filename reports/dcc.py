@@ -74,16 +74,16 @@ def _quantity(parent, name: str, q: dict | None, unit: str, *, ref_type: str, va
     return quantity
 
 
-def _list_quantity(parent, name: str, rows, unit: str, *, ref_type: str, factor=1.0, key="mm"):
+def _list_quantity(parent, name: str, rows, unit: str, *, ref_type: str, factor=1.0):
     """An si:realListXMLList of values with their expanded uncertainties, one per row."""
     quantity = _el(parent, "quantity", refType=ref_type)
     _text(quantity, "name", name)
     lst = _el(quantity, "realListXMLList", ns=SI)
-    _el(lst, "valueXMLList", " ".join(_number(row[key]["value"] * factor) for row in rows), ns=SI)
+    _el(lst, "valueXMLList", " ".join(_number(row["mm"]["value"] * factor) for row in rows), ns=SI)
     _el(lst, "unitXMLList", unit, ns=SI)
     unc = _el(lst, "expandedUncXMLList", ns=SI)
-    _el(unc, "uncertaintyXMLList", " ".join(_number(expanded(row[key]) * factor) for row in rows), ns=SI)
-    _el(unc, "coverageFactorXMLList", " ".join(_number(row[key].get("coverage_factor", 2.0)) for row in rows), ns=SI)
+    _el(unc, "uncertaintyXMLList", " ".join(_number(expanded(row["mm"]) * factor) for row in rows), ns=SI)
+    _el(unc, "coverageFactorXMLList", " ".join(_number(row["mm"].get("coverage_factor", 2.0)) for row in rows), ns=SI)
     _el(unc, "coverageProbabilityXMLList", " ".join(COVERAGE_PROBABILITY for _ in rows), ns=SI)
     return quantity
 

@@ -14,21 +14,31 @@ EVENTS = "calibration_auditevent"
 TRIGGER = "audit_events_are_append_only"
 
 
+def guard(execute, vendor: str) -> None:
+    """Take UPDATE and DELETE on the events away (PostgreSQL), or refuse an UPDATE (SQLite); ``execute`` runs
+    one SQL statement (a schema editor's, or a cursor's: the insider tests lift and restore the guard)."""
+    if vendor == "postgresql":
+        execute(f"REVOKE UPDATE, DELETE ON {EVENTS} FROM PUBLIC, CURRENT_USER")
+    elif vendor == "sqlite":
+        execute(f"DROP TRIGGER IF EXISTS {TRIGGER}")
+        execute(f"CREATE TRIGGER {TRIGGER} BEFORE UPDATE ON {EVENTS} "
+                "BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END")
+
+
+def lift(execute, vendor: str) -> None:
+    """What the tables' owner can do: give UPDATE and DELETE back, or drop the trigger."""
+    if vendor == "postgresql":
+        execute(f"GRANT UPDATE, DELETE ON {EVENTS} TO CURRENT_USER")
+    elif vendor == "sqlite":
+        execute(f"DROP TRIGGER IF EXISTS {TRIGGER}")
+
+
 def forwards(apps, schema_editor):
-    connection = schema_editor.connection
-    if connection.vendor == "postgresql":
-        schema_editor.execute(f"REVOKE UPDATE, DELETE ON {EVENTS} FROM PUBLIC, CURRENT_USER")
-    elif connection.vendor == "sqlite":
-        schema_editor.execute(f"CREATE TRIGGER {TRIGGER} BEFORE UPDATE ON {EVENTS} "
-                              "BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END")
+    guard(schema_editor.execute, schema_editor.connection.vendor)
 
 
 def backwards(apps, schema_editor):
-    connection = schema_editor.connection
-    if connection.vendor == "postgresql":
-        schema_editor.execute(f"GRANT UPDATE, DELETE ON {EVENTS} TO CURRENT_USER")
-    elif connection.vendor == "sqlite":
-        schema_editor.execute(f"DROP TRIGGER IF EXISTS {TRIGGER}")
+    lift(schema_editor.execute, schema_editor.connection.vendor)
 
 
 class Migration(migrations.Migration):

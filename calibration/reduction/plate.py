@@ -37,10 +37,10 @@ def swapped_angles(half_difference_mm: np.ndarray, t: np.ndarray, beta_nominal_d
     median) by about 2 |h| and fits -c t^2. No lens does that; a swapped row moves epsilon (1A's I-II
     swapped at 30 degrees: 0.2549 to 0.1265 degrees), and averaging hides it from the distortion."""
     c = half_difference_mm / t**2
+    if len(c) < 3:  # no consensus of the other angles to hold a row against
+        return []
     found = []
     for j in range(len(c)):
-        if len(c) < 3:
-            break
         others = np.arange(len(c)) != j
         expected = float(np.median(c[others])) * t[j] ** 2
         departure, as_swapped = abs(half_difference_mm[j] - expected), abs(half_difference_mm[j] + expected)

@@ -13,15 +13,7 @@ guard = importlib.import_module("audit.migrations.0005_append_only")
 def table_owner(db):
     """The audit events may be updated and deleted during the test; the guard is put back after it."""
     with connection.cursor() as cursor:
-        if connection.vendor == "postgresql":
-            cursor.execute(f"GRANT UPDATE, DELETE ON {guard.EVENTS} TO CURRENT_USER")
-        else:
-            cursor.execute(f"DROP TRIGGER IF EXISTS {guard.TRIGGER}")
+        guard.lift(cursor.execute, connection.vendor)
     yield
     with connection.cursor() as cursor:
-        if connection.vendor == "postgresql":
-            cursor.execute(f"REVOKE UPDATE, DELETE ON {guard.EVENTS} FROM CURRENT_USER")
-        else:
-            cursor.execute(f"DROP TRIGGER IF EXISTS {guard.TRIGGER}")
-            cursor.execute(f"CREATE TRIGGER {guard.TRIGGER} BEFORE UPDATE ON {guard.EVENTS} "
-                           "BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END")
+        guard.guard(cursor.execute, connection.vendor)
