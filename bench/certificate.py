@@ -1,15 +1,16 @@
 """Benchmark of certificates: rendering a two-plate certificate, and downloading an issued one.
 
-    .venv/bin/python bench/certificate.py [--repeat 10] [--database-url URL]
+    .venv/bin/python bench/certificate.py [--repeat 10] [--issues 5] [--database-url URL]
 
 Builds a scratch database (default SQLite at bench/out/certificate.sqlite3)
 with the demo's two-plate calibration (1A and 2B of the seed plate, with their
 fiducial files, and the conditions with resolving power: every section), renders
 it once (the calibration adjustment and the figures, as at the first
-preview), then times ``render_certificate``, the acceptance in review (which
-prepares a certificate: the stored adjustment and the figures), the first
-preview of a calibration nobody has looked at and a second one (cached), the issue of
-a prepared certificate, the download of the stored PDF through Django's
+preview), then times ``render_certificate``; then, for each of ``--issues``
+calibrations of the same two plates uploaded anew, the first preview (nobody
+has looked at it) and a second one (cached), the acceptance in review (which
+prepares a certificate: the stored adjustment and the figures) and the issue
+(medians); the download of the stored PDF through Django's
 test client, and the camera models (OpenCV, COLMAP, Metashape) of the issued
 certificate. Run by hand, never by the test suite.
 """
@@ -35,6 +36,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--database-url", default=default_url("certificate.sqlite3"))
     parser.add_argument("--repeat", type=int, default=10)
+    parser.add_argument("--issues", type=int, default=5, help="calibrations previewed and issued")
     options = parser.parse_args()
     scratch_django(options.database_url)
     from django.contrib.auth.models import User
@@ -66,37 +68,52 @@ def main():
         signatory_role="Signatory"), options.repeat)
     print(f"render a two-plate certificate: median {median:.0f} ms, max {worst:.0f} ms")
 
-    # A calibration whose plates nobody has previewed: the acceptance prepares it.
-    fresh = Calibration.objects.create(camera=draft.camera, configuration=draft.configuration, technician=tech)
-    for label, orientation in (("1A", 0.0), ("2B", 180.0)):  # the paper's two plates, each its own files
-        plate = Plate.objects.create(calibration=fresh, label=label, orientation_deg=orientation)
-        files = ROOT / "calibration" / "demo" / f"seed-plate-{label}"
-        lab.rtables_upload(plate=plate, user=tech, files=[
-            lab.UploadedFile(name, (files / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")])
+    # Calibrations whose plates nobody has previewed: each is previewed (typeset for the first time, then from
+    # the cache), reviewed (the acceptance prepares the certificate) and issued, as a day's work goes.
     staff = Client()
     staff.force_login(reviewer)
-    preview = reverse("reports:preview", args=[fresh.pk])
-    t0 = time.perf_counter()
-    assert staff.get(preview).status_code == 200
-    first_ms = (time.perf_counter() - t0) * 1000
-    print(f"first preview of a calibration nobody has looked at (adjustment, figures, typesetting): {first_ms:.0f} ms")
-    median, worst = median_ms(lambda: staff.get(preview), options.repeat)
-    print(f"preview again, nothing changed (from the cache): median {median:.0f} ms, max {worst:.0f} ms "
-          f"({median / first_ms:.0%} of the first)")
-    services.model_check_decide(calibration=fresh, user=reviewer, decision="issue_scaled",
-                                cause="The diameters differ beyond the 2-theta term (bench).")
-    services.calibration_submit(calibration=fresh, user=tech)
-    t0 = time.perf_counter()
-    services.calibration_review(calibration=fresh, user=reviewer, accept=True)
-    print(f"accept in review, with the certificate prepared (print figures): "
-          f"{(time.perf_counter() - t0) * 1000:.0f} ms")
-    t0 = time.perf_counter()
-    signatory.check_password("calibrate")
-    password_ms = (time.perf_counter() - t0) * 1000
-    t0 = time.perf_counter()
-    certificate = services.certificate_issue(calibration=fresh, user=signatory, password="calibrate")
-    print(f"issue (sign, number, render, store): {(time.perf_counter() - t0) * 1000:.0f} ms, of which the "
-          f"password check ({signatory.password.split('$')[0]}) {password_ms:.0f} ms")
+    first, cached, accepted, issued = [], [], [], []
+    for index in range(options.issues):
+        camera = draft.camera  # a camera of its own, so that no draft of another is the same document
+        camera.pk, camera.serial = None, f"BENCH-{index + 1}"
+        camera.save()
+        fresh = Calibration.objects.create(camera=camera, configuration=draft.configuration, technician=tech)
+        for label, orientation in (("1A", 0.0), ("2B", 180.0)):  # the paper's two plates, each its own files
+            plate = Plate.objects.create(calibration=fresh, label=label, orientation_deg=orientation)
+            files = ROOT / "calibration" / "demo" / f"seed-plate-{label}"
+            lab.rtables_upload(plate=plate, user=tech, files=[
+                lab.UploadedFile(name, (files / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")])
+        preview = reverse("reports:preview", args=[fresh.pk])
+        t0 = time.perf_counter()
+        assert staff.get(preview).status_code == 200
+        first.append((time.perf_counter() - t0) * 1000)
+        t0 = time.perf_counter()
+        assert staff.get(preview).status_code == 200
+        cached.append((time.perf_counter() - t0) * 1000)
+        services.model_check_decide(calibration=fresh, user=reviewer, decision="issue_scaled",
+                                    cause="The diameters differ beyond the 2-theta term (bench).")
+        services.calibration_submit(calibration=fresh, user=tech)
+        t0 = time.perf_counter()
+        services.calibration_review(calibration=fresh, user=reviewer, accept=True)
+        accepted.append((time.perf_counter() - t0) * 1000)
+        t0 = time.perf_counter()
+        certificate = services.certificate_issue(calibration=fresh, user=signatory, password="calibrate")
+        issued.append((time.perf_counter() - t0) * 1000)
+    n = options.issues
+    print(f"first preview of a calibration nobody has looked at (typesetting), {n} calibrations: "
+          f"median {statistics.median(first):.0f} ms, max {max(first):.0f} ms")
+    print(f"preview again, nothing changed (from the cache): median {statistics.median(cached):.0f} ms, "
+          f"max {max(cached):.0f} ms ({statistics.median(cached) / statistics.median(first):.0%} of the first)")
+    print(f"accept in review, with the certificate prepared (print figures): median "
+          f"{statistics.median(accepted):.0f} ms")
+    passwords = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        signatory.check_password("calibrate")
+        passwords.append((time.perf_counter() - t0) * 1000)
+    print(f"issue (sign, number, render, store), {n} calibrations: median {statistics.median(issued):.0f} ms, "
+          f"max {max(issued):.0f} ms, of which the password check ({signatory.password.split('$')[0]}) "
+          f"{statistics.median(passwords):.0f} ms")
     customer = Client()
     customer.force_login(User.objects.get(username="customer"))
     url = reverse("reports:portal-pdf", args=[certificate.number])

@@ -43,7 +43,7 @@ _INK, _ACCENT, _WARM, _MUTED = "#1d2733", "#1f5f8b", "#b5542a", "#8a96a3"
 
 
 # Part of the cache key: change it when the drawing changes.
-FIGURES_VERSION = 4
+FIGURES_VERSION = 5
 
 
 def plate_figures(result: dict, *, print_: bool = False) -> dict:
@@ -396,4 +396,45 @@ def _svg(figure: Figure) -> str:
     text = re.sub(r'\bid="([^"]+)"', rf'id="{prefix}-\1"', text)
     text = re.sub(r"url\(#([^)]+)\)", rf"url(#{prefix}-\1)", text)
     text = re.sub(r'href="#([^"]+)"', rf'href="#{prefix}-\1"', text)
+    text = _markers_as_paths(text)
     return re.sub(r'<svg([^>]*?) width="[^"]*" height="[^"]*"', r'<svg\1 class="plot"', text, count=1)
+
+
+_MARKER = re.compile(r'<path id="([^"]+)" d="([^"]*)" style="([^"]*)"/>')
+_USES = re.compile(r'(?:\s*<use xlink:href="#([^"]+)" x="([^"]+)" y="([^"]+)" style="([^"]*)"/>)+')
+_USE = re.compile(r'<use xlink:href="#([^"]+)" x="([^"]+)" y="([^"]+)" style="([^"]*)"/>')
+
+
+def _markers_as_paths(svg: str) -> str:
+    """Each run of markers (matplotlib writes one ``<use>`` per point and tick) as one path.
+
+    The same shapes at the same places, in one element per curve instead of one per point: the
+    certificate's typesetter draws a ``<use>`` at about half a millisecond, most of a Figure 5's cost.
+    A marker whose path is not made of absolute M, L, C and z commands stays a ``<use>``.
+    """
+    markers = {name: (d, style) for name, d, style in _MARKER.findall(svg)}
+
+    def moved(d: str, x: float, y: float) -> str | None:
+        out, numbers = [], 0
+        for token in re.findall(r"[A-Za-z]|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?", d):
+            if token.isalpha():
+                if token not in "MLCz":
+                    return None
+                out.append(token)
+            else:
+                out.append(f"{float(token) + (x if numbers % 2 == 0 else y):.6g}")
+                numbers += 1
+        return " ".join(out)
+
+    def run(match: re.Match) -> str:
+        uses = _USE.findall(match.group(0))
+        if len({(name, style) for name, _, _, style in uses}) != 1 or uses[0][0] not in markers:
+            return match.group(0)
+        d, own = markers[uses[0][0]]
+        parts = [moved(d, float(x), float(y)) for _, x, y, _ in uses]
+        if None in parts:
+            return match.group(0)
+        # the marker's own style wins over the use's, as it would over what a <use> passes on
+        return f'\n<path d="{" ".join(parts)}" style="{uses[0][3]}; {own}"/>'
+
+    return _USES.sub(run, svg)

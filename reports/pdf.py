@@ -5,6 +5,7 @@ only the project's static files (fonts, stylesheet) and refuses anything else.
 """
 
 import base64
+import functools
 import hashlib
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from django.core.cache import cache
 from django.template.loader import render_to_string
 from django.urls import reverse
 from weasyprint import HTML
+from weasyprint.text.fonts import FontConfiguration
 from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherResponse
 
 from calibration import events, plots
@@ -28,9 +30,8 @@ from calibration.selectors import (
     equipment_used,
     model_check_decision,
 )
-from calibration.templatetags.reduction_format import mm
+from reports import tables
 from reports.selectors import amendment_changes
-from reports.typeset import Column, Span, typeset
 
 STATIC_PREFIX = "static:"
 
@@ -75,15 +76,18 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
             continue
         result = reduction.result
         figures = _print_figures(result)
+        semi_diagonals = core.semi_diagonal_distortion(result)
         plates.append({
             "plate": item.plate,
             "reduction": reduction,
             "result": result,
-            "semi_diagonals": core.semi_diagonal_distortion(result),
+            "table3": tables.table3(result),
+            "table4": tables.table4(semi_diagonals),
+            "semi_diagonals": semi_diagonals,
             "figure3": figures["figure3"],
             "diameters": [
                 {"result": d, "figure5": figure5,
-                 "table5": table5(d), "table8": table8(d)}
+                 "table5": tables.table5(d), "table8": tables.table8(d)}
                 for d, figure5 in figures["diameters"]
             ],
             "rtables": [(r, bytes(r.content).decode("utf-8-sig", errors="replace") if not
@@ -127,6 +131,7 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "budget_sources": [{**row, "value": certified["inputs"].get(row["input"], row["value"])}
                            for row in uncertainty_sources(calibration)] if certified else [],
         "conditions": conditions,
+        "tables": _certified_tables(certified, conditions),
         "conformity": calibration_conformity(calibration, certified, conditions),
         "verification_url": url,
         # the head of the audit chain, an anchor outside the database (calibration.audit)
@@ -135,28 +140,28 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
     }
 
 
-def table5(d: dict):
-    """Table 5 of a diameter (Washer): the tipping from opposite images, the fit angles ticked."""
-    first, second = d["banks"]
-    columns = [Column(("β", "(°)"), "decimal"), Column((f"D {first}", "(mm)")), Column((f"D {second}", "(mm)")),
-               Column(("(D₂ − D₁)/2", "(mm)")), Column(("f tan ε", "(mm)")), Column(("Fit", ""), "left")]
-    rows = [[f"{r['beta_deg']:g}", mm(r["d_first_mm"]), mm(r["d_second_mm"]), mm(r["half_difference_mm"]),
-             mm(r["f_tan_epsilon_mm"]), "✓" if r["used"] else None] for r in d["rows"]]
-    return typeset(columns, [rows, [[Span("Mean of the fit angles", 4), mm(d["f_tan_epsilon_mm"])]]])
-
-
-def table8(d: dict):
-    """Table 8 of a diameter (Washer): the distortion compensated for tipping, one group per bank."""
-    columns = [Column(("β", "(°)"), "decimal"), Column(("(1)", "measured", "")), Column(("(2)", "tipping", "")),
-               Column(("(3)", "compensated", "(1) + (2)")), Column(("(4)", "averaged", "of (3)")),
-               Column(("(5)", "departure", "(3) − (4)")), Column(("(6)", "ΔF·tan β", "")),
-               Column(("(7)", "re CFL", "(4) + (6)"))]
-    groups: dict[str, list] = {}
-    for r in d["table8"]:
-        groups.setdefault(r["bank"], [[Span(f"Bank {r['bank']}", len(columns))]]).append(
-            [f"{r['beta_deg']:g}"] + [mm(r[k]) for k in ("measured_mm", "tipping_mm", "compensated_mm", "averaged_mm",
-                                                           "departure_mm", "cfl_shift_mm", "cfl_distortion_mm")])
-    return typeset(columns, list(groups.values()))
+def _certified_tables(c: dict | None, conditions: dict) -> dict:
+    """The certificate's tables of figures, each typeset once (reports/tables.py)."""
+    out = {}
+    if conditions["resolving_power"]:
+        out["resolving_power"] = tables.resolving_power(conditions["resolving_power"]["readings"])
+    if c is None:
+        return out
+    out["first_page"] = tables.by_angle(c.get("distortion_at_angles") or c["distortion"], "Radial distortion")
+    out["distortion"] = tables.by_angle(c["distortion"], "Distortion")
+    if c.get("distortion_at_angles"):
+        out["distortion_at_angles"] = tables.by_angle(c["distortion_at_angles"], "Distortion")
+    if c.get("asymmetry_at_angles"):
+        out["asymmetry"] = tables.by_angle(c["asymmetry_at_angles"], "2θ amplitude")
+    if c.get("distortion_semi_diagonals"):
+        out["semi_diagonals"] = tables.semi_diagonals(c["distortion_semi_diagonals"])
+    if c.get("coefficients"):
+        out["coefficients"] = tables.coefficients(c)
+        if c["coefficients"].get("correlation"):
+            out["correlation"] = tables.correlation(c["coefficients"]["correlation"])
+    if c.get("fiducials"):
+        out["marks"] = tables.marks(c["fiducials"])
+    return out
 
 
 def _print_figures(result: dict) -> dict:
@@ -176,6 +181,13 @@ def _data_url(svg: str) -> str:
 # data URLs (a stored reduction's figures never change), so a draft's preview and its issue share them.
 _IMAGES: dict = {}
 MAX_CACHED_IMAGES = 200
+
+
+@functools.cache
+def _fonts() -> FontConfiguration:
+    """The certificate's fonts, loaded into Fontconfig once per process (WeasyPrint keeps one copy of each
+    @font-face, keyed by its descriptors), with their shaping caches: about a tenth of a render."""
+    return FontConfiguration()
 
 
 def _image_cache() -> dict:
@@ -214,4 +226,4 @@ def certificate_html(**context) -> str:
 
 def _pdf(html: str) -> bytes:
     return HTML(string=html, base_url=STATIC_PREFIX, url_fetcher=StaticOnlyFetcher(fail_on_errors=True)).write_pdf(
-        cache=_image_cache())
+        cache=_image_cache(), font_config=_fonts())

@@ -95,3 +95,24 @@ def test_every_figure_text_is_at_least_the_minimum(seed_calibrator, db):  # db: 
     assert "Cert Sans" in paper["figure3"] and "DejaVu Sans" not in paper["figure3"]
     assert paper["figure3"].replace("Cert Sans", "DejaVu Sans") == page["figure3"]
 
+
+
+def test_figure_5_draws_each_curves_markers_as_one_path_at_its_points(seed_calibrator):
+    """The markers of a curve are one path (no ``<use>`` per point), each subpath a marker at its point."""
+    rng = np.random.default_rng(5)
+    diameter = random_plate(rng, seed_calibrator)["diameters"][0]
+    svg = plots.figure5_svg(diameter)
+    assert "<use" not in svg
+    first = diameter["banks"][0]
+    rows = sorted(diameter["table8"], key=lambda row: plots._signed_beta(row, first))
+    # curve 1's open circles: white fill, one closed subpath per row, each circle of radius 2.5 about its point
+    circles = re.search(r'<path d="([^"]+)" style="fill: #ffffff; stroke: #1d2733; stroke: #1d2733"/>', svg)
+    assert circles, "curve 1's markers"
+    subpaths = [[float(v) for v in re.findall(r"[-\d.e]+", part)] for part in circles.group(1).split("M")[1:]]
+    assert len(subpaths) == len(rows)
+    extents = [(min(p[0::2]), max(p[0::2]), min(p[1::2]), max(p[1::2])) for p in subpaths]
+    xs = [(left + right) / 2 for left, right, _, _ in extents]
+    assert xs == sorted(xs) and len(set(xs)) == len(xs)  # left to right in beta, as the data, one per point
+    for left, right, bottom, top in extents:  # each a circle of radius 2.5 (markersize 5)
+        assert abs(right - left - 5.0) < 1e-4
+        assert abs(top - bottom - 5.0) < 1e-4

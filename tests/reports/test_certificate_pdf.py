@@ -49,8 +49,8 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     cfl = certified["cfl_mm"]
     low, high = cfl["interval_95"]
     k, dof = cfl["coverage_factor"], "∞" if cfl["effective_dof"] is None else f"{cfl['effective_dof']:.0f}"
-    # with the 2-theta term the CFL is the mean curve's (the label wraps: "..., of the / mean curve")
-    assert re.search(rf"Calibrated focal length \(CFL\)(, of the)?\s+{cfl['value']:.3f}\s+± "
+    # with the 2-theta term the CFL is the mean curve's (the label wraps: "..., of / the mean curve")
+    assert re.search(rf"Calibrated focal length \(CFL\)(, of( the)?)?\s+{cfl['value']:.3f}\s+± "
                      rf"{cfl['expanded_uncertainty']:.3f}\s+mm\s+k\s=\s{k:.2f},\sν\s=\s{dof}\s+"
                      rf"{low:.3f} … {high:.3f}", text)
     assert cfl["expanded_uncertainty"] == pytest.approx(k * cfl["standard_uncertainty"])
@@ -91,7 +91,7 @@ def test_page_1_states_the_results_and_the_signature(issued, tmp_path):
     first = " ".join(pages[0].split())
     certified = issued.certified.result
     cfl = certified["cfl_mm"]
-    assert re.search(rf"Calibrated focal length \(CFL\)(, of the)? {cfl['value']:.3f} ± "
+    assert re.search(rf"Calibrated focal length \(CFL\)(, of( the)?)? {cfl['value']:.3f} ± "
                      rf"{cfl['expanded_uncertainty']:.3f} mm "
                      rf"k = {cfl['coverage_factor']:.2f}", first), first
     rows = certified["distortion_at_angles"] or certified["distortion"]
