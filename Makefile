@@ -28,11 +28,16 @@ install: $(VENV)/.installed
 
 install-test: $(VENV)/.installed-test
 
+# The demo's signing key: a demo CA and signer made once in var/signing (manage.py demo_signer), unless the
+# environment names a key of its own (README, Signing key).
+DEMO_SIGNING := SIGNING_KEY_FILE=$${SIGNING_KEY_FILE:-var/signing/signer.key} \
+  SIGNING_CERT_FILE=$${SIGNING_CERT_FILE:-var/signing/signer.pem} SIGNING_CHAIN_FILE=$${SIGNING_CHAIN_FILE:-var/signing/chain.pem}
 run: install
 	$(PY) manage.py migrate --no-input
-	SITE_URL=$${SITE_URL:-http://$(ADDR)} $(PY) manage.py load_demo
+	@test -n "$$SIGNING_KEY_FILE$$SIGNING_PKCS12_FILE" || $(PY) manage.py demo_signer var/signing
+	$(DEMO_SIGNING) SITE_URL=$${SITE_URL:-http://$(ADDR)} $(PY) manage.py load_demo
 	@echo "Serving the demo lab on http://$(ADDR)/"
-	SITE_URL=$${SITE_URL:-http://$(ADDR)} $(PY) manage.py runserver $(ADDR)
+	$(DEMO_SIGNING) SITE_URL=$${SITE_URL:-http://$(ADDR)} $(PY) manage.py runserver $(ADDR)
 
 system-deps:
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \

@@ -116,12 +116,14 @@ def _add(archive: tarfile.TarFile, name: str, content: bytes) -> None:
 
 def stored_files() -> dict[str, str]:
     """Every stored file the database refers to: its name and SHA-256 (received files, equipment certificates,
-    calibrators' own certificates and issued PDFs)."""
+    calibrators' own certificates, issued PDFs and their DCCs)."""
     found = {name: digest for model in (CalibratorConfiguration, RTable, FiducialFile, EquipmentCertificate,
                                         Certificate)
              for name, digest in model.objects.order_by("pk").values_list("stored_as", "sha256")}
     found.update(CalibratorConfiguration.objects.exclude(certificate_stored_as="").order_by("pk")
                  .values_list("certificate_stored_as", "certificate_sha256"))
+    found.update(Certificate.objects.exclude(dcc_stored_as="").order_by("pk")
+                 .values_list("dcc_stored_as", "dcc_sha256"))  # the issued DCCs
     return found
 
 

@@ -19,7 +19,7 @@ from audit.models import AuditEvent
 SEALED = {
     "reports.certificate": ("number", "revision", "calibration_id", "amends_id", "reason", "certified_id",
                             "customer_id", "snapshot", "verification_key", "sha256", "stored_as", "issued_at",
-                            "signatory_id", "signatory_role", "superseded_at"),
+                            "signatory_id", "signatory_role", "superseded_at", "dcc_sha256", "dcc_stored_as"),
     "calibration.rtable": ("plate_id", "diameter", "file_name", "stored_as", "sha256", "supersedes_id",
                            "superseded_at"),
     "calibration.fiducialfile": ("plate_id", "file_name", "stored_as", "sha256", "supersedes_id", "superseded_at"),
@@ -87,7 +87,9 @@ def _differences(event: AuditEvent, obj) -> list[str]:
         return []  # sealed with a key this server no longer holds: the chain check reports the event
     sealed, current = dict(event.data.get("facts", {})), facts(obj)
     changed = sorted(name for name in set(sealed) | set(current)
-                     if name != "credential" and sealed.get(name) != current.get(name))
+                     if name != "credential" and sealed.get(name) != current.get(name)
+                     # a fact sealed only since a later release: an older seal agrees with its empty value
+                     and not (name not in sealed and current.get(name) in ("", None)))
     if "credential" in sealed or "credential" in current:
         expected = _credential(obj, event.key_id or None)
         if not hmac.compare_digest(str(sealed.get("credential", "")), expected):

@@ -10,13 +10,16 @@ preview), then times ``render_certificate``; then, for each of ``--issues``
 calibrations of the same two plates uploaded anew, the first preview (nobody
 has looked at it) and a second one (cached), the acceptance in review (which
 prepares a certificate: the stored adjustment and the figures) and the issue
-(medians); the download of the stored PDF through Django's
+(medians), and of the issue the signing alone (the DCC built and signed, attached
+inside the PDF, the PDF signed PAdES: reports/signing.py); the download of the stored PDF through Django's
 test client, and the camera models (OpenCV, COLMAP, Metashape) of the issued
 certificate. Run by hand, never by the test suite.
 """
 
 import argparse
+import os
 import statistics
+import sys
 import time
 
 from scratch import ROOT, default_url, scratch_django
@@ -38,6 +41,11 @@ def main():
     parser.add_argument("--repeat", type=int, default=10)
     parser.add_argument("--issues", type=int, default=5, help="calibrations previewed and issued")
     options = parser.parse_args()
+    if not os.environ.get("SIGNING_KEY_FILE"):  # sign as make run's demo does, with a demo CA of the bench's own
+        sys.path.insert(0, str(ROOT))
+        from reports.demo_keys import environment, make_demo_signer
+
+        os.environ.update(environment(make_demo_signer(ROOT / "bench" / "out" / "signing", "Bench Laboratory")))
     scratch_django(options.database_url)
     from django.contrib.auth.models import User
     from django.core.management import call_command
@@ -114,6 +122,18 @@ def main():
     print(f"issue (sign, number, render, store), {n} calibrations: median {statistics.median(issued):.0f} ms, "
           f"max {max(issued):.0f} ms, of which the password check ({signatory.password.split('$')[0]}) "
           f"{statistics.median(passwords):.0f} ms")
+    from reports import dcc, signing
+
+    unsealed = render_certificate(calibration=fresh, number=certificate.number, revision=0,
+                                  issued_at=certificate.issued_at, signatory=signatory, signatory_role="Signatory")
+
+    def seal():
+        signing.seal(unsealed, dcc.dcc_document(certificate), number=certificate.number, revision=0,
+                     issued_at=certificate.issued_at)
+
+    median, worst = median_ms(seal, options.repeat)
+    print(f"of an issue, the DCC built and signed, attached, and the PDF signed PAdES "
+          f"({signing.credentials().subject}): median {median:.0f} ms, max {worst:.0f} ms")
     customer = Client()
     customer.force_login(User.objects.get(username="customer"))
     url = reverse("reports:portal-pdf", args=[certificate.number])

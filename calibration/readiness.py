@@ -10,7 +10,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 from django.conf import settings
+from django.utils import timezone
 
+from calibration import signing_keys
 from calibration.certification import NotCertifiable, certified_figures_and_key
 from calibration.models import Calibration, ModelCheckDecision
 from calibration.selectors import (
@@ -207,6 +209,13 @@ def _laboratory() -> list[Item]:
     elif settings.LAB_ADDRESS.strip() == settings.LAB_DEMO_ADDRESS and not settings.LAB_DEMO:
         found.append(Item("laboratory_placeholder", True, "the laboratory's address is the demo's placeholder",
                           "set LAB_ADDRESS (README, Production)"))
+    if not signing_keys.configured():  # the signing key is the laboratory's, checked like its address
+        found.append(Item("signing_key_unset", not settings.LAB_DEMO,
+                          "no signing key is installed: the certificate would carry no digital signature",
+                          "install the laboratory's signing key (README, Signing key)"))
+    for problem in signing_keys.problems(timezone.now()):
+        found.append(Item("signing_key_unusable", True, f"the signing key cannot sign: {problem}",
+                          "install a valid key and certificate (README, Signing key)"))
     return found
 
 

@@ -77,8 +77,8 @@ class CertificatePdf(APIView):
 
 
 class CertificateDcc(APIView):
-    """The certificate's Digital Calibration Certificate (PTB DCC 3.2.0, reports/dcc.py), validated before it
-    is answered."""
+    """The certificate's Digital Calibration Certificate (PTB DCC 3.2.0, reports/dcc.py) as issued, with the
+    laboratory's XML signature (reports/signing.py)."""
 
     permission_classes = [IsStaffOrCustomer]
 
@@ -89,8 +89,10 @@ class CertificateDcc(APIView):
 
         certificate = selectors.certificate_revision(number, request.query_params.get("revision"),
                                                      customer=_scope(request))
-        document = dcc.dcc_document(certificate)
-        dcc.validate(document)
+        document = certificate.dcc  # as issued: signed, the one inside the PDF
+        if document is None:  # a revision issued before the DCC was kept: made now, unsigned
+            document = dcc.dcc_document(certificate)
+            dcc.validate(document)
         response = HttpResponse(document, content_type="application/xml; charset=utf-8")
         response["Content-Disposition"] = (f'attachment; filename="{certificate.number}-rev{certificate.revision}'
                                            '.dcc.xml"')

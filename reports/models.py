@@ -10,6 +10,7 @@ from django.db.models import Q
 from django.urls import reverse
 from simple_history.models import HistoricalRecords
 
+from calibration import storage
 from calibration.models import Calibration, CertifiedEvaluation, Customer, Reduction, StoredFile
 
 
@@ -49,6 +50,10 @@ class Certificate(StoredFile):
     # QR code): the verification page shows what the certificate states only with it.
     verification_key = models.CharField(max_length=32, default="", editable=False)
     sha256 = models.CharField(max_length=64, unique=True)  # one PDF, one certificate revision
+    # its Digital Calibration Certificate as issued: signed, and attached inside the PDF (reports/signing.py);
+    # empty for revisions issued before the DCC was kept
+    dcc_stored_as = models.CharField(max_length=200, blank=True, editable=False)
+    dcc_sha256 = models.CharField(max_length=64, blank=True, db_index=True)
     issued_at = models.DateTimeField()
     signatory = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+")
     signatory_role = models.CharField(max_length=100)
@@ -77,6 +82,11 @@ class Certificate(StoredFile):
     def pdf(self) -> bytes:
         """The PDF's bytes as issued, checked against its SHA-256 (read from the storage)."""
         return self.content
+
+    @property
+    def dcc(self) -> bytes | None:
+        """The DCC's bytes as issued, checked against its SHA-256; None for a revision issued before it was kept."""
+        return storage.read(self.dcc_stored_as, self.dcc_sha256) if self.dcc_stored_as else None
 
     @property
     def is_current(self) -> bool:

@@ -1,5 +1,7 @@
 """Reads of certificates, scoped: a customer only ever reaches their own issued ones."""
 
+from dataclasses import dataclass, field
+
 from django.http import Http404
 
 from calibration.models import REVISION_FIELDS, Camera
@@ -167,3 +169,53 @@ def _condition_changes(old, new) -> list[dict]:
         found.append({"label": "Resolving power readings", "old": len(old.resolving_power or []),
                       "new": len(new.resolving_power or [])})
     return found
+
+
+@dataclass
+class FileVerdict:
+    """What the verify page and ``verify_certificate`` say of a file (reports/signing.py ``examine``)."""
+
+    examination: object
+    certificate: Certificate | None  # the issued revision the file is, by its bytes or its signed content
+    byte_identical: bool
+    genuine: bool
+    summary: str
+    lines: list[str] = field(default_factory=list)
+
+
+def examination_verdict(found) -> FileVerdict:
+    """A file's examination against the issued revisions: the revision it is, and whether it is genuine."""
+    kind = {"pdf": "PDF", "dcc": "DCC (XML)"}.get(found.kind, "file")
+    by_bytes = Certificate.objects.filter(**{"dcc_sha256" if found.kind == "dcc" else "sha256": found.sha256}
+                                          ).first() if found.kind and found.sha256 else None
+    named = by_bytes
+    if named is None and found.kind == "dcc" and found.number and found.revision is not None:
+        named = Certificate.objects.filter(number=found.number, revision=found.revision).first()
+    lines = [f"{kind}, SHA-256 {found.sha256}"]
+    if found.signed:
+        state = "intact" if found.intact else "broken"
+        trust = "trusted (it chains to the laboratory's root)" if found.trusted else "not trusted"
+        when = f" on {found.signed_at:%Y-%m-%d %H:%M:%S} UTC" if found.signed_at else ""
+        lines.append(f"Signature: {state}, {trust}; signed by {found.signer or 'an unnamed signer'}{when}")
+    lines += [f"Problem: {problem}" for problem in found.problems]
+    if by_bytes is not None:
+        current = "current" if by_bytes.is_current else "superseded"
+        lines.append(f"Issued: byte-identical to revision {by_bytes.revision} of {by_bytes.number} ({current})")
+    elif named is not None and found.genuine_signature:
+        lines.append(f"Issued: its signed content is revision {named.revision} of {named.number}")
+    else:
+        lines.append("Issued: not a revision this laboratory issued")
+    # genuine: the bytes as issued (a revision issued before signatures has none), or a signature of ours,
+    # intact, over the content of an issued revision
+    genuine = (by_bytes is not None and (not found.signed or (found.intact and found.trusted))) or (
+        named is not None and found.genuine_signature)
+    if genuine:
+        summary = f"revision {named.revision} of {named.number}"
+    elif found.signed and not found.intact:
+        summary = f"the {kind}'s signature is broken: it was changed after it was signed"
+    elif found.signed and not found.trusted:
+        summary = f"the {kind} is not signed by this laboratory's key"
+    else:
+        summary = f"the {kind} is not a certificate this laboratory issued"
+    return FileVerdict(examination=found, certificate=named if genuine else by_bytes,
+                       byte_identical=by_bytes is not None, genuine=genuine, summary=summary, lines=lines)

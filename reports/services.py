@@ -22,7 +22,7 @@ from calibration.readiness import readiness
 from calibration.roles import CUSTOMER, SIGNATORY
 from calibration.selectors import calibration_summary
 from calibration.services import account_create, calibration_revise, certified_evaluation
-from reports import abilities
+from reports import abilities, dcc, signing
 from reports.models import Certificate, CertificateCounter, CustomerMembership, WorkflowEvent
 from reports.pdf import render_certificate
 
@@ -263,22 +263,29 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
     role = profile.title if profile is not None and profile.title.strip() else SIGNATORY
     evaluation = _certified(calibration)
     key = secrets.token_urlsafe(12)
-    pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
-                             signatory=user, signatory_role=role, amends=amends, reason=reason,
-                             verification_key=key)
-    sha256 = hashlib.sha256(pdf).hexdigest()
     certificate = Certificate(
         number=number, revision=revision, calibration=calibration, amends=amends, reason=reason,
-        stored_as=storage.name_for("certificates", sha256, ".pdf"), sha256=sha256, issued_at=issued_at,
-        signatory=user, signatory_role=role, certified=evaluation,
+        issued_at=issued_at, signatory=user, signatory_role=role, certified=evaluation,
         # an amendment stays with the customer the certificate was issued to
         customer=amends.customer if amends is not None else calibration.camera.customer,
         snapshot=snapshot(calibration), verification_key=key,
     )
+    pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
+                             signatory=user, signatory_role=role, amends=amends, reason=reason,
+                             verification_key=key)
+    # the DCC, signed, inside the PDF; the PDF signed over all of it (reports/signing.py)
+    pdf, document = signing.seal(pdf, dcc.dcc_document(certificate), number=number, revision=revision,
+                                 issued_at=issued_at)
+    certificate.sha256 = hashlib.sha256(pdf).hexdigest()
+    certificate.stored_as = storage.name_for("certificates", certificate.sha256, ".pdf")
+    certificate.dcc_sha256 = hashlib.sha256(document).hexdigest()
+    certificate.dcc_stored_as = storage.name_for("certificates", certificate.dcc_sha256, ".dcc.xml")
     certificate.full_clean(exclude=["amends"])
     certificate.save()
     certificate.reductions.set([p.reduction for p in summary.plates])
-    storage.put(certificate.stored_as, pdf, sha256)  # last, as for uploads: a refused record leaves no file
+    # last, as for uploads: a refused record leaves no file
+    storage.put(certificate.dcc_stored_as, document, certificate.dcc_sha256)
+    storage.put(certificate.stored_as, pdf, certificate.sha256)
     return certificate
 
 

@@ -1,6 +1,5 @@
 """Certificates: the workflow actions, previews, downloads, verification and the customers' portal."""
 
-import hashlib
 import re
 import secrets
 
@@ -26,6 +25,8 @@ from reports.api import camera_model_response
 from reports.models import Certificate, CustomerMembership
 from reports.pdf import render_draft
 from reports.reverify import reverify_certificate
+from reports.selectors import examination_verdict
+from reports.signing import examine
 
 MAX_VERIFY_BYTES = 20 * 1024 * 1024
 
@@ -261,29 +262,42 @@ def verify(request, number: str):
     keyed_revision = next((r for r in revisions if key and r.verification_key
                            and secrets.compare_digest(key, r.verification_key)), None)
     keyed = keyed_revision is not None
-    match = None
-    if request.method == "POST" and revisions:
-        upload = request.FILES.get("pdf")
-        if upload is None:
-            messages.error(request, "Choose the PDF file to check.")
-        elif upload.size > MAX_VERIFY_BYTES:
-            messages.error(request, "That file is larger than any certificate.")
-        else:
-            digest = hashlib.sha256()
-            for chunk in upload.chunks():
-                digest.update(chunk)
-            sha = digest.hexdigest()
-            match = {"sha256": sha, "certificate": next((r for r in revisions if r.sha256 == sha), None)}
-            services.verification_record(number=number, sha256=sha, matched=match["certificate"],
-                                         user=request.user, address=client_address(request))
+    checked = _checked_upload(request, number) if request.method == "POST" and revisions else None
     status = 200 if revisions else 404
-    return render(request, "reports/verify.html", {"number": number, "revisions": revisions, "match": match,
+    return render(request, "reports/verify.html", {"number": number, "revisions": revisions, "checked": checked,
                                                     "keyed": keyed, "keyed_revision": keyed_revision,
                                                     "key": key if keyed else ""}, status=status)
 
 
+def _checked_upload(request, number: str = ""):
+    """The uploaded PDF or DCC examined (its signature, and the issued revision it is), in the audit log;
+    None, with a message, when no file came or it is too large."""
+    upload = request.FILES.get("pdf")
+    if upload is None:
+        messages.error(request, "Choose the PDF or DCC file to check.")
+        return None
+    if upload.size > MAX_VERIFY_BYTES:
+        messages.error(request, "That file is larger than any certificate.")
+        return None
+    verdict = examination_verdict(examine(b"".join(upload.chunks())))
+    matched = verdict.certificate if verdict.byte_identical else None
+    if number and verdict.certificate is not None and verdict.certificate.number != number:
+        verdict.genuine = False
+        verdict.summary = f"the file is a revision of {verdict.certificate.number}, not of {number}"
+    services.verification_record(number=number or (verdict.certificate.number if verdict.certificate else ""),
+                                 sha256=verdict.examination.sha256, matched=matched, user=request.user,
+                                 address=client_address(request))
+    return verdict
+
+
 def verify_number(request):
-    """The verify page's own form: a number typed in goes to that number's page."""
+    """The verify page's own form: a number typed in goes to that number's page; a file uploaded here says
+    itself which certificate it is."""
+    if request.method == "POST":
+        if _verification_throttled(request):
+            return render(request, "reports/verify.html", {"number": "", "ask": True, "throttled": True}, status=429)
+        return render(request, "reports/verify.html", {"number": "", "ask": True,
+                                                        "checked": _checked_upload(request)})
     number = request.GET.get("number", "").strip().upper()[:20]
     if number and not re.fullmatch(r"[A-Z0-9-]+", number):
         return render(request, "reports/verify.html", {"number": "", "ask": True, "number_error": (

@@ -16,7 +16,7 @@ from calibration.models import CalibratorConfiguration, Customer
 # The newest migrations of the previous release (before the audit app).
 PREVIOUS_RELEASE = [("calibration", "0013_keyed_audit"), ("reports", "0007_verification_key")]
 # The newest of each app, which the current models describe.
-LATEST = [("calibration", "0028_hashed_api_tokens"), ("reports", "0010_revision_event"),
+LATEST = [("calibration", "0028_hashed_api_tokens"), ("reports", "0011_certificate_dcc"),
           ("audit", "0005_append_only")]
 
 

@@ -12,6 +12,12 @@ embedded SQLite database.
     LAB_NAME, LAB_ADDRESS  the laboratory's name and address
     LAB_DEMO             1: a demo laboratory, its certificates printed SPECIMEN (default 1 here, 0 in production)
     MEDIA_ROOT           where uploaded files and issued PDFs are kept (default: media/)
+    SIGNING_KEY_FILE, SIGNING_CERT_FILE, SIGNING_CHAIN_FILE   the laboratory's signing key and X.509
+                         certificate (PEM), and the certificates above it up to the root (PEM)
+    SIGNING_PKCS12_FILE  instead of the three: one PKCS#12 file with the key, the certificate and the chain
+    SIGNING_KEY_PASSPHRASE  the passphrase of an encrypted key or PKCS#12 file
+    SIGNING_TRUST_FILE   the root certificates a verification trusts (PEM; default: the self-signed ones of
+                         the chain), the present root and any earlier one whose certificates are still checked
     DJANGO_STORAGE_BACKEND, DJANGO_STORAGE_OPTIONS  another storage for them
 """
 
@@ -225,6 +231,15 @@ LAB_COUNTRY = os.environ.get("LAB_COUNTRY", "XX")  # XX: not set
 # A demo or development laboratory (make run): its certificates are printed SPECIMEN, and the placeholder
 # address above is allowed. Production (config/settings/production.py) is never a demo unless LAB_DEMO=1.
 LAB_DEMO = os.environ.get("LAB_DEMO", "1") == "1"
+
+# The laboratory's signing key (reports/signing.py): every issued PDF is signed PAdES and its DCC with an
+# XML signature. Files outside the repository; make run makes a demo CA and signer (manage.py demo_signer).
+SIGNING_KEY_FILE = os.environ.get("SIGNING_KEY_FILE", "")
+SIGNING_CERT_FILE = os.environ.get("SIGNING_CERT_FILE", "")
+SIGNING_CHAIN_FILE = os.environ.get("SIGNING_CHAIN_FILE", "")
+SIGNING_PKCS12_FILE = os.environ.get("SIGNING_PKCS12_FILE", "")
+SIGNING_KEY_PASSPHRASE = os.environ.get("SIGNING_KEY_PASSPHRASE", "")
+SIGNING_TRUST_FILE = os.environ.get("SIGNING_TRUST_FILE", "")
 
 REST_FRAMEWORK = {
     "DEFAULT_AUTHENTICATION_CLASSES": [

@@ -24,3 +24,15 @@ CACHES = {**CACHES, "figures": {"BACKEND": "django.core.cache.backends.locmem.Lo
 
 # Stored files of a test run in a folder of their own, removed with the machine's temporary files.
 MEDIA_ROOT = Path(tempfile.mkdtemp(prefix="calibration-test-media-"))
+
+# The laboratory's signing key: a demo CA and signer of the test run's own, made once (the first process
+# that reads these settings) and passed to the processes it starts through the environment, so that the
+# suite's servers and workers sign with the same key that the tests trust.
+if not os.environ.get("SIGNING_KEY_FILE"):
+    from reports.demo_keys import environment, make_demo_signer
+
+    os.environ.update(environment(make_demo_signer(Path(tempfile.mkdtemp(prefix="calibration-test-signer-")),
+                                                   LAB_NAME)))  # noqa: F405
+SIGNING_KEY_FILE = os.environ["SIGNING_KEY_FILE"]
+SIGNING_CERT_FILE = os.environ["SIGNING_CERT_FILE"]
+SIGNING_CHAIN_FILE = os.environ["SIGNING_CHAIN_FILE"]

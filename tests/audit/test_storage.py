@@ -56,8 +56,8 @@ def test_verify_storage_passes_and_lists_unreferenced_files(issued):
     call_command("verify_storage", stdout=out)
     lines = out.getvalue().splitlines()
     assert lines[0].startswith("unreferenced: rtables/")
-    # the calibrator file and its own certificate, two r-tables, the certificate PDF
-    assert lines[-1] == "The file storage is intact: 5 files, 1 unreferenced."
+    # the calibrator file and its own certificate, two r-tables, the certificate PDF and its DCC
+    assert lines[-1] == "The file storage is intact: 6 files, 1 unreferenced."
 
 
 def test_verify_storage_checks_equipment_and_calibrator_certificates(issued):

@@ -138,17 +138,19 @@ def test_verification_page_for_valid_superseded_unknown_and_tampered(client, iss
     html = response.content.decode()
     assert issued.sha256 in html and "4711" in html and ">valid<" in html
     # the verdict first (the QR code's link carries the key): green, genuine and current
-    assert html.index('id="verdict"') < html.index("<h2>Check a PDF</h2>") < html.index("<h2>Revisions</h2>")
+    assert html.index('id="verdict"') < html.index("<h2>Check a file</h2>") < html.index("<h2>Revisions</h2>")
     assert 'class="verdict-box good" id="verdict"' in html and "Genuine and current." in html
 
     pdf = bytes(issued.pdf)
     response = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", pdf, "application/pdf")})
-    assert ('class="verdict-box good" id="verdict" role="status"><strong>Genuine.</strong> The file is '
-            "byte-identical to revision 0") in response.content.decode()
+    html = response.content.decode()
+    assert 'class="verdict-box good" id="verdict"' in html
+    assert "<strong>Genuine.</strong> The file is byte-identical to revision 0" in html
     tampered = pdf.replace(b"153.292", b"153.293") if b"153.292" in pdf else pdf[:-10] + b"0000000000"
     response = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", tampered, "application/pdf")})
     assert 'class="verdict-box bad"' in response.content.decode()
-    assert "<strong>Not genuine.</strong> The file is not an issued revision" in response.content.decode()
+    assert "<strong>Not genuine.</strong>" in response.content.decode()
+    assert "Issued: not a revision this laboratory issued" in response.content.decode()
 
     amendment = services.certificate_amend(certificate=issued, user=people["signatory"], password=PASSWORD,
                                            reason="Typo in the lens serial.")

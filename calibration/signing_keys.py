@@ -1,0 +1,102 @@
+"""The laboratory's signing key and its certificates, as the settings name them (README, Signing key).
+
+Files outside the repository: a PEM key, certificate and chain (``SIGNING_KEY_FILE``, ``SIGNING_CERT_FILE``,
+``SIGNING_CHAIN_FILE``), or one PKCS#12 file (``SIGNING_PKCS12_FILE``), with ``SIGNING_KEY_PASSPHRASE`` for
+an encrypted one. Loaded once per set of settings; reports/signing.py signs with them, and readiness
+(calibration/readiness.py) refuses an issue the key cannot sign.
+"""
+
+import datetime
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+from django.conf import settings
+
+
+class SigningError(Exception):
+    """The signing key or its certificates cannot be used: the message says which file and why."""
+
+
+@dataclass(frozen=True)
+class Credentials:
+    key: object  # a cryptography private key
+    certificate: object  # cryptography x509.Certificate of the signer
+    chain: tuple  # the certificates above it, to the root
+
+    @property
+    def subject(self) -> str:
+        return self.certificate.subject.rfc4514_string()
+
+
+def configured() -> bool:
+    return bool(settings.SIGNING_PKCS12_FILE or settings.SIGNING_KEY_FILE or settings.SIGNING_CERT_FILE)
+
+
+def credentials() -> Credentials | None:
+    """The laboratory's signing key and certificates, or None when none is installed."""
+    if not configured():
+        return None
+    return _load(settings.SIGNING_KEY_FILE, settings.SIGNING_CERT_FILE, settings.SIGNING_CHAIN_FILE,
+                 settings.SIGNING_PKCS12_FILE, settings.SIGNING_KEY_PASSPHRASE)
+
+
+def _read(setting: str, path: str) -> bytes:
+    if not path:
+        raise SigningError(f"{setting} is not set")
+    try:
+        return Path(path).read_bytes()
+    except OSError as error:
+        raise SigningError(f"{setting} {path}: {error.strerror or error}") from None
+
+
+@functools.lru_cache(maxsize=8)
+def _load(key_file: str, cert_file: str, chain_file: str, pkcs12_file: str, passphrase: str) -> Credentials:
+    from cryptography import x509
+    from cryptography.hazmat.primitives import serialization
+    from cryptography.hazmat.primitives.serialization import pkcs12
+
+    secret = passphrase.encode() or None
+    if pkcs12_file:
+        try:
+            key, certificate, chain = pkcs12.load_key_and_certificates(_read("SIGNING_PKCS12_FILE", pkcs12_file),
+                                                                       secret)
+        except ValueError as error:
+            raise SigningError(f"SIGNING_PKCS12_FILE {pkcs12_file}: not a PKCS#12 file this passphrase opens "
+                               f"({error})") from None
+        if key is None or certificate is None:
+            raise SigningError(f"SIGNING_PKCS12_FILE {pkcs12_file} holds no key and certificate")
+        chain = tuple(chain)
+    else:
+        try:
+            key = serialization.load_pem_private_key(_read("SIGNING_KEY_FILE", key_file), secret)
+        except (ValueError, TypeError) as error:
+            raise SigningError(f"SIGNING_KEY_FILE {key_file}: not a PEM private key this passphrase opens "
+                               f"({error})") from None
+        try:
+            certificate = x509.load_pem_x509_certificate(_read("SIGNING_CERT_FILE", cert_file))
+            chain = tuple(x509.load_pem_x509_certificates(_read("SIGNING_CHAIN_FILE", chain_file))) \
+                if chain_file else ()
+        except ValueError as error:
+            raise SigningError(f"SIGNING_CERT_FILE or SIGNING_CHAIN_FILE: not PEM certificates ({error})") from None
+    if certificate.public_key().public_numbers() != key.public_key().public_numbers():
+        raise SigningError("the signing key is not the key of the signing certificate")
+    return Credentials(key=key, certificate=certificate, chain=chain)
+
+
+def problems(now: datetime.datetime) -> list[str]:
+    """Why the installed key cannot sign now (none installed is not a problem here: see readiness)."""
+    try:
+        found = credentials()
+    except SigningError as error:
+        return [str(error)]
+    if found is None:
+        return []
+    out = []
+    for certificate in (found.certificate, *found.chain):
+        if not certificate.not_valid_before_utc <= now <= certificate.not_valid_after_utc:
+            out.append(f"the certificate {certificate.subject.rfc4514_string()} is valid from "
+                       f"{certificate.not_valid_before_utc:%Y-%m-%d} to {certificate.not_valid_after_utc:%Y-%m-%d}")
+    return out
+
+

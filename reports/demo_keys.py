@@ -1,0 +1,70 @@
+"""A demo certificate authority and a signer named after the laboratory (``manage.py demo_signer``, the tests).
+
+Plain ``cryptography``, no Django: the test suite makes its own before Django starts. Both certificates
+say they are a demo in their names; a real laboratory installs a key and certificate from its CA instead
+(README, Signing key).
+"""
+
+import datetime
+from pathlib import Path
+
+from cryptography import x509
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.x509.oid import NameOID
+
+FILES = {"key": "signer.key", "cert": "signer.pem", "chain": "chain.pem"}
+
+
+def _name(laboratory: str, role: str) -> x509.Name:
+    """The laboratory's name with the role after it (X.509 names hold 64 characters: a long name is cut)."""
+    return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, f"{laboratory[:63 - len(role)]} {role}"),
+                      x509.NameAttribute(NameOID.ORGANIZATION_NAME, laboratory[:64])])
+
+
+def _usage(*, sign_certificates: bool) -> x509.KeyUsage:
+    return x509.KeyUsage(digital_signature=not sign_certificates, content_commitment=not sign_certificates,
+                         key_encipherment=False, data_encipherment=False, key_agreement=False,
+                         key_cert_sign=sign_certificates, crl_sign=sign_certificates, encipher_only=False,
+                         decipher_only=False)
+
+
+def make_demo_signer(folder: Path, laboratory: str, *, now: datetime.datetime | None = None,
+                     years: int = 5) -> dict[str, Path]:
+    """Write a demo root CA and a signer it certifies into ``folder``: the signer's key (PEM, PKCS#8), its
+    certificate and the chain (the root). Returns the three paths (``FILES``' keys)."""
+    now = now or datetime.datetime.now(datetime.UTC)
+    folder.mkdir(parents=True, exist_ok=True)
+    root_key, key = ec.generate_private_key(ec.SECP256R1()), ec.generate_private_key(ec.SECP256R1())
+    root_name = _name(laboratory, "DEMO root CA")
+    root = (x509.CertificateBuilder().subject_name(root_name).issuer_name(root_name)
+            .public_key(root_key.public_key()).serial_number(x509.random_serial_number())
+            .not_valid_before(now - datetime.timedelta(days=1))
+            .not_valid_after(now + datetime.timedelta(days=365 * (years + 5)))
+            .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
+            .add_extension(_usage(sign_certificates=True), critical=True)
+            .add_extension(x509.SubjectKeyIdentifier.from_public_key(root_key.public_key()), critical=False)
+            .sign(root_key, hashes.SHA256()))
+    signer = (x509.CertificateBuilder().subject_name(_name(laboratory, "(DEMO signer)"))
+              .issuer_name(root_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
+              .not_valid_before(now - datetime.timedelta(days=1))
+              .not_valid_after(now + datetime.timedelta(days=365 * years))
+              .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
+              .add_extension(_usage(sign_certificates=False), critical=True)
+              .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()), critical=False)
+              .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(root_key.public_key()),
+                             critical=False)
+              .sign(root_key, hashes.SHA256()))
+    paths = {role: folder / name for role, name in FILES.items()}
+    paths["key"].write_bytes(key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
+                                               serialization.NoEncryption()))
+    paths["key"].chmod(0o600)
+    paths["cert"].write_bytes(signer.public_bytes(serialization.Encoding.PEM))
+    paths["chain"].write_bytes(root.public_bytes(serialization.Encoding.PEM))
+    return paths
+
+
+def environment(paths: dict[str, Path]) -> dict[str, str]:
+    """The settings' environment variables for the files of ``make_demo_signer``."""
+    return {"SIGNING_KEY_FILE": str(paths["key"]), "SIGNING_CERT_FILE": str(paths["cert"]),
+            "SIGNING_CHAIN_FILE": str(paths["chain"])}

@@ -1,0 +1,33 @@
+"""``manage.py demo_signer FOLDER``: a demo CA and a signer named after the laboratory, for ``make run``.
+
+Writes ``signer.key``, ``signer.pem`` and ``chain.pem`` into FOLDER unless they are there already, and prints
+the settings that name them. Refuses to make one for a laboratory that is not a demo (LAB_DEMO=0): a real
+laboratory installs the key and certificate of its CA (README, Signing key).
+"""
+
+from pathlib import Path
+
+from django.conf import settings
+from django.core.management.base import BaseCommand, CommandError
+
+from reports.demo_keys import FILES, environment, make_demo_signer
+
+
+class Command(BaseCommand):
+    help = "Make a demo signing CA and signer (DEMO in their names) for a demo laboratory."
+
+    def add_arguments(self, parser):
+        parser.add_argument("folder", type=Path)
+
+    def handle(self, *args, folder, **options):
+        if not settings.LAB_DEMO:
+            raise CommandError("this laboratory is not a demo (LAB_DEMO=0): install its own signing key "
+                               "(README, Signing key)")
+        paths = {role: folder / name for role, name in FILES.items()}
+        if all(path.exists() for path in paths.values()):
+            self.stdout.write(f"The demo signer in {folder} is kept.")
+        else:
+            paths = make_demo_signer(folder, settings.LAB_NAME)
+            self.stdout.write(f"Made a demo CA and signer for {settings.LAB_NAME} in {folder}.")
+        for name, value in environment(paths).items():
+            self.stdout.write(f"{name}={value}")

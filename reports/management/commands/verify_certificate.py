@@ -1,0 +1,33 @@
+"""``manage.py verify_certificate FILE``: is this PDF or DCC one the laboratory signed and issued? Offline.
+
+Checks the file's signature (PAdES for a PDF, the XML signature of a DCC) against the laboratory's trust
+roots, and looks its bytes up among the issued revisions. Exit status 0 when the signature is intact and
+trusted and the bytes are an issued revision, 1 otherwise.
+"""
+
+import sys
+from pathlib import Path
+
+from django.core.management.base import BaseCommand, CommandError
+
+from reports.selectors import examination_verdict
+from reports.signing import examine
+
+
+class Command(BaseCommand):
+    help = "Check the signature of a certificate's PDF or DCC file and whether it is a revision issued here."
+
+    def add_arguments(self, parser):
+        parser.add_argument("file", type=Path)
+
+    def handle(self, *args, file, **options):
+        try:
+            data = file.read_bytes()
+        except OSError as error:
+            raise CommandError(f"{file}: {error.strerror or error}") from None
+        verdict = examination_verdict(examine(data))
+        for line in verdict.lines:
+            self.stdout.write(line)
+        self.stdout.write(("GENUINE: " if verdict.genuine else "NOT GENUINE: ") + verdict.summary)
+        if not verdict.genuine:
+            sys.exit(1)

@@ -1,0 +1,229 @@
+"""Signed certificates that anyone can check offline (issue #21, parts 2 and 3).
+
+The checks are tools we did not write: pyHanko's validator for the PAdES signature of the PDF (intact, the
+entire file covered, trusted with the laboratory's root), signxml's verifier for the DCC's XML signature,
+xmlschema for the DCC's schema. One changed byte, or one changed value, breaks each. The test run signs
+with a demo CA of its own (config/settings/test.py).
+"""
+
+import io
+import os
+import subprocess
+import sys
+
+import pytest
+import xmlschema
+from django.conf import settings
+from django.urls import reverse
+from lxml import etree
+from pyhanko.keys import load_cert_from_pemder
+from pyhanko.pdf_utils.reader import PdfFileReader
+from pyhanko.sign.validation import validate_pdf_signature
+from pyhanko.sign.validation.status import SignatureCoverageLevel
+from pyhanko_certvalidator import ValidationContext
+from rest_framework.test import APIClient
+from signxml import InvalidDigest, InvalidSignature, XMLVerifier
+
+from reports import dcc, signing
+from reports.demo_keys import make_demo_signer
+from tests import factories
+from tests.reports.test_dcc import cfl_of
+
+
+def pyhanko_status(pdf: bytes, trust_file: str = ""):
+    reader = PdfFileReader(io.BytesIO(pdf))
+    assert len(reader.embedded_signatures) == 1
+    roots = [load_cert_from_pemder(trust_file or settings.SIGNING_CHAIN_FILE)]
+    # pyHanko's own loop, beside Playwright's if a browser test of this worker left one running
+    return signing.outside_any_loop(validate_pdf_signature, reader.embedded_signatures[0],
+                                    ValidationContext(trust_roots=roots))
+
+
+def attached_files(pdf: bytes) -> dict:
+    """The PDF's embedded files by name, and the catalogue's associated files (/AF)."""
+    reader = PdfFileReader(io.BytesIO(pdf))
+    names = reader.root["/Names"]["/EmbeddedFiles"]["/Names"]
+    files = {str(names[i]): names[i + 1].get_object() for i in range(0, len(names), 2)}
+    associated = [spec.get_object()["/UF"] for spec in reader.root["/AF"]]
+    return {name: spec["/EF"]["/F"].get_object().data for name, spec in files.items()}, files, associated
+
+
+def flipped(data: bytes, at: int) -> bytes:
+    changed = bytearray(data)
+    changed[at] ^= 0x01
+    return bytes(changed)
+
+
+def test_the_issued_pdf_is_signed_pades_over_the_entire_file_by_the_laboratory(issued, tmp_path):
+    pdf = issued.pdf
+    status = pyhanko_status(pdf)
+    assert status.intact and status.valid and status.trusted, status.pretty_print_details()
+    assert status.coverage == SignatureCoverageLevel.ENTIRE_FILE
+    assert settings.LAB_NAME in status.signing_cert.subject.human_friendly
+    assert abs((status.signer_reported_dt - issued.issued_at).total_seconds()) < 60
+    # the chain travels with the signature: the root is found from the embedded certificates alone
+    assert len(status.validation_path) == 2
+    # one changed byte inside what the signature covers (the page content, before the signature) breaks it
+    broken = pyhanko_status(flipped(pdf, len(pdf) // 3))
+    assert not broken.intact
+    # a root we did not install does not trust it
+    other = make_demo_signer(tmp_path, "Another laboratory")["chain"]
+    assert not pyhanko_status(pdf, str(other)).trusted
+
+
+def test_the_dcc_is_signed_carries_its_certificate_and_is_attached_inside_the_pdf(issued):
+    document = issued.dcc
+    xmlschema_ok = dcc._schema().is_valid(document.decode())
+    assert xmlschema_ok  # the signed DCC still validates against DCC 3.2.0 (ds:Signature where it allows)
+    verified = XMLVerifier().verify(document, ca_pem_file=settings.SIGNING_CHAIN_FILE)
+    value, _, _ = cfl_of(etree.tostring(verified.signed_xml))
+    assert abs(value - issued.certified.result["cfl_mm"]["value"]) < 5e-5
+    data, files, associated = attached_files(issued.pdf)
+    assert data == {signing.DCC_FILE_NAME: document}
+    assert str(files[signing.DCC_FILE_NAME]["/AFRelationship"]) == "/Alternative"
+    assert [str(name) for name in associated] == [signing.DCC_FILE_NAME]
+
+
+def test_a_changed_value_or_byte_of_the_dcc_breaks_its_signature(issued):
+    document = issued.dcc
+    value = f"{issued.certified.result['cfl_mm']['value']:.6g}".encode()
+    assert value in document
+    changed = document.replace(value, value[:-1] + (b"1" if value[-1:] != b"1" else b"2"), 1)
+    with pytest.raises(InvalidDigest):
+        XMLVerifier().verify(changed, ca_pem_file=settings.SIGNING_CHAIN_FILE)
+    at = document.index(b"SignatureValue>") + len(b"SignatureValue>") + 4  # one base64 digit of the signature
+    other = b"B" if document[at:at + 1] == b"A" else b"A"
+    with pytest.raises(InvalidSignature):
+        XMLVerifier().verify(document[:at] + other + document[at + 1:], ca_pem_file=settings.SIGNING_CHAIN_FILE)
+    # the schema still passes the changed value: only the signature tells
+    assert dcc._schema().is_valid(changed.decode())
+    with pytest.raises(xmlschema.XMLSchemaValidationError):
+        dcc._schema().validate(changed.replace(b"<dcc:performanceLocation>laboratory",
+                                               b"<dcc:performanceLocation>").decode())
+
+
+def test_the_api_answers_the_dcc_as_issued_signed(issued, people):
+    api = APIClient()
+    api.force_authenticate(people["reviewer"])
+    response = api.get(reverse("api-certificate-dcc", args=[issued.number]))
+    assert response.status_code == 200 and response.content == issued.dcc
+    XMLVerifier().verify(response.content, ca_pem_file=settings.SIGNING_CHAIN_FILE)
+
+
+def test_an_amendment_signs_its_own_pdf_and_leaves_the_earlier_signature_valid(issued, people):
+    from reports import services
+
+    before = issued.pdf
+    amendment = services.certificate_amend(certificate=issued, user=people["signatory"], password=factories.PASSWORD,
+                                           reason="The customer's address was misspelt.")
+    issued.refresh_from_db()
+    assert issued.pdf == before and pyhanko_status(before).intact and pyhanko_status(before).trusted
+    status = pyhanko_status(amendment.pdf)
+    assert status.intact and status.trusted and status.coverage == SignatureCoverageLevel.ENTIRE_FILE
+    verified = XMLVerifier().verify(amendment.dcc, ca_pem_file=settings.SIGNING_CHAIN_FILE).signed_xml
+    assert verified.find(".//{https://ptb.de/dcc}uniqueIdentifier").text == f"{issued.number}-rev1"
+
+
+def test_examine_says_what_a_file_is(issued):
+    pdf, document = issued.pdf, issued.dcc
+    good = signing.examine(pdf)
+    assert (good.kind, good.signed, good.intact, good.trusted) == ("pdf", True, True, True)
+    assert settings.LAB_NAME in good.signer
+    bad = signing.examine(flipped(pdf, len(pdf) // 3))
+    assert bad.signed and not bad.intact and bad.problems
+    xml = signing.examine(document)
+    assert (xml.kind, xml.intact, xml.trusted, xml.number, xml.revision) == ("dcc", True, True, issued.number, 0)
+    for junk in (b"", b"hello", b"%PDF-1.7\nnot really", b"<digitalCalibrationCertificate/>", b"<a>" * 1000):
+        found = signing.examine(junk)
+        assert not found.genuine_signature and found.problems, junk[:20]
+
+
+def test_the_verify_page_checks_an_uploaded_pdf_or_dcc(client, issued):
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    url = reverse("reports:verify", args=[issued.number])
+    for name, data, expected in (("c.pdf", issued.pdf, "Genuine"), ("c.dcc.xml", issued.dcc, "Genuine")):
+        page = client.post(url, {"pdf": SimpleUploadedFile(name, data)}).content.decode()
+        assert expected in page and "Signature: intact, trusted" in page, name
+        assert f"revision 0 of {issued.number}" in page
+    page = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", flipped(issued.pdf, len(issued.pdf) // 3))})
+    assert page.status_code == 200
+    text = page.content.decode()
+    assert "Not genuine" in text and "changed after it was signed" in text
+    # the page without a number: the file says which certificate it is
+    page = client.post(reverse("reports:verify-number"), {"pdf": SimpleUploadedFile("c.xml", issued.dcc)})
+    assert page.status_code == 200 and f"revision 0 of {issued.number}" in page.content.decode()
+    page = client.post(reverse("reports:verify-number"), {"pdf": SimpleUploadedFile("x.txt", b"nothing")})
+    assert page.status_code == 200 and "neither a PDF nor a Digital Calibration Certificate" in page.content.decode()
+
+
+@pytest.mark.django_db(transaction=True)
+def test_verify_certificate_says_the_same_offline(tmp_path, calibration, people):
+    from django.core.management import call_command
+
+    issued = factories.issue(calibration, people)
+    good, bad = tmp_path / "good.pdf", tmp_path / "bad.pdf"
+    good.write_bytes(issued.pdf)
+    bad.write_bytes(flipped(issued.pdf, len(issued.pdf) // 3))
+    out = io.StringIO()
+    call_command("verify_certificate", str(good), stdout=out)
+    assert f"GENUINE: revision 0 of {issued.number}" in out.getvalue()
+    assert "Signature: intact, trusted" in out.getvalue()
+    with pytest.raises(SystemExit) as exit_:
+        call_command("verify_certificate", str(bad), stdout=io.StringIO())
+    assert exit_.value.code == 1
+    dcc_file = tmp_path / "c.dcc.xml"
+    dcc_file.write_bytes(issued.dcc)
+    out = io.StringIO()
+    call_command("verify_certificate", str(dcc_file), stdout=out)
+    assert f"GENUINE: revision 0 of {issued.number}" in out.getvalue()
+
+
+def test_without_a_key_a_real_laboratory_issues_nothing_and_a_demo_says_so(calibration, settings):
+    from calibration.readiness import readiness
+
+    settings.SIGNING_KEY_FILE = settings.SIGNING_CERT_FILE = settings.SIGNING_CHAIN_FILE = ""
+    settings.LAB_DEMO, settings.LAB_ADDRESS = False, "1 Test Road, Test Town"
+    items = {item.key: item for item in readiness(calibration).items}
+    assert items["signing_key_unset"].blocking
+    settings.LAB_DEMO = True
+    assert not {item.key: item for item in readiness(calibration).items}["signing_key_unset"].blocking
+    settings.SIGNING_KEY_FILE, settings.SIGNING_CERT_FILE = "/no/such/key.pem", "/no/such/cert.pem"
+    unusable = {item.key: item for item in readiness(calibration).items}["signing_key_unusable"]
+    assert unusable.blocking and "/no/such/key.pem" in unusable.reason
+
+
+def test_the_demo_signer_command_makes_a_key_that_signs(tmp_path, settings):
+    result = subprocess.run([sys.executable, "manage.py", "demo_signer", str(tmp_path / "signing")],
+                            capture_output=True, text=True, check=True, cwd=settings.BASE_DIR,
+                            env={**os.environ, "LAB_DEMO": "1"})
+    values = dict(line.split("=", 1) for line in result.stdout.splitlines() if line.startswith("SIGNING_"))
+    assert set(values) == {"SIGNING_KEY_FILE", "SIGNING_CERT_FILE", "SIGNING_CHAIN_FILE"}
+    settings.SIGNING_KEY_FILE, settings.SIGNING_CERT_FILE = values["SIGNING_KEY_FILE"], values["SIGNING_CERT_FILE"]
+    settings.SIGNING_CHAIN_FILE = values["SIGNING_CHAIN_FILE"]
+    found = signing.credentials()
+    assert "DEMO" in found.subject and settings.LAB_NAME in found.subject
+    again = subprocess.run([sys.executable, "manage.py", "demo_signer", str(tmp_path / "signing")],
+                           capture_output=True, text=True, check=True, cwd=settings.BASE_DIR,
+                           env={**os.environ, "LAB_DEMO": "1"})
+    assert "is kept" in again.stdout  # make run twice: the same key
+    refused = subprocess.run([sys.executable, "manage.py", "demo_signer", str(tmp_path / "real")],
+                             capture_output=True, text=True, cwd=settings.BASE_DIR, env={**os.environ, "LAB_DEMO": "0"})
+    assert refused.returncode != 0 and "not a demo" in refused.stderr and not (tmp_path / "real").exists()
+
+
+def test_signing_and_checking_work_inside_a_running_event_loop(issued):
+    """An ASGI server runs requests in an event loop; pyHanko then runs beside it, not inside it."""
+    import asyncio
+
+    from reports.pdf import _pdf
+
+    unsigned = _pdf("<html><body><p>A page</p></body></html>")
+
+    async def inside():
+        pdf, _ = signing.seal(unsigned, issued.dcc, number="CAL-1", revision=9, issued_at=issued.issued_at)
+        return signing.examine(pdf), signing.examine(issued.pdf)
+
+    sealed, original = asyncio.run(inside())
+    assert original.intact and original.trusted
+    assert sealed.signed and sealed.intact and sealed.trusted
