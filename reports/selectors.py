@@ -185,18 +185,21 @@ class FileVerdict:
 
 def examination_verdict(found) -> FileVerdict:
     """A file's examination against the issued revisions: the revision it is, and whether it is genuine."""
-    kind = {"pdf": "PDF", "dcc": "DCC (XML)"}.get(found.kind, "file")
+    kind = {"pdf": "PDF", "dcc": "DCC"}.get(found.kind, "file")
     by_bytes = Certificate.objects.filter(**{"dcc_sha256" if found.kind == "dcc" else "sha256": found.sha256}
                                           ).first() if found.kind and found.sha256 else None
     named = by_bytes
     if named is None and found.kind == "dcc" and found.number and found.revision is not None:
         named = Certificate.objects.filter(number=found.number, revision=found.revision).first()
-    lines = [f"{kind}, SHA-256 {found.sha256}"]
+    lines = [f"{'DCC (XML)' if found.kind == 'dcc' else kind}, SHA-256 {found.sha256}"]
     if found.signed:
-        state = "intact" if found.intact else "broken"
-        trust = "trusted (it chains to the laboratory's root)" if found.trusted else "not trusted"
+        who = found.signer or "an unnamed signer"
         when = f" on {found.signed_at:%Y-%m-%d %H:%M:%S} UTC" if found.signed_at else ""
-        lines.append(f"Signature: {state}, {trust}; signed by {found.signer or 'an unnamed signer'}{when}")
+        if not found.intact:
+            lines.append(f"Signature: broken; it names {who} as signer")
+        else:
+            trust = "trusted (it chains to the laboratory's root)" if found.trusted else "not trusted"
+            lines.append(f"Signature: intact, {trust}; signed by {who}{when}")
     lines += [f"Problem: {problem}" for problem in found.problems]
     if by_bytes is not None:
         current = "current" if by_bytes.is_current else "superseded"

@@ -208,7 +208,9 @@ def _examine_pdf(data: bytes, roots: list, found: Examination) -> None:
     entire = status.coverage == SignatureCoverageLevel.ENTIRE_FILE
     found.intact = bool(status.intact and status.valid and entire)
     found.trusted = bool(status.trusted)
-    found.signer = status.signing_cert.subject.human_friendly if status.signing_cert else ""
+    if status.signing_cert:
+        names = status.signing_cert.subject.native
+        found.signer = _signer_name(names.get("common_name", ""), names.get("organization_name", ""))
     found.signed_at = status.signer_reported_dt
     if not (status.intact and status.valid):
         found.problems.append("the PDF was changed after it was signed: its signature no longer matches its bytes")
@@ -222,6 +224,7 @@ def _examine_dcc(data: bytes, roots: list, found: Examination) -> None:
     import base64
 
     from cryptography import x509
+    from cryptography.x509.oid import NameOID
     from lxml import etree
     from signxml import InvalidCertificate, InvalidInput, InvalidSignature, XMLVerifier
 
@@ -242,7 +245,8 @@ def _examine_dcc(data: bytes, roots: list, found: Examination) -> None:
     except ValueError as error:
         found.problems.append(f"the signer's certificate in the DCC cannot be read ({error})")
         return
-    found.signer = leaf.subject.rfc4514_string()
+    found.signer = _signer_name(*(", ".join(a.value for a in leaf.subject.get_attributes_for_oid(oid))
+                                  for oid in (NameOID.COMMON_NAME, NameOID.ORGANIZATION_NAME)))
     trust = _trust_file(tuple(_pem(c) for c in roots)) if roots else None
     try:
         verified = XMLVerifier().verify(data, ca_pem_file=trust) if trust else None
@@ -263,6 +267,13 @@ def _examine_dcc(data: bytes, roots: list, found: Examination) -> None:
         found.problems.append("the signer's certificate does not chain to the laboratory's root")
     found.intact = True
     _named(verified.signed_xml, found)  # what was signed names the revision, not what surrounds it
+
+
+def _signer_name(common_name: str, organization: str) -> str:
+    """A signer as a person reads it: its common name, and its organisation where the name does not say it."""
+    if organization and organization not in common_name:
+        return f"{common_name} ({organization})" if common_name else organization
+    return common_name
 
 
 def _named(root, found: Examination) -> None:

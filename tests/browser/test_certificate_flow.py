@@ -130,6 +130,16 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
     green = phone.evaluate("getComputedStyle(document.querySelector('#verdict')).backgroundColor")
     assert green == "rgb(231, 244, 234)"
     assert phone.evaluate("document.documentElement.scrollWidth") <= 390
+    # the downloaded PDF checked there (#21): its signature, its signer, the revision; the SHA-256 wraps
+    phone.set_input_files("#id_pdf", path)
+    phone.click("button:has-text('Check')")
+    verdict = phone.locator("#verdict")
+    text = verdict.inner_text()
+    assert text.startswith("Genuine.") and "Signature: intact, trusted" in text, text
+    assert f"revision 0 of {certificate.number}" in text and "Camera Calibration Laboratory" in text
+    assert phone.evaluate("document.documentElement.scrollWidth") <= 390
+    assert phone.evaluate("[...document.querySelectorAll('#verdict li')].every(li => li.scrollWidth <= "
+                          "li.clientWidth)")
     phone.context.close()
 
 

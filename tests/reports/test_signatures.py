@@ -227,3 +227,30 @@ def test_signing_and_checking_work_inside_a_running_event_loop(issued):
     sealed, original = asyncio.run(inside())
     assert original.intact and original.trusted
     assert sealed.signed and sealed.intact and sealed.trusted
+
+
+def test_a_pkcs12_key_signs_and_a_wrong_passphrase_is_named(issued, tmp_path, settings):
+    from cryptography import x509
+    from cryptography.hazmat.primitives import serialization
+    from cryptography.hazmat.primitives.serialization import pkcs12
+
+    from calibration.signing_keys import SigningError
+
+    paths = make_demo_signer(tmp_path, "PKCS laboratory")
+    key = serialization.load_pem_private_key(paths["key"].read_bytes(), None)
+    bundle = tmp_path / "signer.p12"
+    bundle.write_bytes(pkcs12.serialize_key_and_certificates(
+        b"signer", key, x509.load_pem_x509_certificate(paths["cert"].read_bytes()),
+        x509.load_pem_x509_certificates(paths["chain"].read_bytes()),
+        serialization.BestAvailableEncryption(b"a passphrase")))
+    settings.SIGNING_KEY_FILE = settings.SIGNING_CERT_FILE = settings.SIGNING_CHAIN_FILE = ""
+    settings.SIGNING_PKCS12_FILE, settings.SIGNING_KEY_PASSPHRASE = str(bundle), "a passphrase"
+    from reports.pdf import _pdf
+
+    pdf, document = signing.seal(_pdf("<html><body><p>A page</p></body></html>"), issued.dcc, number="CAL-1",
+                                 revision=0, issued_at=issued.issued_at)
+    status = pyhanko_status(pdf, str(paths["chain"]))
+    assert status.intact and status.trusted and "PKCS laboratory" in status.signing_cert.subject.human_friendly
+    settings.SIGNING_KEY_PASSPHRASE = "not it"
+    with pytest.raises(SigningError, match=str(bundle)):
+        signing.credentials()
