@@ -401,8 +401,8 @@ def _svg(figure: Figure) -> str:
 
 
 _MARKER = re.compile(r'<path id="([^"]+)" d="([^"]*)" style="([^"]*)"/>')
-_USES = re.compile(r'(?:\s*<use xlink:href="#([^"]+)" x="([^"]+)" y="([^"]+)" style="([^"]*)"/>)+')
 _USE = re.compile(r'<use xlink:href="#([^"]+)" x="([^"]+)" y="([^"]+)" style="([^"]*)"/>')
+_USES = re.compile(rf"(?:\s*{_USE.pattern})+")  # a run of them
 
 
 def _markers_as_paths(svg: str) -> str:

@@ -2,8 +2,9 @@
 
 Files outside the repository: a PEM key, certificate and chain (``SIGNING_KEY_FILE``, ``SIGNING_CERT_FILE``,
 ``SIGNING_CHAIN_FILE``), or one PKCS#12 file (``SIGNING_PKCS12_FILE``), with ``SIGNING_KEY_PASSPHRASE`` for
-an encrypted one. Loaded once per set of settings; reports/signing.py signs with them, and readiness
-(calibration/readiness.py) refuses an issue the key cannot sign.
+an encrypted one; ``SIGNING_TRUST_FILE`` the roots a verification trusts. Loaded once per set of settings;
+reports/signing.py signs and checks with them, and readiness (calibration/readiness.py) refuses an issue
+the key cannot sign.
 """
 
 import datetime
@@ -100,3 +101,11 @@ def problems(now: datetime.datetime) -> list[str]:
     return out
 
 
+def trust_roots() -> list:
+    """The certificates a verification trusts: SIGNING_TRUST_FILE, else the installed chain's roots."""
+    from cryptography import x509
+
+    if settings.SIGNING_TRUST_FILE:
+        return x509.load_pem_x509_certificates(_read("SIGNING_TRUST_FILE", settings.SIGNING_TRUST_FILE))
+    found = credentials()
+    return [c for c in (found.chain if found else ()) if c.issuer == c.subject]

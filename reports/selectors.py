@@ -183,13 +183,14 @@ class FileVerdict:
     lines: list[str] = field(default_factory=list)
 
 
-def examination_verdict(found) -> FileVerdict:
-    """A file's examination against the issued revisions: the revision it is, and whether it is genuine."""
+def examination_verdict(found, number: str = "") -> FileVerdict:
+    """A file's examination against the issued revisions: the revision it is, and whether it is genuine
+    (as a revision of ``number``, when the check is made on that number's page)."""
     kind = {"pdf": "PDF", "dcc": "DCC"}.get(found.kind, "file")
     by_bytes = Certificate.objects.filter(**{"dcc_sha256" if found.kind == "dcc" else "sha256": found.sha256}
-                                          ).first() if found.kind and found.sha256 else None
-    named = by_bytes
-    if named is None and found.kind == "dcc" and found.number and found.revision is not None:
+                                          ).first() if found.kind else None
+    named = by_bytes  # else a DCC whose signed content (intact, ours) names an issued revision
+    if named is None and found.kind == "dcc" and found.number and found.genuine_signature:
         named = Certificate.objects.filter(number=found.number, revision=found.revision).first()
     lines = [f"{'DCC (XML)' if found.kind == 'dcc' else kind}, SHA-256 {found.sha256}"]
     if found.signed:
@@ -204,15 +205,16 @@ def examination_verdict(found) -> FileVerdict:
     if by_bytes is not None:
         current = "current" if by_bytes.is_current else "superseded"
         lines.append(f"Issued: byte-identical to revision {by_bytes.revision} of {by_bytes.number} ({current})")
-    elif named is not None and found.genuine_signature:
+    elif named is not None:
         lines.append(f"Issued: its signed content is revision {named.revision} of {named.number}")
     else:
         lines.append("Issued: not a revision this laboratory issued")
-    # genuine: the bytes as issued (a revision issued before signatures has none), or a signature of ours,
-    # intact, over the content of an issued revision
-    genuine = (by_bytes is not None and (not found.signed or (found.intact and found.trusted))) or (
-        named is not None and found.genuine_signature)
-    if genuine:
+    # genuine: a signature of ours, intact, over an issued revision; or the bytes of a revision issued before
+    # signatures, which has none
+    genuine = named is not None and (found.genuine_signature or not found.signed)
+    if genuine and number and named.number != number:
+        genuine, summary = False, f"the file is a revision of {named.number}, not of {number}"
+    elif genuine:
         summary = f"revision {named.revision} of {named.number}"
     elif found.signed and not found.intact:
         summary = f"the {kind}'s signature is broken: it was changed after it was signed"
@@ -220,5 +222,5 @@ def examination_verdict(found) -> FileVerdict:
         summary = f"the {kind} is not signed by this laboratory's key"
     else:
         summary = f"the {kind} is not a certificate this laboratory issued"
-    return FileVerdict(examination=found, certificate=named if genuine else by_bytes,
-                       byte_identical=by_bytes is not None, genuine=genuine, summary=summary, lines=lines)
+    return FileVerdict(examination=found, certificate=named, byte_identical=by_bytes is not None,
+                       genuine=genuine, summary=summary, lines=lines)

@@ -7,9 +7,8 @@ one incremental update that covers the entire file, with the signer's certificat
 the signing time in the signed attributes. An amendment is a new PDF with its own signature: the earlier
 revision's bytes, and so its signature, are untouched.
 
-The key and certificates are files outside the repository that the settings name (``SIGNING_*``, README,
-Signing key): a PEM key, certificate and chain, or one PKCS#12 file. ``examine`` checks a PDF or a DCC
-offline, against the trust roots (``SIGNING_TRUST_FILE``, else the chain's self-signed certificates).
+The key, its certificates and the trust roots come from calibration/signing_keys.py. ``examine`` checks a
+PDF or a DCC offline, against those roots.
 """
 
 import asyncio
@@ -24,7 +23,7 @@ from dataclasses import dataclass, field
 
 from django.conf import settings
 
-from calibration.signing_keys import Credentials, SigningError, _read, credentials
+from calibration.signing_keys import Credentials, SigningError, credentials, trust_roots
 
 # pyHanko imports cryptography's DSA, which this laboratory never uses: its deprecation is not our message
 warnings.filterwarnings("ignore", message="DSA is deprecated", module="pyhanko")
@@ -143,16 +142,6 @@ class Examination:
         return self.signed and self.intact and self.trusted
 
 
-def trust_roots() -> list:
-    """The certificates a verification trusts: SIGNING_TRUST_FILE, else the installed chain's roots."""
-    from cryptography import x509
-
-    if settings.SIGNING_TRUST_FILE:
-        return x509.load_pem_x509_certificates(_read("SIGNING_TRUST_FILE", settings.SIGNING_TRUST_FILE))
-    found = credentials()
-    return [c for c in (found.chain if found else ()) if c.issuer == c.subject]
-
-
 @functools.lru_cache(maxsize=8)
 def _trust_file(pems: tuple[str, ...]) -> str:
     """A PEM file of the trust roots, for signxml (which reads a path); one per set of roots per process."""
@@ -226,7 +215,7 @@ def _examine_dcc(data: bytes, roots: list, found: Examination) -> None:
     from cryptography import x509
     from cryptography.x509.oid import NameOID
     from lxml import etree
-    from signxml import InvalidCertificate, InvalidInput, InvalidSignature, XMLVerifier
+    from signxml import InvalidInput, InvalidSignature
 
     try:
         root = etree.fromstring(data, parser=etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False))
@@ -247,26 +236,29 @@ def _examine_dcc(data: bytes, roots: list, found: Examination) -> None:
         return
     found.signer = _signer_name(*(", ".join(a.value for a in leaf.subject.get_attributes_for_oid(oid))
                                   for oid in (NameOID.COMMON_NAME, NameOID.ORGANIZATION_NAME)))
-    trust = _trust_file(tuple(_pem(c) for c in roots)) if roots else None
     try:
-        verified = XMLVerifier().verify(data, ca_pem_file=trust) if trust else None
-        found.trusted = verified is not None
-    except InvalidCertificate:
-        verified = None
+        verified, found.trusted = _verified_dcc(data, roots, leaf)
     except (InvalidSignature, InvalidInput) as error:
         found.problems.append(f"the DCC was changed after it was signed ({error})")
         _named(root, found)
         return
-    if verified is None:
-        try:  # intact, by the certificate it carries, but not from the laboratory's root
-            verified = XMLVerifier().verify(data, x509_cert=leaf)
-        except (InvalidSignature, InvalidInput) as error:
-            found.problems.append(f"the DCC was changed after it was signed ({error})")
-            _named(root, found)
-            return
+    if not found.trusted:
         found.problems.append("the signer's certificate does not chain to the laboratory's root")
     found.intact = True
     _named(verified.signed_xml, found)  # what was signed names the revision, not what surrounds it
+
+
+def _verified_dcc(data: bytes, roots: list, leaf):
+    """signxml's verification and whether it is trusted: by the laboratory's roots, else by the certificate the
+    DCC carries (intact, not trusted). Raises signxml's InvalidSignature when the signed bytes changed."""
+    from signxml import InvalidCertificate, XMLVerifier
+
+    if roots:
+        try:
+            return XMLVerifier().verify(data, ca_pem_file=_trust_file(tuple(_pem(c) for c in roots))), True
+        except InvalidCertificate:  # a subclass of InvalidSignature: the chain, not the bytes
+            pass
+    return XMLVerifier().verify(data, x509_cert=leaf), False
 
 
 def _signer_name(common_name: str, organization: str) -> str:

@@ -25,11 +25,11 @@ def _angle(value) -> str:
     return f"{float(value):g}"
 
 
-def by_angle(rows: list, label: str, unit_label: str = "µm", u_label: str = "U (µm)"):
+def by_angle(rows: list, label: str):
     """Figures at the field angles: a header of β, a row of values and a row of U (both in µm)."""
     columns = [Column(("Field angle β (°)",), "left")] + [Column((_angle(r["beta_deg"]),)) for r in rows]
-    return typeset(columns, [[[f"{label} ({unit_label})"] + [um(r["mm"]["value"]) for r in rows],
-                              [u_label] + [um(expanded(r["mm"])) for r in rows]]])
+    return typeset(columns, [[[f"{label} (µm)"] + [um(r["mm"]["value"]) for r in rows],
+                              ["U (µm)"] + [um(expanded(r["mm"])) for r in rows]]])
 
 
 def semi_diagonals(entries: list):

@@ -279,11 +279,8 @@ def _checked_upload(request, number: str = ""):
     if upload.size > MAX_VERIFY_BYTES:
         messages.error(request, "That file is larger than any certificate.")
         return None
-    verdict = examination_verdict(examine(b"".join(upload.chunks())))
+    verdict = examination_verdict(examine(b"".join(upload.chunks())), number)
     matched = verdict.certificate if verdict.byte_identical else None
-    if number and verdict.certificate is not None and verdict.certificate.number != number:
-        verdict.genuine = False
-        verdict.summary = f"the file is a revision of {verdict.certificate.number}, not of {number}"
     services.verification_record(number=number or (verdict.certificate.number if verdict.certificate else ""),
                                  sha256=verdict.examination.sha256, matched=matched, user=request.user,
                                  address=client_address(request))

@@ -133,6 +133,12 @@ def test_examine_says_what_a_file_is(issued):
     assert bad.signed and not bad.intact and bad.problems
     xml = signing.examine(document)
     assert (xml.kind, xml.intact, xml.trusted, xml.number, xml.revision) == ("dcc", True, True, issued.number, 0)
+    from reports.selectors import examination_verdict
+
+    assert examination_verdict(good, issued.number).genuine
+    elsewhere = examination_verdict(good, "CAL-1999-0001")  # checked on another number's page
+    assert not elsewhere.genuine
+    assert elsewhere.summary == f"the file is a revision of {issued.number}, not of CAL-1999-0001"
     for junk in (b"", b"hello", b"%PDF-1.7\nnot really", b"<digitalCalibrationCertificate/>", b"<a>" * 1000):
         found = signing.examine(junk)
         assert not found.genuine_signature and found.problems, junk[:20]
