@@ -25,11 +25,31 @@ from calibration.roles import STAFF_ROLES
 MAX_FILES_PER_UPLOAD = 20
 
 
+class DateInput(forms.DateInput):
+    """A browser's date picker. Its value is always ISO 8601 (YYYY-MM-DD), whatever the locale's format:
+    a browser leaves an ``<input type="date">`` empty when it cannot read its value, and the next save
+    would write the date empty."""
+
+    input_type = "date"
+
+    def __init__(self, attrs=None):
+        super().__init__(attrs, format="%Y-%m-%d")
+
+
+class Textarea(forms.Textarea):
+    """A textarea whose lines end as stored: browsers post a textarea's line breaks as CR LF, so a record
+    saved unchanged would otherwise change every multi-line text."""
+
+    def value_from_datadict(self, data, files, name):
+        value = super().value_from_datadict(data, files, name)
+        return value.replace("\r\n", "\n").replace("\r", "\n") if isinstance(value, str) else value
+
+
 class CustomerForm(forms.ModelForm):
     class Meta:
         model = Customer
         fields = ["name", "address", "contact"]
-        widgets = {"address": forms.Textarea(attrs={"rows": 3})}
+        widgets = {"address": Textarea(attrs={"rows": 3})}
 
 
 class CameraForm(forms.ModelForm):
@@ -61,9 +81,9 @@ class EquipmentCertificateForm(forms.ModelForm):
         model = EquipmentCertificate
         fields = ["issuer", "number", "calibrated_on", "calibration_due", "traceability", "repeatability_mm",
                   "scale_ppm", "flatness_mm"]
-        widgets = {"calibrated_on": forms.DateInput(attrs={"type": "date"}),
-                   "calibration_due": forms.DateInput(attrs={"type": "date"}),
-                   "traceability": forms.Textarea(attrs={"rows": 2})}
+        widgets = {"calibrated_on": DateInput(),
+                   "calibration_due": DateInput(),
+                   "traceability": Textarea(attrs={"rows": 2})}
         labels = {"repeatability_mm": "Repeatability u(r) (mm)", "scale_ppm": "u(scale) (ppm)",
                   "flatness_mm": "u(stage flatness) (mm)"}
 
@@ -80,9 +100,9 @@ class CalibratorConfigurationForm(forms.Form):
                            help_text="bank,azimuth_deg,beta_nominal_deg,beta_deg: one row per collimator")
     traceability = forms.CharField(required=False, max_length=500,
                                    help_text="Reference of the calibrator's own calibration")
-    calibrated_on = forms.DateField(required=False, widget=forms.DateInput(attrs={"type": "date"}),
+    calibrated_on = forms.DateField(required=False, widget=DateInput(),
                                     help_text="Date of the calibrator's own calibration")
-    calibration_due = forms.DateField(required=False, widget=forms.DateInput(attrs={"type": "date"}),
+    calibration_due = forms.DateField(required=False, widget=DateInput(),
                                       help_text="When it falls due: no calibration after it is certified on it")
     certificate_issuer = forms.CharField(required=False, max_length=200, label="Certificate issued by",
                                          help_text="Who calibrated the calibrator")
@@ -131,7 +151,7 @@ class CalibratorConfigurationForm(forms.Form):
 class ResolvingPowerField(forms.Field):
     """Resolving power as typed: one line per field angle, "beta, radial, tangential" (lines/mm)."""
 
-    widget = forms.Textarea(attrs={"rows": 4, "placeholder": "0, 56, 56\n7.5, 53, 50\n15, 48, 45"})
+    widget = Textarea(attrs={"rows": 4, "placeholder": "0, 56, 56\n7.5, 53, 50\n15, 48, 45"})
 
     def prepare_value(self, value):
         if isinstance(value, list):
@@ -167,9 +187,9 @@ class CalibrationForm(forms.ModelForm):
                   "platen_flatness_um", "shutter", "aperture", "light_source", "notes"]
         labels = {"configuration": "Calibrator configuration", "temperature_c": "Temperature (°C)"}
         widgets = {
-            "received_on": forms.DateInput(attrs={"type": "date"}),
-            "calibrated_on": forms.DateInput(attrs={"type": "date"}),
-            "notes": forms.Textarea(attrs={"rows": 3}),
+            "received_on": DateInput(),
+            "calibrated_on": DateInput(),
+            "notes": Textarea(attrs={"rows": 3}),
         }
 
     def __init__(self, *args, **kwargs):
@@ -199,7 +219,7 @@ class PlateForm(forms.ModelForm):
         fields = ["label", "orientation_deg", "notes"]
         labels = {"orientation_deg": "Orientation (degrees)"}
         help_texts = {"label": "e.g. 1A; 2B for the check negative with the camera turned 180°"}
-        widgets = {"notes": forms.Textarea(attrs={"rows": 2})}
+        widgets = {"notes": Textarea(attrs={"rows": 2})}
 
     def __init__(self, *args, calibration=None, **kwargs):
         super().__init__(*args, **kwargs)
@@ -295,9 +315,9 @@ class AuthorisationForm(forms.Form):
 
     account = forms.ModelChoiceField(queryset=User.objects.none(), label="Person")
     work = forms.ChoiceField(choices=Authorisation.Work.choices)
-    valid_from = forms.DateField(label="From", widget=forms.DateInput(attrs={"type": "date"}))
+    valid_from = forms.DateField(label="From", widget=DateInput())
     valid_until = forms.DateField(label="Until (the last day)", required=False,
-                                  widget=forms.DateInput(attrs={"type": "date"}),
+                                  widget=DateInput(),
                                   help_text="Empty: until revoked")
 
     def __init__(self, *args, accounts=None, **kwargs):

@@ -174,11 +174,15 @@ def _equipment(calibration) -> list[Item]:
     (ISO/IEC 17025 6.4, 6.5)."""
     configuration = calibration.configuration
     due, day = configuration.calibration_due, calibration.calibrated_on
+    if day is None:  # nothing can be said in calibration on no day: not ready, rather than never overdue
+        return [Item("calibration_date_missing", True,
+                     "the calibration date is not recorded: the calibrator, comparator and thermometer cannot be "
+                     "checked as in calibration on it", "enter Calibrated on, on the calibration's edit page")]
     found = []
     if due is None:
         found.append(Item("calibrator_due_unknown", False, "the calibrator's calibration due date is not recorded",
                           "record it on a new configuration of the calibrator"))
-    elif day is not None and day > due:
+    elif day > due:
         found.append(Item("calibrator_overdue", True,
                           f"the calibrator {configuration.calibrator.serial} was due for calibration on "
                           f"{due:%Y-%m-%d}, before this calibration's date {day:%Y-%m-%d}",
@@ -190,10 +194,10 @@ def _equipment(calibration) -> list[Item]:
             continue
         certificate = certificate_in_force(item, day)
         if certificate is None:
-            when = f"on {day:%Y-%m-%d}" if day else "on file"
-            found.append(Item(f"{kind}_uncalibrated", True, f"the {kind} {item} has no calibration certificate {when}",
+            found.append(Item(f"{kind}_uncalibrated", True,
+                              f"the {kind} {item} has no calibration certificate on {day:%Y-%m-%d}",
                               "record its calibration certificate on its equipment page"))
-        elif day is not None and day > certificate.calibration_due:
+        elif day > certificate.calibration_due:
             found.append(Item(f"{kind}_overdue", True,
                               f"the {kind} {item} was due for calibration on {certificate.calibration_due:%Y-%m-%d} "
                               f"({certificate}), before this calibration's date {day:%Y-%m-%d}",

@@ -475,7 +475,8 @@ def record_create(*, model: type[Record], fields: dict, user=None, through: str 
 
 
 def record_update(*, obj: Record, fields: dict, user=None) -> Record:
-    """Change a record's ``fields``, with an audit event that lists every changed field (old and new values).
+    """Change a record's ``fields``, with an audit event that lists every changed field (old and new values);
+    when no value differs, nothing is written and no event recorded.
 
     Raises
     ------
@@ -492,6 +493,8 @@ def record_update(*, obj: Record, fields: dict, user=None) -> Record:
         record = model.objects.select_for_update().get(pk=obj.pk)
         pairs = {name: (_plain(getattr(record, name)), _plain(value)) for name, value in fields.items()}
         changes = {name: [old, new] for name, (old, new) in pairs.items() if old != new}
+        if not changes:  # a form saved unchanged changes nothing: no write, no event
+            return record
         check_record_change(record, changes)
         for name, value in fields.items():
             setattr(record, name, value)

@@ -115,7 +115,10 @@ def _save_form(request, form, template, context, message, create=None):
         except ValidationError as invalid:  # a rule that needs the database as it is now
             form.add_error(None, invalid)
         else:
-            messages.success(request, message.format(obj=obj))
+            if form.instance.pk and not form.has_changed():
+                messages.info(request, f"Nothing changed: {obj} is as it was.")
+            else:
+                messages.success(request, message.format(obj=obj))
             return redirect(obj)
     status = 400 if request.method == "POST" else 200
     return render(request, template, {**context, "form": form}, status=status)

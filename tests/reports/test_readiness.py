@@ -95,7 +95,12 @@ def _thermometer_uncalibrated(calibration, settings):
     Calibration.objects.filter(pk=calibration.pk).update(thermometer=thermometer)
 
 
-BLOCKERS = {"calibrator_overdue": _overdue, "model_check_failed": _undecided,
+def _date_missing(calibration, settings):
+    """An edit page once saved the dates empty: then no equipment was ever overdue."""
+    Calibration.objects.filter(pk=calibration.pk).update(calibrated_on=None, comparator=a_comparator())
+
+
+BLOCKERS = {"calibrator_overdue": _overdue, "calibration_date_missing": _date_missing, "model_check_failed": _undecided,
             "laboratory_placeholder": _placeholder, "other_parameters": _other_parameters,
             "comparator_overdue": _comparator_overdue, "thermometer_uncalibrated": _thermometer_uncalibrated}
 
