@@ -28,5 +28,8 @@ LOGGING = {
     "formatters": {"json": {"()": "config.logging.JsonFormatter"}},
     "handlers": {"stdout": {"class": "logging.StreamHandler", "stream": "ext://sys.stdout", "formatter": "json"}},
     "root": {"handlers": ["stdout"], "level": "INFO"},
-    "loggers": {"django.db.backends": {"level": "WARNING"}},
+    # the signature libraries narrate a hostile file at length: their errors only (the checks themselves run
+    # in a child that logs nothing, calibration/confined.py)
+    "loggers": {"django.db.backends": {"level": "WARNING"}, "pyhanko": {"level": "ERROR"},
+                "pyhanko_certvalidator": {"level": "ERROR"}, "signxml": {"level": "ERROR"}},
 }

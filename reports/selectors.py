@@ -185,7 +185,11 @@ class FileVerdict:
 
 def examination_verdict(found, number: str = "") -> FileVerdict:
     """A file's examination against the issued revisions: the revision it is, and whether it is genuine
-    (as a revision of ``number``, when the check is made on that number's page)."""
+    (as a revision of ``number``, when the check is made on that number's page).
+
+    Genuine means the bytes are those of a revision issued here, and its signature (if it has one) is ours
+    and intact. A DCC whose signed content is an issued revision but whose bytes differ is not: what was
+    added around the signed content (a comment, a reformatting) is not what was issued."""
     kind = {"pdf": "PDF", "dcc": "DCC"}.get(found.kind, "file")
     by_bytes = Certificate.objects.filter(**{"dcc_sha256" if found.kind == "dcc" else "sha256": found.sha256}
                                           ).first() if found.kind else None
@@ -206,20 +210,29 @@ def examination_verdict(found, number: str = "") -> FileVerdict:
         current = "current" if by_bytes.is_current else "superseded"
         lines.append(f"Issued: byte-identical to revision {by_bytes.revision} of {by_bytes.number} ({current})")
     elif named is not None:
-        lines.append(f"Issued: its signed content is revision {named.revision} of {named.number}")
+        lines.append(f"Issued: its signed content is revision {named.revision} of {named.number}, but its bytes "
+                     "are not those issued")
     else:
         lines.append("Issued: not a revision this laboratory issued")
-    # genuine: a signature of ours, intact, over an issued revision; or the bytes of a revision issued before
-    # signatures, which has none
-    genuine = named is not None and (found.genuine_signature or not found.signed)
-    if genuine and number and named.number != number:
+    # genuine: the bytes of a revision issued here, its signature ours and intact (or none: a revision issued
+    # before signatures)
+    genuine = by_bytes is not None and not found.unchecked and (found.genuine_signature or not found.signed)
+    if found.unchecked:
+        summary = f"the {kind} could not be checked: {found.unchecked}"
+    elif genuine and number and named.number != number:
         genuine, summary = False, f"the file is a revision of {named.number}, not of {number}"
     elif genuine:
         summary = f"revision {named.revision} of {named.number}"
+        if not named.is_current:
+            newest = Certificate.objects.filter(number=named.number).order_by("-revision").first()
+            summary += f", superseded by revision {newest.revision}"
     elif found.signed and not found.intact:
         summary = f"the {kind}'s signature is broken: it was changed after it was signed"
     elif found.signed and not found.trusted:
         summary = f"the {kind} is not signed by this laboratory's key"
+    elif named is not None:
+        summary = (f"the signed content is revision {named.revision} of {named.number}; this file differs from "
+                   "what was issued")
     else:
         summary = f"the {kind} is not a certificate this laboratory issued"
     return FileVerdict(examination=found, certificate=named, byte_identical=by_bytes is not None,

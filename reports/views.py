@@ -305,5 +305,10 @@ def verify_number(request):
 
 
 def _verification_throttled(request) -> bool:
-    """More than VERIFY_RATE_PER_MINUTE requests from one address in this minute (counted atomically)."""
+    """Too many requests from one address in this minute (counted atomically): page views and uploads each
+    have their own limit, VERIFY_RATE_PER_MINUTE and VERIFY_UPLOADS_PER_MINUTE, so that a flood of files
+    to check never stops a customer reading a certificate's page, and page views never let more files
+    through."""
+    if request.method == "POST":
+        return count_hit(f"verify-upload:{client_address(request)}", 60) > settings.VERIFY_UPLOADS_PER_MINUTE
     return count_hit(f"verify:{client_address(request)}", 60) > settings.VERIFY_RATE_PER_MINUTE

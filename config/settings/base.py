@@ -113,6 +113,11 @@ MAX_REQUEST_BYTES = int(os.environ.get("MAX_REQUEST_BYTES", str(16 * 1024 * 1024
 MAX_ANONYMOUS_REQUEST_BYTES = int(os.environ.get("MAX_ANONYMOUS_REQUEST_BYTES", str(2 * 1024 * 1024)))
 # Anonymous verification: requests per address and minute.
 VERIFY_RATE_PER_MINUTE = int(os.environ.get("VERIFY_RATE_PER_MINUTE", "20"))
+# Files checked on the verify pages: per address and minute; each check runs in a child process with these
+# limits of CPU time and memory (calibration/confined.py), past which it "could not be checked".
+VERIFY_UPLOADS_PER_MINUTE = int(os.environ.get("VERIFY_UPLOADS_PER_MINUTE", "6"))
+FILE_CHECK_CPU_SECONDS = float(os.environ.get("FILE_CHECK_CPU_SECONDS", "5"))
+FILE_CHECK_MEMORY_MB = int(os.environ.get("FILE_CHECK_MEMORY_MB", "256"))
 AXES_LOCKOUT_TEMPLATE = "registration/locked_out.html"
 AXES_RESET_ON_SUCCESS = True
 AXES_ENABLE_ADMIN = True

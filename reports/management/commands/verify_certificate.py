@@ -2,7 +2,8 @@
 
 Checks the file's signature (PAdES for a PDF, the XML signature of a DCC) against the laboratory's trust
 roots, and looks its bytes up among the issued revisions. Exit status 0 when the signature is intact and
-trusted and the bytes are an issued revision, 1 otherwise.
+trusted and the bytes are an issued revision (a superseded one says so), 1 otherwise (also when the file
+could not be checked within the limits of calibration/confined.py).
 """
 
 import sys
@@ -28,6 +29,12 @@ class Command(BaseCommand):
         verdict = examination_verdict(examine(data))
         for line in verdict.lines:
             self.stdout.write(line)
-        self.stdout.write(("GENUINE: " if verdict.genuine else "NOT GENUINE: ") + verdict.summary)
+        if verdict.genuine:
+            superseded = not verdict.certificate.is_current
+            self.stdout.write(("GENUINE, SUPERSEDED: " if superseded else "GENUINE: ") + verdict.summary)
+        elif verdict.examination.unchecked:
+            self.stdout.write("COULD NOT BE CHECKED: " + verdict.summary)
+        else:
+            self.stdout.write("NOT GENUINE: " + verdict.summary)
         if not verdict.genuine:
             sys.exit(1)

@@ -1,0 +1,74 @@
+"""A check of a visitor's file, run in a child process with limits on its CPU time and memory.
+
+A file built to be expensive (a PDF whose objects fan out, a workbook of a million styles) costs the child
+its limits and the page an answer "could not be checked", never the server's worker: the child is a new
+interpreter (``python -m calibration.confined``), which sets its own limits before it reads the file, has
+no database and no settings, logs nothing, and answers one JSON object on its standard output. What it
+runs is named as ``"module:function"``; the function takes the file's bytes and JSON arguments and returns
+what ``json`` can write.
+"""
+
+import base64
+import importlib
+import json
+import logging
+import os
+import resource
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+CPU_SECONDS = 5
+MEMORY_BYTES = 256 * 1024 * 1024
+_PROJECT = Path(__file__).resolve().parents[1]
+_OUT_OF_MEMORY = 3
+
+
+class Unchecked(Exception):  # noqa: N818 - a verdict, not a fault of the program
+    """The check did not finish within its limits: the file could not be checked."""
+
+
+def run(function: str, data: bytes, *, cpu_seconds: float = CPU_SECONDS, memory_bytes: int = MEMORY_BYTES,
+        **arguments):
+    """``function(data, **arguments)`` in a confined child; what it returned. Raises Unchecked when the child
+    ran out of CPU time or memory, or died."""
+    request = json.dumps({"function": function, "data": base64.b64encode(data).decode("ascii"),
+                          "arguments": arguments}).encode()
+    command = [sys.executable, "-m", "calibration.confined", str(cpu_seconds), str(memory_bytes)]
+    wall = 2 * cpu_seconds + 5  # a child that sleeps rather than computes
+    try:
+        done = subprocess.run(command, input=request, capture_output=True, cwd=_PROJECT, timeout=wall,
+                              env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    except subprocess.TimeoutExpired:
+        raise Unchecked(f"its check took longer than {wall:g} s") from None
+    if done.returncode in (-signal.SIGXCPU, -signal.SIGKILL):
+        raise Unchecked(f"its check needed more than {cpu_seconds:g} s of CPU time")
+    if done.returncode == _OUT_OF_MEMORY:
+        raise Unchecked(f"its check needed more than {memory_bytes // 2**20} MB of memory")
+    if done.returncode != 0:
+        last = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no message"]
+        raise Unchecked(f"its check stopped ({last[0][:200]})")
+    return json.loads(done.stdout)
+
+
+def _child(cpu_seconds: float, memory_bytes: int) -> None:
+    """In the child: the limits first, then the file."""
+    cpu = max(1, int(cpu_seconds + 0.999))
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))  # SIGXCPU at the soft limit, SIGKILL at the hard
+    resource.setrlimit(resource.RLIMIT_AS, (memory_bytes, memory_bytes))
+    logging.disable(logging.CRITICAL)  # a hostile file makes libraries log megabytes
+    answer, sys.stdout = sys.stdout, sys.stderr  # whatever the function prints is not the answer
+    try:
+        request = json.loads(sys.stdin.buffer.read())
+        module, _, name = request["function"].partition(":")
+        function = getattr(importlib.import_module(module), name)
+        result = json.dumps(function(base64.b64decode(request["data"]), **request["arguments"]))
+    except MemoryError:
+        os._exit(_OUT_OF_MEMORY)
+    answer.write(result)
+    answer.flush()
+
+
+if __name__ == "__main__":
+    _child(float(sys.argv[1]), int(sys.argv[2]))

@@ -1,0 +1,251 @@
+"""What a PDF or DCC file says of its signature, checked offline against given trust roots.
+
+No Django and no database here: ``examine_file`` runs in a confined child process (calibration/confined.py,
+called by ``reports.signing.examine``), since what it reads is a visitor's upload.
+
+- A PDF: its last signature must cover the entire file. That is read from its /ByteRange against the
+  file's length before anything else, and pyHanko validates the signature without its difference
+  analysis, which a file can make cost 2^N (issue #29): an incremental update after the signature is
+  already "changed after signing", whatever it changed.
+- A DCC: exactly one XML signature, the last child of the root, holding SignedInfo, SignatureValue and
+  KeyInfo and nothing else, over the whole document; no comments, processing instructions, DTD or entity
+  anywhere. Canonicalisation drops comments and the enveloped transform drops the signature element, so
+  text there would read as signed while it is not.
+"""
+
+import base64
+import dataclasses
+import datetime
+import hashlib
+import io
+import os
+import re
+import tempfile
+import warnings
+from dataclasses import dataclass, field
+
+warnings.filterwarnings("ignore", message="DSA is deprecated", module="pyhanko")
+
+DS = "{http://www.w3.org/2000/09/xmldsig#}"
+DCC_NS = "{https://ptb.de/dcc}"
+_SIGNATURE_CHILDREN = {f"{DS}SignedInfo", f"{DS}SignatureValue", f"{DS}KeyInfo"}
+
+
+@dataclass
+class Examination:
+    """What a file says of itself: its kind, its signature, and the revision it names."""
+
+    kind: str = ""  # "pdf", "dcc" or "" (neither)
+    sha256: str = ""
+    signed: bool = False
+    intact: bool = False  # the signed bytes are unchanged (and, for a PDF, the signature covers the whole file)
+    trusted: bool = False  # the signer's certificate chains to a trust root of the laboratory
+    signer: str = ""
+    signed_at: datetime.datetime | None = None
+    number: str = ""  # the certificate the DCC names (a PDF is matched by its bytes)
+    revision: int | None = None
+    unchecked: str = ""  # why the file could not be checked (its check ran out of time or memory)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def genuine_signature(self) -> bool:
+        return self.signed and self.intact and self.trusted and not self.unchecked
+
+    def to_dict(self) -> dict:
+        values = dataclasses.asdict(self)
+        values["signed_at"] = self.signed_at.isoformat() if self.signed_at else None
+        return values
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "Examination":
+        names = {f.name for f in dataclasses.fields(cls)}
+        found = cls(**{name: value for name, value in values.items() if name in names})
+        if isinstance(found.signed_at, str):
+            found.signed_at = datetime.datetime.fromisoformat(found.signed_at)
+        return found
+
+
+def kind_of(data: bytes) -> str:
+    head = data[:1024].lstrip()
+    if head.startswith(b"%PDF"):
+        return "pdf"
+    if head.startswith(b"<") and b"digitalCalibrationCertificate" in data[:4096]:
+        return "dcc"
+    return ""
+
+
+def examine_file(data: bytes, roots: list[str]) -> dict:
+    """Check a PDF or DCC file against the trust roots (PEM); its Examination as a dict. Never raises on
+    what a visitor uploads."""
+    found = Examination(sha256=hashlib.sha256(data).hexdigest(), kind=kind_of(data))
+    if found.kind == "pdf":
+        _examine_pdf(data, roots, found)
+    elif found.kind == "dcc":
+        _examine_dcc(data, roots, found)
+    else:
+        found.problems.append("the file is neither a PDF nor a Digital Calibration Certificate (XML)")
+    return found.to_dict()
+
+
+def _last_byte_range(data: bytes) -> list[int] | None:
+    """The /ByteRange nearest the end of the file, as written (None when there is none)."""
+    found = list(re.finditer(rb"/ByteRange\s*\[\s*(\d+)\s+(\d+)\s+(\d+)\s+(\d+)\s*\]", data))
+    return [int(n) for n in found[-1].groups()] if found else None
+
+
+def _examine_pdf(data: bytes, roots: list[str], found: Examination) -> None:
+    from asn1crypto import pem, x509
+    from pyhanko.pdf_utils.misc import PdfError
+    from pyhanko.pdf_utils.reader import PdfFileReader
+    from pyhanko.sign.validation import validate_pdf_signature
+    from pyhanko.sign.validation.status import SignatureCoverageLevel
+    from pyhanko_certvalidator import ValidationContext
+
+    byte_range = _last_byte_range(data)
+    try:
+        signatures = PdfFileReader(io.BytesIO(data), strict=False).embedded_signatures
+    except (PdfError, ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError) as error:
+        found.problems.append(f"the PDF cannot be read ({error})")
+        return
+    if not signatures:
+        found.problems.append("the PDF carries no digital signature")
+        return
+    found.signed = True
+    last = signatures[-1]
+    if byte_range is None or byte_range[2] + byte_range[3] != len(data) or list(last.byte_range) != byte_range:
+        found.problems.append("the signature does not cover the whole file: something was added after signing")
+    trust = [x509.Certificate.load(pem.unarmor(root.encode())[2]) for root in roots]
+    context = ValidationContext(trust_roots=trust, allow_fetching=False)
+    try:
+        status = validate_pdf_signature(last, context, skip_diff=True)
+    except Exception as error:  # noqa: BLE001 - a visitor's file: any failure of the validator is a verdict
+        found.problems.append(f"the signature cannot be checked ({type(error).__name__}: {error})")
+        return
+    entire = status.coverage == SignatureCoverageLevel.ENTIRE_FILE and not found.problems
+    found.intact = bool(status.intact and status.valid and entire)
+    found.trusted = bool(status.trusted)
+    if status.signing_cert:
+        names = status.signing_cert.subject.native
+        found.signer = _signer_name(names.get("common_name", ""), names.get("organization_name", ""))
+    found.signed_at = status.signer_reported_dt
+    if not (status.intact and status.valid):
+        found.problems.append("the PDF was changed after it was signed: its signature no longer matches its bytes")
+    elif not entire and not found.problems:
+        found.problems.append("the signature does not cover the whole file: something was added after signing")
+    if not status.trusted:
+        found.problems.append("the signer's certificate does not chain to the laboratory's root")
+
+
+def _unsigned_parts(tree) -> list[str]:
+    """What a DCC holds outside its signature's reach, said as a reason; [] when nothing."""
+    from lxml import etree
+
+    root = tree.getroot()
+    found = []
+    if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:
+        found.append("a document type declaration")
+    nodes = [*root.itersiblings(preceding=True), *root.iter(), *root.itersiblings()]
+    if any(isinstance(node, etree._Comment) for node in nodes):
+        found.append("an XML comment")
+    if any(isinstance(node, etree._ProcessingInstruction) for node in nodes):
+        found.append("a processing instruction")
+    if any(isinstance(node, etree._Entity) for node in nodes):
+        found.append("an entity reference")
+    signatures = root.findall(f".//{DS}Signature")
+    if len(signatures) > 1:
+        found.append(f"{len(signatures)} signatures")
+    elif signatures:
+        signature = signatures[0]
+        if signature.getparent() is not root or root[-1] is not signature:
+            found.append("a signature elsewhere than the last element of the certificate")
+        extra = sorted({child.tag if isinstance(child.tag, str) else "text" for child in signature
+                        if child.tag not in _SIGNATURE_CHILDREN})
+        if extra:
+            found.append("content inside the signature element (" + ", ".join(
+                tag.replace(DS, "ds:") for tag in extra) + ")")
+        if (signature.text or "").strip() or any((child.tail or "").strip() for child in signature):
+            found.append("text inside the signature element")
+        references = signature.findall(f"{DS}SignedInfo/{DS}Reference")
+        if len(references) != 1 or references[0].get("URI") != "":
+            found.append("a signature that does not sign the whole document")
+    return found
+
+
+def _examine_dcc(data: bytes, roots: list[str], found: Examination) -> None:
+    from cryptography import x509
+    from cryptography.x509.oid import NameOID
+    from lxml import etree
+    from signxml import InvalidInput, InvalidSignature
+
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False, remove_comments=False,
+                             remove_pis=False, load_dtd=False)
+    try:
+        tree = etree.parse(io.BytesIO(data), parser)
+    except etree.XMLSyntaxError as error:
+        found.problems.append(f"the XML cannot be read ({error})")
+        return
+    root = tree.getroot()
+    certificates = root.findall(f"{DS}Signature/{DS}KeyInfo/{DS}X509Data/{DS}X509Certificate")
+    if root.find(f".//{DS}Signature") is None or not certificates:
+        found.problems.append("the DCC carries no XML signature with its signer's certificate")
+        _named(root, found)
+        return
+    found.signed = True
+    try:
+        leaf = x509.load_der_x509_certificate(base64.b64decode("".join((certificates[0].text or "").split())))
+    except ValueError as error:
+        found.problems.append(f"the signer's certificate in the DCC cannot be read ({error})")
+        return
+    found.signer = _signer_name(*(", ".join(a.value for a in leaf.subject.get_attributes_for_oid(oid))
+                                  for oid in (NameOID.COMMON_NAME, NameOID.ORGANIZATION_NAME)))
+    unsigned = _unsigned_parts(tree)
+    if unsigned:
+        found.problems.append("the DCC holds what its signature does not cover: " + ", ".join(unsigned))
+        _named(root, found)
+        return
+    try:
+        verified, found.trusted = _verified_dcc(data, roots, leaf)
+    except (InvalidSignature, InvalidInput) as error:
+        found.problems.append(f"the DCC was changed after it was signed ({error})")
+        _named(root, found)
+        return
+    if not found.trusted:
+        found.problems.append("the signer's certificate does not chain to the laboratory's root")
+    found.intact = True
+    _named(verified.signed_xml, found)  # what was signed names the revision, not what surrounds it
+
+
+def _verified_dcc(data: bytes, roots: list[str], leaf):
+    """signxml's verification and whether it is trusted: by the laboratory's roots, else by the certificate the
+    DCC carries (intact, not trusted). Raises signxml's InvalidSignature when the signed bytes changed."""
+    from signxml import InvalidCertificate, XMLVerifier
+
+    if roots:
+        handle = tempfile.NamedTemporaryFile("w", prefix="lab-trust-", suffix=".pem", delete=False)
+        try:
+            with handle:
+                handle.write("".join(roots))
+            return XMLVerifier().verify(data, ca_pem_file=handle.name, expect_references=1), True
+        except InvalidCertificate:  # a subclass of InvalidSignature: the chain, not the bytes
+            pass
+        finally:
+            os.unlink(handle.name)
+    return XMLVerifier().verify(data, x509_cert=leaf, expect_references=1), False
+
+
+def _signer_name(common_name: str, organization: str) -> str:
+    """A signer as a person reads it: its common name, and its organisation where the name does not say it."""
+    if organization and organization not in common_name:
+        return f"{common_name} ({organization})" if common_name else organization
+    return common_name
+
+
+def _named(root, found: Examination) -> None:
+    """The number and revision a DCC's unique identifier gives ("CAL-2026-0001-rev0")."""
+    if root is None:
+        return
+    identifier = root.find(f"{DCC_NS}administrativeData/{DCC_NS}coreData/{DCC_NS}uniqueIdentifier")
+    text = (identifier.text or "").strip() if identifier is not None else ""
+    number, _, revision = text.rpartition("-rev")
+    if number and revision.isdigit():
+        found.number, found.revision = number, int(revision)
