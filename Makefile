@@ -84,6 +84,7 @@ bench: install
 	$(PY) bench/pages.py
 	$(PY) bench/certificate.py
 	$(PY) bench/adjust.py
+	$(PY) bench/verify.py
 
 # The production configuration under load on this machine's PostgreSQL (bench/load.py; 127.0.0.1 only).
 $(VENV)/.installed-bench: $(VENV)/.installed requirements-bench.txt

@@ -1,0 +1,64 @@
+"""Benchmark of the public verify page against what an outsider uploads (issue #29, 1).
+
+    .venv/bin/python bench/verify.py [--repeat 5] [--depths 16,18,24,30]
+
+A scratch SQLite database with the demo lab (its issued certificate signed by a demo CA of the bench's
+own); then, anonymously through Django's test client, the median wall time and the server's own CPU
+time (this process and its children) of one POST to /verify/ with: the issued PDF, its DCC, and PDFs
+signed by a self-made key whose catalogue fans out 2^N ways to an object changed after the signature
+(tests/reports/hostile_files.py). Run by hand, never by the test suite.
+"""
+
+import argparse
+import os
+import resource
+import statistics
+import sys
+import time
+
+from scratch import ROOT, default_url, scratch_django
+
+
+def cpu_seconds() -> float:
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--depths", default="16,18,24,30")
+    options = parser.parse_args()
+    sys.path.insert(0, str(ROOT))
+    from reports.demo_keys import environment, make_demo_signer
+
+    os.environ.update(environment(make_demo_signer(ROOT / "bench" / "out" / "signing", "Bench Laboratory")))
+    os.environ["VERIFY_UPLOADS_PER_MINUTE"] = "100000"
+    scratch_django(default_url("verify.sqlite3"))
+    from django.core.files.uploadedfile import SimpleUploadedFile
+    from django.core.management import call_command
+    from django.test import Client
+
+    from reports.models import Certificate
+    from tests.reports.hostile_files import nested_object_pdf
+
+    call_command("load_demo", verbosity=0)
+    issued = Certificate.objects.get()
+    files = {"the issued PDF": (issued.pdf, "Genuine."), "its DCC": (issued.dcc, "Genuine.")}
+    for depth in (int(d) for d in options.depths.split(",")):
+        files[f"2^{depth} paths ({len(nested_object_pdf(depth))} B)"] = (nested_object_pdf(depth), "Not genuine")
+    client = Client()
+    print(f"{'file':<28} {'wall (median)':>14} {'CPU (median)':>13}  verdict")
+    for name, (data, expected) in files.items():
+        walls, cpus = [], []
+        for _ in range(options.repeat):
+            wall, cpu = time.perf_counter(), cpu_seconds()
+            page = client.post("/verify/", {"pdf": SimpleUploadedFile("file", data)}).content.decode()
+            walls.append(time.perf_counter() - wall)
+            cpus.append(cpu_seconds() - cpu)
+            assert expected in page, (name, page[page.find('id="verdict"'):][:400])
+        print(f"{name:<28} {statistics.median(walls):>12.2f} s {statistics.median(cpus):>11.2f} s  {expected}")
+
+
+if __name__ == "__main__":
+    main()
