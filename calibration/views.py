@@ -449,23 +449,29 @@ def received_file(request, pk: int, kind: str, file_pk: int):
     if model is None:
         raise Http404("No such kind of file")
     record = get_object_or_404(model, pk=file_pk, plate_id=pk)
-    return file_download(bytes(record.content), record.file_name, record.sha256)
+    content = bytes(record.content)
+    return file_download(content, record.file_name, record.sha256, extension=core.tabular_format(content))
 
 
-def file_download(content: bytes, name: str, sha256: str) -> HttpResponse:
-    """A file as received, as an attachment under a cleaned name, with its SHA-256 in a header."""
+def file_download(content: bytes, name: str, sha256: str, *, extension: str = "") -> HttpResponse:
+    """A file as received, as an attachment under a cleaned name (ending in ``extension``, the format it was
+    read as, when given), with its SHA-256 in a header."""
     response = HttpResponse(content, content_type="application/octet-stream")
-    response["Content-Disposition"] = content_disposition_header(True, download_name(name))
+    response["Content-Disposition"] = content_disposition_header(True, download_name(name, extension))
     response["X-Content-SHA256"] = sha256
     return response
 
 
-def download_name(name: str) -> str:
+def download_name(name: str, extension: str = "") -> str:
     """An uploaded file's name as a download names it: its last path part, with every character that could
     end or extend the header (quotes, semicolons, backslashes, controls) replaced, so that a name such as
-    'I-II.csv"; filename*=UTF-8''evil.hta' downloads as one harmless name."""
+    'I-II.csv"; filename*=UTF-8''evil.hta' downloads as one harmless name; with ``extension``, the name's own
+    is replaced by it, so that a table read as CSV never downloads as something a computer would run."""
     base = name.replace("\\", "/").rsplit("/", 1)[-1]
     cleaned = "".join(c if (c.isalnum() or c in "._- ()") else "_" for c in base).strip(" .") or "file"
+    if extension:
+        stem = cleaned.rsplit(".", 1)[0] if "." in cleaned else cleaned
+        return f"{stem[:190]}.{extension}"
     return cleaned[:200]
 
 

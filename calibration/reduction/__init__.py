@@ -18,7 +18,15 @@ from .focal_length import (
 )
 from .inputs import Bank, Calibrator, Collimator, RTable
 from .plate import DiameterResult, PlateResult, reduce_plate, semi_diagonal_distortion
-from .readers import MAX_FILE_BYTES, is_fiducial_file, read_calibrator, read_fiducials, read_plate_file, read_rtable
+from .readers import (
+    MAX_FILE_BYTES,
+    is_fiducial_file,
+    read_calibrator,
+    read_fiducials,
+    read_plate_file,
+    read_rtable,
+    tabular_format,
+)
 from .resolving import Reading, awar, check_readings
 
 __all__ = [
@@ -54,6 +62,7 @@ __all__ = [
     "read_fiducials",
     "read_plate_file",
     "read_rtable",
+    "tabular_format",
     "reduce_plate",
     "semi_diagonal_distortion",
 ]

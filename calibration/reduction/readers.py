@@ -30,10 +30,11 @@ MAX_COLUMNS = 16
 # An r-table workbook unpacks to about 10 KiB in about ten parts.
 MAX_XLSX_UNCOMPRESSED = 2 * 1024 * 1024
 MAX_XLSX_MEMBERS = 64
-# openpyxl parses these whole before it reads a row (no deadline reaches them): each is capped by itself. An
-# r-table's styles take a few KiB, its shared strings less (20,000 cell formats took 0.6 s, and a slower
-# server 5 s, in 1.3 MB of styles).
-MAX_XLSX_PART_BYTES = {"xl/styles.xml": 256 * 1024, "xl/sharedStrings.xml": 256 * 1024}
+# openpyxl parses some parts whole before it reads a row (no deadline reaches them), and finds them by the
+# workbook's relationships, whatever their names (shared strings in xl/strs.xml are read as such): every
+# part is capped by itself. An r-table's parts take a few KiB each (20,000 cell formats took 0.6 s, and a
+# slower server 5 s, in 1.3 MB of styles).
+MAX_XLSX_PART_BYTES = 256 * 1024
 # The time one workbook may take to read, whatever it holds (an r-table takes milliseconds).
 MAX_READ_SECONDS = 5.0
 
@@ -556,9 +557,14 @@ def _load(source, name, default_name, error) -> tuple[str, bytes]:
     return name, data
 
 
+def tabular_format(data: bytes) -> str:
+    """The format a table file is read as, by its content (never its name): "xlsx" or "csv"."""
+    return "xlsx" if data.startswith(b"PK\x03\x04") else "csv"
+
+
 def _tabular_rows(name, data, error) -> list[tuple[int, list]]:
     """Non-blank rows as (line, cells), trailing empty cells dropped; at least a header."""
-    if data.startswith(b"PK\x03\x04"):
+    if tabular_format(data) == "xlsx":
         rows = _xlsx_rows(name, data, error)
     elif data.startswith(b"\xd0\xcf\x11\xe0"):
         raise error(name, 1, "an .xls workbook (Excel 97-2003); save it as .xlsx or CSV")
@@ -615,11 +621,10 @@ def _check_xlsx_container(name, data, error):
         raise error(name, 1, f"the workbook holds {len(members)} parts; an r-table's has about ten "
                              f"(at most {MAX_XLSX_MEMBERS})")
     for member in members:
-        limit = MAX_XLSX_PART_BYTES.get(member.filename)
-        if limit is not None and member.file_size > limit:
+        if member.file_size > MAX_XLSX_PART_BYTES:
             raise error(name, 1, f"the workbook's {member.filename.rsplit('/', 1)[-1]} unpacks to "
-                                 f"{member.file_size // 1024} KiB, more than {limit // 1024} KiB (an r-table's takes a "
-                                 "few); save the r-table alone in a new workbook")
+                                 f"{member.file_size // 1024} KiB, more than {MAX_XLSX_PART_BYTES // 1024} KiB (an "
+                                 "r-table's parts take a few); save the r-table alone in a new workbook")
     total = sum(member.file_size for member in members)
     if total > MAX_XLSX_UNCOMPRESSED:
         raise error(name, 1, f"the workbook unpacks to {total // 1024} KiB, more than "
@@ -627,24 +632,36 @@ def _check_xlsx_container(name, data, error):
     _refuse_formulas(name, data, members, error)
 
 
-# A cell's formula in a sheet's XML: <c r="C2" ...><f>1+1</f><v>2</v></c> (or <x:f ...>, a shared one).
-_FORMULA_CELL = re.compile(rb'<(?:\w+:)?c\b[^>]*\br="([A-Z]{1,3})(\d+)"[^>]*>(?:(?!</(?:\w+:)?c>).)*?<(?:\w+:)?f[\s>/]',
-                           re.DOTALL)
+# A formula in a part's XML: <f>1+1</f>, <x:f t="shared" .../>, whatever the cell around it says of itself.
+_FORMULA = re.compile(rb"<(?:[\w.-]+:)?f[\s>/]")
+# The cell it is in: its reference, quoted either way, if it gives one.
+_CELL = re.compile(rb"<(?:[\w.-]+:)?c\b([^>]*)>")
+_CELL_REFERENCE = re.compile(rb"""\br\s*=\s*["']([A-Z]{1,3})(\d+)["']""")
 
 
 def _refuse_formulas(name, data, members, error):
     """A workbook is read for the values it saved; a cell that computes them (or a live HYPERLINK) would be
-    kept, as received, beside values the laboratory never checked: refused, naming the cell."""
+    kept, as received, beside values the laboratory never checked: refused, naming the cell. Every XML part
+    is read (by its content, not its name: a worksheet is found by the workbook's relationships), and any
+    element named f, with any prefix, is a formula."""
     with zipfile.ZipFile(io.BytesIO(data)) as archive:
         for member in members:
-            if not (member.filename.startswith("xl/worksheets/") and member.filename.endswith(".xml")):
+            content = archive.read(member)
+            if not content.lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"<"):
+                continue  # not XML: openpyxl parses none of it
+            found = _FORMULA.search(content)
+            if found is None:
                 continue
-            found = _FORMULA_CELL.search(archive.read(member))
-            if found:
-                column, row = found.group(1).decode(), int(found.group(2))
-                sheet = "" if member.filename.endswith("/sheet1.xml") else f" of {member.filename.rsplit('/', 1)[-1]}"
+            cells = list(_CELL.finditer(content, 0, found.start()))
+            reference = _CELL_REFERENCE.search(cells[-1].group(1)) if cells else None
+            part = member.filename.rsplit("/", 1)[-1]
+            sheet = "" if member.filename == "xl/worksheets/sheet1.xml" else f" of {part}"
+            if reference:
+                column, row = reference.group(1).decode(), int(reference.group(2))
                 raise error(name, row, f"cell {column}{row}{sheet} holds a formula; the laboratory reduces the "
                                        "values a file states: save the r-table with values only")
+            raise error(name, 1, f"a cell{sheet} holds a formula; the laboratory reduces the values a file "
+                                 "states: save the r-table with values only")
 
 
 def _xlsx_rows(name, data, error):

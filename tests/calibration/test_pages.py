@@ -422,7 +422,9 @@ def test_a_received_file_downloads_as_received(staff_client, reduced_plate, seed
 
 
 @pytest.mark.parametrize(("received", "downloads_as"), [
-    ('I-II.csv"; filename*=UTF-8\'\'evil.hta', 'attachment; filename="I-II.csv__ filename__UTF-8__evil.hta"'),
+    ('I-II.csv"; filename*=UTF-8\'\'evil.hta', 'attachment; filename="I-II.csv__ filename__UTF-8__evil.csv"'),
+    ("I-II.hta", 'attachment; filename="I-II.csv"'),  # read as CSV, downloaded as CSV (issue #29, 7)
+    ("I-II", 'attachment; filename="I-II.csv"'),
     ("..\\..\\plates/I-II.csv", 'attachment; filename="I-II.csv"'),
     ("Tafel α.csv", "attachment; filename*=utf-8''Tafel%20%CE%B1.csv"),
 ])

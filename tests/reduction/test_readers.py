@@ -202,7 +202,8 @@ def test_a_workbook_that_unpacks_to_megabytes_is_refused_before_it_is_parsed(tmp
             zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             zout.writestr(item, zin.read(item.filename))
-        zout.writestr("xl/media/padding.bin", b"\0" * 3 * 1024 * 1024)
+        for n in range(12):  # each part within its own cap, together past the workbook's
+            zout.writestr(f"xl/media/padding{n}.bin", b"\0" * 250 * 1024)
     path = tmp_path / "strings.xlsx"
     path.write_bytes(target.getvalue())
     assert path.stat().st_size < 100_000
@@ -243,3 +244,72 @@ def zipfile_member(data: bytes, member: str) -> bytes:
 
     with zipfile.ZipFile(io.BytesIO(data)) as archive:
         return archive.read(member)
+
+
+def rewritten(good: bytes, change) -> bytes:
+    """The workbook ``good`` with each part passed through ``change(name, data)``, which returns the
+    (name, data) pairs to write in its place."""
+    import zipfile
+
+    target = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(good)) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            for name, data in change(item.filename, zin.read(item.filename)):
+                zout.writestr(name, data)
+    return target.getvalue()
+
+
+def test_shared_strings_under_another_name_are_capped_too(seed_calibrator):
+    """openpyxl finds the shared strings by the workbook's relationships: 2 MB of them in xl/strs.xml,
+    declared by content type and relationship, once passed a cap that went by name (issue #29, 7)."""
+    strings = ("<sst xmlns=\"http://schemas.openxmlformats.org/spreadsheetml/2006/main\">"
+               + "<si><t>bank</t></si><si><t>beta_deg</t></si><si><t>r_mm</t></si>"
+               + "<si><t>x</t></si>" * 100_000 + "</sst>").encode()
+    declared = {  # what openpyxl follows to find them
+        "[Content_Types].xml": (b"</Types>", b'<Override PartName="/xl/strs.xml" ContentType="application/'
+                                             b'vnd.openxmlformats-officedocument.spreadsheetml.sharedStrings+xml"/>'),
+        "xl/_rels/workbook.xml.rels": (b"</Relationships>", b'<Relationship Id="rIdStrings" Type="http://schemas.'
+                                       b'openxmlformats.org/officeDocument/2006/relationships/sharedStrings" '
+                                       b'Target="strs.xml"/>')}
+
+    def rename(name, data):
+        if name in declared:
+            end, declaration = declared[name]
+            data = data.replace(end, declaration + end)
+        if name == "[Content_Types].xml":
+            return [(name, data), ("xl/strs.xml", strings)]
+        return [(name, data)]
+
+    renamed = rewritten(xlsx_bytes([["bank", "beta_deg", "r_mm"]]), rename)
+    assert 1_000_000 < len(strings) < 2_000_000 and len(renamed) < 40_000  # within the workbook's whole cap
+    with pytest.raises(RTableError, match=r"strs.xlsx:1: the workbook's strs.xml unpacks to \d+ KiB, more than 256"):
+        read_rtable(renamed, seed_calibrator, name="strs.xlsx")
+
+
+@pytest.mark.parametrize(("cell", "where"), [
+    ("<c r='C2'><f>1+1</f><v>2</v></c>", "formula.xlsx:2: cell C2 holds a formula"),
+    ("<c><f>1+1</f><v>2</v></c>", "formula.xlsx:1: a cell holds a formula"),
+    ('<c r="C2"><x:f xmlns:x="http://schemas.openxmlformats.org/spreadsheetml/2006/main">1+1</x:f><v>2</v></c>',
+     "formula.xlsx:2: cell C2 holds a formula"),
+])
+def test_a_formula_however_its_cell_is_written_is_refused(seed_calibrator, cell, where):
+    def plant(name, data):
+        if name == "xl/worksheets/sheet1.xml":
+            data = data.replace(b"</sheetData>", b'<row r="2">' + cell.encode() + b"</row></sheetData>")
+        return [(name, data)]
+
+    planted = rewritten(xlsx_bytes([["bank", "beta_deg", "r_mm"]]), plant)
+    with pytest.raises(RTableError, match=re.escape(where) + ".*save the r-table with values only"):
+        read_rtable(planted, seed_calibrator, name="formula.xlsx")
+
+
+def test_a_formula_in_a_worksheet_under_another_name_is_refused(seed_calibrator):
+    def rename(name, data):
+        if name == "xl/worksheets/sheet1.xml":
+            data = data.replace(b"</sheetData>", b'<row r="2"><c r="C2"><f>1+1</f><v>2</v></c></row></sheetData>')
+            return [("xl/data.bin", data)]
+        return [(name, data.replace(b"worksheets/sheet1.xml", b"data.bin"))]
+
+    renamed = rewritten(xlsx_bytes([["bank", "beta_deg", "r_mm"]]), rename)
+    with pytest.raises(RTableError, match=r"formula.xlsx:2: cell C2 of data.bin holds a formula"):
+        read_rtable(renamed, seed_calibrator, name="formula.xlsx")
