@@ -129,8 +129,9 @@ def _bad_request(request, message: str):
 
 
 class PrivateCacheMiddleware:
-    """What a signed-in user sees is theirs alone: no shared cache keeps it, no browser cache stores a page
-    (``private, no-store``); a PDF or file download may stay in the browser's own cache (``private``)."""
+    """What a signed-in user sees is theirs alone: no shared cache keeps it and no browser cache stores it
+    (``private, no-store``), a page or a download alike: a certificate's PDF, a DCC, a file as received or
+    the audit log's CSV left in a shared computer's cache is read by the next person at it."""
 
     def __init__(self, get_response):
         self.get_response = get_response
@@ -142,8 +143,7 @@ class PrivateCacheMiddleware:
         user = getattr(request, "_cached_user", None)
         if "Cache-Control" not in response.headers and (
                 (user is not None and user.is_authenticated) or request.META.get("HTTP_AUTHORIZATION")):
-            download = response.headers.get("Content-Disposition", "").startswith(("attachment", "inline"))
-            response.headers["Cache-Control"] = "private" if download else "private, no-store"
+            response.headers["Cache-Control"] = "private, no-store"
         return response
 
 

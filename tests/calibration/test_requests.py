@@ -58,17 +58,26 @@ def test_only_a_live_token_earns_the_larger_body_limit(client, people, settings)
 
 
 def test_signed_in_pages_are_not_kept_by_caches_and_downloads_stay_private(client, issued, people):
+    from calibration.tokens import new_token
+
     client.force_login(people["tech"])
     for url in (reverse("home"), reverse("calibration:calibrations"), issued.calibration.get_absolute_url()):
         assert client.get(url)["Cache-Control"] == "private, no-store", url
     pdf = client.get(reverse("reports:pdf", args=[issued.number]))
-    assert pdf.status_code == 200 and pdf["Cache-Control"] == "private"
+    assert pdf.status_code == 200 and pdf["Cache-Control"] == "private, no-store"  # downloads too (issue #29, 8)
+    plate = issued.calibration.plates.first()
+    rtable = plate.rtables.first()
+    received = client.get(reverse("calibration:received-file", args=[plate.pk, "rtable", rtable.pk]))
+    assert received.status_code == 200 and received["Cache-Control"] == "private, no-store"
+    _, key = new_token(people["tech"])
+    dcc = APIClient().get(f"/api/v1/certificates/{issued.number}/dcc", HTTP_AUTHORIZATION=f"Token {key}")
+    assert dcc.status_code == 200 and "no-store" in dcc["Cache-Control"]
     client.force_login(people["tech"])
     from tests.factories import LAB_ADMIN, make_user
 
     client.force_login(make_user("labadmin", LAB_ADMIN))
     assert client.get(reverse("calibration:staff"))["Cache-Control"] == "private, no-store"
-    assert client.get(reverse("audit:events-csv"))["Cache-Control"] in ("private", "private, no-store")
+    assert client.get(reverse("audit:events-csv"))["Cache-Control"] == "private, no-store"
     client.logout()
     assert "Cache-Control" not in client.get(reverse("reports:verify-number")).headers
 
