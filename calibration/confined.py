@@ -9,6 +9,8 @@ what ``json`` can write.
 """
 
 import base64
+import contextlib
+import fcntl
 import importlib
 import json
 import logging
@@ -17,10 +19,18 @@ import resource
 import signal
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 CPU_SECONDS = 5
 MEMORY_BYTES = 256 * 1024 * 1024
+# Checks at once on this machine, whatever the number of server processes (one lock file a slot), so that
+# a flood of hostile files costs at most this many cores and children; a check that finds none free within
+# QUEUE_SECONDS is not made.
+CONCURRENCY = int(os.environ.get("FILE_CHECK_CONCURRENCY", "2"))
+QUEUE_SECONDS = 3.0
+_SLOTS = Path(tempfile.gettempdir()) / f"lab-file-checks-{os.getuid()}"
 _PROJECT = Path(__file__).resolve().parents[1]
 _OUT_OF_MEMORY = 3
 
@@ -36,12 +46,13 @@ def run(function: str, data: bytes, *, cpu_seconds: float = CPU_SECONDS, memory_
     request = json.dumps({"function": function, "data": base64.b64encode(data).decode("ascii"),
                           "arguments": arguments}).encode()
     command = [sys.executable, "-m", "calibration.confined", str(cpu_seconds), str(memory_bytes)]
-    wall = 2 * cpu_seconds + 5  # a child that sleeps rather than computes
-    try:
-        done = subprocess.run(command, input=request, capture_output=True, cwd=_PROJECT, timeout=wall,
-                              env={**os.environ, "PYTHONWARNINGS": "ignore"})
-    except subprocess.TimeoutExpired:
-        raise Unchecked(f"its check took longer than {wall:g} s") from None
+    wall = cpu_seconds + 2  # a child that sleeps, or waits for a core, rather than computes
+    with _slot():
+        try:
+            done = subprocess.run(command, input=request, capture_output=True, cwd=_PROJECT, timeout=wall,
+                                  env={**os.environ, "PYTHONWARNINGS": "ignore"})
+        except subprocess.TimeoutExpired:
+            raise Unchecked(f"its check took longer than {wall:g} s") from None
     if done.returncode in (-signal.SIGXCPU, -signal.SIGKILL):
         raise Unchecked(f"its check needed more than {cpu_seconds:g} s of CPU time")
     if done.returncode == _OUT_OF_MEMORY:
@@ -50,6 +61,30 @@ def run(function: str, data: bytes, *, cpu_seconds: float = CPU_SECONDS, memory_
         last = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no message"]
         raise Unchecked(f"its check stopped ({last[0][:200]})")
     return json.loads(done.stdout)
+
+
+@contextlib.contextmanager
+def _slot():
+    """One of CONCURRENCY lock files, held for the check (a lock ends with its process, so a killed server
+    frees its slot); Unchecked when none is free within QUEUE_SECONDS."""
+    _SLOTS.mkdir(mode=0o700, exist_ok=True)
+    deadline = time.monotonic() + QUEUE_SECONDS
+    while True:
+        for index in range(max(1, CONCURRENCY)):
+            handle = open(_SLOTS / f"slot-{index}", "a")  # noqa: SIM115 - held until the check ends
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.close()
+                continue
+            try:
+                yield
+            finally:
+                handle.close()
+            return
+        if time.monotonic() > deadline:
+            raise Unchecked("the server is checking other files; try again in a minute")
+        time.sleep(0.05)
 
 
 def _child(cpu_seconds: float, memory_bytes: int) -> None:

@@ -148,6 +148,13 @@ class CalibratorConfigurationForm(forms.Form):
         return file
 
 
+def _exact(value: float) -> str:
+    """A number as typed back: the shortest text that reads as the same float (56, 7.5, 56.1234567), so that
+    a form saved unchanged stores what it stored."""
+    short = f"{value:g}"
+    return short if float(short) == value else repr(float(value))
+
+
 class ResolvingPowerField(forms.Field):
     """Resolving power as typed: one line per field angle, "beta, radial, tangential" (lines/mm)."""
 
@@ -155,7 +162,7 @@ class ResolvingPowerField(forms.Field):
 
     def prepare_value(self, value):
         if isinstance(value, list):
-            return "\n".join(f"{row['beta_deg']:g}, {row['radial_lpmm']:g}, {row['tangential_lpmm']:g}"
+            return "\n".join(", ".join(_exact(row[key]) for key in ("beta_deg", "radial_lpmm", "tangential_lpmm"))
                              for row in value)
         return value
 

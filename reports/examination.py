@@ -53,15 +53,17 @@ class Examination:
 
     def to_dict(self) -> dict:
         values = dataclasses.asdict(self)
-        values["signed_at"] = self.signed_at.isoformat() if self.signed_at else None
+        values["signed_at"] = self.signed_at.isoformat() if isinstance(self.signed_at, datetime.datetime) else None
         return values
 
     @classmethod
     def from_dict(cls, values: dict) -> "Examination":
         names = {f.name for f in dataclasses.fields(cls)}
         found = cls(**{name: value for name, value in values.items() if name in names})
-        if isinstance(found.signed_at, str):
-            found.signed_at = datetime.datetime.fromisoformat(found.signed_at)
+        try:
+            found.signed_at = datetime.datetime.fromisoformat(found.signed_at) if found.signed_at else None
+        except (TypeError, ValueError):
+            found.signed_at = None
         return found
 
 
@@ -127,7 +129,12 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination) -> None:
     if status.signing_cert:
         names = status.signing_cert.subject.native
         found.signer = _signer_name(names.get("common_name", ""), names.get("organization_name", ""))
-    found.signed_at = status.signer_reported_dt
+    # a signing time a datetime can hold (asn1crypto reads the year 0 as its own extended_datetime)
+    reported = status.signer_reported_dt
+    if isinstance(reported, datetime.datetime) and datetime.MINYEAR < reported.year < datetime.MAXYEAR:
+        found.signed_at = reported
+    elif reported is not None:
+        found.problems.append("the signature states a signing time no calendar holds")
     if not (status.intact and status.valid):
         found.problems.append("the PDF was changed after it was signed: its signature no longer matches its bytes")
     elif not entire and not found.problems:

@@ -36,6 +36,11 @@ def log_in(page, live_server, username):
 def lab(transactional_db):
     call_command("load_demo", verbosity=0)
     draft = Calibration.objects.get(status="in_progress")
+    tech = User.objects.get(username="tech")
+    # figures a page could round on the way back (an outside tester's: 56.1234567 came back as 56.1235)
+    services.record_update(obj=draft, user=tech, fields={"resolving_power": [
+        {"beta_deg": 0.0, "radial_lpmm": 56.1234567, "tangential_lpmm": 1234567.0},
+        {"beta_deg": 7.5, "radial_lpmm": 1e-05, "tangential_lpmm": 50.0}]})
     services.specification_record(calibration=draft, fields={
         "rule": "simple", "agreed_with": "survey@example.org", "cfl_min_mm": 153.2, "cfl_max_mm": 153.4,
         "distortion_max_um": 10.0}, user=User.objects.get(username="tech"))

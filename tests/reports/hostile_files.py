@@ -41,11 +41,10 @@ def pdf_signer(key, certificate, chain=()):
             [asn1_x509.Certificate.load(c.public_bytes(der)) for c in chain]))
 
 
-def sign(pdf: bytes, signer) -> bytes:
+def sign(pdf: bytes, signer, subfilter=fields.SigSeedSubFilter.PADES) -> bytes:
     out = io.BytesIO()
     signers.sign_pdf(IncrementalPdfFileWriter(io.BytesIO(pdf)), signers.PdfSignatureMetadata(
-        field_name="Signature", md_algorithm="sha256", subfilter=fields.SigSeedSubFilter.PADES),
-        signer=signer, output=out)
+        field_name="Signature", md_algorithm="sha256", subfilter=subfilter), signer=signer, output=out)
     return out.getvalue()
 
 
@@ -75,3 +74,28 @@ def nested_object_pdf(depth: int) -> bytes:
     out = io.BytesIO()
     update.write(out)
     return out.getvalue()
+
+
+def year_zero_pdf(pdf: bytes) -> bytes:
+    """``pdf`` signed by a self-made key whose CMS signing time is the GeneralizedTime 0000-01-01, which no
+    Python datetime holds."""
+    from asn1crypto import cms, core
+    from pyhanko.sign import attributes
+    from pyhanko.sign.signers import pdf_cms
+
+    class YearZero(attributes.SigningTimeProvider):
+        async def build_attr_value(self, dry_run=False):
+            return cms.Time({"generalized_time": core.GeneralizedTime.load(b"\x18\x0f00000101000000Z")})
+
+    providers = pdf_cms.Signer._signed_attr_providers
+
+    def year_zero(self, *args, **kwargs):
+        for provider in providers(self, *args, **kwargs):
+            yield YearZero(None) if isinstance(provider, attributes.SigningTimeProvider) else provider
+
+    pdf_cms.Signer._signed_attr_providers = year_zero
+    try:
+        # adbe.pkcs7.detached: its CMS carries the signing time (PAdES's does not)
+        return sign(pdf, pdf_signer(*self_made_key()), fields.SigSeedSubFilter.ADOBE_PKCS7_DETACHED)
+    finally:
+        pdf_cms.Signer._signed_attr_providers = providers

@@ -197,3 +197,29 @@ def test_an_incremental_update_that_changes_page_1_is_changed_after_signing(clie
     page, code, printed = verdicts(client, issued, tmp_path, out.getvalue(), "c.pdf")
     assert "Not genuine" in page and "does not cover the whole file" in page
     assert code == 1 and "NOT GENUINE" in printed
+
+
+def test_a_signing_time_of_the_year_0_is_a_verdict_not_a_500(client, issued, tmp_path):
+    """asn1crypto reads it; no datetime holds it (found by an outside tester)."""
+    from tests.reports.hostile_files import year_zero_pdf
+
+    page, code, out = verdicts(client, issued, tmp_path, year_zero_pdf(issued.pdf), "c.pdf")
+    assert "Not genuine" in page and "a signing time no calendar holds" in page
+    assert code == 1 and "NOT GENUINE" in out and "Traceback" not in out
+
+
+def test_checks_at_once_are_capped_and_one_that_finds_no_slot_is_not_made(client, issued, monkeypatch, tmp_path):
+    """A flood of hostile files costs at most FILE_CHECK_CONCURRENCY children, whatever the server processes
+    (found by an outside tester: 30 uploads from 5 addresses made the genuine PDF wait 15 s)."""
+    import fcntl
+
+    monkeypatch.setattr(confined, "_SLOTS", tmp_path)
+    monkeypatch.setattr(confined, "CONCURRENCY", 1)
+    monkeypatch.setattr(confined, "QUEUE_SECONDS", 0.2)
+    url = reverse("reports:verify", args=[issued.number])
+    with open(tmp_path / "slot-0", "a") as busy:  # another process's check holds the only slot
+        fcntl.flock(busy, fcntl.LOCK_EX)
+        page = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", issued.pdf)}).content.decode()
+    assert "Could not be checked." in page and "checking other files" in page and "Genuine." not in page
+    page = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", issued.pdf)}).content.decode()
+    assert "Genuine." in page
