@@ -33,6 +33,11 @@ class AuditedAdmin(admin.ModelAdmin):
                         services.check_record_change(before, changes)
                     except (services.RecordRefused, services.CalibrationFrozen) as refused:
                         raise ValidationError(str(refused)) from None
+                else:
+                    try:
+                        services.check_record_create(type(self.instance), cleaned)
+                    except services.CalibrationFrozen as refused:
+                        raise ValidationError(str(refused)) from None
                 return cleaned
 
         return ServicesRules

@@ -463,7 +463,9 @@ Record = Customer | Camera | Calibrator | Calibration | StaffProfile
 
 def record_create(*, model: type[Record], fields: dict, user=None, through: str = "") -> Record:
     """A new customer, camera, calibrator or calibration from clean ``fields`` (model field names),
-    checked by the model's own rules (``full_clean``), with an audit event of its values."""
+    checked by the model's own rules (``full_clean``), with an audit event of its values. A plate or a
+    specification only in a calibration still in progress (CalibrationFrozen)."""
+    check_record_create(model, fields)
     with transaction.atomic():
         obj = model(**fields)
         obj.full_clean()
@@ -588,6 +590,13 @@ def specification_record(*, calibration: Calibration, fields: dict, user=None) -
         return record_update(obj=existing, fields=fields, user=user)
     return record_create(model=Specification, fields={**fields, "calibration": calibration, "created_by": user},
                          user=user)
+
+
+def check_record_create(model, fields: dict) -> None:
+    """The services' rules on a new record: the parts of a calibration are added while it is editable
+    (CalibrationFrozen). The admin's add forms ask it too."""
+    if model in (Plate, Specification) and fields.get("calibration") is not None:
+        check_editable(fields["calibration"])
 
 
 def check_record_change(before, changes: dict) -> None:

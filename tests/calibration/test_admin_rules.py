@@ -38,3 +38,21 @@ def test_a_plate_never_moves_to_another_calibration(client, calibration, issued,
     page = client.get(reverse("admin:calibration_plate_change", args=[moving.pk])).content.decode()
     assert 'name="calibration"' not in page  # read-only there
     assert plate.calibration == calibration
+
+
+def test_the_admins_add_form_puts_no_plate_into_an_issued_calibration(client, issued):
+    """The same rule as the change form (issue #29, 8): an issued calibration's plates are what it certified."""
+    calibration = issued.calibration
+    plates = Plate.objects.count()
+    client.force_login(User.objects.create_superuser("root", password=PASSWORD))
+    response = client.post(reverse("admin:calibration_plate_add"), {
+        "calibration": calibration.pk, "label": "9Z", "orientation_deg": "0", "notes": ""})
+    assert response.status_code == 200 and "its plates and records no longer change" in response.content.decode()
+    assert Plate.objects.count() == plates
+    try:
+        lab.record_create(model=Plate, fields={"calibration": calibration, "label": "9Y", "orientation_deg": 0.0})
+    except lab.CalibrationFrozen:
+        pass
+    else:
+        raise AssertionError("a plate was added to an issued calibration")
+    assert Plate.objects.count() == plates
