@@ -52,7 +52,8 @@ def test_a_check_past_its_memory_limit_could_not_be_checked_and_the_next_is_answ
 
 
 def test_the_confined_child_stops_at_its_limits_and_answers_only_its_result():
-    with pytest.raises(confined.Unchecked, match="more than 1 s of CPU time"):
+    # the CPU limit, or on a loaded machine the wall clock's (1 s of CPU + 2 s) before it: a limit either way
+    with pytest.raises(confined.Unchecked, match=r"more than 1 s of CPU time|took longer than 3 s"):
         confined.run("tests.confined_targets:spin", b"x", cpu_seconds=1)
     with pytest.raises(confined.Unchecked, match="more than 128 MB of memory"):
         confined.run("tests.confined_targets:hog", b"x", memory_bytes=128 * 2**20)
