@@ -469,6 +469,7 @@ def record_create(*, model: type[Record], fields: dict, user=None, through: str 
     with transaction.atomic():
         obj = model(**fields)
         obj.full_clean()
+        obj._history_user = user  # who, in the record's history: a calibration's editors are its contributors
         obj.save()
         events.record(EventKind.RECORD, user=user, obj=obj, data={
             "action": "created", "changes": {name: [None, _plain(value)] for name, value in fields.items()},
@@ -501,6 +502,7 @@ def record_update(*, obj: Record, fields: dict, user=None) -> Record:
         for name, value in fields.items():
             setattr(record, name, value)
         record.full_clean()
+        record._history_user = user
         record.save()
         events.record(EventKind.RECORD, user=user, obj=record, data={"action": "changed", "changes": changes})
     return record

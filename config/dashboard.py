@@ -54,7 +54,9 @@ def _queues(user) -> dict:
         found["to_review"] = [c for c in submitted if abilities.review(user, c, known[c.pk])]
         found["not_yours_to_review"] = len(submitted) - len(found["to_review"])
     if record_abilities.may(user, "issue"):
-        found["to_sign"] = [c for c in _calibrations(Calibration.Status.ACCEPTED) if abilities.issue(user, c)]
+        accepted = list(_calibrations(Calibration.Status.ACCEPTED))
+        made, reviewed = abilities.contributors_of(accepted), abilities.reviewers_of(accepted)
+        found["to_sign"] = [c for c in accepted if abilities.issue(user, c, made[c.pk], reviewed[c.pk])]
     return {key: value[:QUEUE_LENGTH] if isinstance(value, list) else value for key, value in found.items()}
 
 

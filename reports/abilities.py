@@ -8,7 +8,7 @@ ability is allowed, and the reason when the user can act on it).
 from django.conf import settings
 
 from calibration.abilities import ALLOWED, Ability, authorised, change_calibration, may, refused
-from calibration.models import Calibration, FiducialFile, Reduction, RTable
+from calibration.models import Calibration, FiducialFile, Reduction, RTable, Specification
 from calibration.selectors import calibration_summary
 
 LAB_ADDRESS_MISSING = ("The laboratory's address is not set (LAB_ADDRESS, README \"Configuration\"): a certificate "
@@ -16,13 +16,31 @@ LAB_ADDRESS_MISSING = ("The laboratory's address is not set (LAB_ADDRESS, README
 
 
 def contributors_of(calibrations) -> dict[int, set[int]]:
-    """Who uploaded each calibration's r-tables or fiducial files, or made its reductions (three queries)."""
+    """Who made each calibration what it is (five queries): its technician (for a revision, who opened it),
+    whoever uploaded its r-tables or fiducial files or made its reductions (a revision's copies keep their
+    makers), and whoever created or changed the calibration (its conditions, its parameters) or its
+    customer's specification, by the records' history. None of them decides, reviews or signs it."""
     ids = [c.pk for c in calibrations]
-    found = {pk: set() for pk in ids}
+    found = {c.pk: {c.technician_id} - {None} for c in calibrations}
     for model, field in ((RTable, "uploaded_by"), (FiducialFile, "uploaded_by"), (Reduction, "created_by")):
         for calibration, user in (model.objects.filter(plate__calibration__in=ids, **{f"{field}__isnull": False})
                                   .values_list("plate__calibration", field).distinct()):
             found[calibration].add(user)
+    for history, key in ((Calibration.history, "id"), (Specification.history, "calibration_id")):
+        for calibration, user in (history.filter(**{f"{key}__in": ids}, history_user__isnull=False)
+                                  .values_list(key, "history_user").distinct()):
+            found[calibration].add(user)
+    return found
+
+
+def reviewers_of(calibrations) -> dict[int, set[int]]:
+    """Who accepted each calibration in review, by the workflow's events (one query)."""
+    from reports.models import WorkflowEvent
+
+    found = {c.pk: set() for c in calibrations}
+    for calibration, user in WorkflowEvent.objects.filter(
+            calibration__in=list(found), kind=WorkflowEvent.Kind.ACCEPTED).values_list("calibration", "user"):
+        found[calibration].add(user)
     return found
 
 
@@ -53,7 +71,7 @@ def review(user, calibration: Calibration, known_contributors: set[int] | None =
     if not (work := authorised(user, "review")):
         return work
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
-        return refused("You uploaded or reduced plates of this calibration; another reviewer must review it.")
+        return refused("You measured, reduced or changed this calibration; another reviewer must review it.")
     return ALLOWED
 
 
@@ -66,7 +84,7 @@ def decide_model_check(user, calibration: Calibration, known_contributors: set[i
     if not (work := authorised(user, "review")):
         return work
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
-        return refused("You uploaded or reduced plates of this calibration; another reviewer must decide.")
+        return refused("You measured, reduced or changed this calibration; another reviewer must decide.")
     return ALLOWED
 
 
@@ -83,10 +101,18 @@ def sign(user) -> Ability:
     return lab_address()
 
 
-def issue(user, calibration: Calibration) -> Ability:
+def issue(user, calibration: Calibration, known_contributors: set[int] | None = None,
+          known_reviewers: set[int] | None = None) -> Ability:
+    """A signatory who neither made the calibration what it is nor reviewed it signs its certificate."""
     if calibration.status != Calibration.Status.ACCEPTED:
         return Ability(False, "Only a calibration accepted in review can be issued.")
-    return sign(user)
+    if not (signing := sign(user)):
+        return signing
+    if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
+        return refused("You measured, reduced or changed this calibration; another signatory must sign it.")
+    if user.pk in (known_reviewers if known_reviewers is not None else reviewers_of([calibration])[calibration.pk]):
+        return refused("You accepted this calibration in review; another signatory must sign it.")
+    return ALLOWED
 
 
 def amend(user, certificate) -> Ability:
@@ -123,12 +149,12 @@ def revise(user, certificate) -> Ability:
 
 def for_calibration(user, calibration: Calibration, current_certificate=None) -> dict[str, Ability]:
     """Every action of the calibration's page."""
-    measured_by = contributors(calibration)  # once for the two abilities that ask
+    measured_by = contributors(calibration)  # once for the three abilities that ask
     return {
         "change": change_calibration(user, calibration),
         "submit": submit(user, calibration),
         "review": review(user, calibration, measured_by),
-        "issue": issue(user, calibration),
+        "issue": issue(user, calibration, measured_by),
         "decide": decide_model_check(user, calibration, measured_by),
         "amend": amend(user, current_certificate) if current_certificate is not None else Ability(False),
         "revise": revise(user, current_certificate) if current_certificate is not None else Ability(False),

@@ -155,12 +155,18 @@ def amendment_changes(amends: Certificate, calibration, document: dict | None) -
             "conditions": _condition_changes(amends.calibration, calibration)}
 
 
+# A condition's name with its unit, where the field's own name ends in it
+_CONDITION_LABELS = {"temperature_c": "Temperature (°C)", "fit_min_deg": "Fit angles from (°)",
+                     "filter_wedge_arcsec": "Filter wedge (″)", "platen_flatness_um": "Platen flatness (µm)",
+                     "cfl_criterion": "CFL criterion"}
+
+
 def _condition_changes(old, new) -> list[dict]:
     found = []
     for name in REVISION_FIELDS:
         if name in ("camera", "configuration", "resolving_power") or getattr(old, name) == getattr(new, name):
             continue
-        found.append({"label": new._meta.get_field(name).verbose_name.capitalize(),
+        found.append({"label": _CONDITION_LABELS.get(name) or new._meta.get_field(name).verbose_name.capitalize(),
                       "old": getattr(old, name), "new": getattr(new, name)})
     if old.configuration_id != new.configuration_id:
         found.append({"label": "Calibrator configuration", "old": old.configuration.file_name,

@@ -2,11 +2,17 @@
 
 from django import template
 
+from calibration.certification import NotCertifiable, certified_figures
 from calibration.models import Calibration, ModelCheckDecision
 from calibration.readiness import readiness
 from reports import abilities
 from reports.models import WorkflowEvent
-from reports.selectors import calibration_certificates, camera_model_unavailable, revised_certificate
+from reports.selectors import (
+    amendment_changes,
+    calibration_certificates,
+    camera_model_unavailable,
+    revised_certificate,
+)
 
 register = template.Library()
 
@@ -16,9 +22,18 @@ def workflow_panel(context, calibration):
     certificates = list(calibration_certificates(calibration))
     current = next((c for c in certificates if c.is_current), None)
     checklist = readiness(calibration) if calibration.status != Calibration.Status.ISSUED else None
+    revised = revised_certificate(calibration) if calibration.revises_id else None
+    changes = None
+    if revised is not None and calibration.status != Calibration.Status.ISSUED:  # what its reviewer checks
+        try:
+            document = certified_figures(calibration)
+        except NotCertifiable:
+            document = None
+        changes = amendment_changes(revised, calibration, document)
     return {
         "calibration": calibration,
-        "revised": {"certificate": revised_certificate(calibration)} if calibration.revises_id else None,
+        "revised": {"certificate": revised} if calibration.revises_id else None,
+        "changes": changes, "amends": revised,
         "revisions": calibration.revisions.order_by("created_at"),
         "readiness": checklist,
         "model_check_failed": checklist is not None and any(

@@ -160,7 +160,7 @@ def test_buttons_follow_the_abilities_and_say_why_when_the_user_can_act(db, worl
     assert "Send back" in page(reviewer, submitted)
     text = page(both, submitted)
     assert "Send back" not in text
-    assert "You uploaded or reduced plates of this calibration; another reviewer must review it." in text
+    assert "You measured, reduced or changed this calibration; another reviewer must review it." in text
     nav = page(technician, "/dashboard/")
     assert 'href="/audit/"' not in nav and 'href="/audit/"' in page(auditor, "/dashboard/")
 

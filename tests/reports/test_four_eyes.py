@@ -1,0 +1,85 @@
+"""One person never changes, reviews and signs the same calibration (issue #29, 4): whoever opens a revision,
+or edits the calibration, its conditions, parameters or specification, is a contributor, and a contributor
+neither decides on the model check, nor reviews, nor signs; a reviewer does not sign what they accepted."""
+
+import pytest
+
+from calibration import services as lab
+from reports import services
+from tests.factories import PASSWORD, REVIEWER, SIGNATORY, TECHNICIAN, accepted, decided, issue, make_user
+
+REASON = "The temperature was typed wrong; the log says 20.5 °C."
+
+
+def test_one_account_with_every_role_cannot_take_a_revision_through_alone(calibration, people):
+    """The outsider's case: Technician, Reviewer and Signatory in one account, given by an honest second
+    administrator. It opens a revision, changes its temperature, and then may not decide, review or sign."""
+    certificate = issue(calibration, people)
+    alone = make_user("alone", TECHNICIAN, REVIEWER, SIGNATORY)
+    revision = services.amendment_open(certificate=certificate, user=alone, reason=REASON)
+    lab.record_update(obj=revision, fields={"temperature_c": 35.0}, user=alone)
+    with pytest.raises(services.WorkflowError, match="another reviewer must decide"):
+        services.model_check_decide(calibration=revision, user=alone, decision="issue_scaled",
+                                    cause="the residual is the same on both plates")
+    services.model_check_decide(calibration=revision, user=people["reviewer"], decision="issue_scaled",
+                                cause="the residual is the same on both plates")
+    services.calibration_submit(calibration=revision, user=alone)
+    with pytest.raises(services.WorkflowError, match="another reviewer must review it"):
+        services.calibration_review(calibration=revision, user=alone, accept=True)
+    services.calibration_review(calibration=revision, user=people["reviewer"], accept=True)
+    with pytest.raises(services.WorkflowError, match="another signatory must sign it"):
+        services.certificate_issue(calibration=revision, user=alone, password=PASSWORD)
+    revision.refresh_from_db()
+    assert revision.status == "accepted" and not revision.certificates.exists()
+    services.certificate_issue(calibration=revision, user=people["signatory"], password=PASSWORD)
+
+
+def test_an_editor_of_the_calibration_or_its_specification_may_not_review_it(calibration, people):
+    for what, change in (
+            ("conditions", lambda user: lab.record_update(obj=calibration, fields={"shutter": "Aerotop"}, user=user)),
+            ("specification", lambda user: lab.specification_record(calibration=calibration, user=user, fields={
+                "rule": "simple", "agreed_with": "ops@example.org", "cfl_max_mm": 154.0}))):
+        editor = make_user(f"editor-{what}", TECHNICIAN, REVIEWER)
+        change(editor)
+        decided(calibration, people)
+        if calibration.status != "submitted":
+            services.calibration_submit(calibration=calibration, user=people["tech"])
+        with pytest.raises(services.WorkflowError, match="another reviewer must review it"):
+            services.calibration_review(calibration=calibration, user=editor, accept=True)
+        services.calibration_review(calibration=calibration, user=people["reviewer"], accept=False,
+                                    comment="back to the technician")
+        calibration.refresh_from_db()
+
+
+def test_the_reviewer_who_accepted_does_not_sign(calibration, people):
+    both = make_user("reviews-and-signs", REVIEWER, SIGNATORY)
+    decided(calibration, people)
+    services.calibration_submit(calibration=calibration, user=people["tech"])
+    services.calibration_review(calibration=calibration, user=both, accept=True)
+    with pytest.raises(services.WorkflowError, match="You accepted this calibration in review"):
+        services.certificate_issue(calibration=calibration, user=both, password=PASSWORD)
+    assert not calibration.certificates.exists()
+    services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+
+
+def test_the_technician_who_opened_it_is_a_contributor_even_before_any_upload(calibration, people):
+    from reports import abilities
+
+    opener = make_user("opener", TECHNICIAN, SIGNATORY)
+    fresh = lab.calibration_create(fields={"camera": calibration.camera, "configuration": calibration.configuration},
+                                   technician=opener, user=opener)
+    assert opener.pk in abilities.contributors(fresh)
+    accepted(calibration, people)
+    assert abilities.issue(people["signatory"], calibration)
+
+
+def test_the_reviewer_of_a_revision_sees_what_it_changes(client, calibration, people):
+    certificate = issue(calibration, people)
+    revision = services.amendment_open(certificate=certificate, user=people["tech"], reason=REASON)
+    lab.record_update(obj=revision, fields={"temperature_c": 35.0}, user=people["tech"])
+    client.force_login(people["reviewer"])
+    page = client.get(revision.get_absolute_url()).content.decode()
+    at = page.index('id="revision-changes"')
+    shown = " ".join(page[at:at + 4000].split())
+    assert f"What this revision changes against {certificate.number} revision 0" in shown
+    assert "Temperature (°C) 20.5 → 35.0" in shown
