@@ -26,6 +26,7 @@ from calibration.parsers import StrictJSONParser
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
 from calibration.readiness import readiness
 from calibration.reduction import MAX_FILE_BYTES
+from calibration.throttling import forget_refused_attempt, username_wait_message
 from calibration.tokens import token_ttl
 
 ERRORS = inline_serializer("UploadErrors", fields={
@@ -79,7 +80,8 @@ class TokenView(ObtainAuthToken):
     """POST username and password; answers {"token": ...} for ``Authorization: Token <token>``.
 
     Throttled like every login: after repeated failures the username is locked
-    from that address for a while (429), even for the right password."""
+    from that address for a while (429), even for the right password, and slowed
+    from addresses it has not used after many failures from several (429, with the wait)."""
 
     parser_classes = [StrictJSONParser, FormParser, MultiPartParser]
 
@@ -88,6 +90,10 @@ class TokenView(ObtainAuthToken):
         valid = serializer.is_valid()
         if getattr(request, "axes_locked_out", False):
             return Response({"detail": "Too many failed logins: locked for a while."},
+                            status=status.HTTP_429_TOO_MANY_REQUESTS)
+        if getattr(request, "username_wait", 0):  # the login page's words (calibration/throttling.py)
+            forget_refused_attempt(request, str(request.data.get("username", "")))
+            return Response({"detail": username_wait_message(request.username_wait)},
                             status=status.HTTP_429_TOO_MANY_REQUESTS)
         if not valid:
             raise serializers.ValidationError(serializer.errors)

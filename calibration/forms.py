@@ -348,15 +348,16 @@ class SpecificationForm(forms.ModelForm):
 
 
 class LoginForm(AuthenticationForm):
-    """Django's login form, which says when the account is locked username-wide (calibration/throttling.py)
-    rather than that the password is wrong."""
+    """Django's login form, which says when logins to the account are slowed username-wide
+    (calibration/throttling.py) rather than that the password is wrong."""
 
     def clean(self):
         try:
             return super().clean()
         except forms.ValidationError:
-            if getattr(self.request, "username_locked", False):
-                from calibration.throttling import username_locked_message
+            if getattr(self.request, "username_wait", 0):
+                from calibration.throttling import forget_refused_attempt, username_wait_message
 
-                raise forms.ValidationError(username_locked_message(), code="locked") from None
+                forget_refused_attempt(self.request, self.cleaned_data.get("username", ""))
+                raise forms.ValidationError(username_wait_message(self.request.username_wait), code="slowed") from None
             raise

@@ -461,6 +461,9 @@ CAMERA_IDENTITY = ("customer", "make", "model", "serial", "lens_make", "lens_mod
 Record = Customer | Camera | Calibrator | Calibration | StaffProfile
 
 
+EDITED = "edited"  # a record's history entry of a change through these services (its history_change_reason)
+
+
 def record_create(*, model: type[Record], fields: dict, user=None, through: str = "") -> Record:
     """A new customer, camera, calibrator or calibration from clean ``fields`` (model field names),
     checked by the model's own rules (``full_clean``), with an audit event of its values. A plate or a
@@ -469,7 +472,9 @@ def record_create(*, model: type[Record], fields: dict, user=None, through: str 
     with transaction.atomic():
         obj = model(**fields)
         obj.full_clean()
-        obj._history_user = user  # who, in the record's history: a calibration's editors are its contributors
+        # who, in the record's history, and that it was an edit (not a workflow step): a calibration's editors
+        # are its contributors (reports/abilities.py)
+        obj._history_user, obj._change_reason = user, EDITED
         obj.save()
         events.record(EventKind.RECORD, user=user, obj=obj, data={
             "action": "created", "changes": {name: [None, _plain(value)] for name, value in fields.items()},
@@ -502,7 +507,7 @@ def record_update(*, obj: Record, fields: dict, user=None) -> Record:
         for name, value in fields.items():
             setattr(record, name, value)
         record.full_clean()
-        record._history_user = user
+        record._history_user, record._change_reason = user, EDITED
         record.save()
         events.record(EventKind.RECORD, user=user, obj=record, data={"action": "changed", "changes": changes})
     return record

@@ -10,6 +10,7 @@ from django.conf import settings
 from calibration.abilities import ALLOWED, Ability, authorised, change_calibration, may, refused
 from calibration.models import Calibration, FiducialFile, Reduction, RTable, Specification
 from calibration.selectors import calibration_summary
+from calibration.services import EDITED
 
 LAB_ADDRESS_MISSING = ("The laboratory's address is not set (LAB_ADDRESS, README \"Configuration\"): a certificate "
                        "states it, so none is issued or amended until it is.")
@@ -19,7 +20,8 @@ def contributors_of(calibrations) -> dict[int, set[int]]:
     """Who made each calibration what it is (five queries): its technician (for a revision, who opened it),
     whoever uploaded its r-tables or fiducial files or made its reductions (a revision's copies keep their
     makers), and whoever created or changed the calibration (its conditions, its parameters) or its
-    customer's specification, by the records' history. None of them decides, reviews or signs it."""
+    customer's specification, by the records' history (the entries of an edit, not of a workflow step, which
+    the history names too). None of them decides, reviews or signs it."""
     ids = [c.pk for c in calibrations]
     found = {c.pk: {c.technician_id} - {None} for c in calibrations}
     for model, field in ((RTable, "uploaded_by"), (FiducialFile, "uploaded_by"), (Reduction, "created_by")):
@@ -27,8 +29,8 @@ def contributors_of(calibrations) -> dict[int, set[int]]:
                                   .values_list("plate__calibration", field).distinct()):
             found[calibration].add(user)
     for history, key in ((Calibration.history, "id"), (Specification.history, "calibration_id")):
-        for calibration, user in (history.filter(**{f"{key}__in": ids}, history_user__isnull=False)
-                                  .values_list(key, "history_user").distinct()):
+        edits = history.filter(**{f"{key}__in": ids}, history_user__isnull=False, history_change_reason=EDITED)
+        for calibration, user in edits.values_list(key, "history_user").distinct():
             found[calibration].add(user)
     return found
 

@@ -137,12 +137,8 @@ def _check_signatory(user, password: str, request=None):
     if request is not None:
         signed = authenticate(request=request, username=user.get_username(), password=password,
                               purpose="signing") is not None
-        if getattr(request, "axes_locked_out", False):
+        if getattr(request, "axes_locked_out", False):  # this session's own failures, from this address
             raise WorkflowError("Too many failed passwords: signing is locked for a while.")
-        if getattr(request, "username_locked", False):
-            from calibration.throttling import username_locked_message
-
-            raise WorkflowError(f"Not signed. {username_locked_message()}")
     else:
         signed = user.check_password(password)
     if not signed:

@@ -99,9 +99,9 @@ AXES_FAILURE_LIMIT = int(os.environ.get("AXES_FAILURE_LIMIT", "5"))
 AXES_COOLOFF_TIME = float(os.environ.get("AXES_COOLOFF_MINUTES", "15")) / 60
 AXES_COOLOFF_TIME_DELTA = datetime.timedelta(hours=AXES_COOLOFF_TIME)
 AXES_LOCKOUT_PARAMETERS = [["username", "ip_address"]]
-# Beside it, one username may fail this many times in the cool-off from all addresses together
-# before it is refused everywhere: guessing from many addresses stops, and locking a signatory
-# out from everywhere takes ten times the effort (calibration/throttling.py).
+# Beside it, once one username has failed this many times in the cool-off from all addresses
+# together, logins from addresses it has never used wait a delay that doubles with each further
+# failure; addresses it has used and the signing form are not slowed (calibration/throttling.py).
 AXES_USERNAME_FAILURE_LIMIT = int(os.environ.get("AXES_USERNAME_FAILURE_LIMIT", "50"))
 # Behind N reverse proxies (TLS termination, load balancer) the client's address is the
 # N-th from the right of X-Forwarded-For (calibration/clients.py); 0 when clients connect directly.

@@ -1,7 +1,11 @@
 """Login throttling: after repeated failures the username is locked from that address,
 even for the right password, on every login path; the lock is an audit event."""
 
+import datetime
+import re
+
 from django.urls import reverse
+from django.utils import timezone
 from rest_framework.test import APIClient
 
 from audit.models import AuditEvent
@@ -75,29 +79,61 @@ def test_behind_a_proxy_the_lock_is_per_client_not_for_everyone(client, technici
     assert client_address(Request) == "198.51.100.7"
 
 
-def test_one_username_is_refused_everywhere_after_many_failures_from_many_addresses(client, technician, settings):
-    settings.AXES_USERNAME_FAILURE_LIMIT = 8
+def test_many_failures_from_many_addresses_slow_the_username_down_and_lock_no_one_out(client, technician,
+                                                                                     settings):
+    """Ten addresses times five wrong passwords once locked the signatory out for 15 minutes, even with the
+    right password (issue #29, 8): now an address the account has used still logs in, any other waits a
+    delay that doubles with each further failure, and the right password works after it."""
+    from axes.models import AccessAttempt
+
+    settings.AXES_USERNAME_FAILURE_LIMIT = 6
 
     def fail_from(i):
         client.post(reverse("login"), {"username": "tech", "password": "wrong"}, REMOTE_ADDR=f"192.0.2.{i}")
 
     def log_in_from(address):
-        client.post(reverse("login"), {"username": "tech", "password": PASSWORD}, REMOTE_ADDR=address)
+        page = client.post(reverse("login"), {"username": "tech", "password": PASSWORD}, REMOTE_ADDR=address)
         logged_in = "_auth_user_id" in client.session
         client.logout()
-        return logged_in
+        return logged_in, page.content.decode()
 
-    for i in range(1, 8):  # 7 failures, from 7 addresses: each below the per-address limit of 5
+    assert log_in_from("203.0.113.20")[0]  # the office, an address the account has used
+    for i in range(1, 6):  # 5 failures, from 5 addresses: each below the per-address limit of 5
         fail_from(i)
-    assert log_in_from("192.0.2.200")  # the right password still works (a success resets nothing here)
-    fail_from(8)
-    assert not log_in_from("192.0.2.201")  # 8 failures of one username: refused from everywhere
-    # ... and told so, not that the password is wrong; the username-wide lock is an audit event
-    page = client.post(reverse("login"), {"username": "tech", "password": PASSWORD},
-                       REMOTE_ADDR="192.0.2.202").content.decode()
-    assert "This account is locked for 15 minutes after 8 failed logins from several addresses" in page
-    locks = AuditEvent.objects.filter(kind="lockout", username="tech", data__scope="username, from every address")
+    assert log_in_from("192.0.2.200")[0]  # the right password still works (a success resets nothing here)
+    for i in range(6, 10):  # each after the wait the one before set (a guess within it is not even made)
+        AccessAttempt.objects.update(attempt_time=timezone.now() - datetime.timedelta(seconds=60))
+        fail_from(i)
+    # 9 failures of one username: 2^(9 - 6) = 8 s from the newest, for an address it has not used
+    waits = []
+    for address in ("192.0.2.201", "192.0.2.201", "192.0.2.201"):  # retrying within the wait makes it no longer
+        logged_in, page = log_in_from(address)
+        assert not logged_in
+        found = re.search(r"After 6 failed logins to this account from several addresses, logins from an address "
+                          r"it has not used before wait: try again in (\d) s", page)
+        waits.append(int(found.group(1)))
+    assert 4 <= waits[-1] <= waits[0] <= 8
+    assert log_in_from("203.0.113.20")[0] and log_in_from("192.0.2.200")[0]  # addresses it has used: no wait
+    api = client.post(reverse("api-token"), {"username": "tech", "password": PASSWORD}, REMOTE_ADDR="192.0.2.202")
+    assert api.status_code == 429 and re.search(r"try again in \d s", api.json()["detail"])  # the same words
+    AccessAttempt.objects.update(attempt_time=timezone.now() - datetime.timedelta(seconds=9))  # the wait passes
+    assert log_in_from("192.0.2.201")[0]  # the refusals were not counted against the address
+    locks = AuditEvent.objects.filter(kind="lockout", username="tech",
+                                      data__scope="username, from addresses it has not used")
     assert locks.count() == 1
+
+
+def test_failures_elsewhere_never_lock_a_signed_in_signatory_out_of_signing(client, calibration, people, settings):
+    from tests.factories import accepted
+
+    settings.AXES_USERNAME_FAILURE_LIMIT = 3
+    accepted(calibration, people)
+    for i in range(1, 10):  # an outsider, from nine addresses
+        client.post(reverse("login"), {"username": "signatory", "password": "wrong"}, REMOTE_ADDR=f"192.0.2.{i}")
+    client.force_login(people["signatory"])
+    page = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": PASSWORD, **once()},
+                       REMOTE_ADDR="198.51.100.9", follow=True).content.decode()
+    assert "Issued certificate" in page
 
 
 def test_a_right_signing_password_ends_the_count_of_wrong_ones(client, calibration, people):

@@ -83,3 +83,23 @@ def test_the_reviewer_of_a_revision_sees_what_it_changes(client, calibration, pe
     shown = " ".join(page[at:at + 4000].split())
     assert f"What this revision changes against {certificate.number} revision 0" in shown
     assert "Temperature (°C) 20.5 → 35.0" in shown
+
+
+def test_a_workflow_step_through_the_pages_makes_no_one_a_contributor(client, calibration, people):
+    """Sending back and accepting save the calibration's status, which its history records with the user;
+    a reviewer who sent it back still reviews it, and a signatory is not made a contributor by the steps."""
+    from django.urls import reverse
+
+    from reports import abilities
+
+    decided(calibration, people)
+    services.calibration_submit(calibration=calibration, user=people["tech"])
+    client.force_login(people["reviewer"])
+    client.post(reverse("reports:review", args=[calibration.pk]), {"decision": "return", "comment": "check 2B"})
+    calibration.refresh_from_db()
+    assert calibration.status == "in_progress"
+    assert abilities.contributors(calibration) == {people["tech"].pk}
+    services.calibration_submit(calibration=calibration, user=people["tech"])
+    client.post(reverse("reports:review", args=[calibration.pk]), {"decision": "accept", "comment": "fine"})
+    calibration.refresh_from_db()
+    assert calibration.status == "accepted" and abilities.issue(people["signatory"], calibration)
