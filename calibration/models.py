@@ -656,12 +656,12 @@ class Authorisation(models.Model):
 
 
 class ApiToken(models.Model):
-    """An API token, one per device that asked for it: only its SHA-256 is stored (the key is shown once, to
+    """An API token, one per device that asked for it: only its keyed digest is stored (the key is shown once, to
     the one who logged in), so a copy of the database holds no usable token. It expires API_TOKEN_TTL_S after
     it was issued; a logout, a password change or a deactivation revokes every token of the account."""
 
     user = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.CASCADE, related_name="api_tokens")
-    digest = models.CharField(max_length=64, unique=True, help_text="SHA-256 of the key")
+    digest = models.CharField(max_length=64, unique=True, help_text="HMAC-SHA256 of the key under the server's secret")
     prefix = models.CharField(max_length=8, help_text="The key's first characters, to tell tokens apart")
     created_at = models.DateTimeField(auto_now_add=True)
 

@@ -1,12 +1,12 @@
 """API tokens: hashed, one per device, expiring, and ended by their owner's say-so.
 
 ``POST /api/v1/token/`` issues a new key each time it is asked (one per device or script) and stores only
-its SHA-256 (``ApiToken``): the key is shown once. A token lives ``API_TOKEN_TTL_S`` seconds from when it
+its HMAC-SHA256 under the server's secret (``ApiToken``): the key is shown once. A new SECRET_KEY ends every
+token. A token lives ``API_TOKEN_TTL_S`` seconds from when it
 was issued (default eight hours, a working day); ``DELETE /api/v1/token/`` revokes the one it is sent
 with; logging out, changing the password and deactivating the account revoke every token of the account.
 """
 
-import hashlib
 import secrets
 from datetime import timedelta
 
@@ -16,6 +16,7 @@ from django.contrib.auth.signals import user_logged_out
 from django.db.models.signals import pre_save
 from django.dispatch import receiver
 from django.utils import timezone
+from django.utils.crypto import salted_hmac
 from rest_framework.authentication import TokenAuthentication
 from rest_framework.exceptions import AuthenticationFailed
 
@@ -27,11 +28,13 @@ def token_ttl() -> timedelta:
 
 
 def digest_of(key: str) -> str:
-    return hashlib.sha256(key.encode()).hexdigest()
+    """The key's HMAC-SHA256 under the server's secret (SECRET_KEY, which the database never holds): a row
+    written by hand with a digest of a key of one's choosing authenticates nothing."""
+    return salted_hmac("calibration.tokens.api-token", key, algorithm="sha256").hexdigest()
 
 
 def new_token(user) -> tuple[ApiToken, str]:
-    """A new token of ``user`` and its key (the key is not stored: only its SHA-256)."""
+    """A new token of ``user`` and its key (the key is not stored: only its keyed digest)."""
     key = secrets.token_urlsafe(32)
     return ApiToken.objects.create(user=user, digest=digest_of(key), prefix=key[:8]), key
 
@@ -48,8 +51,8 @@ def token_for_key(key: str) -> ApiToken:
 
 
 class HashedTokenAuthentication(TokenAuthentication):
-    """``Authorization: Token <key>`` (DRF's header parsing), the key checked against the stored SHA-256 of
-    every live token instead of a key stored in clear."""
+    """``Authorization: Token <key>`` (DRF's header parsing), the key checked against the stored keyed digest
+    of every live token instead of a key stored in clear."""
 
     def authenticate_credentials(self, key):
         token = token_for_key(key)

@@ -196,10 +196,17 @@ def test_tokens_expire_are_revoked_and_end_with_a_password_change(client, settin
 
     key = token()
     assert status_with(key) == 200
-    # only the key's SHA-256 is stored: a copy of the database holds no usable token
+    # only the key's keyed digest is stored: a copy of the database holds no usable token
     stored = ApiToken.objects.get(user=user)
     assert stored.digest == digest_of(key) and key not in str(list(ApiToken.objects.values()))
     assert status_with(stored.digest) == 401
+    # an insider with the database but not the server's secret plants a row for a key of their choosing:
+    # its plain SHA-256 authenticates nothing (issue #29, 6)
+    import hashlib
+
+    planted = "a-key-the-insider-chose-0123456789abcdef"
+    ApiToken.objects.create(user=user, digest=hashlib.sha256(planted.encode()).hexdigest(), prefix=planted[:8])
+    assert status_with(planted) == 401
     ApiToken.objects.filter(pk=stored.pk).update(created_at=stored.created_at - datetime.timedelta(
         seconds=settings.API_TOKEN_TTL_S + 1))
     assert status_with(key) == 401  # expired
