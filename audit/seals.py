@@ -15,26 +15,38 @@ import json
 from audit import log as audit
 from audit.models import AuditEvent
 
-# The facts of each sealed model: what a certificate, a file or an account's power rests on.
+# The sealed models, each with the fields its seal leaves out (and why); every other field of the record is a
+# fact of its seal, derived from the model (a field added later is sealed with it). The workflow and the
+# certificate rest on every one of them: a calibration's status and conditions, who moved it along and
+# what they said, the reviewer's decision on the model check, which customer a user reads for.
 SEALED = {
-    "reports.certificate": ("number", "revision", "calibration_id", "amends_id", "reason", "certified_id",
-                            "customer_id", "snapshot", "verification_key", "sha256", "stored_as", "issued_at",
-                            "signatory_id", "signatory_role", "superseded_at", "dcc_sha256", "dcc_stored_as"),
-    "calibration.rtable": ("plate_id", "diameter", "file_name", "stored_as", "sha256", "supersedes_id",
-                           "superseded_at"),
-    "calibration.fiducialfile": ("plate_id", "file_name", "stored_as", "sha256", "supersedes_id", "superseded_at"),
-    "calibration.calibratorconfiguration": ("calibrator_id", "file_name", "stored_as", "sha256", "calibrated_on",
-                                            "calibration_due", "certificate_stored_as", "certificate_sha256",
-                                            "u_r_mm", "u_beta_deg", "u_center_mm", "scale_ppm", "flatness_mm",
-                                            "u_tip_repeat_deg", "u_temperature_c", "expansion_ppm_per_k",
-                                            "decentring_mm"),
-    "calibration.equipmentcertificate": ("equipment_id", "number", "calibrated_on", "calibration_due", "stored_as",
-                                         "sha256", "repeatability_mm", "scale_ppm", "flatness_mm"),
-    "calibration.authorisation": ("user_id", "work", "valid_from", "valid_until", "granted_by_id", "revoked_on",
-                                  "revoked_by_id"),
-    "calibration.staffprofile": ("user_id", "title"),
-    "auth.user": ("username", "is_active", "is_staff", "is_superuser", "roles", "credential"),
+    "reports.certificate": (),
+    "calibration.rtable": (),
+    "calibration.fiducialfile": (),
+    "calibration.calibratorconfiguration": (),
+    "calibration.equipment": (),
+    "calibration.equipmentcertificate": (),
+    "calibration.authorisation": (),
+    "calibration.staffprofile": (),
+    "calibration.calibration": (),
+    "calibration.specification": (),
+    "calibration.modelcheckdecision": (),
+    "reports.workflowevent": (),
+    "reports.customermembership": (),
+    # the password hash is sealed as its HMAC ("credential"), the roles as their names; the time of the last
+    # login changes at every login and nothing rests on it
+    "auth.user": ("password", "last_login"),
 }
+_DERIVED = {"auth.user": ("roles", "credential")}
+
+
+def sealed_fields(model) -> list[str]:
+    """The facts of a sealed model's seal: every concrete field but its key and those SEALED leaves out, and
+    the derived ones."""
+    label = model._meta.label_lower
+    left_out = SEALED[label]
+    return [f.attname for f in model._meta.concrete_fields if not f.primary_key and f.attname not in left_out
+            ] + list(_DERIVED.get(label, ()))
 
 
 def sealed_models(get_model=None):
@@ -52,7 +64,7 @@ def _plain(value):
 def facts(obj) -> dict:
     """The sealed facts of a record as the audit log stores them (a password hash only as its HMAC)."""
     found = {}
-    for name in SEALED[obj._meta.label_lower]:
+    for name in sealed_fields(type(obj)):
         if name == "roles":
             found[name] = sorted(group.name for group in obj.groups.all())
         elif name == "credential":
@@ -86,10 +98,10 @@ def _differences(event: AuditEvent, obj) -> list[str]:
     if event.key_id and event.key_id not in audit.audit_keys():
         return []  # sealed with a key this server no longer holds: the chain check reports the event
     sealed, current = dict(event.data.get("facts", {})), facts(obj)
-    changed = sorted(name for name in set(sealed) | set(current)
-                     if name != "credential" and sealed.get(name) != current.get(name)
-                     # a fact sealed only since a later release: an older seal agrees with its empty value
-                     and not (name not in sealed and current.get(name) in ("", None)))
+    # a fact sealed only since a later release is not in an older seal: compared from the record's next seal
+    # (audit/migrations/0006 appends one to every record, keeping what the older seal said)
+    changed = sorted(name for name in set(sealed) & set(current)
+                     if name != "credential" and sealed.get(name) != current.get(name))
     if "credential" in sealed or "credential" in current:
         expected = _credential(obj, event.key_id or None)
         if not hmac.compare_digest(str(sealed.get("credential", "")), expected):
@@ -102,7 +114,9 @@ def _same(event: AuditEvent, current: dict, obj) -> bool:
 
 
 def check() -> list[str]:
-    """Every sealed record against its newest seal: the problems found (empty when all agree)."""
+    """Every sealed record against its newest seal, and every seal against its record: the problems found
+    (empty when all agree). The application deletes no sealed record, so a seal whose row is gone names a
+    deletion made outside it."""
     latest = {}
     for event in AuditEvent.objects.filter(kind=AuditEvent.Kind.SEAL).order_by("id").iterator():
         latest[(event.object_type, event.object_id)] = event
@@ -112,7 +126,9 @@ def check() -> list[str]:
         queryset = model.objects.order_by("pk")
         if label == "auth.user":
             queryset = queryset.prefetch_related("groups")
+        seen = set()
         for obj in queryset.iterator(chunk_size=500):
+            seen.add(str(obj.pk))
             event = latest.get((label, str(obj.pk)))
             name = f"{model._meta.verbose_name} {obj.pk}"
             if event is None:
@@ -120,4 +136,22 @@ def check() -> list[str]:
             elif changed := _differences(event, obj):
                 problems.append(f"{name}: differs from its seal (event {event.id}) in {', '.join(changed)}: "
                                 "changed outside the application")
+        for (object_type, object_id), event in latest.items():
+            if object_type == label and object_id not in seen:
+                problems.append(f"{model._meta.verbose_name} {object_id}: sealed (event {event.id}) but its row is "
+                                "gone: deleted outside the application")
     return problems
+
+
+def complete(obj) -> None:
+    """A seal of ``obj`` with the facts its newest seal lacks (sealed since a later release), keeping what that
+    seal said of the others: a change made outside the application before the upgrade stays found."""
+    latest = _latest_seal(obj)
+    if latest is None:
+        seal(obj)
+        return
+    sealed, current = dict(latest.data.get("facts", {})), facts(obj)
+    if set(current) <= set(sealed):
+        return
+    kept = {**current, **{name: value for name, value in sealed.items() if name in current}}
+    audit.record(AuditEvent.Kind.SEAL, obj=obj, data={"facts": kept})

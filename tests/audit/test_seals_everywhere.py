@@ -1,0 +1,83 @@
+"""An insider with SQL but no key (issue #29, 6): what the workflow and the certificate rest on is sealed,
+every field of it, and ``verify_audit`` names a record changed, or deleted, outside the application."""
+
+from io import StringIO
+
+import pytest
+from django.apps import apps
+from django.core.management import call_command
+
+from audit import seals
+from calibration.models import Authorisation, Calibration, ModelCheckDecision
+from reports.models import CustomerMembership, WorkflowEvent
+from tests.factories import CUSTOMER, decided, make_user
+
+
+def run_verify():
+    out, err = StringIO(), StringIO()
+    try:
+        call_command("verify_audit", stdout=out, stderr=err)
+        return 0, out.getvalue() + err.getvalue()
+    except SystemExit as exit_:
+        return exit_.code, out.getvalue() + err.getvalue()
+
+
+def test_a_seal_holds_every_field_but_those_it_says_it_leaves_out():
+    """Derived from the model: a field left out of a seal must be named here, with its reason in SEALED."""
+    assert {label: left_out for label, left_out in seals.SEALED.items() if left_out} == {
+        "auth.user": ("password", "last_login")}  # the hash sealed as its HMAC; the time of each login
+    for label in seals.SEALED:
+        model = apps.get_model(*label.split("."))
+        fields = {f.attname for f in model._meta.concrete_fields if not f.primary_key} - set(seals.SEALED[label])
+        assert fields <= set(seals.sealed_fields(model)), label
+    for required in ("calibration.calibration", "reports.workflowevent", "calibration.modelcheckdecision",
+                     "reports.customermembership", "calibration.specification", "calibration.equipment"):
+        assert required in seals.SEALED, required
+
+
+@pytest.fixture
+def decided_calibration(calibration, people):
+    return decided(calibration, people)
+
+
+def test_the_honest_lab_verifies(issued):
+    status, out = run_verify()
+    assert status == 0, out
+
+
+@pytest.mark.parametrize("insider", [
+    "calibration set to accepted", "decision's cause edited", "workflow comment edited", "authorisation deleted",
+    "customer user moved", "signatory changed"])
+def test_what_an_insider_changes_with_sql_alone_is_named(issued, people, insider):
+    calibration = issued.calibration
+    if insider == "calibration set to accepted":
+        draft = Calibration.objects.exclude(pk=calibration.pk).first() or calibration
+        Calibration.objects.filter(pk=draft.pk).update(status="accepted")
+        expected = f"calibration {draft.pk}: differs from its seal"
+    elif insider == "decision's cause edited":
+        decision = ModelCheckDecision.objects.filter(calibration=calibration).first()
+        ModelCheckDecision.objects.filter(pk=decision.pk).update(cause="nothing to see")
+        expected = "cause"
+    elif insider == "workflow comment edited":
+        event = WorkflowEvent.objects.filter(calibration=calibration).first()
+        WorkflowEvent.objects.filter(pk=event.pk).update(comment="all fine")
+        expected = "in comment"
+    elif insider == "authorisation deleted":
+        granted = Authorisation.objects.filter(user=people["signatory"]).first()
+        Authorisation.objects.filter(pk=granted.pk).delete()
+        expected = f"authorisation {granted.pk}: sealed"
+    elif insider == "customer user moved":
+        from calibration.models import Customer
+
+        other = Customer.objects.create(name="Elsewhere Ltd")
+        user = make_user("client", CUSTOMER)
+        membership = CustomerMembership.objects.create(user=user, customer=issued.calibration.camera.customer)
+        CustomerMembership.objects.filter(pk=membership.pk).update(customer=other)
+        expected = "in customer_id"
+    else:
+        from reports.models import Certificate
+
+        Certificate.objects.filter(pk=issued.pk).update(signatory=people["reviewer"])
+        expected = "in signatory_id"
+    status, out = run_verify()
+    assert status != 0 and expected in out, out
