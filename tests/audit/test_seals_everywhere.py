@@ -1,25 +1,14 @@
 """An insider with SQL but no key (issue #29, 6): what the workflow and the certificate rest on is sealed,
 every field of it, and ``verify_audit`` names a record changed, or deleted, outside the application."""
 
-from io import StringIO
-
 import pytest
 from django.apps import apps
-from django.core.management import call_command
 
 from audit import seals
 from calibration.models import Authorisation, Calibration, ModelCheckDecision
 from reports.models import CustomerMembership, WorkflowEvent
-from tests.factories import CUSTOMER, decided, make_user
-
-
-def run_verify():
-    out, err = StringIO(), StringIO()
-    try:
-        call_command("verify_audit", stdout=out, stderr=err)
-        return 0, out.getvalue() + err.getvalue()
-    except SystemExit as exit_:
-        return exit_.code, out.getvalue() + err.getvalue()
+from tests.audit.test_insider import run_verify
+from tests.factories import CUSTOMER, make_user
 
 
 def test_a_seal_holds_every_field_but_those_it_says_it_leaves_out():
@@ -33,11 +22,6 @@ def test_a_seal_holds_every_field_but_those_it_says_it_leaves_out():
     for required in ("calibration.calibration", "reports.workflowevent", "calibration.modelcheckdecision",
                      "reports.customermembership", "calibration.specification", "calibration.equipment"):
         assert required in seals.SEALED, required
-
-
-@pytest.fixture
-def decided_calibration(calibration, people):
-    return decided(calibration, people)
 
 
 def test_the_honest_lab_verifies(issued):
