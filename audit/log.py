@@ -145,3 +145,10 @@ def anchors_in(data: bytes) -> list[tuple[int, str]]:
             except zlib.error:
                 continue
     return sorted({(int(event_id), digest.decode()) for event_id, digest in found})
+
+
+def unsealed(obj) -> list[str]:
+    """``obj`` against its newest seal (audit/seals.py): the facts that differ, ["no seal"] without one."""
+    from audit import seals
+
+    return seals.unsealed(obj)

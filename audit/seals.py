@@ -109,6 +109,12 @@ def _differences(event: AuditEvent, obj) -> list[str]:
     return changed
 
 
+def unsealed(obj) -> list[str]:
+    """The facts in which ``obj`` differs from its newest seal; ["no seal"] when it has none."""
+    latest = _latest_seal(obj)
+    return ["no seal"] if latest is None else _differences(latest, obj)
+
+
 def _same(event: AuditEvent, current: dict, obj) -> bool:
     return not _differences(event, obj)
 

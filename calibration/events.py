@@ -39,6 +39,8 @@ class EventLog(Protocol):
 
     def anchor_text(self) -> str: ...
 
+    def unsealed(self, obj) -> list[str]: ...
+
 
 _log: EventLog | None = None
 
@@ -62,3 +64,9 @@ def record(kind: EventKind, *, user=None, username: str = "", obj=None, data: di
 def anchor_text() -> str:
     """The head of the audit chain (``audit-head ID HASH``), for a document kept outside the database."""
     return _installed().anchor_text()
+
+
+def unsealed(obj) -> list[str]:
+    """How a sealed record differs from its newest seal in the audit log ([] when it agrees): what was
+    changed outside the application, or "no seal" for a record written outside it."""
+    return _installed().unsealed(obj)

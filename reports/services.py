@@ -149,6 +149,25 @@ def _check_signatory(user, password: str, request=None):
         reset(ip=getattr(request, "axes_ip_address", None), username=user.get_username())
 
 
+def _accepted_in_review(calibration: Calibration) -> None:
+    """What the signature rests on, checked as the audit log sealed it: the calibration's status, and the
+    newest acceptance in review, by someone who did not make the calibration what it is. A status set to
+    "accepted" in the database, or an acceptance written or edited there, is refused."""
+    acceptance = (WorkflowEvent.objects.filter(calibration=calibration).exclude(kind=WorkflowEvent.Kind.DECIDED)
+                  .order_by("-id").first())
+    if acceptance is None or acceptance.kind != WorkflowEvent.Kind.ACCEPTED:
+        raise WorkflowError(f"Calibration #{calibration.pk} has no acceptance in review as its last step: it is not "
+                            "issued. The laboratory's administrator should run verify_audit.")
+    for record, what in ((calibration, f"calibration #{calibration.pk}"), (acceptance, "its acceptance in review")):
+        if changed := events.unsealed(record):
+            raise WorkflowError(f"Not issued: {what} differs from what the audit log sealed ({', '.join(changed)}): "
+                                "it was changed outside the application. The laboratory's administrator should run "
+                                "verify_audit.")
+    if acceptance.user_id in abilities.contributors(calibration):
+        raise WorkflowError(f"Not issued: calibration #{calibration.pk} was accepted by one who measured, reduced or "
+                            "changed it.")
+
+
 def _next_number(year: int) -> str:
     counter, _ = CertificateCounter.objects.select_for_update().get_or_create(year=year)
     # get_or_create may have raced another transaction on a new year; lock the row now.
@@ -168,6 +187,7 @@ def certificate_issue(*, calibration: Calibration, user, password: str, request=
         if current is not None:  # whatever moved its status back: it is issued once, then amended
             raise WorkflowError(f"Calibration #{calibration.pk} already has certificate {current}; "
                                 "a correction is an amendment of it.")
+        _accepted_in_review(calibration)
         now = timezone.now()
         if calibration.revises_id is not None:
             certificate = _issue_revision(calibration=calibration, user=user, now=now)

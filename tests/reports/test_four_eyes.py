@@ -2,6 +2,8 @@
 or edits the calibration, its conditions, parameters or specification, is a contributor, and a contributor
 neither decides on the model check, nor reviews, nor signs; a reviewer does not sign what they accepted."""
 
+import re
+
 import pytest
 
 from calibration import services as lab
@@ -103,3 +105,29 @@ def test_a_workflow_step_through_the_pages_makes_no_one_a_contributor(client, ca
     client.post(reverse("reports:review", args=[calibration.pk]), {"decision": "accept", "comment": "fine"})
     calibration.refresh_from_db()
     assert calibration.status == "accepted" and abilities.issue(people["signatory"], calibration)
+
+
+@pytest.mark.parametrize("insider", ["status set to accepted", "acceptance planted", "acceptance edited"])
+def test_an_issue_rests_on_an_acceptance_the_audit_log_sealed(calibration, people, insider):
+    """An insider with SQL sets an in-progress calibration to accepted (with a planted decision), or plants
+    or edits an acceptance: the honest signatory's issue is refused (issue #29, 6)."""
+    from calibration.models import Calibration
+    from reports.models import WorkflowEvent
+
+    decided(calibration, people)
+    if insider == "status set to accepted":
+        Calibration.objects.filter(pk=calibration.pk).update(status="accepted")
+        expected = "has no acceptance in review"
+    elif insider == "acceptance planted":
+        Calibration.objects.filter(pk=calibration.pk).update(status="accepted")
+        WorkflowEvent.objects.bulk_create([WorkflowEvent(calibration=calibration, kind="accepted",
+                                                         user=people["reviewer"])])  # no signal, no seal
+        expected = "differs from what the audit log sealed"
+    else:
+        accepted(calibration, people)
+        WorkflowEvent.objects.filter(calibration=calibration, kind="accepted").update(user=people["tech"])
+        expected = "its acceptance in review differs from what the audit log sealed (user_id)"
+    calibration.refresh_from_db()
+    with pytest.raises(services.WorkflowError, match=re.escape(expected)):
+        services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+    assert not calibration.certificates.exists()
