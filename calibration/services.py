@@ -713,6 +713,10 @@ def authorisation_grant(*, account: User, work: str, valid_from, valid_until=Non
         raise AccountRefused("Only a lab administrator grants authorisations.")
     if hasattr(account, "membership"):
         raise AccountRefused("A customer's account does no work of the laboratory.")
+    today = timezone.localdate()
+    if valid_from is not None and valid_from < today:  # an authorisation is no record of the past
+        raise ValidationError({"valid_from": f"An authorisation starts on the day it is granted or later, not "
+                                             f"before ({valid_from:%Y-%m-%d} is before today, {today:%Y-%m-%d})."})
     with transaction.atomic():
         record = Authorisation(user=account, work=work, valid_from=valid_from, valid_until=valid_until,
                                granted_by=user)

@@ -6,6 +6,7 @@ import datetime
 
 import pytest
 from django.contrib.auth.models import Group, User
+from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
 from django.urls import reverse
 from django.utils import timezone
@@ -37,11 +38,11 @@ def admin(db):
 def test_a_signatory_without_an_authorisation_in_force_on_the_day_signs_nothing(calibration, people, admin,
                                                                                 period):
     signer = bare("newsig", SIGNATORY)
-    if period == "expired":
-        lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY - 30 * DAY, valid_until=TODAY - DAY,
-                                user=admin)
+    if period == "expired":  # granted a month ago (a grant starts on its day or later: made as it was then)
+        Authorisation.objects.create(user=signer, work="sign", valid_from=TODAY - 30 * DAY, valid_until=TODAY - DAY,
+                                     granted_by=admin)
     elif period == "revoked today":
-        record = lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY - 30 * DAY, user=admin)
+        record = lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY, user=admin)
         lab.authorisation_revoke(authorisation=record, user=admin)
     elif period == "from tomorrow":
         lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY + DAY, user=admin)
@@ -131,3 +132,15 @@ def test_the_staff_page_lists_grants_and_revokes_authorisations(admin, people, c
     assert record.revoked_on == TODAY
     client.force_login(people["tech"])
     assert client.post(reverse("calibration:authorisation-new"), {}).status_code == 403
+
+
+def test_an_authorisation_is_not_backdated(client, admin):
+    """Granted today from 2020, it would make past work look authorised (issue #29, 5)."""
+    signer = bare("newsig", SIGNATORY)
+    with pytest.raises(ValidationError, match="starts on the day it is granted or later"):
+        lab.authorisation_grant(account=signer, work="sign", valid_from=datetime.date(2020, 1, 1), user=admin)
+    client.force_login(admin)
+    page = client.post(reverse("calibration:authorisation-new"), {
+        "account": signer.pk, "work": "sign", "valid_from": "2020-01-01"})
+    assert page.status_code == 400 and "starts on the day it is granted or later" in page.content.decode()
+    assert not Authorisation.objects.filter(user=signer).exists()
