@@ -259,8 +259,12 @@ class SearchableList(generics.ListCreateAPIView):
         return self.selector(search=self.request.query_params.get("q", ""))
 
     def perform_create(self, serializer):
-        """The record service writes it (its rules, its audit event); the serializer only validated."""
-        serializer.instance = self.create_record(dict(serializer.validated_data))
+        """The record service writes it (its rules, its audit event); the serializer only validated. What the
+        service's rules refuse is a 400 at its field, like the serializer's own."""
+        try:
+            serializer.instance = self.create_record(dict(serializer.validated_data))
+        except DjangoValidationError as error:
+            raise serializers.ValidationError(error.message_dict) from None
 
     def create_record(self, fields: dict):
         return services.record_create(model=self.serializer_class.Meta.model, fields=fields, user=self.request.user,

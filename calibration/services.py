@@ -10,8 +10,8 @@ from dataclasses import dataclass
 from pathlib import PurePath
 
 from django.contrib.auth.models import Group, User
-from django.core.exceptions import ValidationError
-from django.db import IntegrityError, transaction
+from django.core.exceptions import FieldDoesNotExist, ValidationError
+from django.db import IntegrityError, models, transaction
 from django.utils import timezone
 from simple_history.utils import bulk_create_with_history
 
@@ -469,6 +469,7 @@ def record_create(*, model: type[Record], fields: dict, user=None, through: str 
     checked by the model's own rules (``full_clean``), with an audit event of its values. A plate or a
     specification only in a calibration still in progress (CalibrationFrozen)."""
     check_record_create(model, fields)
+    fields = _one_line_and_lf(model, fields)
     with transaction.atomic():
         obj = model(**fields)
         obj.full_clean()
@@ -497,6 +498,7 @@ def record_update(*, obj: Record, fields: dict, user=None) -> Record:
         The model's rules refuse the values; nothing is saved.
     """
     model = type(obj)
+    fields = _one_line_and_lf(model, fields)
     with transaction.atomic():
         record = model.objects.select_for_update().get(pk=obj.pk)
         pairs = {name: (_plain(getattr(record, name)), _plain(value)) for name, value in fields.items()}
@@ -599,6 +601,27 @@ def specification_record(*, calibration: Calibration, fields: dict, user=None) -
                          user=user)
 
 
+def _one_line_and_lf(model, fields: dict) -> dict:
+    """Text as every page shows and saves it again: a one-line field (a name, a serial) holds no line break
+    (a browser's one-line input drops it, so a save of the page would change the record), and a multi-line
+    text's line breaks are stored as LF (a browser posts CR LF). ValidationError at the field."""
+    found, refused = dict(fields), {}
+    for name, value in fields.items():
+        if not isinstance(value, str):
+            continue
+        try:
+            field = model._meta.get_field(name)
+        except FieldDoesNotExist:
+            continue
+        if isinstance(field, models.TextField):
+            found[name] = value.replace("\r\n", "\n").replace("\r", "\n")
+        elif isinstance(field, models.CharField) and ("\n" in value or "\r" in value):
+            refused[name] = "One line: this field holds no line break."
+    if refused:
+        raise ValidationError(refused)
+    return found
+
+
 def check_record_create(model, fields: dict) -> None:
     """The services' rules on a new record: the parts of a calibration are added while it is editable
     (CalibrationFrozen). The admin's add forms ask it too."""
@@ -620,6 +643,12 @@ def check_record_change(before, changes: dict) -> None:
             raise RecordRefused(f"Calibration #{before.pk} has reduced plates: its calibrator configuration "
                                 "cannot change under them (start a new calibration, or remove the plates' "
                                 "reductions by re-measuring on the new configuration).")
+    if isinstance(before, Equipment) and "kind" in changes:
+        used = Calibration.objects.filter(models.Q(comparator=before) | models.Q(thermometer=before))
+        if used.exists():
+            raise RecordRefused(f"The {before.get_kind_display().lower()} {before} is recorded as used by "
+                                f"calibration #{used.first().pk}: its kind cannot change (it would leave that "
+                                "calibration without it). Record a new item instead.")
     if hasattr(before, "lens_serial"):  # a camera
         locked = [name for name in CAMERA_IDENTITY if name in changes]
         if locked and before.calibrations.filter(status=Calibration.Status.ISSUED).exists():

@@ -260,3 +260,35 @@ def test_a_calibration_with_its_conditions_through_the_api(api, plate):
     assert response.status_code == 201, response.json()
     # stored as its three numbers, nothing else
     assert response.json()["resolving_power"] == readings and response.json()["aperture"] == "f/5.6"
+
+
+def test_text_is_stored_as_a_page_saves_it_again(api, client, technician):
+    """An outside tester's case: a name with a line break and an address with CR LF, posted to the API, were
+    changed by the next unchanged save of the page (a browser drops the one and posts the other as CR LF)."""
+    from calibration.models import Customer
+
+    refused = api.post(reverse("api-customers"), {"name": "Line\nBreak Aerial", "address": "x"}, format="json")
+    assert refused.status_code == 400 and "no line break" in str(refused.json())
+    assert not Customer.objects.filter(name__startswith="Line").exists()
+    made = api.post(reverse("api-customers"), {"name": "Aero", "address": "Field 1\r\nHangar 2\rGate 3",
+                                               "contact": "x@y"}, format="json")
+    assert made.status_code == 201
+    customer = Customer.objects.get(pk=made.json()["id"])
+    assert customer.address == "Field 1\nHangar 2\nGate 3"
+    client.force_login(technician)
+    client.post(reverse("calibration:customer-edit", args=[customer.pk]), {
+        "name": "Aero", "address": "Field 1\r\nHangar 2\r\nGate 3", "contact": "x@y"})  # as a browser posts it
+    customer.refresh_from_db()
+    assert customer.address == "Field 1\nHangar 2\nGate 3" and customer.history.count() == 1
+
+
+def test_equipment_in_use_keeps_its_kind(calibration, people):
+    from calibration import services as lab
+    from calibration.models import Equipment
+    from tests.factories import a_comparator
+
+    comparator = a_comparator()
+    lab.record_update(obj=calibration, fields={"comparator": comparator}, user=people["tech"])
+    with pytest.raises(lab.RecordRefused, match="is recorded as used by calibration"):
+        lab.record_update(obj=comparator, fields={"kind": "thermometer"}, user=people["tech"])
+    assert Equipment.objects.get(pk=comparator.pk).kind == "comparator"
