@@ -664,8 +664,11 @@ def _plain(value):
 def token_issue(*, user, address: str = "") -> tuple[ApiToken, str]:
     """A new API token of the user (one per device that asks) and its key, shown once; the login in the
     audit log, with the token's prefix."""
+    from calibration.throttling import remember_address
+
     with transaction.atomic():
         token, key = new_token(user)
+        remember_address(user.get_username(), address)
         events.record(EventKind.LOGIN, user=user, data={"via": "api-token", "address": address,
                                                         "token": token.prefix})
     return token, key

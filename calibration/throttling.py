@@ -91,9 +91,18 @@ def forget_refused_attempt(request, username: str) -> None:
     trying, is what the wait costs, and a person retrying at a new address is not locked out for it."""
     from calibration.clients import client_address
 
-    AccessAttempt.objects.filter(username=username, ip_address=client_address(request),
-                                 failures_since_start__gt=0).update(
-        failures_since_start=F("failures_since_start") - 1)
+    newest = (AccessAttempt.objects.filter(username=username, ip_address=client_address(request),
+                                           failures_since_start__gt=0).order_by("-attempt_time", "-id").first())
+    if newest is not None:  # the one row axes just counted it in (one per user agent): one failure back, no more
+        AccessAttempt.objects.filter(pk=newest.pk).update(failures_since_start=F("failures_since_start") - 1)
+
+
+def remember_address(username: str, address: str) -> None:
+    """A login by the API's token endpoint, which axes does not log as it logs a page's: the address becomes
+    one the account has used, so a script at its usual address is not slowed by failures elsewhere."""
+    if address:
+        AccessLog.objects.create(username=username, ip_address=address, user_agent="api-token", http_accept="",
+                                 path_info="/api/v1/token/")
 
 
 USERNAME_SLOWED = ("After {limit} failed logins to this account from several addresses, logins from an address it "

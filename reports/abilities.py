@@ -118,8 +118,20 @@ def issue(user, calibration: Calibration, known_contributors: set[int] | None = 
 
 
 def amend(user, certificate) -> Ability:
+    """An administrative amendment: signed by someone who neither made the calibration what it is, nor
+    accepted it, nor changed since its issue the camera or customer records the amendment will state."""
     if not (signing := sign(user)):
         return signing
+    calibration = certificate.calibration
+    if user.pk in contributors(calibration) or user.pk in reviewers_of([calibration])[calibration.pk]:
+        return refused("You measured, reduced, changed or reviewed this calibration; another signatory must sign "
+                       "its amendment.")
+    camera = calibration.camera
+    for history, pk in ((type(camera).history, camera.pk), (type(camera.customer).history, camera.customer_id)):
+        if history.filter(id=pk, history_user=user, history_change_reason=EDITED,
+                          history_date__gt=certificate.issued_at).exists():
+            return refused("You changed the camera or customer records this amendment states; another signatory "
+                           "must sign it.")
     if certificate.superseded_at is not None:
         return Ability(False, f"Revision {certificate.revision} is already superseded; amend the current one.")
     if (open_ := open_revision(certificate)) is not None:

@@ -110,6 +110,8 @@ class WorkflowEvent(models.Model):
     user = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+")
     comment = models.TextField(blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
+    # an acceptance's: the inputs key of the certified evaluation the reviewer accepted (what is issued must be it)
+    evaluation_key = models.CharField(max_length=64, blank=True)
 
     history = HistoricalRecords()
 

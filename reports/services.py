@@ -15,7 +15,7 @@ from django.db import transaction
 from django.utils import timezone
 
 from calibration import events, plots, storage
-from calibration.certification import NotCertifiable
+from calibration.certification import NotCertifiable, certified_figures_and_key
 from calibration.events import EventKind
 from calibration.models import Calibration, ModelCheckDecision
 from calibration.readiness import readiness
@@ -78,6 +78,8 @@ def calibration_review(*, calibration: Calibration, user, accept: bool, comment:
         WorkflowEvent.objects.create(
             calibration=calibration, user=user, comment=comment,
             kind=WorkflowEvent.Kind.ACCEPTED if accept else WorkflowEvent.Kind.RETURNED,
+            # the evaluation the reviewer saw: an issue of any other is refused
+            evaluation_key=certified_figures_and_key(calibration)[1] if accept else "",
         )
         events.record(EventKind.REVIEW, user=user, obj=calibration,
                      data={"accepted": accept, "comment": comment})
@@ -166,6 +168,10 @@ def _accepted_in_review(calibration: Calibration) -> None:
     if acceptance.user_id in abilities.contributors(calibration):
         raise WorkflowError(f"Not issued: calibration #{calibration.pk} was accepted by one who measured, reduced or "
                             "changed it.")
+    if acceptance.evaluation_key and acceptance.evaluation_key != certified_figures_and_key(calibration)[1]:
+        raise WorkflowError(f"Not issued: the certified figures of calibration #{calibration.pk} are no longer those "
+                            "the reviewer accepted (an input changed since: an equipment certificate, the "
+                            "calibrator's configuration, a setting). A reviewer reviews it again: send it back.")
 
 
 def _next_number(year: int) -> str:
@@ -260,6 +266,11 @@ def certificate_amend(*, certificate: Certificate, user, password: str, reason: 
     with transaction.atomic():
         current = Certificate.objects.select_for_update().get(pk=certificate.pk)
         _check(abilities.amend(user, current))
+        if current.certified is not None and current.certified.inputs_key != certified_figures_and_key(
+                current.calibration)[1]:
+            raise WorkflowError(f"An administrative amendment changes no result, but {current}'s figures would "
+                                "change: an input changed since it was issued (an equipment certificate, the "
+                                "calibrator's configuration, a setting). Correct the results by a revision.")
         now = timezone.now()
         current.superseded_at = now  # recorded in its history; its PDF bytes never change
         current.save(update_fields=["superseded_at"])

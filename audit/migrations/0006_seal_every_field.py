@@ -18,7 +18,7 @@ class Migration(migrations.Migration):
     dependencies = [
         ("audit", "0005_append_only"),
         ("calibration", "0029_keyed_api_tokens"),
-        ("reports", "0011_certificate_dcc"),
+        ("reports", "0012_acceptance_evaluation"),
         ("auth", "0012_alter_user_first_name_max_length"),
     ]
     operations = [migrations.RunPython(forward, migrations.RunPython.noop)]

@@ -166,3 +166,26 @@ def test_logouts_and_password_changes_are_audit_events(client, technician):
     assert technician.password not in str(changed.data)
     client.post(reverse("logout"))
     assert AuditEvent.objects.filter(kind="logout", username="tech").exists()
+
+
+def test_a_refused_attempt_takes_back_one_failure_only_and_a_scripts_address_is_known(client, technician,
+                                                                                   settings):
+    """An outside tester's two cases: guesses from one address under several user agents (one axes row
+    each) were all taken back by one refusal, so guessing never slowed; and an account that logs in only
+    through the API's token endpoint had no address axes knew."""
+    from calibration.throttling import username_failures
+
+    settings.AXES_USERNAME_FAILURE_LIMIT = 3
+    token = client.post(reverse("api-token"), {"username": "tech", "password": PASSWORD}, REMOTE_ADDR="203.0.113.5")
+    assert token.status_code == 200  # the script's address, from now on one the account has used
+    for agent in ("a", "b", "c"):  # three failures from one address, three user agents (below its lockout)
+        client.post(reverse("login"), {"username": "tech", "password": "wrong"}, REMOTE_ADDR="192.0.2.9",
+                    HTTP_USER_AGENT=agent)
+    before = username_failures("tech")[0]
+    assert before == 3
+    refused = client.post(reverse("login"), {"username": "tech", "password": "guess"}, REMOTE_ADDR="192.0.2.9",
+                          HTTP_USER_AGENT="a")
+    assert "wait: try again in" in refused.content.decode()
+    assert username_failures("tech")[0] == before  # one counted by axes, one taken back
+    again = client.post(reverse("api-token"), {"username": "tech", "password": PASSWORD}, REMOTE_ADDR="203.0.113.5")
+    assert again.status_code == 200

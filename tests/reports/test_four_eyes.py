@@ -131,3 +131,55 @@ def test_an_issue_rests_on_an_acceptance_the_audit_log_sealed(calibration, peopl
     with pytest.raises(services.WorkflowError, match=re.escape(expected)):
         services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
     assert not calibration.certificates.exists()
+
+
+def _a_new_comparator_certificate(comparator, user):
+    import datetime
+
+    lab.equipment_certificate_create(equipment=comparator, user=user, file=lab.UploadedFile(
+        "PK-1-2026b.pdf", b"%PDF-1.4 a later certificate"), fields={
+        "issuer": "National Metrology Institute", "number": "NMI-PK-1-b", "traceability": "to the SI metre",
+        "calibrated_on": datetime.date(2026, 6, 1), "calibration_due": datetime.date(2027, 6, 1),
+        "repeatability_mm": 0.02})
+
+
+def test_what_is_issued_is_the_evaluation_the_reviewer_accepted(calibration, people):
+    """An outside tester's case: after acceptance a comparator certificate with u(r) 0.02 mm was recorded,
+    the figures changed (U(CFL) 4.9 to 21.7 µm), and they were issued unreviewed."""
+    from tests.factories import a_comparator
+
+    comparator = a_comparator()
+    lab.record_update(obj=calibration, fields={"comparator": comparator}, user=people["tech"])
+    accepted(calibration, people)
+    _a_new_comparator_certificate(comparator, people["tech"])
+    with pytest.raises(services.WorkflowError, match="no longer those the reviewer accepted"):
+        services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+    assert not calibration.certificates.exists()
+
+
+def test_an_administrative_amendment_changes_no_result_or_is_refused(calibration, people):
+    from tests.factories import a_comparator
+
+    comparator = a_comparator()
+    lab.record_update(obj=calibration, fields={"comparator": comparator}, user=people["tech"])
+    certificate = issue(calibration, people)
+    _a_new_comparator_certificate(comparator, people["tech"])
+    with pytest.raises(services.WorkflowError, match="figures would change"):
+        services.certificate_amend(certificate=certificate, user=people["signatory"], password=PASSWORD,
+                                   reason="the customer's address")
+    assert certificate.calibration.certificates.count() == 1
+
+
+def test_a_contributor_or_an_editor_of_the_camera_signs_no_amendment(calibration, people):
+    certificate = issue(calibration, people)
+    tech_signs = make_user("tech-signs", TECHNICIAN, SIGNATORY)
+    lab.record_update(obj=calibration.camera.customer, fields={"name": "Renamed Ltd"}, user=tech_signs)
+    with pytest.raises(services.WorkflowError, match="changed the camera or customer records"):
+        services.certificate_amend(certificate=certificate, user=tech_signs, password=PASSWORD, reason="renamed")
+    from tests.factories import grant
+
+    grant(people["tech"], SIGNATORY)  # who measured it, a signatory too
+    with pytest.raises(services.WorkflowError, match="another signatory must sign its amendment"):
+        services.certificate_amend(certificate=certificate, user=people["tech"], password=PASSWORD, reason="x")
+    services.certificate_amend(certificate=certificate, user=people["signatory"], password=PASSWORD,
+                               reason="the customer's new name")
