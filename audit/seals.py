@@ -9,6 +9,7 @@ facts (a password hash only as an HMAC with the audit key), and
 outside the application, or one without a seal, is reported.
 """
 
+import hashlib
 import hmac
 import json
 
@@ -33,11 +34,24 @@ SEALED = {
     "calibration.modelcheckdecision": (),
     "reports.workflowevent": (),
     "reports.customermembership": (),
+    "calibration.customer": (),
+    "calibration.camera": (),
+    "calibration.plate": (),
+    # results, sealed as their SHA-256 (the seal would copy them whole); a reduction's r-tables by their ids
+    "calibration.reduction": ("result",),
+    "calibration.certifiedevaluation": ("inputs", "result"),
     # the password hash is sealed as its HMAC ("credential"), the roles as their names; the time of the last
     # login changes at every login and nothing rests on it
     "auth.user": ("password", "last_login"),
 }
-_DERIVED = {"auth.user": ("roles", "credential")}
+# Facts a seal derives from a record rather than copies: its results' and its collimators' SHA-256.
+_DERIVED = {"auth.user": ("roles", "credential"), "calibration.reduction": ("result_sha256", "rtable_ids"),
+            "calibration.certifiedevaluation": ("inputs_sha256", "result_sha256"),
+            "calibration.calibratorconfiguration": ("collimators_sha256",)}
+
+
+def _sha256_of(value) -> str:
+    return hashlib.sha256(json.dumps(value, sort_keys=True, default=str).encode()).hexdigest()
 
 
 def sealed_fields(model) -> list[str]:
@@ -69,6 +83,13 @@ def facts(obj) -> dict:
             found[name] = sorted(group.name for group in obj.groups.all())
         elif name == "credential":
             found[name] = _credential(obj)
+        elif name in ("result_sha256", "inputs_sha256"):
+            found[name] = _sha256_of(getattr(obj, name.removesuffix("_sha256")))
+        elif name == "rtable_ids":
+            found[name] = sorted(obj.rtables.values_list("pk", flat=True)) if obj.pk else []
+        elif name == "collimators_sha256":
+            found[name] = _sha256_of(list(obj.collimators.order_by("pk").values_list(
+                "bank", "azimuth_deg", "beta_nominal_deg", "beta_deg")) if obj.pk else [])
         else:
             found[name] = getattr(obj, name)
     return _plain(found)

@@ -75,7 +75,16 @@ def _seal_roles(sender, instance, action, reverse, pk_set, **kwargs):
         seals.seal(user)
 
 
+def _seal_rtables(sender, instance, action, reverse, pk_set, **kwargs):
+    """A reduction's r-tables are set after it is saved: its seal follows."""
+    if action in ("post_add", "post_remove", "post_clear") and not reverse:
+        seals.seal(instance)
+
+
 def connect_seals():
+    from calibration.models import Reduction
+
     for model in seals.sealed_models():
         post_save.connect(_seal_saved, sender=model, dispatch_uid=f"seal-{model._meta.label_lower}")
     m2m_changed.connect(_seal_roles, sender=get_user_model().groups.through, dispatch_uid="seal-roles")
+    m2m_changed.connect(_seal_rtables, sender=Reduction.rtables.through, dispatch_uid="seal-reduction-rtables")

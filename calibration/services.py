@@ -196,6 +196,8 @@ def calibrator_configuration_create(
                                 "sha256": configuration.certificate_sha256}} if configuration.certificate_issuer
                or configuration.certificate_number or certificate_file else {})})
         _store_files([(file, configuration)])
+        # saved again with its collimators, which a bulk insert announces to nobody: its seal holds them too
+        configuration.save(update_fields=["calibrator"])
         if certificate_file is not None:
             storage.put(configuration.certificate_stored_as, certificate_file.content, configuration.certificate_sha256)
     return configuration

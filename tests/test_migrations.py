@@ -52,10 +52,13 @@ def test_the_previous_release_with_its_audit_log_migrates_and_the_log_still_veri
     # The same rows, now the audit app's: nothing moved, the chain verifies and grows.
     assert latest.apps.get_model("audit", "AuditEvent")._meta.db_table == "calibration_auditevent"
     assert Customer.objects.get().name == "Before the audit app"
-    assert list(AuditEvent.objects.values_list("id", "hash")) == [(1, digest)]
+    assert AuditEvent.objects.get(id=1).hash == digest
+    # the migrations seal the records that were there (audit/0003, 0006): the customer is sealed now
+    assert list(AuditEvent.objects.exclude(id=1).values_list("kind", "object_type")) == [
+        ("seal", "calibration.customer")]
     assert log.verify() == []
     log.record(AuditEvent.Kind.RECORD, username="tech", data={"action": "after the move"})
-    assert log.verify() == [] and AuditEvent.objects.count() == 2
+    assert log.verify() == [] and AuditEvent.objects.count() == 3
 
 
 @pytest.mark.django_db(transaction=True)

@@ -47,7 +47,8 @@ def test_backup_and_restore_round_trip(issued, people, tmp_path, table_owner):
     with pytest.raises(StoredFileDamaged, match="missing"):
         _ = Certificate.objects.first().pdf
 
-    call_command("restore", str(archive), stdout=StringIO())
+    # the customer added after it was sealed (an audit event): the backup is older than the lab, said so
+    call_command("restore", str(archive), "--older", stdout=StringIO())
     after = every_row()
     assert after == before
     for certificate in Certificate.objects.all():
