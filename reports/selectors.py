@@ -99,6 +99,7 @@ def _figures(document: dict | None) -> dict[str, tuple[str, float, str]]:
     if not document:
         return {}
     found = {"cfl": ("CFL", document["cfl_mm"]["value"], "mm"),
+             "U-cfl": ("U(CFL), 95 %", document["cfl_mm"]["expanded_uncertainty"] * 1000.0, "µm"),
              "f": ("Principal distance", document["principal_distance_mm"]["value"], "mm"),
              "sigma0": ("σ̂₀ of the adjustment", document["model_check"]["sigma0"], "")}
     fiducials = document.get("fiducials") or {}
@@ -163,6 +164,8 @@ _CONDITION_LABELS = {"temperature_c": "Temperature (°C)", "fit_min_deg": "Fit a
 
 def _condition_changes(old, new) -> list[dict]:
     found = []
+    if old.camera_id != new.camera_id:  # a revision certifies the camera it names
+        found.append({"label": "Camera", "old": str(old.camera), "new": str(new.camera)})
     for name in REVISION_FIELDS:
         if name in ("camera", "configuration", "resolving_power") or getattr(old, name) == getattr(new, name):
             continue

@@ -183,3 +183,23 @@ def test_a_contributor_or_an_editor_of_the_camera_signs_no_amendment(calibration
         services.certificate_amend(certificate=certificate, user=people["tech"], password=PASSWORD, reason="x")
     services.certificate_amend(certificate=certificate, user=people["signatory"], password=PASSWORD,
                                reason="the customer's new name")
+
+
+def test_a_revisions_change_list_names_a_change_of_camera_and_of_the_uncertainty(calibration, people):
+    """An outside tester's case: a revision moved to another camera showed its reviewer no change."""
+    from calibration.models import Camera
+    from reports.selectors import amendment_changes
+    from tests.factories import new_camera
+
+    certificate = issue(calibration, people)
+    revision = services.amendment_open(certificate=certificate, user=people["tech"], reason=REASON)
+    other = new_camera(serial="OTHER-9")
+    lab.record_update(obj=revision, fields={"camera": other}, user=people["tech"])
+    revision = type(revision).objects.get(pk=revision.pk)
+    document = dict(certificate.certified.result)
+    document["cfl_mm"] = {**document["cfl_mm"], "expanded_uncertainty": document["cfl_mm"]["expanded_uncertainty"]
+                          * 2}
+    changes = amendment_changes(certificate, revision, document)
+    assert {"label": "Camera", "old": str(calibration.camera), "new": str(Camera.objects.get(pk=other.pk))} in \
+        changes["conditions"]
+    assert any(row["label"] == "U(CFL), 95 %" for row in changes["figures"])
