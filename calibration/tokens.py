@@ -33,15 +33,22 @@ def digest_of(key: str) -> str:
     return salted_hmac("calibration.tokens.api-token", key, algorithm="sha256").hexdigest()
 
 
+def _owner_of(key: str) -> int | None:
+    """The account a key names (``<user id>.<secret>``): a token row moved to another account in the database
+    no longer matches its key."""
+    owner, dot, _ = key.partition(".")
+    return int(owner) if dot and owner.isdigit() and len(owner) < 12 else None
+
+
 def new_token(user) -> tuple[ApiToken, str]:
     """A new token of ``user`` and its key (the key is not stored: only its keyed digest)."""
-    key = secrets.token_urlsafe(32)
+    key = f"{user.pk}.{secrets.token_urlsafe(32)}"
     return ApiToken.objects.create(user=user, digest=digest_of(key), prefix=key[:8]), key
 
 
 def token_for_key(key: str) -> ApiToken:
     """The live token of an active account with this key; AuthenticationFailed with the reason otherwise."""
-    token = ApiToken.objects.select_related("user").filter(digest=digest_of(key)).first()
+    token = ApiToken.objects.select_related("user").filter(digest=digest_of(key), user_id=_owner_of(key)).first()
     if token is None or not token.user.is_active:
         raise AuthenticationFailed("Invalid token.")
     if token.created_at + token_ttl() <= timezone.now():

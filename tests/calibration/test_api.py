@@ -207,6 +207,13 @@ def test_tokens_expire_are_revoked_and_end_with_a_password_change(client, settin
     planted = "a-key-the-insider-chose-0123456789abcdef"
     ApiToken.objects.create(user=user, digest=hashlib.sha256(planted.encode()).hexdigest(), prefix=planted[:8])
     assert status_with(planted) == 401
+    # ... or moves a token of their own to another account: the key names its account (an outside tester's)
+    other = User.objects.create_user("tokenreviewer", password="long-enough-pass-2")
+    own = token()
+    ApiToken.objects.filter(digest=digest_of(own)).update(user=other)
+    assert status_with(own) == 401
+    assert status_with(f"{other.pk}.{own.partition('.')[2]}") == 401
+    ApiToken.objects.filter(user=other).delete()
     ApiToken.objects.filter(pk=stored.pk).update(created_at=stored.created_at - datetime.timedelta(
         seconds=settings.API_TOKEN_TTL_S + 1))
     assert status_with(key) == 401  # expired
