@@ -50,6 +50,10 @@ def contributors(calibration: Calibration) -> set[int]:
     return contributors_of([calibration])[calibration.pk]
 
 
+def reviewers(calibration: Calibration) -> set[int]:
+    return reviewers_of([calibration])[calibration.pk]
+
+
 def submit(user, calibration: Calibration) -> Ability:
     if not calibration.is_editable:
         return Ability(False, f"Only a calibration in progress can be submitted; this one is "
@@ -112,7 +116,7 @@ def issue(user, calibration: Calibration, known_contributors: set[int] | None = 
         return signing
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
         return refused("You measured, reduced or changed this calibration; another signatory must sign it.")
-    if user.pk in (known_reviewers if known_reviewers is not None else reviewers_of([calibration])[calibration.pk]):
+    if user.pk in (known_reviewers if known_reviewers is not None else reviewers(calibration)):
         return refused("You accepted this calibration in review; another signatory must sign it.")
     return ALLOWED
 
@@ -123,7 +127,7 @@ def amend(user, certificate) -> Ability:
     if not (signing := sign(user)):
         return signing
     calibration = certificate.calibration
-    if user.pk in contributors(calibration) or user.pk in reviewers_of([calibration])[calibration.pk]:
+    if user.pk in contributors(calibration) or user.pk in reviewers(calibration):
         return refused("You measured, reduced, changed or reviewed this calibration; another signatory must sign "
                        "its amendment.")
     camera = calibration.camera

@@ -89,6 +89,9 @@ def examine_file(data: bytes, roots: list[str]) -> dict:
     return found.to_dict()
 
 
+_NOT_WHOLE = "the signature does not cover the whole file: something was added after signing"
+
+
 def _last_byte_range(data: bytes) -> list[int] | None:
     """The /ByteRange nearest the end of the file, as written (None when there is none)."""
     found = list(re.finditer(rb"/ByteRange\s*\[\s*(\d+)\s+(\d+)\s+(\d+)\s+(\d+)\s*\]", data))
@@ -114,8 +117,10 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination) -> None:
         return
     found.signed = True
     last = signatures[-1]
-    if byte_range is None or byte_range[2] + byte_range[3] != len(data) or list(last.byte_range) != byte_range:
-        found.problems.append("the signature does not cover the whole file: something was added after signing")
+    ends_at_end = (byte_range is not None and byte_range[2] + byte_range[3] == len(data)
+                   and list(last.byte_range) == byte_range)
+    if not ends_at_end:
+        found.problems.append(_NOT_WHOLE)
     trust = [x509.Certificate.load(pem.unarmor(root.encode())[2]) for root in roots]
     context = ValidationContext(trust_roots=trust, allow_fetching=False)
     try:
@@ -123,7 +128,7 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination) -> None:
     except Exception as error:  # noqa: BLE001 - a visitor's file: any failure of the validator is a verdict
         found.problems.append(f"the signature cannot be checked ({type(error).__name__}: {error})")
         return
-    entire = status.coverage == SignatureCoverageLevel.ENTIRE_FILE and not found.problems
+    entire = ends_at_end and status.coverage == SignatureCoverageLevel.ENTIRE_FILE
     found.intact = bool(status.intact and status.valid and entire)
     found.trusted = bool(status.trusted)
     if status.signing_cert:
@@ -137,8 +142,8 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination) -> None:
         found.problems.append("the signature states a signing time no calendar holds")
     if not (status.intact and status.valid):
         found.problems.append("the PDF was changed after it was signed: its signature no longer matches its bytes")
-    elif not entire and not found.problems:
-        found.problems.append("the signature does not cover the whole file: something was added after signing")
+    elif ends_at_end and not entire:
+        found.problems.append(_NOT_WHOLE)
     if not status.trusted:
         found.problems.append("the signer's certificate does not chain to the laboratory's root")
 

@@ -151,7 +151,7 @@ def _check_signatory(user, password: str, request=None):
         reset(ip=getattr(request, "axes_ip_address", None), username=user.get_username())
 
 
-def _accepted_in_review(calibration: Calibration) -> None:
+def _accepted_in_review(calibration: Calibration, contributors: set[int]) -> None:
     """What the signature rests on, checked as the audit log sealed it: the calibration's status, and the
     newest acceptance in review, by someone who did not make the calibration what it is. A status set to
     "accepted" in the database, or an acceptance written or edited there, is refused."""
@@ -165,7 +165,7 @@ def _accepted_in_review(calibration: Calibration) -> None:
             raise WorkflowError(f"Not issued: {what} differs from what the audit log sealed ({', '.join(changed)}): "
                                 "it was changed outside the application. The laboratory's administrator should run "
                                 "verify_audit.")
-    if acceptance.user_id in abilities.contributors(calibration):
+    if acceptance.user_id in contributors:
         raise WorkflowError(f"Not issued: calibration #{calibration.pk} was accepted by one who measured, reduced or "
                             "changed it.")
     if acceptance.evaluation_key and acceptance.evaluation_key != certified_figures_and_key(calibration)[1]:
@@ -187,13 +187,14 @@ def certificate_issue(*, calibration: Calibration, user, password: str, request=
     _check_signatory(user, password, request)
     with transaction.atomic():
         calibration = _locked(calibration)
-        _check(abilities.issue(user, calibration))
+        made = abilities.contributors(calibration)  # once: the signatory's ability and the acceptance ask
+        _check(abilities.issue(user, calibration, made))
         _ready(calibration)
         current = calibration.certificates.filter(superseded_at__isnull=True).first()
         if current is not None:  # whatever moved its status back: it is issued once, then amended
             raise WorkflowError(f"Calibration #{calibration.pk} already has certificate {current}; "
                                 "a correction is an amendment of it.")
-        _accepted_in_review(calibration)
+        _accepted_in_review(calibration, made)
         now = timezone.now()
         if calibration.revises_id is not None:
             certificate = _issue_revision(calibration=calibration, user=user, now=now)
