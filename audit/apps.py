@@ -27,3 +27,17 @@ def audit_keys_check(app_configs, **kwargs):
     except ImproperlyConfigured as error:
         return [checks.Error(str(error), id="audit.E001")]
     return []
+
+
+@checks.register(checks.Tags.security, deploy=True)
+def append_only_check(app_configs, **kwargs):
+    """``check --deploy``, as the application's role: can this connection change or remove audit events?"""
+    from django.db import DatabaseError, connection
+
+    from audit import append_only
+
+    try:
+        found = append_only.weaknesses(connection)
+    except DatabaseError:  # no database yet: nothing to say of its privileges
+        return []
+    return [checks.Warning(problem, id="audit.W001") for problem in found]

@@ -24,6 +24,7 @@ SEALED = {
     "reports.certificate": (),
     "calibration.rtable": (),
     "calibration.fiducialfile": (),
+    "calibration.calibrator": (),
     "calibration.calibratorconfiguration": (),
     "calibration.equipment": (),
     "calibration.equipmentcertificate": (),
@@ -37,6 +38,11 @@ SEALED = {
     "calibration.customer": (),
     "calibration.camera": (),
     "calibration.plate": (),
+    # the history rows that say who edited a calibration, its specification or an authorisation (who is a
+    # contributor of a calibration rests on them: reports/abilities.py)
+    "calibration.historicalcalibration": (),
+    "calibration.historicalspecification": (),
+    "calibration.historicalauthorisation": (),
     # results, sealed as their SHA-256 (the seal would copy them whole); a reduction's r-tables by their ids
     "calibration.reduction": ("result",),
     "calibration.certifiedevaluation": ("inputs", "result"),
@@ -47,7 +53,8 @@ SEALED = {
 # Facts a seal derives from a record rather than copies: its results' and its collimators' SHA-256.
 _DERIVED = {"auth.user": ("roles", "credential"), "calibration.reduction": ("result_sha256", "rtable_ids"),
             "calibration.certifiedevaluation": ("inputs_sha256", "result_sha256"),
-            "calibration.calibratorconfiguration": ("collimators_sha256",)}
+            "calibration.calibratorconfiguration": ("collimators_sha256",),
+            "calibration.rtable": ("measurements_sha256",)}
 
 
 def _sha256_of(value) -> str:
@@ -87,6 +94,9 @@ def facts(obj) -> dict:
             found[name] = _sha256_of(getattr(obj, name.removesuffix("_sha256")))
         elif name == "rtable_ids":
             found[name] = sorted(obj.rtables.values_list("pk", flat=True)) if obj.pk else []
+        elif name == "measurements_sha256":
+            found[name] = _sha256_of(list(obj.measurements.order_by("pk").values_list(
+                "bank", "beta_nominal_deg", "r_mm", "line")) if obj.pk else [])
         elif name == "collimators_sha256":
             found[name] = _sha256_of(list(obj.collimators.order_by("pk").values_list(
                 "bank", "azimuth_deg", "beta_nominal_deg", "beta_deg")) if obj.pk else [])
@@ -100,13 +110,21 @@ def _latest_seal(obj) -> AuditEvent | None:
                                       object_id=str(obj.pk)).order_by("-id").first())
 
 
-def seal(obj, *, user=None) -> None:
-    """Append a seal of ``obj`` when its facts differ from its newest seal (in the caller's transaction)."""
+def seal(obj, *, user=None, created: bool = False) -> None:
+    """Append a seal of ``obj`` when its facts differ from its newest seal (in the caller's transaction). What
+    the stored row differed in before this save (``obj._changed_outside``, set by audit/signals.py) is kept in
+    the seal, so that a change made outside the application and then saved over stays found."""
+    outside, obj._changed_outside = getattr(obj, "_changed_outside", None) or [], None
     current = facts(obj)
     latest = _latest_seal(obj)
-    if latest is not None and _same(latest, current, obj):
+    if created and latest is not None:  # a new row under the id of a sealed one: that one was deleted unseen
+        outside = [f"a row of this id sealed before (event {latest.id}), deleted outside the application"]
+    if latest is not None and not outside and _same(latest, current, obj):
         return
-    audit.record(AuditEvent.Kind.SEAL, user=user, obj=obj, data={"facts": current})
+    data = {"facts": current}
+    if outside:
+        data["changed_outside"] = {"seal": latest.id if latest else None, "facts": outside}
+    audit.record(AuditEvent.Kind.SEAL, user=user, obj=obj, data=data)
 
 
 def _credential(obj, key_id: str | None = None) -> str:
@@ -130,10 +148,21 @@ def _differences(event: AuditEvent, obj) -> list[str]:
     return changed
 
 
-def unsealed(obj) -> list[str]:
-    """The facts in which ``obj`` differs from its newest seal; ["no seal"] when it has none."""
+# Facts the application changes through rows of another table before it saves the record again (a
+# configuration's collimators, an r-table's measurements, inserted in bulk after it): the check before that one
+# save (the record marked ``_related_inserted`` by the service) leaves them out; before any other save they
+# count like every fact.
+_CHANGED_BEFORE_SAVE = {"collimators_sha256", "measurements_sha256"}
+
+
+def unsealed(obj, *, before_save: bool = False) -> list[str]:
+    """The facts in which ``obj`` differs from its newest seal; ["no seal"] when it has none (``before_save``:
+    as the check before the application saves it again sees them)."""
     latest = _latest_seal(obj)
-    return ["no seal"] if latest is None else _differences(latest, obj)
+    if latest is None:
+        return ["no seal"]
+    found = _differences(latest, obj)
+    return [name for name in found if name not in _CHANGED_BEFORE_SAVE] if before_save else found
 
 
 def _same(event: AuditEvent, current: dict, obj) -> bool:
@@ -144,10 +173,14 @@ def check() -> list[str]:
     """Every sealed record against its newest seal, and every seal against its record: the problems found
     (empty when all agree). The application deletes no sealed record, so a seal whose row is gone names a
     deletion made outside it."""
-    latest = {}
+    latest, problems = {}, []
     for event in AuditEvent.objects.filter(kind=AuditEvent.Kind.SEAL).order_by("id").iterator():
         latest[(event.object_type, event.object_id)] = event
-    problems = []
+        if outside := event.data.get("changed_outside"):
+            before = f"its seal (event {outside['seal']})" if outside.get("seal") else "any seal"
+            problems.append(f"{event.object_type} {event.object_id}: its row differed from {before} in "
+                            f"{', '.join(outside['facts'])} when the application saved it again (event {event.id}): "
+                            "changed outside the application")
     for model in sealed_models():
         label = model._meta.label_lower
         queryset = model.objects.order_by("pk")

@@ -58,17 +58,36 @@ def _address(request) -> str:
     return client_address(request)
 
 
-def _seal_saved(sender, instance, raw=False, update_fields=None, **kwargs):
-    if raw or (update_fields is not None and set(update_fields) <= {"last_login"}):
+def _only_login(update_fields) -> bool:
+    return update_fields is not None and set(update_fields) <= {"last_login"}
+
+
+def _check_before_save(sender, instance, raw=False, update_fields=None, **kwargs):
+    """Before a sealed record is saved again, its row as stored against its newest seal: a change made outside
+    the application is kept in the next seal (``changed_outside``), never sealed over unseen."""
+    if raw or instance.pk is None or _only_login(update_fields):
+        return
+    stored = sender._base_manager.filter(pk=instance.pk).first()
+    if stored is not None:
+        # the one save that follows a bulk insert of the record's related rows expects those to differ
+        related_inserted, instance._related_inserted = getattr(instance, "_related_inserted", False), False
+        instance._changed_outside = seals.unsealed(stored, before_save=related_inserted)
+
+
+def _seal_saved(sender, instance, created=False, raw=False, update_fields=None, **kwargs):
+    if raw or _only_login(update_fields):
         return  # a fixture being loaded; a login's time, which nothing rests on
-    seals.seal(instance)
+    seals.seal(instance, created=created)
 
 
 def _seal_roles(sender, instance, action, reverse, pk_set, **kwargs):
+    if action in ("pre_add", "pre_remove", "pre_clear"):
+        if not reverse:
+            instance._changed_outside = seals.unsealed(instance)
+        return
     if action not in ("post_add", "post_remove", "post_clear"):
         return
-    User = get_user_model()
-    users = [instance] if not reverse else list(User.objects.filter(pk__in=pk_set or ()))
+    users = [instance] if not reverse else list(get_user_model().objects.filter(pk__in=pk_set or ()))
     for user in users:
         if hasattr(user, "_prefetched_objects_cache"):
             user._prefetched_objects_cache.pop("groups", None)
@@ -77,7 +96,11 @@ def _seal_roles(sender, instance, action, reverse, pk_set, **kwargs):
 
 def _seal_rtables(sender, instance, action, reverse, pk_set, **kwargs):
     """A reduction's r-tables are set after it is saved: its seal follows."""
-    if action in ("post_add", "post_remove", "post_clear") and not reverse:
+    if reverse:
+        return
+    if action in ("pre_add", "pre_remove", "pre_clear") and instance.pk is not None:
+        instance._changed_outside = seals.unsealed(instance)
+    elif action in ("post_add", "post_remove", "post_clear"):
         seals.seal(instance)
 
 
@@ -85,6 +108,7 @@ def connect_seals():
     from calibration.models import Reduction
 
     for model in seals.sealed_models():
+        pre_save.connect(_check_before_save, sender=model, dispatch_uid=f"seal-check-{model._meta.label_lower}")
         post_save.connect(_seal_saved, sender=model, dispatch_uid=f"seal-{model._meta.label_lower}")
     m2m_changed.connect(_seal_roles, sender=get_user_model().groups.through, dispatch_uid="seal-roles")
     m2m_changed.connect(_seal_rtables, sender=Reduction.rtables.through, dispatch_uid="seal-reduction-rtables")

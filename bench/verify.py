@@ -6,7 +6,9 @@ A scratch SQLite database with the demo lab (its issued certificate signed by a 
 own); then, anonymously through Django's test client, the median wall time and the server's own CPU
 time (this process and its children) of one POST to /verify/ with: the issued PDF, its DCC, and PDFs
 signed by a self-made key whose catalogue fans out 2^N ways to an object changed after the signature
-(tests/reports/hostile_files.py). Run by hand, never by the test suite.
+(tests/reports/hostile_files.py). Then an r-table workbook read as an upload is (its parse in the confined
+child, calibration/confined.py) and one with 2 MB of shared strings renamed xl/strs.xml, refused by its
+part cap (issue #29, 7). Run by hand, never by the test suite.
 """
 
 import argparse
@@ -58,6 +60,45 @@ def main():
             cpus.append(cpu_seconds() - cpu)
             assert expected in page, (name, page[page.find('id="verdict"'):][:400])
         print(f"{name:<28} {statistics.median(walls):>12.2f} s {statistics.median(cpus):>11.2f} s  {expected}")
+    workbooks(options.repeat)
+
+
+def workbooks(repeat: int) -> None:
+    import csv
+    import io
+    import zipfile
+
+    import openpyxl
+
+    from calibration.reduction import RTableError, read_calibrator, read_rtable
+
+    seed = ROOT / "calibration" / "demo" / "seed-plate-1A"
+    calibrator = read_calibrator(seed / "calibrator.csv")
+    book = openpyxl.Workbook()
+    for row in csv.reader(io.StringIO((seed / "I-II.csv").read_text())):
+        book.active.append([row[0], *map(float, row[1:])] if row[0] in ("I", "II") else row)
+    buffer = io.BytesIO()
+    book.save(buffer)
+    good = buffer.getvalue()
+    hostile = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(good)) as source, zipfile.ZipFile(hostile, "w", zipfile.ZIP_DEFLATED) as out:
+        for item in source.infolist():
+            out.writestr(item, source.read(item))
+        out.writestr("xl/strs.xml", b'<sst xmlns="http://schemas.openxmlformats.org/spreadsheetml/2006/main">'
+                     + b"<si><t>x</t></si>" * (2 * 2**20 // 17) + b"</sst>")
+    print(f"{'workbook':<28} {'wall (median)':>14} {'CPU (median)':>13}  verdict")
+    for name, data in (("seed I-II.xlsx", good), (f"strs.xml ({len(hostile.getvalue())} B)", hostile.getvalue())):
+        walls, cpus, verdict = [], [], ""
+        for _ in range(repeat):
+            wall, cpu = time.perf_counter(), cpu_seconds()
+            try:
+                read_rtable(data, calibrator, name="I-II.xlsx")
+                verdict = "read"
+            except RTableError as refused:
+                verdict = f"refused: {str(refused)[:60]}"
+            walls.append(time.perf_counter() - wall)
+            cpus.append(cpu_seconds() - cpu)
+        print(f"{name:<28} {statistics.median(walls):>12.2f} s {statistics.median(cpus):>11.2f} s  {verdict}")
 
 
 if __name__ == "__main__":

@@ -9,8 +9,8 @@ the same abilities again inside their transactions.
 
 from dataclasses import dataclass
 
-from calibration.permissions import has_role, role_required
-from calibration.roles import AUDITOR, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
+from calibration.permissions import has_role, held_back, role_required
+from calibration.roles import AUDITOR, LAB_ADMIN, REVIEWER, ROLE_WORK, SIGNATORY, TECHNICIAN
 
 ACTION_ROLES = {
     "record": (TECHNICIAN,),  # customers and cameras: create, edit
@@ -53,15 +53,20 @@ def refused(reason: str) -> Ability:
 
 
 def may(user, action: str) -> Ability:
-    """The role part of an action."""
+    """The role part of an action; for a role the user is in but whose work is not authorised today (or
+    awaits confirmation), the authorisation's reason."""
     if has_role(user, *ACTION_ROLES[action]):
         return ALLOWED
+    for role in ACTION_ROLES[action]:
+        if user.is_authenticated and role in held_back(user) and role in ROLE_WORK:
+            return authorised(user, ROLE_WORK[role])
     return Ability(False, _only(action))
 
 
 WORK_OF = {"calibration": "reduce", "review": "review", "issue": "sign"}
 WORK_NAMES = {"reduce": "measure, reduce and submit calibrations", "review": "review calibrations",
-              "sign": "sign certificates"}
+              "sign": "sign certificates", "administer": "administer the laboratory's accounts and equipment",
+              "audit": "audit the laboratory"}
 
 
 def authorised(user, work: str) -> Ability:
@@ -74,6 +79,11 @@ def authorised(user, work: str) -> Ability:
     today = timezone.localdate()
     if authorisation_on(user, work, today) is not None:
         return ALLOWED
+    from calibration.models import Authorisation
+
+    if Authorisation.objects.filter(user=user, work=work, awaiting_confirmation=True, revoked_on__isnull=True).exists():
+        return refused(f"Your authorisation to {WORK_NAMES[work]} awaits a second lab administrator's confirmation "
+                       "(four eyes): it holds once confirmed on the staff page.")
     return refused(f"You are not authorised to {WORK_NAMES[work]} on {today:%Y-%m-%d}: a lab administrator "
                    "records the authorisation, with its dates, on the staff page.")
 

@@ -25,7 +25,6 @@ from calibration.models import ApiToken, Calibration, Calibrator, Camera, Custom
 from calibration.parsers import StrictJSONParser
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
 from calibration.readiness import readiness
-from calibration.reduction import MAX_FILE_BYTES
 from calibration.throttling import forget_refused_attempt, username_wait_message
 from calibration.tokens import token_ttl
 
@@ -55,7 +54,7 @@ def invalid_upload(serializer) -> Response:
 
 
 def uploaded(file) -> services.UploadedFile:
-    return services.UploadedFile(name=file.name, content=file.read(MAX_FILE_BYTES + 1))
+    return services.UploadedFile.received(file)
 
 
 def reduction_document(reduction: Reduction) -> dict:
@@ -339,7 +338,8 @@ def certificate_of(data: dict) -> dict:
     """The calibrator's own certificate from an upload's fields (its file kept as received)."""
     found = {"issuer": data.get("certificate_issuer", ""), "number": data.get("certificate_number", "")}
     if data.get("certificate_file") is not None:
-        found["file"] = uploaded(data["certificate_file"])
+        found["file"] = services.UploadedFile.received(data["certificate_file"],
+                                                       services.MAX_EQUIPMENT_CERTIFICATE_BYTES)
     return found
 
 

@@ -6,4 +6,12 @@ class CalibrationConfig(AppConfig):
     verbose_name = "Calibration"
 
     def ready(self):
-        from calibration import tokens  # noqa: F401 - token revocation
+        from django.conf import settings
+
+        from calibration import confined, tokens  # noqa: F401 - token revocation
+        from calibration.reduction import readers
+
+        # an uploaded workbook is read in a confined child, within the limits of every file check
+        readers.workbook_reader = confined.workbook_rows
+        confined.WORKBOOK_LIMITS.update(cpu_seconds=settings.FILE_CHECK_CPU_SECONDS,
+                                        memory_bytes=settings.FILE_CHECK_MEMORY_MB * 2**20)

@@ -12,6 +12,7 @@ import base64
 import contextlib
 import fcntl
 import importlib
+import importlib.util
 import json
 import logging
 import os
@@ -63,6 +64,21 @@ def run(function: str, data: bytes, *, cpu_seconds: float = CPU_SECONDS, memory_
     return json.loads(done.stdout)
 
 
+SHEET = "calibration/reduction/sheet.py"
+# A workbook's reading: the same limits as every check (read at each call).
+WORKBOOK_LIMITS = {"cpu_seconds": CPU_SECONDS, "memory_bytes": MEMORY_BYTES}
+
+
+def workbook_rows(data: bytes, **limits) -> dict:
+    """A workbook's rows read in a confined child (calibration/reduction/sheet.py, ``rows_or_error``), or why
+    it could not be read, as the readers take it."""
+    try:
+        return run(f"{SHEET}:rows_or_error", data, **WORKBOOK_LIMITS, **limits)
+    except Unchecked as unchecked:
+        return {"error": [1, f"the workbook could not be read within the server's limits ({unchecked}); save "
+                             "the r-table alone in a new workbook"]}
+
+
 @contextlib.contextmanager
 def _slot():
     """One of CONCURRENCY lock files, held for the check (a lock ends with its process, so a killed server
@@ -87,6 +103,18 @@ def _slot():
         time.sleep(0.05)
 
 
+def _module(name: str):
+    """A module by its name, or by its file (``path/to/file.py``, relative to the project): loaded alone,
+    without its package's ``__init__`` (the reduction package's imports numpy and scipy, which a 256 MB
+    child cannot hold)."""
+    if not name.endswith(".py"):
+        return importlib.import_module(name)
+    spec = importlib.util.spec_from_file_location(Path(name).stem, _PROJECT / name)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _child(cpu_seconds: float, memory_bytes: int) -> None:
     """In the child: the limits first, then the file."""
     cpu = max(1, int(cpu_seconds + 0.999))
@@ -97,7 +125,7 @@ def _child(cpu_seconds: float, memory_bytes: int) -> None:
     try:
         request = json.loads(sys.stdin.buffer.read())
         module, _, name = request["function"].partition(":")
-        function = getattr(importlib.import_module(module), name)
+        function = getattr(_module(module), name)
         result = json.dumps(function(base64.b64decode(request["data"]), **request["arguments"]))
     except MemoryError:
         os._exit(_OUT_OF_MEMORY)

@@ -23,6 +23,8 @@ from calibration.reduction import MAX_FILE_BYTES
 from calibration.roles import STAFF_ROLES
 
 MAX_FILES_PER_UPLOAD = 20
+# What a certificate file input offers to choose (the content decides: calibration.services.certificate_file_type)
+CERTIFICATE_ACCEPT = ".pdf,.png,.jpg,.jpeg,.tif,.tiff,application/pdf,image/png,image/jpeg,image/tiff"
 
 
 class DateInput(forms.DateInput):
@@ -75,7 +77,9 @@ class EquipmentForm(forms.ModelForm):
 class EquipmentCertificateForm(forms.ModelForm):
     """A calibration certificate of a comparator or thermometer, with its file as received."""
 
-    file = forms.FileField(label="The certificate's file (PDF or scan), as received")
+    file = forms.FileField(label="The certificate's file, as received",
+                           help_text="A PDF, or a scan as PNG, JPEG or TIFF; at most 15 MB.",
+                           widget=forms.ClearableFileInput(attrs={"accept": CERTIFICATE_ACCEPT}))
 
     class Meta:
         model = EquipmentCertificate
@@ -107,7 +111,9 @@ class CalibratorConfigurationForm(forms.Form):
     certificate_issuer = forms.CharField(required=False, max_length=200, label="Certificate issued by",
                                          help_text="Who calibrated the calibrator")
     certificate_number = forms.CharField(required=False, max_length=100, label="Certificate number")
-    certificate_file = forms.FileField(required=False, label="The calibrator's certificate (PDF or scan)",
+    certificate_file = forms.FileField(required=False, label="The calibrator's certificate (PDF, or a scan as PNG, "
+                                                            "JPEG or TIFF; at most 15 MB)",
+                                       widget=forms.ClearableFileInput(attrs={"accept": CERTIFICATE_ACCEPT}),
                                        help_text="Kept as received")
     u_r_mm = forms.FloatField(required=False, min_value=1e-6, label="u(r) (mm)",
                               help_text="Standard uncertainty of one measured r; empty: the laboratory's setting")

@@ -600,7 +600,9 @@ class StaffProfile(models.Model):
     """What a certificate says of the person who signs it besides their name: their title (function)."""
 
     user = models.OneToOneField(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="staff_profile")
-    title = models.CharField(max_length=100, help_text="e.g. Head of the calibration laboratory")
+    title = models.CharField(max_length=100, blank=True, help_text="e.g. Head of the calibration laboratory")
+    invited_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
+                                   related_name="+", help_text="Who opened the account; empty: the command line")
 
     history = HistoricalRecords()
 
@@ -610,21 +612,27 @@ class StaffProfile(models.Model):
 
 class AuthorisationQuerySet(models.QuerySet):
     def in_force(self, day):
-        """The authorisations that hold on ``day``: begun, not past their last day, not revoked by then."""
-        return (self.filter(valid_from__lte=day).filter(Q(valid_until__isnull=True) | Q(valid_until__gte=day))
+        """The authorisations that hold on ``day``: confirmed, begun, not past their last day, not revoked by
+        then."""
+        return (self.filter(awaiting_confirmation=False, valid_from__lte=day)
+                .filter(Q(valid_until__isnull=True) | Q(valid_until__gte=day))
                 .filter(Q(revoked_on__isnull=True) | Q(revoked_on__gt=day)))
 
 
 class Authorisation(models.Model):
     """What a person is authorised to do (ISO/IEC 17025 6.2.5, 6.2.6): one kind of work, from a date until a
     last day (or further notice), granted by a lab administrator other than themselves. A role opens the pages;
-    the authorisation in force on the day is what lets a person submit, review or sign. Revoking it records
-    the day it stops (the record stays); a new period is a new authorisation."""
+    the authorisation in force on the day is what lets a person submit, review or sign, or administer the lab's
+    accounts and equipment. Four eyes: a grant holds only once a second administrator, independent of both the
+    grantee and the grantor, confirms it (calibration/services.py, ``authorisation_confirm``). Revoking it
+    records the day it stops (the record stays); a new period is a new authorisation."""
 
     class Work(models.TextChoices):
         REDUCE = "reduce", "Measure, reduce and submit"
         REVIEW = "review", "Review"
         SIGN = "sign", "Sign certificates"
+        ADMINISTER = "administer", "Administer accounts and equipment"
+        AUDIT = "audit", "Audit: read everything, the audit log included"
 
     user = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="authorisations")
     work = models.CharField(max_length=20, choices=Work.choices)
@@ -637,6 +645,10 @@ class Authorisation(models.Model):
     revoked_on = models.DateField(null=True, blank=True, help_text="The first day it no longer holds")
     revoked_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
                                    related_name="+")
+    awaiting_confirmation = models.BooleanField(default=False, help_text="Granted, not yet confirmed: not in force")
+    confirmed_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
+                                     related_name="+", help_text="The second administrator (or the site's superuser)")
+    confirmed_at = models.DateTimeField(null=True, blank=True)
 
     objects = AuthorisationQuerySet.as_manager()
     history = HistoricalRecords()
@@ -647,6 +659,9 @@ class Authorisation(models.Model):
             models.CheckConstraint(condition=Q(valid_until__isnull=True) | Q(valid_until__gte=models.F("valid_from")),
                                    name="authorisation_until_after_from"),
             models.CheckConstraint(condition=~Q(granted_by=models.F("user")), name="authorisation_not_self_granted"),
+            models.CheckConstraint(condition=~Q(confirmed_by=models.F("user"))
+                                   & ~Q(confirmed_by=models.F("granted_by")),
+                                   name="authorisation_confirmed_by_a_third"),
         ]
 
     def __str__(self):

@@ -6,7 +6,8 @@ for every staff role; each change needs its own role:
     Technician         records, r-table uploads, reductions, submission for review
     Reviewer           review (never of a calibration whose plates they uploaded or reduced)
     Signatory          issue and amend certificates
-    Lab administrator  calibrators and their configurations, customer users
+    Lab administrator  calibrators and their configurations, customer users, staff accounts (the role
+                       holds while its administer authorisation is in force: confirmed by a second one)
     Auditor            reads everything, the audit log and history included; changes nothing
     Customer           their own cameras and issued certificates only (the portal)
 
@@ -20,7 +21,7 @@ from django.contrib.auth.decorators import login_required
 from django.core.exceptions import PermissionDenied
 from rest_framework.permissions import SAFE_METHODS, BasePermission
 
-from calibration.roles import AUDITOR, CUSTOMER, LAB_ADMIN, REVIEWER, SIGNATORY, STAFF_ROLES, TECHNICIAN
+from calibration.roles import AUDITOR, CUSTOMER, LAB_ADMIN, REVIEWER, ROLE_WORK, SIGNATORY, STAFF_ROLES, TECHNICIAN
 
 __all__ = ["AUDITOR", "CUSTOMER", "LAB_ADMIN", "REVIEWER", "SIGNATORY", "TECHNICIAN", "STAFF_GROUPS", "has_role",
            "is_lab_staff", "role_required", "roles_of", "staff_required", "RolePermission"]
@@ -33,8 +34,37 @@ def roles_of(user) -> frozenset[str]:
     cached = getattr(user, "_lab_roles", None)
     if cached is None:
         cached = frozenset(user.groups.values_list("name", flat=True))
-        user._lab_roles = cached
+        user._lab_roles_held_back = held_back = _unconfirmed(user, cached)
+        user._lab_roles = cached = cached - held_back
     return cached
+
+
+def held_back(user) -> frozenset[str]:
+    """The roles the user is in but that do not hold today (their work is not authorised, or not yet)."""
+    roles_of(user)
+    return frozenset(getattr(user, "_lab_roles_held_back", ()))
+
+
+def _unconfirmed(user, roles) -> set[str]:
+    """The roles that do not hold (four eyes): one whose work has no authorisation in force today while the
+    account has one recorded (awaiting confirmation, withdrawn, revoked, expired or not begun); a lab
+    administrator's, unless its administer authorisation is in force. A role without any authorisation
+    recorded holds (the pages say its work is not authorised)."""
+    works = {ROLE_WORK[role]: role for role in roles if role in ROLE_WORK}
+    if not works:
+        return set()
+    from django.db.models import Q
+    from django.utils import timezone
+
+    from calibration.models import Authorisation
+
+    in_force, recorded = set(), set()
+    holding = Q(pk__in=Authorisation.objects.in_force(timezone.localdate()).values("pk"))
+    for work, holds in Authorisation.objects.filter(user=user, work__in=works).values_list("work", holding):
+        recorded.add(work)
+        if holds:
+            in_force.add(work)
+    return {role for work, role in works.items() if work not in in_force and (work in recorded or role == LAB_ADMIN)}
 
 
 def has_role(user, *roles: str) -> bool:

@@ -336,7 +336,7 @@ def cfl_trend_svg(points) -> str:
     from matplotlib.dates import AutoDateLocator, DateFormatter
 
     with rc_context(_STYLE):
-        figure = Figure(figsize=(4.8, 2.6))
+        figure = Figure(figsize=(4.4, 2.6))
         axes = figure.add_subplot()
         for issued, label in ((True, "issued"), (False, "not issued yet")):
             chosen = [p for p in points if p.issued == issued]
@@ -354,7 +354,7 @@ def cfl_trend_svg(points) -> str:
         axes.set_ylabel("CFL (mm)")
         axes.ticklabel_format(axis="y", useOffset=False)
         axes.yaxis.set_major_formatter("{x:.3f}")
-        locator = AutoDateLocator(minticks=2, maxticks=6)
+        locator = AutoDateLocator(minticks=2, maxticks=4)
         axes.xaxis.set_major_locator(locator)
         axes.xaxis.set_major_formatter(DateFormatter("%Y-%m-%d"))  # dates only: no time of day
         dates = [p.date for p in points]

@@ -11,8 +11,10 @@ import hashlib
 from dataclasses import dataclass
 from statistics import mean
 
+from django.contrib.auth.models import User
 from django.core.cache import caches
 from django.db.models import Count, Prefetch, Q, QuerySet
+from django.utils import timezone
 
 from calibration import reduction as core
 from calibration.models import (
@@ -32,6 +34,7 @@ from calibration.models import (
     Reduction,
     RTable,
 )
+from calibration.roles import WORK_ROLE
 
 KEY_FIGURES = ("efl_mm", "cfl_mm", "epsilon_deg", "point_of_symmetry_x_mm", "point_of_symmetry_y_mm")
 
@@ -184,6 +187,33 @@ def authorisation_on(user, work: str, day) -> Authorisation | None:
     if user is None or not user.is_authenticated:
         return None
     return Authorisation.objects.filter(user=user, work=work).in_force(day).order_by("-valid_from", "-id").first()
+
+
+def holders(work: str, day=None, *, open_ended: bool = False):
+    """The active accounts holding the role of ``work`` and an authorisation for it in force on ``day``
+    (``open_ended``: one with no last day)."""
+    records = Authorisation.objects.filter(work=work).in_force(day or timezone.localdate())
+    if open_ended:
+        records = records.filter(valid_until__isnull=True)
+    return User.objects.filter(is_active=True, groups__name=WORK_ROLE[work], pk__in=records.values("user")
+                               ).distinct()
+
+
+def lasting_administrators():
+    """The active lab administrators whose administration is in force today with no last day: the laboratory
+    keeps one whatever changes (an administration ending tomorrow would leave it none)."""
+    return holders(Authorisation.Work.ADMINISTER, open_ended=True)
+
+
+def unheld_works(day=None) -> list[str]:
+    """The kinds of work (measure, review, sign) nobody may do on ``day``, in one query (the dashboard says so)."""
+    works = (Authorisation.Work.REDUCE, Authorisation.Work.REVIEW, Authorisation.Work.SIGN)
+    held_by_role = Q()
+    for work in works:
+        held_by_role |= Q(work=work, user__groups__name=WORK_ROLE[work])
+    held = set(Authorisation.objects.in_force(day or timezone.localdate()).filter(held_by_role, user__is_active=True)
+               .values_list("work", flat=True).distinct())
+    return [work for work in works if work not in held]
 
 
 def active_rtables(plate: Plate) -> QuerySet[RTable]:

@@ -6,6 +6,7 @@ was.
 """
 
 import hashlib
+import re
 from dataclasses import dataclass
 from pathlib import PurePath
 
@@ -41,14 +42,16 @@ from calibration.models import (
     Specification,
     StaffProfile,
 )
-from calibration.roles import LAB_ADMIN, REVIEWER, SIGNATORY, STAFF_ROLES, TECHNICIAN
+from calibration.roles import LAB_ADMIN, ROLE_WORK, STAFF_ROLES
 from calibration.selectors import (
     active_fiducial_file,
     active_rtables,
-    authorisation_on,
     core_calibrator,
     core_rtable,
+    holders,
+    lasting_administrators,
     remember_rtable,
+    unheld_works,
 )
 from calibration.tokens import new_token
 
@@ -57,6 +60,12 @@ from calibration.tokens import new_token
 class UploadedFile:
     name: str
     content: bytes
+
+    @classmethod
+    def received(cls, file, limit: int = core.MAX_FILE_BYTES) -> "UploadedFile":
+        """A file of a request, read whole up to one byte more than ``limit``, so that the service says it
+        is too large (never a file silently cut to the limit)."""
+        return cls(name=file.name, content=file.read(limit + 1))
 
 
 class CalibrationFrozen(Exception):
@@ -197,37 +206,65 @@ def calibrator_configuration_create(
                or configuration.certificate_number or certificate_file else {})})
         _store_files([(file, configuration)])
         # saved again with its collimators, which a bulk insert announces to nobody: its seal holds them too
+        configuration._related_inserted = True  # the check before this save expects its collimators to differ
         configuration.save(update_fields=["calibrator"])
         if certificate_file is not None:
             storage.put(configuration.certificate_stored_as, certificate_file.content, configuration.certificate_sha256)
     return configuration
 
 
-MAX_EQUIPMENT_CERTIFICATE_BYTES = 20 * 1024 * 1024
+# Below the request's own limit (MAX_REQUEST_BYTES, 16 MB), so that the refusal names the file.
+MAX_EQUIPMENT_CERTIFICATE_BYTES = 15 * 1024 * 1024
+# The formats a certificate's file may be, told by its content (never by the name), each with the extension it
+# downloads under: a file must begin with its format's header and end with its format's end, so that a page
+# or a program with a format's magic bytes inside it is not taken for a certificate.
+CERTIFICATE_TYPES = "a PDF, or a scan as PNG, JPEG or TIFF"
+_PDF_HEADER = re.compile(rb"%PDF-[12]\.\d")
+_PNG_START, _PNG_END = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", b"\x00\x00\x00\x00IEND\xaeB`\x82"
+
+
+def certificate_file_type(content: bytes) -> str:
+    """The format of a certificate's file by its content ("pdf", "png", "jpg", "tif"), "" when none of them:
+    a PDF begins with its header and holds its end-of-file marker in its last KiB (an incremental update
+    after it is still a PDF); a PNG begins with its signature and header chunk and ends with its end chunk;
+    a JPEG begins with a start-of-image marker and ends with its end-of-image marker; a TIFF begins with its
+    byte order, its magic number and a first directory inside the file."""
+    if _PDF_HEADER.match(content) and b"%%EOF" in content[-1024:]:
+        return "pdf"
+    if content.startswith(_PNG_START) and content.endswith(_PNG_END):
+        return "png"
+    if content.startswith(b"\xff\xd8\xff") and content.rstrip(b"\x00\r\n").endswith(b"\xff\xd9"):
+        return "jpg"
+    for order, magic in (("little", b"II*\x00"), ("big", b"MM\x00*")):
+        if content.startswith(magic) and len(content) > 8 and 8 <= int.from_bytes(content[4:8], order) < len(content):
+            return "tif"
+    return ""
 
 
 def certificate_file_problem(file: UploadedFile) -> str:
-    """Why a certificate's file (a PDF, a scan: any format, kept as received) is refused; "" when it is not."""
+    """Why a certificate's file (a PDF or a scan, kept as received) is refused; "" when it is not."""
     if not file.content:
         return "the file is empty"
     if len(file.content) > MAX_EQUIPMENT_CERTIFICATE_BYTES:
         return f"the file is larger than {MAX_EQUIPMENT_CERTIFICATE_BYTES // 2**20} MB"
     if len(file.name) > MAX_FILE_NAME:
         return f"the file name is longer than {MAX_FILE_NAME} characters; rename it"
+    if not certificate_file_type(file.content):
+        return f"the file is not {CERTIFICATE_TYPES} (its content says so, whatever its name)"
     return ""
 
 
 def equipment_certificate_create(*, equipment: Equipment, file: UploadedFile, fields: dict,
                                  user=None) -> EquipmentCertificate:
-    """Record the calibration certificate of a comparator or thermometer, with its file as received (any
-    format: a PDF, a scan) and what it states (``fields``: issuer, number, calibrated_on, calibration_due,
-    traceability, and a comparator's repeatability_mm, scale_ppm, flatness_mm). Nothing is saved when a
-    field is refused.
+    """Record the calibration certificate of a comparator or thermometer, with its file as received (a PDF or
+    a scan as PNG, JPEG or TIFF, told by its content) and what it states (``fields``: issuer, number,
+    calibrated_on, calibration_due, traceability, and a comparator's repeatability_mm, scale_ppm,
+    flatness_mm). Nothing is saved when a field is refused.
 
     Raises
     ------
     django.core.exceptions.ValidationError
-        A field refused (by name), or the file empty or too large (``file``).
+        A field refused (by name), or the file empty, too large or of another format (``file``).
     """
     if problem := certificate_file_problem(file):
         raise ValidationError({"file": f"{file.name[:60]}: {problem}."})
@@ -346,6 +383,8 @@ def rtables_upload(
                 )
                 for beta, r_mm, line in zip(table.beta_nominal_deg, r_values, lines)
             ], Measurement, default_user=user)
+            rtable._related_inserted = True  # its seal holds its measurements, inserted in bulk after it
+            rtable.save_without_historical_record(update_fields=["sha256"])
         for file, _ in fiducials:
             new_files.append((file, _fiducial_file_store(plate=plate, file=file, user=user, now=now)))
         stored = list(active_rtables(plate))
@@ -546,6 +585,8 @@ def calibration_revise(*, calibration: Calibration, user, reason: str) -> Calibr
             bulk_create_with_history([
                 Measurement(rtable=copy, bank=m.bank, beta_nominal_deg=m.beta_nominal_deg, r_mm=m.r_mm, line=m.line)
                 for m in rtable.measurements.all()], Measurement, default_user=user)
+            copy._related_inserted = True  # its seal holds its measurements, inserted in bulk after it
+            copy.save_without_historical_record(update_fields=["sha256"])
             copied["rtables"] += 1
         fiducials = active_fiducial_file(plate)
         if fiducials is not None:
@@ -709,12 +750,13 @@ def certified_evaluation(*, calibration: Calibration) -> CertifiedEvaluation:
 def account_create(*, username: str, roles: tuple[str, ...] = (), password: str | None = None, email: str = "",
                    first_name: str = "", last_name: str = "", title: str = "", user=None) -> User:
     """A lab account with its roles (groups) and, for a signatory, the title their certificates print;
-    without ``password`` none is usable until one is chosen."""
+    without ``password`` none is usable until one is chosen. ``user`` invites it (None: the command line); the
+    work of its roles is granted by ``user`` and holds once a second administrator confirms it."""
     with transaction.atomic():
         account = User.objects.create_user(username, email=email, password=password, first_name=first_name,
                                            last_name=last_name)
-        if title:
-            StaffProfile.objects.create(user=account, title=title)
+        if title or user is not None:
+            StaffProfile.objects.create(user=account, title=title, invited_by=user)
         if password is None:
             account.set_unusable_password()
             account.save(update_fields=["password"])
@@ -725,14 +767,42 @@ def account_create(*, username: str, roles: tuple[str, ...] = (), password: str 
     return account
 
 
-# The work each role does, for which a person holding it needs an authorisation in force (ISO/IEC 17025 6.2).
-ROLE_WORK = {TECHNICIAN: Authorisation.Work.REDUCE, REVIEWER: Authorisation.Work.REVIEW,
-             SIGNATORY: Authorisation.Work.SIGN}
+class AccountRefused(Exception):
+    """A change to an account or an authorisation that the rules refuse (the message says which and why)."""
+
+
+class LastOfItsKind(AccountRefused):
+    """The change would leave nobody authorised for a kind of work: it is made only when confirmed."""
+
+    def __init__(self, works: list[str]):
+        self.works = works
+        names = " and ".join(abilities.WORK_NAMES[work] for work in works)
+        super().__init__(f"After this change nobody may {names}: no active colleague would hold an authorisation "
+                         "in force for it.")
+
+
+def _needs_confirmation(work: str, user) -> bool:
+    """Four eyes: a grant holds once a second administrator confirms it. Not a grant from the command line
+    (``user`` None: the site's operator), nor the first administrator's, granted by the site's superuser when
+    the laboratory has none in force."""
+    if user is None:
+        return False
+    return not (user.is_superuser and work == Authorisation.Work.ADMINISTER and not holders(work).exists())
+
+
+def _grant(account: User, work: str, valid_from, valid_until, user) -> Authorisation:
+    record = Authorisation(user=account, work=work, valid_from=valid_from, valid_until=valid_until,
+                           granted_by=user if user is not None and user.pk != account.pk else None,
+                           awaiting_confirmation=_needs_confirmation(work, user))
+    record.full_clean()
+    record.save()
+    return record
 
 
 def authorisation_grant(*, account: User, work: str, valid_from, valid_until=None, user) -> Authorisation:
     """Authorise ``account`` for ``work`` from ``valid_from`` until ``valid_until`` (the last day; None: until
-    revoked), granted by ``user``: a lab administrator, never for themselves. An audit event.
+    revoked), granted by ``user``: a lab administrator, never for themselves. It holds once a second
+    administrator confirms it (``authorisation_confirm``). An audit event.
 
     Raises
     ------
@@ -752,18 +822,93 @@ def authorisation_grant(*, account: User, work: str, valid_from, valid_until=Non
         raise ValidationError({"valid_from": f"An authorisation starts on the day it is granted or later, not "
                                              f"before ({valid_from:%Y-%m-%d} is before today, {today:%Y-%m-%d})."})
     with transaction.atomic():
-        record = Authorisation(user=account, work=work, valid_from=valid_from, valid_until=valid_until,
-                               granted_by=user)
-        record.full_clean()
-        record.save()
+        record = _grant(account, work, valid_from, valid_until, user)
         events.record(EventKind.RECORD, user=user, obj=record, data={
             "action": "authorised", "username": account.username, "work": work, "valid_from": str(valid_from),
-            "valid_until": str(valid_until) if valid_until else None})
+            "valid_until": str(valid_until) if valid_until else None,
+            "awaiting_confirmation": record.awaiting_confirmation})
     return record
 
 
-def authorisation_revoke(*, authorisation: Authorisation, user, on=None) -> Authorisation:
-    """End an authorisation from ``on`` (default today: it no longer holds today); the record stays."""
+def _invitation_line(account) -> set[int]:
+    """The ids of who invited ``account``, who invited them, and so on (the site's superusers end a line)."""
+    line, seen = set(), account
+    while seen is not None and not seen.is_superuser:
+        profile = StaffProfile.objects.filter(user=seen).select_related("invited_by").first()
+        seen = profile.invited_by if profile is not None else None
+        if seen is None or seen.pk in line:
+            break
+        line.add(seen.pk)
+    return line
+
+
+def confirmation_refused(record: Authorisation, user) -> str:
+    """Why ``user`` may not confirm the grant ``record`` ("" when they may). The confirmer is a second pair of
+    eyes: an active lab administrator in force or the site's superuser, neither the grantee nor the grantor,
+    and (a superuser apart) nobody either of them invited nor anyone who invited either of them, at any remove
+    (an administrator's puppet accounts confirm nothing)."""
+    if not record.awaiting_confirmation or record.revoked_on is not None:
+        return "This grant awaits no confirmation."
+    if not user.is_active or not (user.is_superuser or abilities.may(user, "accounts")):
+        return "Only a lab administrator, or the site's superuser, confirms a grant."
+    if user.pk == record.user_id:
+        return "Nobody confirms their own authorisation."
+    if user.pk == record.granted_by_id:
+        return "The one who granted it does not confirm it: a second lab administrator does."
+    if user.is_superuser:
+        return ""
+    mine = _invitation_line(user)
+    for party in (record.user, record.granted_by):
+        if party is not None and (party.pk in mine or user.pk in _invitation_line(party)):
+            return (f"You and {party.username} are in one line of invitations: a lab administrator independent of "
+                    "both the grantee and the grantor confirms it (in a laboratory with one, the site's superuser).")
+    return ""
+
+
+def authorisation_confirm(*, authorisation: Authorisation, user) -> Authorisation:
+    """Confirm a grant awaiting it: from now it holds on its dates. An audit event.
+
+    Raises
+    ------
+    AccountRefused
+        ``confirmation_refused`` says why (the grant is not touched).
+    """
+    with transaction.atomic():
+        record = Authorisation.objects.select_for_update().get(pk=authorisation.pk)
+        problem = confirmation_refused(record, user)
+        if problem:
+            raise AccountRefused(problem)
+        record.awaiting_confirmation, record.confirmed_by, record.confirmed_at = False, user, timezone.now()
+        record.save(update_fields=["awaiting_confirmation", "confirmed_by", "confirmed_at"])
+        events.record(EventKind.RECORD, user=user, obj=record, data={
+            "action": "authorisation confirmed", "username": record.user.username, "work": record.work,
+            "granted_by": record.granted_by.username if record.granted_by else None})
+    _forget_roles(record.user)
+    return record
+
+
+def _forget_roles(account) -> None:
+    if hasattr(account, "_lab_roles"):
+        del account._lab_roles
+
+
+def _refuse_unless_held(before: list[str], confirm_last: bool) -> None:
+    """Inside the change's transaction, after it: refused (rolled back) when a kind of work held before it is
+    held by nobody now, unless the administrator confirmed exactly that."""
+    now_unheld = [work for work in unheld_works() if work not in before]
+    if now_unheld and not confirm_last:
+        raise LastOfItsKind(now_unheld)
+
+
+def authorisation_revoke(*, authorisation: Authorisation, user, on=None, confirm_last: bool = False) -> Authorisation:
+    """End an authorisation from ``on`` (default today: it no longer holds today); the record stays. A grant
+    awaiting confirmation is withdrawn the same way.
+
+    Raises
+    ------
+    LastOfItsKind
+        Nobody would then hold that kind of work, and ``confirm_last`` is False (nothing changed).
+    """
     if not abilities.may(user, "accounts"):
         raise AccountRefused("Only a lab administrator revokes authorisations.")
     on = on or timezone.localdate()
@@ -771,10 +916,18 @@ def authorisation_revoke(*, authorisation: Authorisation, user, on=None) -> Auth
         record = Authorisation.objects.select_for_update().get(pk=authorisation.pk)
         if record.revoked_on is not None and record.revoked_on <= on:
             return record
+        if record.work == Authorisation.Work.ADMINISTER and record.user_id == user.pk:
+            raise AccountRefused("You cannot revoke your own administration; ask another lab administrator.")
+        unheld, had_administrator = unheld_works(), lasting_administrators().exists()
         _revoke(record, user, on)
+        if had_administrator and not lasting_administrators().exists():
+            raise AccountRefused("That would leave the laboratory without an active lab administrator: appoint "
+                                 "another first.")
+        _refuse_unless_held(unheld, confirm_last)
         events.record(EventKind.RECORD, user=user, obj=record, data={
             "action": "authorisation revoked", "username": record.user.username, "work": record.work,
             "revoked_on": str(on)})
+    _forget_roles(record.user)
     return record
 
 
@@ -785,28 +938,34 @@ def _revoke(record: Authorisation, user, on) -> None:
 
 
 def _authorise_roles(account: User, added, removed, user) -> None:
-    """A role given is its work authorised from today (granted by ``user``); a role taken, its authorisations
+    """A role given is its work granted from today by ``user`` (confirmed by a second administrator unless
+    ``user`` is None, the command line); a role taken, its authorisations (and grants awaiting confirmation)
     revoked from today."""
     today = timezone.localdate()
-    granted_by = user if user is not None and user.pk != account.pk else None
     for role in added:
-        if role in ROLE_WORK and authorisation_on(account, ROLE_WORK[role], today) is None:
-            Authorisation.objects.create(user=account, work=ROLE_WORK[role], valid_from=today, granted_by=granted_by)
+        if role in ROLE_WORK and not Authorisation.objects.filter(
+                user=account, work=ROLE_WORK[role], revoked_on__isnull=True, valid_from__lte=today).filter(
+                models.Q(valid_until__isnull=True) | models.Q(valid_until__gte=today)).exists():
+            _grant(account, ROLE_WORK[role], today, None, user)
     for role in removed:
         if role in ROLE_WORK:
             for record in Authorisation.objects.filter(user=account, work=ROLE_WORK[role], revoked_on__isnull=True):
                 _revoke(record, user, today)
 
 
-class AccountRefused(Exception):
-    """A change to an account that would lock the laboratory out of its own administration."""
-
-
-def account_update(*, account: User, roles: tuple[str, ...], active: bool, user, title: str | None = None) -> User:
+def account_update(*, account: User, roles: tuple[str, ...], active: bool, user, title: str | None = None,
+                   confirm_last: bool = False) -> User:
     """Give and take an account's staff roles, (de)activate it and, unless ``title`` is None, set the title
-    its certificates print, in one transaction with its event.
+    its certificates print, in one transaction with its event. A role given is its work granted, holding once
+    a second administrator confirms it.
     A deactivated account cannot log in and its API tokens are revoked; nothing of its work changes.
-    Nobody takes the lab administrator role from themselves or deactivates themselves."""
+    Nobody takes the lab administrator role from themselves or deactivates themselves.
+
+    Raises
+    ------
+    LastOfItsKind
+        Nobody would then be authorised for a kind of work held before, and ``confirm_last`` is False.
+    """
     unknown = set(roles) - set(STAFF_ROLES)
     if unknown:
         raise AccountRefused(f"Unknown role {sorted(unknown)[0]!r}; the roles are {', '.join(STAFF_ROLES)}.")
@@ -828,9 +987,11 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
         # One change of accounts at a time (the lab administrators' group row is the lock): two administrators
         # removing each other at once are served one after the other, and the second is refused below.
         Group.objects.get_or_create(name=LAB_ADMIN)
-        admins = Group.objects.select_for_update().get(name=LAB_ADMIN)
-        if not user.is_superuser and not admins.user_set.filter(pk=user.pk, is_active=True).exists():
+        Group.objects.select_for_update().get(name=LAB_ADMIN)
+        administrators = holders(Authorisation.Work.ADMINISTER)
+        if not user.is_superuser and not administrators.filter(pk=user.pk).exists():
             raise AccountRefused("You are no longer an active lab administrator: nothing was changed.")
+        had_administrator, unheld = lasting_administrators().exists(), unheld_works()
         account = User.objects.select_for_update().get(pk=account.pk)
         before = sorted(account.groups.filter(name__in=STAFF_ROLES).values_list("name", flat=True))
         account.groups.remove(*Group.objects.filter(name__in=set(STAFF_ROLES) - set(roles)))
@@ -847,11 +1008,11 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
         title = was_title if title is None else title
         if title != was_title:
             StaffProfile.objects.update_or_create(user=account, defaults={"title": title})
-        if not admins.user_set.filter(is_active=True).exists():
+        if had_administrator and not lasting_administrators().exists():
             raise AccountRefused(f"That would leave the laboratory without an active lab administrator: "
                                  f"{account.username} stays one until another is appointed.")
-        if hasattr(account, "_lab_roles"):
-            del account._lab_roles
+        _refuse_unless_held(unheld, confirm_last)
+        _forget_roles(account)
         events.record(EventKind.RECORD, user=user, obj=account, data={
             "action": "account changed", "username": account.username, "roles": [before, sorted(roles)],
             "active": [was_active, active], **({"title": [was_title, title]} if title != was_title else {})})

@@ -39,6 +39,7 @@ urlpatterns = [
     path("staff/<int:pk>/", views.staff_account_update, name="staff-edit"),
     path("staff/authorisations/", views.staff_authorisation_grant, name="authorisation-new"),
     path("staff/authorisations/<int:pk>/revoke/", views.staff_authorisation_revoke, name="authorisation-revoke"),
+    path("staff/authorisations/<int:pk>/confirm/", views.staff_authorisation_confirm, name="authorisation-confirm"),
     path("plates/<int:pk>/files/<str:kind>/<int:file_pk>/", views.received_file, name="received-file"),
     path("plates/<int:pk>/reduce/", views.plate_reduce, name="plate-reduce"),
 ]

@@ -48,7 +48,6 @@ from calibration.models import (
     Specification,
 )
 from calibration.permissions import staff_required
-from calibration.reduction import MAX_FILE_BYTES
 from calibration.roles import STAFF_ROLES
 
 PAGE_SIZE = 25
@@ -78,8 +77,11 @@ def _found(select, pk: int, noun: str):
 
 
 def _uploaded(file) -> services.UploadedFile:
-    # One byte more than the limit, so the reader can say the file is too large.
-    return services.UploadedFile(name=file.name, content=file.read(MAX_FILE_BYTES + 1))
+    return services.UploadedFile.received(file)
+
+
+def _certificate_file(file) -> services.UploadedFile:
+    return services.UploadedFile.received(file, services.MAX_EQUIPMENT_CERTIFICATE_BYTES)
 
 
 def _edit(request, model, form_class, pk, noun, message, initial=None):
@@ -224,7 +226,7 @@ def calibrator_configuration_create(request, pk: int):
                 uncertainties={name: form.cleaned_data[name] for name in form.UNCERTAINTIES},
                 certificate={"issuer": form.cleaned_data["certificate_issuer"],
                              "number": form.cleaned_data["certificate_number"],
-                             **({"file": _uploaded(form.cleaned_data["certificate_file"])}
+                             **({"file": _certificate_file(form.cleaned_data["certificate_file"])}
                                 if form.cleaned_data["certificate_file"] else {})},
             )
         except services.UploadRejected as rejected:
@@ -276,7 +278,7 @@ def equipment_certificate_create(request, pk: int):
     if form.is_valid():
         try:
             services.equipment_certificate_create(
-                equipment=item, file=_uploaded(form.cleaned_data["file"]), user=request.user,
+                equipment=item, file=_certificate_file(form.cleaned_data["file"]), user=request.user,
                 fields={name: form.cleaned_data[name] for name in form._meta.fields if name in form.fields})
         except ValidationError as invalid:
             add_errors(form, invalid)
@@ -292,15 +294,18 @@ def configuration_certificate_file(request, pk: int, configuration_pk: int):
     record = get_object_or_404(CalibratorConfiguration, pk=configuration_pk, calibrator_id=pk)
     if not record.certificate_stored_as:
         raise Http404("No certificate file recorded")
-    return file_download(storage.read(record.certificate_stored_as, record.certificate_sha256),
-                         record.certificate_file_name, record.certificate_sha256)
+    content = storage.read(record.certificate_stored_as, record.certificate_sha256)
+    return file_download(content, record.certificate_file_name, record.certificate_sha256,
+                         extension=services.certificate_file_type(content) or "bin")
 
 
 @staff_required
 def equipment_certificate_file(request, pk: int, certificate_pk: int):
     """An equipment certificate's file, exactly as received (its bytes checked against its SHA-256)."""
     record = get_object_or_404(EquipmentCertificate, pk=certificate_pk, equipment_id=pk)
-    return file_download(bytes(record.content), record.file_name, record.sha256)
+    content = bytes(record.content)
+    return file_download(content, record.file_name, record.sha256,
+                         extension=services.certificate_file_type(content) or "bin")
 
 
 # --- calibrations and plates -------------------------------------------------
@@ -550,10 +555,13 @@ def _staff_page(request, invite_form, status=200, authorisation_form=None):
     today = timezone.localdate()
     shown = Authorisation.objects.filter(user__in=[account for account, _ in rows])
     in_force = set(shown.in_force(today).values_list("pk", flat=True))
-    authorisations = [(record, record.pk in in_force)
-                      for record in shown.select_related("user", "granted_by", "revoked_by")]
+    authorisations = [(record, record.pk in in_force,
+                       services.confirmation_refused(record, request.user) if record.awaiting_confirmation else "")
+                      for record in shown.select_related("user", "granted_by", "revoked_by", "confirmed_by")]
     return render(request, "calibration/staff.html", {
         "rows": rows, "roles": STAFF_ROLES, "form": invite_form, "authorisations": authorisations,
+        "pending_count": sum(1 for record, _, _ in authorisations
+                             if record.awaiting_confirmation and not record.revoked_on),
         "authorisation_form": authorisation_form or AuthorisationForm(accounts=_staff_accounts(),
                                                                       initial={"valid_from": today})},
         status=status)
@@ -574,17 +582,50 @@ def staff_authorisation_grant(request):
         except ValidationError as invalid:
             add_errors(form, invalid)
         else:
-            messages.success(request, f"Authorised {record.user.username}: {record}.")
+            pending = (" It holds once a second lab administrator (or, in a laboratory with one, the site's superuser) "
+                       "confirms it." if record.awaiting_confirmation else "")
+            messages.success(request, f"Authorised {record.user.username}: {record}.{pending}")
             return redirect("calibration:staff")
     return _staff_page(request, StaffInviteForm(), status=400, authorisation_form=form)
 
 
 @action_required("accounts")
 @require_POST
+def staff_authorisation_confirm(request, pk: int):
+    record = get_object_or_404(Authorisation, pk=pk, user__in=_staff_accounts())
+    try:
+        services.authorisation_confirm(authorisation=record, user=request.user)
+    except services.AccountRefused as refused:
+        messages.error(request, str(refused))
+    else:
+        messages.success(request, f"Confirmed: {record.user.username} is authorised, {record}.")
+    return redirect("calibration:staff")
+
+
+def _confirm_last(request, refused: services.LastOfItsKind, action: str):
+    """The page that asks before a change leaves nobody authorised for a kind of work: the same form again,
+    with the administrator's confirmation."""
+    return render(request, "calibration/confirm_last.html", {
+        "message": str(refused), "action": action,
+        "fields": [(name, value) for name, values in request.POST.lists() if name not in ("csrfmiddlewaretoken",
+                                                                                          "confirm_last")
+                   for value in values]}, status=409)
+
+
+@action_required("accounts")
+@require_POST
 def staff_authorisation_revoke(request, pk: int):
     record = get_object_or_404(Authorisation, pk=pk, user__in=_staff_accounts())
-    services.authorisation_revoke(authorisation=record, user=request.user)
-    messages.success(request, f"Revoked from today: {record.user.username}, {record.get_work_display().lower()}.")
+    try:
+        services.authorisation_revoke(authorisation=record, user=request.user,
+                                      confirm_last=request.POST.get("confirm_last") == "yes")
+    except services.LastOfItsKind as refused:
+        return _confirm_last(request, refused, request.path)
+    except services.AccountRefused as refused:
+        messages.error(request, str(refused))
+    else:
+        what = "Withdrawn" if record.awaiting_confirmation else "Revoked from today"
+        messages.success(request, f"{what}: {record.user.username}, {record.get_work_display().lower()}.")
     return redirect("calibration:staff")
 
 
@@ -612,7 +653,9 @@ def staff_account_update(request, pk: int):
     try:
         services.account_update(account=account, roles=tuple(request.POST.getlist("roles")),
                                 active=request.POST.get("active") == "on", title=request.POST.get("title"),
-                                user=request.user)
+                                user=request.user, confirm_last=request.POST.get("confirm_last") == "yes")
+    except services.LastOfItsKind as refused:
+        return _confirm_last(request, refused, request.path)
     except services.AccountRefused as refused:
         messages.error(request, str(refused))
     else:

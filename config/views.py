@@ -10,6 +10,8 @@ from django.urls import reverse, reverse_lazy
 from django.views.decorators.cache import never_cache
 from django.views.decorators.debug import sensitive_post_parameters
 
+from calibration.permissions import STAFF_GROUPS as STAFF_ROLES
+from calibration.permissions import is_lab_staff
 from config.dashboard import dashboard
 
 
@@ -18,6 +20,10 @@ def home(request):
     """A customer's account starts at their portal; the lab's staff at their dashboard."""
     if hasattr(request.user, "membership"):
         return redirect("reports:portal")
+    if not is_lab_staff(request.user) and request.user.groups.filter(name__in=STAFF_ROLES).exists():
+        # a new colleague whose roles are not confirmed yet
+        return render(request, "awaiting_confirmation.html", {"pending": request.user.authorisations.filter(
+            awaiting_confirmation=True, revoked_on__isnull=True)})
     return dashboard(request)
 
 

@@ -36,14 +36,30 @@ def contributors_of(calibrations) -> dict[int, set[int]]:
 
 
 def reviewers_of(calibrations) -> dict[int, set[int]]:
-    """Who accepted each calibration in review, by the workflow's events (one query)."""
+    """Who reviewed each calibration: accepted it, by the workflow's events, or decided on its failed model
+    check, it or any calibration it revises (a revision re-certifies what they reviewed); two queries, and
+    one per generation of revisions. None of them signs it."""
+    from calibration.models import ModelCheckDecision
     from reports.models import WorkflowEvent
 
-    found = {c.pk: set() for c in calibrations}
+    lines = {c.pk: {c.pk} for c in calibrations}  # each calibration and those it revises
+    parents = {c.pk: c.revises_id for c in calibrations if c.revises_id}
+    while parents:
+        for child, parent in parents.items():
+            for line in lines.values():
+                if child in line:
+                    line.add(parent)
+        parents = dict(Calibration.objects.filter(pk__in=set(parents.values()), revises__isnull=False)
+                       .values_list("pk", "revises"))
+    reviewed = {}
+    ids = set().union(*lines.values()) if lines else set()
     for calibration, user in WorkflowEvent.objects.filter(
-            calibration__in=list(found), kind=WorkflowEvent.Kind.ACCEPTED).values_list("calibration", "user"):
-        found[calibration].add(user)
-    return found
+            calibration__in=ids, kind=WorkflowEvent.Kind.ACCEPTED).values_list("calibration", "user"):
+        reviewed.setdefault(calibration, set()).add(user)
+    for calibration, user in ModelCheckDecision.objects.filter(calibration__in=ids).values_list(
+            "calibration", "decided_by"):
+        reviewed.setdefault(calibration, set()).add(user)
+    return {pk: set().union(*(reviewed.get(member, set()) for member in line)) for pk, line in lines.items()}
 
 
 def contributors(calibration: Calibration) -> set[int]:
@@ -58,8 +74,8 @@ def submit(user, calibration: Calibration) -> Ability:
     if not calibration.is_editable:
         return Ability(False, f"Only a calibration in progress can be submitted; this one is "
                               f"{calibration.get_status_display().lower()}.")
-    if not may(user, "calibration"):
-        return Ability(False, "Only a technician submits a calibration for review.")
+    if not (role := may(user, "calibration")):
+        return role if role.actionable else Ability(False, "Only a technician submits a calibration for review.")
     if not (work := authorised(user, "reduce")):
         return work
     summary = calibration_summary(calibration)
@@ -72,8 +88,8 @@ def review(user, calibration: Calibration, known_contributors: set[int] | None =
     """``known_contributors``: the calibration's, when a list has fetched them for all its rows."""
     if calibration.status != Calibration.Status.SUBMITTED:
         return Ability(False, "Only a submitted calibration can be reviewed.")
-    if not may(user, "review"):
-        return Ability(False, "Only a reviewer reviews a calibration.")
+    if not (role := may(user, "review")):
+        return role if role.actionable else Ability(False, "Only a reviewer reviews a calibration.")
     if not (work := authorised(user, "review")):
         return work
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
@@ -85,13 +101,18 @@ def decide_model_check(user, calibration: Calibration, known_contributors: set[i
     """A reviewer who did not measure it records the decision on a failed model check, before issue."""
     if calibration.status in (Calibration.Status.ACCEPTED, Calibration.Status.ISSUED):
         return Ability(False, "The decision on the model check is taken before the calibration is accepted.")
-    if not may(user, "review"):
-        return Ability(False, "Only a reviewer decides on a failed model check.")
+    if not (role := may(user, "review")):
+        return role if role.actionable else Ability(False, "Only a reviewer decides on a failed model check.")
     if not (work := authorised(user, "review")):
         return work
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
         return refused("You measured, reduced or changed this calibration; another reviewer must decide.")
     return ALLOWED
+
+
+def request_decision(user, calibration: Calibration) -> Ability:
+    """A technician who has the calibration in hand asks a reviewer to decide on its failed model check."""
+    return change_calibration(user, calibration)
 
 
 def lab_address() -> Ability:
@@ -100,8 +121,8 @@ def lab_address() -> Ability:
 
 def sign(user) -> Ability:
     """Sign a certificate (issue or amend): a signatory's, while the laboratory's address is set."""
-    if not may(user, "issue"):
-        return Ability(False, "Only a signatory issues certificates.")
+    if not (role := may(user, "issue")):
+        return role if role.actionable else Ability(False, "Only a signatory issues certificates.")
     if not (work := authorised(user, "sign")):
         return work
     return lab_address()
@@ -117,7 +138,8 @@ def issue(user, calibration: Calibration, known_contributors: set[int] | None = 
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
         return refused("You measured, reduced or changed this calibration; another signatory must sign it.")
     if user.pk in (known_reviewers if known_reviewers is not None else reviewers(calibration)):
-        return refused("You accepted this calibration in review; another signatory must sign it.")
+        return refused("You reviewed this calibration (accepted it, or decided on its model check); another "
+                       "signatory must sign it.")
     return ALLOWED
 
 
@@ -174,6 +196,7 @@ def for_calibration(user, calibration: Calibration, current_certificate=None) ->
         "review": review(user, calibration, measured_by),
         "issue": issue(user, calibration, measured_by),
         "decide": decide_model_check(user, calibration, measured_by),
+        "request_decision": request_decision(user, calibration),
         "amend": amend(user, current_certificate) if current_certificate is not None else Ability(False),
         "revise": revise(user, current_certificate) if current_certificate is not None else Ability(False),
         "reverify": may(user, "reverify"),

@@ -68,7 +68,7 @@ class Examination:
 
 
 def kind_of(data: bytes) -> str:
-    head = data[:1024].lstrip()
+    head = data[:1024].removeprefix(b"\xef\xbb\xbf").lstrip()  # an editor may have saved it with a BOM
     if head.startswith(b"%PDF"):
         return "pdf"
     if head.startswith(b"<") and b"digitalCalibrationCertificate" in data[:4096]:

@@ -103,6 +103,7 @@ class WorkflowEvent(models.Model):
         ISSUED = "issued", "Certificate issued"
         AMENDED = "amended", "Certificate amended"
         DECIDED = "decided", "Model check decided"
+        DECISION_REQUESTED = "decision_requested", "Decision on the model check asked of a reviewer"
         REVISION = "revision", "Revision opened to correct the certificate"
 
     calibration = models.ForeignKey(Calibration, on_delete=models.PROTECT, related_name="workflow_events")

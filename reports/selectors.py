@@ -7,7 +7,7 @@ from django.http import Http404
 from calibration.models import REVISION_FIELDS, Camera
 from calibration.reduction.camera_model import CertifiedLens, Fit, fit_camera_model
 from calibration.selectors import format_size_mm
-from reports.models import Certificate
+from reports.models import Certificate, WorkflowEvent
 
 # A download's file name ending per format
 CAMERA_MODEL_FILES = {"opencv": ("opencv.yml", "text/plain"), "colmap": ("cameras.txt", "text/plain"),
@@ -85,6 +85,22 @@ def camera_model_unavailable(certificate: Certificate) -> str:
 
 def camera_model_name(certificate: Certificate, target: str) -> str:
     return f"{certificate.number}-rev{certificate.revision}-{CAMERA_MODEL_FILES[target][0]}"
+
+
+# The workflow's events that answer (or supersede) a request for a decision on the model check.
+_ANSWERS = (WorkflowEvent.Kind.DECIDED, WorkflowEvent.Kind.SUBMITTED, WorkflowEvent.Kind.RETURNED,
+            WorkflowEvent.Kind.ACCEPTED)
+
+
+def open_decision_request(events_newest_first):
+    """The request for a decision on a calibration's failed model check that no decision (nor a later step of
+    the workflow) has answered yet, from its workflow events newest first; None when there is none."""
+    for event in events_newest_first:
+        if event.kind == WorkflowEvent.Kind.DECISION_REQUESTED:
+            return event
+        if event.kind in _ANSWERS:
+            return None
+    return None
 
 
 def revised_certificate(calibration) -> Certificate | None:

@@ -25,6 +25,7 @@ from calibration.services import account_create, calibration_revise, certified_e
 from reports import abilities, dcc, signing
 from reports.models import Certificate, CertificateCounter, CustomerMembership, WorkflowEvent
 from reports.pdf import render_certificate
+from reports.selectors import open_decision_request
 
 
 class WorkflowError(Exception):
@@ -100,9 +101,7 @@ def model_check_decide(*, calibration: Calibration, user, cause: str, decision: 
     with transaction.atomic():
         calibration = _locked(calibration)
         _check(abilities.decide_model_check(user, calibration))
-        evaluation = _certified(calibration)
-        if not evaluation.result["model_check"]["failed"]:
-            raise WorkflowError("The model check passed: there is nothing to decide.")
+        evaluation = _failed_evaluation(calibration)
         record = ModelCheckDecision(calibration=calibration, inputs_key=evaluation.inputs_key, cause=cause,
                                     decision=decision, decided_by=user)
         record.full_clean()
@@ -113,6 +112,29 @@ def model_check_decide(*, calibration: Calibration, user, cause: str, decision: 
             "model_check_decision": decision, "cause": cause, "inputs_key": evaluation.inputs_key,
             "sigma0": evaluation.result["model_check"]["sigma0"]})
     return record
+
+
+def model_check_request(*, calibration: Calibration, user, note: str = "") -> WorkflowEvent:
+    """The technician asks a reviewer to decide on the failed model check of the calibration's current
+    evaluation (stored first): the calibration waits in the reviewers' queue until one decides. An audit
+    event; asking again while a request is open changes nothing."""
+    with transaction.atomic():
+        calibration = _locked(calibration)
+        _check(abilities.request_decision(user, calibration))
+        evaluation = _failed_evaluation(calibration)
+        decided = ModelCheckDecision.objects.filter(calibration=calibration, inputs_key=evaluation.inputs_key,
+                                                    decision=ModelCheckDecision.Decision.ISSUE_SCALED).exists()
+        if decided:
+            raise WorkflowError("A reviewer has decided on this evaluation's model check already.")
+        events_newest_first = calibration.workflow_events.order_by("-created_at", "-id")
+        if (waiting := open_decision_request(events_newest_first)) is not None:
+            return waiting
+        request = WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.DECISION_REQUESTED,
+                                               user=user, comment=note.strip(), evaluation_key=evaluation.inputs_key)
+        events.record(EventKind.REVIEW, user=user, obj=calibration, data={
+            "model_check_decision_requested": evaluation.inputs_key,
+            "sigma0": evaluation.result["model_check"]["sigma0"], "note": note.strip()})
+    return request
 
 
 def _prepare_issue(calibration: Calibration) -> None:
@@ -315,6 +337,14 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
     storage.put(certificate.dcc_stored_as, document, certificate.dcc_sha256)
     storage.put(certificate.stored_as, pdf, certificate.sha256)
     return certificate
+
+
+def _failed_evaluation(calibration):
+    """The calibration's stored evaluation, whose model check failed; refused when it passed."""
+    evaluation = _certified(calibration)
+    if not evaluation.result["model_check"]["failed"]:
+        raise WorkflowError("The model check passed: there is nothing to decide.")
+    return evaluation
 
 
 def _certified(calibration):

@@ -9,6 +9,7 @@ urlpatterns = [
     path("calibrations/<int:pk>/review/", views.calibration_review, name="review"),
     path("calibrations/<int:pk>/issue/", views.calibration_issue, name="issue"),
     path("calibrations/<int:pk>/model-check/", views.model_check_decision, name="model-check"),
+    path("calibrations/<int:pk>/model-check/ask/", views.model_check_request, name="model-check-request"),
     path("calibrations/<int:pk>/preview.pdf", views.calibration_preview, name="preview"),
     path("certificates/<str:number>/pdf/", views.certificate_pdf, name="pdf"),
     path("certificates/<str:number>/camera-model/", views.certificate_camera_model, name="camera-model"),

@@ -86,6 +86,18 @@ def model_check_decision(request, pk: int):
     return _back(request, calibration, f"Recorded: {record.get_decision_display()}.")
 
 
+@action_required("calibration")
+@require_POST
+def model_check_request(request, pk: int):
+    calibration = get_object_or_404(Calibration, pk=pk)
+    try:
+        services.model_check_request(calibration=calibration, user=request.user,
+                                     note=request.POST.get("note", "")[:2000])
+    except services.WorkflowError as error:
+        return _back(request, calibration, str(error), error=True)
+    return _back(request, calibration, "Asked: the calibration waits in the reviewers' queue for their decision.")
+
+
 @action_required("issue")
 @require_POST
 def calibration_issue(request, pk: int):

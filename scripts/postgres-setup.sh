@@ -35,6 +35,14 @@ psql_super -c "DO \$\$ BEGIN
     CREATE ROLE $ROLE LOGIN CREATEDB PASSWORD '$ROLE';
   END IF;
 END \$\$;" >/dev/null
+# The application's role of the production recipe (scripts/postgres-app-role.sql), for the test that
+# connects as it and finds the audit log closed to it.
+APP_ROLE=${PG_APP_ROLE:-calibration_app}
+psql_super -c "DO \$\$ BEGIN
+  IF NOT EXISTS (SELECT FROM pg_roles WHERE rolname = '$APP_ROLE') THEN
+    CREATE ROLE $APP_ROLE LOGIN PASSWORD '$APP_ROLE';
+  END IF;
+END \$\$;" >/dev/null
 if [ -z "$(psql_super -c "SELECT 1 FROM pg_database WHERE datname = '$DB'")" ]; then
   psql_super -c "CREATE DATABASE $DB OWNER $ROLE" >/dev/null
 fi

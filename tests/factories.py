@@ -77,7 +77,7 @@ def lab_configuration(seed_dir: Path = SEED, *, serial="SEED-R", user=None):
         calibrator=calibrator, file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
         traceability="Calibration report MC-2025-17", user=user, certificate={
             "issuer": "Calibrator Services Ltd", "number": "MC-2025-17",
-            "file": lab.UploadedFile("MC-2025-17.pdf", b"%PDF-1.4 the calibrator's certificate, as received")},
+            "file": lab.UploadedFile("MC-2025-17.pdf", b"%PDF-1.4 the calibrator's certificate, as received\n%%EOF\n")},
     )
 
 
@@ -150,7 +150,7 @@ def a_comparator(serial: str = "PK-1", user=None, **stated) -> Equipment:
     comparator = lab.record_create(model=Equipment, fields={"kind": "comparator", "name": "Zeiss PK 1",
                                                              "serial": serial}, user=user)
     lab.equipment_certificate_create(equipment=comparator, user=user, file=lab.UploadedFile(
-        f"{serial}-certificate.pdf", b"%PDF-1.4 the comparator's certificate, as received"), fields={
+        f"{serial}-certificate.pdf", b"%PDF-1.4 the comparator's certificate, as received\n%%EOF\n"), fields={
         "issuer": "National Metrology Institute", "number": f"NMI-{serial}", "traceability": "to the SI metre "
         "through the NMI's laser interferometer", "calibrated_on": datetime.date(2026, 1, 15),
         "calibration_due": datetime.date(2027, 1, 15), **stated})

@@ -16,8 +16,8 @@ from calibration.models import CalibratorConfiguration, Customer
 # The newest migrations of the previous release (before the audit app).
 PREVIOUS_RELEASE = [("calibration", "0013_keyed_audit"), ("reports", "0007_verification_key")]
 # The newest of each app, which the current models describe.
-LATEST = [("calibration", "0028_hashed_api_tokens"), ("reports", "0011_certificate_dcc"),
-          ("audit", "0005_append_only")]
+LATEST = [("calibration", "0030_four_eyes_grants"), ("reports", "0012_acceptance_evaluation"),
+          ("audit", "0008_never_deleted")]
 
 
 @pytest.mark.django_db

@@ -14,9 +14,9 @@ import math
 import os
 import re
 import statistics
-import time
 import zipfile
 
+from . import sheet
 from .errors import CalibratorError, FiducialError, ReductionInputError, RTableError
 from .fiducials import CENTRAL, HEADER, POINT_NAMES, FiducialFile, check_marks
 from .inputs import Bank, Calibrator, Collimator, RTable
@@ -664,37 +664,27 @@ def _refuse_formulas(name, data, members, error):
                                  "states: save the r-table with values only")
 
 
-def _xlsx_rows(name, data, error):
-    # openpyxl is imported here so that CSV users never pay for it; with
-    # defusedxml installed it parses the workbook's XML defensively.
-    import openpyxl
+def in_process(data: bytes, **limits) -> dict:
+    """The workbook's rows read in this process (sheet.rows_or_error)."""
+    return sheet.rows_or_error(data, **limits)
 
+
+# Who reads a workbook's rows once its container passed the caps: in process by default (the command line);
+# the web application installs a reader in a confined child process (calibration/apps.py), which answers the
+# same JSON or says why it could not.
+workbook_reader = in_process
+
+
+def _xlsx_rows(name, data, error):
     _check_xlsx_container(name, data, error)
+    answer = workbook_reader(data, max_columns=MAX_COLUMNS, max_rows=MAX_ROWS, max_seconds=MAX_READ_SECONDS)
+    if "error" in answer:
+        line, reason = answer["error"]
+        raise error(name, line, reason)
     rows = []
-    try:
-        workbook = openpyxl.load_workbook(io.BytesIO(data), read_only=True, data_only=True)
-        try:
-            sheet = workbook.worksheets[0]
-            # The sheet's declared <dimension> (which may say A1:XFD1048576) is ignored: rows
-            # are read as they are in the file, at most MAX_COLUMNS wide, and every row counts
-            # toward the limit, blank or not.
-            sheet.reset_dimensions()
-            deadline = time.monotonic() + MAX_READ_SECONDS
-            for line, cells in enumerate(sheet.iter_rows(max_col=MAX_COLUMNS, values_only=True), start=1):
-                if line > MAX_ROWS:
-                    raise error(name, line, f"more than {MAX_ROWS} rows, blank ones included")
-                if time.monotonic() > deadline:  # the last guard: the caps above keep far below it
-                    raise error(name, line, f"reading the workbook took more than {MAX_READ_SECONDS:g} s; "
-                                            "save the r-table alone in a new workbook")
-                cells = _trimmed(list(cells))
-                if cells:
-                    rows.append((line, cells))
-        finally:
-            workbook.close()
-    except ReductionInputError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - any failure of a third-party parser on untrusted bytes
-        raise error(name, 1, f"not a readable .xlsx workbook ({type(exc).__name__})") from None
+    for line, cells in answer["rows"]:
+        if cells := _trimmed(cells):
+            rows.append((line, cells))
     return rows
 
 

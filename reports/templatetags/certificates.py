@@ -11,6 +11,7 @@ from reports.selectors import (
     amendment_changes,
     calibration_certificates,
     camera_model_unavailable,
+    open_decision_request,
     revised_certificate,
 )
 
@@ -42,10 +43,36 @@ def workflow_panel(context, calibration):
         "certificates": certificates,
         "can": abilities.for_calibration(context["request"].user, calibration, current),
         "events": WorkflowEvent.objects.filter(calibration=calibration).select_related("user"),
+        "decision_request": open_decision_request(WorkflowEvent.objects.filter(calibration=calibration)
+                                                  .select_related("user").order_by("-created_at", "-id")),
+        "decision": _decision(calibration, checklist),
+        "residual_summary": _residual_summary(calibration, checklist),
         "csrf_token": context.get("csrf_token"),
         "messages": context.get("messages"),  # the panel's own answers are shown in it (reports.views._back)
         "request": context.get("request"),
     }
+
+
+def _residual_summary(calibration, checklist, largest: int = 3) -> list[dict]:
+    """What the reviewer deciding on a failed model check looks at first: each plate's residual RMS and its
+    ``largest`` residuals (bank, nominal angle, residual in mm), from the evaluation the readiness list used."""
+    if checklist is None or not any(item.key in ("model_check_failed", "model_check_decided")
+                                    for item in checklist.items):
+        return []
+    try:
+        document = certified_figures(calibration)
+    except NotCertifiable:
+        return []
+    return [{"label": plate.get("label", ""), "rms_mm": plate["residual_rms_mm"],
+             "largest": sorted(plate["residuals"], key=lambda r: -abs(r["mm"]))[:largest]}
+            for plate in document["plates"]]
+
+
+def _decision(calibration, checklist):
+    """The decision recorded on the current evaluation's failed model check, when the checklist names one."""
+    if checklist is None or not any(item.key == "model_check_decided" for item in checklist.items):
+        return None
+    return calibration.model_check_decisions.select_related("decided_by").order_by("-decided_at", "-id").first()
 
 
 @register.filter

@@ -1,12 +1,10 @@
 """The insider of these tests owns the tables: they lift the database's own guard on the audit log first
-(audit/migrations/0005_append_only), as such an insider can, to show what the keyed chain still catches."""
-
-import importlib
+(audit/append_only.py), as such an insider can, to show what the keyed chain still catches."""
 
 import pytest
 from django.db import connection
 
-guard = importlib.import_module("audit.migrations.0005_append_only")
+from audit import append_only as guard
 
 
 @pytest.fixture

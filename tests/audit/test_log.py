@@ -84,21 +84,29 @@ def test_deleting_the_last_event_is_caught_too(plate, seed_files, technician, ta
 
 
 def test_the_applications_connection_cannot_change_an_audit_event(plate, seed_files, technician):
-    """The database's own guard (audit/migrations/0005): an UPDATE of an event is refused on both engines, and
-    a DELETE on PostgreSQL (SQLite has no roles, and Django's flush of a test database deletes there)."""
+    """The database's own guard (audit/append_only.py): an UPDATE and a DELETE of an event are refused on both
+    engines (on SQLite by triggers, since issue #29, 6: the tail after the newest anchor is not cut off)."""
     from django.db import DatabaseError, transaction
 
     services.rtables_upload(plate=plate, files=seed_files, user=technician)
     table = AuditEvent._meta.db_table
     before = AuditEvent.objects.get(id=2).username
-    statements = [f"UPDATE {table} SET username = 'mallory' WHERE id = 2"]
-    if connection.vendor == "postgresql":
-        statements.append(f"DELETE FROM {table} WHERE id = 2")
+    newest = AuditEvent.objects.order_by("-id").first().id
+    columns = "id, created_at, kind, username, object_type, object_id, data, previous_hash, hash, key_id"
+    rewritten = columns.replace("username", "'mallory'")
+    statements = [f"UPDATE {table} SET username = 'mallory' WHERE id = 2", f"DELETE FROM {table} WHERE id = 2",
+                  f"DELETE FROM {table} WHERE id >= {newest}", f"DELETE FROM {table}",
+                  # an event rewritten in place by an insert that replaces it (an outside tester's case)
+                  (f"INSERT OR REPLACE INTO {table} ({columns}) SELECT {rewritten} FROM {table} WHERE id = 2"
+                   if connection.vendor == "sqlite" else
+                   f"INSERT INTO {table} ({columns}) SELECT {rewritten} FROM {table} WHERE id = 2 "
+                   "ON CONFLICT (id) DO UPDATE SET username = 'mallory'")]
     for statement in statements:
         with pytest.raises(DatabaseError, match="append-only|permission denied"), transaction.atomic():
             with connection.cursor() as cursor:
                 cursor.execute(statement)
     assert AuditEvent.objects.get(id=2).username == before != "mallory"
+    assert AuditEvent.objects.order_by("-id").first().id == newest
     assert run_verify()[0] == 0
 
 

@@ -21,8 +21,9 @@ def test_events_are_searchable_by_user_kind_date_and_object(client, technician, 
     assert client.get(url, {"user": "nobody"}).context["page"].paginator.count == 0
     rtable_id = AuditEvent.objects.filter(kind="upload").first().object_id
     found = client.get(url, {"object_type": "calibration.rtable", "object_id": rtable_id}).context["page"]
-    assert {e.object_id for e in found.object_list} == {rtable_id}  # its upload and its seal
-    assert sorted(e.kind for e in found.object_list) == ["seal", "upload"]
+    assert {e.object_id for e in found.object_list} == {rtable_id}  # its upload and its seals
+    # sealed when it is stored and again with its measurements, inserted in bulk after it
+    assert sorted(e.kind for e in found.object_list) == ["seal", "seal", "upload"]
     assert client.get(url, {"from": "2000-01-01", "to": "2000-12-31"}).context["page"].paginator.count == 0
     assert client.get(url, {"from": "not-a-date"}).status_code == 200
 

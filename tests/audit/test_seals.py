@@ -68,11 +68,14 @@ def test_a_planted_password_hash_fails_verify_audit(issued, people):
     sql(f"UPDATE {User._meta.db_table} SET password = %s WHERE id = %s", [other.password, signatory.pk])
     status, out = run_verify()
     assert status == 1 and f"user {signatory.pk}: differs from its seal" in out and "credential" in out
-    # a password changed through the application is sealed anew: verify passes again
+    # a password changed through the application afterwards seals the new one, and the planted one stays found
+    # (an outside tester's case: saving over a change made with SQL laundered it)
     signatory.refresh_from_db()
     signatory.set_password("a-new-passphrase-2026")
     signatory.save()
-    assert run_verify()[0] == 0
+    status, out = run_verify()
+    assert status == 1 and f"auth.user {signatory.pk}: its row differed from its seal" in out
+    assert "in credential when the application saved it again" in out and "differs from its seal" not in out
 
 
 def test_a_role_or_an_authorisation_given_in_the_database_fails_verify_audit(issued, people):
@@ -86,8 +89,9 @@ def test_a_role_or_an_authorisation_given_in_the_database_fails_verify_audit(iss
     sql(f"DELETE FROM {User.groups.through._meta.db_table} WHERE user_id = %s AND group_id = %s",
         [tech.pk, group.pk])
     assert run_verify()[0] == 0
-    sql(f"INSERT INTO {Authorisation._meta.db_table} (user_id, work, valid_from, granted_at) "
-        "VALUES (%s, %s, %s, %s)", [tech.pk, "sign", datetime.date(2026, 1, 1), datetime.datetime(2026, 1, 1)])
+    sql(f"INSERT INTO {Authorisation._meta.db_table} (user_id, work, valid_from, granted_at, awaiting_confirmation) "
+        "VALUES (%s, %s, %s, %s, %s)", [tech.pk, "sign", datetime.date(2026, 1, 1), datetime.datetime(2026, 1, 1),
+                                        False])
     status, out = run_verify()
     assert status == 1 and "authorisation" in out and "no seal in the audit log" in out
 

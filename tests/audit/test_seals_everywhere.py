@@ -1,8 +1,11 @@
 """An insider with SQL but no key (issue #29, 6): what the workflow and the certificate rest on is sealed,
 every field of it, and ``verify_audit`` names a record changed, or deleted, outside the application."""
 
+import datetime
+
 import pytest
 from django.apps import apps
+from django.db.models import F
 
 from audit import seals
 from calibration.models import Authorisation, Calibration, ModelCheckDecision
@@ -20,7 +23,8 @@ def test_a_seal_holds_every_field_but_those_it_says_it_leaves_out():
         model = apps.get_model(*label.split("."))
         fields = {f.attname for f in model._meta.concrete_fields if not f.primary_key} - set(seals.SEALED[label])
         assert fields <= set(seals.sealed_fields(model)), label
-    for required in ("calibration.calibration", "reports.workflowevent", "calibration.modelcheckdecision",
+    for required in ("calibration.historicalcalibration", "calibration.historicalspecification",
+                     "calibration.calibration", "reports.workflowevent", "calibration.modelcheckdecision",
                      "reports.customermembership", "calibration.specification", "calibration.equipment",
                      "calibration.camera", "calibration.customer", "calibration.plate", "calibration.reduction",
                      "calibration.certifiedevaluation"):
@@ -35,7 +39,8 @@ def test_the_honest_lab_verifies(issued):
 @pytest.mark.parametrize("insider", [
     "calibration set to accepted", "decision's cause edited", "workflow comment edited", "authorisation deleted",
     "customer user moved", "signatory changed", "evaluation forged", "reduction's orientation flipped",
-    "collimator angle edited", "camera serial edited"])
+    "collimator angle edited", "camera serial edited", "editor erased from history", "history row deleted",
+    "calibrator serial edited", "measured r edited"])
 def test_what_an_insider_changes_with_sql_alone_is_named(issued, people, insider):
     calibration = issued.calibration
     if insider == "calibration set to accepted":
@@ -85,6 +90,23 @@ def test_what_an_insider_changes_with_sql_alone_is_named(issued, people, insider
         collimator = Collimator.objects.filter(configuration=calibration.configuration).first()
         Collimator.objects.filter(pk=collimator.pk).update(beta_deg=collimator.beta_deg + 0.001)
         expected = "in collimators_sha256"
+    elif insider == "editor erased from history":  # who contributed rests on the history (an outside tester)
+        Calibration.history.filter(id=calibration.pk).update(history_user=None)
+        expected = "in history_user_id"
+    elif insider == "calibrator serial edited":  # the certificate's snapshot prints it (an outside tester)
+        from calibration.models import Calibrator
+
+        Calibrator.objects.filter(pk=calibration.configuration.calibrator_id).update(serial="FORGED-99")
+        expected = "in serial"
+    elif insider == "measured r edited":  # a revision copies the measurements (an outside tester)
+        from calibration.models import Measurement
+
+        Measurement.objects.filter(rtable__plate__calibration=calibration).update(r_mm=F("r_mm") + 0.5)
+        expected = "in measurements_sha256"
+    elif insider == "history row deleted":
+        row = Authorisation.history.order_by("history_id").first()
+        Authorisation.history.filter(history_id=row.history_id).delete()
+        expected = f"historical authorisation {row.history_id}: sealed"
     else:
         from calibration.models import Camera
 
@@ -92,3 +114,83 @@ def test_what_an_insider_changes_with_sql_alone_is_named(issued, people, insider
         expected = "in serial"
     status, out = run_verify()
     assert status != 0 and expected in out, out
+
+
+def test_a_change_made_with_sql_stays_found_after_the_application_saves_the_record_again(issued, people):
+    """An outside tester's case: a superuser flag, a cut invitation line and a forged confirmation, each made
+    with SQL and then saved over by ordinary use of the application (a password change, a title edited, the
+    grant revoked), read "intact" afterwards. Each is now kept in the seal of the save and named."""
+    from django.contrib.auth.models import User
+
+    from calibration import services as lab
+    from calibration.models import StaffProfile
+    from tests.audit.test_seals import sql
+    from tests.factories import LAB_ADMIN, SIGNATORY
+
+    admin = make_user("labadmin", LAB_ADMIN)
+    site = User.objects.create_superuser("site", password="x" * 12)
+    puppet = lab.account_create(username="puppet", roles=(SIGNATORY,), user=admin)
+    grant = Authorisation.objects.get(user=puppet, work="sign")
+    profile = StaffProfile.objects.get(user=puppet)
+    assert grant.awaiting_confirmation and run_verify()[0] == 0
+    sql("UPDATE auth_user SET is_superuser = %s WHERE id = %s", [True, admin.pk])
+    sql("UPDATE calibration_staffprofile SET invited_by_id = NULL WHERE id = %s", [profile.pk])
+    sql("UPDATE calibration_authorisation SET awaiting_confirmation = %s, confirmed_by_id = %s WHERE id = %s",
+        [False, site.pk, grant.pk])
+    status, out = run_verify()
+    assert status == 1 and out.count("differs from its seal") == 3
+    admin = User.objects.get(pk=admin.pk)
+    admin.set_password("a-new-passphrase-2026")
+    admin.save()
+    lab.account_update(account=puppet, roles=(SIGNATORY,), active=True, user=site, title="Head of puppets")
+    lab.authorisation_revoke(authorisation=grant, user=site, confirm_last=True)
+    status, out = run_verify()
+    assert status == 1 and "differs from its seal" not in out  # each row now agrees with its newest seal ...
+    for label, pk, field in (("auth.user", admin.pk, "is_superuser"), ("calibration.staffprofile", profile.pk,
+                                                                      "invited_by_id"),
+                             ("calibration.authorisation", grant.pk, "awaiting_confirmation, confirmed_by_id")):
+        assert f"{label} {pk}: its row differed from its seal" in out and f"in {field}" in out, (label, out)
+
+
+def test_a_deleted_row_stays_found_when_a_new_row_takes_its_id(issued, people):
+    """An outside tester's case: the newest history row deleted and its sequence set back; the next ordinary
+    grant's history row took the id and its seal hid the deletion."""
+    from django.db import connection
+
+    from calibration import services as lab
+    from tests.audit.test_seals import sql
+    from tests.factories import LAB_ADMIN
+
+    admin = make_user("labadmin", LAB_ADMIN)
+    newest = Authorisation.history.order_by("-history_id").first().history_id
+    table = Authorisation.history.model._meta.db_table
+    sql(f"DELETE FROM {table} WHERE history_id = %s", [newest])
+    if connection.vendor == "sqlite":
+        sql("UPDATE sqlite_sequence SET seq = %s WHERE name = %s", [newest - 1, table])
+    else:
+        sql(f"SELECT setval(pg_get_serial_sequence('{table}', 'history_id'), %s)", [newest - 1])
+    assert run_verify()[0] == 1
+    lab.authorisation_grant(account=people["tech"], work="review", valid_from=datetime.date.today(), user=admin)
+    assert Authorisation.history.filter(history_id=newest).exists()  # the id was taken again
+    status, out = run_verify()
+    assert status == 1 and f"calibration.historicalauthorisation {newest}: its row differed" in out
+    assert "a row of this id sealed before" in out
+
+
+def test_a_measured_r_edited_with_sql_stays_found_after_its_r_table_is_superseded(calibration, people):
+    """An outside tester's case: a measured r edited with SQL, then a new upload superseded its r-table (the
+    application saves it again): the seal of that save took the edited measurements as they were."""
+    from calibration import services as lab
+    from calibration.models import Measurement, RTable
+    from tests.factories import seed_files
+
+    rtable = RTable.objects.filter(plate__calibration=calibration, superseded_at__isnull=True).order_by("pk").first()
+    Measurement.objects.filter(pk=rtable.measurements.order_by("pk").first().pk).update(r_mm=F("r_mm") + 0.01)
+    assert run_verify()[0] == 1
+    files = [lab.UploadedFile(f.name, f.content + b"\n") for f in seed_files()]
+    lab.rtables_upload(plate=rtable.plate, files=files, user=people["tech"])
+    rtable.refresh_from_db()
+    assert rtable.superseded_at is not None
+    status, out = run_verify()
+    assert status == 1 and f"calibration.rtable {rtable.pk}: its row differed from its seal" in out
+    assert "in measurements_sha256" in out

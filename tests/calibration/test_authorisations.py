@@ -34,6 +34,14 @@ def admin(db):
     return make_user("labadmin", LAB_ADMIN)
 
 
+def granted(account, work, valid_from, valid_until=None, *, by) -> Authorisation:
+    """A grant by ``by``, confirmed by the site's superuser (four eyes, tests/calibration/test_four_eyes_grants)."""
+    record = lab.authorisation_grant(account=account, work=work, valid_from=valid_from, valid_until=valid_until,
+                                     user=by)
+    site = User.objects.filter(username="site").first() or User.objects.create_superuser("site", password=PASSWORD)
+    return lab.authorisation_confirm(authorisation=record, user=site)
+
+
 @pytest.mark.parametrize("period", ["none", "expired", "revoked today", "from tomorrow"])
 def test_a_signatory_without_an_authorisation_in_force_on_the_day_signs_nothing(calibration, people, admin,
                                                                                 period):
@@ -42,16 +50,16 @@ def test_a_signatory_without_an_authorisation_in_force_on_the_day_signs_nothing(
         Authorisation.objects.create(user=signer, work="sign", valid_from=TODAY - 30 * DAY, valid_until=TODAY - DAY,
                                      granted_by=admin)
     elif period == "revoked today":
-        record = lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY, user=admin)
+        record = granted(signer, "sign", TODAY, by=admin)
         lab.authorisation_revoke(authorisation=record, user=admin)
     elif period == "from tomorrow":
-        lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY + DAY, user=admin)
+        granted(signer, "sign", TODAY + DAY, by=admin)
     accepted(calibration, people)
     with pytest.raises(services.WorkflowError, match=f"You are not authorised to sign certificates on {TODAY}"):
         services.certificate_issue(calibration=calibration, user=signer, password=PASSWORD)
     calibration.refresh_from_db()
     assert calibration.status == "accepted" and not calibration.certificates.exists()
-    lab.authorisation_grant(account=signer, work="sign", valid_from=TODAY, valid_until=TODAY, user=admin)
+    granted(signer, "sign", TODAY, TODAY, by=admin)
     assert services.certificate_issue(calibration=calibration, user=signer, password=PASSWORD).revision == 0
 
 
@@ -64,7 +72,7 @@ def test_review_and_submission_need_their_authorisations_too(calibration, people
     assert not refusal and refusal.actionable and "not authorised to review calibrations" in refusal.reason
     with pytest.raises(services.WorkflowError, match="not authorised to review"):
         services.calibration_review(calibration=calibration, user=reviewer, accept=True)
-    lab.authorisation_grant(account=reviewer, work="review", valid_from=TODAY, user=admin)
+    granted(reviewer, "review", TODAY, by=admin)
     services.calibration_review(calibration=calibration, user=reviewer, accept=True)
 
 
@@ -75,7 +83,7 @@ def test_nobody_authorises_themselves_and_only_an_administrator_authorises(admin
         lab.authorisation_grant(account=people["tech"], work="sign", valid_from=TODAY, user=people["reviewer"])
     with pytest.raises(IntegrityError), transaction.atomic():  # and the database refuses it too
         Authorisation.objects.create(user=admin, work="sign", valid_from=TODAY, granted_by=admin)
-    assert not Authorisation.objects.filter(user=admin).exists()
+    assert not Authorisation.objects.filter(user=admin, work="sign").exists()
 
 
 def test_roles_given_and_taken_on_the_staff_page_authorise_and_revoke_their_work_audited(admin, people):
@@ -88,12 +96,15 @@ def test_roles_given_and_taken_on_the_staff_page_authorise_and_revoke_their_work
     assert (record.revoked_on, record.revoked_by) == (TODAY, admin)
     assert not Authorisation.objects.filter(pk=record.pk).in_force(TODAY).exists()
     assert record.history.count() == 2  # created, then revoked: nothing silently changed
-    granted = lab.authorisation_grant(account=tech, work="review", valid_from=TODAY, valid_until=TODAY + 90 * DAY,
-                                      user=admin)
+    record = lab.authorisation_grant(account=tech, work="review", valid_from=TODAY, valid_until=TODAY + 90 * DAY,
+                                     user=admin)
     event = AuditEvent.objects.order_by("-id").first()
     assert event.data == {"action": "authorised", "username": "tech", "work": "review", "valid_from": str(TODAY),
-                          "valid_until": str(TODAY + 90 * DAY)} and event.username == "labadmin"
-    holds = Authorisation.objects.filter(pk=granted.pk).in_force
+                          "valid_until": str(TODAY + 90 * DAY), "awaiting_confirmation": True}
+    assert event.username == "labadmin"
+    holds = Authorisation.objects.filter(pk=record.pk).in_force
+    assert not holds(TODAY).exists()  # until a second administrator confirms it
+    record = lab.authorisation_confirm(authorisation=record, user=make_user("otheradmin", LAB_ADMIN))
     assert holds(TODAY + 90 * DAY).exists() and not holds(TODAY + 91 * DAY).exists()
 
 
@@ -126,7 +137,7 @@ def test_the_staff_page_lists_grants_and_revokes_authorisations(admin, people, c
         "account": people["reviewer"].pk, "work": "sign", "valid_from": TODAY.isoformat()})
     assert response.status_code == 302
     record = Authorisation.objects.get(user=people["reviewer"], work="sign")
-    assert record.granted_by == admin
+    assert record.granted_by == admin and record.awaiting_confirmation
     client.post(reverse("calibration:authorisation-revoke", args=[record.pk]))
     record.refresh_from_db()
     assert record.revoked_on == TODAY

@@ -60,7 +60,7 @@ def test_the_calibrator_api_takes_and_shows_its_calibration_dates(admin):
 def test_the_calibrators_own_certificate_is_kept_as_received_and_printed(admin, people, client, tmp_path):
     from django.core.files.uploadedfile import SimpleUploadedFile
 
-    scan = b"%PDF-1.4 the calibrator's certificate MC-18"
+    scan = b"%PDF-1.4 the calibrator's certificate MC-18\n%%EOF"
     with calibrator_file() as file:
         body = api_as(admin).post(reverse("api-calibrators"), {
             "name": "Multicollimator", "serial": "MC-9", "file": file, "calibrated_on": "2026-01-10",
@@ -114,7 +114,7 @@ def test_a_calibration_on_an_overdue_calibrator_cannot_be_submitted_through_the_
 
 def test_the_comparator_certificate_in_force_is_the_newest_calibrated_by_the_date(db):
     comparator = a_comparator()
-    later = lab.equipment_certificate_create(equipment=comparator, file=lab.UploadedFile("2027.pdf", b"%PDF 2027"),
+    later = lab.equipment_certificate_create(equipment=comparator, file=lab.UploadedFile("a.pdf", b"%PDF-1.7 %%EOF"),
                                              fields={"issuer": "NMI", "number": "NMI-2027", "traceability": "SI",
                                                      "calibrated_on": datetime.date(2027, 1, 10),
                                                      "calibration_due": datetime.date(2028, 1, 10)})
@@ -132,7 +132,7 @@ def test_overdue_or_uncalibrated_comparator_and_thermometer_block_and_unrecorded
     assert not {item.key for item in found.blocking} & {"comparator_uncalibrated", "thermometer_overdue"}
     thermometer = lab.record_create(model=Equipment, fields={"kind": "thermometer", "name": "Pt100",
                                                              "serial": "T-1"})
-    lab.equipment_certificate_create(equipment=thermometer, file=lab.UploadedFile("t.pdf", b"%PDF t"), fields={
+    lab.equipment_certificate_create(equipment=thermometer, file=lab.UploadedFile("t.pdf", b"%PDF-1.7 %%EOF"), fields={
         "issuer": "NMI", "number": "T-2025", "traceability": "ITS-90", "calibrated_on": datetime.date(2025, 6, 1),
         "calibration_due": datetime.date(2026, 6, 1)})
     comparator = lab.record_create(model=Equipment, fields={"kind": "comparator", "name": "PK", "serial": "C-0"})
@@ -174,8 +174,8 @@ def test_a_certificate_is_refused_at_its_field_and_nothing_is_saved(db):
             "calibration_due": datetime.date(2027, 1, 1)}
     before = lab_row_counts()
     for fields, file, field in (
-            ({**good, "calibration_due": datetime.date(2025, 1, 1)}, b"%PDF", "calibration_due"),
-            ({**good, "scale_ppm": 1.0}, b"%PDF", "scale_ppm"),  # a thermometer states no comparator figure
+            ({**good, "calibration_due": datetime.date(2025, 1, 1)}, b"%PDF-1.7 %%EOF", "calibration_due"),
+            ({**good, "scale_ppm": 1.0}, b"%PDF-1.7 %%EOF", "scale_ppm"),  # a thermometer states no comparator figure
             (good, b"", "file")):
         with pytest.raises(ValidationError) as refused:
             lab.equipment_certificate_create(equipment=thermometer, file=lab.UploadedFile("t.pdf", file),
@@ -198,16 +198,16 @@ def test_the_pages_record_equipment_and_its_certificate_and_the_dashboard_lists_
     from django.core.files.uploadedfile import SimpleUploadedFile
 
     response = client.post(reverse("calibration:equipment-certificate-new", args=[comparator.pk]),
-                           {**form, "file": SimpleUploadedFile("nmi-7.pdf", b"%PDF-1.4 seven")})
+                           {**form, "file": SimpleUploadedFile("nmi-7.pdf", b"%PDF-1.4 seven %%EOF")})
     assert response.status_code == 400 and "The due date is before the calibration date." in response.content.decode()
     assert not comparator.certificates.exists()
     form["calibration_due"] = (today + datetime.timedelta(days=12)).isoformat()
     response = client.post(reverse("calibration:equipment-certificate-new", args=[comparator.pk]),
-                           {**form, "file": SimpleUploadedFile("nmi-7.pdf", b"%PDF-1.4 seven")})
+                           {**form, "file": SimpleUploadedFile("nmi-7.pdf", b"%PDF-1.4 seven %%EOF")})
     assert response.status_code == 302
     record = comparator.certificates.get()
     download = client.get(reverse("calibration:equipment-certificate-file", args=[comparator.pk, record.pk]))
-    assert download.content == b"%PDF-1.4 seven" and download["X-Content-SHA256"] == record.sha256
+    assert download.content == b"%PDF-1.4 seven %%EOF" and download["X-Content-SHA256"] == record.sha256
     due = equipment_falling_due(today)
     assert [(row["item"], row["days"]) for row in due] == [(comparator, 12)]
     page = client.get(reverse("dashboard")).content.decode()
@@ -220,3 +220,78 @@ def test_a_thermometer_is_not_a_comparator(lab_setup, people):
     thermometer = lab.record_create(model=Equipment, fields={"kind": "thermometer", "name": "Pt100", "serial": "T"})
     with pytest.raises(ValidationError, match="is a thermometer, not a comparator"):
         lab.record_update(obj=calibration, fields={"comparator": thermometer})
+
+
+PNG = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + b"\x00" * 17 + b"\x00\x00\x00\x00IEND\xaeB`\x82"
+
+
+def test_a_certificate_file_is_a_pdf_or_a_scan_by_its_content_and_downloads_as_what_it_is(admin, client):
+    """Issue #29, 7: the page says which types it takes; the content decides, not the name; nothing is saved
+    for another type; a scan downloads under its own format's extension, whatever it was called."""
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    comparator = lab.record_create(model=Equipment, fields={"kind": "comparator", "name": "PK", "serial": "PK-8"})
+    client.force_login(admin)
+    url = reverse("calibration:equipment-certificate-new", args=[comparator.pk])
+    page = client.get(comparator.get_absolute_url()).content.decode()
+    assert "A PDF, or a scan as PNG, JPEG or TIFF; at most 15 MB." in page and 'accept=".pdf,.png' in page
+    today = datetime.date.today()
+    form = {"issuer": "NMI", "number": "NMI-8", "traceability": "SI metre", "calibrated_on": today.isoformat(),
+            "calibration_due": (today + datetime.timedelta(days=300)).isoformat()}
+    before = lab_row_counts()
+    for name, content in (("nmi-8.pdf", b"<html><script>alert(1)</script><!-- %PDF-1.7 %%EOF -->"),
+                          ("nmi-8.pdf", b"PK\x03\x04"), ("nmi-8.txt", b"a certificate typed as text"),
+                          ("nmi-8.hta", b"%PDF")):
+        response = client.post(url, {**form, "file": SimpleUploadedFile(name, content)})
+        text = response.content.decode()
+        assert response.status_code == 400 and f"{name}: the file is not a PDF, or a scan as PNG, JPEG or TIFF" in text
+    assert lab_row_counts() == before and not comparator.certificates.exists()
+    response = client.post(url, {**form, "file": SimpleUploadedFile("nmi-8.hta", PNG)})
+    assert response.status_code == 302
+    record = comparator.certificates.get()
+    download = client.get(reverse("calibration:equipment-certificate-file", args=[comparator.pk, record.pk]))
+    assert download.content == PNG and download["Content-Disposition"].endswith('.png"')
+    assert bytes(record.content) == PNG and record.file_name == "nmi-8.hta"  # stored as received
+    # a format's magic bytes inside another file are no certificate (an outside tester's cases)
+    kind = lab.certificate_file_type
+    assert kind(b"<html><script>x</script><!-- %PDF-1.7 --></html>%%EOF") == ""
+    assert kind(b"MZ\x90\x00 a program %PDF-1.7 %%EOF") == ""
+    assert kind(PNG + b"<?php system($_GET['c']); ?>") == ""
+    assert kind(b"%PDF-1.7\n...\n%%EOF\n" + b"\n" * 10) == "pdf"
+    assert kind(b"\xff\xd8\xff\xe0 a scan \xff\xd9") == "jpg" and kind(b"\xff\xd8\xff\xe0 cut short") == ""
+    assert kind(b"II*\x00\x08\x00\x00\x00 a scan") == "tif" and kind(b"II*\x00\xff\xff\x00\x00") == ""
+
+
+def test_a_certificate_file_is_stored_whole_up_to_its_limit_and_a_larger_one_is_refused_naming_it(admin, client):
+    """An outside tester's case: a 3 MB PDF was cut to 1 MiB (the r-tables' limit) and stored so."""
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    comparator = lab.record_create(model=Equipment, fields={"kind": "comparator", "name": "PK", "serial": "PK-9"})
+    client.force_login(admin)
+    url = reverse("calibration:equipment-certificate-new", args=[comparator.pk])
+    today = datetime.date.today()
+    form = {"issuer": "NMI", "number": "NMI-9", "traceability": "SI metre", "calibrated_on": today.isoformat(),
+            "calibration_due": (today + datetime.timedelta(days=300)).isoformat()}
+    big = b"%PDF-1.7\n" + b"0" * (3 * 2**20) + b"\n%%EOF\n"
+    assert client.post(url, {**form, "file": SimpleUploadedFile("big.pdf", big)}).status_code == 302
+    record = comparator.certificates.get()
+    assert bytes(record.content) == big and record.sha256 == hashlib.sha256(big).hexdigest()
+    too_big = b"%PDF-1.7\n" + b"0" * lab.MAX_EQUIPMENT_CERTIFICATE_BYTES + b"\n%%EOF\n"
+    response = client.post(url, {**form, "number": "NMI-10", "file": SimpleUploadedFile("huge.pdf", too_big)})
+    assert response.status_code == 400 and "huge.pdf: the file is larger than 15 MB" in response.content.decode()
+    assert comparator.certificates.count() == 1
+
+
+def test_the_calibrators_certificate_file_is_refused_by_content_through_the_api(admin):
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    before = lab_row_counts()
+    with calibrator_file() as file:
+        response = api_as(admin).post(reverse("api-calibrators"), {
+            "name": "Multicollimator", "serial": "MC-10", "file": file, "calibrated_on": "2026-01-10",
+            "calibration_due": "2027-01-10", "certificate_issuer": "Optics Lab GmbH", "certificate_number": "MC-19",
+            "certificate_file": SimpleUploadedFile("mc-19.pdf", b"MZ\x90\x00 a program")}, format="multipart")
+    [error] = response.json()["errors"]
+    assert response.status_code == 400 and error["file"] == "mc-19.pdf"
+    assert error["message"].startswith("the calibrator's certificate: the file is not a PDF, or a scan as PNG")
+    assert lab_row_counts() == before

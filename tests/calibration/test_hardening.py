@@ -21,8 +21,11 @@ def production_environment(**extra):
             "AUDIT_KEYS": "k1:" + secrets.token_urlsafe(32), **extra}
 
 
-def test_check_deploy_is_clean_under_the_production_settings():
-    env = production_environment(DJANGO_SECRET_KEY=secrets.token_urlsafe(50))
+def test_check_deploy_is_clean_under_the_production_settings(tmp_path):
+    # a database of its own: the suite's PostgreSQL role owns its tables, which check --deploy names (audit.W001,
+    # tests/audit/test_append_only.py)
+    env = production_environment(DJANGO_SECRET_KEY=secrets.token_urlsafe(50),
+                                 DATABASE_URL=f"sqlite:///{tmp_path / 'empty.sqlite3'}")
     done = subprocess.run([sys.executable, "manage.py", "check", "--deploy", "--fail-level", "WARNING"],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr

@@ -11,7 +11,7 @@ from django.core.management import call_command
 from django.urls import reverse
 
 from calibration import services
-from calibration.models import Calibration, Calibrator, Camera, Customer, Plate, Reduction, RTable
+from calibration.models import Authorisation, Calibration, Calibrator, Camera, Customer, Plate, Reduction, RTable
 from calibration.roles import DEMO_USERS
 from tests.conftest import lab_row_counts as counts
 from tests.factories import grant, once
@@ -332,7 +332,9 @@ def test_plate_page_without_reduction_says_so(staff_client, plate):
 def test_dashboard_lists_calibrations_with_a_constant_number_of_queries(
     staff_client, reduced_plate, django_assert_max_num_queries
 ):
-    with django_assert_max_num_queries(11):  # one of them the certificates of the rows shown
+    # one of them the certificates of the rows shown; three the user's authorisations (do their roles hold?),
+    # their grants awaiting confirmation and the work nobody holds; one the calibrations waiting for a decision
+    with django_assert_max_num_queries(15):
         response = staff_client.get(reverse("dashboard"))
     assert response.status_code == 200
     assert [c.pk for c in response.context["queues"]["in_progress"]] == [reduced_plate.calibration_id]
@@ -357,6 +359,14 @@ def test_load_demo_creates_the_lab_once(db):
     for name, role in DEMO_USERS.items():
         user = User.objects.get(username=name)
         assert user.check_password("calibrate") and list(user.groups.values_list("name", flat=True)) == [role]
+    # four eyes in a laboratory with one administrator: the site's superuser appointed it and confirmed the
+    # grants it made (issue #29, 5)
+    site = User.objects.get(username="site", is_superuser=True)
+    assert not site.groups.exists()
+    grants = Authorisation.objects.exclude(user__username="labadmin")
+    assert grants.count() == 4 and {(g.granted_by.username, g.confirmed_by) for g in grants} == {("labadmin", site)}
+    first = Authorisation.objects.get(user__username="labadmin")
+    assert (first.work, first.granted_by, first.awaiting_confirmation) == ("administer", site, False)
 
 
 def test_the_demo_is_the_papers_two_plates_at_the_labs_u(db):
@@ -558,3 +568,45 @@ def test_a_column_of_nominal_field_angles_has_one_format(staff_client, reduced_p
     plate = staff_client.get(reduced_plate.get_absolute_url()).content.decode()
     table5 = re.findall(r'<tr(?: class="used")?><td class="num">([^<]*)</td><td class="num">', plate)
     assert table5 and all(re.fullmatch(r"\d+\.\d", v) for v in table5), table5
+
+
+def test_an_uploaded_workbook_is_read_in_a_confined_child_and_its_limits_answer_on_the_page(
+        staff_client, plate, seed_dir, monkeypatch):
+    """Issue #29, 7: the workbook's parse runs in the child of the verify pages' checks, not in the server's
+    worker. With the same seed as a workbook, the child's answer reduces the plate; with a child given too
+    little memory to load openpyxl, the page says the workbook could not be read, naming it, and saves
+    nothing."""
+    import csv
+    import io
+
+    import openpyxl
+
+    from calibration import confined
+    from calibration.reduction import readers
+
+    def workbook(name):
+        book = openpyxl.Workbook()
+        for row in csv.reader(io.StringIO((seed_dir / name).read_text())):
+            book.active.append([row[0], *map(float, row[1:])] if row[0] in ("I", "II", "III", "IV") else row)
+        buffer = io.BytesIO()
+        book.save(buffer)
+        return buffer.getvalue()
+
+    assert readers.workbook_reader is confined.workbook_rows
+    form = {"fit_min_deg": "20", "cfl_criterion": "balanced"}
+    url = reverse("calibration:plate-upload", args=[plate.pk])
+    monkeypatch.setitem(confined.WORKBOOK_LIMITS, "memory_bytes", 16 * 2**20)
+    before = counts()
+    response = staff_client.post(url, {"files": [upload("I-II.xlsx", workbook("I-II.csv")),
+                                                 upload("III-IV.csv", (seed_dir / "III-IV.csv").read_bytes())],
+                                       **form, **once()})
+    html = response.content.decode()
+    assert response.status_code == 400 and '<td>I-II.xlsx</td><td class="num">1</td>' in html
+    assert "could not be read within the server&#x27;s limits (its check needed more than 16 MB" in html
+    assert counts() == before
+    monkeypatch.setitem(confined.WORKBOOK_LIMITS, "memory_bytes", confined.MEMORY_BYTES)
+    response = staff_client.post(url, {"files": [upload("I-II.xlsx", workbook("I-II.csv")),
+                                                 upload("III-IV.xlsx", workbook("III-IV.csv"))],
+                                       **form, **once()}, follow=True)
+    assert "Stored 2 r-tables and reduced the plate." in response.content.decode()
+    assert Reduction.objects.get(plate=plate).cfl_mm == pytest.approx(153.292, abs=5e-4)

@@ -75,6 +75,7 @@ ACCESS = {
     "calibration:staff-edit": ("post", (ADMIN,), "page"),
     "calibration:authorisation-new": ("post", (ADMIN,), "page"),
     "calibration:authorisation-revoke": ("post", (ADMIN,), "page"),
+    "calibration:authorisation-confirm": ("post", (ADMIN,), "page"),
     "calibration:specification": ("get", (TECH,), "page"),
     "audit:events": ("get", (AUDITOR, ADMIN), "page"),
     "audit:events-csv": ("get", (AUDITOR, ADMIN), "page"),
@@ -83,6 +84,7 @@ ACCESS = {
     "reports:review": ("post", (REVIEWER,), "page"),
     "reports:issue": ("post", (SIGNATORY,), "page"),
     "reports:model-check": ("post", (REVIEWER,), "page"),
+    "reports:model-check-request": ("post", (TECH,), "page"),
     "reports:amend": ("post", (SIGNATORY,), "page"),
     "reports:revise": ("post", (TECH, SIGNATORY), "page"),
     "reports:preview": ("get", STAFF, "page"),
@@ -141,8 +143,9 @@ OBJECT_OF = {
                    "api-calibrator-configurations"),
     "equipment": ("equipment-item", "equipment-edit", "equipment-certificate-new"),
     "calibration": ("calibration", "calibration-edit", "specification", "plate-new", "submit", "review", "issue",
-                    "model-check", "preview", "api-calibration", "api-plates", "api-calibration-certified",
-                    "api-submit", "api-review", "api-issue", "api-model-check-decision", "timeline"),
+                    "model-check", "model-check-request", "preview", "api-calibration", "api-plates",
+                    "api-calibration-certified", "api-submit", "api-review", "api-issue", "api-model-check-decision",
+                    "timeline"),
     "plate": ("plate", "plate-upload", "plate-reduce", "api-plate", "api-plate-rtables", "api-plate-reduction"),
 }
 
@@ -214,7 +217,7 @@ def concrete_url(name, certificate):
         return reverse(name, args=[rtable.plate_id, "rtable", rtable.pk])
     if short == "configuration-certificate":
         return reverse(name, args=[calibration.configuration.calibrator_id, calibration.configuration_id])
-    if short == "authorisation-revoke":
+    if short in ("authorisation-revoke", "authorisation-confirm"):
         from calibration.models import Authorisation
 
         return reverse(name, args=[Authorisation.objects.get(user__username="tech").pk])

@@ -58,7 +58,7 @@ def test_the_reviewer_who_accepted_does_not_sign(calibration, people):
     decided(calibration, people)
     services.calibration_submit(calibration=calibration, user=people["tech"])
     services.calibration_review(calibration=calibration, user=both, accept=True)
-    with pytest.raises(services.WorkflowError, match="You accepted this calibration in review"):
+    with pytest.raises(services.WorkflowError, match="You reviewed this calibration"):
         services.certificate_issue(calibration=calibration, user=both, password=PASSWORD)
     assert not calibration.certificates.exists()
     services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
@@ -137,7 +137,7 @@ def _a_new_comparator_certificate(comparator, user):
     import datetime
 
     lab.equipment_certificate_create(equipment=comparator, user=user, file=lab.UploadedFile(
-        "PK-1-2026b.pdf", b"%PDF-1.4 a later certificate"), fields={
+        "PK-1-2026b.pdf", b"%PDF-1.4 a later certificate %%EOF"), fields={
         "issuer": "National Metrology Institute", "number": "NMI-PK-1-b", "traceability": "to the SI metre",
         "calibrated_on": datetime.date(2026, 6, 1), "calibration_due": datetime.date(2027, 6, 1),
         "repeatability_mm": 0.02})
@@ -203,3 +203,36 @@ def test_a_revisions_change_list_names_a_change_of_camera_and_of_the_uncertainty
     assert {"label": "Camera", "old": str(calibration.camera), "new": str(Camera.objects.get(pk=other.pk))} in \
         changes["conditions"]
     assert any(row["label"] == "U(CFL), 95 %" for row in changes["figures"])
+
+
+def test_the_reviewer_who_decided_on_the_model_check_does_not_sign(calibration, people):
+    """The decision on a failed check is review work: its decider, a signatory too, does not sign."""
+    decider = make_user("decides-and-signs", REVIEWER, SIGNATORY)
+    services.model_check_decide(calibration=calibration, user=decider, decision="issue_scaled",
+                                cause="the residual is the same on both plates")
+    services.calibration_submit(calibration=calibration, user=people["tech"])
+    services.calibration_review(calibration=calibration, user=people["reviewer"], accept=True)
+    with pytest.raises(services.WorkflowError, match="decided on its model check"):
+        services.certificate_issue(calibration=calibration, user=decider, password=PASSWORD)
+    assert not calibration.certificates.exists()
+    services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+
+
+def test_who_reviewed_a_calibration_does_not_sign_its_revision(calibration, people):
+    """An outside tester's case: the reviewer who decided on the model check of CAL-…-0001, given Signatory,
+    signed its revision 1 (a revision re-certifies what they reviewed)."""
+    certificate = issue(calibration, people)
+    reviewer = people["reviewer"]
+    from tests.factories import grant
+
+    grant(reviewer, SIGNATORY)
+    revision = services.amendment_open(certificate=certificate, user=people["tech"], reason=REASON)
+    other = make_user("second-reviewer", REVIEWER)
+    services.model_check_decide(calibration=revision, user=other, decision="issue_scaled",
+                                cause="the residual is the same on both plates")
+    services.calibration_submit(calibration=revision, user=people["tech"])
+    services.calibration_review(calibration=revision, user=other, accept=True)
+    with pytest.raises(services.WorkflowError, match="You reviewed this calibration"):
+        services.certificate_issue(calibration=revision, user=reviewer, password=PASSWORD)
+    assert not revision.certificates.exists()
+    services.certificate_issue(calibration=revision, user=people["signatory"], password=PASSWORD)

@@ -224,3 +224,12 @@ def test_checks_at_once_are_capped_and_one_that_finds_no_slot_is_not_made(client
     assert "Could not be checked." in page and "checking other files" in page and "Genuine." not in page
     page = client.post(url, {"pdf": SimpleUploadedFile("c.pdf", issued.pdf)}).content.decode()
     assert "Genuine." in page
+
+
+def test_a_dcc_saved_with_a_byte_order_mark_is_read_as_a_dcc_and_is_not_the_issued_file(client, issued, tmp_path):
+    """An editor that saves the issued DCC adds a BOM: it is still a DCC (not "neither a PDF nor a DCC"), its
+    signed content is the issued revision's, and its bytes are not the issued file's."""
+    page, code, out = verdicts(client, issued, tmp_path, b"\xef\xbb\xbf" + issued.dcc)
+    assert "neither a PDF nor" not in page + out
+    assert "Genuine." not in page and code == 1
+    assert f"revision 0 of {issued.number}" in page and "differs from what was issued" in page

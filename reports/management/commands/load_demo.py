@@ -10,12 +10,13 @@ import datetime
 from decimal import Decimal
 from pathlib import Path
 
+from django.contrib.auth.models import User
 from django.core.management.base import BaseCommand
 from django.db import transaction
 
 from calibration import services
-from calibration.models import Calibrator, Camera, Customer, Equipment
-from calibration.roles import CUSTOMER, DEMO_USERS
+from calibration.models import Authorisation, Calibrator, Camera, Customer, Equipment
+from calibration.roles import CUSTOMER, DEMO_USERS, LAB_ADMIN
 from reports import services as workflow
 
 DEMO = Path(__file__).resolve().parents[3] / "calibration" / "demo"
@@ -24,6 +25,7 @@ SEED = DEMO / "seed-plate-1A"
 PLATES = (("1A", 0.0, DEMO / "seed-plate-1A"), ("2B", 180.0, DEMO / "seed-plate-2B"))
 FIDUCIALS = DEMO / "fiducials"
 DEMO_PASSWORD = "calibrate"
+DEMO_SUPERUSER = "site"  # the site's superuser: outside the lab's roles, confirms the one administrator's grants
 DEMO_CALIBRATOR_SERIAL = "DEMO-MC-01"
 # Who signs the demo's certificates, as they print it.
 DEMO_PEOPLE = {
@@ -34,9 +36,29 @@ DEMO_PEOPLE = {
 # What the demo's comparator and set-up state of themselves: illustrative values of equipment of this class,
 # never chosen to make a check pass (u(r) is the laboratory's 2 um; the model check on the seed plates fails,
 # sigma0 1.9, and stays failed until a person decides).
-DEMO_CERTIFICATE = b"DEMO ONLY: an illustrative calibration certificate of %s. It certifies nothing.\n"
+DEMO_CERTIFICATE = "DEMO ONLY: an illustrative calibration certificate of %s. It certifies nothing."
 DEMO_BUDGETS = {"scale_ppm": 1.0, "flatness_mm": 0.002, "u_tip_repeat_deg": 2.0 / 3600, "u_temperature_c": 0.5,
                 "decentring_mm": 0.002}
+
+
+def demo_pdf(text: str) -> bytes:
+    """A one-page PDF that says ``text`` (ASCII), as an equipment certificate's file of the demo."""
+    line = text.replace("\\", "\\\\").replace("(", "\\(").replace(")", "\\)")
+    stream = f"BT /F1 11 Tf 56 780 Td ({line}) Tj ET".encode("ascii")
+    objects = [b"<< /Type /Catalog /Pages 2 0 R >>", b"<< /Type /Pages /Kids [3 0 R] /Count 1 >>",
+               b"<< /Type /Page /Parent 2 0 R /MediaBox [0 0 595 842] /Contents 4 0 R "
+               b"/Resources << /Font << /F1 5 0 R >> >> >>",
+               b"<< /Length %d >>\nstream\n%s\nendstream" % (len(stream), stream),
+               b"<< /Type /Font /Subtype /Type1 /BaseFont /Helvetica >>"]
+    out, offsets = bytearray(b"%PDF-1.4\n"), []
+    for number, body in enumerate(objects, start=1):
+        offsets.append(len(out))
+        out += b"%d 0 obj\n%s\nendobj\n" % (number, body)
+    xref = len(out)
+    out += b"xref\n0 %d\n0000000000 65535 f \n" % (len(objects) + 1)
+    out += b"".join(b"%010d 00000 n \n" % offset for offset in offsets)
+    out += b"trailer\n<< /Size %d /Root 1 0 R >>\nstartxref\n%d\n%%%%EOF\n" % (len(objects) + 1, xref)
+    return bytes(out)
 
 
 class Command(BaseCommand):
@@ -52,13 +74,12 @@ class Command(BaseCommand):
         self.stdout.write(f"Demo users (password '{DEMO_PASSWORD}'): " + ", ".join(
             f"{name} ({role.lower()})" for name, role in DEMO_USERS.items()
         ))
-        self.stdout.write("No demo account opens Django's admin site (/admin/), which bypasses the lab's roles; "
-                          "for it, create a superuser: python manage.py createsuperuser")
+        self.stdout.write(f"The site's superuser, {DEMO_SUPERUSER} (same password), appointed labadmin and confirms "
+                          "the grants of a laboratory with one lab administrator (four eyes); it also opens "
+                          "Django's admin site (/admin/), which bypasses the lab's roles.")
 
     def _load(self):
-        users = {name: services.account_create(username=name, password=DEMO_PASSWORD, roles=(role,),
-                                               **DEMO_PEOPLE.get(name, {}))
-                 for name, role in DEMO_USERS.items() if role != CUSTOMER}
+        users = self._staff()
         calibrator = services.calibrator_create(fields={
             "name": "Multicollimator camera calibrator", "serial": DEMO_CALIBRATOR_SERIAL, "location": "Optics hall"})
         configuration = services.calibrator_configuration_create(
@@ -70,7 +91,8 @@ class Command(BaseCommand):
             uncertainties=DEMO_BUDGETS,
             calibrated_on=datetime.date(2026, 1, 10), calibration_due=datetime.date(2027, 1, 10),
             certificate={"issuer": "Demo Calibration Services (illustrative)", "number": "DEMO-MC-2026",
-                         "file": services.UploadedFile("DEMO-MC-2026.txt", DEMO_CERTIFICATE % b"the calibrator")},
+                         "file": services.UploadedFile("DEMO-MC-2026.pdf",
+                                                       demo_pdf(DEMO_CERTIFICATE % "the calibrator"))},
         )
         equipment = self._equipment(users["labadmin"])
         customer = services.record_create(model=Customer, fields={
@@ -85,7 +107,7 @@ class Command(BaseCommand):
         issued = self._calibration(camera, configuration, users["tech"], datetime.date(2026, 11, 2), equipment)
         # The seed's model check fails at the lab's u(r) (sigma0 1.8 with the 2-theta term): the reviewer
         # records the cause and the decision, which the certificate prints. The draft calibration below is
-        # left undecided, so that the demo shows the gate.
+        # left undecided, so that the demo shows the gate (and the reviewer's queue of decisions).
         workflow.model_check_decide(calibration=issued, user=users["reviewer"], decision="issue_scaled", cause=(
             "The residuals keep a difference between the diameters beyond the 2-theta term, the same on both "
             "plates (up to 8 um at 37.5 degrees): a lens asymmetry the model holds only in part. Issued with "
@@ -94,7 +116,26 @@ class Command(BaseCommand):
         workflow.calibration_review(calibration=issued, user=users["reviewer"], accept=True,
                                     comment="Tables 5 and 8 checked against the plate.")
         workflow.certificate_issue(calibration=issued, user=users["signatory"], password=DEMO_PASSWORD)
-        self._calibration(camera, configuration, users["tech"], datetime.date(2026, 12, 3), equipment)
+        draft = self._calibration(camera, configuration, users["tech"], datetime.date(2026, 12, 3), equipment)
+        # its model check fails too: the technician asks, and it waits in the reviewer's queue for a decision
+        workflow.model_check_request(calibration=draft, user=users["tech"],
+                                     note="Plates 1A and 2B reduced; the model check fails as on the issued one.")
+
+    def _staff(self) -> dict:
+        """The demo's people, as a laboratory with one lab administrator gets them (four eyes): the site's
+        superuser (made with createsuperuser in a real one) appoints the first lab administrator; the lab
+        administrator invites the others and grants their work; the superuser confirms each grant."""
+        site = User.objects.create_superuser(DEMO_SUPERUSER, password=DEMO_PASSWORD, first_name="Site",
+                                             last_name="Operator")
+        admin = services.account_create(username="labadmin", password=DEMO_PASSWORD, roles=(LAB_ADMIN,), user=site)
+        users = {"labadmin": admin}
+        for name, role in DEMO_USERS.items():
+            if role not in (CUSTOMER, LAB_ADMIN):
+                users[name] = services.account_create(username=name, password=DEMO_PASSWORD, roles=(role,),
+                                                      user=admin, **DEMO_PEOPLE.get(name, {}))
+        for grant in Authorisation.objects.filter(awaiting_confirmation=True).order_by("pk"):
+            services.authorisation_confirm(authorisation=grant, user=site)
+        return users
 
     def _equipment(self, admin) -> dict:
         """The demo's comparator and thermometer, each with an illustrative certificate (it states no figure:
@@ -106,8 +147,8 @@ class Command(BaseCommand):
             item = services.record_create(model=Equipment, fields={"kind": kind, "name": name, "serial": serial,
                                                                    "location": "Optics hall"}, user=admin)
             services.equipment_certificate_create(
-                equipment=item, user=admin, file=services.UploadedFile(f"{serial}-2026.txt",
-                                                                       DEMO_CERTIFICATE % name.encode()),
+                equipment=item, user=admin, file=services.UploadedFile(f"{serial}-2026.pdf",
+                                                                       demo_pdf(DEMO_CERTIFICATE % name)),
                 fields={"issuer": "Demo Calibration Services (illustrative)", "number": f"{serial}-2026",
                         "calibrated_on": datetime.date(2026, 1, 15), "calibration_due": datetime.date(2027, 1, 15),
                         "traceability": traceability})
