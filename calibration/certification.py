@@ -12,7 +12,7 @@ from django.conf import settings
 
 from calibration import reduction as core
 from calibration.models import CertifiedEvaluation, FiducialFile
-from calibration.reduction.adjustment import ADJUSTMENT_VERSION
+from calibration.reduction.adjustment import ADJUSTMENT_VERSION, METHOD
 from calibration.selectors import (
     active_fiducial_file,
     calibration_summary,
@@ -50,7 +50,8 @@ INPUT_LABELS = {"u_r_mm": ("u(r)", "mm"), "u_beta_deg": ("u(β)", "°"), "u_cent
                 "scale_ppm": ("u(scale)", "ppm"), "flatness_mm": ("u(flatness)", "mm"),
                 "u_tip_repeat_deg": ("u(tip repeatability)", "°"), "u_temperature_c": ("u(temperature)", "°C"),
                 "expansion_ppm_per_k": ("expansion, plate less scale", "ppm/K"),
-                "decentring_mm": ("decentring bound", "mm")}
+                "decentring_mm": ("decentring bound", "mm"),
+                "platen_flatness_mm": ("u(platen flatness, common to every plate)", "mm")}
 # The inputs a comparator's calibration certificate states: (input of the adjustment, field of the certificate).
 COMPARATOR_INPUTS = (("u_r_mm", "repeatability_mm"), ("scale_ppm", "scale_ppm"), ("flatness_mm", "flatness_mm"))
 
@@ -86,9 +87,20 @@ def uncertainty_sources(calibration) -> list[dict]:
     if certificate is not None:
         named["comparator"] = (f"comparator {calibration.comparator}, {certificate.issuer} certificate "
                                f"{certificate.number} of {certificate.calibrated_on:%Y-%m-%d}")
+    platen, origin = platen_flatness(calibration.camera)
+    named["camera"] = f"camera {calibration.camera.serial}'s recorded platen flatness"
     return [{"input": name, "label": INPUT_LABELS[name][0], "unit": INPUT_LABELS[name][1], "value": float(value),
              "source": named.get(origin, f"the laboratory's stated value ({origin})")}
-            for name, value, origin in _inputs_and_origins(configuration, certificate)]
+            for name, value, origin in [*_inputs_and_origins(configuration, certificate),
+                                        ("platen_flatness_mm", platen, origin)]]
+
+
+def platen_flatness(camera) -> tuple[float, str]:
+    """u of the dome common to every plate: the camera's recorded platen flatness ("camera"), else the
+    laboratory's setting (its name)."""
+    if camera.platen_flatness_mm is not None:
+        return float(camera.platen_flatness_mm), "camera"
+    return float(settings.LAB_PLATEN_FLATNESS_MM), "LAB_PLATEN_FLATNESS_MM"
 
 
 def certified_figures(calibration) -> dict:
@@ -133,6 +145,7 @@ def evaluation_inputs(calibration):
         "asymmetry": "test",
         **uncertainty_inputs(calibration.configuration,
                              certificate_in_force(calibration.comparator, calibration.calibrated_on)),
+        "platen_flatness_mm": platen_flatness(calibration.camera)[0],
         "field_angles_deg": [float(a) for a in settings.LAB_FIELD_ANGLES_DEG],
         **{name: float(getattr(settings, setting)) for name, setting in LAB_INPUTS},
     }
@@ -167,6 +180,8 @@ def adjust(configuration, plates, inputs: dict) -> dict:
     parameters["field_angles_deg"] = inputs.get("field_angles_deg", ())  # absent from evaluations before 1.1
     for name, setting in LAB_INPUTS:  # absent from evaluations before 1.2: then the setting of the day
         parameters[name] = float(inputs.get(name, getattr(settings, setting)))
+    parameters["platen_flatness_mm"] = float(inputs.get("platen_flatness_mm", 0.0))  # from 2.1
+    parameters["method"] = method_of(inputs)
     calibrator = core_calibrator(configuration)  # read once, for every plate
     result = core.adjust_calibration(
         calibrator, [(reduction.orientation_deg, [core_rtable(r, calibrator) for r in rtables])
@@ -179,6 +194,14 @@ def adjust(configuration, plates, inputs: dict) -> dict:
         result["fiducials"]["plates"] = [{"label": label, **entry}
                                          for label, entry in zip(labels, result["fiducials"]["plates"])]
     return result
+
+
+def method_of(inputs: dict) -> str:
+    """The adjustment's method of an evaluation's inputs: an issued certificate is reproduced by the method it
+    was made with (its key names the adjustment's version; inputs without one are new)."""
+    version = inputs.get("version", [None, ADJUSTMENT_VERSION])[1]
+    major, minor = (int(part) for part in version.split(".")[:2])
+    return "2.0" if (major, minor) < (2, 1) else METHOD
 
 
 def stated_fiducial_file(entry) -> FiducialFile | None:

@@ -93,6 +93,52 @@ def certified_lines(document: dict) -> list[str]:
     for plate in document["plates"]:
         rms_um = plate["residual_rms_mm"] * 1000
         lines.append(f"  plate at {plate['orientation_deg']:g} deg: residual RMS {rms_um:.1f} um")
+    lines += between_plates_lines(document)
+    lines += outlier_lines(document)
+    return lines
+
+
+def between_plates_lines(document: dict) -> list[str]:
+    """Each plate adjusted alone beside the certified figures, with E_n, and whether their spread is budgeted."""
+    between = document.get("between_plates")
+    if not between:
+        return []
+    if between.get("note"):
+        return ["", f"  Plates alone: {between['note']}"]
+    lines = ["", "  Each plate adjusted alone (E_n against the certified figure, |E_n| > 1: they disagree)",
+             "  plate at      CFL mm        U   E_n(CFL)   tip '   sigma0"]
+    for plate in document["plates"]:
+        alone = plate.get("alone")
+        if not alone:
+            continue
+        cfl = alone["cfl_mm"]
+        lines.append(f"  {plate['orientation_deg']:>6g} deg{cfl['value']:>12.4f}{expanded(cfl):>9.4f}"
+                     f"{alone['en']['cfl']:>+11.2f}{alone['epsilon_deg']['value'] * 60:>8.2f}{alone['sigma0']:>9.2f}")
+    cfl = between["cfl"] or {}
+    verdict = (f"their spread is budgeted (DerSimonian-Laird tau {cfl.get('tau_mm', 0.0) * 1000:.1f} um on the CFL, "
+               f"{between['dof']} degree(s) of freedom)" if between["budgeted"] else "no spread budgeted")
+    q, p_value = cfl.get("q", float("nan")), cfl.get("p_value", float("nan"))
+    lines.append(f"  Cochran's Q on the CFL {q:.2f}, p = {p_value:.2g} (level {between['level']:.2g}): {verdict}")
+    return lines
+
+
+def outlier_lines(document: dict) -> list[str]:
+    """What the blunder test names, or that it names nothing."""
+    test = document.get("outlier_test")
+    if not test:
+        return []
+    lines = ["", f"  Blunder test ({test['statistic']}, {test['statement']})"]
+    if not document["outliers"]:
+        largest = test.get("largest") or {}
+        if largest:
+            lines.append(f"  nothing named; the largest is {largest['file']} line {largest['line']}, bank "
+                         f"{largest['bank']} at {largest['beta_deg']:g} deg: {largest['w']:.2f} "
+                         f"(critical {largest['critical_value']:.2f})")
+        return lines
+    for item in document["outliers"]:
+        lines.append(f"  NAMED: plate at {item['orientation_deg']:g} deg, {item['file']} line {item['line']}, bank "
+                     f"{item['bank']} at {item['beta_deg']:g} deg: {item['error_mm'] * 1000:+.1f} um from the "
+                     f"other readings ({item['w']:.2f} > {item['critical_value']:.2f})")
     return lines
 
 

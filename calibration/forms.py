@@ -58,8 +58,9 @@ class CameraForm(forms.ModelForm):
     class Meta:
         model = Camera
         fields = ["customer", "make", "model", "serial", "lens_make", "lens_model", "lens_serial",
-                  "nominal_focal_length_mm", "format"]
-        labels = {"nominal_focal_length_mm": "Nominal focal length (mm)"}
+                  "nominal_focal_length_mm", "format", "platen_flatness_mm"]
+        labels = {"nominal_focal_length_mm": "Nominal focal length (mm)",
+                  "platen_flatness_mm": "u(platen flatness) (mm)"}
 
 
 class CalibratorForm(forms.ModelForm):

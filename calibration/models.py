@@ -68,6 +68,10 @@ class Camera(models.Model):
     )
     format = models.CharField(max_length=50, blank=True, validators=[validate_camera_format],
                               help_text="width x height in mm, e.g. 230 x 230 mm")
+    platen_flatness_mm = models.FloatField(
+        null=True, blank=True, validators=[MinValueValidator(0.0)],
+        help_text="Standard uncertainty of the platen's flatness as recorded for this camera (mm): one dome "
+                  "common to every plate of its calibrations. Empty: the laboratory's LAB_PLATEN_FLATNESS_MM.")
 
     history = HistoricalRecords()
 
@@ -739,6 +743,7 @@ class ModelCheckDecision(models.Model):
 
     class Decision(models.TextChoices):
         ISSUE_SCALED = "issue_scaled", "Issue with the Birge-scaled uncertainty"
+        ISSUE_KEPT = "issue_kept", "Issue with the named readings kept"
         REFIT = "refit", "Refit with another model"
         REMEASURE = "remeasure", "Remeasure"
 

@@ -148,25 +148,74 @@ def _swapped_rows(summary) -> list[Item]:
     return found
 
 
+# The items a reviewer's decision on the evaluation settles (the decision form shows while one stands).
+DECISION_ITEMS = ("model_check_failed", "model_check_decided", "readings_named", "readings_named_kept")
+
+
+def needs_decision(document: dict) -> bool:
+    """The evaluation waits for a reviewer: its model check failed, or the blunder test names a reading."""
+    return bool(document["model_check"]["failed"] or document.get("outliers"))
+
+
+def decision_settles(document: dict, decision) -> bool:
+    """Whether ``decision`` lets the evaluation go on: a failed check needs "issue with the Birge-scaled
+    uncertainty"; named readings alone, that or "issue with the named readings kept"."""
+    if decision is None:
+        return False
+    if document["model_check"]["failed"]:
+        return decision.decision == ModelCheckDecision.Decision.ISSUE_SCALED
+    return decision.decision in (ModelCheckDecision.Decision.ISSUE_SCALED, ModelCheckDecision.Decision.ISSUE_KEPT)
+
+
+def named_readings(document: dict, plate_label: str | None = None) -> list[str]:
+    """Each reading the blunder test names (of the plate labelled ``plate_label``, or of every plate), as a
+    person finds it: plate, file, line, bank, angle, how far off."""
+    test = document.get("outlier_test") or {}
+    labels = [plate.get("label", f"{j + 1}") for j, plate in enumerate(document["plates"])]
+    found = []
+    for item in document.get("outliers") or []:
+        if plate_label is not None and labels[item["plate"]] != plate_label:
+            continue
+        where = f"{item['file']} line {item['line']}" if item.get("line") else item["file"]
+        found.append(f"plate {labels[item['plate']]}, {where}, bank {item['bank']} at {item['beta_deg']:g}°: "
+                     f"{item['error_mm'] * 1000:+.1f} µm from what the other readings say "
+                     f"({test.get('statistic', 'w').split(' ')[0]} = {item['w']:.1f}, critical "
+                     f"{item['critical_value']:.2f})")
+    return found
+
+
 def _model_check(calibration) -> list[Item]:
     try:
         document, key = certified_figures_and_key(calibration)
     except NotCertifiable as reason:
         return [Item("not_certifiable", True, f"the certified figures cannot be computed: {reason}",
                      "complete or correct the plates")]
-    check = document["model_check"]
-    if not check["failed"]:
+    if not needs_decision(document):
         return []
+    check = document["model_check"]
     decision = model_check_decision(calibration, key)
-    if decision is not None and decision.decision == ModelCheckDecision.Decision.ISSUE_SCALED:
-        return [Item("model_check_decided", False,
-                     f"the model check failed (σ̂₀ {check['sigma0']:.2f}); {decision.decided_by} decided "
-                     f"“{decision.get_decision_display()}”: {decision.cause}", "printed on the certificate")]
+    settled = decision_settles(document, decision)
     what = (f"; {decision.decided_by} decided “{decision.get_decision_display()}”" if decision is not None else "")
-    return [Item("model_check_failed", True,
-                 f"the model check failed (σ̂₀ {check['sigma0']:.2f}, p = {check['p_value']:.2g} < 0.01){what}",
-                 "a reviewer records the cause and a decision: refit with another model, remeasure, or issue "
-                 "with the Birge-scaled uncertainty")]
+    items = []
+    if check["failed"] and settled:
+        items.append(Item("model_check_decided", False,
+                          f"the model check failed (σ̂₀ {check['sigma0']:.2f}); {decision.decided_by} decided "
+                          f"“{decision.get_decision_display()}”: {decision.cause}", "printed on the certificate"))
+    elif check["failed"]:
+        items.append(Item("model_check_failed", True,
+                          f"the model check failed (σ̂₀ {check['sigma0']:.2f}, p = {check['p_value']:.2g} < 0.01)"
+                          f"{what}", "a reviewer records the cause and a decision: refit with another model, "
+                          "remeasure, or issue with the Birge-scaled uncertainty"))
+    named = named_readings(document)
+    if named and settled:
+        items.append(Item("readings_named_kept", False,
+                          f"the blunder test names {len(named)} reading(s), kept by {decision.decided_by}'s "
+                          f"decision: {'; '.join(named)}", "printed on the certificate"))
+    elif named:
+        items.append(Item("readings_named", True, f"the blunder test names {len(named)} reading(s): "
+                          f"{'; '.join(named)}{what}", "check the reading, correct the r-table and upload it again; "
+                          "or a reviewer decides to keep it (the certificate then says so)"))
+    return items
 
 
 def _equipment(calibration) -> list[Item]:

@@ -48,6 +48,7 @@ from calibration.models import (
     Specification,
 )
 from calibration.permissions import staff_required
+from calibration.readiness import named_readings
 from calibration.roles import STAFF_ROLES
 
 PAGE_SIZE = 25
@@ -422,7 +423,16 @@ def _plate_context(plate, reduction_id=None):
         "rtable_history": selectors.plate_rtables_history(plate),
         "fiducials": selectors.plate_fiducials(plate),
         "fiducial_history": plate.fiducial_files.select_related("uploaded_by").order_by("-uploaded_at", "-id"),
+        "named_readings": _named_readings(plate),
     }
+
+
+def _named_readings(plate) -> list[str]:
+    """The readings of this plate that the calibration's blunder test names (none when it cannot be adjusted)."""
+    try:
+        return named_readings(certified_figures(plate.calibration), plate.label)
+    except NotCertifiable:
+        return []
 
 
 @staff_required

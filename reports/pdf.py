@@ -23,6 +23,7 @@ from calibration import events, plots
 from calibration import reduction as core
 from calibration.certification import NotCertifiable, certified_figures_and_key, uncertainty_sources
 from calibration.conformity import calibration_conformity
+from calibration.readiness import named_readings, needs_decision
 from calibration.selectors import (
     active_rtables,
     calibration_conditions,
@@ -119,8 +120,8 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         # a demo laboratory's certificates are specimens: its address and fiducial files are illustrative
         "specimen": settings.LAB_DEMO and not draft,
         # the reviewer's decision on a failed model check of the evaluation the certificate states
-        "decision": model_check_decision(calibration, key) if certified and certified["model_check"]["failed"]
-        else None,
+        "decision": model_check_decision(calibration, key) if certified and needs_decision(certified) else None,
+        "named_readings": named_readings(certified) if certified else [],
         "plates": plates,
         "certified": certified,
         "certified_error": certified_error,

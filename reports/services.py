@@ -18,7 +18,7 @@ from calibration import events, plots, storage
 from calibration.certification import NotCertifiable, certified_figures_and_key
 from calibration.events import EventKind
 from calibration.models import Calibration, ModelCheckDecision
-from calibration.readiness import readiness
+from calibration.readiness import decision_settles, needs_decision, readiness
 from calibration.roles import CUSTOMER, SIGNATORY
 from calibration.selectors import calibration_summary
 from calibration.services import account_create, calibration_revise, certified_evaluation
@@ -122,9 +122,8 @@ def model_check_request(*, calibration: Calibration, user, note: str = "") -> Wo
         calibration = _locked(calibration)
         _check(abilities.request_decision(user, calibration))
         evaluation = _failed_evaluation(calibration)
-        decided = ModelCheckDecision.objects.filter(calibration=calibration, inputs_key=evaluation.inputs_key,
-                                                    decision=ModelCheckDecision.Decision.ISSUE_SCALED).exists()
-        if decided:
+        decided = ModelCheckDecision.objects.filter(calibration=calibration, inputs_key=evaluation.inputs_key)
+        if any(decision_settles(evaluation.result, decision) for decision in decided):
             raise WorkflowError("A reviewer has decided on this evaluation's model check already.")
         events_newest_first = calibration.workflow_events.order_by("-created_at", "-id")
         if (waiting := open_decision_request(events_newest_first)) is not None:
@@ -340,10 +339,11 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
 
 
 def _failed_evaluation(calibration):
-    """The calibration's stored evaluation, whose model check failed; refused when it passed."""
+    """The calibration's stored evaluation, whose model check failed or whose blunder test names a reading;
+    refused when neither."""
     evaluation = _certified(calibration)
-    if not evaluation.result["model_check"]["failed"]:
-        raise WorkflowError("The model check passed: there is nothing to decide.")
+    if not needs_decision(evaluation.result):
+        raise WorkflowError("The model check passed and no reading is named: there is nothing to decide.")
     return evaluation
 
 

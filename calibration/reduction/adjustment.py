@@ -16,8 +16,15 @@ calibration, with an exact 3-D model of calibrator and camera:
   pseudo-observation.
 
 What the r-tables cannot see (the comparator's scale, its temperature, each
-plate's emulsion dome, the lens's decentring) is budgeted with its own
-correlation structure: one scale for every plate, one dome per plate.
+plate's emulsion dome, a dome common to every plate, the lens's decentring) is
+budgeted with its own correlation structure: one scale for every plate, one
+dome per plate, one dome for them all.
+
+Each plate is also adjusted alone: where the plates disagree beyond their own
+uncertainties (Cochran's Q), the spread between them is estimated from the
+plates themselves (DerSimonian-Laird) and budgeted with its degrees of freedom.
+Each measured r is tested for a blunder by its normalised residual (data
+snooping: Baarda's w, or Pope's tau where the model check fails).
 
 Part 1's reduction (``reduce_plate``) gives the starting values and stays the
 laboratory's first look at each plate. The Jacobian is exact, by complex-step
@@ -60,7 +67,19 @@ _COMPLEX_STEP = 1e-30
 # Stored with every evaluation, so a certified figure can be traced to the code that made it.
 # 1.1: distortion at the field angles, coefficients; 1.2: fiducials; 2.0: the 2-theta term and its test,
 # tip repeatability, per-plate dome, temperature, decentring bound, k from effective degrees of freedom.
-ADJUSTMENT_VERSION = "2.0.0"
+# 2.1: a dome common to every plate, the Birge ratio never scales stated external inputs, the spread
+# between plates, blunders named.
+ADJUSTMENT_VERSION = "2.1.0"
+# Data snooping: the probability that a calibration with no blunder names one (Sidak over its readings).
+OUTLIER_FAMILY_LEVEL = 0.01
+OUTLIER_MAX_NAMED = 5
+# Cochran's Q on the plates' CFLs: the plates disagree beyond their own uncertainties.
+BETWEEN_PLATES_LEVEL = 0.01
+# The method an evaluation was made with, so that an issued certificate is reproduced by its own: "2.0" grew
+# every adjusted input by the Birge ratio (the calibrated angles too), took a decentring bound as uniform on
+# its disc and budgeted no spread between plates.
+METHODS = ("2.0", "2.1")
+METHOD = "2.1"
 # Central differences on the comparator coordinates of the marks (mm): smooth functions of them.
 _MARK_STEP_MM = 1e-5
 FIDUCIAL_FRAME = "origin FC (where lines A-B and C-D cross), +x along B->A, +y perpendicular toward C"
@@ -145,7 +164,7 @@ class BudgetLine:
     distortion_max_angle_mm: float
     point_of_symmetry_mm: float | None
     structure: str = ""
-    dof: int | None = None
+    dof: float | None = None
 
     def to_dict(self) -> dict:
         return {"source": self.source, "standard_uncertainty": self.standard_uncertainty, "unit": self.unit,
@@ -164,6 +183,7 @@ class PlateFit:
     pointing_error_mm: tuple[float, float]
     tip_departure_deg: tuple[float, float] = (0.0, 0.0)  # the plate's own tip about the common one
     dome_mm: float = 0.0  # the plate's emulsion dome h, as adjusted
+    alone: dict | None = None  # the plate adjusted alone: its own figures and E_n against the certified ones
 
     def to_dict(self) -> dict:
         return {
@@ -172,6 +192,7 @@ class PlateFit:
             "pointing_error_mm": {"x": self.pointing_error_mm[0], "y": self.pointing_error_mm[1]},
             "tip_departure_deg": {"x": self.tip_departure_deg[0], "y": self.tip_departure_deg[1]},
             "dome_mm": self.dome_mm,
+            "alone": self.alone,
             "residuals": [{"bank": bank, "beta_deg": beta, "mm": mm} for bank, beta, mm in self.residuals],
         }
 
@@ -208,6 +229,9 @@ class CalibrationAdjustment:
     model_selection: dict | None = None  # which distortion terms, and the test that chose them
     asymmetry: tuple[tuple[float, Quantity], ...] = ()  # (field angle, 100 (e3 s^3 + e5 s^5)), when used
     reading_noise: dict | None = None  # u(r) stated, and its Type A estimate from the plates
+    between_plates: dict | None = None  # the plates' spread beyond their own uncertainties
+    outlier_test: dict | None = None  # data snooping: the test, its level, the largest normalised residual
+    outliers: tuple = ()  # the readings it names: {plate, orientation_deg, file, line, bank, beta_deg, ...}
 
     @property
     def model_check_failed(self) -> bool:
@@ -245,6 +269,9 @@ class CalibrationAdjustment:
                             "failed": self.model_check_failed, "uncertainty_scale": self.uncertainty_scale,
                             "level": 0.01},
             "reading_noise": self.reading_noise,
+            "between_plates": self.between_plates,
+            "outlier_test": self.outlier_test,
+            "outliers": [dict(item) for item in self.outliers],
             "budget": [line.to_dict() for line in self.budget],
             "plates": [plate.to_dict() for plate in self.plates],
             "distortion_model": {"terms": len(self.radial_coefficients), "rho_scale_mm": RHO_SCALE_MM,
@@ -281,6 +308,7 @@ def adjust_calibration(
     u_center_mm: float = 0.001,
     scale_ppm: float = 0.0,
     flatness_mm: float = 0.0,
+    platen_flatness_mm: float = 0.0,
     u_tip_repeat_deg: float = 0.0,
     temperature_c: float = 20.0,
     u_temperature_c: float = 0.0,
@@ -290,6 +318,7 @@ def adjust_calibration(
     field_angles_deg=USUAL_FIELD_ANGLES_DEG,
     fiducials=None,
     u_fiducial_mm: float = 0.001,
+    method: str = METHOD,
 ) -> CalibrationAdjustment:
     """Adjust every plate of a calibration at once and certify its figures.
 
@@ -314,6 +343,10 @@ def adjust_calibration(
     flatness_mm : float
         Standard uncertainty of each plate's emulsion dome h_j, z_j(rho) = h_j (rho / f)^2: every image
         of plate j moved radially by -z_j tan(beta); one h_j per plate.
+    platen_flatness_mm : float
+        Standard uncertainty of one dome h common to every plate of the calibration (the camera's platen,
+        the plate holder): z(rho) = h (rho / f)^2 added to each plate's own; one parameter with its
+        pseudo-observation. Like K1, it reaches the CFL at full size whatever the number of plates.
     u_tip_repeat_deg : float
         Standard uncertainty, per component, of each plate's own set-up tip about the common T
         (degrees): parameters with pseudo-observations, as the pointing errors.
@@ -336,6 +369,8 @@ def adjust_calibration(
         fiducial frame come from the plates that have one.
     u_fiducial_mm : float
         Standard uncertainty of pointing a fiducial mark, per coordinate (mm).
+    method : {"2.1", "2.0"}
+        "2.0" reproduces evaluations made before 2.1 (``METHODS``); new work uses the default.
 
     Returns
     -------
@@ -354,9 +389,12 @@ def adjust_calibration(
         raise ValueError(f"unknown CFL criterion {cfl_criterion!r}; expected one of {CFL_CRITERIA}")
     if asymmetry not in ASYMMETRY_CHOICES:
         raise ValueError(f"unknown asymmetry choice {asymmetry!r}; expected one of {ASYMMETRY_CHOICES}")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
     uncertainties = {"u_r_mm": u_r_mm, "u_beta_deg": u_beta_deg, "u_center_mm": u_center_mm,
-                     "scale_ppm": scale_ppm, "flatness_mm": flatness_mm, "u_tip_repeat_deg": u_tip_repeat_deg,
-                     "u_temperature_c": u_temperature_c, "decentring_mm": decentring_mm}
+                     "scale_ppm": scale_ppm, "flatness_mm": flatness_mm, "platen_flatness_mm": platen_flatness_mm,
+                     "u_tip_repeat_deg": u_tip_repeat_deg, "u_temperature_c": u_temperature_c,
+                     "decentring_mm": decentring_mm}
     for name, value in {**uncertainties, "u_fiducial_mm": u_fiducial_mm}.items():
         if not (math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a finite number, not negative; got {value!r}")
@@ -376,8 +414,8 @@ def adjust_calibration(
     # r corrected to 20 degC: the plate glass and the comparator's scale expand differently
     thermal = 1.0 - expansion_ppm_per_k * 1e-6 * (temperature_c - 20.0)
     options = {"u_r_mm": u_r_mm, "u_beta_deg": u_beta_deg, "u_center_mm": u_center_mm,
-               "u_tip_repeat_deg": u_tip_repeat_deg, "flatness_mm": flatness_mm, "field_angles_deg": field_angles_deg,
-               "r_factor": thermal}
+               "u_tip_repeat_deg": u_tip_repeat_deg, "flatness_mm": flatness_mm,
+               "platen_flatness_mm": platen_flatness_mm, "field_angles_deg": field_angles_deg, "r_factor": thermal}
     model = _Model(calibrator, plates, asymmetry=False, **options)
     solution = _solve(model, model.start(starts))
     selection = {"radial_terms": RADIAL_TERMS, "asymmetry": asymmetry, "test": None}
@@ -400,9 +438,17 @@ def adjust_calibration(
     selection["orientation_note"] = _asymmetry_frame_note(model)
     uncertainties |= {"temperature_c": temperature_c, "expansion_ppm_per_k": expansion_ppm_per_k,
                       "asymmetry": asymmetry}
+    alone = []
+    if len(plates) >= 2 and method != "2.0":  # each plate adjusted alone, with the model the calibration chose
+        for plate, start in zip(plates, starts):
+            single = _Model(calibrator, [plate], asymmetry=model.asymmetry, **options)
+            try:
+                alone.append((single, _solve(single, single.start([start]))))
+            except ValueError as error:
+                alone.append((single, str(error)))
     return _certify(model, solution, starts, cfl_criterion=cfl_criterion, fit_min_deg=fit_min_deg,
                     uncertainties=uncertainties, fiducials=fiducials, u_fiducial_mm=u_fiducial_mm,
-                    selection=selection)
+                    selection=selection, alone=alone, method=method)
 
 
 def _nested_test(narrow, narrow_solution, wide, wide_solution) -> dict:
@@ -444,9 +490,11 @@ class _Model:
     parameter vectors at once (rows of X, real or complex)."""
 
     def __init__(self, calibrator, plates, *, u_r_mm, u_beta_deg, u_center_mm, u_tip_repeat_deg=0.0,
+                 platen_flatness_mm=0.0,
                  flatness_mm=0.0, asymmetry=False, field_angles_deg=(), r_factor=1.0):
         self.u_r_mm = u_r_mm
         self.flatness_mm = flatness_mm
+        self.platen_mm = platen_flatness_mm
         self.u_beta_rad = math.radians(u_beta_deg)
         self.u_center_mm = u_center_mm
         self.u_tip_rad = math.radians(u_tip_repeat_deg)
@@ -459,12 +507,13 @@ class _Model:
         self.separable = len(distinct) >= 2
 
         collimators: dict[tuple[str, float], int] = {}
-        beta_file, plate_index, collimator_index, azimuth, r_obs, labels = [], [], [], [], [], []
+        beta_file, plate_index, collimator_index, azimuth, r_obs, labels, read = [], [], [], [], [], [], []
         for j, (_, tables) in enumerate(plates):
             for table in tables:
-                for side, values in ((0, table.r_first_mm), (1, table.r_second_mm)):
+                for side, values, lines in ((0, table.r_first_mm, table.lines_first),
+                                            (1, table.r_second_mm, table.lines_second)):
                     bank = calibrator.bank(table.banks[side])
-                    for nominal, r in zip(table.beta_nominal_deg, values):
+                    for nominal, r, line in zip(table.beta_nominal_deg, values, lines or (None,) * len(values)):
                         key = (bank.name, nominal)
                         if key not in collimators:
                             collimators[key] = len(beta_file)
@@ -474,7 +523,9 @@ class _Model:
                         azimuth.append(math.radians(bank.azimuth_deg))
                         r_obs.append(r)
                         labels.append(key)
+                        read.append((table.source, line))
         self.labels = tuple(labels)
+        self.read_from = tuple(read)  # (file, line) of every r
         self.nominal_deg = np.array(sorted({nominal for _, nominal in collimators}))
         self.field_deg = np.array(field_angles(field_angles_deg, self.nominal_deg))
         self.beta_file_rad = np.array(beta_file)
@@ -494,12 +545,13 @@ class _Model:
 
         # The parameter vector: f, K1..K3, e3 and e5 (with the 2-theta term), T, P (when separable), then
         # the parameters with pseudo-observations: each plate's tip departure (units of u_tip), each plate's
-        # emulsion dome (units of u_flatness), pointing errors (units of u_center), calibrated angles
-        # (corrections in units of u_beta).
+        # emulsion dome (units of u_flatness), the dome common to every plate (units of u_platen), pointing
+        # errors (units of u_center), calibrated angles (corrections in units of u_beta).
         # An input whose uncertainty is zero is held fixed, not estimated.
         self.n_plates = len(plates)
         self.n_repeat = 2 * self.n_plates if self.u_tip_rad > 0 else 0
         self.n_dome = self.n_plates if flatness_mm > 0 else 0
+        self.n_platen = 1 if platen_flatness_mm > 0 else 0
         self.n_pointing = 2 * self.n_plates if u_center_mm > 0 else 0
         self.n_angles = len(beta_file) if self.u_beta_rad > 0 else 0
         self.i_k = 1
@@ -508,7 +560,8 @@ class _Model:
         self.i_p = self.i_t + 2
         self.i_w = self.i_p + (2 if self.separable else 0)
         self.i_h = self.i_w + self.n_repeat
-        self.i_c = self.i_h + self.n_dome
+        self.i_g = self.i_h + self.n_dome
+        self.i_c = self.i_g + self.n_platen
         self.i_z = self.i_c + self.n_pointing
         self.size = self.i_z + self.n_angles
         self.n_r = len(r_obs)
@@ -555,7 +608,9 @@ class _Model:
         repeat = (X[:, self.i_w:self.i_h].reshape(batch, self.n_plates, 2) * self.u_tip_rad
                   if self.n_repeat else per_plate)
         beta = self.beta_file_rad + (X[:, self.i_z:] * self.u_beta_rad if self.n_angles else 0.0)
-        dome = X[:, self.i_h:self.i_c] * self.flatness_mm if self.n_dome else np.zeros((batch, self.n_plates))
+        dome = X[:, self.i_h:self.i_g] * self.flatness_mm if self.n_dome else np.zeros((batch, self.n_plates))
+        if self.n_platen:  # one dome for every plate, on top of each plate's own
+            dome = dome + X[:, self.i_g:self.i_c] * self.platen_mm
         tip = X[:, self.i_t:self.i_t + 2]
         return {"f": X[:, 0], "k": X[:, self.i_k:self.i_e], "e": X[:, self.i_e:self.i_t], "tip": tip,
                 "tips": tip[:, None, :] + repeat, "repeat": repeat, "dome": dome,
@@ -593,7 +648,7 @@ class _Model:
         v = np.einsum("bnij,bnj->bni", chain[:, self.plate_index], u)
         f = p["f"][:, None, None]
         images = distort(f * v[..., :2] / v[..., 2:], p["k"], p["e"])
-        if self.n_dome:
+        if self.n_dome or self.n_platen:
             # the emulsion's dome z = h (rho/f)^2 moves an image radially by -z tan beta' = -h rho^3 / f^3
             rho2 = (images * images).sum(axis=-1)
             images = images * (1.0 - p["dome"][:, self.plate_index] * rho2 / f[..., 0] ** 3)[..., None]
@@ -645,7 +700,7 @@ class _Model:
                 groups.append(np.full(len(moved), len(seeds)))
             seeds.append(seed)
 
-        for column in range(self.i_w):  # f, K, e, T, P: every r
+        for column in [*range(self.i_w), *range(self.i_g, self.i_c)]:  # f, K, e, T, P, the common dome: every r
             group([(column, every)])
         plates = [np.flatnonzero(self.plate_index == j) for j in range(self.n_plates)]
         for start, count, width in ((self.i_w, self.n_repeat, 2), (self.i_h, self.n_dome, 1),
@@ -755,66 +810,101 @@ class _Propagation:
     """Every source's share of the covariance of figures g, from their sensitivity S = dg/dy to the weighted
     observations y (r, then the pseudo-observations), JCGM 100:
 
-    - the adjustment's sources (r random, tip repeatability and dome of each plate, pointing, calibrated
-      angles): S S', grown by sigma0^2 (Birge) when the residuals scatter more than the stated u allow;
-      then with the fit's degrees of freedom;
+    - the adjustment's own sources (r random, tip repeatability, each plate's dome, pointing): S S', grown by
+      sigma0^2 (Birge) when the residuals scatter more than the stated u allow; then with the fit's degrees of
+      freedom;
+    - stated inputs that the adjustment estimates but the residuals say nothing of (the calibrated angles,
+      from the calibrator's certificate; the dome common to every plate): S S' at their stated size, never
+      grown;
     - what r cannot see, each with its correlation structure: the comparator's scale and its temperature
       (one mode common to every r of every plate, and to the fiducial marks), the decentring bound (on
-      the point of symmetry only)."""
+      the point of symmetry only);
+    - where the plates disagree beyond their own uncertainties, the spread between them (a variance per
+      figure, with the plates' degrees of freedom less one)."""
 
-    def __init__(self, model, uncertainties, scale, dof):
+    ESTIMATED = ("r", "repeat", "flatness", "pointing")  # grown by the Birge ratio
+    STATED = ("angles", "platen")  # never grown
+
+    def __init__(self, model, uncertainties, scale, dof, method=METHOD):
         self.model, self.scale, self.dof = model, scale, dof
         n_r = model.n_r
         start = n_r
         self.rows = {}
-        for name, count in (("repeat", model.n_repeat), ("flatness", model.n_dome), ("pointing", model.n_pointing),
-                            ("angles", model.n_angles)):
+        for name, count in (("repeat", model.n_repeat), ("flatness", model.n_dome), ("platen", model.n_platen),
+                            ("pointing", model.n_pointing), ("angles", model.n_angles)):
             self.rows[name] = slice(start, start + count)
             start += count
         self.rows["r"] = slice(0, n_r)
+        self.estimated = np.zeros(model.n_obs, dtype=bool)
+        for name in self.ESTIMATED + (("angles",) if method == "2.0" else ()):
+            self.estimated[self.rows[name]] = True
         r = model.r_obs_mm / model.u_r_mm
         self.temperature_ppm = abs(uncertainties["expansion_ppm_per_k"]) * uncertainties["u_temperature_c"]
         self.scale_ppm = uncertainties["scale_ppm"]
         self.shares = {"scale": r[:, None] * self.scale_ppm * 1e-6,
                        "temperature": r[:, None] * self.temperature_ppm * 1e-6}
         # decentring's radial part 3 r (P1 x + P2 y) is a tip's pattern: it moves the point of symmetry by
-        # 3 f^2 P; |P| <= b / rho_max^2, uniform on that disc: u per axis = 3 f^2 |P|max / 2
+        # 3 f^2 P; the stated bound |P| <= b / rho_max^2 may be reached in any direction: an error of that size
+        # in an unknown direction (uniform on the circle) has u = 3 f^2 |P|max / sqrt(2) per axis, the largest
+        # of any distribution on the disc whose direction is unknown (uniform on the disc gives / 2)
         tan_max = math.tan(math.radians(float(model.nominal_deg[-1])))
-        self.u_decentring_mm = 1.5 * uncertainties["decentring_mm"] / tan_max**2
+        self.u_decentring_mm = (3.0 * uncertainties["decentring_mm"] / tan_max**2
+                                / (2.0 if method == "2.0" else math.sqrt(2.0)))
+        # the spread between plates, when budgeted (``_between_plates``): a variance per certified figure
+        self.between = None
+        self.between_dof = None
+        self.within_scale, self.within_dof = scale, dof  # the Birge ratio of the figures with that spread
 
-    def covariance(self, sensitivity, *, scale_extra=None, temperature_extra=None, symmetry_rows=()):
-        """(covariance, the adjustment's unscaled share, each source's variances) of the figures."""
+    def covariance(self, sensitivity, *, scale_extra=None, temperature_extra=None, symmetry_rows=(), scales=None,
+                   between=None):
+        """(covariance, the adjustment's own (growable) share unscaled, each source's variances) of the figures;
+        ``scales`` a Birge ratio per figure (default: the adjustment's), ``between`` a variance per figure."""
         on_r = sensitivity[:, self.rows["r"]]
         parts = {name: (sensitivity[:, rows] ** 2).sum(axis=1) for name, rows in self.rows.items()}
-        adjustment = sensitivity @ sensitivity.T
+        own, stated = sensitivity[:, self.estimated], sensitivity[:, ~self.estimated]
+        adjustment = own @ own.T
+        scales = np.full(len(sensitivity), self.scale) if scales is None else np.asarray(scales)
         common = {}
         for name, extra in (("scale", scale_extra), ("temperature", temperature_extra)):
             shift = (on_r @ self.shares[name])[:, 0]
             common[name] = shift + (0.0 if extra is None else extra)
         decentring = np.zeros(len(sensitivity))
         decentring[list(symmetry_rows)] = self.u_decentring_mm
-        covariance = (self.scale**2 * adjustment + np.outer(common["scale"], common["scale"])
-                      + np.outer(common["temperature"], common["temperature"]) + np.diag(decentring**2))
+        between = np.zeros(len(sensitivity)) if between is None else np.asarray(between)
+        covariance = (np.outer(scales, scales) * adjustment + stated @ stated.T
+                      + np.outer(common["scale"], common["scale"])
+                      + np.outer(common["temperature"], common["temperature"]) + np.diag(decentring**2 + between))
         parts |= {"scale": common["scale"] ** 2, "temperature": common["temperature"] ** 2,
-                  "decentring": decentring**2}
+                  "decentring": decentring**2, "between": between,
+                  "discrepancy": (scales**2 - 1.0) * np.diag(adjustment)}
         return covariance, adjustment, parts
 
-    def effective_dof(self, variance, adjustment_variance):
-        """Welch-Satterthwaite: only the Birge-scaled share is estimated from the data (nu = the fit's dof);
-        every other source, and the adjustment's share when sigma0 <= 1, has infinite degrees of freedom."""
-        if self.scale <= 1.0 or self.dof <= 0:
+    def effective_dof(self, variance, adjustment_variance, scale=None, dof=None, between=0.0):
+        """Welch-Satterthwaite: the Birge-grown share is estimated from the data (nu = the fit's dof), the spread
+        between plates from the plates (nu = plates - 1); every other source, and the adjustment's share when
+        sigma0 <= 1, has infinite degrees of freedom."""
+        scale = self.scale if scale is None else scale
+        dof = self.dof if dof is None else dof
+        terms = 0.0
+        if scale > 1.0 and dof > 0:
+            terms += (scale**2 * adjustment_variance) ** 2 / dof
+        if between > 0 and self.between_dof:
+            terms += between**2 / self.between_dof
+        if terms <= 0:
             return None
-        estimated = self.scale**2 * adjustment_variance
-        if estimated <= 0:
-            return None
-        return float(variance**2 / (estimated**2 / self.dof))
+        return float(variance**2 / terms)
 
-    def quantities(self, values, sensitivity, **options):
+    def quantities(self, values, sensitivity, *, scales=None, dofs=None, between=None, **options):
         """The figures as Quantities, with their covariance, the adjustment's unscaled share and each
         source's variances."""
-        covariance, adjustment, parts = self.covariance(sensitivity, **options)
+        covariance, adjustment, parts = self.covariance(sensitivity, scales=scales, between=between, **options)
+        n = len(values)
+        scales = np.full(n, self.scale) if scales is None else scales
+        dofs = np.full(n, self.dof) if dofs is None else dofs
+        between = np.zeros(n) if between is None else between
         result = [Quantity(float(v), float(math.sqrt(max(covariance[i, i], 0.0))),
-                           self.effective_dof(covariance[i, i], adjustment[i, i])) for i, v in enumerate(values)]
+                           self.effective_dof(covariance[i, i], adjustment[i, i], scales[i], dofs[i], between[i]))
+                  for i, v in enumerate(values)]
         return result, covariance, adjustment, parts
 
     def region(self, covariance, adjustment, rows) -> dict:
@@ -824,33 +914,233 @@ class _Propagation:
         return region_95(block, min(finite) if finite else None)
 
 
-def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainties, fiducials, u_fiducial_mm,
-             selection) -> CalibrationAdjustment:
-    x, residuals, jacobian = solution
+def _linearised(model, solution, criterion):
+    """What the propagation needs of a solution: the covariance root R (cov = R R'), the gain
+    d(theta)/d(weighted observation), the certified figures and their sensitivity to the observations."""
+    x, _, jacobian = solution
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
     if singular[-1] <= singular[0] * 1e-12:
         raise ValueError("the plates do not determine the camera: the adjustment's normal equations are singular")
-    covariance_root = vt.T / singular  # cov = R R'
-    gain = covariance_root @ covariance_root.T @ jacobian.T  # d(theta) / d(weighted observation)
+    covariance_root = vt.T / singular
+    gain = covariance_root @ covariance_root.T @ jacobian.T
+    values = model.certified(x[None, :], criterion)[0]
+    sensitivity = _gradient(model, x, covariance_root, criterion) @ gain
+    return covariance_root, gain, values, sensitivity
 
-    n_obs = len(residuals)
-    dof = n_obs - model.size
+
+def _fit_statistics(model, residuals):
+    """(dof, chi2, sigma0, p value, Birge ratio): a model check that passes leaves the stated (a priori)
+    uncertainties, with infinite degrees of freedom; one that fails (p < 1 %) grows the adjustment's own share
+    by the data's scatter, the Birge ratio sigma0, estimated with the fit's degrees of freedom (JCGM 100 G.4).
+    Scaling whenever sigma0 > 1 would widen the intervals of every second calibration that agrees with its
+    model."""
+    dof = len(residuals) - model.size
     chi2 = float(residuals @ residuals)
     sigma0 = math.sqrt(chi2 / dof) if dof > 0 else float("nan")
     p_value = float(stats.chi2.sf(chi2, dof)) if dof > 0 else float("nan")
-    # A model check that passes leaves the stated (a priori) uncertainties, with infinite degrees of freedom;
-    # one that fails (p < 1 %) replaces them by the data's own scatter, the Birge ratio sigma0, estimated with
-    # the fit's degrees of freedom (JCGM 100 G.4: k from Student's t). Scaling whenever sigma0 > 1 would
-    # widen the intervals of every second calibration that agrees with its model.
     scale = sigma0 if dof > 0 and p_value < 0.01 and sigma0 > 1.0 else 1.0
+    return dof, chi2, sigma0, p_value, scale
 
-    values = model.certified(x[None, :], cfl_criterion)[0]
-    gradient = _gradient(model, x, covariance_root, cfl_criterion)  # (figures, parameters)
-    sensitivity = gradient @ gain  # d(figure) / d(weighted observation)
-    propagation = _Propagation(model, uncertainties, scale, dof)
+
+# The certified figures that do not depend on a plate's orientation: what plates adjusted alone can be compared on.
+_PLATE_INVARIANT = ("cfl", "f", "distortion", "field", "coefficients")
+
+
+def _plate_invariant_rows(columns) -> list[int]:
+    rows = []
+    for name in _PLATE_INVARIANT:
+        column = columns[name]
+        rows += list(range(column.start, column.stop)) if isinstance(column, slice) else [column]
+    return rows
+
+
+def _between_plates(model, alone, values, sensitivity, propagation, uncertainties, criterion):
+    """Each plate adjusted alone, compared with the others on the plate-invariant figures (CFL, distortion,
+    coefficients): Cochran's Q on each, with each plate's own uncertainty less what every plate shares (the
+    calibrated angles, the common dome, the scale), grown by the plates' pooled Birge ratio. Where Q on the
+    CFL, the certificate's headline, rejects agreement at BETWEEN_PLATES_LEVEL, the spread between plates
+    is estimated for every plate-invariant figure (DerSimonian-Laird tau^2, zero where Q <= plates - 1) and
+    budgeted as its own line with the plates' degrees of freedom less one; those figures then take the
+    plates' pooled Birge ratio (their scatter within the plates) in place of the adjustment's, which holds
+    the spread too. Returns (the document's "between_plates", each plate's "alone", per-figure scales, dofs
+    and between-plate variances, or None where nothing is budgeted)."""
+    n = len(alone)
+    failed = [(j, item) for j, (_, item) in enumerate(alone) if isinstance(item, str)]
+    if failed:
+        note = "; ".join(f"plate {j + 1} alone: {message}" for j, message in failed)
+        return {"note": f"not compared: {note}"}, [None] * n, None
+    per_plate = []
+    for single, solution in alone:
+        try:
+            _, _, own_values, own_sensitivity = _linearised(single, solution, criterion)
+        except ValueError as error:
+            return {"note": f"not compared: {error}"}, [None] * n, None
+        if own_values.shape != values.shape:
+            return {"note": "not compared: the plates do not measure the same collimators"}, [None] * n, None
+        dof, chi2, sigma0, p_value, scale = _fit_statistics(single, solution[1])
+        own = _Propagation(single, uncertainties, scale, dof)
+        figures, covariance, adjustment, _ = own.quantities(own_values, own_sensitivity)
+        per_plate.append({"values": own_values, "independent": np.diag(adjustment), "chi2": chi2, "dof": dof,
+                          "sigma0": sigma0, "p_value": p_value, "figures": figures})
+    pooled_chi2, pooled_dof = sum(p["chi2"] for p in per_plate), sum(p["dof"] for p in per_plate)
+    within_sigma0 = math.sqrt(pooled_chi2 / pooled_dof) if pooled_dof > 0 else float("nan")
+    within_p = float(stats.chi2.sf(pooled_chi2, pooled_dof)) if pooled_dof > 0 else float("nan")
+    within_scale = within_sigma0 if pooled_dof > 0 and within_p < 0.01 and within_sigma0 > 1.0 else 1.0
+
+    columns = model.columns
+    invariant = _plate_invariant_rows(columns)
+    level = BETWEEN_PLATES_LEVEL
+    own_variance = within_scale**2 * np.diag(propagation.covariance(sensitivity)[1])  # the joint figure's own
+    statistics = {}
+    for i in invariant:
+        g = np.array([p["values"][i] for p in per_plate])
+        v = within_scale**2 * np.array([p["independent"][i] for p in per_plate])
+        if np.any(v <= 0):
+            continue
+        w = 1.0 / v
+        s1, s2 = w.sum(), (w * w).sum()
+        mean = float(w @ g / s1)
+        q = float(w @ (g - mean) ** 2)
+        tau2 = max(0.0, (q - (n - 1)) / (s1 - s2 / s1))
+        statistics[i] = {"q": q, "p_value": float(stats.chi2.sf(q, n - 1)), "tau2": tau2,
+                         "between": tau2 * float(((w / s1) ** 2).sum()), "g": g, "v": v}
+    flagged = columns["cfl"] in statistics and statistics[columns["cfl"]]["p_value"] < level
+
+    def en(i, j):
+        """E_n of plate j against the certified figure: (g_j - g) / (2 sqrt(u_j^2 - u_g^2)), both with only
+        what is the plates' own (the certified figure is their weighted mean, so its u is part of u_j)."""
+        item = statistics.get(i)
+        if item is None:
+            return None
+        difference = item["g"][j] - values[i]
+        variance = item["v"][j] - own_variance[i]
+        variance = variance if variance > 0 else item["v"][j]
+        return float(difference / (2.0 * math.sqrt(variance)))
+
+    i_cfl, distortion = columns["cfl"], range(columns["distortion"].start, columns["distortion"].stop)
+    plates_alone = []
+    for j, p in enumerate(per_plate):
+        figures = p["figures"]
+        plates_alone.append({
+            "cfl_mm": figures[i_cfl].to_dict(),
+            "epsilon_deg": figures[columns["epsilon"]].scaled(180.0 / math.pi).to_dict(),
+            "distortion": [{"beta_deg": float(beta), "mm": figures[i].to_dict(), "en": en(i, j)}
+                           for beta, i in zip(model.nominal_deg, distortion)],
+            "sigma0": p["sigma0"], "dof": p["dof"], "p_value": p["p_value"],
+            "en": {"cfl": en(i_cfl, j)},
+        })
+    document = {
+        "test": "Cochran's Q of the plates adjusted alone, on the CFL",
+        "level": level, "plates": n,
+        "estimator": "DerSimonian-Laird", "dof": n - 1,
+        "within_plates": {"sigma0": within_sigma0, "dof": pooled_dof, "p_value": within_p,
+                          "uncertainty_scale": within_scale},
+        "disagree": flagged, "budgeted": flagged,
+        "cfl": _q_entry(statistics.get(i_cfl)),
+        "distortion": [{"beta_deg": float(beta), **(_q_entry(statistics.get(i)) or {})}
+                       for beta, i in zip(model.nominal_deg, distortion)],
+        "note": None,
+    }
+    if not flagged:
+        return document, plates_alone, None
+    scales = np.full(len(values), propagation.scale)
+    dofs = np.full(len(values), float(propagation.dof))
+    between = np.zeros(len(values))
+    for i in invariant:
+        scales[i], dofs[i] = within_scale, pooled_dof
+        if i in statistics:
+            between[i] = statistics[i]["between"]
+    return document, plates_alone, (scales, dofs, between)
+
+
+def _q_entry(item):
+    if item is None:
+        return None
+    return {"q": item["q"], "p_value": item["p_value"], "tau_mm": math.sqrt(item["tau2"]),
+            "u_between_mm": math.sqrt(item["between"])}
+
+
+def _snoop(model, residuals, jacobian, *, sigma0, dof, model_check_failed) -> tuple[dict, tuple]:
+    """Data snooping (Baarda): the normalised residual of every measured r, w_i = e_i / sqrt(q_ii), e the
+    weighted residuals and q_ii the diagonal of their cofactor matrix I - J (J'J)^-1 J'. With the stated
+    variance (the model check passes) w is normal; where the check fails, the variance is the data's and
+    the test is Pope's tau = w / sigma0, against the tau distribution of the fit's degrees of freedom.
+    The largest is named when it passes the critical value of the per-reading level that makes the
+    family-wise level OUTLIER_FAMILY_LEVEL (Sidak), then set aside and the rest tested again (linearised at
+    the solution), up to OUTLIER_MAX_NAMED. A named reading stays in the adjustment: a person decides."""
+    n_r = model.n_r
+    per_reading = 1.0 - (1.0 - OUTLIER_FAMILY_LEVEL) ** (1.0 / n_r)
+    active = np.ones(len(residuals), dtype=bool)
+    e = residuals.copy()
+    named, largest = [], None
+    statistic_name = "tau (Pope)" if model_check_failed and dof > 1 else "w (Baarda)"
+    for _ in range(OUTLIER_MAX_NAMED + 1):
+        u, singular, _ = np.linalg.svd(jacobian[active], full_matrices=False)
+        u = u[:, singular > singular[0] * 1e-12]
+        q = np.zeros(len(residuals))
+        q[active] = 1.0 - (u * u).sum(axis=1)
+        test_dof = int(active.sum()) - model.size
+        rows = np.flatnonzero(active[:n_r] & (q[:n_r] > 1e-9))
+        if not len(rows) or test_dof <= 1:
+            break
+        w = e[rows] / np.sqrt(q[rows])
+        if statistic_name.startswith("tau"):
+            sigma = math.sqrt(float(e[active] @ e[active]) / test_dof)
+            t = stats.t.ppf(1.0 - per_reading / 2.0, test_dof - 1)
+            critical = math.sqrt(test_dof) * t / math.sqrt(test_dof - 1 + t * t)
+        else:
+            sigma, critical = 1.0, float(stats.norm.ppf(1.0 - per_reading / 2.0))
+        statistic, critical = w / sigma, float(critical)
+        k = int(np.argmax(np.abs(statistic)))
+        i = int(rows[k])
+        entry = _reading(model, i, float(statistic[k]), float(e[i]) * model.u_r_mm, float(q[i]))
+        if largest is None:
+            largest = entry | {"critical_value": critical}
+        if abs(statistic[k]) <= critical or len(named) >= OUTLIER_MAX_NAMED:
+            break
+        named.append(entry | {"critical_value": critical})
+        # set it aside; the others' residuals as the linearised adjustment without it gives them
+        active[i] = False
+        step = np.linalg.lstsq(jacobian[active], -e[active], rcond=None)[0]
+        e = e + jacobian @ step
+    test = {"statistic": statistic_name, "family_wise_level": OUTLIER_FAMILY_LEVEL,
+            "level_per_reading": per_reading, "readings": n_r, "sigma": "stated" if statistic_name[0] == "w"
+            else f"the data's (sigma0 = {sigma0:.2f}, {dof} degrees of freedom)",
+            "largest": largest, "named": len(named),
+            "statement": (f"each r's normalised residual against the critical value of a {per_reading:.2g} level, "
+                          f"so that a calibration without a blunder names one with a probability of "
+                          f"{OUTLIER_FAMILY_LEVEL:.0%} (Sidak over {n_r} readings)")}
+    return test, tuple(named)
+
+
+def _reading(model, i, statistic, residual_mm, cofactor) -> dict:
+    """A reading as the test names it: where it was read, its residual (model - measured), its estimated error
+    (measured less what the other readings say it should be: -residual / q_ii, Baarda's), and its statistic."""
+    bank, beta = model.labels[i]
+    file, line = model.read_from[i]
+    j = int(model.plate_index[i])
+    return {"plate": j, "orientation_deg": model.orientations_deg[j], "file": file, "line": line, "bank": bank,
+            "beta_deg": float(beta), "residual_mm": residual_mm, "error_mm": -residual_mm / cofactor,
+            "w": statistic}
+
+
+def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainties, fiducials, u_fiducial_mm,
+             selection, alone=(), method=METHOD) -> CalibrationAdjustment:
+    x, residuals, jacobian = solution
+    covariance_root, gain, values, sensitivity = _linearised(model, solution, cfl_criterion)
+    dof, chi2, sigma0, p_value, scale = _fit_statistics(model, residuals)
+    propagation = _Propagation(model, uncertainties, scale, dof, method=method)
     columns = model.columns
     symmetry_rows = range(columns["symmetry"].start, columns["symmetry"].stop) if model.separable else ()
-    figures, covariance, adjustment, parts = propagation.quantities(values, sensitivity, symmetry_rows=symmetry_rows)
+    between_plates, plates_alone, per_figure = None, [None] * model.n_plates, None
+    if alone:
+        between_plates, plates_alone, per_figure = _between_plates(model, alone, values, sensitivity, propagation,
+                                                                   uncertainties, cfl_criterion)
+    options = {} if per_figure is None else dict(zip(("scales", "dofs", "between"), per_figure))
+    if per_figure is not None:
+        propagation.between_dof = model.n_plates - 1
+    figures, covariance, adjustment, parts = propagation.quantities(values, sensitivity, symmetry_rows=symmetry_rows,
+                                                                    **options)
 
     def rows(name):
         return figures[columns[name]]
@@ -871,18 +1161,36 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
          f"a scale common to every plate: {uncertainties['expansion_ppm_per_k']:g} ppm/K x u(t)", "temperature"),
         ("plate flatness (emulsion dome h (rho/f)^2)", uncertainties["flatness_mm"], "mm",
          "one dome per plate, common to its images (parameters with pseudo-observations)", "flatness"),
+        ("platen flatness (one dome h (rho/f)^2 common to every plate)", uncertainties["platen_flatness_mm"], "mm",
+         "one dome for every plate of the calibration (a parameter with its pseudo-observation)", "platen"),
         ("lens decentring (not determined; stated bound on its profile)", uncertainties["decentring_mm"], "mm",
          "rectangular on a disc; the point of symmetry only", "decentring"),
     ]
+    if method == "2.0":  # its budget had no common dome
+        sources = [source for source in sources if source[-1] != "platen"]
     lines = [(name, value, unit, structure, None, parts[key]) for name, value, unit, structure, key in sources]
-    if scale > 1.0:
-        # The residuals scatter more than the stated u allow: the adjustment's share grows by sigma0^2
-        # (the Birge ratio), stated as the r scatter that it amounts to; estimated with the fit's dof.
-        variance_adjustment = sum(parts[key] for key in ("r", "angles", "pointing", "repeat", "flatness"))
-        lines.append((f"model discrepancy (residuals beyond the stated u, sigma0 = {sigma0:.2f})",
-                      uncertainties["u_r_mm"] * math.sqrt(scale**2 - 1.0), "mm",
-                      "the adjustment's share grown by sigma0^2 (Birge ratio)", dof,
-                      (scale**2 - 1.0) * variance_adjustment))
+    within = between_plates["within_plates"] if per_figure is not None else None
+    if scale > 1.0 or (within is not None and within["uncertainty_scale"] > 1.0):
+        # The residuals scatter more than the stated u allow: the adjustment's own share (r, pointing, tip
+        # repeatability, each plate's dome; never the stated external inputs) grows by sigma0^2 (the Birge
+        # ratio), stated as the r scatter that it amounts to; estimated with the fit's dof.
+        if within is None:
+            name, structure, line_scale, line_dof = (
+                f"model discrepancy (residuals beyond the stated u, sigma0 = {sigma0:.2f})",
+                "the adjustment's own share grown by sigma0^2 (Birge ratio)", scale, dof)
+        else:
+            name = (f"model discrepancy (residuals beyond the stated u within the plates, sigma0 = "
+                    f"{within['sigma0']:.2f}; {sigma0:.2f} over the plates for the point of symmetry and tip)")
+            structure = ("the adjustment's own share grown by sigma0^2 (Birge ratio): the plates' pooled for the "
+                         "CFL and distortion, the adjustment's for the rest")
+            line_scale, line_dof = within["uncertainty_scale"], within["dof"]
+        lines.append((name, uncertainties["u_r_mm"] * math.sqrt(max(line_scale**2 - 1.0, 0.0)), "mm", structure,
+                      line_dof, parts["discrepancy"]))
+    if per_figure is not None:
+        lines.append(("reproducibility between plates (their spread beyond their own uncertainties, "
+                      "DerSimonian-Laird)", (between_plates["cfl"] or {}).get("tau_mm", 0.0), "mm",
+                      "one departure per plate, the same on all its images; estimated from the plates adjusted "
+                      "alone", model.n_plates - 1, parts["between"]))
     budget = tuple(
         BudgetLine(source=name, standard_uncertainty=value, unit=unit, structure=structure, dof=line_dof,
                    cfl_mm=float(math.sqrt(part[0])), distortion_max_angle_mm=float(math.sqrt(part[i_last])),
@@ -922,7 +1230,10 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
             pointing_error_mm=tuple(float(v) for v in parameters["pointing"][0, j]),
             tip_departure_deg=tuple(float(math.degrees(v)) for v in parameters["repeat"][0, j]),
             dome_mm=float(parameters["dome"][0, j]),
+            alone=plates_alone[j],
         ))
+    outlier_test, outliers = _snoop(model, residuals, jacobian, sigma0=sigma0, dof=dof,
+                                    model_check_failed=dof > 0 and p_value < 0.01)
     # Type A: the scatter of the residuals of all plates pooled, as a standard deviation of one r
     reading_noise = {"stated_mm": uncertainties["u_r_mm"],
                      "type_a_mm": uncertainties["u_r_mm"] * sigma0 if dof > 0 else None, "type_a_dof": dof,
@@ -965,6 +1276,9 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
         model_selection=selection,
         asymmetry=asymmetry,
         reading_noise=reading_noise,
+        between_plates=between_plates,
+        outlier_test=outlier_test,
+        outliers=outliers,
     )
 
 

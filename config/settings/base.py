@@ -314,6 +314,8 @@ LAB_U_BETA_DEG = float(os.environ.get("LAB_U_BETA_DEG", str(1.0 / 3600)))
 LAB_U_CENTER_MM = float(os.environ.get("LAB_U_CENTER_MM", "0.001"))
 LAB_SCALE_PPM = float(os.environ.get("LAB_SCALE_PPM", "0"))
 LAB_FLATNESS_MM = float(os.environ.get("LAB_FLATNESS_MM", "0"))
+# one dome common to every plate (the camera's platen, the plate holder), where the camera records none
+LAB_PLATEN_FLATNESS_MM = float(os.environ.get("LAB_PLATEN_FLATNESS_MM", "0"))
 LAB_U_TIP_REPEAT_DEG = float(os.environ.get("LAB_U_TIP_REPEAT_DEG", "0"))
 LAB_U_TEMPERATURE_C = float(os.environ.get("LAB_U_TEMPERATURE_C", "0"))
 LAB_EXPANSION_PPM_PER_K = float(os.environ.get("LAB_EXPANSION_PPM_PER_K", "0"))

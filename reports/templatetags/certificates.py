@@ -4,7 +4,7 @@ from django import template
 
 from calibration.certification import NotCertifiable, certified_figures
 from calibration.models import Calibration, ModelCheckDecision
-from calibration.readiness import readiness
+from calibration.readiness import DECISION_ITEMS, readiness
 from reports import abilities
 from reports.models import WorkflowEvent
 from reports.selectors import (
@@ -38,7 +38,7 @@ def workflow_panel(context, calibration):
         "revisions": calibration.revisions.order_by("created_at"),
         "readiness": checklist,
         "model_check_failed": checklist is not None and any(
-            item.key in ("model_check_failed", "model_check_decided") for item in checklist.items),
+            item.key in DECISION_ITEMS for item in checklist.items),
         "decisions": ModelCheckDecision.Decision.choices,
         "certificates": certificates,
         "can": abilities.for_calibration(context["request"].user, calibration, current),
@@ -56,8 +56,7 @@ def workflow_panel(context, calibration):
 def _residual_summary(calibration, checklist, largest: int = 3) -> list[dict]:
     """What the reviewer deciding on a failed model check looks at first: each plate's residual RMS and its
     ``largest`` residuals (bank, nominal angle, residual in mm), from the evaluation the readiness list used."""
-    if checklist is None or not any(item.key in ("model_check_failed", "model_check_decided")
-                                    for item in checklist.items):
+    if checklist is None or not any(item.key in DECISION_ITEMS for item in checklist.items):
         return []
     try:
         document = certified_figures(calibration)
@@ -70,7 +69,8 @@ def _residual_summary(calibration, checklist, largest: int = 3) -> list[dict]:
 
 def _decision(calibration, checklist):
     """The decision recorded on the current evaluation's failed model check, when the checklist names one."""
-    if checklist is None or not any(item.key == "model_check_decided" for item in checklist.items):
+    if checklist is None or not any(item.key in ("model_check_decided", "readings_named_kept")
+                                    for item in checklist.items):
         return None
     return calibration.model_check_decisions.select_related("decided_by").order_by("-decided_at", "-id").first()
 

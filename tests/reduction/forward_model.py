@@ -97,9 +97,12 @@ class CalibrationSetup:
     true angles, which may differ from the calibrator file's."""
 
     def __init__(self, f_mm, distortion, *, tip_deg=0.0, tip_azimuth_deg=0.0, deviation_deg=0.0,
-                 deviation_azimuth_deg=0.0, asymmetry=None):
+                 deviation_azimuth_deg=0.0, asymmetry=None, decentring=(0.0, 0.0)):
         self.f_mm = f_mm
         self.distortion = distortion
+        # the lens's decentring (Brown-Conrady P1, P2, 1/mm): dx = P1 (rho^2 + 2 x^2) + 2 P2 x y,
+        # dy = 2 P1 x y + P2 (rho^2 + 2 y^2), about the point of symmetry in the camera
+        self.decentring = decentring
         # a lens whose diameters differ: asymmetry(rho) sin 2 theta added to the radial distortion,
         # theta the ideal image's azimuth about the point of symmetry in the camera
         self.asymmetry = asymmetry
@@ -118,7 +121,14 @@ class CalibrationSetup:
             theta = np.arctan2(q[moved, 1], q[moved, 0])
             shift = shift + np.array([self.asymmetry(float(r)) for r in rho[moved]]) * np.sin(2 * theta)
         factor[moved] = 1.0 + shift / rho[moved]
-        return q * factor[:, None]
+        moved_q = q * factor[:, None]
+        p1, p2 = self.decentring
+        if p1 or p2:
+            x, y = q[:, 0], q[:, 1]
+            rho2 = x * x + y * y
+            moved_q = moved_q + np.stack([p1 * (rho2 + 2 * x * x) + 2 * p2 * x * y,
+                                          2 * p1 * x * y + p2 * (rho2 + 2 * y * y)], axis=1)
+        return moved_q
 
     def image(self, u: np.ndarray, orientation_deg: float, tip_departure=None) -> np.ndarray:
         return self.images(np.asarray(u, dtype=float)[None, :], orientation_deg, tip_departure)[0]

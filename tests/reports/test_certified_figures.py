@@ -31,7 +31,8 @@ def test_the_api_answers_the_adjustment_of_all_plates(two_plates, people, seed_c
     assert document["point_of_symmetry_mm"]["y"]["standard_uncertainty"] == pytest.approx(
         expected.point_of_symmetry_mm[1].standard_uncertainty)
     assert document["inputs"] == {"u_r_mm": 0.002, "u_beta_deg": pytest.approx(1 / 3600), "u_center_mm": 0.001,
-                                  "scale_ppm": 0.0, "flatness_mm": 0.0, "u_tip_repeat_deg": 0.0,
+                                  "scale_ppm": 0.0, "flatness_mm": 0.0, "platen_flatness_mm": 0.0,
+                                  "u_tip_repeat_deg": 0.0,
                                   "u_temperature_c": 0.0, "decentring_mm": 0.0, "temperature_c": 20.5,
                                   "expansion_ppm_per_k": 0.0, "asymmetry": "test"}
     assert document["distortion_model"]["asymmetry_used"]  # the seed's diameters differ

@@ -41,6 +41,9 @@ class Command(BaseCommand):
                             help="standard uncertainty of the comparator scale (default 0)")
         parser.add_argument("--flatness-mm", type=_finite, default=0.0, metavar="MM",
                             help="standard uncertainty of each plate's emulsion dome, z = h (rho/f)^2 (default 0)")
+        parser.add_argument("--platen-flatness-mm", type=_finite, default=0.0, metavar="MM",
+                            help="standard uncertainty of one dome common to every plate (the camera's platen, "
+                                 "the plate holder), z = h (rho/f)^2 (default 0)")
         parser.add_argument("--u-tip-repeat-deg", type=_finite, default=0.0, metavar="DEG",
                             help="standard uncertainty, per component, of each plate's own tip about the "
                                  "common one (default 0)")
@@ -77,6 +80,7 @@ class Command(BaseCommand):
                 calibrator, plates, cfl_criterion=options["cfl"], fit_min_deg=options["fit_min_deg"],
                 u_r_mm=options["u_r_mm"], u_beta_deg=options["u_beta_deg"], u_center_mm=options["u_center_mm"],
                 scale_ppm=options["scale_ppm"], flatness_mm=options["flatness_mm"],
+                platen_flatness_mm=options["platen_flatness_mm"],
                 u_tip_repeat_deg=options["u_tip_repeat_deg"], temperature_c=options["temperature_c"],
                 u_temperature_c=options["u_temperature_c"], expansion_ppm_per_k=options["expansion_ppm_per_k"],
                 decentring_mm=options["decentring_mm"], asymmetry=options["asymmetry"], fiducials=fiducials,
