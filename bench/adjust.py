@@ -29,7 +29,8 @@ from calibration.reduction import adjust_calibration, read_calibrator, read_rtab
 from tests.reduction.test_adjustment import COVERAGE_CASES, COVERAGE_WINDOW, coverage  # noqa: E402
 
 DEMO = ROOT / "calibration" / "demo"
-EVERY_TERM = {"scale_ppm": 1.0, "flatness_mm": 0.002, "u_tip_repeat_deg": 2.0 / 3600, "temperature_c": 21.0,
+EVERY_TERM = {"scale_ppm": 1.0, "flatness_mm": 0.002, "platen_flatness_mm": 0.002, "u_tip_repeat_deg": 2.0 / 3600,
+              "temperature_c": 21.0,
               "u_temperature_c": 0.5, "expansion_ppm_per_k": -2.0, "decentring_mm": 0.002}
 
 

@@ -131,7 +131,7 @@ class CameraSerializer(serializers.ModelSerializer):
     class Meta:
         model = Camera
         fields = ["id", "customer", "make", "model", "serial", "lens_make", "lens_model", "lens_serial",
-                  "nominal_focal_length_mm", "format"]
+                  "nominal_focal_length_mm", "format", "platen_flatness_mm", "platen_flatness_evidence"]
 
 
 class CollimatorSerializer(serializers.Serializer):

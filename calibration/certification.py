@@ -77,22 +77,41 @@ def uncertainty_inputs(configuration, comparator_certificate=None) -> dict:
     return {name: float(value) for name, value, _ in _inputs_and_origins(configuration, comparator_certificate)}
 
 
+def expansion_stated(calibration) -> bool:
+    """Whether the expansion of the plate glass less the comparator's scale is stated for the calibration: by
+    its configuration, or by the laboratory's LAB_EXPANSION_PPM_PER_K set on purpose (not its default 0)."""
+    certificate = certificate_in_force(calibration.comparator, calibration.calibrated_on)
+    origin = next(origin for name, _, origin in _inputs_and_origins(calibration.configuration, certificate)
+                  if name == "expansion_ppm_per_k")
+    return origin != "LAB_EXPANSION_PPM_PER_K" or settings.LAB_EXPANSION_STATED
+
+
 def uncertainty_sources(calibration) -> list[dict]:
     """Where each input of the budget comes from, named for the certificate: {input, label, unit, value,
-    source}."""
+    source, evidence}; evidence is the certificate, study or document (with its date) that the value rests on,
+    or None: a comparator's certificate in force, the configuration's traceability with its date, the camera's
+    recorded evidence for its platen, the laboratory's LAB_UNCERTAINTY_EVIDENCE for its settings."""
     configuration = calibration.configuration
     certificate = certificate_in_force(calibration.comparator, calibration.calibrated_on)
     named = {"configuration": f"calibrator {configuration.calibrator.serial}, configuration "
                               f"{configuration.file_name}"}
     if certificate is not None:
-        named["comparator"] = (f"comparator {calibration.comparator}, {certificate.issuer} certificate "
-                               f"{certificate.number} of {certificate.calibrated_on:%Y-%m-%d}")
+        named["comparator"] = f"comparator {calibration.comparator}"
     platen, origin = platen_flatness(calibration.camera)
     named["camera"] = f"camera {calibration.camera.serial}'s recorded platen flatness"
-    return [{"input": name, "label": INPUT_LABELS[name][0], "unit": INPUT_LABELS[name][1], "value": float(value),
-             "source": named.get(origin, f"the laboratory's stated value ({origin})")}
-            for name, value, origin in [*_inputs_and_origins(configuration, certificate),
-                                        ("platen_flatness_mm", platen, origin)]]
+    evidence = {"camera": calibration.camera.platen_flatness_evidence.strip() or None,
+                "comparator": None if certificate is None else (
+                    f"{certificate.issuer} certificate {certificate.number} of {certificate.calibrated_on:%Y-%m-%d}"),
+                "configuration": (f"{configuration.traceability.strip()} ({configuration.calibrated_on:%Y-%m-%d})"
+                                  if configuration.traceability.strip() and configuration.calibrated_on else None)}
+    rows = []
+    inputs = [*_inputs_and_origins(configuration, certificate), ("platen_flatness_mm", platen, origin)]
+    for name, value, where in inputs:
+        rows.append({"input": name, "label": INPUT_LABELS[name][0], "unit": INPUT_LABELS[name][1],
+                     "value": float(value), "source": named.get(where, f"the laboratory's stated value ({where})"),
+                     "evidence": evidence[where] if where in evidence else
+                     (settings.LAB_UNCERTAINTY_EVIDENCE.get(name) or None)})
+    return rows
 
 
 def platen_flatness(camera) -> tuple[float, str]:

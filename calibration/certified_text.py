@@ -14,7 +14,12 @@ def basis(q: dict) -> str:
     if "coverage_factor" not in q:
         return "k = 2"
     dof = q.get("effective_dof")
-    return f"k = {q['coverage_factor']:.2f}, nu = {'inf' if dof is None else f'{dof:.0f}'}"
+    return f"k = {q['coverage_factor']:.2f}, nu = {'inf' if dof is None else dof_text(dof)}"
+
+
+def dof_text(dof: float) -> str:
+    """Degrees of freedom as k depends on them: one decimal below 10 (nu = 1.3 gives k = 7.4, not nu = 1's 12.7)."""
+    return f"{dof:.1f}" if dof < 10 else f"{dof:.0f}"
 
 
 def certified_lines(document: dict) -> list[str]:
@@ -82,8 +87,13 @@ def certified_lines(document: dict) -> list[str]:
         ps = "-" if line["point_of_symmetry_mm"] is None else cell(line["point_of_symmetry_mm"], 4)
         lines.append(f"  {line['source']:<{width}}{line['standard_uncertainty']:>11.6g} {line['unit']:<4}"
                      f"{cell(line['cfl_mm'], 4):>9}{cell(line['distortion_max_angle_mm'], 4):>9}{ps:>9}")
-    verdict = ("FAILED: the plates disagree with the model or the stated u; uncertainties scaled by "
-               f"{check['uncertainty_scale']:.2f}" if check["failed"] else "passed")
+    within = (document.get("between_plates") or {}).get("within_plates") if (
+        document.get("between_plates") or {}).get("budgeted") else None
+    scaled = (f"the adjustment's own share scaled by {check['uncertainty_scale']:.2f}" if within is None else
+              f"the adjustment's own share scaled by {within['uncertainty_scale']:.2f} (within the plates) for the "
+              f"CFL and distortion, {check['uncertainty_scale']:.2f} for the rest")
+    verdict = (f"FAILED: the plates disagree with the model or the stated u; {scaled}" if check["failed"]
+               else "passed")
     lines += ["", f"  Model check: sigma0 {check['sigma0']:.3f}, {check['dof']} degrees of freedom, "
               f"p = {check['p_value']:.3g}: {verdict}"]
     noise = document.get("reading_noise")

@@ -58,9 +58,10 @@ class CameraForm(forms.ModelForm):
     class Meta:
         model = Camera
         fields = ["customer", "make", "model", "serial", "lens_make", "lens_model", "lens_serial",
-                  "nominal_focal_length_mm", "format", "platen_flatness_mm"]
+                  "nominal_focal_length_mm", "format", "platen_flatness_mm", "platen_flatness_evidence"]
         labels = {"nominal_focal_length_mm": "Nominal focal length (mm)",
-                  "platen_flatness_mm": "u(platen flatness) (mm)"}
+                  "platen_flatness_mm": "u(platen flatness) (mm)",
+                  "platen_flatness_evidence": "Evidence for it (certificate, study or document, with its date)"}
 
 
 class CalibratorForm(forms.ModelForm):

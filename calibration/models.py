@@ -55,6 +55,12 @@ def validate_camera_format(text: str) -> None:
         raise ValidationError(f"Each side of the format is {low:g} to {high:g} mm; {text.strip()} is not a camera's.")
 
 
+def validate_dated_evidence(text: str) -> None:
+    """Evidence for a stated uncertainty names its date (YYYY-MM-DD)."""
+    if text.strip() and not re.search(r"\b\d{4}-\d{2}-\d{2}\b", text):
+        raise ValidationError("Give the evidence's date as YYYY-MM-DD, e.g. “platen certificate PF-12 of 2026-03-02”.")
+
+
 class Camera(models.Model):
     customer = models.ForeignKey(Customer, on_delete=models.PROTECT, related_name="cameras")
     make = models.CharField(max_length=100)
@@ -72,6 +78,10 @@ class Camera(models.Model):
         null=True, blank=True, validators=[MinValueValidator(0.0)],
         help_text="Standard uncertainty of the platen's flatness as recorded for this camera (mm): one dome "
                   "common to every plate of its calibrations. Empty: the laboratory's LAB_PLATEN_FLATNESS_MM.")
+    platen_flatness_evidence = models.CharField(
+        max_length=300, blank=True, validators=[validate_dated_evidence],
+        help_text="Where the platen flatness comes from: a certificate, a study or a document, with its date "
+                  "(YYYY-MM-DD)")
 
     history = HistoricalRecords()
 

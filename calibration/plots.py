@@ -83,6 +83,50 @@ def fiducial_figure(fiducials: dict, coverage_factor: float = 2.0, *, print_: bo
     return [_printed(panel) for panel in panels] if print_ else panels
 
 
+def semi_diagonal_figure(entries: list, *, print_: bool = False) -> str:
+    """``semi_diagonal_svg``, drawn once per document and kept in the figures cache."""
+    digest = hashlib.sha256(json.dumps(entries, sort_keys=True).encode()).hexdigest()
+    key = f"semi-diagonal-figure:{FIGURES_VERSION}:{digest}"
+    cache = caches["figures"]
+    svg = cache.get(key)
+    if svg is None:
+        svg = semi_diagonal_svg(entries)
+        cache.set(key, svg, timeout=None)
+    return _printed(svg) if print_ else svg
+
+
+def semi_diagonal_svg(entries: list) -> str:
+    """The distortion along each semi-diagonal (the document's "distortion_semi_diagonals") against the field
+    angle, each with its 95 % interval as a band, and their mean dashed: where the lens's diameters differ,
+    the curves a person compares."""
+    colours = (_ACCENT, _WARM, "#3c7d3a", "#7b4fa0")
+    with rc_context(_STYLE):
+        figure = Figure(figsize=(4.4, 2.8))
+        axes = figure.add_subplot()
+        lines = [entry for entry in entries if entry["azimuth_deg"] is not None]
+        for colour, entry in zip(colours * 2, lines):
+            beta = [0.0] + [row["beta_deg"] for row in entry["distortion"]]
+            value = [0.0] + [row["mm"]["value"] * 1000 for row in entry["distortion"]]
+            half = [0.0] + [row["mm"].get("expanded_uncertainty", 2 * row["mm"]["standard_uncertainty"]) * 1000
+                            for row in entry["distortion"]]
+            axes.fill_between(beta, [v - h for v, h in zip(value, half)], [v + h for v, h in zip(value, half)],
+                              color=colour, alpha=0.12, linewidth=0)
+            axes.plot(beta, value, "-o", color=colour, markersize=3, linewidth=1.2,
+                      label=f"{entry['azimuth_deg']:g}°")
+        mean = next((entry for entry in entries if entry["azimuth_deg"] is None), None)
+        if mean is not None:
+            axes.plot([0.0] + [row["beta_deg"] for row in mean["distortion"]],
+                      [0.0] + [row["mm"]["value"] * 1000 for row in mean["distortion"]], "--", color=_INK,
+                      linewidth=1.0, label="mean")
+        axes.axhline(0.0, color=_MUTED, linewidth=0.6)
+        axes.set_xlabel("field angle β (°)")
+        axes.set_ylabel("distortion (µm)")
+        axes.grid(True, **_GRID)
+        axes.legend(loc="best", frameon=False, ncol=3, title="semi-diagonal at azimuth", title_fontsize=9)
+        figure.subplots_adjust(left=0.17, right=0.97, bottom=0.17, top=0.96)
+        return _svg(figure)
+
+
 def figure5_svg(diameter: dict) -> str:
     """Figure 5 of one diameter: distortion against beta, first bank at negative angles.
 

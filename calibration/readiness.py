@@ -13,7 +13,12 @@ from django.conf import settings
 from django.utils import timezone
 
 from calibration import signing_keys
-from calibration.certification import NotCertifiable, certified_figures_and_key
+from calibration.certification import (
+    NotCertifiable,
+    certified_figures_and_key,
+    expansion_stated,
+    uncertainty_sources,
+)
 from calibration.models import Calibration, ModelCheckDecision
 from calibration.selectors import (
     active_fiducial_file,
@@ -70,6 +75,8 @@ def readiness(calibration: Calibration) -> Readiness:
     items += _parameters(calibration, summary)
     items += _swapped_rows(summary)
     items += _model_check(calibration)
+    items += _temperature(calibration)
+    items += _evidence(calibration)
     items += _equipment(calibration)
     items += _laboratory()
     items += _advisories(calibration, summary)
@@ -159,12 +166,13 @@ def needs_decision(document: dict) -> bool:
 
 def decision_settles(document: dict, decision) -> bool:
     """Whether ``decision`` lets the evaluation go on: a failed check needs "issue with the Birge-scaled
-    uncertainty"; named readings alone, that or "issue with the named readings kept"."""
+    uncertainty" (which keeps any named reading too); named readings alone, with nothing scaled, "issue with the
+    named readings kept"."""
     if decision is None:
         return False
     if document["model_check"]["failed"]:
         return decision.decision == ModelCheckDecision.Decision.ISSUE_SCALED
-    return decision.decision in (ModelCheckDecision.Decision.ISSUE_SCALED, ModelCheckDecision.Decision.ISSUE_KEPT)
+    return decision.decision == ModelCheckDecision.Decision.ISSUE_KEPT
 
 
 def named_readings(document: dict, plate_label: str | None = None) -> list[str]:
@@ -177,11 +185,20 @@ def named_readings(document: dict, plate_label: str | None = None) -> list[str]:
         if plate_label is not None and labels[item["plate"]] != plate_label:
             continue
         where = f"{item['file']} line {item['line']}" if item.get("line") else item["file"]
+        statistic = test.get("statistic", "w").split(" ")[0]
         found.append(f"plate {labels[item['plate']]}, {where}, bank {item['bank']} at {item['beta_deg']:g}°: "
-                     f"{item['error_mm'] * 1000:+.1f} µm from what the other readings say "
-                     f"({test.get('statistic', 'w').split(' ')[0]} = {item['w']:.1f}, critical "
-                     f"{item['critical_value']:.2f})")
+                     f"{_signed(item['error_mm'] * 1000, '+.1f')} µm from what the other readings say "
+                     f"({statistic} = {_signed(item['w'], '.1f')}, critical {item['critical_value']:.2f})")
     return found
+
+
+def _readings(count: int) -> str:
+    return f"{count} reading{'s' if count != 1 else ''}"
+
+
+def _signed(value: float, spec: str) -> str:
+    """A number with a true minus sign."""
+    return format(value, spec).replace("-", "\u2212")
 
 
 def _model_check(calibration) -> list[Item]:
@@ -209,13 +226,42 @@ def _model_check(calibration) -> list[Item]:
     named = named_readings(document)
     if named and settled:
         items.append(Item("readings_named_kept", False,
-                          f"the blunder test names {len(named)} reading(s), kept by {decision.decided_by}'s "
+                          f"the blunder test names {_readings(len(named))}, kept by {decision.decided_by}'s "
                           f"decision: {'; '.join(named)}", "printed on the certificate"))
     elif named:
-        items.append(Item("readings_named", True, f"the blunder test names {len(named)} reading(s): "
+        items.append(Item("readings_named", True, f"the blunder test names {_readings(len(named))}: "
                           f"{'; '.join(named)}{what}", "check the reading, correct the r-table and upload it again; "
                           "or a reviewer decides to keep it (the certificate then says so)"))
     return items
+
+
+def _temperature(calibration) -> list[Item]:
+    """Away from 20 degC every r is corrected by 1 - alpha (t - 20): alpha (the plate glass less the comparator's
+    scale) must be stated, never a silent 0 that removes the correction and its budget line."""
+    t = calibration.temperature_c
+    if t is None or float(t) == 20.0 or expansion_stated(calibration):
+        return []
+    return [Item("expansion_unstated", True,
+                 f"the plates were measured at {float(t):g} °C but no expansion coefficient (plate glass less the "
+                 "comparator's scale) is stated: the correction to 20 °C would be a silent 0",
+                 "state it on the calibrator configuration (from the plates' and the comparator's records), or "
+                 "set LAB_EXPANSION_PPM_PER_K")]
+
+
+def _evidence(calibration) -> list[Item]:
+    """Every Type B input of the budget rests on evidence (a certificate, a study, a document, with its date):
+    outside a demo an input without it blocks; a demo's illustrative values are advisory (and its certificate
+    is a SPECIMEN that says so)."""
+    missing = [row for row in uncertainty_sources(calibration) if not row["evidence"]]
+    if not missing:
+        return []
+    named = ", ".join(f"{row['label']} {row['value']:g} {row['unit']} ({row['source']})" for row in missing)
+    if settings.LAB_DEMO:
+        return [Item("inputs_illustrative", False, f"no evidence recorded for {named}: illustrative (demo)",
+                     "the certificate prints them as a demo's illustrative values")]
+    return [Item("inputs_without_evidence", True, f"no evidence recorded for {named}",
+                 "record where each comes from: the configuration's traceability and calibration date, the "
+                 "comparator's certificate, the camera's platen evidence, or LAB_UNCERTAINTY_EVIDENCE")]
 
 
 def _equipment(calibration) -> list[Item]:

@@ -54,22 +54,44 @@ def _number(value: float) -> str:
     return repr(float(value))
 
 
+# The digits the PDF states (calibration/presentation.py): positions and focal lengths to 0.001 mm, distortion to
+# 0.1 um, the tip to 0.1 arc-minute. A certified value and its U are written as the PDF states them.
+STATED_PLACES = {r"\milli\metre": 3, r"\micro\metre": 1, r"\arcminute": 1}
+
+
+def _stated(value: float, unit: str) -> float:
+    places = STATED_PLACES.get(unit)
+    return value if places is None else round(value, places) + 0.0  # + 0.0: no "-0.0"
+
+
 def _real(parent, q: dict | None, unit: str, *, value=None, factor=1.0):
-    """An si:real with its expanded uncertainty (``q`` a certified quantity) or without (``value``)."""
+    """An si:real with its expanded uncertainty (``q`` a certified quantity, value and U as the PDF states them)
+    or without (``value``, as it is)."""
     real = _el(parent, "real", ns=SI)
-    _el(real, "value", _number((q["value"] if q else value) * factor), ns=SI)
+    _el(real, "value", _number(_stated(q["value"] * factor, unit) if q else value * factor), ns=SI)
     _el(real, "unit", unit, ns=SI)
     if q:
         unc = _el(real, "expandedUnc", ns=SI)
-        _el(unc, "uncertainty", _number(expanded(q) * factor), ns=SI)
+        _el(unc, "uncertainty", _number(_stated(expanded(q) * factor, unit)), ns=SI)
         _el(unc, "coverageFactor", _number(q.get("coverage_factor", 2.0)), ns=SI)
         _el(unc, "coverageProbability", COVERAGE_PROBABILITY, ns=SI)
     return real
 
 
+def _dof_text(q: dict) -> str:
+    """The basis of a quantity's k: its effective degrees of freedom (Welch-Satterthwaite)."""
+    dof = q.get("effective_dof")
+    k = q.get("coverage_factor", 2.0)
+    if dof is None:
+        return f"infinite effective degrees of freedom: k = {k:.2f} (normal, 95 %)"
+    return f"effective degrees of freedom {dof:.1f} (Welch-Satterthwaite): k = {k:.2f} (Student's t, 95 %)"
+
+
 def _quantity(parent, name: str, q: dict | None, unit: str, *, ref_type: str, value=None, factor=1.0):
     quantity = _el(parent, "quantity", refType=ref_type)
     _text(quantity, "name", name)
+    if q and "coverage_factor" in q:
+        _text(quantity, "description", _dof_text(q))
     _real(quantity, q, unit, value=value, factor=factor)
     return quantity
 
@@ -78,11 +100,14 @@ def _list_quantity(parent, name: str, rows, unit: str, *, ref_type: str, factor=
     """An si:realListXMLList of values with their expanded uncertainties, one per row."""
     quantity = _el(parent, "quantity", refType=ref_type)
     _text(quantity, "name", name)
+    if rows and all("coverage_factor" in row["mm"] for row in rows):
+        _text(quantity, "description", "In order: " + "; ".join(_dof_text(row["mm"]) for row in rows))
     lst = _el(quantity, "realListXMLList", ns=SI)
-    _el(lst, "valueXMLList", " ".join(_number(row["mm"]["value"] * factor) for row in rows), ns=SI)
+    _el(lst, "valueXMLList", " ".join(_number(_stated(row["mm"]["value"] * factor, unit)) for row in rows), ns=SI)
     _el(lst, "unitXMLList", unit, ns=SI)
     unc = _el(lst, "expandedUncXMLList", ns=SI)
-    _el(unc, "uncertaintyXMLList", " ".join(_number(expanded(row["mm"]) * factor) for row in rows), ns=SI)
+    _el(unc, "uncertaintyXMLList", " ".join(_number(_stated(expanded(row["mm"]) * factor, unit)) for row in rows),
+        ns=SI)
     _el(unc, "coverageFactorXMLList", " ".join(_number(row["mm"].get("coverage_factor", 2.0)) for row in rows), ns=SI)
     _el(unc, "coverageProbabilityXMLList", " ".join(COVERAGE_PROBABILITY for _ in rows), ns=SI)
     return quantity
@@ -285,8 +310,8 @@ def _measurement_results(root, result, calibration, snapshot, conditions):
     _result(results, "model_check", "Model check (chi-squared test of the adjustment's residuals)", lambda data: [
         _quantity(data, "sigma0", None, r"\one", ref_type="camera_sigma0", value=check["sigma0"]),
         _quantity(data, "p-value", None, r"\one", ref_type="camera_modelCheckP", value=check["p_value"]),
-        _el(_el(data, "text"), "content", "failed at the 1 % level; the uncertainties are the data's own "
-            "(Birge-scaled)" if check["failed"] else "passed", lang="en")])
+        _el(_el(data, "text"), "content", "failed at the 1 % level; the adjustment's own share of the uncertainties is "
+            "Birge-scaled, the stated external inputs are not" if check["failed"] else "passed", lang="en")])
 
 
 def _result(results, ident: str, name: str, fill):
@@ -318,10 +343,18 @@ def _coefficients(data, coefficients):
     covariance = coefficients.get("covariance")
     if covariance:
         quantity = _el(lst, "quantity", refType="camera_coefficientCovariance")
-        _text(quantity, "name", f"Covariance of {', '.join(names)} (row by row, in the units above multiplied)")
+        _text(quantity, "name", f"Covariance of {', '.join(names)} (row by row, each entry in the product of its "
+                                "row's and column's units)")
+        size = len(names)
         matrix = _el(quantity, "realListXMLList", ns=SI)
-        _el(matrix, "valueXMLList", " ".join(_number(v) for row in covariance for v in row), ns=SI)
-        _el(matrix, "unitXMLList", r"\one", ns=SI)
+        _el(matrix, "valueXMLList", " ".join(_number(v) for row in covariance[:size] for v in row[:size]), ns=SI)
+        _el(matrix, "unitXMLList", " ".join(_product_unit(i, j) for i in range(size) for j in range(size)), ns=SI)
+
+
+def _product_unit(i: int, j: int) -> str:
+    """The unit of K_i K_j (K_i in mm^-2i): mm^-2(i + j), or \\one."""
+    power = 2 * (i + j)
+    return r"\one" if power == 0 else rf"\milli\metre\tothe{{-{power}}}"
 
 
 @lru_cache(maxsize=1)

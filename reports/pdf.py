@@ -128,9 +128,12 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "fiducial_figure": [_data_url(panel) for panel in plots.fiducial_figure(
             certified["fiducials"], certified["coverage_factor"], print_=True)] if certified and certified.get(
             "fiducials") else [],
+        "semi_diagonal_figure": _data_url(plots.semi_diagonal_figure(
+            certified["distortion_semi_diagonals"], print_=True)) if certified and certified.get(
+            "distortion_semi_diagonals") else None,
         "equipment": equipment_used(calibration),
-        "budget_sources": [{**row, "value": certified["inputs"].get(row["input"], row["value"])}
-                           for row in uncertainty_sources(calibration)] if certified else [],
+        "budget_sources": _grouped_sources([{**row, "value": certified["inputs"].get(row["input"], row["value"])}
+                                            for row in uncertainty_sources(calibration)]) if certified else [],
         "conditions": conditions,
         "tables": _certified_tables(certified, conditions),
         "conformity": calibration_conformity(calibration, certified, conditions),
@@ -170,6 +173,16 @@ def _print_figures(result: dict) -> dict:
     figures = plots.plate_figures(result, print_=True)
     return {"figure3": _data_url(figures["figure3"]),
             "diameters": [(d, _data_url(svg)) for d, svg in figures["diameters"]]}
+
+
+def _grouped_sources(rows: list[dict]) -> list[dict]:
+    """The budget's inputs grouped by where they come from and the evidence they rest on, in their order."""
+    groups: dict[tuple, list[dict]] = {}
+    for row in rows:
+        setting = row["source"].startswith("the laboratory's stated value")
+        source = "the laboratory's settings" if setting else row["source"]
+        groups.setdefault((source, row["evidence"]), []).append(row)
+    return [{"source": source, "evidence": evidence, "rows": found} for (source, evidence), found in groups.items()]
 
 
 def _data_url(svg: str) -> str:

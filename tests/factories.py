@@ -75,7 +75,9 @@ def lab_configuration(seed_dir: Path = SEED, *, serial="SEED-R", user=None):
     calibrator = lab.calibrator_create(fields={"name": "Seed calibrator", "serial": serial}, user=user)
     return lab.calibrator_configuration_create(
         calibrator=calibrator, file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
-        traceability="Calibration report MC-2025-17", user=user, certificate={
+        traceability="Calibration report MC-2025-17", user=user,
+        # the plates' glass less the comparator's glass scale: stated, so that 20.5 degC is corrected by it
+        uncertainties={"expansion_ppm_per_k": 0.0}, certificate={
             "issuer": "Calibrator Services Ltd", "number": "MC-2025-17",
             "file": lab.UploadedFile("MC-2025-17.pdf", b"%PDF-1.4 the calibrator's certificate, as received\n%%EOF\n")},
     )
@@ -97,14 +99,14 @@ def fiducial_file(label: str) -> lab.UploadedFile:
 
 
 def new_calibration(configuration, seed_dir: Path = SEED, user=None, *, customer_name="Aero Survey", serial="4711",
-                    plates=("1A",), upload=True, fiducials=False):
+                    plates=("1A",), upload=True, fiducials=False, temperature_c=20.5):
     """A calibration in progress with its plates (``B`` plates turned 180°), their r-tables uploaded and reduced
     (and with ``fiducials`` each plate's fiducial file). From the seed folder, a ``B`` plate's r-tables are
     plate 2B's; from another folder, that folder's."""
     camera = new_camera(customer_name=customer_name, serial=serial, user=user)
     calibration = lab.calibration_create(fields={
         "camera": camera, "configuration": configuration, "received_on": datetime.date(2026, 12, 1),
-        "calibrated_on": datetime.date(2026, 12, 2), "temperature_c": 20.5}, technician=user, user=user)
+        "calibrated_on": datetime.date(2026, 12, 2), "temperature_c": temperature_c}, technician=user, user=user)
     for label in plates:
         plate = lab.plate_create(calibration=calibration, label=label,
                                  orientation_deg=180.0 if label.endswith("B") else 0.0, user=user)

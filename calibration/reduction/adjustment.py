@@ -232,6 +232,7 @@ class CalibrationAdjustment:
     between_plates: dict | None = None  # the plates' spread beyond their own uncertainties
     outlier_test: dict | None = None  # data snooping: the test, its level, the largest normalised residual
     outliers: tuple = ()  # the readings it names: {plate, orientation_deg, file, line, bank, beta_deg, ...}
+    other_criterion: dict | None = None  # the CFL by the other criterion, from the same adjustment
 
     @property
     def model_check_failed(self) -> bool:
@@ -272,6 +273,7 @@ class CalibrationAdjustment:
             "between_plates": self.between_plates,
             "outlier_test": self.outlier_test,
             "outliers": [dict(item) for item in self.outliers],
+            "cfl_other_criterion": self.other_criterion,
             "budget": [line.to_dict() for line in self.budget],
             "plates": [plate.to_dict() for plate in self.plates],
             "distortion_model": {"terms": len(self.radial_coefficients), "rho_scale_mm": RHO_SCALE_MM,
@@ -398,11 +400,14 @@ def adjust_calibration(
     for name, value in {**uncertainties, "u_fiducial_mm": u_fiducial_mm}.items():
         if not (math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a finite number, not negative; got {value!r}")
+        if value > _PLAUSIBLE_MAX[name]:
+            raise ValueError(f"{name} must be at most {_PLAUSIBLE_MAX[name]:g} (a standard uncertainty of this "
+                             f"method); got {value!r}")
     for name, value in (("temperature_c", temperature_c), ("expansion_ppm_per_k", expansion_ppm_per_k)):
         if not math.isfinite(value):
             raise ValueError(f"{name} must be a finite number; got {value!r}")
-    if u_r_mm <= 0:
-        raise ValueError("u_r_mm must be above 0: it weighs every measured r")
+    if u_r_mm < 1e-6:
+        raise ValueError(f"u_r_mm must be at least 1e-6 mm: it weighs every measured r; got {u_r_mm!r}")
     plates = [(float(orientation), list(tables)) for orientation, tables in plates]
     if not plates:
         raise ValueError("a calibration needs at least one plate")
@@ -419,6 +424,11 @@ def adjust_calibration(
     model = _Model(calibrator, plates, asymmetry=False, **options)
     solution = _solve(model, model.start(starts))
     selection = {"radial_terms": RADIAL_TERMS, "asymmetry": asymmetry, "test": None}
+    # readings gone wrong in the radial model are set aside for the test of the 2-theta term: one blunder on a
+    # diagonal bank must not pass for the lens's diameters differing
+    dof0, _, sigma0_radial, p_radial, _ = _fit_statistics(model, solution[1])
+    _, named_radial, set_aside = _snoop(model, solution[1], solution[2], sigma0=sigma0_radial, dof=dof0,
+                                        model_check_failed=dof0 > 0 and p_radial < 0.01)
     if asymmetry != "never":
         wider = _Model(calibrator, plates, asymmetry=True, **options)
         if not wider.asymmetry_observable:
@@ -429,7 +439,8 @@ def adjust_calibration(
             except ValueError as error:  # the radial model stands; say why the wider one does not
                 selection["test"] = {"note": f"not testable: {error}"}
             else:
-                test = _nested_test(model, solution, wider, wide_solution)
+                test = _nested_test(model, solution, wider, wide_solution, set_aside)
+                test["readings_set_aside"] = list(named_radial)
                 selection["test"] = test
                 if asymmetry == "always" or test["rejects_radial"]:
                     model, solution = wider, wide_solution
@@ -451,13 +462,21 @@ def adjust_calibration(
                     selection=selection, alone=alone, method=method)
 
 
-def _nested_test(narrow, narrow_solution, wide, wide_solution) -> dict:
+# The largest standard uncertainty of each input that this method can mean (beyond it the adjustment is no longer
+# linear, or the input is a typing error): mm, degrees, ppm, degC.
+_PLAUSIBLE_MAX = {"u_r_mm": 1.0, "u_beta_deg": 1.0, "u_center_mm": 1.0, "scale_ppm": 1e4, "flatness_mm": 1.0,
+                  "platen_flatness_mm": 1.0, "u_tip_repeat_deg": 1.0, "u_temperature_c": 100.0, "decentring_mm": 1.0,
+                  "u_fiducial_mm": 1.0}
+
+
+def _nested_test(narrow, narrow_solution, wide, wide_solution, set_aside=()) -> dict:
     """The F test of the radial model (narrow) against the one with the 2-theta term (wide):
-    F = ((chi2_0 - chi2_1) / q) / (chi2_1 / nu_1), q = 2 added parameters, at MODEL_TEST_LEVEL."""
-    chi2_0 = float(narrow_solution[1] @ narrow_solution[1])
-    chi2_1 = float(wide_solution[1] @ wide_solution[1])
+    F = ((chi2_0 - chi2_1) / q) / (chi2_1 / nu_1), q = 2 added parameters, at MODEL_TEST_LEVEL; both
+    chi-squared without the readings ``set_aside`` (rows the radial model's blunder test names)."""
+    chi2_0 = _chi2_without(*narrow_solution[1:], set_aside)
+    chi2_1 = _chi2_without(*wide_solution[1:], set_aside)
     added = wide.size - narrow.size
-    dof_0, dof_1 = narrow.n_obs - narrow.size, wide.n_obs - wide.size
+    dof_0, dof_1 = narrow.n_obs - narrow.size - len(set_aside), wide.n_obs - wide.size - len(set_aside)
     if dof_1 <= 0:
         statistic, p_value = float("nan"), float("nan")
     elif chi2_1 <= 1e-18 * wide.n_obs:  # noise-free data: either model fits exactly, or only the wider one does
@@ -472,6 +491,17 @@ def _nested_test(narrow, narrow_solution, wide, wide_solution) -> dict:
             "p_value": p_value if math.isfinite(p_value) else None, "rejects_radial": rejects,
             "sigma0_radial": math.sqrt(chi2_0 / dof_0) if dof_0 > 0 else None,
             "sigma0_with_asymmetry": math.sqrt(chi2_1 / dof_1) if dof_1 > 0 else None}
+
+
+def _chi2_without(residuals, jacobian, rows) -> float:
+    """The adjustment's chi-squared with ``rows`` set aside, linearised at its solution."""
+    if not len(rows):
+        return float(residuals @ residuals)
+    active = np.ones(len(residuals), dtype=bool)
+    active[list(rows)] = False
+    step = np.linalg.lstsq(jacobian[active], -residuals[active], rcond=None)[0]
+    rest = residuals[active] + jacobian[active] @ step
+    return float(rest @ rest)
 
 
 def _asymmetry_frame_note(model) -> str:
@@ -1060,23 +1090,23 @@ def _q_entry(item):
             "u_between_mm": math.sqrt(item["between"])}
 
 
-def _snoop(model, residuals, jacobian, *, sigma0, dof, model_check_failed) -> tuple[dict, tuple]:
+def _snoop(model, residuals, jacobian, *, sigma0, dof, model_check_failed) -> tuple[dict, tuple, tuple]:
     """Data snooping (Baarda): the normalised residual of every measured r, w_i = e_i / sqrt(q_ii), e the
     weighted residuals and q_ii the diagonal of their cofactor matrix I - J (J'J)^-1 J'. With the stated
     variance (the model check passes) w is normal; where the check fails, the variance is the data's and
     the test is Pope's tau = w / sigma0, against the tau distribution of the fit's degrees of freedom.
     The largest is named when it passes the critical value of the per-reading level that makes the
     family-wise level OUTLIER_FAMILY_LEVEL (Sidak), then set aside and the rest tested again (linearised at
-    the solution), up to OUTLIER_MAX_NAMED. A named reading stays in the adjustment: a person decides."""
+    the solution), up to OUTLIER_MAX_NAMED. A named reading stays in the adjustment: a person decides.
+    Returns the test, the readings named and their rows."""
     n_r = model.n_r
     per_reading = 1.0 - (1.0 - OUTLIER_FAMILY_LEVEL) ** (1.0 / n_r)
     active = np.ones(len(residuals), dtype=bool)
     e = residuals.copy()
-    named, largest = [], None
+    named, rows_named, largest = [], [], None
     statistic_name = "tau (Pope)" if model_check_failed and dof > 1 else "w (Baarda)"
     for _ in range(OUTLIER_MAX_NAMED + 1):
-        u, singular, _ = np.linalg.svd(jacobian[active], full_matrices=False)
-        u = u[:, singular > singular[0] * 1e-12]
+        u = np.linalg.qr(jacobian[active])[0]  # J has full column rank (checked by the propagation)
         q = np.zeros(len(residuals))
         q[active] = 1.0 - (u * u).sum(axis=1)
         test_dof = int(active.sum()) - model.size
@@ -1099,6 +1129,7 @@ def _snoop(model, residuals, jacobian, *, sigma0, dof, model_check_failed) -> tu
         if abs(statistic[k]) <= critical or len(named) >= OUTLIER_MAX_NAMED:
             break
         named.append(entry | {"critical_value": critical})
+        rows_named.append(i)
         # set it aside; the others' residuals as the linearised adjustment without it gives them
         active[i] = False
         step = np.linalg.lstsq(jacobian[active], -e[active], rcond=None)[0]
@@ -1110,7 +1141,7 @@ def _snoop(model, residuals, jacobian, *, sigma0, dof, model_check_failed) -> tu
             "statement": (f"each r's normalised residual against the critical value of a {per_reading:.2g} level, "
                           f"so that a calibration without a blunder names one with a probability of "
                           f"{OUTLIER_FAMILY_LEVEL:.0%} (Sidak over {n_r} readings)")}
-    return test, tuple(named)
+    return test, tuple(named), tuple(rows_named)
 
 
 def _reading(model, i, statistic, residual_mm, cofactor) -> dict:
@@ -1232,7 +1263,13 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
             dome_mm=float(parameters["dome"][0, j]),
             alone=plates_alone[j],
         ))
-    outlier_test, outliers = _snoop(model, residuals, jacobian, sigma0=sigma0, dof=dof,
+    other = next(name for name in CFL_CRITERIA if name != cfl_criterion)
+    other_cfl = float(model.certified(x[None, :], other)[0][columns["cfl"]])
+    apart = other_cfl - float(values[columns["cfl"]])
+    other_criterion = {"criterion": other, "cfl_mm": other_cfl, "difference_mm": apart,
+                       "statement": f"the same distortion curve gives a CFL {apart * 1000:+.1f} um from the certified "
+                                    f"one by the {other} criterion: the CFL is a convention, not the lens's property"}
+    outlier_test, outliers, _ = _snoop(model, residuals, jacobian, sigma0=sigma0, dof=dof,
                                     model_check_failed=dof > 0 and p_value < 0.01)
     # Type A: the scatter of the residuals of all plates pooled, as a standard deviation of one r
     reading_noise = {"stated_mm": uncertainties["u_r_mm"],
@@ -1279,6 +1316,7 @@ def _certify(model, solution, starts, *, cfl_criterion, fit_min_deg, uncertainti
         between_plates=between_plates,
         outlier_test=outlier_test,
         outliers=outliers,
+        other_criterion=other_criterion,
     )
 
 

@@ -1,10 +1,17 @@
 """The certified figures as every page states them (calibration/presentation.py)."""
 
 from django import template
+from django.utils.safestring import mark_safe
 
-from calibration import presentation
+from calibration import plots, presentation
 
 register = template.Library()
+
+
+@register.filter
+def semi_diagonal_plot(entries):
+    """The distortion along each semi-diagonal as a figure (inline SVG, drawn once and cached)."""
+    return mark_safe(plots.semi_diagonal_figure(entries)) if entries else ""  # noqa: S308 - our own SVG
 
 
 @register.filter

@@ -65,8 +65,14 @@ def basis(q):
     if not q or "coverage_factor" not in q:
         return "k = 2"
     dof = q.get("effective_dof")
-    text = f"k = {q['coverage_factor']:.2f}, ν = {'∞' if dof is None else f'{dof:.0f}'}"
+    text = f"k = {q['coverage_factor']:.2f}, ν = {'∞' if dof is None else (f'{dof:.1f}' if dof < 10 else f'{dof:.0f}')}"
     return text.replace(" = ", "\u00a0=\u00a0")  # "k = 2.02" and "ν = 38" never break
+
+
+@register.filter
+def fixed2(value):
+    """A dimensionless figure (E_n, sigma0) to 0.01, with a true minus sign."""
+    return _fixed(value, 2)
 
 
 @register.filter

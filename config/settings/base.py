@@ -25,6 +25,7 @@ import datetime
 import hashlib
 import json
 import os
+import re
 from pathlib import Path
 
 import dj_database_url
@@ -319,6 +320,21 @@ LAB_PLATEN_FLATNESS_MM = float(os.environ.get("LAB_PLATEN_FLATNESS_MM", "0"))
 LAB_U_TIP_REPEAT_DEG = float(os.environ.get("LAB_U_TIP_REPEAT_DEG", "0"))
 LAB_U_TEMPERATURE_C = float(os.environ.get("LAB_U_TEMPERATURE_C", "0"))
 LAB_EXPANSION_PPM_PER_K = float(os.environ.get("LAB_EXPANSION_PPM_PER_K", "0"))
+# whether the laboratory states it (0 is then a statement, not the absence of one): readiness refuses a
+# calibration away from 20 degC whose expansion nobody states
+LAB_EXPANSION_STATED = "LAB_EXPANSION_PPM_PER_K" in os.environ
+# The evidence for each laboratory setting above that a budget takes: {input: "a certificate, study or document,
+# with its date"}, e.g. {"u_r_mm": "repeatability study RS-2026-3 of 2026-05-02"}. Outside a demo, a certificate
+# is not issued while an input it budgets has no evidence (its configuration's, its comparator's, or this).
+try:
+    LAB_UNCERTAINTY_EVIDENCE = json.loads(os.environ.get("LAB_UNCERTAINTY_EVIDENCE", "{}"))
+except ValueError as error:
+    raise ImproperlyConfigured(f"LAB_UNCERTAINTY_EVIDENCE is not JSON: {error}") from None
+if not (isinstance(LAB_UNCERTAINTY_EVIDENCE, dict)
+        and all(isinstance(v, str) and re.search(r"\b\d{4}-\d{2}-\d{2}\b", v)
+                for v in LAB_UNCERTAINTY_EVIDENCE.values())):
+    raise ImproperlyConfigured('LAB_UNCERTAINTY_EVIDENCE must map inputs to texts with their dates (YYYY-MM-DD): '
+                               '{"u_r_mm": "repeatability study RS-3 of 2026-05-02"}')
 LAB_DECENTRING_MM = float(os.environ.get("LAB_DECENTRING_MM", "0"))
 # The standard uncertainty of pointing a fiducial mark on the comparator, per coordinate (mm).
 LAB_U_FIDUCIAL_MM = float(os.environ.get("LAB_U_FIDUCIAL_MM", "0.001"))

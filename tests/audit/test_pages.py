@@ -119,7 +119,8 @@ def test_a_certificate_timeline_lists_its_revisions_and_events(client, db, seed_
     configuration = services.calibrator_configuration_create(
         calibrator=__import__("calibration.models", fromlist=["Calibrator"]).Calibrator.objects.create(
             name="C", serial="C-T"),
-        file=services.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()))
+        file=services.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
+        uncertainties={"expansion_ppm_per_k": 0.0})
     calibration = accepted(new_calibration(configuration, seed_dir, people["tech"]), people)
     certificate = workflow.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
     workflow.certificate_amend(certificate=certificate, user=people["signatory"], password=PASSWORD, reason="typo")

@@ -121,7 +121,10 @@ def test_tables_for_a_person(seed_dir):
 @pytest.mark.parametrize(("args", "message"), [
     (["--plate", "x", "{seed}/I-II.csv"], "certify: --plate takes the orientation in degrees first"),
     (["--plate", "0", "{seed}/I-II.csv"], "I-II.csv: no r-table for diameter III-IV"),
-    (["--plate", "0", "{seed}/I-II.csv", "{seed}/III-IV.csv", "--u-r-mm", "0"], "certify: u_r_mm must be above 0"),
+    (["--plate", "0", "{seed}/I-II.csv", "{seed}/III-IV.csv", "--u-r-mm", "0"],
+     "certify: u_r_mm must be at least 1e-6 mm"),
+    (["--plate", "0", "{seed}/I-II.csv", "{seed}/III-IV.csv", "--decentring-mm", "1e300"],
+     "certify: decentring_mm must be at most 1"),
     (["--plate", "0", "{seed}/missing.csv", "{seed}/III-IV.csv"], "missing.csv"),
 ])
 def test_bad_input_is_one_line_and_status_2(seed_dir, args, message):
@@ -129,3 +132,32 @@ def test_bad_input_is_one_line_and_status_2(seed_dir, args, message):
     status, out, err = run_certify("--calibrator", str(seed_dir / "calibrator.csv"), *args)
     assert status == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_an_option_that_is_not_a_number_is_one_line_on_the_command_line(seed_dir):
+    """An outside tester's case: ``--u-r-mm nan`` printed argparse's 14 lines of usage."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run([sys.executable, str(root / "manage.py"), "certify", "--calibrator",
+                           str(seed_dir / "calibrator.csv"), "--plate", "0", str(seed_dir / "I-II.csv"),
+                           str(seed_dir / "III-IV.csv"), "--u-r-mm", "nan"], capture_output=True, text=True)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.strip().splitlines() == ["certify: argument --u-r-mm: 'nan' is not a finite number"]
+
+
+def test_text_states_each_plate_alone_the_spread_the_blunder_test_and_the_common_dome(seed_dir):
+    """#30: each plate adjusted alone with E_n, Cochran's Q and the spread budgeted, the blunder test's verdict,
+    the CFL by the other criterion, and the dome common to every plate as its own budget line."""
+    status, out, err = run_certify(*plate_args(seed_dir, "0", "180"), "--platen-flatness-mm", "0.003")
+    assert status == 0 and err == ""
+    rows = [line.split() for line in out.splitlines() if re.match(r"\s+(0|180) deg\s+153\.", line)]
+    assert [(row[0], row[2], row[4]) for row in rows] == [("0", "153.2884", "+1.60"), ("180", "153.2823", "-1.59")]
+    assert "Cochran's Q on the CFL 10.18, p = 0.0014 (level 0.01): their spread is budgeted" in out
+    assert "Blunder test (tau (Pope)" in out and "nothing named; the largest is" in out
+    common = next(line for line in out.splitlines() if "common to every plate)" in line and "platen" in line)
+    assert common.split()[-5:-3] == ["0.003", "mm"] and float(common.split()[-3]) > 0.002
+    document = json.loads(run_certify(*plate_args(seed_dir, "0", "180"), "--json")[1])
+    other = document["cfl_other_criterion"]
+    assert other["criterion"] == "least-squares" and other["difference_mm"] == pytest.approx(0.0327, abs=0.0002)

@@ -73,7 +73,8 @@ def test_the_calibrators_own_certificate_is_kept_as_received_and_printed(admin, 
     assert download.status_code == 200 and download.content == scan
     from calibration.models import CalibratorConfiguration
 
-    calibration = new_calibration(CalibratorConfiguration.objects.get(pk=body["configuration"]), user=people["tech"])
+    calibration = new_calibration(CalibratorConfiguration.objects.get(pk=body["configuration"]), user=people["tech"],
+                                  temperature_c=20.0)  # the API's configuration states no expansion
     certificate = services.certificate_issue(calibration=accepted(calibration, people), user=people["signatory"],
                                              password=PASSWORD)
     path = tmp_path / "c.pdf"
@@ -104,7 +105,8 @@ def test_a_calibration_on_an_overdue_calibrator_cannot_be_submitted_through_the_
     from calibration.models import CalibratorConfiguration
 
     configuration = CalibratorConfiguration.objects.get(pk=calibrator["configuration"])
-    calibration = decided(new_calibration(configuration, user=people["tech"]), people)  # calibrated 2026-12-02
+    # calibrated 2026-12-02, at 20 degC: the API's configuration states no expansion
+    calibration = decided(new_calibration(configuration, user=people["tech"], temperature_c=20.0), people)
     response = api_as(people["tech"]).post(reverse("api-submit", args=[calibration.pk]))
     assert response.status_code == 409
     assert ("the calibrator MC-9 was due for calibration on 2026-11-30, before this calibration's date "
@@ -163,9 +165,10 @@ def test_the_comparators_stated_uncertainties_feed_the_budget_and_are_named_on_t
                                    text=True).stdout.split())
     assert ("Comparator Zeiss PK 1, serial PK-1; calibrated by National Metrology Institute, certificate NMI-PK-1 "
             "of 2026-01-15, due 2027-01-15") in text
-    assert ("u(r) 0.0035 mm (comparator Zeiss PK 1 s/n PK-1, National Metrology Institute certificate NMI-PK-1 "
-            "of 2026-01-15)") in text
-    assert "u(β) " in text and "(the laboratory's stated value (LAB_U_BETA_DEG))" in text
+    assert ("From comparator Zeiss PK 1 s/n PK-1 (evidence: National Metrology Institute certificate NMI-PK-1 "
+            "of 2026-01-15): u(r) 0.0035 mm") in text
+    settings_group = text.split("From the laboratory's settings (")[1].split(".")[0]
+    assert "u(β) " in settings_group
 
 
 def test_a_certificate_is_refused_at_its_field_and_nothing_is_saved(db):

@@ -83,7 +83,17 @@ def test_every_figure_text_is_at_least_the_minimum(seed_calibrator, db):  # db: 
                                  "y": {"value": -0.003, "standard_uncertainty": 0.005}}}
     trend = [CflPoint(date=datetime.date(2025, 11, 2), cfl_mm=153.288, expanded_mm=0.007, issued=True),
              CflPoint(date=datetime.date(2026, 12, 3), cfl_mm=153.291, expanded_mm=0.007, issued=False)]
-    figures = {"figure 3": plots.figure3_svg(result), "trend": plots.cfl_trend_svg(trend),
+    from calibration.reduction import adjust_calibration
+    from tests.reduction.forward_model import CalibrationSetup, polynomial_lens
+
+    camera = CalibrationSetup(153.0, polynomial_lens(4e-4, -3e-4), tip_deg=0.25, deviation_deg=0.005)
+    semi = adjust_calibration(seed_calibrator, [(w, camera.expose(seed_calibrator, w)) for w in (0.0, 180.0)],
+                              asymmetry="never").to_dict()["distortion_semi_diagonals"]
+    semi_svg = plots.semi_diagonal_svg(semi)
+    # one curve per semi-diagonal and the mean, each named in the legend
+    assert all(f"{entry['azimuth_deg']:g}°" in semi_svg for entry in semi if entry["azimuth_deg"] is not None)
+    assert "mean" in semi_svg and len(semi) == 5
+    figures = {"figure 3": plots.figure3_svg(result), "trend": plots.cfl_trend_svg(trend), "semi-diagonals": semi_svg,
                **{f"figure 5 {i}": plots.figure5_svg(d) for i, d in enumerate(result["diameters"])},
                **{f"fiducial {i}": svg for i, svg in enumerate(plots.fiducial_svg(fiducials))}}
     for name, svg in figures.items():

@@ -43,7 +43,8 @@ def test_the_signing_password_locks_too(client, db, seed_dir):
               "signatory": make_user("signatory", "Signatory")}
     configuration = lab.calibrator_configuration_create(
         calibrator=Calibrator.objects.create(name="C", serial="C-1"),
-        file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()))
+        file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
+        uncertainties={"expansion_ppm_per_k": 0.0})
     calibration = accepted(new_calibration(configuration, seed_dir, people["tech"]), people)
     client.force_login(people["signatory"])
     url = reverse("reports:issue", args=[calibration.pk])

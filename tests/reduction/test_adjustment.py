@@ -496,7 +496,9 @@ def test_no_azimuth_for_a_tip_below_two_standard_uncertainties(seed_calibrator):
 
 
 @pytest.mark.parametrize(("options", "message"), [
-    ({"u_r_mm": 0.0}, "u_r_mm must be above 0"),
+    ({"u_r_mm": 0.0}, "u_r_mm must be at least 1e-6 mm"),
+    ({"u_r_mm": 1e-300}, "u_r_mm must be at least 1e-6 mm"),
+    ({"decentring_mm": 1e300}, "decentring_mm must be at most 1"),
     ({"u_beta_deg": -1.0}, "u_beta_deg must be a finite number"),
     ({"flatness_mm": float("nan")}, "flatness_mm must be a finite number"),
     ({"cfl_criterion": "median"}, "unknown CFL criterion"),

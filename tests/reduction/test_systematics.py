@@ -75,13 +75,18 @@ def test_decentring_at_its_stated_bound_is_covered(seed_calibrator):
 BLUNDER_CALIBRATIONS = 200
 
 
-def test_a_30_um_blunder_is_named_with_its_file_line_bank_and_angle(seed_calibrator):
+@pytest.mark.parametrize("orientations", [(0.0, 180.0), (0.0,), (0.0, 90.0)])
+def test_a_30_um_blunder_is_named_with_its_file_line_bank_and_angle(seed_calibrator, orientations):
     """One r read 30 um wrong at 15 to 45 degrees, on a plate, diameter and bank drawn at random: the reading
-    is named (and no other) in at least 95 % of 200 calibrations."""
+    is named (and no other) in at least 95 % of 200 calibrations, and never taken for the lens's diameters
+    differing (an outside tester's case: with one plate, a blunder at 45 degrees made the F test adopt the
+    2-theta term, which hid it in 1 of 10 calibrations)."""
     rng = np.random.default_rng(41)
-    right = wrong = 0
+    right = wrong = asymmetric = 0
     for _ in range(BLUNDER_CALIBRATIONS):
-        document, truth = simulate(seed_calibrator, rng, tip_deg=15.5 / 60, blunder_mm=0.030)
+        document, truth = simulate(seed_calibrator, rng, tip_deg=15.5 / 60, blunder_mm=0.030,
+                                   orientations=orientations)
+        asymmetric += document["distortion_model"]["asymmetry_used"]  # the F test's own 1 % false alarms
         blunder = truth["blunder"]
         named = [(item["plate"], item["bank"], item["beta_deg"], item["line"], item["file"])
                  for item in document["outliers"]]
@@ -90,12 +95,15 @@ def test_a_30_um_blunder_is_named_with_its_file_line_bank_and_angle(seed_calibra
         wrong += any(item != expected for item in named)
         if named == [expected]:
             outlier = document["outliers"][0]
-            # the adjustment absorbs much of it (residual = model - measured), Baarda's estimate gives it back
+            # the adjustment absorbs much of it (residual = model - measured), Baarda's estimate gives it back,
+            # within 4 of its standard deviations u(r) / sqrt(q), q = -residual / error
             assert -0.030 < outlier["residual_mm"] < 0
-            assert outlier["error_mm"] == pytest.approx(0.030, abs=0.008)
+            q = -outlier["residual_mm"] / outlier["error_mm"]
+            assert outlier["error_mm"] == pytest.approx(0.030, abs=4 * 0.002 / np.sqrt(q))
             assert abs(outlier["w"]) > outlier["critical_value"]
     assert right >= 0.95 * BLUNDER_CALIBRATIONS, right
     assert wrong <= 0.05 * BLUNDER_CALIBRATIONS, wrong
+    assert asymmetric <= 0.05 * BLUNDER_CALIBRATIONS, asymmetric
 
 
 def test_plates_that_disagree_budget_their_spread_and_cover_the_truth(seed_calibrator):

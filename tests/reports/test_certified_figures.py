@@ -24,7 +24,7 @@ def test_the_api_answers_the_adjustment_of_all_plates(two_plates, people, seed_c
     response = api.get(reverse("api-calibration-certified", args=[two_plates.pk]))
     assert response.status_code == 200
     document = response.json()
-    # the calibration's temperature, 20.5 degC, corrects nothing: the laboratory states no expansion
+    # the calibration's temperature, 20.5 degC, corrects nothing: the configuration states 0 ppm/K
     expected = adjust_calibration(seed_calibrator, seed_plates, u_beta_deg=1 / 3600, temperature_c=20.5)
     assert document["cfl_mm"]["value"] == pytest.approx(expected.cfl_mm.value, abs=1e-12)
     assert [p["label"] for p in document["plates"]] == ["1A", "2B"]

@@ -27,7 +27,8 @@ def test_an_issued_certificates_dcc_validates_and_states_the_certified_cfl(issue
     assert schema.is_valid(document.decode()) and schema.version == "3.2.0"
     cfl = issued.certified.result["cfl_mm"]
     value, expanded, k = cfl_of(document)
-    assert abs(value - cfl["value"]) < 5e-5 and expanded == pytest.approx(cfl["expanded_uncertainty"])
+    # as the PDF states them: to 0.001 mm (#30, 8)
+    assert value == round(cfl["value"], 3) and expanded == round(cfl["expanded_uncertainty"], 3)
     assert k == pytest.approx(cfl["coverage_factor"])
     root = ET.fromstring(document)
     assert root.find(".//dcc:uniqueIdentifier", NS).text == f"{issued.number}-rev0"
@@ -70,3 +71,22 @@ def test_the_api_answers_the_dcc_to_staff_and_to_its_customer_only(issued, custo
     assert api.get(url).status_code == 404
     api.force_authenticate(None)
     assert api.get(url).status_code == 401
+
+
+def test_the_dcc_states_each_ks_degrees_of_freedom_and_the_covariance_in_its_own_units(issued):
+    """#30, 8: beside each k its effective degrees of freedom; the K0..K3 covariance with each entry's unit."""
+    root = ET.fromstring(dcc.dcc_document(issued))
+    cfl = issued.certified.result["cfl_mm"]
+    quantity = root.find(".//dcc:result[@refType='camera_cfl']//dcc:quantity", NS)
+    described = quantity.find("dcc:description/dcc:content", NS).text
+    dof = cfl["effective_dof"]
+    expected = "infinite effective degrees of freedom" if dof is None else f"effective degrees of freedom {dof:.1f}"
+    assert described.startswith(expected) and f"k = {cfl['coverage_factor']:.2f}" in described
+    matrix = root.find(".//dcc:quantity[@refType='camera_coefficientCovariance']/si:realListXMLList", NS)
+    values = matrix.find("si:valueXMLList", NS).text.split()
+    units = matrix.find("si:unitXMLList", NS).text.split()
+    assert len(values) == len(units) == 16
+    assert units[0] == r"\one" and units[1] == r"\milli\metre\tothe{-2}" and units[5] == r"\milli\metre\tothe{-4}"
+    assert units[15] == r"\milli\metre\tothe{-12}"
+    covariance = issued.certified.result["coefficients"]["covariance"]
+    assert float(values[5]) == pytest.approx(covariance[1][1])

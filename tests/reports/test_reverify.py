@@ -69,3 +69,22 @@ def test_a_changed_certified_figure_is_listed(issued):
     status, out = run(issued.number)
     assert status == 1
     assert "plate all: certified.cfl_mm.value certified" in out and "1 difference(s)" in out
+
+
+def test_an_evaluation_made_before_2_1_is_reproduced_by_its_own_method(issued):
+    """A certificate issued by adjustment 2.0 (the angles grown by the Birge ratio, a decentring bound uniform
+    on its disc) reproduces under today's code, which recomputes it by method "2.0"; labelled 2.1 it would not."""
+    from calibration.certification import adjust, stated_fiducial_file
+    from calibration.models import CertifiedEvaluation
+
+    evaluation = issued.certified
+    inputs = dict(evaluation.inputs, version=[evaluation.inputs["version"][0], "2.0.0"], decentring_mm=0.004)
+    plates = [(label, reduction, list(reduction.rtables.order_by("diameter")), stated_fiducial_file(entry))
+              for entry in inputs["plates"] for label, reduction in [(entry[0], issued.reductions.get(pk=entry[1]))]]
+    made_by_2_0 = adjust(plates[0][1].configuration, plates, inputs)
+    CertifiedEvaluation.objects.filter(pk=evaluation.pk).update(inputs=inputs, result=made_by_2_0)
+    assert run(issued.number)[0] == 0
+    CertifiedEvaluation.objects.filter(pk=evaluation.pk).update(
+        inputs=dict(inputs, version=[inputs["version"][0], "2.1.0"]))
+    status, out = run(issued.number)
+    assert status == 1 and "certified.cfl_mm.coverage_factor" in out

@@ -77,7 +77,7 @@ def test_the_dcc_is_signed_carries_its_certificate_and_is_attached_inside_the_pd
     assert xmlschema_ok  # the signed DCC still validates against DCC 3.2.0 (ds:Signature where it allows)
     verified = XMLVerifier().verify(document, ca_pem_file=settings.SIGNING_CHAIN_FILE)
     value, _, _ = cfl_of(etree.tostring(verified.signed_xml))
-    assert abs(value - issued.certified.result["cfl_mm"]["value"]) < 5e-5
+    assert value == round(issued.certified.result["cfl_mm"]["value"], 3)  # as the PDF states it
     data, files, associated = attached_files(issued.pdf)
     assert data == {signing.DCC_FILE_NAME: document}
     assert str(files[signing.DCC_FILE_NAME]["/AFRelationship"]) == "/Alternative"

@@ -22,6 +22,17 @@ class Command(BaseCommand):
     help = "Certify a calibration: one least-squares adjustment of every plate (METHOD.md part 2)."
     requires_system_checks = []
 
+    def create_parser(self, prog_name, subcommand, **kwargs):
+        """On the command line, a bad option is one line on stderr and status 2, as every bad input."""
+        parser = super().create_parser(prog_name, subcommand, **kwargs)
+        if parser.called_from_command_line:
+            def error(message):
+                sys.stderr.write(f"certify: {message}\n")
+                sys.exit(EXIT_BAD_INPUT)
+
+            parser.error = error
+        return parser
+
     def add_arguments(self, parser):
         parser.add_argument("--calibrator", required=True, metavar="FILE", help="the calibrator file (CSV or XLSX)")
         parser.add_argument("--plate", nargs="+", action="append", required=True, metavar="ORIENTATION FILE",

@@ -10,6 +10,7 @@ import datetime
 from decimal import Decimal
 from pathlib import Path
 
+from django.conf import settings
 from django.contrib.auth.models import User
 from django.core.management.base import BaseCommand
 from django.db import transaction
@@ -38,7 +39,7 @@ DEMO_PEOPLE = {
 # sigma0 1.9, and stays failed until a person decides).
 DEMO_CERTIFICATE = "DEMO ONLY: an illustrative calibration certificate of %s. It certifies nothing."
 DEMO_BUDGETS = {"scale_ppm": 1.0, "flatness_mm": 0.002, "u_tip_repeat_deg": 2.0 / 3600, "u_temperature_c": 0.5,
-                "decentring_mm": 0.002}
+                "expansion_ppm_per_k": -3.0, "decentring_mm": 0.002}
 
 
 def demo_pdf(text: str) -> bytes:
@@ -87,8 +88,11 @@ class Command(BaseCommand):
             file=services.UploadedFile("calibrator.csv", (SEED / "calibrator.csv").read_bytes()),
             user=users["tech"],
             traceability="Collimator angles from the seed calibration of Washer (1956); comparator scale, "
-                         "plate flatness, tip repeatability and decentring bound illustrative: demo only",
-            uncertainties=DEMO_BUDGETS,
+                         "plate flatness, tip repeatability, expansion and decentring bound illustrative: demo only",
+            # the laboratory's u(r), u(beta) and u(central image) too, so that every input rests on this
+            # configuration's record (a demo loaded on a real laboratory's settings is issued as well)
+            uncertainties={"u_r_mm": settings.LAB_U_R_MM, "u_beta_deg": settings.LAB_U_BETA_DEG,
+                           "u_center_mm": settings.LAB_U_CENTER_MM, **DEMO_BUDGETS},
             calibrated_on=datetime.date(2026, 1, 10), calibration_due=datetime.date(2027, 1, 10),
             certificate={"issuer": "Demo Calibration Services (illustrative)", "number": "DEMO-MC-2026",
                          "file": services.UploadedFile("DEMO-MC-2026.pdf",
@@ -100,7 +104,8 @@ class Command(BaseCommand):
         camera = services.record_create(model=Camera, fields={
             "customer": customer, "make": "Demo Optics", "model": "Survey 6", "serial": "DEMO-001",
             "lens_make": "Demo Optics", "lens_model": "Wide-angle 6 in f/6.3", "lens_serial": "L-001",
-            "nominal_focal_length_mm": Decimal("152.400"), "format": "230 x 230 mm"})
+            "nominal_focal_length_mm": Decimal("152.400"), "format": "230 x 230 mm", "platen_flatness_mm": 0.0,
+            "platen_flatness_evidence": "illustrative: the demo camera's platen taken as flat (demo only, 2026-01-10)"})
         for name, role in DEMO_USERS.items():
             if role == CUSTOMER:
                 users[name] = workflow.customer_invite(customer=customer, username=name, password=DEMO_PASSWORD)
