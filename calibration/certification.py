@@ -51,7 +51,8 @@ INPUT_LABELS = {"u_r_mm": ("u(r)", "mm"), "u_beta_deg": ("u(β)", "°"), "u_cent
                 "u_tip_repeat_deg": ("u(tip repeatability)", "°"), "u_temperature_c": ("u(temperature)", "°C"),
                 "expansion_ppm_per_k": ("expansion, plate less scale", "ppm/K"),
                 "decentring_mm": ("decentring bound", "mm"),
-                "platen_flatness_mm": ("u(platen flatness, common to every plate)", "mm")}
+                "platen_flatness_mm": ("u(platen flatness, common to every plate)", "mm"),
+                "u_fiducial_mm": ("u(fiducial mark pointing)", "mm")}
 # The inputs a comparator's calibration certificate states: (input of the adjustment, field of the certificate).
 COMPARATOR_INPUTS = (("u_r_mm", "repeatability_mm"), ("scale_ppm", "scale_ppm"), ("flatness_mm", "flatness_mm"))
 
@@ -105,7 +106,8 @@ def uncertainty_sources(calibration) -> list[dict]:
                 "configuration": (f"{configuration.traceability.strip()} ({configuration.calibrated_on:%Y-%m-%d})"
                                   if configuration.traceability.strip() and configuration.calibrated_on else None)}
     rows = []
-    inputs = [*_inputs_and_origins(configuration, certificate), ("platen_flatness_mm", platen, origin)]
+    inputs = [*_inputs_and_origins(configuration, certificate), ("platen_flatness_mm", platen, origin),
+              *((name, getattr(settings, setting), setting) for name, setting in LAB_INPUTS)]
     for name, value, where in inputs:
         rows.append({"input": name, "label": INPUT_LABELS[name][0], "unit": INPUT_LABELS[name][1],
                      "value": float(value), "source": named.get(where, f"the laboratory's stated value ({where})"),

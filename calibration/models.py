@@ -7,6 +7,7 @@ with the inputs and parameters it used, so that what a page shows today it
 shows next year.
 """
 
+import datetime
 import re
 from decimal import Decimal
 
@@ -55,9 +56,20 @@ def validate_camera_format(text: str) -> None:
         raise ValidationError(f"Each side of the format is {low:g} to {high:g} mm; {text.strip()} is not a camera's.")
 
 
+def dated(text: str) -> bool:
+    """Whether ``text`` names a real date as YYYY-MM-DD."""
+    for found in re.findall(r"\b(\d{4}-\d{2}-\d{2})\b", text):
+        try:
+            datetime.date.fromisoformat(found)
+        except ValueError:
+            continue
+        return True
+    return False
+
+
 def validate_dated_evidence(text: str) -> None:
-    """Evidence for a stated uncertainty names its date (YYYY-MM-DD)."""
-    if text.strip() and not re.search(r"\b\d{4}-\d{2}-\d{2}\b", text):
+    """Evidence for a stated uncertainty names its date (YYYY-MM-DD, a real one)."""
+    if text.strip() and not dated(text):
         raise ValidationError("Give the evidence's date as YYYY-MM-DD, e.g. “platen certificate PF-12 of 2026-03-02”.")
 
 

@@ -122,8 +122,9 @@ def model_check_request(*, calibration: Calibration, user, note: str = "") -> Wo
         calibration = _locked(calibration)
         _check(abilities.request_decision(user, calibration))
         evaluation = _failed_evaluation(calibration)
-        decided = ModelCheckDecision.objects.filter(calibration=calibration, inputs_key=evaluation.inputs_key)
-        if any(decision_settles(evaluation.result, decision) for decision in decided):
+        latest = ModelCheckDecision.objects.filter(calibration=calibration, inputs_key=evaluation.inputs_key).order_by(
+            "-decided_at", "-id").first()
+        if decision_settles(evaluation.result, latest):
             raise WorkflowError("A reviewer has decided on this evaluation's model check already.")
         events_newest_first = calibration.workflow_events.order_by("-created_at", "-id")
         if (waiting := open_decision_request(events_newest_first)) is not None:

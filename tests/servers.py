@@ -1,5 +1,6 @@
 """Servers in subprocesses, as ``make serve`` runs them: the production settings on a site of the test's own."""
 
+import json
 import os
 import secrets
 import socket
@@ -28,7 +29,9 @@ def production_environment(tmp_path) -> dict:
                 "DJANGO_ALLOWED_HOSTS": "127.0.0.1", "DJANGO_SSL_REDIRECT": "0", "SITE_URL": "http://127.0.0.1",
                 "AUDIT_KEYS": "k1:" + secrets.token_urlsafe(32), "LAB_ADDRESS": "1 Test Road, Test Town",
                 "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}", "MEDIA_ROOT": str(tmp_path / "media"),
-                "DJANGO_STATIC_ROOT": str(tmp_path / "static")})
+                "DJANGO_STATIC_ROOT": str(tmp_path / "static"),
+                # a laboratory's evidence for the one input no record of the demo states (#30, 4)
+                "LAB_UNCERTAINTY_EVIDENCE": json.dumps({"u_fiducial_mm": "pointing study FP-1 of 2026-01-05"})})
     return env
 
 

@@ -403,9 +403,10 @@ def adjust_calibration(
         if value > _PLAUSIBLE_MAX[name]:
             raise ValueError(f"{name} must be at most {_PLAUSIBLE_MAX[name]:g} (a standard uncertainty of this "
                              f"method); got {value!r}")
-    for name, value in (("temperature_c", temperature_c), ("expansion_ppm_per_k", expansion_ppm_per_k)):
-        if not math.isfinite(value):
-            raise ValueError(f"{name} must be a finite number; got {value!r}")
+    for name, value, low, high in (("temperature_c", temperature_c, -50.0, 100.0),
+                                   ("expansion_ppm_per_k", expansion_ppm_per_k, -100.0, 100.0)):
+        if not (math.isfinite(value) and low <= value <= high):
+            raise ValueError(f"{name} must be a number from {low:g} to {high:g}; got {value!r}")
     if u_r_mm < 1e-6:
         raise ValueError(f"u_r_mm must be at least 1e-6 mm: it weighs every measured r; got {u_r_mm!r}")
     plates = [(float(orientation), list(tables)) for orientation, tables in plates]

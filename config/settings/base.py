@@ -331,7 +331,7 @@ try:
 except ValueError as error:
     raise ImproperlyConfigured(f"LAB_UNCERTAINTY_EVIDENCE is not JSON: {error}") from None
 if not (isinstance(LAB_UNCERTAINTY_EVIDENCE, dict)
-        and all(isinstance(v, str) and re.search(r"\b\d{4}-\d{2}-\d{2}\b", v)
+        and all(isinstance(v, str) and re.search(r"\b\d{4}-(0[1-9]|1[0-2])-(0[1-9]|[12]\d|3[01])\b", v)
                 for v in LAB_UNCERTAINTY_EVIDENCE.values())):
     raise ImproperlyConfigured('LAB_UNCERTAINTY_EVIDENCE must map inputs to texts with their dates (YYYY-MM-DD): '
                                '{"u_r_mm": "repeatability study RS-3 of 2026-05-02"}')

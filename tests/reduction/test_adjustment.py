@@ -504,7 +504,9 @@ def test_no_azimuth_for_a_tip_below_two_standard_uncertainties(seed_calibrator):
     ({"cfl_criterion": "median"}, "unknown CFL criterion"),
     ({"u_tip_repeat_deg": -0.1}, "u_tip_repeat_deg must be a finite number"),
     ({"decentring_mm": float("inf")}, "decentring_mm must be a finite number"),
-    ({"temperature_c": float("nan")}, "temperature_c must be a finite number"),
+    ({"temperature_c": float("nan")}, "temperature_c must be a number from -50 to 100"),
+    ({"temperature_c": 1e300}, "temperature_c must be a number from -50 to 100"),
+    ({"expansion_ppm_per_k": 1e300}, "expansion_ppm_per_k must be a number from -100 to 100"),
     ({"asymmetry": "sometimes"}, "unknown asymmetry choice"),
 ])
 def test_bad_parameters_are_refused(seed_calibrator, seed_rtables, options, message):

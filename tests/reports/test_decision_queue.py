@@ -96,3 +96,16 @@ def test_a_request_stays_in_the_queue_whatever_the_number_of_newer_calibrations(
     theirs = dashboard(client, people["reviewer"])
     assert f"Calibration #{calibration.pk}" in theirs.split('id="to-decide"')[1].split("</section>")[0]
     assert f"Calibration #{calibration.pk}" in dashboard(client, people["tech"]).split('id="waiting-decision"')[1]
+
+
+def test_after_a_later_decision_to_remeasure_a_decision_can_be_asked_again(calibration, people):
+    """An outside tester's case: once "Remeasure" replaced "Issue with the Birge-scaled uncertainty", readiness
+    blocked, yet asking for a decision was refused as "decided already" (the older decision was counted)."""
+    from reports import services as workflow
+
+    workflow.model_check_decide(calibration=calibration, user=people["reviewer"], decision="issue_scaled",
+                                cause="The diameters differ on the plate.")
+    workflow.model_check_decide(calibration=calibration, user=people["reviewer"], decision="remeasure",
+                                cause="On second thought: remeasure plate 1A.")
+    request = workflow.model_check_request(calibration=calibration, user=people["tech"], note="remeasured?")
+    assert request.kind == WorkflowEvent.Kind.DECISION_REQUESTED

@@ -131,6 +131,7 @@ def test_outside_a_demo_an_input_without_evidence_blocks(calibration, settings):
     settings.LAB_DEMO = False
     item = next(item for item in readiness(calibration).items if item.key == "inputs_without_evidence")
     assert item.blocking and "u(r) 0.002 mm (the laboratory's stated value (LAB_U_R_MM))" in item.reason
+    assert "u(fiducial mark pointing) 0.001 mm (the laboratory's stated value (LAB_U_FIDUCIAL_MM))" in item.reason
     settings.LAB_UNCERTAINTY_EVIDENCE = {row["input"]: "study RS-1 of 2026-05-02"
                                          for row in uncertainty_sources(calibration)}
     missing = next(item for item in readiness(calibration).items if item.key == "inputs_without_evidence")
@@ -163,9 +164,10 @@ def test_with_the_model_check_passed_only_keeping_the_readings_settles_them():
 def test_the_cameras_platen_evidence_names_its_date_and_the_page_draws_the_semi_diagonals(lab_setup, people,
                                                                                           client):
     calibration = new_calibration(lab_setup, user=people["tech"], plates=("1A", "2B"))
-    with pytest.raises(Exception, match="YYYY-MM-DD"):
-        lab.record_update(obj=calibration.camera, fields={"platen_flatness_evidence": "the maker's word"},
-                          user=people["tech"])
+    for undated in ("the maker's word", "platen study of 2026-13-45", "none 0000-00-00"):
+        with pytest.raises(Exception, match="YYYY-MM-DD"):
+            lab.record_update(obj=calibration.camera, fields={"platen_flatness_evidence": undated},
+                              user=people["tech"])
     lab.record_update(obj=calibration.camera, fields={"platen_flatness_evidence": "platen study PS-4 of 2026-02-01"},
                       user=people["tech"])
     client.force_login(people["reviewer"])
