@@ -19,6 +19,13 @@ from reports import abilities, services
 from tests.factories import PASSWORD, accepted, decided, make_user
 
 TODAY = timezone.localdate()
+
+
+@pytest.fixture(autouse=True)
+def today():
+    """The day each test runs on (a run that crosses midnight must not compare against the day it started)."""
+    global TODAY
+    TODAY = timezone.localdate()
 DAY = datetime.timedelta(days=1)
 
 

@@ -19,6 +19,13 @@ from tests.factories import PASSWORD, make_user
 TODAY = timezone.localdate()
 
 
+@pytest.fixture(autouse=True)
+def today():
+    """The day each test runs on (a run that crosses midnight must not compare against the day it started)."""
+    global TODAY
+    TODAY = timezone.localdate()
+
+
 @pytest.fixture
 def site(db):
     return User.objects.create_superuser("site", password=PASSWORD)
