@@ -100,6 +100,12 @@ def once_field():
 
 
 @register.filter
+def along_diagonals(entries):
+    """The semi-diagonals themselves, without their mean (its azimuth is None)."""
+    return [entry for entry in entries or () if entry["azimuth_deg"] is not None]
+
+
+@register.filter
 def semi_diagonal(entry):
     """A semi-diagonal's name: its azimuth in the fiducial frame and the marks it lies between ("45° (A–C)")."""
     if entry.get("azimuth_deg") is None:

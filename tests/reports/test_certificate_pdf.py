@@ -170,6 +170,10 @@ def test_a_two_plate_certificate_certifies_the_point_of_symmetry(client, lab_set
     assert "Plate 1A (orientation 0°)" in text and "Plate 2B (orientation 180°)" in text
     assert "Tip of the set-up ε (diagnostic) " in text
     assert "The tip of the set-up is a diagnostic of the calibrator set-up, not a property of the camera" in text
+    # the note under Table 1b names the four semi-diagonals and closes cleanly (#31, 9: a stray "; )" followed)
+    note = text.split("the mean of the plates that put a bank on it (")[1].split("µm, referred to the CFL")[0]
+    inside = note.rsplit(")", 1)[0]
+    assert inside.count(";") == 3 and "; )" not in note and note.rstrip().endswith(");")
 
 
 def test_draft_preview_is_watermarked_and_not_stored(client, calibration, people, tmp_path):
