@@ -425,12 +425,12 @@ def adjust_calibration(
     model = _Model(calibrator, plates, asymmetry=False, **options)
     solution = _solve(model, model.start(starts))
     selection = {"radial_terms": RADIAL_TERMS, "asymmetry": asymmetry, "test": None}
-    # readings gone wrong in the radial model are set aside for the test of the 2-theta term: one blunder on a
-    # diagonal bank must not pass for the lens's diameters differing
-    dof0, _, sigma0_radial, p_radial, _ = _fit_statistics(model, solution[1])
-    _, named_radial, set_aside = _snoop(model, solution[1], solution[2], sigma0=sigma0_radial, dof=dof0,
-                                        model_check_failed=dof0 > 0 and p_radial < 0.01)
     if asymmetry != "never":
+        # readings gone wrong in the radial model are set aside for the test of the 2-theta term: one blunder on
+        # a diagonal bank must not pass for the lens's diameters differing
+        dof0, _, sigma0_radial, p_radial, _ = _fit_statistics(model, solution[1])
+        _, named_radial, set_aside = _snoop(model, solution[1], solution[2], sigma0=sigma0_radial, dof=dof0,
+                                            model_check_failed=dof0 > 0 and p_radial < 0.01)
         wider = _Model(calibrator, plates, asymmetry=True, **options)
         if not wider.asymmetry_observable:
             selection["test"] = {"note": "not testable: no bank lies near a diagonal (sin 2 theta = 0)"}
@@ -910,6 +910,10 @@ class _Propagation:
                   "discrepancy": (scales**2 - 1.0) * np.diag(adjustment)}
         return covariance, adjustment, parts
 
+    def own_variance(self, sensitivity) -> np.ndarray:
+        """Each figure's variance from the adjustment's own (growable) sources alone, unscaled."""
+        return (sensitivity[:, self.estimated] ** 2).sum(axis=1)
+
     def effective_dof(self, variance, adjustment_variance, scale=None, dof=None, between=0.0):
         """Welch-Satterthwaite: the Birge-grown share is estimated from the data (nu = the fit's dof), the spread
         between plates from the plates (nu = plates - 1); every other source, and the adjustment's share when
@@ -1010,8 +1014,9 @@ def _between_plates(model, alone, values, sensitivity, propagation, uncertaintie
             return {"note": "not compared: the plates do not measure the same collimators"}, [None] * n, None
         dof, chi2, sigma0, p_value, scale = _fit_statistics(single, solution[1])
         own = _Propagation(single, uncertainties, scale, dof)
-        figures, covariance, adjustment, _ = own.quantities(own_values, own_sensitivity)
-        per_plate.append({"values": own_values, "independent": np.diag(adjustment), "chi2": chi2, "dof": dof,
+        figures = own.quantities(own_values, own_sensitivity)[0]
+        per_plate.append({"values": own_values, "independent": own.own_variance(own_sensitivity), "chi2": chi2,
+                          "dof": dof,
                           "sigma0": sigma0, "p_value": p_value, "figures": figures})
     pooled_chi2, pooled_dof = sum(p["chi2"] for p in per_plate), sum(p["dof"] for p in per_plate)
     within_sigma0 = math.sqrt(pooled_chi2 / pooled_dof) if pooled_dof > 0 else float("nan")
@@ -1021,7 +1026,7 @@ def _between_plates(model, alone, values, sensitivity, propagation, uncertaintie
     columns = model.columns
     invariant = _plate_invariant_rows(columns)
     level = BETWEEN_PLATES_LEVEL
-    own_variance = within_scale**2 * np.diag(propagation.covariance(sensitivity)[1])  # the joint figure's own
+    own_variance = within_scale**2 * propagation.own_variance(sensitivity)  # the joint figure's own
     statistics = {}
     for i in invariant:
         g = np.array([p["values"][i] for p in per_plate])
