@@ -7,6 +7,7 @@ from django.http import Http404
 from calibration.models import REVISION_FIELDS, Camera
 from calibration.reduction.camera_model import CertifiedLens, Fit, fit_camera_model
 from calibration.selectors import format_size_mm
+from calibration.templatetags.reduction_format import fixed
 from reports.models import Certificate, WorkflowEvent
 
 # A download's file name ending per format
@@ -154,12 +155,9 @@ def amendment_changes(amends: Certificate, calibration, document: dict | None) -
     figures = []
     for key in list(new) + [key for key in old if key not in new]:
         label, _, unit = new.get(key) or old[key]
-        was, now = (old[key][1] if key in old else None), (new[key][1] if key in new else None)
-        places = {"mm": 4, "µm": 1}.get(unit, 2)  # as the certificate prints them
-        change = None if was is None or now is None else now - was
-        if change is None or round(abs(change), places) > 0:
-            figures.append({"label": label, "unit": unit, "places": places, "old": was, "new": now,
-                            "change": change})
+        row = change_row(key, label, unit, old[key][1] if key in old else None, new[key][1] if key in new else None)
+        if row is not None:
+            figures.append(row)
     before, after = _files(amends.calibration), _files(calibration)
     files = []
     for key in sorted(set(before) | set(after)):
@@ -168,8 +166,54 @@ def amendment_changes(amends: Certificate, calibration, document: dict | None) -
             files.append({"plate": key[0], "what": key[1], "old": was[0] if was else None,
                           "new": now[0] if now else None,
                           "old_sha256": was[1] if was else "", "new_sha256": now[1] if now else ""})
-    return {"administrative": False, "figures": figures, "files": files,
-            "conditions": _condition_changes(amends.calibration, calibration)}
+    conditions = _condition_changes(amends.calibration, calibration)
+    return {"administrative": False, "figures": figures, "files": files, "conditions": conditions,
+            "finer": any(row["finer"] for row in figures), "summary": _change_summary(figures, files, conditions)}
+
+
+# The digits the certificate prints a figure to, by unit, and those its change is printed to (in µm for a
+# figure in mm: a change of a focal length is a few micrometres)
+_PRINTED = {"mm": 3, "µm": 1, "": 2}
+
+
+def change_row(key, label, unit, was, now) -> dict | None:
+    """One figure of the change table, in the certificate's own digits (reduction_format): the values as the
+    certificate prints them, one digit more (``finer``) where they would print alike though the figure moved;
+    the change in µm for a figure in mm. None when the figure did not move at the change's digits."""
+    places = _PRINTED.get(unit, 2)
+    change = None if was is None or now is None else now - was
+    change_unit = "µm" if unit == "mm" else unit
+    change_shown = None if change is None else change * (1000.0 if unit == "mm" else 1.0)
+    change_places = 1 if change_unit == "µm" else places
+    if change_shown is not None and round(abs(change_shown), change_places) == 0:
+        return None
+    finer = change is not None and round(was, places) == round(now, places)
+    shown = places + 1 if finer else places
+    return {"key": key, "label": label, "unit": unit, "old": was, "new": now, "change": change, "finer": finer,
+            "old_text": "not stated" if was is None else fixed(was, shown),
+            "new_text": "not stated" if now is None else fixed(now, shown),
+            "change_text": "" if change is None else
+            _signed(change_shown, change_places) + (f" {change_unit}" if change_unit else "")}
+
+
+def _signed(value: float, places: int) -> str:
+    return ("+" if round(value, places) > 0 else "") + fixed(value, places)
+
+
+def _change_summary(figures, files, conditions) -> list[str]:
+    """What an amendment changes, in a line for page 1: the files, the conditions, the CFL (and how many other
+    figures moved); the table on page 2 gives each."""
+    found = [f"plate {f['plate']} {'fiducial file' if f['what'] == 'fiducials' else 'r-table ' + f['what']} "
+             f"{'added' if f['old'] is None else 'removed' if f['new'] is None else 'replaced'}" for f in files]
+    found += [f"{c['label']} {c['old'] if c['old'] not in (None, '') else 'not given'} → "
+              f"{c['new'] if c['new'] not in (None, '') else 'not given'}" for c in conditions]
+    cfl = next((row for row in figures if row["key"] == "cfl"), None)
+    found.append(f"CFL {cfl['change_text']}" if cfl and cfl["change_text"] else
+                 "CFL unchanged at the digits printed" if cfl is None else "CFL not stated before")
+    others = len(figures) - (cfl is not None)
+    if others:
+        found.append(f"{others} other figure{'s' if others > 1 else ''} changed")
+    return found
 
 
 # A condition's name with its unit, where the field's own name ends in it

@@ -33,7 +33,7 @@ def by_angle(rows: list, label: str):
 
 
 def semi_diagonals(entries: list):
-    """Table 1b: each semi-diagonal's distortion and its U, then their mean."""
+    """Table 1a: each semi-diagonal's distortion and its U, then their mean."""
     angles = entries[0]["distortion"]
     columns = [Column(("Semi-diagonal",), "left")] + [Column((_angle(r["beta_deg"]),)) for r in angles]
     return typeset(columns, [[[semi_diagonal(e)] + [um(r["mm"]["value"]) for r in e["distortion"]],
@@ -42,7 +42,7 @@ def semi_diagonals(entries: list):
 
 
 def coefficients(c: dict):
-    """Table 1c: K0 … K4, as a displacement, with U and the correction the USGS states."""
+    """Table 1b: K0 … K4, as a displacement, with U and the correction the USGS states."""
     columns = [Column(("Coefficient",), "left"), Column(("Displacement",)), Column(("Unit",), "left"),
                Column(("U",)), Column(("Correction",))]
     corrections = c["coefficients"].get("correction_convention")

@@ -5,7 +5,8 @@ from django import template
 register = template.Library()
 
 
-def _fixed(value, places: int) -> str:
+def fixed(value, places: int) -> str:
+    """A number to ``places`` decimals as every page prints it: a true minus sign, no "−0.000", "–" for none."""
     if value is None or value == "":
         return "–"
     value = float(value)
@@ -16,12 +17,19 @@ def _fixed(value, places: int) -> str:
 
 @register.filter
 def mm(value):
-    return _fixed(value, 3)
+    return fixed(value, 3)
+
+
+@register.filter
+def mm4(value):
+    """A length to 0.0001 mm, one digit more than the certified figures: only where a difference needs it,
+    and the page says so."""
+    return fixed(value, 4)
 
 
 @register.filter
 def deg(value):
-    return _fixed(value, 4)
+    return fixed(value, 4)
 
 
 @register.filter
@@ -37,13 +45,13 @@ def beta(value):
 @register.filter
 def minutes(value):
     """Degrees shown as arc-minutes."""
-    return _fixed(None if value is None else float(value) * 60.0, 1)
+    return fixed(None if value is None else float(value) * 60.0, 1)
 
 
 @register.filter
 def um(value):
     """Millimetres shown in micrometres, to 0.1 um."""
-    return _fixed(None if value is None else float(value) * 1000.0, 1)
+    return fixed(None if value is None else float(value) * 1000.0, 1)
 
 
 @register.filter
@@ -70,15 +78,27 @@ def basis(q):
 
 
 @register.filter
+def minus(text):
+    """A number already formatted (floatformat) with a true minus sign."""
+    return str(text).replace("-", "\u2212")
+
+
+@register.filter
+def fixed1(value):
+    """A figure already in µm (a distortion, U) to 0.1, with a true minus sign."""
+    return fixed(value, 1)
+
+
+@register.filter
 def fixed2(value):
     """A dimensionless figure (E_n, sigma0) to 0.01, with a true minus sign."""
-    return _fixed(value, 2)
+    return fixed(value, 2)
 
 
 @register.filter
 def fixed3(value):
     """A dimensionless figure (a correlation) to 0.001, with a true minus sign."""
-    return _fixed(value, 3)
+    return fixed(value, 3)
 
 
 @register.filter

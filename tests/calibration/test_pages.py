@@ -264,7 +264,8 @@ def test_calibration_page_shows_each_plate_and_their_mean(staff_client, reduced_
     services.rtables_upload(plate=check, files=seed_files)
     response = staff_client.get(reduced_plate.calibration.get_absolute_url())
     html = response.content.decode()
-    assert "Mean of 2 plates" in html
+    # Part 1's mean, demoted under the certified CFL (#31, 4): not bold, not the certificate's
+    assert '<tr class="part1-mean"><td>Part 1 mean of 2 plates <span class="small">(not certified)</span>' in html
     mean = response.context["summary"].mean
     # the same r-tables turned 180 degrees: the points of symmetry cancel, the CFL is the same
     assert mean["cfl_mm"] == pytest.approx(153.292, abs=5e-4)

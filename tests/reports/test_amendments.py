@@ -13,7 +13,7 @@ from calibration import services as lab
 from calibration import storage
 from calibration.models import Calibration, Reduction
 from calibration.selectors import active_rtables
-from reports import abilities, services
+from reports import abilities, selectors, services
 from reports.models import Certificate
 from tests.factories import PASSWORD, accepted, new_calibration, seed_files
 
@@ -102,13 +102,62 @@ def test_the_corrected_revision_is_reviewed_signed_and_states_what_changed(wrong
     text = pdf_text(bytes(amendment.pdf), tmp_path)
     assert f"Amendment 1 to certificate {wrongly_issued.number}" in text
     assert REASON in text
-    assert f"CFL (mm) {old_cfl:.4f} {new_cfl:.4f} {new_cfl - old_cfl:.4f}" in text
+    # the CFL as the certificate prints it (0.001 mm), one digit more only where both would read alike, said
+    # so; its change in µm with its sign and a true minus
+    places = 4 if round(old_cfl, 3) == round(new_cfl, 3) else 3
+    change = f"{(new_cfl - old_cfl) * 1000:+.1f}".replace("-", "−")
+    lines = [" ".join(line.split()) for page in pdf_pages(bytes(amendment.pdf), tmp_path, layout=True)
+             for line in page.splitlines()]
+    assert f"CFL (mm){' *' if places == 4 else ''} {old_cfl:.{places}f} {new_cfl:.{places}f} {change} µm" in lines
+    assert ("one digit more than elsewhere" in text) == (places == 4)
     assert "Files replaced: plate 1A r-table I-II: I-II.csv" in text
     assert "changes no result" not in text
     # the earlier certificate's calibration says what corrected it; the revision is not issued twice
     assert original_history(wrongly_issued.calibration)[-1].startswith(f"{wrongly_issued.number} amendment 1")
     with pytest.raises(services.WorkflowError, match="Only a calibration accepted in review can be issued"):
         services.certificate_issue(calibration=revision, user=people["signatory"], password=PASSWORD)
+
+
+def test_an_amended_certificate_with_a_conformity_statement_holds_its_results_and_signature_on_page_1(
+        wrongly_issued, people, tmp_path):
+    """Issue #31, 3: the change table and the conformity statement pushed the results and the signature to
+    page 2. Page 1 keeps them, with a line for each: what changed (the table on page 2) and the verdicts (the
+    statement in section 4). A reason too long for page 1 is cut there and given in full on page 2."""
+    reason = REASON + " " + "The printout of the comparator's run 17 is attached to the job file. " * 4
+    revision = services.amendment_open(certificate=wrongly_issued, user=people["tech"], reason=reason)
+    lab.rtables_upload(plate=revision.plates.get(), files=seed_files()[:1], user=people["tech"])
+    lab.specification_record(calibration=revision, user=people["tech"], fields={
+        "rule": "simple", "agreed_with": "Aero Survey, order 77", "cfl_min_mm": 150.0, "cfl_max_mm": 156.0,
+        "distortion_max_um": 5.0, "ppa_offset_max_mm": 0.5})
+    amendment = services.certificate_issue(calibration=accepted(revision, people), user=people["signatory"],
+                                           password=PASSWORD)
+    pages = [" ".join(page.split()) for page in pdf_pages(bytes(amendment.pdf), tmp_path)]
+    first, second = pages[0], pages[1]
+    cfl = amendment.certified.result["cfl_mm"]
+    change = (cfl["value"] - wrongly_issued.certified.result["cfl_mm"]["value"]) * 1000
+    assert f"{cfl['value']:.3f} ± {cfl['expanded_uncertainty']:.3f} mm" in first
+    assert "Signed by Signatory Tester, Signatory" in first
+    shown = f"{change:+.1f}".replace("-", "−")
+    assert (f"What changed: plate 1A r-table I-II replaced; CFL {shown} µm" in first
+            and "; see page 2." in first)
+    assert reason not in first and reason[:150] in first and "(in full on page 2)" in first
+    assert "Conformity with the customer's specification: CFL conforms; Largest |distortion| does not conform; " \
+           "PPA from the fiducial centre" in first
+    assert "Statement of conformity" not in first and "Revision 0 This revision Change" not in first
+    assert "Amendment 1: why and what changed" in second and reason in second
+    assert "Revision 0 This revision Change" in second
+    # the statement in full in section 4, its figures as the results state them
+    body = " ".join(pages)
+    section_4 = body[body.index("4. Results"):body.index("5. Statement of uncertainty")]
+    assert "Statement of conformity" in section_4
+    assert f"{cfl['value']:.3f} mm ± {cfl['expanded_uncertainty']:.3f}" in section_4
+
+
+def pdf_pages(pdf: bytes, tmp_path, layout=False) -> list[str]:
+    path = tmp_path / "pages.pdf"
+    path.write_bytes(pdf)
+    return subprocess.run(["pdftotext", *(["-layout"] if layout else []), str(path), "-"], capture_output=True,
+                          check=True, text=True).stdout.split("\f")[:-1]
 
 
 def original_history(calibration) -> list[str]:
@@ -180,3 +229,21 @@ def test_the_page_opens_a_revision_and_shows_it_on_both_calibrations(wrongly_iss
     assert preview.status_code == 200 and preview["Content-Type"] == "application/pdf"
     assert Reduction.objects.filter(plate__calibration=revision).count() == 1
     assert Certificate.objects.count() == 1
+
+
+@pytest.mark.parametrize("unit, was, now, expected", [
+    # a CFL that moved 0.1 µm reads alike at 0.001 mm: one digit more, flagged; the change in µm
+    ("mm", 153.28561, 153.28572, ("153.2856", "153.2857", "+0.1 µm", True)),
+    ("mm", 153.2910, 153.2886, ("153.291", "153.289", "−2.4 µm", False)),  # a true minus
+    ("µm", -108.74, -108.92, ("−108.7", "−108.9", "−0.2 µm", False)),
+    ("", 1.80, 1.85, ("1.80", "1.85", "+0.05", False)),
+    ("mm", None, 0.006, ("not stated", "0.006", "", False)),
+])
+def test_a_changed_figure_is_printed_in_the_certificates_digits(unit, was, now, expected):
+    row = selectors.change_row("k", "label", unit, was, now)
+    assert (row["old_text"], row["new_text"], row["change_text"], row["finer"]) == expected
+
+
+def test_a_figure_that_moved_less_than_its_printed_change_is_not_listed():
+    assert selectors.change_row("k", "CFL", "mm", 153.28561, 153.28564) is None  # 0.03 µm
+    assert selectors.change_row("k", "σ̂₀", "", 1.801, 1.804) is None

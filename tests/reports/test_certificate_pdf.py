@@ -57,8 +57,9 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     # the certificate's CFL is the core's adjustment of the seed plate's own files with the stored inputs
     assert cfl["value"] == pytest.approx(direct_adjustment(issued.certified.inputs)["cfl_mm"]["value"], abs=1e-9)
     assert "PoS from the PPA: not determined: every plate was exposed at one orientation" in " ".join(text.split())
-    # Table 1: distortion referred to the certified CFL with U at every angle
-    distortion = " ".join(f"{row['mm']['value'] * 1000:.1f}".replace("-", "−") for row in certified["distortion"])
+    # Table 1: distortion referred to the certified CFL with U at every field angle
+    rows = certified["distortion_at_angles"] or certified["distortion"]
+    distortion = " ".join(f"{row['mm']['value'] * 1000:.1f}".replace("-", "−") for row in rows)
     assert distortion in " ".join(text.split())
     # Table 8 of plate 1A, I-II side I at 45 degrees: columns 1-7 (true minus signs)
     assert re.search(r"Bank I\s+45\s+−0\.829\s+0\.677\s+−0\.151\s+−0\.172\s+0\.020\s+0\.058\s+−0\.114", text)
@@ -91,7 +92,7 @@ def test_page_1_states_the_results_and_the_signature(issued, tmp_path):
     first = " ".join(pages[0].split())
     certified = issued.certified.result
     cfl = certified["cfl_mm"]
-    assert re.search(rf"Calibrated focal length \(CFL\)(, of( the)?)? {cfl['value']:.3f} ± "
+    assert re.search(rf"Calibrated focal length \(CFL\)(, of the mean curve)? {cfl['value']:.3f} ± "
                      rf"{cfl['expanded_uncertainty']:.3f} mm "
                      rf"k = {cfl['coverage_factor']:.2f}", first), first
     rows = certified["distortion_at_angles"] or certified["distortion"]
@@ -119,19 +120,19 @@ def test_pdf_pages_are_not_blank_and_the_plots_are_drawn(issued, tmp_path):
 
 
 def new_sections_shown(text: str, document: dict) -> None:
-    """The modern certificate's sections: the laboratory's address and the item statement, Tables 1a-1c
-    (field angles, semi-diagonals, coefficients), the conditions with the AWAR, and Table 1d with Figure 1
+    """The modern certificate's sections: the laboratory's address and the item statement, Tables 1-1b
+    (field angles, semi-diagonals, coefficients), the conditions with the AWAR, and Table 1c with Figure 1
     (the fiducial frame and the document's fiducial figures)."""
     assert "1 Demo Road, Demo Town" in text and "The results relate only to the item calibrated." in text
-    assert "Table 1a. Radial distortion at the field angles, referred to the CFL (µm)" in text
-    assert "Table 1b. Radial distortion along each semi-diagonal at the field angles (µm)" in text
-    assert "Table 1c. Coefficients of the radial distortion" in text
+    assert "Table 1. Radial distortion at the field angles, referred to the CFL (µm)" in text
+    assert "Table 1a. Radial distortion along each semi-diagonal at the field angles (µm)" in text
+    assert "Table 1b. Coefficients of the radial distortion" in text
     assert "Filter Wratten 12, wedge 4″" in text and "AWAR" in text
     mean = document["distortion_semi_diagonals"][-1]
     values = " ".join(f"{row['mm']['value'] * 1000:.1f}".replace("-", "−") for row in mean["distortion"])
     assert f"Mean {values}" in text
     fiducials = document["fiducials"]
-    assert "Table 1d. Fiducial marks, the PPA and the point of symmetry in the fiducial frame" in text
+    assert "Table 1c. Fiducial marks, the PPA and the point of symmetry in the fiducial frame" in text
     assert "Figure 1. The fiducial frame: the marks to scale" in text
     angle = fiducials["angle_between_lines_deg"]["value"]
     assert f"Angle between the lines A–B and C–D {angle:.5f}° ({(angle - 90) * 3600:+.1f}″ from 90°)" in text
@@ -170,7 +171,7 @@ def test_a_two_plate_certificate_certifies_the_point_of_symmetry(client, lab_set
     assert "Plate 1A (orientation 0°)" in text and "Plate 2B (orientation 180°)" in text
     assert "Tip of the set-up ε (diagnostic) " in text
     assert "The tip of the set-up is a diagnostic of the calibrator set-up, not a property of the camera" in text
-    # the note under Table 1b names the four semi-diagonals and closes cleanly (#31, 9: a stray "; )" followed)
+    # the note under Table 1a names the four semi-diagonals and closes cleanly (#31, 9: a stray "; )" followed)
     note = text.split("the mean of the plates that put a bank on it (")[1].split("µm, referred to the CFL")[0]
     inside = note.rsplit(")", 1)[0]
     assert inside.count(";") == 3 and "; )" not in note and note.rstrip().endswith(");")
@@ -220,12 +221,13 @@ def test_the_conditions_and_the_signatorys_title_are_printed_and_an_empty_one_is
     assert f"AWAR {expected['awar_lpmm']:.0f} lines/mm (area-weighted average over the 230 mm square format" in text
     assert "Radial (lines/mm) 56 50 40 30" in text and "Tangential (lines/mm) 56 45 32 25" in text
 
-    # distortion as laboratories state it: Tables 1a and 1b
+    # distortion as laboratories state it: Tables 1 and 1a; Table 1 once, at the field angles (#31, 4)
     document = certificate.certified.result
-    assert "Table 1a. Radial distortion at the field angles, referred to the CFL (µm)" in text
-    assert "Table 1c. Coefficients of the radial distortion" in text
+    assert "Table 1. Radial distortion at the field angles, referred to the CFL (µm)" in text
+    assert text.count("Table 1. ") == 1 and "Radial distortion referred to the CFL (µm)" not in text
+    assert "Table 1b. Coefficients of the radial distortion" in text
     # along each semi-diagonal (one plate at 0°: bank I measured the semi-diagonal at 135°, between C and B)
-    assert "Table 1b. Radial distortion along each semi-diagonal at the field angles (µm)" in text
+    assert "Table 1a. Radial distortion along each semi-diagonal at the field angles (µm)" in text
     along = next(e for e in document["distortion_semi_diagonals"] if e["azimuth_deg"] == 135.0)
     values = " ".join(f"{row['mm']['value'] * 1000:.1f}".replace("-", "−") for row in along["distortion"])
     assert f"135° (C–B) {values}" in text and "135° (C–B) I at 0°" in text

@@ -78,7 +78,8 @@ def test_a_cfl_inside_the_guard_band_is_printed_with_each_rule(two_plates, peopl
                                              password=PASSWORD)
     text = pdf_text(bytes(certificate.pdf), tmp_path)
     assert "Statement of conformity" in text
-    assert f"≤ {cfl + u_cfl / 2:.4f} mm" in text and f"{cfl:.4f} mm" in text and f"± {u_cfl:.4f}" in text
+    # the CFL and its U as the results print them (issue #31, 4), the limit as the specification states it
+    assert f"≤ {cfl + u_cfl / 2:.4f} mm" in text and f"{cfl:.3f} mm ± {u_cfl:.3f}" in text
     # the CFL is the one figure inside its guard band: only guarded acceptance leaves it undecided
     assert ("Cannot be decided at this uncertainty" in text) == (rule == "guarded")
     assert verdict in text
