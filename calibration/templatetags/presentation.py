@@ -23,3 +23,14 @@ def headline(certified):
 def figure(figures, key):
     """The figure of ``key`` among ``figures`` (presentation.headline), or None."""
     return next((f for f in figures or () if f.key == key), None)
+
+
+@register.filter
+def sentence(text):
+    """A reason or a fix as one sentence: a capital first and one full stop at the end (a text that already
+    ends with one gets no second)."""
+    text = str(text).strip()
+    if not text:
+        return ""
+    text = text[0].upper() + text[1:]
+    return text if text[-1] in ".!?" else text + "."

@@ -34,10 +34,10 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
     readiness = page.locator("#readiness")
     assert readiness.bounding_box()["y"] < page.locator("#certified").bounding_box()["y"]
     assert "The model check failed" in readiness.inner_text()
-    page.click("button:has-text('Submit for review')")
-    refusal = page.locator("#workflow .workflow-message.error")  # the answer in the panel, in view
-    refusal.wait_for()
-    assert refusal.inner_text().startswith("Not ready: the model check failed") and in_view(page, refusal)
+    # Submit stays disabled while an item blocks it, and says how many (#31, 11)
+    assert readiness.inner_text().startswith("Not ready: 1 item blocks submission.")
+    assert page.locator("#submit-form button").is_disabled()
+    assert page.locator("#submit-blocked").inner_text() == "1 item blocks submission (above)"
     # a plate label already taken: the error at its field, scrolled into view at the bottom of the page
     page.fill("#id_label", "1A")
     page.click("button:has-text('Add plate')")
@@ -53,7 +53,8 @@ def test_review_issue_and_download_as_the_demo_customer(page, live_server, trans
     page.select_option("#decision-choice", "issue_scaled")
     page.click("button:has-text('Record the decision')")
     page.wait_for_selector("text=Recorded: Issue with the Birge-scaled uncertainty.")
-    assert "Ready:" in page.locator("#readiness").inner_text()
+    ready = page.locator("#readiness .notice")
+    assert ready.inner_text().startswith("Ready:") and "ok" in ready.get_attribute("class").split()  # green
     log_out(page)
     log_in(page, live_server, "tech")
     page.goto(draft_url)

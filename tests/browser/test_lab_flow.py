@@ -1,5 +1,6 @@
 """The flows a technician follows, in a real browser against a live server."""
 
+import re
 from pathlib import Path
 
 import pytest
@@ -140,9 +141,8 @@ def test_a_calibration_from_login_to_figure_5(page, live_server, technician, tmp
     readiness = page.locator("#readiness")
     assert "The model check failed" in readiness.inner_text() and "one orientation" in readiness.inner_text()
     assert readiness.bounding_box()["y"] < page.locator("#certified").bounding_box()["y"]
-    page.click("button:has-text('Submit for review')")
-    page.wait_for_selector("text=Not ready: the model check failed")
-    assert page.locator("button:has-text('Submit for review')").count() == 1  # still in the technician's hands
+    assert page.locator("button:has-text('Submit for review')").is_disabled()  # still in the technician's hands
+    assert re.match(r"\d+ items? blocks? submission", page.locator("#submit-blocked").inner_text())
 
 
 def test_drag_and_drop_fills_the_file_picker(page, live_server, technician, configuration_plate):

@@ -96,13 +96,20 @@ STRUCTURE = """() => {
   return found.slice(0, 5);
 }"""
 # Issue #22, 8: on the customers' pages and the public verify page nothing a person reads or presses lies
-# beyond the viewport, not even inside a box that scrolls sideways (a phone's tables become cards).
-BEYOND_VIEWPORT = """(width) => [...document.querySelectorAll("td, a, button, input")]
+# beyond the viewport, not even inside a box that scrolls sideways (a phone's tables become cards); #31, 7:
+# nor on the staff's dashboards, lists and audit log, nor in a calibration's table of certificates (its
+# tables of data, Tables 5 and 8, may scroll in their boxes). ``scope``: the part of the page checked.
+BEYOND_VIEWPORT = """([width, scope]) => [...document.querySelectorAll(["td", "a", "button", "input"].map(
+        (tag) => `${scope} ${tag}`).join(", "))]
     .filter((e) => e.offsetParent !== null && !e.closest("thead"))
     .filter((e) => { const r = e.getBoundingClientRect();
                      const spills = e.tagName === "TD" && e.scrollWidth > e.clientWidth + 1;
                      return r.right > width + 1 || r.left < -1 || spills; })
     .map((e) => `${e.tagName} ${e.textContent.trim().slice(0, 30)}`)"""
+# The staff's pages whose tables are lists of records: cards on a phone, nothing beyond the screen (#31, 7)
+CARDS = {"dashboard", "calibrations", "customers", "cameras", "calibrators", "customer", "camera", "audit",
+         "staff"}
+CARDS_IN = {"calibration-issued": "#certificates"}
 NO_ALT = """() => [...document.querySelectorAll("img")].filter((e) => !e.getAttribute("alt")).map((e) => e.src)"""
 
 
@@ -152,7 +159,7 @@ def test_every_page_fits_its_viewport_and_labels_its_fields(browser, live_server
             certificate = demo["certificate"]
             page.goto(f"{live_server.url}/verify/{certificate.number}/")  # anyone's check of a number
             page.screenshot(path=str(SCREENS / f"anonymous-verify-{width}.png"))
-            assert page.evaluate(BEYOND_VIEWPORT, width) == [], width
+            assert page.evaluate(BEYOND_VIEWPORT, [width, "body"]) == [], width
             page.goto(f"{live_server.url}/accounts/login/")
         page.fill("input[name=username]", role)
         page.fill("input[name=password]", "calibrate")
@@ -172,8 +179,12 @@ def test_every_page_fits_its_viewport_and_labels_its_fields(browser, live_server
             assert page.evaluate(CLIPPED_TABLES) == [], (role, name, width)
             if width == 1280:
                 assert page.evaluate(SCROLLING_TABLES) == [], (role, name)
-            if role == "customer":
-                assert page.evaluate(BEYOND_VIEWPORT, width) == [], (role, name, width)
+            scope = "body" if role == "customer" or name in CARDS else CARDS_IN.get(name)
+            if scope:
+                assert page.evaluate(BEYOND_VIEWPORT, [width, scope]) == [], (role, name, width)
+            if name == "audit":  # each event's details folded until asked for
+                assert page.locator("pre.event-data").count() > 0
+                assert not any(pre.is_visible() for pre in page.locator("pre.event-data").all()), width
             page.keyboard.press("Tab")  # the keyboard's first stop shows where it is
             focused = page.evaluate("(s => s.outlineStyle + ' ' + s.outlineWidth)"
                                     "(getComputedStyle(document.activeElement))")

@@ -2,10 +2,12 @@
 check, and the specimen mark of a demo laboratory (ISO/IEC 17025 7.7)."""
 
 import datetime
+import re
 import subprocess
 
 import pytest
 from django.urls import reverse
+from django.utils.html import escape
 from rest_framework.test import APIClient
 
 from calibration import services as lab
@@ -203,7 +205,16 @@ def test_the_api_and_the_page_show_the_readiness(calibration, people, client):
     assert page.index('id="readiness"') < page.index('id="certified"')
     assert "Record the decision" in page and 'name="cause"' in page
     client.force_login(people["tech"])
-    assert "Record the decision" not in client.get(calibration.get_absolute_url()).content.decode()
+    page = client.get(calibration.get_absolute_url()).content.decode()
+    assert "Record the decision" not in page
+    # #31, 11: Submit disabled while an item blocks it, saying how many; each reason one sentence
+    box = page[page.index('id="readiness"'):page.index('</div>', page.index('id="readiness"'))]
+    assert "Not ready: 1 item blocks submission." in box
+    assert re.search(r'<button type="submit" disabled aria-describedby="submit-blocked">Submit for review</button> '
+                     r'<span class="small" id="submit-blocked">1 item blocks submission', page)
+    reason, fix = (escape(document["blocking"][0][key]) for key in ("reason", "fix"))
+    assert f"<strong>{reason[0].upper()}{reason[1:].rstrip('.')}.</strong>" in box
+    assert f"Fix: {fix[0].upper()}{fix[1:].rstrip('.')}." in box and ".." not in box.replace("...", "")
 
 
 def test_the_demo_issues_its_certificate_with_a_recorded_decision_and_leaves_the_draft_undecided(db):
