@@ -62,6 +62,9 @@ class CameraForm(forms.ModelForm):
         labels = {"nominal_focal_length_mm": "Nominal focal length (mm)",
                   "platen_flatness_mm": "u(platen flatness) (mm)",
                   "platen_flatness_evidence": "Evidence for it (certificate, study or document, with its date)"}
+        help_texts = {"format": "Width x height in mm, e.g. 230 x 230 mm. The certificate states it, and the "
+                                "customer's camera-model files (OpenCV, COLMAP, Metashape) need it: without it "
+                                "they are not offered."}
 
 
 class CalibratorForm(forms.ModelForm):

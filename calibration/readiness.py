@@ -27,6 +27,7 @@ from calibration.selectors import (
     certificate_in_force,
     core_calibrator,
     core_rtable,
+    format_size_mm,
     model_check_decision,
 )
 
@@ -332,6 +333,10 @@ def _advisories(calibration, summary) -> list[Item]:
     if missing:
         found.append(Item("conditions_incomplete", False, f"conditions not given: {', '.join(missing)}",
                           "enter them on the calibration's edit page"))
+    if format_size_mm(calibration.camera.format) is None:
+        found.append(Item("no_format", False, "the camera has no image format (W x H mm): the certificate will "
+                                               "offer no camera-model files",
+                          "enter the format on the camera's edit page"))
     orientations = {round(plate.orientation_deg % 360.0, 6) for plate in plates}
     if len(orientations) == 1:
         found.append(Item("one_orientation", False,

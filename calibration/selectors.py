@@ -220,6 +220,28 @@ def active_rtables(plate: Plate) -> QuerySet[RTable]:
     return plate.rtables.filter(superseded_at__isnull=True).order_by("diameter")
 
 
+def repeated_files(plate: Plate) -> list[str]:
+    """The plate's active files that are, byte for byte (the same SHA-256), another active file of its
+    calibration: another plate's, or another diameter's of its own. One exposure would be certified twice."""
+    def active(model):
+        return model.objects.filter(plate__calibration=plate.calibration_id, superseded_at__isnull=True)
+
+    def what(record) -> str:
+        return "fiducial file" if isinstance(record, FiducialFile) else record.diameter
+
+    records = [*active(RTable).select_related("plate"), *active(FiducialFile).select_related("plate")]
+    found = []
+    for record in (r for r in records if r.plate_id == plate.pk):
+        for other in records:
+            if other.pk == record.pk and type(other) is type(record):
+                continue
+            if other.sha256 == record.sha256:
+                whose = "this plate's" if other.plate_id == plate.pk else f"plate {other.plate.label}'s"
+                found.append(f"{record.file_name} ({what(record)}) is {whose} {what(other)}, "
+                             f"{other.file_name} (the same SHA-256 {record.sha256[:12]}…)")
+    return found
+
+
 def latest_reduction(plate: Plate) -> Reduction | None:
     return plate.reductions.order_by("-created_at", "-id").first()
 

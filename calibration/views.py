@@ -424,6 +424,7 @@ def _plate_context(plate, reduction_id=None):
         "fiducials": selectors.plate_fiducials(plate),
         "fiducial_history": plate.fiducial_files.select_related("uploaded_by").order_by("-uploaded_at", "-id"),
         "named_readings": _named_readings(plate),
+        "findings": plate_findings(plate, result if chosen and chosen.pk == reductions[0].pk else None),
     }
 
 
@@ -501,10 +502,15 @@ def plate_upload(request, pk: int):
         stored = [_count(len(files) - fiducials, "r-table"), "the fiducial file" if fiducials else ""]
         message = f"Stored {' and '.join(part for part in stored if part)}"
         if reduction is not None:
-            return f"{message} and reduced the plate."
-        if len(files) > fiducials:
-            return f"{message}. The plate is reduced once every diameter has an r-table."
-        return f"{message}; the certified figures now place the PPA in the fiducial frame."
+            message = f"{message} and reduced the plate."
+        elif len(files) > fiducials:
+            message = f"{message}. The plate is reduced once every diameter has an r-table."
+        else:
+            message = f"{message}; the certified figures now place the PPA in the fiducial frame."
+        findings = plate_findings(plate, reduction.result if reduction is not None else None)
+        if findings:  # stored as received, but not what it should be: said first, in amber
+            return Checked(f"{message} Check before going on: {'; '.join(findings)}.")
+        return message
 
     if refused := once.refusal(request):
         (messages.error if refused == once.NO_TOKEN else messages.info)(request, refused)
@@ -520,6 +526,21 @@ def plate_reduce(request, pk: int):
         return "Reduced the plate again; the earlier reductions are kept."
 
     return _plate_action(request, pk, ReductionParametersForm(request.POST, auto_id=REDUCE_IDS), reduce, "reduce")
+
+
+class Checked(str):
+    """The message of a plate action that succeeded with findings: shown as a warning, not a success."""
+
+
+def plate_findings(plate, result: dict | None) -> list[str]:
+    """What a person should check on a plate before going on: rows whose banks look swapped (in ``result``,
+    its latest reduction) and files that are, byte for byte, another file of the calibration."""
+    found = []
+    for d in (result or {}).get("diameters", []):
+        if d.get("swapped_beta_deg"):
+            angles = ", ".join(f"{b:g}°" for b in d["swapped_beta_deg"])
+            found.append(f"banks {d['banks'][0]} and {d['banks'][1]} look swapped in {d['source']} at {angles}")
+    return found + selectors.repeated_files(plate)
 
 
 def _count(n: int, noun: str) -> str:
@@ -544,7 +565,7 @@ def _plate_action(request, pk: int, form, act, name: str):
             messages.info(request, str(unchanged))
             return redirect(plate)
         else:
-            messages.success(request, message)
+            (messages.warning if isinstance(message, Checked) else messages.success)(request, message)
             return redirect(plate)
     once.release(request)  # refused: nothing was stored, the same form may be sent again
     return _plate_page(request, selectors.plate_detail(pk), status=400, **{f"{name}_form": form,

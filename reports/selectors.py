@@ -71,14 +71,27 @@ def certified_lens(certificate: Certificate) -> CertifiedLens:
     stated = certificate.snapshot.get("camera", {}).get("format", "")
     size = format_size_mm(stated)
     if size is None:
-        raise ValueError(f"the certificate states the format {stated!r}, not as 'W x H mm': the image size is unknown")
+        raise NoFormat("the certificate states no image format (the camera's record had " +
+                       (f"“{stated}”, not a width x height in mm," if stated.strip() else "none") +
+                       " when it was issued), and a camera model needs the image's size: enter the format on the "
+                       "camera and issue an administrative amendment")
     return CertifiedLens.from_document(certificate.certified.result, width_mm=size[0], height_mm=size[1])
 
 
-def camera_model_unavailable(certificate: Certificate) -> str:
-    """Why the certificate gives no camera model ("" when it does): shown instead of a form that would fail."""
+class NoFormat(ValueError):
+    """A certificate that states no camera format: its camera model has no image size."""
+
+
+def camera_model_unavailable(certificate: Certificate, *, for_customer: bool = False) -> str:
+    """Why the certificate gives no camera model ("" when it does): shown instead of a form that would fail;
+    to a customer in their words (what the laboratory can do, not what the staff would)."""
     try:
         certified_lens(certificate)
+    except NoFormat as reason:
+        if for_customer:
+            return ("the certificate does not state your camera's image format (width x height), which a camera "
+                    "model needs; the laboratory can state it in an amendment of the certificate")
+        return str(reason)
     except ValueError as reason:
         return str(reason)
     return ""

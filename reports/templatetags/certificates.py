@@ -76,6 +76,7 @@ def _decision(calibration, checklist):
 
 
 @register.filter
-def camera_model_reason(certificate) -> str:
-    """Why a certificate gives no camera model, or "" (reports.selectors.camera_model_unavailable)."""
-    return camera_model_unavailable(certificate)
+def camera_model_reason(certificate, audience: str = "") -> str:
+    """Why a certificate gives no camera model, or "" (reports.selectors.camera_model_unavailable); to a
+    customer (``audience`` "customer") in their words."""
+    return camera_model_unavailable(certificate, for_customer=audience == "customer")

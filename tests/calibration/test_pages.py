@@ -287,7 +287,7 @@ def test_camera_history_lists_calibrations_with_a_cfl_trend(staff_client, reduce
     response = staff_client.get(first.camera.get_absolute_url())
     html = response.content.decode()
     # the table states each calibration's certified CFL with U, as its certificate would (issue #22, 2)
-    assert html.count("<td class=\"num\">153.288 ± ") == 3 and "CFL, Part 1" not in html
+    assert html.count("<td class=\"num\" data-label=\"CFL (mm)\">153.288 ± ") == 3 and "CFL, Part 1" not in html
     assert {entry.calibration for entry in response.context["history"]} == {undated, first, second}
     svg = response.context["trend_svg"]
     # the certified CFL (153.288, U 0.01 or so) of the two dated calibrations, drafts drawn open, dates only

@@ -157,7 +157,8 @@ def test_staff_find_a_calibration_by_its_certificate_number(client, issued, peop
     """Issue #22, 6: "CAL-2026-0002" found nothing on the calibrations list, which had no certificate column."""
     client.force_login(people["tech"])
     page = client.get(reverse("calibration:calibrations"), {"q": issued.number.lower()}).content.decode()
-    assert f'href="{issued.calibration.get_absolute_url()}"' in page and f"<td>{issued.number}</td>" in page
+    assert f'href="{issued.calibration.get_absolute_url()}"' in page
+    assert f'<td data-label="Certificate">{issued.number}</td>' in page
     assert "None." not in client.get(reverse("calibration:calibrations"), {"q": issued.number}).content.decode()
     assert "None." in client.get(reverse("calibration:calibrations"), {"q": "CAL-1999-0001"}).content.decode()
 

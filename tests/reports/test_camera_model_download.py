@@ -9,6 +9,7 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from calibration import services as lab
+from calibration.readiness import readiness
 from reports import services as workflow
 from tests import factories
 from tests.factories import PASSWORD, issue, module_world, new_calibration
@@ -135,3 +136,35 @@ def test_the_portal_and_the_lab_pages_offer_the_model(client, certificate, peopl
     lines = [line for line in response.content.decode().splitlines() if not line.startswith("#")]
     assert response.status_code == 200 and lines[0].startswith("1 FULL_OPENCV 19167 19167")
     assert np.isfinite([float(v) for v in lines[0].split()[4:]]).all()
+
+
+def test_a_camera_without_a_format_is_said_before_issue_to_the_staff_and_in_the_customers_words(lab_setup, people):
+    """#31, 6: "the format '', not as 'W x H mm'" reached the signatory and the customer raw. The camera form
+    says a camera model needs the format, readiness says so as an advisory, the lab's page says what to do and
+    the portal says it in the customer's words."""
+    calibration = new_calibration(lab_setup, user=people["tech"], serial="4713", plates=("1A", "2B"),
+                                  fiducials=True)
+    assert calibration.camera.format == ""
+    staff = Client()
+    staff.force_login(people["tech"])
+    form = staff.get(reverse("calibration:camera-edit", args=[calibration.camera_id])).content.decode()
+    assert "customer&#x27;s camera-model files (OpenCV, COLMAP, Metashape) need it" in form
+    advisory = {item.key: item for item in readiness(calibration).advisory}["no_format"]
+    assert advisory.reason == ("the camera has no image format (W x H mm): the certificate will offer no "
+                               "camera-model files")
+    page = staff.get(calibration.get_absolute_url()).content.decode()
+    assert "The camera has no image format (W x H mm): the certificate will offer no camera-model files." in page
+    certificate = issue(calibration, people)
+    page = staff.get(calibration.get_absolute_url()).content.decode().replace("&#x27;", "'")
+    assert (f"No camera model from {certificate.number}: the certificate states no image format (the camera's "
+            "record had none when it was issued), and a camera model needs the image's size: enter the format "
+            "on the camera and issue an administrative amendment.") in page
+    assert "'W x H mm'" not in page and 'name="pixel_mm"' not in page
+    customer = Client()
+    customer.force_login(workflow.customer_invite(customer=certificate.customer, username="ops3",
+                                                  password=PASSWORD))
+    portal = customer.get(reverse("reports:portal-camera", args=[calibration.camera_id])).content.decode()
+    assert (f"No camera model from {certificate.number}: the certificate does not state your camera&#x27;s image "
+            "format (width x height), which a camera model needs; the laboratory can state it in an amendment of "
+            "the certificate.") in portal
+    assert "administrative amendment" not in portal and "W x H" not in portal
