@@ -6,11 +6,13 @@ import re
 
 from django.core.exceptions import FieldDoesNotExist
 from django.core.paginator import Paginator
+from django.db import models
 from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, render
 from django.utils.dateparse import parse_date
 
 from audit.models import AuditEvent
+from audit.selectors import named
 from calibration.abilities import action_required
 from calibration.models import Calibration, Camera
 from reports.models import Certificate
@@ -56,6 +58,7 @@ def _safe_date(text: str) -> str:
 def event_list(request):
     params = _filters(request)
     page = Paginator(_events(params), PAGE_SIZE).get_page(request.GET.get("page"))
+    page.object_list = named(page.object_list)
     return render(request, "audit/events.html",
                   {"page": page, "params": params, "kinds": AuditEvent.Kind.choices})
 
@@ -88,11 +91,16 @@ def event_csv(request):
 
 
 def _readable(model, field: str, value):
-    """A field's value as its page shows it: a choice by its label ("Submitted for review"), not its code."""
+    """A field's value as its page shows it: a choice by its label ("Submitted for review"), a related record
+    by its name ("Demo stereo comparator s/n DEMO-CMP-1"), not its code or id."""
     try:
-        choices = model._meta.get_field(field).flatchoices
+        found = model._meta.get_field(field)
     except FieldDoesNotExist:
         return value
+    if isinstance(found, models.ForeignKey) and value is not None:
+        related = found.related_model._default_manager.filter(pk=value).first()
+        return value if related is None else str(related)
+    choices = found.flatchoices
     return dict(choices).get(value, value) if choices else value
 
 
@@ -132,6 +140,8 @@ def _calibration_records(calibration):
     for certificate in calibration.certificates.all():
         records.append((str(certificate), certificate.history.all()))
         objects.append(certificate)
+    # its evaluations and the reviewers' decisions: their seals are events of its timeline too
+    objects += [*calibration.certified_evaluations.all(), *calibration.model_check_decisions.all()]
     return records, [(obj._meta.label_lower, obj.pk) for obj in objects]
 
 
@@ -144,12 +154,17 @@ def timeline(request, kind: str, pk: int):
         for calibration in camera.calibrations.all():
             more_records, more_objects = _calibration_records(calibration)
             records, objects = records + more_records, objects + more_objects
-    elif kind == "certificate":
+    elif kind == "certificate":  # every revision, with its calibration's records and events (#31, 8)
         certificate = get_object_or_404(Certificate, pk=pk)
         revisions = Certificate.objects.filter(number=certificate.number).order_by("revision")
         subject = f"certificate {certificate.number}"
-        records = [(str(revision), revision.history.all()) for revision in revisions]
-        objects = [(certificate._meta.label_lower, revision.pk) for revision in revisions]
+        records, objects, seen = [], [], set()
+        for revision in revisions:
+            if revision.calibration_id in seen:  # an administrative amendment: its calibration's already in
+                continue
+            seen.add(revision.calibration_id)
+            more_records, more_objects = _calibration_records(revision.calibration)
+            records, objects = records + more_records, objects + more_objects
     elif kind == "calibration":
         calibration = get_object_or_404(Calibration, pk=pk)
         subject = str(calibration)
@@ -162,4 +177,4 @@ def timeline(request, kind: str, pk: int):
     for object_type, object_id in objects:
         events |= AuditEvent.objects.filter(object_type=object_type, object_id=str(object_id))
     return render(request, "audit/timeline.html",
-                  {"subject": subject, "entries": entries, "events": events.order_by("id")})
+                  {"subject": subject, "entries": entries, "events": named(events.order_by("id"))})

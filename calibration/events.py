@@ -28,6 +28,7 @@ class EventKind(models.TextChoices):
     REVIEW = "review", "Review"
     ISSUE = "issue", "Certificate issued"
     AMENDMENT = "amendment", "Certificate amended"
+    REVISION_OPENED = "revision_opened", "Revision opened"  # a correction begun; nothing amended yet
     DOWNLOAD = "download", "Certificate download"
     VERIFICATION = "verification", "Verification check"
     RECORD = "record", "Record created or changed"

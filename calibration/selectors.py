@@ -342,6 +342,17 @@ class CalibrationSummary:
         return [p.reduction for p in self.plates if p.reduction is not None]
 
     @property
+    def superseded_by(self) -> str:
+        """For an issued calibration whose every certificate a later revision supersedes: that revision
+        ("rev 1"), else "". Its figures are history: the revision's are the camera's."""
+        certificates = list(self.calibration.certificates.all())  # prefetched by camera_history
+        if not certificates or any(c.superseded_at is None for c in certificates):
+            return ""
+        latest = max(certificates, key=lambda c: c.revision)
+        after = getattr(latest, "amended_by", None)
+        return f"rev {after.revision}" if after is not None else "a later revision"
+
+    @property
     def mean(self) -> dict | None:
         """The mean of the plates' key figures, as the paper averages plates 1A and 2B."""
         if len(self.reduced) < 2:
@@ -397,12 +408,14 @@ class CflPoint:
 
 def certified_cfl_points(history: list[CalibrationSummary]) -> list[CflPoint]:
     """The certified CFL of each dated calibration that has a certified evaluation (its latest; an issued
-    calibration's is the one its certificate states), oldest first. Undated calibrations are left out."""
+    calibration's is the one its certificate states), oldest first: one point per certificate, so a
+    calibration a revision supersedes is left out (the revision's point is the certificate's). Undated
+    calibrations are left out too."""
     points = []
     for entry in history:
         calibration = entry.calibration
         evaluations = calibration.certified_evaluations.all()  # prefetched, newest first
-        if calibration.calibrated_on is None or not evaluations:
+        if calibration.calibrated_on is None or not evaluations or entry.superseded_by:
             continue
         cfl = evaluations[0].result["cfl_mm"]
         # its own U (k from its degrees of freedom); evaluations before adjustment 2.0 printed k = 2
@@ -418,7 +431,8 @@ def camera_history(camera: Camera) -> list[CalibrationSummary]:
         camera.calibrations.select_related("configuration__calibrator")
         .prefetch_related(Prefetch("plates", queryset=Plate.objects.order_by("label").prefetch_related(
             _latest_reductions())),
-            Prefetch("certified_evaluations", queryset=CertifiedEvaluation.objects.order_by("-created_at", "-id")))
+            Prefetch("certified_evaluations", queryset=CertifiedEvaluation.objects.order_by("-created_at", "-id")),
+            "certificates__amended_by")
         .order_by("calibrated_on", "created_at")
     )
     return [

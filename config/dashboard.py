@@ -10,6 +10,7 @@ from django.shortcuts import render
 from django.utils import timezone
 
 from audit.models import AuditEvent
+from audit.selectors import named
 from calibration import abilities as record_abilities
 from calibration import selectors, services
 from calibration.models import Authorisation, Calibration
@@ -99,7 +100,7 @@ def dashboard(request):
     user = request.user
     context = {"queues": queues(request), "recent": selectors.calibrations_recent()}
     if record_abilities.may(user, "audit"):
-        context["events"] = AuditEvent.objects.order_by("-created_at", "-id")[:10]
+        context["events"] = named(AuditEvent.objects.order_by("-created_at", "-id")[:10])
         context["issued"] = (Certificate.objects.filter(superseded_at__isnull=True)
                              .select_related("calibration__camera").order_by("-issued_at")[:10])
     if record_abilities.may(user, "calibrator"):

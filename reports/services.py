@@ -251,7 +251,7 @@ def amendment_open(*, certificate: Certificate, user, reason: str) -> Calibratio
                                      (revision, f"opened to correct {current}: {reason}")):
             WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.REVISION, user=user,
                                          comment=comment)
-        events.record(EventKind.AMENDMENT, user=user, obj=current, data={
+        events.record(EventKind.REVISION_OPENED, user=user, obj=current, data={
             "action": "revision opened", "number": current.number, "revision": current.revision,
             "calibration": revision.pk, "reason": reason})
     return revision

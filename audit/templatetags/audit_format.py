@@ -26,6 +26,15 @@ def as_json(data) -> str:
 
 
 @register.filter
+def kind_label(event) -> str:
+    """The event's kind as a person reads it. Events recorded before "Revision opened" was its own kind
+    (kind "amendment", action "revision opened") read as what they were; the stored event is not changed."""
+    if event.kind == "amendment" and (event.data or {}).get("action") == "revision opened":
+        return "Revision opened"
+    return event.get_kind_display()
+
+
+@register.filter
 def object_url(event) -> str:
     """The page of the event's object, when it has one ("" otherwise)."""
     name = OBJECT_PAGES.get(event.object_type)

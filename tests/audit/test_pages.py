@@ -70,8 +70,9 @@ def test_the_events_page_shows_data_as_json_and_links_objects(client, technician
     html = client.get(reverse("audit:events")).content.decode()
     assert '<pre class="event-data">{\n &quot;cfl_criterion&quot;: &quot;balanced&quot;,' in html  # JSON, sorted
     assert "{'" not in html  # no Python dict repr
-    assert f'<a href="/calibrations/{plate.calibration_id}/">calibration.calibration {plate.calibration_id}</a>' in \
-        html or f'<a href="/plates/{plate.pk}/">calibration.plate {plate.pk}</a>' in html
+    # the object by its name, its table and id in the link's title (#31, 8: "calibration.plate 3")
+    assert f'<a href="/plates/{plate.pk}/" title="calibration.plate {plate.pk}">Plate 1A</a>' in html
+    assert f'>{plate.calibration}</a>' in html and f">calibration.plate {plate.pk}<" not in html
 
 
 def test_the_dashboard_links_objects_and_the_timeline_holds_the_files_events(client, issued, people):
@@ -83,7 +84,7 @@ def test_the_dashboard_links_objects_and_the_timeline_holds_the_files_events(cli
     client.force_login(make_user("labadmin", LAB_ADMIN))
     page = client.get(reverse("dashboard")).content.decode()
     timeline = reverse("audit:timeline", args=["certificate", issued.pk])
-    assert f'<a href="{timeline}">reports.certificate {issued.pk}</a>' in page
+    assert f'<a href="{timeline}">certificate {issued.number}</a>' in page
     revision = workflow.amendment_open(certificate=issued, user=people["tech"], reason="add the fiducial file")
     lab.rtables_upload(plate=revision.plates.get(), files=[fiducial_file("1A")], user=people["tech"])
     response = client.get(reverse("audit:timeline", args=["calibration", revision.pk]))
@@ -154,3 +155,51 @@ def test_a_timeline_names_a_status_as_its_pages_do(client, technician, plate, se
     html = client.get(reverse("audit:timeline", args=["calibration", plate.calibration_id])).content.decode()
     assert "<strong>status</strong>: In progress → Submitted for review" in html
     assert "in_progress" not in html
+
+
+def test_a_certificates_timeline_merges_its_calibrations_events_with_names_and_links(client, issued, people):
+    """#31, 8: the certificate's timeline held only its revisions' rows; a revision opened read "Certificate
+    amended"; objects and related records read as ids ("reports.certificate 3", "comparator: 1 → 3")."""
+    from calibration import events
+    from calibration.models import Equipment
+    from reports import services as workflow
+    from tests.factories import PASSWORD, a_comparator, accepted, fiducial_file, make_user
+
+    revision = workflow.amendment_open(certificate=issued, user=people["tech"], reason="add the fiducial file")
+    old_comparator = revision.comparator
+    new_comparator = a_comparator("PK-9", user=people["tech"])
+    services.record_update(obj=revision, fields={"comparator": new_comparator}, user=people["tech"])
+    services.rtables_upload(plate=revision.plates.get(), files=[fiducial_file("1A")], user=people["tech"])
+    amendment = workflow.certificate_issue(calibration=accepted(revision, people), user=people["signatory"],
+                                           password=PASSWORD)
+    client.force_login(make_user("aud3", "Auditor"))
+    response = client.get(reverse("audit:timeline", args=["certificate", amendment.pk]))
+    html = response.content.decode()
+    kinds = [e.kind for e in response.context["events"]]
+    # both calibrations' steps, in order: reduced, decided, submitted, reviewed, issued, opened, amended
+    for kind in ("reduction", "review", "submission", "issue", "revision_opened", "amendment"):
+        assert kind in kinds, kind
+    assert kinds.index("revision_opened") < kinds.index("amendment")
+    assert "Revision opened by tech" in html
+    opened = next(e for e in response.context["events"] if e.kind == "revision_opened")
+    assert opened.object_name == f"certificate {issued.number}"
+    assert f'<a href="{reverse("audit:timeline", args=["certificate", issued.pk])}">certificate {issued.number}</a>' \
+        in html
+    assert f'<a href="{revision.get_absolute_url()}">{revision}</a>' in html  # the revision's own events, linked
+    # a related record by its name, not its id
+    change = next(c for e in response.context["entries"] for c in e["changes"] if c[0] == "comparator")
+    assert old_comparator is None and change[1:] == (None, str(new_comparator))
+    assert isinstance(new_comparator, Equipment) and f"<strong>comparator</strong>: – → {new_comparator}" in html
+    assert re.search(r"#\d+ \d{4}-\d\d-\d\d \d\d:\d\d:\d\d — Revision opened", html)  # to the second
+    # no event's data dumped here: each links to its rows of the log, where it is folded
+    assert "&quot;" not in html and "its data in the log" in html
+
+    # an event recorded before the kind existed reads as what it was; the stored event stays as it is
+    with __import__("django.db", fromlist=["transaction"]).transaction.atomic():
+        earlier = events.record(events.EventKind.AMENDMENT, user=people["tech"], obj=issued, data={
+            "action": "revision opened", "number": issued.number})
+    page = client.get(reverse("audit:events"), {"kind": "amendment"}).content.decode()
+    stored = AuditEvent.objects.get(pk=earlier.pk)
+    assert stored.kind == "amendment"
+    row = page[page.index(f'<td class="num">{stored.pk}</td>'):]
+    assert row[:row.index("</tr>")].count("Revision opened") == 1

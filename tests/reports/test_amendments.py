@@ -12,7 +12,7 @@ from rest_framework.test import APIClient
 from calibration import services as lab
 from calibration import storage
 from calibration.models import Calibration, Reduction
-from calibration.selectors import active_rtables
+from calibration.selectors import active_rtables, certified_cfl_points
 from reports import abilities, selectors, services
 from reports.models import Certificate
 from tests.factories import PASSWORD, accepted, new_calibration, seed_files
@@ -247,3 +247,27 @@ def test_a_changed_figure_is_printed_in_the_certificates_digits(unit, was, now, 
 def test_a_figure_that_moved_less_than_its_printed_change_is_not_listed():
     assert selectors.change_row("k", "CFL", "mm", 153.28561, 153.28564) is None  # 0.03 µm
     assert selectors.change_row("k", "σ̂₀", "", 1.801, 1.804) is None
+
+
+def test_the_cameras_history_greys_a_superseded_calibration_and_draws_one_point_per_certificate(
+        wrongly_issued, people, client):
+    """#31, 10: the camera's history listed the corrected calibration as plain "Issued" and its trend drew the
+    two calibrations of one certificate on top of each other."""
+    revision = services.amendment_open(certificate=wrongly_issued, user=people["tech"], reason=REASON)
+    lab.rtables_upload(plate=revision.plates.get(), files=seed_files()[:1], user=people["tech"])
+    client.force_login(people["reviewer"])
+    camera_url = revision.camera.get_absolute_url()
+    before = client.get(camera_url).context["history"]
+    assert [entry.superseded_by for entry in before] == ["", ""]  # the revision not issued yet: nothing yet
+    amendment = services.certificate_issue(calibration=accepted(revision, people), user=people["signatory"],
+                                           password=PASSWORD)
+    response = client.get(camera_url)
+    html = response.content.decode()
+    history = {entry.calibration: entry for entry in response.context["history"]}
+    assert history[wrongly_issued.calibration].superseded_by == "rev 1" and history[revision].superseded_by == ""
+    url = wrongly_issued.calibration.get_absolute_url()
+    assert f'<tr class="superseded-by-revision"><td><a href="{url}">' in html
+    assert f'<tr><td><a href="{revision.get_absolute_url()}">' in html  # the revision's row as any
+    assert '<td data-label="Status">superseded by rev 1</td>' in html
+    points = certified_cfl_points(list(history.values()))
+    assert [p.cfl_mm for p in points] == [amendment.certified.result["cfl_mm"]["value"]]

@@ -1,0 +1,32 @@
+"""What the audit pages read of the log, beyond its rows."""
+
+from django.apps import apps
+
+
+def named(events) -> list:
+    """The events, each with ``object_name``: its object as a person names it ("certificate CAL-2026-0001",
+    "Plate 1A"), not its table and id; one query per kind of object. An object that no longer reads (a
+    model gone) keeps its table and id."""
+    events = list(events)
+    wanted: dict[str, set] = {}
+    for event in events:
+        if event.object_type and str(event.object_id).isdigit():
+            wanted.setdefault(event.object_type, set()).add(int(event.object_id))
+    names = {}
+    for object_type, ids in wanted.items():
+        try:
+            model = apps.get_model(object_type)
+        except (LookupError, ValueError):
+            continue
+        for obj in model._default_manager.filter(pk__in=ids):
+            names[(object_type, str(obj.pk))] = _name(obj)
+    for event in events:
+        event.object_name = names.get((event.object_type, str(event.object_id)),
+                                      f"{event.object_type} {event.object_id}".strip())
+    return events
+
+
+def _name(obj) -> str:
+    text = str(obj)
+    kind = str(obj._meta.verbose_name)
+    return text if text.lower().startswith(kind.lower()) else f"{kind} {text}"
