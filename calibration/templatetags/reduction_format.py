@@ -1,5 +1,7 @@
 """How the pages show the figures of a reduction: mm to 0.001, angles to 0.0001 degree."""
 
+import re
+
 from django import template
 
 register = template.Library()
@@ -75,6 +77,23 @@ def basis(q):
     dof = q.get("effective_dof")
     text = f"k = {q['coverage_factor']:.2f}, ν = {'∞' if dof is None else (f'{dof:.1f}' if dof < 10 else f'{dof:.0f}')}"
     return text.replace(" = ", "\u00a0=\u00a0")  # "k = 2.02" and "ν = 38" never break
+
+
+# The core's plain-text notation as the pages print it (its documents keep the plain text they were sealed
+# with): whole words only ("deg" is a degree, "degrees" stays a word)
+NOTATION = ((r"\(rho/f\)\^2", "(ρ/f)²"), (r"\bsigma0\^2", "σ̂₀²"), (r"\bsigma0\b", "σ̂₀"), (r"\bdegC\b", "°C"),
+            (r"\bdeg\b", "°"), (r"\brho\b", "ρ"), (r"\bf\^2", "f²"), (r"\balpha\b", "α"), (r"\bepsilon\b", "ε"),
+            (r" x u\(t\)", " × u(t)"), (r"(?<=[\s(:])-(?=\d)", "\u2212"))
+
+
+@register.filter
+def notation(text):
+    """A budget line's source, unit or structure in the certificate's notation: ρ, σ̂₀, °C, not rho, sigma0,
+    degC."""
+    text = str(text)
+    for plain, printed in NOTATION:
+        text = re.sub(plain, printed, text)
+    return text
 
 
 @register.filter

@@ -150,7 +150,7 @@ def test_the_auditor_follows_an_event_to_its_record_and_its_timeline(page, live_
     certificate = Certificate.objects.get()
     log_in(page, live_server, "auditor")
     page.goto(f"{live_server.url}/audit/?object_type=reports.certificate&object_id={certificate.pk}")
-    link = page.locator("td a:has-text('reports.certificate')").first
+    link = page.locator(f"td a:has-text('certificate {certificate.number}')").first  # by its name (#31, 8)
     link.click()
     page.wait_for_selector("h1")
     assert f"/audit/certificate/{certificate.pk}/" in page.url  # the certificate's timeline
@@ -158,5 +158,5 @@ def test_the_auditor_follows_an_event_to_its_record_and_its_timeline(page, live_
     page.goto(f"{live_server.url}/audit/calibration/{certificate.calibration_id}/")
     assert "Fiducial file" in page.locator("main").inner_text()  # the fiducial uploads are in the timeline
     page.goto(f"{live_server.url}/audit/")
-    page.locator("td a:has-text('calibration.calibration')").first.click()
+    page.locator("td a[title^='calibration.calibration ']").first.click()
     page.wait_for_selector("h1:has-text('Calibration #')")

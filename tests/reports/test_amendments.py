@@ -16,6 +16,7 @@ from calibration.selectors import active_rtables, certified_cfl_points
 from reports import abilities, selectors, services
 from reports.models import Certificate
 from tests.factories import PASSWORD, accepted, new_calibration, seed_files
+from tests.reports.test_certificate_pdf import empty_shares
 
 REASON = "Plate 1A's r-table I-II was typed with r at I 30° 0.020 mm long; the comparator's printout corrects it."
 
@@ -151,6 +152,9 @@ def test_an_amended_certificate_with_a_conformity_statement_holds_its_results_an
     section_4 = body[body.index("4. Results"):body.index("5. Statement of uncertainty")]
     assert "Statement of conformity" in section_4
     assert f"{cfl['value']:.3f} mm ± {cfl['expanded_uncertainty']:.3f}" in section_4
+    # and the pages that follow page 1 are full (#31, 9)
+    shares = empty_shares(bytes(amendment.pdf), tmp_path)
+    assert max(shares[:-1]) <= 1 / 3, [f"{s:.0%}" for s in shares]
 
 
 def pdf_pages(pdf: bytes, tmp_path, layout=False) -> list[str]:

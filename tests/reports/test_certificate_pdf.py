@@ -70,6 +70,9 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     for line in certified["budget"]:  # a cell may wrap: its first two words stay together
         assert " ".join(line["source"].split()[:2]) in flat, line["source"]
     assert "model discrepancy" in flat
+    # the budget in the certificate's notation, not the core's plain text (#31, 4)
+    assert not any(plain in flat for plain in ("degC", "rho/f", "sigma0", "^2")), flat
+    assert re.search(r"σ̂ ?₀ = \d", flat) and "(ρ/f)²" in flat
     assert "Model check: failed" in flat  # the seed plate at u(r) = 0.002 mm: sigma0 about 5
     assert "NBS multicollimator method" in flat
     assert "least-squares adjustment of the measured r of all 1 plate together" in flat
@@ -117,6 +120,43 @@ def test_pdf_pages_are_not_blank_and_the_plots_are_drawn(issued, tmp_path):
     # curve 2 of Figure 5 is drawn in the plots' warm colour (#b5542a), used nowhere else
     warm = (abs(plotted[..., 0] - 181) < 30) & (abs(plotted[..., 1] - 84) < 30) & (abs(plotted[..., 2] - 42) < 30)
     assert warm.sum() > 50
+
+
+def empty_shares(pdf: bytes, tmp_path) -> list[float]:
+    """Each page's empty band above its footer, as a share of the page's body (below the running header,
+    above the footer): the last row of ink, read off the page drawn at 30 dpi. The SPECIMEN watermark and the
+    table stripes are too light to count as ink."""
+    path = tmp_path / "fill.pdf"
+    path.write_bytes(pdf)
+    subprocess.run(["pdftoppm", "-r", "30", "-gray", "-png", str(path), str(tmp_path / "fill")], check=True)
+    shares = []
+    for image in sorted(tmp_path.glob("fill-*.png")):
+        page = np.asarray(Image.open(image).convert("L")).astype(float)
+        top, bottom = int(page.shape[0] * 0.07), int(page.shape[0] * 0.925)
+        ink = np.nonzero((page[top:bottom] < 150).any(axis=1))[0]
+        shares.append(1.0 - (ink.max() + 1) / (bottom - top) if len(ink) else 1.0)
+    return shares
+
+
+def kept_whole(pages: list[str]) -> list[str]:
+    """The headings of Tables 5 whose table and closing line are not on the heading's page (split tables)."""
+    split = []
+    for page in pages:
+        flat = " ".join(page.split())
+        for heading in re.findall(r"Table 5\. Plate \S+, diameter \S+", flat):
+            after = flat[flat.index(heading):]
+            if "Mean of the fit angles" not in after:
+                split.append(heading)
+    return split
+
+
+def test_no_page_but_the_last_is_more_than_a_third_empty_and_tables_5_are_whole(issued, tmp_path):
+    """#31, 9: page 5 was 80 % empty and a Table 5 ran over two pages without its header."""
+    shares = empty_shares(bytes(issued.pdf), tmp_path)
+    assert len(shares) >= 4 and max(shares[:-1]) <= 1 / 3, [f"{s:.0%}" for s in shares]
+    pages = pdf_pages_text(bytes(issued.pdf), tmp_path)
+    assert sum(len(re.findall(r"Table 5\. Plate", " ".join(p.split()))) for p in pages) == 2
+    assert kept_whole(pages) == []
 
 
 def new_sections_shown(text: str, document: dict) -> None:
