@@ -6,6 +6,7 @@ from django import forms
 from django.contrib.auth.forms import AuthenticationForm
 from django.contrib.auth.models import User
 from django.contrib.auth.validators import UnicodeUsernameValidator
+from django.utils import timezone
 
 from calibration import reduction as core
 from calibration.models import (
@@ -169,7 +170,7 @@ def _exact(value: float) -> str:
 class ResolvingPowerField(forms.Field):
     """Resolving power as typed: one line per field angle, "beta, radial, tangential" (lines/mm)."""
 
-    widget = Textarea(attrs={"rows": 4, "placeholder": "0, 56, 56\n7.5, 53, 50\n15, 48, 45"})
+    widget = Textarea(attrs={"rows": 4, "placeholder": "angle, radial, tangential: one line per field angle"})
 
     def prepare_value(self, value):
         if isinstance(value, list):
@@ -214,10 +215,14 @@ class CalibrationForm(forms.ModelForm):
         super().__init__(*args, **kwargs)
         self.fields["camera"].queryset = Camera.objects.select_related("customer")
         self.fields["configuration"].queryset = self.fields["configuration"].queryset.select_related("calibrator")
-        if self.instance.pk is None and not self.is_bound:  # a new calibration: the obvious choice made for you
-            configurations = list(self.fields["configuration"].queryset[:2])
-            if len(configurations) == 1:
-                self.initial.setdefault("configuration", configurations[0].pk)
+        if self.instance.pk is None and not self.is_bound:  # a new calibration: the obvious choices made for you
+            for name in ("configuration", "comparator", "thermometer"):  # the lab's only one of each
+                choices = list(self.fields[name].queryset[:2])
+                if len(choices) == 1:
+                    self.initial.setdefault(name, choices[0].pk)
+            today = timezone.localdate()
+            for name in ("received_on", "calibrated_on"):
+                self.initial.setdefault(name, today)
         # The parameters of the certified figures: left out, they keep the calibration's (or the default).
         for name in ("cfl_criterion", "fit_min_deg"):
             self.fields[name].required = False

@@ -13,7 +13,7 @@ from statistics import mean
 
 from django.contrib.auth.models import User
 from django.core.cache import caches
-from django.db.models import Count, Prefetch, Q, QuerySet
+from django.db.models import Count, OuterRef, Prefetch, Q, QuerySet, Subquery
 from django.utils import timezone
 
 from calibration import reduction as core
@@ -451,8 +451,22 @@ def plate_reductions(plate: Plate) -> QuerySet[Reduction]:
     return plate.reductions.defer("result").select_related("created_by").order_by("-created_at", "-id")
 
 
+def _first_upload(model):
+    """The first row that stored the same bytes (a revision's copy keeps its original's ``stored_as``): when
+    and by whom the file was received, for a copy that shows its original upload (#31, 12)."""
+    first = model.objects.filter(stored_as=OuterRef("stored_as")).order_by("uploaded_at", "id")
+    return {"received_at": Subquery(first.values("uploaded_at")[:1]),
+            "received_by": Subquery(first.values("uploaded_by__username")[:1])}
+
+
 def plate_rtables_history(plate: Plate) -> QuerySet[RTable]:
-    return plate.rtables.select_related("uploaded_by").order_by("diameter", "-uploaded_at", "-id")
+    return (plate.rtables.select_related("uploaded_by").annotate(**_first_upload(RTable))
+            .order_by("diameter", "-uploaded_at", "-id"))
+
+
+def plate_fiducials_history(plate: Plate) -> QuerySet[FiducialFile]:
+    return (plate.fiducial_files.select_related("uploaded_by").annotate(**_first_upload(FiducialFile))
+            .order_by("-uploaded_at", "-id"))
 
 
 

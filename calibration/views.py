@@ -422,7 +422,7 @@ def _plate_context(plate, reduction_id=None):
         "rtables": selectors.active_rtables(plate),
         "rtable_history": selectors.plate_rtables_history(plate),
         "fiducials": selectors.plate_fiducials(plate),
-        "fiducial_history": plate.fiducial_files.select_related("uploaded_by").order_by("-uploaded_at", "-id"),
+        "fiducial_history": selectors.plate_fiducials_history(plate),
         "named_readings": _named_readings(plate),
         "findings": plate_findings(plate, result if chosen and chosen.pk == reductions[0].pk else None),
     }

@@ -82,6 +82,9 @@ def test_a_calibration_from_login_to_figure_5(page, live_server, technician, tmp
     assert page.locator("figure.figure3 svg").is_visible()
     assert Reduction.objects.filter(plate__label="1A").count() == 1
 
+    # reduced, the result comes first: the upload box is folded (#31, 12) until one opens it
+    assert not page.locator("button:has-text('Upload and reduce')").is_visible()
+    page.click("#upload > summary")
     # the same files again (issue #22, 7): nothing stored, said so; back in the history, the picker is empty
     page.set_input_files("input[name=files]", [str(SEED / "I-II.csv"), str(SEED / "III-IV.csv")])
     assert page.locator("#chosen").inner_text() == "I-II.csv, III-IV.csv"
@@ -98,6 +101,7 @@ def test_a_calibration_from_login_to_figure_5(page, live_server, technician, tmp
     # a broken file: its line is shown, nothing is saved
     broken = tmp_path / "I-II.csv"
     broken.write_text((SEED / "I-II.csv").read_text().replace("II,30,88.775", "II,30,eighty-eight"))
+    page.click("#upload > summary")
     page.set_input_files("input[name=files]", str(broken))
     page.click("button:has-text('Upload and reduce')")
     page.wait_for_selector(".upload-errors")
