@@ -83,6 +83,7 @@ bench: install
 	$(PY) bench/reduce.py
 	$(PY) bench/pages.py
 	$(PY) bench/certificate.py
+	$(PY) bench/drafts_ahead.py
 	$(PY) bench/adjust.py
 	$(PY) bench/verify.py
 

@@ -47,6 +47,7 @@ def main():
 
         os.environ.update(environment(make_demo_signer(ROOT / "bench" / "out" / "signing", "Bench Laboratory")))
     scratch_django(options.database_url)
+    from django.conf import settings
     from django.contrib.auth.models import User
     from django.core.management import call_command
     from django.test import Client
@@ -58,6 +59,7 @@ def main():
     from reports import services
     from reports.pdf import render_certificate
 
+    settings.DRAFTS_AHEAD = False  # the first preview timed cold, as nobody typeset it ahead (bench/drafts_ahead.py)
     call_command("load_demo", verbosity=0)
     draft = Plate.objects.filter(calibration__status="in_progress").first().calibration  # plates 1A and 2B
     tech, reviewer, signatory = (User.objects.get(username=n) for n in ("tech", "reviewer", "signatory"))

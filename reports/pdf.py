@@ -226,12 +226,17 @@ def render_draft(*, calibration, number, revision, issued_at, signatory, amends=
     """The draft certificate, from the shared cache when nothing it shows has changed."""
     html = certificate_html(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
                             signatory=signatory, signatory_role="", amends=amends, reason=reason, draft=True)
-    key = "draft:" + hashlib.sha256(html.encode()).hexdigest()
+    key = draft_key(html)
     pdf = cache.get(key)
     if pdf is None:
         pdf = _pdf(html)
         cache.set(key, pdf, DRAFT_TTL_S)
     return pdf
+
+
+def draft_key(html: str) -> str:
+    """The shared cache's key of a draft: the SHA-256 of its HTML."""
+    return "draft:" + hashlib.sha256(html.encode()).hexdigest()
 
 
 def certificate_html(**context) -> str:

@@ -22,7 +22,7 @@ from calibration.readiness import decision_settles, needs_decision, readiness
 from calibration.roles import CUSTOMER, SIGNATORY
 from calibration.selectors import calibration_summary
 from calibration.services import account_create, calibration_revise, certified_evaluation
-from reports import abilities, dcc, signing
+from reports import abilities, dcc, drafts, signing
 from reports.models import Certificate, CertificateCounter, CustomerMembership, WorkflowEvent
 from reports.pdf import render_certificate
 from reports.selectors import open_decision_request
@@ -63,6 +63,7 @@ def calibration_submit(*, calibration: Calibration, user) -> Calibration:
         calibration.save(update_fields=["status"])
         WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.SUBMITTED, user=user)
         events.record(EventKind.SUBMISSION, user=user, obj=calibration)
+        drafts.schedule(calibration)  # for the reviewer's first preview, once this commits
     return calibration
 
 
@@ -111,6 +112,8 @@ def model_check_decide(*, calibration: Calibration, user, cause: str, decision: 
         events.record(EventKind.REVIEW, user=user, obj=calibration, data={
             "model_check_decision": decision, "cause": cause, "inputs_key": evaluation.inputs_key,
             "sigma0": evaluation.result["model_check"]["sigma0"]})
+        if readiness(calibration).ready:  # the decision was its last blocker: the reviewer previews next
+            drafts.schedule(calibration)
     return record
 
 

@@ -9,7 +9,6 @@ from django.contrib.auth.decorators import login_required
 from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
-from django.utils import timezone
 from django.views.decorators.http import require_POST
 
 from calibration import once
@@ -20,10 +19,9 @@ from calibration.forms import AccountInviteForm
 from calibration.models import Calibration, Camera, Customer
 from calibration.permissions import staff_required
 from calibration.throttling import count_hit
-from reports import selectors, services
+from reports import drafts, selectors, services
 from reports.api import camera_model_response
 from reports.models import Certificate, CustomerMembership
-from reports.pdf import render_draft
 from reports.reverify import reverify_certificate
 from reports.selectors import examination_verdict
 from reports.signing import examine
@@ -149,10 +147,7 @@ def calibration_preview(request, pk: int):
     calibration = get_object_or_404(Calibration, pk=pk)
     if not any(p.reductions.exists() for p in calibration.plates.all()):
         raise Http404("No reduced plate yet")
-    amends = selectors.revised_certificate(calibration)
-    pdf = render_draft(calibration=calibration, number=amends.number if amends else None,
-                       revision=amends.revision + 1 if amends else 0, issued_at=timezone.now(),
-                       signatory=request.user, amends=amends, reason=calibration.amendment_reason)
+    pdf = drafts.draft_pdf(calibration, request.user)  # typeset ahead when it became ready (reports/drafts.py)
     response = HttpResponse(pdf, content_type="application/pdf")
     response["Content-Disposition"] = f'inline; filename="draft-calibration-{calibration.pk}.pdf"'
     return response

@@ -160,6 +160,10 @@ DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 # The cache (drawn figures) lives in the database too: any worker of any
 # application server finds what another drew. Its table comes with the
 # migrations (calibration/migrations/0009_cache_table.py).
+# A calibration's draft certificate typeset in the background when it becomes ready (reports/drafts.py), so
+# that the reviewer's first preview is a cache hit.
+DRAFTS_AHEAD = os.environ.get("DRAFTS_AHEAD", "1") == "1"
+
 CACHES = {
     "default": {
         "BACKEND": "django.core.cache.backends.db.DatabaseCache",

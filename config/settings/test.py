@@ -36,3 +36,7 @@ if not os.environ.get("SIGNING_KEY_FILE"):
 SIGNING_KEY_FILE = os.environ["SIGNING_KEY_FILE"]
 SIGNING_CERT_FILE = os.environ["SIGNING_CERT_FILE"]
 SIGNING_CHAIN_FILE = os.environ["SIGNING_CHAIN_FILE"]
+
+# Drafts typeset ahead in a background thread (reports/drafts.py): off, so that no test's server or
+# database is written by a thread it does not wait for; tests/reports/test_drafts_ahead.py turns it on.
+DRAFTS_AHEAD = False

@@ -1,11 +1,12 @@
 """The workflow and certificates panel of a calibration's page."""
 
 from django import template
+from django.conf import settings
 
 from calibration.certification import NotCertifiable, certified_figures
 from calibration.models import Calibration, ModelCheckDecision
 from calibration.readiness import DECISION_ITEMS, readiness
-from reports import abilities
+from reports import abilities, drafts
 from reports.models import WorkflowEvent
 from reports.selectors import (
     amendment_changes,
@@ -23,6 +24,9 @@ def workflow_panel(context, calibration):
     certificates = list(calibration_certificates(calibration))
     current = next((c for c in certificates if c.is_current), None)
     checklist = readiness(calibration) if calibration.status != Calibration.Status.ISSUED else None
+    # ready: its draft typeset ahead for the first preview, and the page says where it stands
+    draft = drafts.ahead(calibration) if checklist is not None and checklist.ready and getattr(
+        settings, "DRAFTS_AHEAD", True) else ""
     revised = revised_certificate(calibration) if calibration.revises_id else None
     changes = None
     if revised is not None and calibration.status != Calibration.Status.ISSUED:  # what its reviewer checks
@@ -47,6 +51,7 @@ def workflow_panel(context, calibration):
                                                   .select_related("user").order_by("-created_at", "-id")),
         "decision": _decision(calibration, checklist),
         "residual_summary": _residual_summary(calibration, checklist),
+        "draft": draft,
         "csrf_token": context.get("csrf_token"),
         "messages": context.get("messages"),  # the panel's own answers are shown in it (reports.views._back)
         "request": context.get("request"),
