@@ -325,7 +325,10 @@ def _advisories(calibration, summary) -> list[Item]:
     without = [plate.label for plate in plates if active_fiducial_file(plate) is None]
     if without:
         found.append(Item("no_fiducials", False, f"no fiducial file for plate{'s' if len(without) > 1 else ''} "
-                                                 f"{', '.join(without)}: the PPA is stated “not determined”",
+                                                 f"{', '.join(without)}: "
+                          + ("the certificate will say “No fiducial file was measured: the PPA and the point of "
+                             "symmetry are not placed in a fiducial frame”" if len(without) == len(plates) else
+                             "the PPA is placed in the fiducial frame from the other plates' files"),
                           "upload the plate's fiducial file (point,x_mm,y_mm)"))
     missing = [name for name, value in (("filter", calibration.filter_name),
                                         ("resolving power (for the AWAR)", calibration.resolving_power),
@@ -340,6 +343,7 @@ def _advisories(calibration, summary) -> list[Item]:
     orientations = {round(plate.orientation_deg % 360.0, 6) for plate in plates}
     if len(orientations) == 1:
         found.append(Item("one_orientation", False,
-                          "every plate has one orientation: the point of symmetry is not told from the PPA",
+                          "every plate has one orientation: the certificate will say “The PoS from the PPA is not "
+                          "determined: every plate was exposed at one orientation”",
                           "add a plate with the camera turned 180°"))
     return found

@@ -139,12 +139,29 @@ def test_a_calibrator_due_after_the_calibration_and_one_without_a_date(calibrati
     assert "calibrator_overdue" not in keys(calibration) and "calibrator_due_unknown" not in keys(calibration, False)
 
 
-def test_the_advisories_are_shown_and_block_nothing(calibration, people):
+def accepted_only(calibration, people):
+    services.calibration_review(calibration=calibration, user=people["reviewer"], accept=True)
+    calibration.refresh_from_db()
+    return calibration
+
+
+def test_the_advisories_are_shown_and_block_nothing(calibration, people, tmp_path):
     advisory = keys(calibration, blocking=False)
     assert {"no_fiducials", "conditions_incomplete", "one_orientation"} <= set(advisory)
     decided(calibration, people)
     assert readiness(calibration).ready
     services.calibration_submit(calibration=calibration, user=people["tech"])
+    # each advisory quotes what the certificate will print (#31, 11: one wording), and the certificate does
+    reasons = {item.key: item.reason for item in readiness(calibration).advisory}
+    certificate = services.certificate_issue(calibration=accepted_only(calibration, people),
+                                             user=people["signatory"], password=PASSWORD)
+    path = tmp_path / "advisories.pdf"
+    path.write_bytes(bytes(certificate.pdf))
+    text = " ".join(subprocess.run(["pdftotext", str(path), "-"], capture_output=True, check=True,
+                                   text=True).stdout.split())
+    for key in ("no_fiducials", "one_orientation"):
+        quoted = reasons[key].split("“", 1)[1].rstrip("”")
+        assert quoted in text, (key, quoted)
 
 
 def test_the_reviewers_decision_is_bound_to_the_evaluation_and_printed(calibration, people, settings, tmp_path):
