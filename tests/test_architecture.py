@@ -24,6 +24,7 @@ WRITERS = {
     "calibration/storage.py": "the file storage: files, not rows (the services call it, last in their transaction)",
     "calibration/once.py": "the once-tokens of forms, in the cache: not records of the lab",
     "calibration/throttling.py": "a rate counter, one atomic UPDATE per counted request: not a record of the lab",
+    "reports/drafts.py": "drafts typeset ahead, and their 'in preparation' marks, in the cache: not records",
 }
 
 
