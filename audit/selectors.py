@@ -26,7 +26,13 @@ def named(events) -> list:
     return events
 
 
+# How the lab names the records whose verbose names read otherwise: "r table" is an r-table; an evaluation
+# ("Certified figures of …") and a decision ("Issue with … (Calibration …)") name themselves
+KINDS = {"calibration.rtable": "r-table", "calibration.certifiedevaluation": "",
+         "calibration.modelcheckdecision": "model check decision:"}
+
+
 def _name(obj) -> str:
     text = str(obj)
-    kind = str(obj._meta.verbose_name)
-    return text if text.lower().startswith(kind.lower()) else f"{kind} {text}"
+    kind = KINDS.get(obj._meta.label_lower, str(obj._meta.verbose_name))
+    return text if not kind or text.lower().startswith(kind.lower()) else f"{kind} {text}"

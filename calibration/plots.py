@@ -388,8 +388,11 @@ def cfl_trend_svg(points) -> str:
                 axes.errorbar([p.date for p in chosen], [p.cfl_mm for p in chosen],
                               yerr=[p.expanded_mm for p in chosen], fmt="o", capsize=3, color=_ACCENT,
                               markerfacecolor=_ACCENT if issued else "white", label=label)
-        for p in points:
-            axes.annotate(f"{p.cfl_mm:.3f}", (p.date, p.cfl_mm), textcoords="offset points", xytext=(7, 2))
+        last = max(p.date for p in points)
+        for p in points:  # the latest point's value to its left, inside the axes
+            left = p.date == last and len(points) > 1
+            axes.annotate(f"{p.cfl_mm:.3f}", (p.date, p.cfl_mm), textcoords="offset points",
+                          xytext=(-7 if left else 7, 2), ha="right" if left else "left")
         values = [p.cfl_mm for p in points]
         widest = max(p.expanded_mm for p in points)
         middle = (max(values) + min(values)) / 2
