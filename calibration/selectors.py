@@ -13,7 +13,7 @@ from statistics import mean
 
 from django.contrib.auth.models import User
 from django.core.cache import caches
-from django.db.models import Count, OuterRef, Prefetch, Q, QuerySet, Subquery
+from django.db.models import CharField, Count, DateTimeField, OuterRef, Prefetch, Q, QuerySet, Subquery, Value
 from django.utils import timezone
 
 from calibration import reduction as core
@@ -451,21 +451,31 @@ def plate_reductions(plate: Plate) -> QuerySet[Reduction]:
     return plate.reductions.defer("result").select_related("created_by").order_by("-created_at", "-id")
 
 
-def _first_upload(model):
-    """The first row that stored the same bytes (a revision's copy keeps its original's ``stored_as``): when
-    and by whom the file was received, for a copy that shows its original upload (#31, 12)."""
-    first = model.objects.filter(stored_as=OuterRef("stored_as")).order_by("uploaded_at", "id")
+def _first_upload(model, plate: Plate) -> dict:
+    """For a revision's plate, when and by whom each file copied into it was first received: the row of the
+    same bytes (``stored_as``) on the same plate of a calibration it revises, directly or through earlier
+    revisions (#31, 12). None for a file received here (and for every file of a calibration that revises
+    nothing: the same bytes uploaded twice are two receptions, not a copy)."""
+    earlier, calibration = [], plate.calibration
+    while calibration.revises_id is not None:
+        earlier.append(calibration.revises_id)
+        calibration = calibration.revises
+    if not earlier:
+        return {"received_at": Value(None, output_field=DateTimeField()),
+                "received_by": Value(None, output_field=CharField())}
+    first = model.objects.filter(stored_as=OuterRef("stored_as"), plate__calibration_id__in=earlier,
+                                 plate__label=plate.label).order_by("uploaded_at", "id")
     return {"received_at": Subquery(first.values("uploaded_at")[:1]),
             "received_by": Subquery(first.values("uploaded_by__username")[:1])}
 
 
 def plate_rtables_history(plate: Plate) -> QuerySet[RTable]:
-    return (plate.rtables.select_related("uploaded_by").annotate(**_first_upload(RTable))
+    return (plate.rtables.select_related("uploaded_by").annotate(**_first_upload(RTable, plate))
             .order_by("diameter", "-uploaded_at", "-id"))
 
 
 def plate_fiducials_history(plate: Plate) -> QuerySet[FiducialFile]:
-    return (plate.fiducial_files.select_related("uploaded_by").annotate(**_first_upload(FiducialFile))
+    return (plate.fiducial_files.select_related("uploaded_by").annotate(**_first_upload(FiducialFile, plate))
             .order_by("-uploaded_at", "-id"))
 
 

@@ -57,6 +57,7 @@ def test_a_file_that_is_another_plates_is_named_with_its_digest_at_upload_and_on
     (level, text), = messages_of(response)
     assert level == "warning" and expected in text
     assert expected in response.content.decode().replace("&#x27;", "'")
+    assert "copied into this revision" not in response.content.decode()  # received twice, not a revision's copy
     # plate 1A's page names it too: its own file is plate 2B's
     page = client.get(plate.get_absolute_url()).content.decode().replace("&#x27;", "'")
     assert f"I-II.csv (I-II) is plate 2B's I-II, I-II.csv (the same SHA-256 {sha[:12]}…)" in page
