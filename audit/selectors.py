@@ -18,7 +18,10 @@ def named(events) -> list:
             model = apps.get_model(object_type)
         except (LookupError, ValueError):
             continue
-        for obj in model._default_manager.filter(pk__in=ids):
+        found = model._default_manager.filter(pk__in=ids)
+        if object_type in ON_PLATES:
+            found = found.select_related("plate")
+        for obj in found:
             names[(object_type, str(obj.pk))] = _name(obj)
     for event in events:
         event.object_name = names.get((event.object_type, str(event.object_id)),
@@ -26,13 +29,20 @@ def named(events) -> list:
     return events
 
 
-# How the lab names the records whose verbose names read otherwise: "r table" is an r-table; an evaluation
-# ("Certified figures of …") and a decision ("Issue with … (Calibration …)") name themselves
-KINDS = {"calibration.rtable": "r-table", "calibration.certifiedevaluation": "",
+# Records that name themselves: an evaluation ("Certified figures of …"); a decision is said to be one
+KINDS = {"calibration.certifiedevaluation": "",
          "calibration.modelcheckdecision": "model check decision:"}
 
 
+# A plate's files and reductions as the timeline's records name them: with their plate
+ON_PLATES = {"calibration.rtable": "R-table {o.file_name} (plate {o.plate.label})",
+             "calibration.fiducialfile": "Fiducial file {o.file_name} (plate {o.plate.label})",
+             "calibration.reduction": "Reduction {o.pk} (plate {o.plate.label})"}
+
+
 def _name(obj) -> str:
+    if obj._meta.label_lower in ON_PLATES:
+        return ON_PLATES[obj._meta.label_lower].format(o=obj)
     text = str(obj)
     kind = KINDS.get(obj._meta.label_lower, str(obj._meta.verbose_name))
     return text if not kind or text.lower().startswith(kind.lower()) else f"{kind} {text}"

@@ -1,6 +1,7 @@
 """The auditor's pages: the event log (searchable, exportable) and record timelines with readable diffs."""
 
 import csv
+import datetime
 import json
 import re
 
@@ -14,7 +15,7 @@ from django.utils.dateparse import parse_date
 from audit.models import AuditEvent
 from audit.selectors import named
 from calibration.abilities import action_required
-from calibration.models import Calibration, Camera
+from calibration.models import Calibration, Camera, Specification
 from reports.models import Certificate
 
 PAGE_SIZE = 50
@@ -100,6 +101,8 @@ def _readable(model, field: str, value):
     if isinstance(found, models.ForeignKey) and value is not None:
         related = found.related_model._default_manager.filter(pk=value).first()
         return value if related is None else str(related)
+    if isinstance(value, datetime.datetime):  # to the second, in UTC, as every time of the log
+        return value.astimezone(datetime.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
     choices = found.flatchoices
     return dict(choices).get(value, value) if choices else value
 
@@ -140,8 +143,13 @@ def _calibration_records(calibration):
     for certificate in calibration.certificates.all():
         records.append((str(certificate), certificate.history.all()))
         objects.append(certificate)
-    # its evaluations and the reviewers' decisions: their seals are events of its timeline too
+    # its evaluations, the reviewers' decisions and the customer's specification: their seals and changes are
+    # events of its timeline too
     objects += [*calibration.certified_evaluations.all(), *calibration.model_check_decisions.all()]
+    specification = Specification.objects.filter(calibration=calibration).first()
+    if specification is not None:
+        records.append((str(specification), specification.history.all()))
+        objects.append(specification)
     return records, [(obj._meta.label_lower, obj.pk) for obj in objects]
 
 

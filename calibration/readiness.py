@@ -256,7 +256,9 @@ def _evidence(calibration) -> list[Item]:
     missing = [row for row in uncertainty_sources(calibration) if not row["evidence"]]
     if not missing:
         return []
-    named = ", ".join(f"{row['label']} {row['value']:g} {row['unit']} ({row['source']})" for row in missing)
+    # each value as the certificate prints it (3 significant digits, a true minus)
+    named = ", ".join(f"{row['label']} {format(row['value'], '.3g').replace('-', chr(0x2212))} {row['unit']} "
+                      f"({row['source']})" for row in missing)
     if settings.LAB_DEMO:
         return [Item("inputs_illustrative", False, f"no evidence recorded for {named}: illustrative (demo)",
                      "the certificate prints them as a demo's illustrative values")]
@@ -275,8 +277,10 @@ def _equipment(calibration) -> list[Item]:
                      "the calibration date is not recorded: the calibrator, comparator and thermometer cannot be "
                      "checked as in calibration on it", "enter Calibrated on, on the calibration's edit page")]
     found = []
-    if due is None:
-        found.append(Item("calibrator_due_unknown", False, "the calibrator's calibration due date is not recorded",
+    if due is None:  # no date is no proof of being in calibration (#31, 1)
+        found.append(Item("calibrator_due_unknown", True,
+                          f"the calibrator {configuration.calibrator.serial}'s calibration due date is not "
+                          "recorded: it cannot be shown in calibration on this calibration's date",
                           "record it on a new configuration of the calibrator"))
     elif day > due:
         found.append(Item("calibrator_overdue", True,

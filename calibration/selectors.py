@@ -8,6 +8,7 @@ import contextlib
 import contextvars
 import datetime
 import hashlib
+import re
 from dataclasses import dataclass
 from statistics import mean
 
@@ -316,9 +317,20 @@ def calibrations_list(*, search: str = "", status: str = "", sort: str = "-creat
         # Find the cameras first (thousands of rows), then their calibrations by index; or a certificate's
         # number (CAL-2026-0002), which finds the calibrations it was issued from (every revision's)
         cameras = _search(Camera.objects.all(), search, ("serial", "make", "model", "customer__name"))
-        numbered = Calibration.objects.filter(certificates__number__iexact=search.strip()).values("pk")
+        number = _certificate_number(search)
+        numbered = Calibration.objects.filter(certificates__number__icontains=number) if number else \
+            Calibration.objects.none()
+        numbered = numbered.values("pk")
         queryset = queryset.filter(Q(camera__in=cameras.values("pk")) | Q(pk__in=numbered))
     return _sorted(queryset, sort, CALIBRATION_SORTS, "-created")
+
+
+def _certificate_number(search: str) -> str:
+    """A certificate number as a person may type it: "CAL-2026-0002 rev 1", "CAL-2026-0002-rev1" (a PDF's
+    name), or a part of it ("2026-0002", "0002"): the number's own part, to be found within the numbers."""
+    text = search.strip()
+    text = re.sub(r"(?i)[\s_-]*(rev(ision)?|amendment)[\s_-]*\d+(\.pdf)?$", "", text)
+    return re.sub(r"(?i)\.pdf$", "", text).strip()
 
 
 def calibrations_recent(limit: int = 10) -> QuerySet[Calibration]:

@@ -97,6 +97,10 @@ class NothingChanged(Exception):
         super().__init__(f"{', '.join(names)}: already uploaded, nothing changed.")
 
 
+class AccountUnchanged(Exception):
+    """An account saved as it was: nothing is written, no event recorded."""
+
+
 def _sha256(file) -> str:
     return hashlib.sha256(file.content).hexdigest()
 
@@ -994,6 +998,10 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
         had_administrator, unheld = lasting_administrators().exists(), unheld_works()
         account = User.objects.select_for_update().get(pk=account.pk)
         before = sorted(account.groups.filter(name__in=STAFF_ROLES).values_list("name", flat=True))
+        profile = StaffProfile.objects.filter(user=account).first()
+        if (set(before) == set(roles) and account.is_active == active
+                and (title is None or title == (profile.title if profile else ""))):
+            raise AccountUnchanged(f"Nothing changed: the account {account.username} is as it was.")
         account.groups.remove(*Group.objects.filter(name__in=set(STAFF_ROLES) - set(roles)))
         account.groups.add(*(Group.objects.get_or_create(name=role)[0] for role in roles))
         _authorise_roles(account, set(roles) - set(before), set(before) - set(roles), user)

@@ -689,6 +689,8 @@ def staff_account_update(request, pk: int):
         return _confirm_last(request, refused, request.path)
     except services.AccountRefused as refused:
         messages.error(request, str(refused))
+    except services.AccountUnchanged as unchanged:
+        messages.info(request, str(unchanged))
     else:
         messages.success(request, f"Saved the account {account.username}.")
     return redirect("calibration:staff")

@@ -129,7 +129,7 @@ def _figures(document: dict | None) -> dict[str, tuple[str, float, str]]:
     if not document:
         return {}
     found = {"cfl": ("CFL", document["cfl_mm"]["value"], "mm"),
-             "U-cfl": ("U(CFL), 95 %", document["cfl_mm"]["expanded_uncertainty"] * 1000.0, "µm"),
+             "U-cfl": ("U(CFL), 95 %", document["cfl_mm"]["expanded_uncertainty"], "mm"),  # as Results: mm
              "f": ("Principal distance", document["principal_distance_mm"]["value"], "mm"),
              "sigma0": ("σ̂₀ of the adjustment", document["model_check"]["sigma0"], "")}
     fiducials = document.get("fiducials") or {}
@@ -191,8 +191,9 @@ _PRINTED = {"mm": 3, "µm": 1, "": 2}
 
 def change_row(key, label, unit, was, now) -> dict | None:
     """One figure of the change table, in the certificate's own digits (reduction_format): the values as the
-    certificate prints them, one digit more (``finer``) where they would print alike though the figure moved;
-    the change in µm for a figure in mm. None when the figure did not move at the change's digits."""
+    certificate prints them, one digit more (``finer``) where their printed difference would not be their
+    change (they would read alike, or rounding would move them apart by more or less); the change in µm for a
+    figure in mm. None when the figure did not move at the change's digits."""
     places = _PRINTED.get(unit, 2)
     change = None if was is None or now is None else now - was
     change_unit = "µm" if unit == "mm" else unit
@@ -200,8 +201,13 @@ def change_row(key, label, unit, was, now) -> dict | None:
     change_places = 1 if change_unit == "µm" else places
     if change_shown is not None and round(abs(change_shown), change_places) == 0:
         return None
-    finer = change is not None and round(was, places) == round(now, places)
+    # one digit more where the printed figures' difference would not be the change at their digits (they read
+    # alike though the figure moved, or rounding moved them apart by more or less than it moved)
+    finer = change is not None and (round(was, places) == round(now, places) or
+                                    round(round(now, places) - round(was, places), places) != round(change, places))
     shown = places + 1 if finer else places
+    if finer and change_unit == unit:
+        change_places = shown
     return {"key": key, "label": label, "unit": unit, "old": was, "new": now, "change": change, "finer": finer,
             "old_text": "not stated" if was is None else fixed(was, shown),
             "new_text": "not stated" if now is None else fixed(now, shown),

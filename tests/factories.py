@@ -77,7 +77,8 @@ def lab_configuration(seed_dir: Path = SEED, *, serial="SEED-R", user=None):
         calibrator=calibrator, file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
         traceability="Calibration report MC-2025-17", user=user,
         # the plates' glass less the comparator's glass scale: stated, so that 20.5 degC is corrected by it
-        uncertainties={"expansion_ppm_per_k": 0.0}, certificate={
+        uncertainties={"expansion_ppm_per_k": 0.0}, calibrated_on=datetime.date(2026, 1, 10),
+        calibration_due=datetime.date(2027, 1, 10), certificate={
             "issuer": "Calibrator Services Ltd", "number": "MC-2025-17",
             "file": lab.UploadedFile("MC-2025-17.pdf", b"%PDF-1.4 the calibrator's certificate, as received\n%%EOF\n")},
     )

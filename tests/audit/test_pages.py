@@ -170,6 +170,8 @@ def test_a_certificates_timeline_merges_its_calibrations_events_with_names_and_l
     new_comparator = a_comparator("PK-9", user=people["tech"])
     services.record_update(obj=revision, fields={"comparator": new_comparator}, user=people["tech"])
     services.rtables_upload(plate=revision.plates.get(), files=[fiducial_file("1A")], user=people["tech"])
+    services.specification_record(calibration=revision, user=people["tech"], fields={
+        "rule": "simple", "agreed_with": "Aero Survey, order 77", "cfl_min_mm": 150.0})
     amendment = workflow.certificate_issue(calibration=accepted(revision, people), user=people["signatory"],
                                            password=PASSWORD)
     client.force_login(make_user("aud3", "Auditor"))
@@ -191,6 +193,16 @@ def test_a_certificates_timeline_merges_its_calibrations_events_with_names_and_l
     assert old_comparator is None and change[1:] == (None, str(new_comparator))
     assert isinstance(new_comparator, Equipment) and f"<strong>comparator</strong>: – → {new_comparator}" in html
     assert re.search(r"#\d+ \d{4}-\d\d-\d\d \d\d:\d\d:\d\d — Revision opened", html)  # to the second
+    # the customer's specification is the certificate's too; a decision reads as one, not as a review
+    assert any(e.object_type == "calibration.specification" for e in response.context["events"])
+    assert any(entry["record"].startswith("Specification of") for entry in response.context["entries"])
+    assert "Model check decided by reviewer" in html
+    assert "Review by reviewer" in html and html.count("Review by reviewer") < kinds.count("review")
+    # a time among the changes to the second, in UTC, not as stored
+    superseded = next(c for e in response.context["entries"] for c in e["changes"] if c[0] == "superseded_at")
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC", superseded[2])
+    # a plate's file by its name and plate, as the changes name it
+    assert "R-table I-II.csv (plate 1A)" in html and "r table" not in html
     # no event's data dumped here: each links to its rows of the log, where it is folded
     assert "&quot;" not in html and "its data in the log" in html
 

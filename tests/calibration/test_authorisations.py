@@ -162,3 +162,25 @@ def test_an_authorisation_is_not_backdated(client, admin):
         "account": signer.pk, "work": "sign", "valid_from": "2020-01-01"})
     assert page.status_code == 400 and "starts on the day it is granted or later" in page.content.decode()
     assert not Authorisation.objects.filter(user=signer).exists()
+
+
+def test_a_staff_row_saved_as_it_was_writes_nothing(admin, people, client):
+    """#31, 1 (an outside tester): "Save" on an unchanged staff row said "Saved", recorded an event whose
+    before and after were the same, and added history rows."""
+    from calibration.models import StaffProfile
+
+    tech = people["tech"]
+    StaffProfile.objects.update_or_create(user=tech, defaults={"title": "Technician"})
+    client.force_login(admin)
+    events, histories = AuditEvent.objects.count(), User.history.count()  # the user's history (calibration/models)
+    grants = Authorisation.objects.count()
+    response = client.post(reverse("calibration:staff-edit", args=[tech.pk]),
+                           {"roles": [TECHNICIAN], "active": "on", "title": " Technician "}, follow=True)
+    assert [str(m) for m in response.context["messages"]] == ["Nothing changed: the account tech is as it was."]
+    assert AuditEvent.objects.count() == events and Authorisation.objects.count() == grants
+    assert User.history.count() == histories
+    # a real change still saves, with its event
+    response = client.post(reverse("calibration:staff-edit", args=[tech.pk]),
+                           {"roles": [TECHNICIAN], "active": "on", "title": "Senior technician"}, follow=True)
+    assert [str(m) for m in response.context["messages"]] == ["Saved the account tech."]
+    assert AuditEvent.objects.filter(data__action="account changed").count() >= 1

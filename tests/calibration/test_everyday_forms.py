@@ -88,3 +88,23 @@ def test_a_revisions_copied_files_show_when_and_by_whom_they_were_first_uploaded
     copied = timezone.localtime(copy.uploaded_at, datetime.UTC).strftime("%Y-%m-%d %H:%M")
     assert (f"{first} UTC by {original.uploaded_by.username} <span class=\"small muted\">(copied into this "
             f"revision {copied})</span>") in html
+
+
+def test_a_date_in_the_future_is_refused_and_nothing_is_saved(client, lab_setup, people):
+    """An outside tester entered 9999-12-31 as the calibration date: accepted, and the equipment check then
+    judged the equipment on a day that has not come."""
+    calibration = new_calibration(lab_setup, user=people["tech"], upload=False)
+    before = (calibration.received_on, calibration.calibrated_on)
+    client.force_login(people["tech"])
+    response = client.post(reverse("calibration:calibration-edit", args=[calibration.pk]), {
+        "camera": calibration.camera_id, "configuration": calibration.configuration_id,
+        "received_on": calibration.received_on or "", "calibrated_on": "9999-12-31", "temperature_c": "20.5"})
+    assert response.status_code == 400
+    assert "9999-12-31 is in the future" in response.content.decode()
+    calibration.refresh_from_db()
+    assert (calibration.received_on, calibration.calibrated_on) == before
+    tomorrow = timezone.localdate() + datetime.timedelta(days=1)  # a lab east of UTC: its today is allowed
+    response = client.post(reverse("calibration:calibration-edit", args=[calibration.pk]), {
+        "camera": calibration.camera_id, "configuration": calibration.configuration_id,
+        "calibrated_on": tomorrow.isoformat(), "temperature_c": "20.5"})
+    assert response.status_code == 302

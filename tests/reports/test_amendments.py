@@ -3,6 +3,7 @@ calibration, a draft copy that the technician corrects and that is reviewed and 
 certificate states what it amends, why, and what changed, while the earlier PDF stays as issued."""
 
 import hashlib
+import re
 import subprocess
 
 import pytest
@@ -105,12 +106,13 @@ def test_the_corrected_revision_is_reviewed_signed_and_states_what_changed(wrong
     assert REASON in text
     # the CFL as the certificate prints it (0.001 mm), one digit more only where both would read alike, said
     # so; its change in µm with its sign and a true minus
-    places = 4 if round(old_cfl, 3) == round(new_cfl, 3) else 3
+    places = 4 if (round(old_cfl, 3) == round(new_cfl, 3)
+                   or round(round(new_cfl, 3) - round(old_cfl, 3), 3) != round(new_cfl - old_cfl, 3)) else 3
     change = f"{(new_cfl - old_cfl) * 1000:+.1f}".replace("-", "−")
     lines = [" ".join(line.split()) for page in pdf_pages(bytes(amendment.pdf), tmp_path, layout=True)
              for line in page.splitlines()]
     assert f"CFL (mm){' *' if places == 4 else ''} {old_cfl:.{places}f} {new_cfl:.{places}f} {change} µm" in lines
-    assert ("one digit more than elsewhere" in text) == (places == 4)
+    assert ("one digit more than elsewhere" in text) == any(re.match(r".+\) \* ", line) for line in lines)
     assert "Files replaced: plate 1A r-table I-II: I-II.csv" in text
     assert "changes no result" not in text
     # the earlier certificate's calibration says what corrected it; the revision is not issued twice
@@ -240,6 +242,10 @@ def test_the_page_opens_a_revision_and_shows_it_on_both_calibrations(wrongly_iss
     ("mm", 153.28561, 153.28572, ("153.2856", "153.2857", "+0.1 µm", True)),
     ("mm", 153.2910, 153.2886, ("153.291", "153.289", "−2.4 µm", False)),  # a true minus
     ("µm", -108.74, -108.92, ("−108.7", "−108.9", "−0.2 µm", False)),
+    # printed 9.3 -> 9.1 would differ by 0.2 while the figure moved 0.12: one digit more, the change too
+    ("µm", 9.26, 9.14, ("9.26", "9.14", "−0.12 µm", True)),
+    # U(CFL) in mm as Results print it: 0.005 -> 0.005 reads alike, one digit more
+    ("mm", 0.00461, 0.00472, ("0.0046", "0.0047", "+0.1 µm", True)),
     ("", 1.80, 1.85, ("1.80", "1.85", "+0.05", False)),
     ("mm", None, 0.006, ("not stated", "0.006", "", False)),
 ])

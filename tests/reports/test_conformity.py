@@ -93,7 +93,7 @@ def test_a_cfl_inside_the_guard_band_is_printed_with_each_rule(two_plates, peopl
     layout = subprocess.run(["pdftotext", "-layout", str(path), "-"], capture_output=True, check=True,
                             text=True).stdout
     combined = next(line for line in layout.splitlines() if line.strip().startswith("Combined"))
-    assert combined.split()[-1] == f"{total:.4f}", combined
+    assert combined.split()[-1] == f"{total * 1000:.1f}", combined  # in µm, as every distortion (#31, 4)
     # the largest distortion, far inside 500 um, conforms by either rule
     assert "Largest |distortion|" in text and text.count("Conforms") >= 1
 

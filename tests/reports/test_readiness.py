@@ -132,7 +132,10 @@ def test_each_blocking_item_refuses_each_step(calibration, people, settings, blo
 
 
 def test_a_calibrator_due_after_the_calibration_and_one_without_a_date(calibration, people):
-    assert "calibrator_due_unknown" in keys(calibration, blocking=False)
+    assert "calibrator_due_unknown" not in keys(calibration) + keys(calibration, False)  # due 2027-01-10
+    CalibratorConfiguration.objects.filter(pk=calibration.configuration_id).update(calibration_due=None)
+    calibration.configuration.refresh_from_db()
+    assert "calibrator_due_unknown" in keys(calibration)  # no date: not shown in calibration, it blocks (#31, 1)
     CalibratorConfiguration.objects.filter(pk=calibration.configuration_id).update(
         calibration_due=calibration.calibrated_on)
     calibration.configuration.refresh_from_db()
