@@ -486,6 +486,11 @@ def plate_rtables_history(plate: Plate) -> QuerySet[RTable]:
             .order_by("diameter", "-uploaded_at", "-id"))
 
 
+def active_rtables_received(plate: Plate) -> QuerySet[RTable]:
+    """The plate's active r-tables, each with when and by whom it was first received (a revision's copy)."""
+    return active_rtables(plate).select_related("uploaded_by").annotate(**_first_upload(RTable, plate))
+
+
 def plate_fiducials_history(plate: Plate) -> QuerySet[FiducialFile]:
     return (plate.fiducial_files.select_related("uploaded_by").annotate(**_first_upload(FiducialFile, plate))
             .order_by("-uploaded_at", "-id"))

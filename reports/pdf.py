@@ -25,7 +25,7 @@ from calibration.certification import NotCertifiable, certified_figures_and_key,
 from calibration.conformity import calibration_conformity
 from calibration.readiness import named_readings, needs_decision
 from calibration.selectors import (
-    active_rtables,
+    active_rtables_received,
     calibration_conditions,
     calibration_summary,
     equipment_used,
@@ -93,7 +93,7 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
             ],
             "rtables": [(r, bytes(r.content).decode("utf-8-sig", errors="replace") if not
                          bytes(r.content).startswith(b"PK") else None)
-                        for r in active_rtables(item.plate)],
+                        for r in active_rtables_received(item.plate)],
         })
     try:
         (certified, key), certified_error = certified_figures_and_key(calibration), ""

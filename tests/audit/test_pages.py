@@ -1,6 +1,7 @@
 """The auditor's pages: search the event log, export it safely, and read a record's timeline."""
 
 import csv
+import datetime
 import io
 import re
 
@@ -121,7 +122,8 @@ def test_a_certificate_timeline_lists_its_revisions_and_events(client, db, seed_
         calibrator=__import__("calibration.models", fromlist=["Calibrator"]).Calibrator.objects.create(
             name="C", serial="C-T"),
         file=services.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
-        uncertainties={"expansion_ppm_per_k": 0.0})
+        uncertainties={"expansion_ppm_per_k": 0.0}, calibrated_on=datetime.date(2026, 1, 10),
+        calibration_due=datetime.date(2027, 1, 10))  # in calibration on the calibration's date
     calibration = accepted(new_calibration(configuration, seed_dir, people["tech"]), people)
     certificate = workflow.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
     workflow.certificate_amend(certificate=certificate, user=people["signatory"], password=PASSWORD, reason="typo")

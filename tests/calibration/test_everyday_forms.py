@@ -5,6 +5,7 @@ with the time and person that first uploaded them."""
 
 import datetime
 import re
+import subprocess
 
 import pytest
 from django.urls import reverse
@@ -12,6 +13,7 @@ from django.utils import timezone
 
 from calibration import services as lab
 from calibration.models import Equipment
+from reports import drafts
 from reports import services as workflow
 from tests.factories import a_comparator, issue, new_calibration, seed_files
 
@@ -108,3 +110,15 @@ def test_a_date_in_the_future_is_refused_and_nothing_is_saved(client, lab_setup,
         "camera": calibration.camera_id, "configuration": calibration.configuration_id,
         "calibrated_on": tomorrow.isoformat(), "temperature_c": "20.5"})
     assert response.status_code == 302
+
+
+def test_a_revisions_draft_states_its_files_first_reception(issued_long_ago, people, tmp_path):
+    certificate, original = issued_long_ago
+    revision = workflow.amendment_open(certificate=certificate, user=people["signatory"], reason="a typo in r")
+    path = tmp_path / "draft.pdf"
+    path.write_bytes(drafts.draft_pdf(revision))
+    text = " ".join(subprocess.run(["pdftotext", str(path), "-"], capture_output=True, check=True,
+                                   text=True).stdout.split())
+    first = timezone.localtime(original.uploaded_at, datetime.UTC).strftime("%Y-%m-%d %H:%M")
+    assert f"SHA-256 {original.sha256}; uploaded {first} UTC by {original.uploaded_by.username} (copied into this " \
+           "revision" in text

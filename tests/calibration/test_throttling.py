@@ -44,7 +44,8 @@ def test_the_signing_password_locks_too(client, db, seed_dir):
     configuration = lab.calibrator_configuration_create(
         calibrator=Calibrator.objects.create(name="C", serial="C-1"),
         file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
-        uncertainties={"expansion_ppm_per_k": 0.0})
+        uncertainties={"expansion_ppm_per_k": 0.0}, calibrated_on=datetime.date(2026, 1, 10),
+        calibration_due=datetime.date(2027, 1, 10))  # in calibration on the calibration's date
     calibration = accepted(new_calibration(configuration, seed_dir, people["tech"]), people)
     client.force_login(people["signatory"])
     url = reverse("reports:issue", args=[calibration.pk])

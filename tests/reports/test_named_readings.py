@@ -126,6 +126,9 @@ def test_away_from_20_degrees_the_expansion_must_be_stated(people):
 def test_outside_a_demo_an_input_without_evidence_blocks(calibration, settings):
     """#30, 4: every Type B input names its evidence; outside a demo one without it blocks, in a demo it is
     printed as illustrative."""
+    # the configuration's evidence is its traceability with its calibration date: here without the date
+    lab.record_update(obj=calibration.configuration, fields={"calibrated_on": None}, user=None)
+    calibration.refresh_from_db()
     items = {item.key: item for item in readiness(calibration).items}
     assert not items["inputs_illustrative"].blocking and "inputs_without_evidence" not in items
     settings.LAB_DEMO = False
