@@ -91,10 +91,11 @@ def table3(result: dict):
 
 
 def table4(semi: dict):
-    """Table 4 of a plate: the distortion of each semi-diagonal by Part 1 and their average (mm)."""
+    """Table 4 of a plate: the distortion of each semi-diagonal by Part 1 and their average (µm, as every
+    distortion the certificate states; Washer's working Tables 5 and 8 keep his mm)."""
     columns = ([Column(("β", "(°)"), "decimal")] + [Column(("Semi-diagonal", bank)) for bank in semi["banks"]]
                + [Column(("Average", ""))])
-    return typeset(columns, [[[beta(r["beta_deg"])] + [mm(v) for v in r["values"]] + [mm(r["average"])]
+    return typeset(columns, [[[beta(r["beta_deg"])] + [um(v) for v in r["values"]] + [um(r["average"])]
                               for r in semi["rows"]]])
 
 

@@ -61,6 +61,14 @@ def test_pdf_text_has_number_pages_results_signatory_and_uncertainty(issued, tmp
     rows = certified["distortion_at_angles"] or certified["distortion"]
     distortion = " ".join(f"{row['mm']['value'] * 1000:.1f}".replace("-", "−") for row in rows)
     assert distortion in " ".join(text.split())
+    # Table 4 of plate 1A in µm, as every distortion the certificate states (#31, 4): the average at 30°
+    from calibration import reduction as core
+
+    semi = core.semi_diagonal_distortion(issued.calibration.plates.get().reductions.first().result)
+    row = next(r for r in semi["rows"] if r["beta_deg"] == 30.0)
+    values = [f"{v * 1000:.1f}".replace("-", "−") for v in [*row["values"], row["average"]]]
+    assert "Table 4. Plate 1A: distortion of each semi-diagonal by Part 1 (µm)" in text
+    assert re.search(r"30\.0\s+" + r"\s+".join(map(re.escape, values)), text), values
     # Table 8 of plate 1A, I-II side I at 45 degrees: columns 1-7 (true minus signs)
     assert re.search(r"Bank I\s+45\s+−0\.829\s+0\.677\s+−0\.151\s+−0\.172\s+0\.020\s+0\.058\s+−0\.114", text)
     flat = body_text(pages)  # phrases may wrap across lines and pages
