@@ -379,14 +379,14 @@ class Calibration(models.Model):
 
     def clean(self):
         # The one place of this rule: the page's form and the API's serializer both call it.
-        if self.received_on and self.calibrated_on and self.calibrated_on < self.received_on:
-            raise ValidationError({"calibrated_on": "The calibration date is before the date the camera was received."})
         latest = timezone.localdate() + datetime.timedelta(days=1)  # a day's grace for a lab east of UTC
-        for name in ("received_on", "calibrated_on"):
+        for name in ("received_on", "calibrated_on"):  # first: a date to come is the error, not their order
             day = getattr(self, name)
             if day and day > latest:
                 raise ValidationError({name: f"{day:%Y-%m-%d} is in the future: a date the camera was received "
                                              "or calibrated on has passed."})
+        if self.received_on and self.calibrated_on and self.calibrated_on < self.received_on:
+            raise ValidationError({"calibrated_on": "The calibration date is before the date the camera was received."})
         self._check_equipment()
         try:
             readings = self.resolving_power_readings()

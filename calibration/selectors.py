@@ -15,6 +15,7 @@ from statistics import mean
 from django.contrib.auth.models import User
 from django.core.cache import caches
 from django.db.models import CharField, Count, DateTimeField, OuterRef, Prefetch, Q, QuerySet, Subquery, Value
+from django.db.models.functions import Concat, Trim
 from django.utils import timezone
 
 from calibration import reduction as core
@@ -317,20 +318,25 @@ def calibrations_list(*, search: str = "", status: str = "", sort: str = "-creat
         # Find the cameras first (thousands of rows), then their calibrations by index; or a certificate's
         # number (CAL-2026-0002), which finds the calibrations it was issued from (every revision's)
         cameras = _search(Camera.objects.all(), search, ("serial", "make", "model", "customer__name"))
-        number = _certificate_number(search)
-        numbered = Calibration.objects.filter(certificates__number__icontains=number) if number else \
-            Calibration.objects.none()
+        number, revision = _certificate_number(search)
+        numbered = Calibration.objects.none()
+        if number:  # one filter(): the number and the revision of one certificate
+            numbered = Calibration.objects.filter(certificates__number__icontains=number, **(
+                {"certificates__revision": revision} if revision is not None else {}))
         numbered = numbered.values("pk")
         queryset = queryset.filter(Q(camera__in=cameras.values("pk")) | Q(pk__in=numbered))
     return _sorted(queryset, sort, CALIBRATION_SORTS, "-created")
 
 
-def _certificate_number(search: str) -> str:
-    """A certificate number as a person may type it: "CAL-2026-0002 rev 1", "CAL-2026-0002-rev1" (a PDF's
-    name), or a part of it ("2026-0002", "0002"): the number's own part, to be found within the numbers."""
-    text = search.strip()
-    text = re.sub(r"(?i)[\s_-]*(rev(ision)?|amendment)[\s_-]*\d+(\.pdf)?$", "", text)
-    return re.sub(r"(?i)\.pdf$", "", text).strip()
+def _certificate_number(search: str) -> tuple[str, int | None]:
+    """A certificate number as a person may type it: "CAL-2026-0002 rev 1", "CAL-2026-0002, rev. 1",
+    "CAL-2026-0002-rev1" (a PDF's name), or a part of it ("2026-0002", "0002"): the number's own part, to be
+    found within the numbers, and the revision when one is named."""
+    text = re.sub(r"(?i)\.pdf$", "", search.strip())
+    found = re.search(r"(?i)[\s,_-]*(rev(ision)?|amendment)\.?[\s_-]*(\d+)$", text)
+    if found is None:
+        return text.strip(), None
+    return text[:found.start()].strip(" ,"), int(found.group(3))
 
 
 def calibrations_recent(limit: int = 10) -> QuerySet[Calibration]:
@@ -474,11 +480,14 @@ def _first_upload(model, plate: Plate) -> dict:
         calibration = calibration.revises
     if not earlier:
         return {"received_at": Value(None, output_field=DateTimeField()),
-                "received_by": Value(None, output_field=CharField())}
+                "received_by": Value(None, output_field=CharField()),
+                "received_by_name": Value(None, output_field=CharField())}
     first = model.objects.filter(stored_as=OuterRef("stored_as"), plate__calibration_id__in=earlier,
                                  plate__label=plate.label).order_by("uploaded_at", "id")
+    name = Trim(Concat("uploaded_by__first_name", Value(" "), "uploaded_by__last_name", output_field=CharField()))
     return {"received_at": Subquery(first.values("uploaded_at")[:1]),
-            "received_by": Subquery(first.values("uploaded_by__username")[:1])}
+            "received_by": Subquery(first.values("uploaded_by__username")[:1]),
+            "received_by_name": Subquery(first.annotate(name=name).values("name")[:1])}
 
 
 def plate_rtables_history(plate: Plate) -> QuerySet[RTable]:

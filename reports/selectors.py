@@ -191,28 +191,30 @@ _PRINTED = {"mm": 3, "µm": 1, "": 2}
 
 def change_row(key, label, unit, was, now) -> dict | None:
     """One figure of the change table, in the certificate's own digits (reduction_format): the values as the
-    certificate prints them, one digit more (``finer``) where their printed difference would not be their
-    change (they would read alike, or rounding would move them apart by more or less); the change in µm for a
-    figure in mm. None when the figure did not move at the change's digits."""
+    certificate prints them and their change as the difference of the printed values (so that the row's
+    arithmetic holds as read), in µm for a figure in mm. A figure in mm takes one digit more (``finer``) where
+    its printed values would read alike though it moved; None when it did not move at the digits printed."""
     places = _PRINTED.get(unit, 2)
-    change = None if was is None or now is None else now - was
     change_unit = "µm" if unit == "mm" else unit
-    change_shown = None if change is None else change * (1000.0 if unit == "mm" else 1.0)
-    change_places = 1 if change_unit == "µm" else places
-    if change_shown is not None and round(abs(change_shown), change_places) == 0:
+    if was is None or now is None:
+        return {"key": key, "label": label, "unit": unit, "old": was, "new": now, "change": None, "finer": False,
+                "old_text": "not stated" if was is None else fixed(was, places),
+                "new_text": "not stated" if now is None else fixed(now, places), "change_text": ""}
+    # a figure in mm may take one more digit (its change is printed at 0.1 µm anyway); others are listed as
+    # they print
+    for shown in ((places, places + 1) if unit == "mm" else (places,)):
+        old, new = round(was, shown), round(now, shown)
+        if old != new:
+            break
+    else:
         return None
-    # one digit more where the printed figures' difference would not be the change at their digits (they read
-    # alike though the figure moved, or rounding moved them apart by more or less than it moved)
-    finer = change is not None and (round(was, places) == round(now, places) or
-                                    round(round(now, places) - round(was, places), places) != round(change, places))
-    shown = places + 1 if finer else places
-    if finer and change_unit == unit:
-        change_places = shown
-    return {"key": key, "label": label, "unit": unit, "old": was, "new": now, "change": change, "finer": finer,
-            "old_text": "not stated" if was is None else fixed(was, shown),
-            "new_text": "not stated" if now is None else fixed(now, shown),
-            "change_text": "" if change is None else
-            _signed(change_shown, change_places) + (f" {change_unit}" if change_unit else "")}
+    if unit == "mm":  # a focal length or a position moves by micrometres
+        change, change_places = (new - old) * 1000.0, shown - 3
+    else:
+        change, change_places = new - old, shown
+    return {"key": key, "label": label, "unit": unit, "old": was, "new": now, "change": now - was,
+            "finer": shown > places, "old_text": fixed(was, shown), "new_text": fixed(now, shown),
+            "change_text": _signed(change, change_places) + (f" {change_unit}" if change_unit else "")}
 
 
 def _signed(value: float, places: int) -> str:

@@ -88,7 +88,8 @@ def test_a_revisions_copied_files_show_when_and_by_whom_they_were_first_uploaded
     html = client.get(revision.plates.get().get_absolute_url()).content.decode()
     first = timezone.localtime(original.uploaded_at, datetime.UTC).strftime("%Y-%m-%d %H:%M")
     copied = timezone.localtime(copy.uploaded_at, datetime.UTC).strftime("%Y-%m-%d %H:%M")
-    assert (f"{first} UTC by {original.uploaded_by.username} <span class=\"small muted\">(copied into this "
+    name = original.uploaded_by.get_full_name() or original.uploaded_by.username  # a name, as everywhere
+    assert (f"{first} UTC by {name} <span class=\"small muted\">(copied into this "
             f"revision {copied})</span>") in html
 
 
@@ -103,6 +104,11 @@ def test_a_date_in_the_future_is_refused_and_nothing_is_saved(client, lab_setup,
         "received_on": calibration.received_on or "", "calibrated_on": "9999-12-31", "temperature_c": "20.5"})
     assert response.status_code == 400
     assert "9999-12-31 is in the future" in response.content.decode()
+    # a received date to come is said as such, not as "before the date received" (a second tester)
+    response = client.post(reverse("calibration:calibration-edit", args=[calibration.pk]), {
+        "camera": calibration.camera_id, "configuration": calibration.configuration_id,
+        "received_on": "9999-12-30", "calibrated_on": calibration.calibrated_on or "", "temperature_c": "20.5"})
+    assert response.status_code == 400 and "9999-12-30 is in the future" in response.content.decode()
     calibration.refresh_from_db()
     assert (calibration.received_on, calibration.calibrated_on) == before
     tomorrow = timezone.localdate() + datetime.timedelta(days=1)  # a lab east of UTC: its today is allowed
@@ -120,5 +126,5 @@ def test_a_revisions_draft_states_its_files_first_reception(issued_long_ago, peo
     text = " ".join(subprocess.run(["pdftotext", str(path), "-"], capture_output=True, check=True,
                                    text=True).stdout.split())
     first = timezone.localtime(original.uploaded_at, datetime.UTC).strftime("%Y-%m-%d %H:%M")
-    assert f"SHA-256 {original.sha256}; uploaded {first} UTC by {original.uploaded_by.username} (copied into this " \
-           "revision" in text
+    name = original.uploaded_by.get_full_name() or original.uploaded_by.username
+    assert f"SHA-256 {original.sha256}; uploaded {first} UTC by {name} (copied into this revision" in text

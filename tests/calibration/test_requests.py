@@ -162,10 +162,12 @@ def test_staff_find_a_calibration_by_its_certificate_number(client, issued, peop
     assert "None." not in client.get(reverse("calibration:calibrations"), {"q": issued.number}).content.decode()
     assert "None." in client.get(reverse("calibration:calibrations"), {"q": "CAL-1999-0001"}).content.decode()
     # as a person types it (#31, 12): a part of the number, with its revision, or the PDF's name
-    for typed in (issued.number[-4:], issued.number[4:], f"{issued.number} rev 0", f"{issued.number}-rev1.pdf"):
+    for typed in (issued.number[-4:], issued.number[4:], f"{issued.number} rev 0", f"{issued.number}, rev. 0",
+                  f"{issued.number}.pdf"):
         page = client.get(reverse("calibration:calibrations"), {"q": typed}).content.decode()
         assert f'href="{issued.calibration.get_absolute_url()}"' in page, typed
-    assert "None." in client.get(reverse("calibration:calibrations"), {"q": "rev 1"}).content.decode()
+    for typed in ("rev 1", f"{issued.number} rev 1", f"{issued.number}-rev1.pdf"):  # no revision 1 yet
+        assert "None." in client.get(reverse("calibration:calibrations"), {"q": typed}).content.decode(), typed
 
 
 def test_plates_show_their_parameters_and_a_mixed_mean_says_so(client, lab_setup, people):

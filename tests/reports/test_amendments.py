@@ -105,15 +105,16 @@ def test_the_corrected_revision_is_reviewed_signed_and_states_what_changed(wrong
     assert f"Amendment 1 to certificate {wrongly_issued.number}" in text
     assert REASON in text
     # the CFL as the certificate prints it (0.001 mm), one digit more only where both would read alike, said
-    # so; its change in µm with its sign and a true minus
-    places = 4 if (round(old_cfl, 3) == round(new_cfl, 3)
-                   or round(round(new_cfl, 3) - round(old_cfl, 3), 3) != round(new_cfl - old_cfl, 3)) else 3
-    change = f"{(new_cfl - old_cfl) * 1000:+.1f}".replace("-", "−")
+    # so; its change the difference of the printed figures, in µm, signed, with a true minus
+    places = 4 if round(old_cfl, 3) == round(new_cfl, 3) else 3
+    printed = round(new_cfl, places) - round(old_cfl, places)
+    change = f"{printed * 1000:+.{places - 3}f}".replace("-", "−")
     lines = [" ".join(line.split()) for page in pdf_pages(bytes(amendment.pdf), tmp_path, layout=True)
              for line in page.splitlines()]
     assert f"CFL (mm){' *' if places == 4 else ''} {old_cfl:.{places}f} {new_cfl:.{places}f} {change} µm" in lines
     assert ("one digit more than elsewhere" in text) == any(re.match(r".+\) \* ", line) for line in lines)
-    assert "Files replaced: plate 1A r-table I-II: I-II.csv" in text
+    # (a hyphen at a line's end is taken for a soft one by pdftotext: "I-" + "II" may read "III")
+    assert re.search(r"Files replaced: plate 1A r-table I-?II: I-II\.csv", text)
     assert "changes no result" not in text
     # the earlier certificate's calibration says what corrected it; the revision is not issued twice
     assert original_history(wrongly_issued.calibration)[-1].startswith(f"{wrongly_issued.number} amendment 1")
@@ -137,10 +138,11 @@ def test_an_amended_certificate_with_a_conformity_statement_holds_its_results_an
     pages = [" ".join(page.split()) for page in pdf_pages(bytes(amendment.pdf), tmp_path)]
     first, second = pages[0], pages[1]
     cfl = amendment.certified.result["cfl_mm"]
-    change = (cfl["value"] - wrongly_issued.certified.result["cfl_mm"]["value"]) * 1000
     assert f"{cfl['value']:.3f} ± {cfl['expanded_uncertainty']:.3f} mm" in first
     assert "Signed by Signatory Tester, Signatory" in first
-    shown = f"{change:+.1f}".replace("-", "−")
+    was, now = wrongly_issued.certified.result["cfl_mm"]["value"], cfl["value"]
+    places = 4 if round(was, 3) == round(now, 3) else 3  # the printed change: the printed figures' difference
+    shown = f"{(round(now, places) - round(was, places)) * 1000:+.{places - 3}f}".replace("-", "−")
     assert (f"What changed: plate 1A r-table I-II replaced; CFL {shown} µm" in first
             and "; see page 2." in first)
     assert reason not in first and reason[:150] in first and "(in full on page 2)" in first
@@ -240,10 +242,13 @@ def test_the_page_opens_a_revision_and_shows_it_on_both_calibrations(wrongly_iss
 @pytest.mark.parametrize("unit, was, now, expected", [
     # a CFL that moved 0.1 µm reads alike at 0.001 mm: one digit more, flagged; the change in µm
     ("mm", 153.28561, 153.28572, ("153.2856", "153.2857", "+0.1 µm", True)),
-    ("mm", 153.2910, 153.2886, ("153.291", "153.289", "−2.4 µm", False)),  # a true minus
+    # the change is the difference of the figures as printed: 153.291 -> 153.289 is −2 µm (a true minus)
+    ("mm", 153.2910, 153.2886, ("153.291", "153.289", "−2 µm", False)),
     ("µm", -108.74, -108.92, ("−108.7", "−108.9", "−0.2 µm", False)),
-    # printed 9.3 -> 9.1 would differ by 0.2 while the figure moved 0.12: one digit more, the change too
-    ("µm", 9.26, 9.14, ("9.26", "9.14", "−0.12 µm", True)),
+    # an outside tester's row: 9.26 -> 9.14 printed 9.3 -> 9.1 read as a change of −0.2
+    ("µm", 9.26, 9.14, ("9.3", "9.1", "−0.2 µm", False)),
+    # and another's: moved −0.037 µm, yet printed 65.0 -> 64.9 on page 1: listed, as printed
+    ("µm", 64.9512, 64.9142, ("65.0", "64.9", "−0.1 µm", False)),
     # U(CFL) in mm as Results print it: 0.005 -> 0.005 reads alike, one digit more
     ("mm", 0.00461, 0.00472, ("0.0046", "0.0047", "+0.1 µm", True)),
     ("", 1.80, 1.85, ("1.80", "1.85", "+0.05", False)),
@@ -255,8 +260,30 @@ def test_a_changed_figure_is_printed_in_the_certificates_digits(unit, was, now, 
 
 
 def test_a_figure_that_moved_less_than_its_printed_change_is_not_listed():
-    assert selectors.change_row("k", "CFL", "mm", 153.28561, 153.28564) is None  # 0.03 µm
+    # an outside tester's CFL: 153.285584 -> 153.285636 reads 153.2856 twice: not listed, not "+0.1 µm"
+    assert selectors.change_row("k", "CFL", "mm", 153.285584, 153.285636) is None
     assert selectors.change_row("k", "σ̂₀", "", 1.801, 1.804) is None
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_every_listed_change_is_the_difference_of_its_printed_figures(seed):
+    """Whatever the figures, a row's arithmetic holds as read: printed new − printed old = printed change."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    for unit, scale in (("mm", 153.0), ("µm", 100.0), ("", 2.0)):
+        for _ in range(500):
+            was = scale * rng.uniform(-1, 1)
+            now = was + rng.choice([1e-5, 1e-4, 1e-3, 1e-2, 0.1]) * rng.normal()
+            row = selectors.change_row("k", "x", unit, was, now)
+            if row is None:
+                continue
+            def value(text):
+                return float(text.replace("−", "-"))
+            old, new = value(row["old_text"]), value(row["new_text"])
+            change = value(row["change_text"].split()[0].replace("+", ""))
+            assert old != new
+            assert change == pytest.approx((new - old) * (1000 if unit == "mm" else 1), abs=1e-9), row
 
 
 def test_the_cameras_history_greys_a_superseded_calibration_and_draws_one_point_per_certificate(
