@@ -136,3 +136,17 @@ def test_plates_that_agree_budget_no_spread(seed_calibrator):
     assert not any(line.source.startswith("reproducibility") for line in adjustment.budget)
     assert all(abs(plate.alone["en"]["cfl"]) < 1 for plate in adjustment.plates)
     assert adjustment.outlier_test["statistic"] == "w (Baarda)" and not adjustment.outliers
+
+
+NOISE_ONLY_CALIBRATIONS = 400
+
+
+def test_the_f_test_rejects_the_radial_model_of_a_radial_lens_at_its_level(seed_calibrator):
+    """#32, 3: the F test's level checked by what it does, not by its constant. A radially symmetric lens
+    (each calibration's own), noise only, 400 seeded calibrations of plates at 0 and 180 degrees: the F test at
+    the 1 % level adopts the 2-theta term in 0 to 3 % of them (4 expected; more than 12 has a probability
+    below 1e-3 if the test holds its level)."""
+    rng = np.random.default_rng(2026)
+    adopted = sum(simulate(seed_calibrator, rng, tip_deg=15.5 / 60)[0]["distortion_model"]["asymmetry_used"]
+                  for _ in range(NOISE_ONLY_CALIBRATIONS))
+    assert adopted / NOISE_ONLY_CALIBRATIONS <= 0.03, adopted
