@@ -257,7 +257,7 @@ def coverage(calibrator, seed, count, tip_deg, **effects) -> dict:
         for name, quantity, true in pairs:
             z.setdefault(f"_covered {name}", []).append(
                 abs(quantity["value"] - true) <= quantity["expanded_uncertainty"])
-    result = {name: (float(np.mean(z[f"_covered {name}"])), float(np.mean(values)))
+    result = {name: (float(np.mean(z[f"_covered {name}"])), float(np.mean(values)), float(np.mean(np.square(values))))
               for name, values in z.items() if not name.startswith("_")}
     return result | {READINGS_NAMED: named / count}
 
@@ -270,6 +270,10 @@ READINGS_NAMED = "readings named"
 # (2.9 binomial standard deviations each side of 95 %).
 COVERAGE_WINDOW = (0.93, 0.97)
 CALIBRATIONS = 1000
+# The mean of z^2 = (error / u)^2 per quantity: 1 where u is right, with a standard deviation of sqrt(2 / 1000)
+# = 0.045 over 1,000 calibrations; the window is 3 of them each side (#32, 3: the test states its resolution).
+# Seen: 0.90 to 1.09 over the cases below and the decentring case of test_systematics.
+Z2_WINDOW = (1 - 3 * math.sqrt(2 / CALIBRATIONS), 1 + 3 * math.sqrt(2 / CALIBRATIONS))
 
 # Each case: the set-up's tip, and what r cannot see drawn at a stated size that the adjustment is given: a 5 um
 # dome of each plate's emulsion, a 5 ppm comparator scale (r and marks), a 10" change of the set-up's tip
@@ -294,9 +298,10 @@ def test_95_percent_intervals_cover_the_truth_of_1000_noisy_calibrations(seed_ca
     assert result.pop(READINGS_NAMED) <= 0.05
     if "orientations" in options:
         assert "x" not in result and "PPA x (fiducial)" not in result and "symmetry x (fiducial)" in result
-    for name, (covered, mean_z) in result.items():
+    for name, (covered, mean_z, mean_z2) in result.items():
         assert COVERAGE_WINDOW[0] <= covered <= COVERAGE_WINDOW[1], (case, name, covered)
         assert abs(mean_z) < 0.25, (case, name, mean_z)
+        assert Z2_WINDOW[0] <= mean_z2 <= Z2_WINDOW[1], (case, name, mean_z2)  # u neither too small nor too large
 
 
 def test_seed_plates_1A_and_2B(seed_calibrator, seed_plates):

@@ -12,6 +12,7 @@ from tests.reduction.test_adjustment import (
     LENS,
     NOMINAL,
     READINGS_NAMED,
+    Z2_WINDOW,
     coverage,
     simulate,
 )
@@ -67,9 +68,10 @@ def test_decentring_at_its_stated_bound_is_covered(seed_calibrator):
     assert result.pop(READINGS_NAMED) <= 0.05
     for name in ("x", "y", "symmetry x (fiducial)", "symmetry y (fiducial)"):
         assert result.pop(name)[0] >= 0.95, name
-    for name, (covered, mean_z) in result.items():
+    for name, (covered, mean_z, mean_z2) in result.items():
         assert COVERAGE_WINDOW[0] <= covered <= COVERAGE_WINDOW[1], (name, covered)
         assert abs(mean_z) < 0.25, (name, mean_z)
+        assert Z2_WINDOW[0] <= mean_z2 <= Z2_WINDOW[1], (name, mean_z2)
 
 
 BLUNDER_CALIBRATIONS = 200
