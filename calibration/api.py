@@ -20,7 +20,6 @@ from calibration import reduction as core
 from calibration import selectors, services
 from calibration.certification import NotCertifiable, certified_figures
 from calibration.clients import client_address
-from calibration.forms import MAX_FILES_PER_UPLOAD
 from calibration.models import ApiToken, Calibration, Calibrator, Camera, Customer, Plate, Reduction
 from calibration.parsers import StrictJSONParser
 from calibration.permissions import LAB_ADMIN, TECHNICIAN
@@ -435,7 +434,7 @@ class PlateDetail(generics.RetrieveAPIView):
 
 class RTableUploadSerializer(serializers.Serializer):
     files = serializers.ListField(child=serializers.FileField(allow_empty_file=True), min_length=1,
-                                  max_length=MAX_FILES_PER_UPLOAD)
+                                  max_length=core.MAX_FILES_PER_UPLOAD)
     fit_min_deg = serializers.FloatField(default=core.DEFAULT_FIT_MIN_DEG, min_value=0.0,
                                          max_value=core.MAX_FIT_MIN_DEG)
     cfl_criterion = serializers.ChoiceField(choices=core.CFL_CRITERIA, default=core.DEFAULT_CFL_CRITERION)

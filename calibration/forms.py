@@ -20,10 +20,9 @@ from calibration.models import (
     Plate,
     Specification,
 )
-from calibration.reduction import MAX_FILE_BYTES
+from calibration.reduction import MAX_FILE_BYTES, MAX_FILES_PER_UPLOAD
 from calibration.roles import STAFF_ROLES
 
-MAX_FILES_PER_UPLOAD = 20
 # What a certificate file input offers to choose (the content decides: calibration.services.certificate_file_type)
 CERTIFICATE_ACCEPT = ".pdf,.png,.jpg,.jpeg,.tif,.tiff,application/pdf,image/png,image/jpeg,image/tiff"
 

@@ -20,6 +20,7 @@ from .inputs import Bank, Calibrator, Collimator, RTable
 from .plate import DiameterResult, PlateResult, reduce_plate, semi_diagonal_distortion
 from .readers import (
     MAX_FILE_BYTES,
+    MAX_FILES_PER_UPLOAD,
     is_fiducial_file,
     read_calibrator,
     read_fiducials,
@@ -37,6 +38,7 @@ __all__ = [
     "DEFAULT_FIT_MIN_DEG",
     "MAX_FIT_MIN_DEG",
     "MAX_FILE_BYTES",
+    "MAX_FILES_PER_UPLOAD",
     "Bank",
     "CalibrationAdjustment",
     "Calibrator",

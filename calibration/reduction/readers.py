@@ -22,6 +22,7 @@ from .fiducials import CENTRAL, HEADER, POINT_NAMES, FiducialFile, check_marks
 from .inputs import Bank, Calibrator, Collimator, RTable
 
 MAX_FILE_BYTES = 1024 * 1024
+MAX_FILES_PER_UPLOAD = 20  # files of one upload: the page and the API refuse more (one declaration, #32)
 MAX_ROWS = 10_000
 MAX_BANK_NAME = 10  # the width of the bank columns in the database
 _BANK_NAME = re.compile(r"[A-Za-z0-9]+")

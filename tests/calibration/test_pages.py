@@ -235,6 +235,19 @@ def test_too_many_files_are_refused(staff_client, plate, seed_dir):
                                  {"files": files, "fit_min_deg": "20", "cfl_criterion": "balanced", **once()})
     assert response.status_code == 400
     assert "At most 20 files at once; 21 were sent." in response.content.decode()
+    # the API, by the same one declaration (#32: it read the limit from the page's form)
+    from rest_framework.test import APIClient
+
+    from calibration.reduction import MAX_FILES_PER_UPLOAD
+
+    api = APIClient()
+    api.force_authenticate(response.wsgi_request.user)
+    files = [upload(f"{i}.csv", (seed_dir / "I-II.csv").read_bytes()) for i in range(MAX_FILES_PER_UPLOAD + 1)]
+    refused = api.post(reverse("api-plate-rtables", args=[plate.pk]), {"files": files}, format="multipart")
+    assert refused.status_code == 400
+    message = f"Ensure this field has no more than {MAX_FILES_PER_UPLOAD} elements."
+    assert refused.json()["errors"] == [{"file": "files", "line": None, "message": message}]
+    assert not plate.rtables.exists()
 
 
 def test_reduce_again_adds_a_reduction_and_keeps_the_old_one(staff_client, reduced_plate):
