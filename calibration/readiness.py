@@ -30,6 +30,7 @@ from calibration.selectors import (
     format_size_mm,
     model_check_decision,
 )
+from calibration.templatetags.reduction_format import minus
 
 
 @dataclass(frozen=True)
@@ -147,13 +148,22 @@ def _swapped_rows(summary) -> list[Item]:
     for entry in summary.plates:
         for d in (entry.reduction.result["diameters"] if entry.reduction else []):
             if d.get("swapped_beta_deg"):
-                angles = ", ".join(f"{b:g}°" for b in d["swapped_beta_deg"])
                 first, second = d["banks"]
-                found.append(Item("swapped_rows", True, f"plate {entry.plate.label}: the r of banks {first} and "
-                                  f"{second} look swapped in {d['source']} at {angles}",
+                angles = ", ".join(f"{b:g}°" for b in d["swapped_beta_deg"])
+                found.append(Item("swapped_rows", True, f"plate {entry.plate.label}: the r of {swapped(d)}",
                                   f"check the rows of bank {first} and bank {second} at {angles}, correct the file "
                                   "and upload it again"))
     return found
+
+
+def swapped(diameter: dict) -> str:
+    """A diameter's rows whose banks look swapped, as the readiness list and the plate page say it:
+    "banks I and II look swapped in I-II.csv at 30°" ("" when none do)."""
+    if not diameter.get("swapped_beta_deg"):
+        return ""
+    first, second = diameter["banks"]
+    angles = ", ".join(f"{b:g}°" for b in diameter["swapped_beta_deg"])
+    return f"banks {first} and {second} look swapped in {diameter['source']} at {angles}"
 
 
 # The items a reviewer's decision on the evaluation settles (the decision form shows while one stands).
@@ -257,8 +267,8 @@ def _evidence(calibration) -> list[Item]:
     if not missing:
         return []
     # each value as the certificate prints it (3 significant digits, a true minus)
-    named = ", ".join(f"{row['label']} {format(row['value'], '.3g').replace('-', chr(0x2212))} {row['unit']} "
-                      f"({row['source']})" for row in missing)
+    named = ", ".join(f"{row['label']} {minus(format(row['value'], '.3g'))} {row['unit']} ({row['source']})"
+                      for row in missing)
     if settings.LAB_DEMO:
         return [Item("inputs_illustrative", False, f"no evidence recorded for {named}: illustrative (demo)",
                      "the certificate prints them as a demo's illustrative values")]

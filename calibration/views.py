@@ -48,7 +48,7 @@ from calibration.models import (
     Specification,
 )
 from calibration.permissions import staff_required
-from calibration.readiness import named_readings
+from calibration.readiness import named_readings, swapped
 from calibration.roles import STAFF_ROLES
 
 PAGE_SIZE = 25
@@ -535,11 +535,7 @@ class Checked(str):
 def plate_findings(plate, result: dict | None) -> list[str]:
     """What a person should check on a plate before going on: rows whose banks look swapped (in ``result``,
     its latest reduction) and files that are, byte for byte, another file of the calibration."""
-    found = []
-    for d in (result or {}).get("diameters", []):
-        if d.get("swapped_beta_deg"):
-            angles = ", ".join(f"{b:g}°" for b in d["swapped_beta_deg"])
-            found.append(f"banks {d['banks'][0]} and {d['banks'][1]} look swapped in {d['source']} at {angles}")
+    found = [swapped(d) for d in (result or {}).get("diameters", []) if swapped(d)]
     return found + selectors.repeated_files(plate)
 
 

@@ -19,7 +19,8 @@ from django.db import close_old_connections, transaction
 from django.utils import timezone
 
 from calibration.models import Calibration
-from reports.pdf import certificate_html, draft_key, render_draft
+from calibration.readiness import readiness
+from reports.pdf import draft_html, draft_key, render_draft
 from reports.selectors import revised_certificate
 
 logger = logging.getLogger(__name__)
@@ -47,13 +48,14 @@ def draft_pdf(calibration: Calibration, user=None) -> bytes:
 
 def typeset(calibration: Calibration) -> bool:
     """Whether the draft of ``calibration`` as it is now is in the shared cache (its HTML made, ~20 ms)."""
-    html = certificate_html(**_draft(calibration), signatory_role="", draft=True)
-    return cache.get(draft_key(html)) is not None
+    return cache.get(draft_key(draft_html(**_draft(calibration)))) is not None
 
 
 def ahead(calibration: Calibration) -> str:
     """For a ready calibration's page: "typeset" (its preview opens at once), else "preparing" (queued or
-    being typeset now, by this process or another)."""
+    being typeset now, by this process or another); "" when drafts ahead are turned off."""
+    if not getattr(settings, "DRAFTS_AHEAD", True):
+        return ""
     if preparing(calibration):
         return "preparing"
     if typeset(calibration):
@@ -91,8 +93,8 @@ def wait() -> None:
 def _prepare(pk: int) -> None:
     close_old_connections()
     try:
-        calibration = Calibration.objects.filter(pk=pk).first()
-        if calibration is not None and any(p.reductions.exists() for p in calibration.plates.all()):
+        calibration = Calibration.objects.filter(pk=pk).first()  # still ready: a draft worth typesetting
+        if calibration is not None and readiness(calibration).ready:
             draft_pdf(calibration)
     except Exception:  # a draft that cannot be typeset now is typeset by the preview, which says why
         logger.exception("The draft of calibration #%s could not be typeset ahead", pk)

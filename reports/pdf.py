@@ -224,14 +224,19 @@ DRAFT_TTL_S = 3600
 
 def render_draft(*, calibration, number, revision, issued_at, signatory, amends=None, reason="") -> bytes:
     """The draft certificate, from the shared cache when nothing it shows has changed."""
-    html = certificate_html(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
-                            signatory=signatory, signatory_role="", amends=amends, reason=reason, draft=True)
+    html = draft_html(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
+                      signatory=signatory, amends=amends, reason=reason)
     key = draft_key(html)
     pdf = cache.get(key)
     if pdf is None:
         pdf = _pdf(html)
         cache.set(key, pdf, DRAFT_TTL_S)
     return pdf
+
+
+def draft_html(**context) -> str:
+    """A draft certificate's HTML: no signature, no signatory's role, the DRAFT watermark."""
+    return certificate_html(**context, signatory_role="", draft=True)
 
 
 def draft_key(html: str) -> str:

@@ -112,8 +112,7 @@ def model_check_decide(*, calibration: Calibration, user, cause: str, decision: 
         events.record(EventKind.REVIEW, user=user, obj=calibration, data={
             "model_check_decision": decision, "cause": cause, "inputs_key": evaluation.inputs_key,
             "sigma0": evaluation.result["model_check"]["sigma0"]})
-        if readiness(calibration).ready:  # the decision was its last blocker: the reviewer previews next
-            drafts.schedule(calibration)
+        drafts.schedule(calibration)  # typeset if the decision was its last blocker (the job checks, later)
     return record
 
 

@@ -1,7 +1,6 @@
 """The workflow and certificates panel of a calibration's page."""
 
 from django import template
-from django.conf import settings
 
 from calibration.certification import NotCertifiable, certified_figures
 from calibration.models import Calibration, ModelCheckDecision
@@ -25,8 +24,7 @@ def workflow_panel(context, calibration):
     current = next((c for c in certificates if c.is_current), None)
     checklist = readiness(calibration) if calibration.status != Calibration.Status.ISSUED else None
     # ready: its draft typeset ahead for the first preview, and the page says where it stands
-    draft = drafts.ahead(calibration) if checklist is not None and checklist.ready and getattr(
-        settings, "DRAFTS_AHEAD", True) else ""
+    draft = drafts.ahead(calibration) if checklist is not None and checklist.ready else ""
     revised = revised_certificate(calibration) if calibration.revises_id else None
     changes = None
     if revised is not None and calibration.status != Calibration.Status.ISSUED:  # what its reviewer checks

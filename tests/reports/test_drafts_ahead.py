@@ -76,3 +76,11 @@ def test_a_submission_queues_the_draft_and_drafts_ahead_can_be_turned_off(ready,
     assert drafts.schedule(ready) is False
     drafts.wait()
     assert cached_draft(ready) is None and not drafts.preparing(ready)
+
+
+def test_a_decision_that_leaves_a_blocker_typesets_nothing(ready, people, settings):
+    """The decision queues the job; the job typesets only a calibration still ready when it runs."""
+    settings.LAB_ADDRESS = ""  # one more blocker: the laboratory's address
+    decided(ready, people)
+    drafts.wait()
+    assert cached_draft(ready) is None and not drafts.preparing(ready)
