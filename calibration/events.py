@@ -26,6 +26,8 @@ class EventKind(models.TextChoices):
     REDUCTION = "reduction", "Reduction"
     SUBMISSION = "submission", "Submission for review"
     REVIEW = "review", "Review"
+    DECISION_ASKED = "decision_asked", "Decision on the model check asked"
+    MODEL_CHECK_DECIDED = "model_check_decided", "Model check decided"
     ISSUE = "issue", "Certificate issued"
     AMENDMENT = "amendment", "Certificate amended"
     REVISION_OPENED = "revision_opened", "Revision opened"  # a correction begun; nothing amended yet

@@ -109,7 +109,7 @@ def model_check_decide(*, calibration: Calibration, user, cause: str, decision: 
         record.save()
         WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.DECIDED, user=user,
                                      comment=f"{record.get_decision_display()}: {cause}")
-        events.record(EventKind.REVIEW, user=user, obj=calibration, data={
+        events.record(EventKind.MODEL_CHECK_DECIDED, user=user, obj=calibration, data={
             "model_check_decision": decision, "cause": cause, "inputs_key": evaluation.inputs_key,
             "sigma0": evaluation.result["model_check"]["sigma0"]})
         drafts.schedule(calibration)  # typeset if the decision was its last blocker (the job checks, later)
@@ -133,7 +133,7 @@ def model_check_request(*, calibration: Calibration, user, note: str = "") -> Wo
             return waiting
         request = WorkflowEvent.objects.create(calibration=calibration, kind=WorkflowEvent.Kind.DECISION_REQUESTED,
                                                user=user, comment=note.strip(), evaluation_key=evaluation.inputs_key)
-        events.record(EventKind.REVIEW, user=user, obj=calibration, data={
+        events.record(EventKind.DECISION_ASKED, user=user, obj=calibration, data={
             "model_check_decision_requested": evaluation.inputs_key,
             "sigma0": evaluation.result["model_check"]["sigma0"], "note": note.strip()})
     return request

@@ -27,16 +27,16 @@ def as_json(data) -> str:
 
 @register.filter
 def kind_label(event) -> str:
-    """The event's kind as a person reads it: events of one kind that are different steps read as what they
-    were (a revision opened before it had its own kind; a decision on the model check, or a request for one,
-    recorded as a review); the stored event is not changed."""
-    data = event.data or {}
-    if event.kind == "amendment" and data.get("action") == "revision opened":
-        return "Revision opened"
-    if event.kind == "review" and "model_check_decision" in data:  # a reviewer's decision, not a review
-        return "Model check decided"
-    if event.kind == "review" and "model_check_decision_requested" in data:
-        return "Decision on the model check asked"
+    """The event's kind as a person reads it. Events recorded before their step had a kind of its own (a
+    revision opened, recorded as an amendment; a decision on the model check, or a request for one, as a
+    review) read as what they were; the stored event is not changed."""
+    data, kinds = event.data or {}, type(event).Kind
+    if event.kind == kinds.AMENDMENT and data.get("action") == "revision opened":
+        return kinds.REVISION_OPENED.label
+    if event.kind == kinds.REVIEW and "model_check_decision" in data:  # recorded before it had its kind
+        return kinds.MODEL_CHECK_DECIDED.label
+    if event.kind == kinds.REVIEW and "model_check_decision_requested" in data:
+        return kinds.DECISION_ASKED.label
     return event.get_kind_display()
 
 

@@ -181,7 +181,8 @@ def test_a_certificates_timeline_merges_its_calibrations_events_with_names_and_l
     html = response.content.decode()
     kinds = [e.kind for e in response.context["events"]]
     # both calibrations' steps, in order: reduced, decided, submitted, reviewed, issued, opened, amended
-    for kind in ("reduction", "review", "submission", "issue", "revision_opened", "amendment"):
+    for kind in ("reduction", "model_check_decided", "review", "submission", "issue", "revision_opened",
+                 "amendment"):
         assert kind in kinds, kind
     assert kinds.index("revision_opened") < kinds.index("amendment")
     assert "Revision opened by tech" in html
@@ -199,7 +200,7 @@ def test_a_certificates_timeline_merges_its_calibrations_events_with_names_and_l
     assert any(e.object_type == "calibration.specification" for e in response.context["events"])
     assert any(entry["record"].startswith("Specification of") for entry in response.context["entries"])
     assert "Model check decided by reviewer" in html
-    assert "Review by reviewer" in html and html.count("Review by reviewer") < kinds.count("review")
+    assert html.count("Review by reviewer") == kinds.count("review")  # a review is a review, and only that
     # a time among the changes to the second, in UTC, not as stored
     superseded = next(c for e in response.context["entries"] for c in e["changes"] if c[0] == "superseded_at")
     assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC", superseded[2])
@@ -208,10 +209,16 @@ def test_a_certificates_timeline_merges_its_calibrations_events_with_names_and_l
     # no event's data dumped here: each links to its rows of the log, where it is folded
     assert "&quot;" not in html and "its data in the log" in html
 
-    # an event recorded before the kind existed reads as what it was; the stored event stays as it is
+    # events recorded before their kinds existed read as what they were; the stored events stay as they are
     with __import__("django.db", fromlist=["transaction"]).transaction.atomic():
         earlier = events.record(events.EventKind.AMENDMENT, user=people["tech"], obj=issued, data={
             "action": "revision opened", "number": issued.number})
+        decision = events.record(events.EventKind.REVIEW, user=people["reviewer"], obj=revision, data={
+            "model_check_decision": "issue_scaled", "cause": "as before"})
+    page = client.get(reverse("audit:events"), {"kind": "review"}).content.decode()
+    row = page[page.index(f'<td class="num">{decision.pk}</td>'):]
+    assert "Model check decided" in row[:row.index("</tr>")]
+    assert AuditEvent.objects.get(pk=decision.pk).kind == "review"
     page = client.get(reverse("audit:events"), {"kind": "amendment"}).content.decode()
     stored = AuditEvent.objects.get(pk=earlier.pk)
     assert stored.kind == "amendment"
