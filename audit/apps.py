@@ -8,7 +8,7 @@ class AuditConfig(AppConfig):
 
     def ready(self):
         from audit import log, signals  # noqa: F401 - the audit of logins
-        from calibration import events
+        from common import events
 
         events.install(log)  # the domain apps' events are written here
         signals.connect_seals()  # every save of a sealed record appends its seal

@@ -3,7 +3,7 @@
 A backup is one consistent copy of the database (SQLite's online backup API,
 or ``pg_dump``: one snapshot, for PostgreSQL) and, from the file storage,
 every uploaded file and issued PDF the database refers to. Stored files are
-never changed or deleted (calibration/storage.py), so those referred to by
+never changed or deleted (common/storage.py), so those referred to by
 the copy are all there when they are read after it. The archive is a
 .tar.gz with the copy, the files under ``files/`` and a manifest that gives
 the SHA-256 of each.
@@ -24,8 +24,9 @@ from django.db import connection
 from django.utils import timezone
 
 from audit import log as audit
-from calibration import storage
-from calibration.models import CalibratorConfiguration, EquipmentCertificate, FiducialFile, RTable
+from calibration.models import FiducialFile, RTable
+from common import storage
+from equipment.models import CalibratorConfiguration, EquipmentCertificate
 from reports.models import Certificate
 
 SQLITE = "django.db.backends.sqlite3"

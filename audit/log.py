@@ -69,10 +69,39 @@ def anchor_text() -> str:
     return f"audit-head {event_id} {digest}"
 
 
+# Records moved to another app keep the name the log has always given them, as they keep their tables (issue
+# #32): a record has one name in the log, in its events and seals before the move and after.
+MOVED = {"equipment": ("calibrator", "calibratorconfiguration", "collimator", "equipment", "equipmentcertificate"),
+         "accounts": ("staffprofile", "authorisation", "apitoken", "ratewindow")}
+LOG_NAMES = {f"{app}.{prefix}{name}": f"calibration.{prefix}{name}"
+             for app, names in MOVED.items() for name in names for prefix in ("", "historical")}
+
+
+def object_type(model) -> str:
+    """The name the log gives a model's records ("calibration.calibrator")."""
+    label = model._meta.label_lower
+    return LOG_NAMES.get(label, label)
+
+
+def model_of(name: str, get_model=None):
+    """The model the log calls ``name``, where it lives now, or, in a migration's state from before a move,
+    where it lived then (``get_model``: a migration's ``apps.get_model``; default the project's)."""
+    from django.apps import apps
+
+    get_model = get_model or apps.get_model
+    try:
+        return get_model(*name.split("."))
+    except LookupError:
+        moved = {old: new for new, old in LOG_NAMES.items()}
+        if name not in moved:
+            raise
+        return get_model(*moved[name].split("."))
+
+
 def record(kind: str, *, user=None, username: str = "", obj=None, data: dict | None = None) -> AuditEvent:
     """Append one event; joins the caller's transaction, so a rolled-back action leaves no event."""
     name = username or (user.get_username() if user is not None and user.is_authenticated else "")
-    object_type = obj._meta.label_lower if obj is not None else ""
+    name_of_type = object_type(type(obj)) if obj is not None else ""
     object_id = str(obj.pk) if obj is not None else ""
     data = json.loads(json.dumps(data or {}, default=str))  # what is stored is what is hashed
     with transaction.atomic():
@@ -82,10 +111,10 @@ def record(kind: str, *, user=None, username: str = "", obj=None, data: dict | N
         created_at = timezone.now()
         key_id = current_key_id()
         digest = content_hash(event_id=event_id, created_at=created_at, kind=kind, username=name,
-                              object_type=object_type, object_id=object_id, data=data,
+                              object_type=name_of_type, object_id=object_id, data=data,
                               previous_hash=chain.last_hash, key_id=key_id)
         event = AuditEvent.objects.create(
-            id=event_id, created_at=created_at, kind=kind, username=name, object_type=object_type,
+            id=event_id, created_at=created_at, kind=kind, username=name, object_type=name_of_type,
             object_id=object_id, data=data, previous_hash=chain.last_hash, hash=digest, key_id=key_id,
         )
         chain.last_id, chain.last_hash = event_id, digest

@@ -2,7 +2,7 @@
 
 from django.db import models
 
-from calibration.events import EventKind
+from common.events import EventKind
 
 
 class AuditChain(models.Model):

@@ -64,7 +64,7 @@ def _sha256_of(value) -> str:
 def sealed_fields(model) -> list[str]:
     """The facts of a sealed model's seal: every concrete field but its key and those SEALED leaves out, and
     the derived ones."""
-    label = model._meta.label_lower
+    label = audit.object_type(model)
     left_out = SEALED[label]
     return [f.attname for f in model._meta.concrete_fields if not f.primary_key and f.attname not in left_out
             ] + list(_DERIVED.get(label, ()))
@@ -72,10 +72,7 @@ def sealed_fields(model) -> list[str]:
 
 def sealed_models(get_model=None):
     """The sealed models (``get_model``: a migration's ``apps.get_model``; default the project's)."""
-    from django.apps import apps
-
-    get_model = get_model or apps.get_model
-    return [get_model(*label.split(".")) for label in SEALED]
+    return [audit.model_of(label, get_model) for label in SEALED]
 
 
 def _plain(value):
@@ -106,7 +103,7 @@ def facts(obj) -> dict:
 
 
 def _latest_seal(obj) -> AuditEvent | None:
-    return (AuditEvent.objects.filter(kind=AuditEvent.Kind.SEAL, object_type=obj._meta.label_lower,
+    return (AuditEvent.objects.filter(kind=AuditEvent.Kind.SEAL, object_type=audit.object_type(type(obj)),
                                       object_id=str(obj.pk)).order_by("-id").first())
 
 
@@ -182,7 +179,7 @@ def check() -> list[str]:
                             f"{', '.join(outside['facts'])} when the application saved it again (event {event.id}): "
                             "changed outside the application")
     for model in sealed_models():
-        label = model._meta.label_lower
+        label = audit.object_type(model)
         queryset = model.objects.order_by("pk")
         if label == "auth.user":
             queryset = queryset.prefetch_related("groups")

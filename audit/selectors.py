@@ -1,6 +1,6 @@
 """What the audit pages read of the log, beyond its rows."""
 
-from django.apps import apps
+from audit.log import model_of
 
 
 def named(events) -> list:
@@ -15,7 +15,7 @@ def named(events) -> list:
     names = {}
     for object_type, ids in wanted.items():
         try:
-            model = apps.get_model(object_type)
+            model = model_of(object_type)
         except (LookupError, ValueError):
             continue
         found = model._default_manager.filter(pk__in=ids)

@@ -10,7 +10,7 @@ from django.dispatch import receiver
 from audit import log as audit
 from audit import seals
 from audit.models import AuditEvent
-from calibration.clients import client_address
+from common.clients import client_address
 
 
 @receiver(user_logged_in, dispatch_uid="audit-login")

@@ -12,9 +12,10 @@ from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, render
 from django.utils.dateparse import parse_date
 
+from accounts.abilities import action_required
+from audit import log as audit_log
 from audit.models import AuditEvent
 from audit.selectors import named
-from calibration.abilities import action_required
 from calibration.models import Calibration, Camera, Specification
 from reports.models import Certificate
 
@@ -150,7 +151,7 @@ def _calibration_records(calibration):
     if specification is not None:
         records.append((str(specification), specification.history.all()))
         objects.append(specification)
-    return records, [(obj._meta.label_lower, obj.pk) for obj in objects]
+    return records, [(audit_log.object_type(type(obj)), obj.pk) for obj in objects]
 
 
 @action_required("audit")

@@ -100,7 +100,8 @@ def prepare(options) -> dict:
 
     from calibration import plots
     from calibration import services as lab
-    from calibration.models import Calibration, CalibratorConfiguration, Camera, Plate
+    from calibration.models import Calibration, Camera, Plate
+    from equipment.models import CalibratorConfiguration
     from reports import services
     from reports.models import CustomerMembership
 
@@ -388,8 +389,8 @@ def check(plan, outcome) -> list[str]:
     from django.db.models import Count
 
     from audit.models import AuditEvent
-    from calibration import storage
     from calibration.models import Calibration, Reduction, RTable
+    from common import storage
     from reports.models import Certificate, CertificateCounter
 
     problems = []

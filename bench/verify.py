@@ -7,7 +7,7 @@ own); then, anonymously through Django's test client, the median wall time and t
 time (this process and its children) of one POST to /verify/ with: the issued PDF, its DCC, and PDFs
 signed by a self-made key whose catalogue fans out 2^N ways to an object changed after the signature
 (tests/reports/hostile_files.py). Then an r-table workbook read as an upload is (its parse in the confined
-child, calibration/confined.py) and one with 2 MB of shared strings renamed xl/strs.xml, refused by its
+child, common/confined.py) and one with 2 MB of shared strings renamed xl/strs.xml, refused by its
 part cap (issue #29, 7). Run by hand, never by the test suite.
 """
 

@@ -1,8 +1,10 @@
 from django.contrib import admin
 from django.core.exceptions import ValidationError
 
+from accounts.models import StaffProfile
 from calibration import models, services
 from calibration.services import CAMERA_IDENTITY
+from equipment.models import Calibrator, CalibratorConfiguration
 
 
 class ReadOnlyAdmin(admin.ModelAdmin):
@@ -52,7 +54,7 @@ class AuditedAdmin(admin.ModelAdmin):
             obj.pk, obj._state.adding = created.pk, False
 
 
-@admin.register(models.StaffProfile)
+@admin.register(StaffProfile)
 class StaffProfileAdmin(AuditedAdmin):
     """A signatory's title, as their certificates print it (set by the lab administrator)."""
 
@@ -76,12 +78,12 @@ class CameraAdmin(AuditedAdmin):
         return ()
 
 
-@admin.register(models.Calibrator)
+@admin.register(Calibrator)
 class CalibratorAdmin(AuditedAdmin):
     list_display = ["name", "serial", "location"]
 
 
-@admin.register(models.CalibratorConfiguration)
+@admin.register(CalibratorConfiguration)
 class CalibratorConfigurationAdmin(ReadOnlyAdmin):
     list_display = ["calibrator", "file_name", "sha256", "created_at"]
 

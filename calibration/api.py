@@ -16,16 +16,17 @@ from rest_framework.parsers import FormParser, MultiPartParser
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
+from accounts import services as staff
+from accounts.models import ApiToken
+from accounts.throttling import forget_refused_attempt, username_wait_message
+from accounts.tokens import token_ttl
 from calibration import reduction as core
 from calibration import selectors, services
-from calibration.certification import NotCertifiable, certified_figures
-from calibration.clients import client_address
-from calibration.models import ApiToken, Calibration, Calibrator, Camera, Customer, Plate, Reduction
-from calibration.parsers import StrictJSONParser
-from calibration.permissions import LAB_ADMIN, TECHNICIAN
-from calibration.readiness import readiness
-from calibration.throttling import forget_refused_attempt, username_wait_message
-from calibration.tokens import token_ttl
+from calibration.certificates import NotCertifiable, certified_figures, readiness
+from calibration.models import Calibration, Camera, Customer, Plate, Reduction
+from common.clients import client_address
+from common.parsers import StrictJSONParser
+from equipment.models import Calibrator
 
 ERRORS = inline_serializer("UploadErrors", fields={
     "errors": serializers.ListField(child=inline_serializer("UploadError", fields={
@@ -89,14 +90,14 @@ class TokenView(ObtainAuthToken):
         if getattr(request, "axes_locked_out", False):
             return Response({"detail": "Too many failed logins: locked for a while."},
                             status=status.HTTP_429_TOO_MANY_REQUESTS)
-        if getattr(request, "username_wait", 0):  # the login page's words (calibration/throttling.py)
+        if getattr(request, "username_wait", 0):  # the login page's words (accounts/throttling.py)
             forget_refused_attempt(request, str(request.data.get("username", "")))
             return Response({"detail": username_wait_message(request.username_wait)},
                             status=status.HTTP_429_TOO_MANY_REQUESTS)
         if not valid:
             raise serializers.ValidationError(serializer.errors)
         user = serializer.validated_data["user"]
-        token, key = services.token_issue(user=user, address=client_address(request))
+        token, key = staff.token_issue(user=user, address=client_address(request))
         return Response({"token": key, "expires_at": token.created_at + token_ttl()})
 
     @extend_schema(request=None, responses={204: OpenApiResponse(description="The token is revoked"),
@@ -106,7 +107,7 @@ class TokenView(ObtainAuthToken):
         if not isinstance(request.auth, ApiToken):
             return Response({"detail": "Authenticate with the token to revoke it."},
                             status=status.HTTP_401_UNAUTHORIZED)
-        services.token_revoke(token=request.auth, user=request.user)
+        staff.token_revoke(token=request.auth, user=request.user)
         return Response(status=status.HTTP_204_NO_CONTENT)
 
 
@@ -250,7 +251,7 @@ class PlateSerializer(serializers.ModelSerializer):
 class SearchableList(generics.ListCreateAPIView):
     """A list with ``?q=`` search through its selector; the technician creates."""
 
-    write_roles = (TECHNICIAN,)
+    write_action = "record"
     selector = None
 
     def get_queryset(self):
@@ -290,7 +291,7 @@ class CameraDetail(generics.RetrieveAPIView):
 
 
 class CalibratorList(generics.ListCreateAPIView):
-    write_roles = (LAB_ADMIN,)
+    write_action = "calibrator"
     serializer_class = CalibratorSerializer
     parser_classes = [MultiPartParser]  # a file upload: multipart only (the schema offers no other)
 
@@ -346,7 +347,7 @@ class CalibratorConfigurations(generics.GenericAPIView):
     """A new configuration of a calibrator: its revised angles, and its new calibration (traceability,
     ``calibrated_on``, ``calibration_due``). Configurations are never edited; calibrations keep theirs."""
 
-    write_roles = (LAB_ADMIN,)
+    write_action = "calibrator"
     serializer_class = ConfigurationSerializer
     parser_classes = [MultiPartParser]  # a file upload: multipart only (the schema offers no other)
     queryset = Calibrator.objects.all()
@@ -371,6 +372,7 @@ class CalibratorConfigurations(generics.GenericAPIView):
 
 
 class CalibrationList(SearchableList):
+    write_action = "calibration"
     serializer_class = CalibrationSerializer
     selector = staticmethod(selectors.calibrations_list)
 
@@ -402,7 +404,7 @@ class CalibrationDetail(generics.RetrieveAPIView):
 
 
 class PlateList(generics.ListCreateAPIView):
-    write_roles = (TECHNICIAN,)
+    write_action = "calibration"
     serializer_class = PlateSerializer
 
     def calibration(self):
@@ -441,7 +443,7 @@ class RTableUploadSerializer(serializers.Serializer):
 
 
 class PlateRTables(APIView):
-    write_roles = (TECHNICIAN,)
+    write_action = "calibration"
     parser_classes = [MultiPartParser]  # a file upload: multipart only (the schema offers no other)
 
     @extend_schema(

@@ -8,8 +8,8 @@ class CalibrationConfig(AppConfig):
     def ready(self):
         from django.conf import settings
 
-        from calibration import confined, tokens  # noqa: F401 - token revocation
         from calibration.reduction import readers
+        from common import confined
 
         # an uploaded workbook is read in a confined child, within the limits of every file check
         readers.workbook_reader = confined.workbook_rows

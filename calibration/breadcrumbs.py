@@ -4,7 +4,8 @@ returns to it as it was, query and page included."""
 
 from django.urls import reverse
 
-from calibration.models import Calibration, Calibrator, Camera, Customer, Equipment, Plate
+from calibration.models import Calibration, Camera, Customer, Plate
+from equipment.models import Calibrator, Equipment
 
 # The lists a trail may start from, by URL name, with their names in the trail.
 LISTS = {"home": "Dashboard", "dashboard": "Dashboard", "calibration:calibrations": "Calibrations",

@@ -8,20 +8,12 @@ from django.contrib.auth.models import User
 from django.contrib.auth.validators import UnicodeUsernameValidator
 from django.utils import timezone
 
+from accounts.models import Authorisation
+from accounts.roles import STAFF_ROLES
 from calibration import reduction as core
-from calibration.models import (
-    Authorisation,
-    Calibration,
-    Calibrator,
-    Camera,
-    Customer,
-    Equipment,
-    EquipmentCertificate,
-    Plate,
-    Specification,
-)
+from calibration.models import Calibration, Camera, Customer, Plate, Specification
 from calibration.reduction import MAX_FILE_BYTES, MAX_FILES_PER_UPLOAD
-from calibration.roles import STAFF_ROLES
+from equipment.models import Calibrator, Equipment, EquipmentCertificate
 
 # What a certificate file input offers to choose (the content decides: calibration.services.certificate_file_type)
 CERTIFICATE_ACCEPT = ".pdf,.png,.jpg,.jpeg,.tif,.tiff,application/pdf,image/png,image/jpeg,image/tiff"
@@ -364,14 +356,14 @@ class SpecificationForm(forms.ModelForm):
 
 class LoginForm(AuthenticationForm):
     """Django's login form, which says when logins to the account are slowed username-wide
-    (calibration/throttling.py) rather than that the password is wrong."""
+    (accounts/throttling.py) rather than that the password is wrong."""
 
     def clean(self):
         try:
             return super().clean()
         except forms.ValidationError:
             if getattr(self.request, "username_wait", 0):
-                from calibration.throttling import forget_refused_attempt, username_wait_message
+                from accounts.throttling import forget_refused_attempt, username_wait_message
 
                 forget_refused_attempt(self.request, self.cleaned_data.get("username", ""))
                 raise forms.ValidationError(username_wait_message(self.request.username_wait), code="slowed") from None

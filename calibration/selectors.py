@@ -12,31 +12,25 @@ import re
 from dataclasses import dataclass
 from statistics import mean
 
-from django.contrib.auth.models import User
 from django.core.cache import caches
 from django.db.models import CharField, Count, DateTimeField, OuterRef, Prefetch, Q, QuerySet, Subquery, Value
 from django.db.models.functions import Concat, Trim
-from django.utils import timezone
 
 from calibration import reduction as core
 from calibration.models import (
     CAMERA_FORMAT,
-    Authorisation,
     Calibration,
-    Calibrator,
-    CalibratorConfiguration,
     Camera,
     CertifiedEvaluation,
     Customer,
-    Equipment,
-    EquipmentCertificate,
     FiducialFile,
     ModelCheckDecision,
     Plate,
     Reduction,
     RTable,
 )
-from calibration.roles import WORK_ROLE
+from common.numbers import minus
+from equipment.models import Calibrator, CalibratorConfiguration, Equipment, EquipmentCertificate
 
 KEY_FIGURES = ("efl_mm", "cfl_mm", "epsilon_deg", "point_of_symmetry_x_mm", "point_of_symmetry_y_mm")
 
@@ -182,40 +176,6 @@ def equipment_used(calibration) -> list[dict]:
     return [{"role": role, "item": item, "certificate": certificate_in_force(item, calibration.calibrated_on)}
             for role, item in (("Comparator", calibration.comparator), ("Thermometer", calibration.thermometer))
             if item is not None]
-
-
-def authorisation_on(user, work: str, day) -> Authorisation | None:
-    """The authorisation of ``user`` for ``work`` in force on ``day`` (None when there is none)."""
-    if user is None or not user.is_authenticated:
-        return None
-    return Authorisation.objects.filter(user=user, work=work).in_force(day).order_by("-valid_from", "-id").first()
-
-
-def holders(work: str, day=None, *, open_ended: bool = False):
-    """The active accounts holding the role of ``work`` and an authorisation for it in force on ``day``
-    (``open_ended``: one with no last day)."""
-    records = Authorisation.objects.filter(work=work).in_force(day or timezone.localdate())
-    if open_ended:
-        records = records.filter(valid_until__isnull=True)
-    return User.objects.filter(is_active=True, groups__name=WORK_ROLE[work], pk__in=records.values("user")
-                               ).distinct()
-
-
-def lasting_administrators():
-    """The active lab administrators whose administration is in force today with no last day: the laboratory
-    keeps one whatever changes (an administration ending tomorrow would leave it none)."""
-    return holders(Authorisation.Work.ADMINISTER, open_ended=True)
-
-
-def unheld_works(day=None) -> list[str]:
-    """The kinds of work (measure, review, sign) nobody may do on ``day``, in one query (the dashboard says so)."""
-    works = (Authorisation.Work.REDUCE, Authorisation.Work.REVIEW, Authorisation.Work.SIGN)
-    held_by_role = Q()
-    for work in works:
-        held_by_role |= Q(work=work, user__groups__name=WORK_ROLE[work])
-    held = set(Authorisation.objects.in_force(day or timezone.localdate()).filter(held_by_role, user__is_active=True)
-               .values_list("work", flat=True).distinct())
-    return [work for work in works if work not in held]
 
 
 def active_rtables(plate: Plate) -> QuerySet[RTable]:
@@ -550,3 +510,32 @@ def calibration_conditions(calibration: Calibration, focal_mm: float | None) -> 
         else:
             resolving["awar_lpmm"] = core.awar(readings, focal_mm=focal_mm, format_side_mm=side)["awar_lpmm"]
     return {"rows": rows, "resolving_power": resolving, "format_side_mm": side}
+
+
+# What a result document says, in words: the plate page and the readiness list say it alike.
+
+def swapped(diameter: dict) -> str:
+    """A diameter's rows whose banks look swapped, as the readiness list and the plate page say it:
+    "banks I and II look swapped in I-II.csv at 30°" ("" when none do)."""
+    if not diameter.get("swapped_beta_deg"):
+        return ""
+    first, second = diameter["banks"]
+    angles = ", ".join(f"{b:g}°" for b in diameter["swapped_beta_deg"])
+    return f"banks {first} and {second} look swapped in {diameter['source']} at {angles}"
+
+
+def named_readings(document: dict, plate_label: str | None = None) -> list[str]:
+    """Each reading the blunder test names (of the plate labelled ``plate_label``, or of every plate), as a
+    person finds it: plate, file, line, bank, angle, how far off."""
+    test = document.get("outlier_test") or {}
+    labels = [plate.get("label", f"{j + 1}") for j, plate in enumerate(document["plates"])]
+    found = []
+    for item in document.get("outliers") or []:
+        if plate_label is not None and labels[item["plate"]] != plate_label:
+            continue
+        where = f"{item['file']} line {item['line']}" if item.get("line") else item["file"]
+        statistic = test.get("statistic", "w").split(" ")[0]
+        found.append(f"plate {labels[item['plate']]}, {where}, bank {item['bank']} at {item['beta_deg']:g}°: "
+                     f"{minus(format(item['error_mm'] * 1000, '+.1f'))} µm from what the other readings say "
+                     f"({statistic} = {minus(format(item['w'], '.1f'))}, critical {item['critical_value']:.2f})")
+    return found

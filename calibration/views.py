@@ -12,12 +12,15 @@ from django.utils import timezone
 from django.utils.http import content_disposition_header
 from django.views.decorators.http import require_POST
 
-from calibration import abilities, once, plots, selectors, services, storage
+from accounts import services as account_services
+from accounts.abilities import action_required
+from accounts.invitations import send_invitation
+from accounts.models import Authorisation
+from accounts.permissions import staff_required
+from accounts.roles import STAFF_ROLES
+from calibration import certificates, plots, selectors, services
 from calibration import reduction as core
-from calibration.abilities import action_required
-from calibration.accounts import send_invitation
-from calibration.certification import NotCertifiable, certified_figures, uncertainty_inputs
-from calibration.conformity import calibration_conformity
+from calibration.certificates import NotCertifiable, certified_figures, uncertainty_inputs
 from calibration.forms import (
     AuthorisationForm,
     CalibrationForm,
@@ -33,23 +36,10 @@ from calibration.forms import (
     SpecificationForm,
     StaffInviteForm,
 )
-from calibration.models import (
-    Authorisation,
-    Calibration,
-    Calibrator,
-    CalibratorConfiguration,
-    Camera,
-    Customer,
-    Equipment,
-    EquipmentCertificate,
-    FiducialFile,
-    Plate,
-    RTable,
-    Specification,
-)
-from calibration.permissions import staff_required
-from calibration.readiness import named_readings, swapped
-from calibration.roles import STAFF_ROLES
+from calibration.models import Calibration, Camera, Customer, FiducialFile, Plate, RTable, Specification
+from calibration.selectors import named_readings, swapped
+from common import once, storage
+from equipment.models import Calibrator, CalibratorConfiguration, Equipment, EquipmentCertificate
 
 PAGE_SIZE = 25
 # The plate page has two forms with the reduction parameters: the "reduce again" one has ids of its own.
@@ -339,10 +329,10 @@ def _calibration_context(request, calibration, plate_form) -> dict:
     fiducials = certified and certified.get("fiducials")
     conditions = selectors.calibration_conditions(calibration, certified["cfl_mm"]["value"] if certified else None)
     return {"calibration": calibration, "summary": selectors.calibration_summary(calibration),
-            "can": {"change": abilities.change_calibration(request.user, calibration)},
+            "can": {"change": services.change_calibration(request.user, calibration)},
             "plate_form": plate_form, "certified": certified, "certified_error": certified_error,
             "fiducial_svg": plots.fiducial_figure(fiducials, certified["coverage_factor"]) if fiducials else "",
-            "conditions": conditions, "conformity": calibration_conformity(calibration, certified, conditions),
+            "conditions": conditions, "conformity": certificates.conformity(calibration, certified, conditions),
             "panel_messages": True}  # the review and sign panel shows its own answers (reports.views._back)
 
 
@@ -451,7 +441,7 @@ def _plate_page(request, plate, *, reduction_id=None, status=200, **shown):
                    "cfl_criterion": context["reduction"].cfl_criterion}
     return render(request, "calibration/plate_detail.html", {
         **context,
-        "can": {"change": abilities.change_calibration(request.user, plate.calibration)},
+        "can": {"change": services.change_calibration(request.user, plate.calibration)},
         "upload_form": RTableUploadForm(initial=initial),
         "reduce_form": ReductionParametersForm(initial=initial, auto_id=REDUCE_IDS),
         **shown,
@@ -583,7 +573,8 @@ def _staff_page(request, invite_form, status=200, authorisation_form=None):
     shown = Authorisation.objects.filter(user__in=[account for account, _ in rows])
     in_force = set(shown.in_force(today).values_list("pk", flat=True))
     authorisations = [(record, record.pk in in_force,
-                       services.confirmation_refused(record, request.user) if record.awaiting_confirmation else "")
+                       account_services.confirmation_refused(record, request.user)
+                       if record.awaiting_confirmation else "")
                       for record in shown.select_related("user", "granted_by", "revoked_by", "confirmed_by")]
     return render(request, "calibration/staff.html", {
         "rows": rows, "roles": STAFF_ROLES, "form": invite_form, "authorisations": authorisations,
@@ -601,10 +592,10 @@ def staff_authorisation_grant(request):
     if form.is_valid():
         data = form.cleaned_data
         try:
-            record = services.authorisation_grant(account=data["account"], work=data["work"],
+            record = account_services.authorisation_grant(account=data["account"], work=data["work"],
                                                   valid_from=data["valid_from"], valid_until=data["valid_until"],
                                                   user=request.user)
-        except services.AccountRefused as refused:
+        except account_services.AccountRefused as refused:
             form.add_error("account", str(refused))
         except ValidationError as invalid:
             add_errors(form, invalid)
@@ -621,15 +612,15 @@ def staff_authorisation_grant(request):
 def staff_authorisation_confirm(request, pk: int):
     record = get_object_or_404(Authorisation, pk=pk, user__in=_staff_accounts())
     try:
-        services.authorisation_confirm(authorisation=record, user=request.user)
-    except services.AccountRefused as refused:
+        account_services.authorisation_confirm(authorisation=record, user=request.user)
+    except account_services.AccountRefused as refused:
         messages.error(request, str(refused))
     else:
         messages.success(request, f"Confirmed: {record.user.username} is authorised, {record}.")
     return redirect("calibration:staff")
 
 
-def _confirm_last(request, refused: services.LastOfItsKind, action: str):
+def _confirm_last(request, refused: account_services.LastOfItsKind, action: str):
     """The page that asks before a change leaves nobody authorised for a kind of work: the same form again,
     with the administrator's confirmation."""
     return render(request, "calibration/confirm_last.html", {
@@ -644,11 +635,11 @@ def _confirm_last(request, refused: services.LastOfItsKind, action: str):
 def staff_authorisation_revoke(request, pk: int):
     record = get_object_or_404(Authorisation, pk=pk, user__in=_staff_accounts())
     try:
-        services.authorisation_revoke(authorisation=record, user=request.user,
+        account_services.authorisation_revoke(authorisation=record, user=request.user,
                                       confirm_last=request.POST.get("confirm_last") == "yes")
-    except services.LastOfItsKind as refused:
+    except account_services.LastOfItsKind as refused:
         return _confirm_last(request, refused, request.path)
-    except services.AccountRefused as refused:
+    except account_services.AccountRefused as refused:
         messages.error(request, str(refused))
     else:
         what = "Withdrawn" if record.awaiting_confirmation else "Revoked from today"
@@ -664,9 +655,9 @@ def staff_accounts(request):
     if not form.is_valid():
         return _staff_page(request, form, status=400)
     data = form.cleaned_data
-    account = services.account_create(username=data["username"], roles=tuple(data["roles"]), email=data["email"],
-                                      first_name=data["first_name"], last_name=data["last_name"], title=data["title"],
-                                      user=request.user)
+    account = account_services.account_create(
+        username=data["username"], roles=tuple(data["roles"]), email=data["email"], first_name=data["first_name"],
+        last_name=data["last_name"], title=data["title"], user=request.user)
     send_invitation(request, account)
     messages.success(request, f"Invited {account.username}: the link to choose a password was mailed to "
                               f"{account.email}, to them alone.")
@@ -678,14 +669,14 @@ def staff_accounts(request):
 def staff_account_update(request, pk: int):
     account = get_object_or_404(User.objects.exclude(membership__isnull=False), pk=pk)
     try:
-        services.account_update(account=account, roles=tuple(request.POST.getlist("roles")),
+        account_services.account_update(account=account, roles=tuple(request.POST.getlist("roles")),
                                 active=request.POST.get("active") == "on", title=request.POST.get("title"),
                                 user=request.user, confirm_last=request.POST.get("confirm_last") == "yes")
-    except services.LastOfItsKind as refused:
+    except account_services.LastOfItsKind as refused:
         return _confirm_last(request, refused, request.path)
-    except services.AccountRefused as refused:
+    except account_services.AccountRefused as refused:
         messages.error(request, str(refused))
-    except services.AccountUnchanged as unchanged:
+    except account_services.AccountUnchanged as unchanged:
         messages.info(request, str(unchanged))
     else:
         messages.success(request, f"Saved the account {account.username}.")

@@ -2,7 +2,7 @@
 
 from django.utils.functional import SimpleLazyObject
 
-from calibration.permissions import is_lab_staff
+from accounts.permissions import is_lab_staff
 from config.dashboard import waiting_count
 
 

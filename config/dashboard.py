@@ -9,13 +9,16 @@ from django.db.models import Prefetch, Q
 from django.shortcuts import render
 from django.utils import timezone
 
+from accounts import abilities as record_abilities
+from accounts import services as accounts_services
+from accounts.models import Authorisation
+from accounts.permissions import staff_required
+from accounts.roles import STAFF_ROLES
+from accounts.selectors import unheld_works
 from audit.models import AuditEvent
 from audit.selectors import named
-from calibration import abilities as record_abilities
-from calibration import selectors, services
-from calibration.models import Authorisation, Calibration
-from calibration.permissions import staff_required
-from calibration.roles import STAFF_ROLES
+from calibration import selectors
+from calibration.models import Calibration
 from reports import abilities
 from reports.models import Certificate, WorkflowEvent
 from reports.selectors import open_decision_request
@@ -80,11 +83,11 @@ def _queues(user) -> dict:
     if record_abilities.may(user, "accounts"):
         pending = (Authorisation.objects.filter(awaiting_confirmation=True, revoked_on__isnull=True)
                    .select_related("user", "granted_by").order_by("granted_at", "id"))
-        found["to_confirm"] = [record for record in pending if not services.confirmation_refused(record, user)]
+        found["to_confirm"] = [record for record in pending if not accounts_services.confirmation_refused(record, user)]
     # notices, present only when they say something: the user's own grants awaiting confirmation, work nobody holds
     if mine := list(Authorisation.objects.filter(user=user, awaiting_confirmation=True, revoked_on__isnull=True)):
         found["awaiting_mine"] = mine
-    if unheld := [record_abilities.WORK_NAMES[work] for work in selectors.unheld_works()]:
+    if unheld := [record_abilities.WORK_NAMES[work] for work in unheld_works()]:
         found["unheld"] = unheld
     return {key: value[:QUEUE_LENGTH] if isinstance(value, list) else value for key, value in found.items()}
 

@@ -12,7 +12,7 @@ from django.http import HttpResponse, JsonResponse
 from django.template.loader import render_to_string
 from django.views.debug import ExceptionReporter
 
-from calibration.storage import StoredFileDamaged
+from common.storage import StoredFileDamaged
 
 logger = logging.getLogger("calibration.unavailable")
 

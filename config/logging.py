@@ -29,7 +29,7 @@ LOGGING = {
     "handlers": {"stdout": {"class": "logging.StreamHandler", "stream": "ext://sys.stdout", "formatter": "json"}},
     "root": {"handlers": ["stdout"], "level": "INFO"},
     # the signature libraries narrate a hostile file at length: their errors only (the checks themselves run
-    # in a child that logs nothing, calibration/confined.py)
+    # in a child that logs nothing, common/confined.py)
     "loggers": {"django.db.backends": {"level": "WARNING"}, "pyhanko": {"level": "ERROR"},
                 "pyhanko_certvalidator": {"level": "ERROR"}, "signxml": {"level": "ERROR"}},
 }

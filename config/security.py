@@ -72,7 +72,7 @@ def _valid_token(header: str) -> bool:
     """An ``Authorization: Token <key>`` header with a live token of an active account."""
     from rest_framework.exceptions import AuthenticationFailed
 
-    from calibration.tokens import token_for_key
+    from accounts.tokens import token_for_key
 
     kind, _, key = header.partition(" ")
     if kind != "Token" or not key.strip():

@@ -3,8 +3,8 @@ from django.contrib.auth import views as auth_views
 from django.urls import include, path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerSplitView
 
+from accounts.permissions import RolePermission
 from calibration.forms import LoginForm
-from calibration.permissions import RolePermission
 from config.dashboard import dashboard
 from config.health import healthz
 from config.views import PasswordChangeView, PasswordSetView, home, invitation

@@ -10,8 +10,8 @@ from django.urls import reverse, reverse_lazy
 from django.views.decorators.cache import never_cache
 from django.views.decorators.debug import sensitive_post_parameters
 
-from calibration.permissions import STAFF_GROUPS as STAFF_ROLES
-from calibration.permissions import is_lab_staff
+from accounts.permissions import STAFF_GROUPS as STAFF_ROLES
+from accounts.permissions import is_lab_staff
 from config.dashboard import dashboard
 
 

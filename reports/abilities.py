@@ -1,4 +1,4 @@
-"""The workflow's abilities (calibration/abilities.py has the records'): submit, review, issue, amend.
+"""The workflow's abilities (accounts/abilities.py has the records'): submit, review, issue, amend.
 
 One rule each, used by the services (which raise WorkflowError with the
 reason) and by the calibration page (which shows a button only when its
@@ -7,10 +7,10 @@ ability is allowed, and the reason when the user can act on it).
 
 from django.conf import settings
 
-from calibration.abilities import ALLOWED, Ability, authorised, change_calibration, may, refused
+from accounts.abilities import ALLOWED, Ability, authorised, may, refused
 from calibration.models import Calibration, FiducialFile, Reduction, RTable, Specification
 from calibration.selectors import calibration_summary
-from calibration.services import EDITED
+from calibration.services import EDITED, change_calibration
 
 LAB_ADDRESS_MISSING = ("The laboratory's address is not set (LAB_ADDRESS, README \"Configuration\"): a certificate "
                        "states it, so none is issued or amended until it is.")

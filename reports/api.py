@@ -10,8 +10,9 @@ from rest_framework.permissions import BasePermission
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
+from accounts.permissions import is_lab_staff
 from calibration.models import Calibration, ModelCheckDecision
-from calibration.permissions import REVIEWER, SIGNATORY, TECHNICIAN, is_lab_staff
+from calibration.reduction.camera_model import FORMATS
 from reports import selectors, services
 from reports.models import Certificate
 
@@ -107,22 +108,22 @@ class _FormatNamesTheFile(DefaultContentNegotiation):
 
 
 class CertificateCameraModel(APIView):
-    """The certified camera model in the customer's software (OpenCV, COLMAP or Metashape)."""
+    """The certified camera model in the customer's software (a format of calibration.reduction.camera_model's
+    FORMATS)."""
 
     permission_classes = [IsStaffOrCustomer]
     content_negotiation_class = _FormatNamesTheFile
 
     @extend_schema(
-        parameters=[OpenApiParameter("format", str, enum=list(selectors.CAMERA_MODEL_FILES), required=True),
+        parameters=[OpenApiParameter("format", str, enum=list(FORMATS), required=True),
                     OpenApiParameter("pixel_mm", {"type": "number", "minimum": 0.001, "maximum": 1}, required=True,
                                      description="The pixel size of the scan or digital back (mm), 0.001 to 1, "
                                                  "e.g. 0.012"),
                     OpenApiParameter("revision", int, required=False)],
-        responses={(200, "text/plain"): OpenApiResponse(response=OpenApiTypes.STR,
-                                                        description="The camera model file: OpenCV FileStorage "
-                                                                    "YAML or COLMAP cameras.txt"),
-                   (200, "application/xml"): OpenApiResponse(response=OpenApiTypes.STR,
-                                                             description="Metashape's calibration XML"),
+        responses={**{(200, media_type): OpenApiResponse(response=OpenApiTypes.STR, description=(
+                       "The camera model file: " + " or ".join(f.description for f in FORMATS.values()
+                                                               if f.media_type == media_type)))
+                       for media_type in dict.fromkeys(f.media_type for f in FORMATS.values())},
                    400: OpenApiResponse(description="Why there is no model: format, pixel size, no fiducials"),
                    404: OpenApiResponse(description="No such certificate (or not yours)")})
     def get(self, request, number: str):
@@ -137,7 +138,7 @@ class CertificateCameraModel(APIView):
 
 
 def camera_model_response(certificate, target, fit) -> HttpResponse:
-    name, content_type = selectors.camera_model_name(certificate, target), selectors.CAMERA_MODEL_FILES[target][1]
+    name, content_type = selectors.camera_model_name(certificate, target), FORMATS[target].media_type
     response = HttpResponse(fit.text, content_type=f"{content_type}; charset=utf-8")
     response["Content-Disposition"] = f'attachment; filename="{name}"'
     response["X-Fit-Max-Px"] = f"{fit.max_px:.3g}"
@@ -162,7 +163,7 @@ def _refused(error):
 
 
 class Submit(APIView):
-    write_roles = (TECHNICIAN,)
+    write_action = "calibration"
 
     @extend_schema(request=None, responses={200: STATE, 409: OpenApiResponse(description="Not allowed now")})
     def post(self, request, pk: int):
@@ -180,7 +181,7 @@ class ReviewSerializer(serializers.Serializer):
 
 
 class Review(APIView):
-    write_roles = (REVIEWER,)
+    write_action = "review"
 
     @extend_schema(request=ReviewSerializer, responses={200: STATE, 409: OpenApiResponse(description="Not allowed")})
     def post(self, request, pk: int):
@@ -202,7 +203,7 @@ class DecisionSerializer(serializers.Serializer):
 class ModelCheckDecisionView(APIView):
     """A reviewer's decision on a failed model check (only "issue_scaled" lets the calibration go on)."""
 
-    write_roles = (REVIEWER,)
+    write_action = "review"
 
     @extend_schema(request=DecisionSerializer, responses={201: STATE, 409: OpenApiResponse(description="Not allowed")})
     def post(self, request, pk: int):
@@ -222,7 +223,7 @@ class IssueSerializer(serializers.Serializer):
 
 
 class Issue(APIView):
-    write_roles = (SIGNATORY,)
+    write_action = "issue"
 
     @extend_schema(request=IssueSerializer, responses={201: STATE, 409: OpenApiResponse(description="Not allowed")})
     def post(self, request, pk: int):
@@ -253,7 +254,7 @@ class Amendments(APIView):
     reductions and conditions, which goes through readiness, review and issue again; its certificate is the
     next revision of the number. The issued PDF is not touched."""
 
-    write_roles = (TECHNICIAN, SIGNATORY)
+    write_action = "revise"
 
     @extend_schema(request=AmendmentSerializer,
                    responses={201: REVISION, 404: OpenApiResponse(description="No such current certificate"),

@@ -14,9 +14,9 @@ from pathlib import Path
 
 from django.conf import settings
 
-from calibration.conformity import CONFORMS, DOES_NOT_CONFORM, calibration_conformity
 from calibration.selectors import calibration_conditions, equipment_used
-from calibration.templatetags.reduction_format import expanded
+from common.numbers import expanded
+from reports.conformity import CONFORMS, DOES_NOT_CONFORM, calibration_conformity
 
 SCHEMAS = Path(__file__).resolve().parent / "schemas"
 DCC = "https://ptb.de/dcc"
@@ -54,7 +54,7 @@ def _number(value: float) -> str:
     return repr(float(value))
 
 
-# The digits the PDF states (calibration/presentation.py): positions and focal lengths to 0.001 mm, distortion to
+# The digits the PDF states (reports/presentation.py): positions and focal lengths to 0.001 mm, distortion to
 # 0.1 um, the tip to 0.1 arc-minute. A certified value and its U are written as the PDF states them.
 STATED_PLACES = {r"\milli\metre": 3, r"\micro\metre": 1, r"\arcminute": 1}
 

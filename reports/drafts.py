@@ -19,8 +19,8 @@ from django.db import close_old_connections, transaction
 from django.utils import timezone
 
 from calibration.models import Calibration
-from calibration.readiness import readiness
 from reports.pdf import draft_html, draft_key, render_draft
+from reports.readiness import readiness
 from reports.selectors import revised_certificate
 
 logger = logging.getLogger(__name__)

@@ -1,6 +1,6 @@
 """What a PDF or DCC file says of its signature, checked offline against given trust roots.
 
-No Django and no database here: ``examine_file`` runs in a confined child process (calibration/confined.py,
+No Django and no database here: ``examine_file`` runs in a confined child process (common/confined.py,
 called by ``reports.signing.examine``), since what it reads is a visitor's upload.
 
 - A PDF: its last signature must cover the entire file. That is read from its /ByteRange against the

@@ -10,8 +10,9 @@ from django.db.models import Q
 from django.urls import reverse
 from simple_history.models import HistoricalRecords
 
-from calibration import storage
-from calibration.models import Calibration, CertifiedEvaluation, Customer, Reduction, StoredFile
+from calibration.models import Calibration, CertifiedEvaluation, Customer, Reduction
+from common import storage
+from common.files import StoredFile
 
 
 class CertificateCounter(models.Model):

@@ -19,19 +19,21 @@ from weasyprint import HTML
 from weasyprint.text.fonts import FontConfiguration
 from weasyprint.urls import FatalURLFetchingError, URLFetcher, URLFetcherResponse
 
-from calibration import events, plots
+from calibration import plots
 from calibration import reduction as core
-from calibration.certification import NotCertifiable, certified_figures_and_key, uncertainty_sources
-from calibration.conformity import calibration_conformity
-from calibration.readiness import named_readings, needs_decision
 from calibration.selectors import (
     active_rtables_received,
     calibration_conditions,
     calibration_summary,
     equipment_used,
     model_check_decision,
+    named_readings,
 )
+from common import events
 from reports import tables
+from reports.certification import NotCertifiable, certified_figures_and_key, uncertainty_sources
+from reports.conformity import calibration_conformity
+from reports.readiness import needs_decision
 from reports.selectors import amendment_changes
 
 STATIC_PREFIX = "static:"

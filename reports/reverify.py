@@ -9,8 +9,8 @@ uncertainties: lengths to 0.0005 mm, angles to 0.0001 degree.
 from dataclasses import dataclass
 
 from calibration import reduction as core
-from calibration.certification import adjust, stated_fiducial_file
 from calibration.selectors import from_storage, reduction_core_inputs
+from reports.certification import adjust, stated_fiducial_file
 
 TOLERANCE_MM = 0.0005
 TOLERANCE_DEG = 0.0001

@@ -5,14 +5,10 @@ from dataclasses import dataclass, field
 from django.http import Http404
 
 from calibration.models import REVISION_FIELDS, Camera
-from calibration.reduction.camera_model import CertifiedLens, Fit, fit_camera_model
+from calibration.reduction.camera_model import FORMATS, CertifiedLens, Fit, fit_camera_model
 from calibration.selectors import format_size_mm
-from calibration.templatetags.reduction_format import fixed
+from common.numbers import fixed
 from reports.models import Certificate, WorkflowEvent
-
-# A download's file name ending per format
-CAMERA_MODEL_FILES = {"opencv": ("opencv.yml", "text/plain"), "colmap": ("cameras.txt", "text/plain"),
-                      "metashape": ("metashape.xml", "application/xml")}
 
 
 def issued_certificates(*, customer=None, camera=None):
@@ -53,8 +49,8 @@ def calibration_certificates(calibration):
 def camera_model(certificate: Certificate, target: str, pixel_mm) -> Fit:
     """The certificate's camera model fitted for the customer's software, from what it certifies and the
     camera's format as it states it. ValueError says why there is none (format, pixel size, fiducials)."""
-    if target not in CAMERA_MODEL_FILES:
-        raise ValueError(f"unknown format {target!r}; expected one of {', '.join(CAMERA_MODEL_FILES)}")
+    if target not in FORMATS:
+        raise ValueError(f"unknown format {target!r}; expected one of {', '.join(FORMATS)}")
     try:
         pixel = float(pixel_mm)
     except (TypeError, ValueError):
@@ -98,7 +94,7 @@ def camera_model_unavailable(certificate: Certificate, *, for_customer: bool = F
 
 
 def camera_model_name(certificate: Certificate, target: str) -> str:
-    return f"{certificate.number}-rev{certificate.revision}-{CAMERA_MODEL_FILES[target][0]}"
+    return f"{certificate.number}-rev{certificate.revision}-{FORMATS[target].file_name}"
 
 
 # The workflow's events that answer (or supersede) a request for a decision on the model check.

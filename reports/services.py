@@ -11,20 +11,28 @@ import hashlib
 import secrets
 
 from django.contrib.auth import authenticate
-from django.db import transaction
+from django.db import IntegrityError, transaction
 from django.utils import timezone
 
-from calibration import events, plots, storage
-from calibration.certification import NotCertifiable, certified_figures_and_key
-from calibration.events import EventKind
-from calibration.models import Calibration, ModelCheckDecision
-from calibration.readiness import decision_settles, needs_decision, readiness
-from calibration.roles import CUSTOMER, SIGNATORY
+from accounts.roles import CUSTOMER, SIGNATORY
+from accounts.services import account_create
+from calibration import plots
+from calibration.models import Calibration, CertifiedEvaluation, ModelCheckDecision
 from calibration.selectors import calibration_summary
-from calibration.services import account_create, calibration_revise, certified_evaluation
+from calibration.services import calibration_revise
+from common import events, storage
+from common.events import EventKind
 from reports import abilities, dcc, drafts, signing
+from reports.certification import (
+    NotCertifiable,
+    adjusted_figures,
+    certified_figures_and_key,
+    evaluation_inputs,
+    stored_evaluation,
+)
 from reports.models import Certificate, CertificateCounter, CustomerMembership, WorkflowEvent
 from reports.pdf import render_certificate
+from reports.readiness import decision_settles, needs_decision, readiness
 from reports.selectors import open_decision_request
 
 
@@ -398,3 +406,26 @@ def customer_invite(*, customer, username: str, email: str = "", invited_by=None
         events.record(EventKind.RECORD, user=invited_by, obj=membership, data={
             "action": "invited", "customer": customer.pk, "username": username, "email": email})
     return user
+
+
+def certified_evaluation(*, calibration: Calibration) -> CertifiedEvaluation:
+    """The stored adjustment of the calibration's plates as they are now, evaluated and
+    stored on first use (submission, acceptance and issue call it; the certificate points to it).
+
+    Raises
+    ------
+    NotCertifiable
+        No plates, a plate without a reduction, a plate reduced on another
+        configuration than the calibration's, or plates the adjustment refuses.
+    """
+    plates, inputs, key_material, key = evaluation_inputs(calibration)
+    stored = stored_evaluation(calibration, key)
+    if stored is not None:
+        return stored
+    result = adjusted_figures(calibration, plates, inputs)
+    try:
+        with transaction.atomic():
+            return CertifiedEvaluation.objects.create(calibration=calibration, inputs_key=key,
+                                                      inputs=key_material, result=result)
+    except IntegrityError:  # evaluated at the same moment elsewhere: the same inputs give the same result
+        return CertifiedEvaluation.objects.get(calibration=calibration, inputs_key=key)

@@ -7,7 +7,7 @@ one incremental update that covers the entire file, with the signer's certificat
 the signing time in the signed attributes. An amendment is a new PDF with its own signature: the earlier
 revision's bytes, and so its signature, are untouched.
 
-The key, its certificates and the trust roots come from calibration/signing_keys.py. ``examine`` checks a
+The key, its certificates and the trust roots come from reports/signing_keys.py. ``examine`` checks a
 PDF or a DCC offline, against those roots, in a confined child process (reports/examination.py).
 """
 
@@ -21,9 +21,9 @@ import warnings
 
 from django.conf import settings
 
-from calibration import confined
-from calibration.signing_keys import Credentials, SigningError, credentials, trust_roots
+from common import confined
 from reports.examination import Examination, kind_of
+from reports.signing_keys import Credentials, SigningError, credentials, trust_roots
 
 # pyHanko imports cryptography's DSA, which this laboratory never uses: its deprecation is not our message
 warnings.filterwarnings("ignore", message="DSA is deprecated", module="pyhanko")
@@ -126,7 +126,7 @@ def seal(pdf: bytes, dcc: bytes, *, number: str, revision: int, issued_at: datet
 
 def examine(data: bytes) -> Examination:
     """Check a PDF or DCC file offline against the laboratory's trust roots (reports/examination.py), in a
-    child process with limits on its CPU time and memory (calibration/confined.py). Never raises on what a
+    child process with limits on its CPU time and memory (common/confined.py). Never raises on what a
     visitor uploads: a file whose check hits the limits is "could not be checked"."""
     problems = []
     try:

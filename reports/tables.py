@@ -6,18 +6,7 @@ the headline figures with their frames, the budget, the fiducial frame's quantit
 The pages show the same figures as HTML tables, from the same filters.
 """
 
-from calibration.templatetags.reduction_format import (
-    basis,
-    beta,
-    deg,
-    expanded,
-    fixed3,
-    mm,
-    sci,
-    semi_diagonal,
-    um,
-    unit,
-)
+from common.numbers import basis, beta, deg, expanded, fixed3, mm, sci, semi_diagonal, um, unit
 from reports.typeset import Column, Span, typeset
 
 

@@ -11,14 +11,14 @@ from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.views.decorators.http import require_POST
 
-from calibration import once
-from calibration.abilities import action_required
-from calibration.accounts import send_invitation
-from calibration.clients import client_address
+from accounts.abilities import action_required
+from accounts.invitations import send_invitation
+from accounts.permissions import staff_required
+from accounts.throttling import count_hit
 from calibration.forms import AccountInviteForm
 from calibration.models import Calibration, Camera, Customer
-from calibration.permissions import staff_required
-from calibration.throttling import count_hit
+from common import once
+from common.clients import client_address
 from reports import drafts, selectors, services
 from reports.api import camera_model_response
 from reports.models import Certificate, CustomerMembership

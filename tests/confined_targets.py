@@ -1,4 +1,4 @@
-"""Functions the confined child runs in the tests of calibration/confined.py: each misbehaves as a hostile
+"""Functions the confined child runs in the tests of common/confined.py: each misbehaves as a hostile
 file makes a reader misbehave."""
 
 

@@ -112,7 +112,7 @@ def lab_row_counts() -> dict[str, int]:
     """Rows of every lab record and the stored files, to check that a refused request saved nothing."""
     from django.apps import apps
 
-    from calibration import storage
+    from common import storage
 
     counts = {model.__name__: model.objects.count()
               for app in ("calibration", "reports", "audit") for model in apps.get_app_config(app).get_models()

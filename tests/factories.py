@@ -14,9 +14,11 @@ from django.contrib.auth.models import Group, User
 from django.db import transaction
 from django.test import override_settings
 
+from accounts.models import Authorisation
+from accounts.roles import AUDITOR, CUSTOMER, DEMO_USERS, LAB_ADMIN, REVIEWER, ROLE_WORK, SIGNATORY, TECHNICIAN
 from calibration import services as lab
-from calibration.models import Authorisation, Calibrator, Camera, Customer, Equipment
-from calibration.roles import AUDITOR, CUSTOMER, DEMO_USERS, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
+from calibration.models import Camera, Customer
+from equipment.models import Calibrator, Equipment
 from reports import services as workflow
 
 __all__ = ["AUDITOR", "CUSTOMER", "DEMO_USERS", "LAB_ADMIN", "REVIEWER", "SIGNATORY", "TECHNICIAN", "PASSWORD",
@@ -33,8 +35,8 @@ PASSWORD = "sign-here-2026"  # every test user's; the signatory signs with it
 
 
 def once() -> dict[str, str]:
-    """The one-time token a page's slow form carries (calibration/once.py), for a test that posts it."""
-    from calibration import once as tokens
+    """The one-time token a page's slow form carries (common/once.py), for a test that posts it."""
+    from common import once as tokens
 
     return {tokens.FIELD: tokens.new_token()}
 
@@ -53,8 +55,8 @@ def grant(user: User, *roles: str) -> User:
     lab administrator would record it."""
     for role in roles:
         user.groups.add(Group.objects.get_or_create(name=role)[0])
-        if role in lab.ROLE_WORK:
-            Authorisation.objects.get_or_create(user=user, work=lab.ROLE_WORK[role],
+        if role in ROLE_WORK:
+            Authorisation.objects.get_or_create(user=user, work=ROLE_WORK[role],
                                                 defaults={"valid_from": AUTHORISED_FROM})
     if hasattr(user, "_lab_roles"):
         del user._lab_roles
@@ -126,7 +128,7 @@ SEED_DECISION = ("The residuals keep a difference between the diameters, the sam
 
 def decided(calibration, people):
     """The reviewer's decision on a failed model check, when the calibration's check fails."""
-    from calibration.certification import certified_figures
+    from reports.certification import certified_figures
 
     if certified_figures(calibration)["model_check"]["failed"]:
         workflow.model_check_decide(calibration=calibration, user=people["reviewer"], cause=SEED_DECISION,

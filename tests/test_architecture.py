@@ -14,16 +14,16 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-APPS = ("calibration", "reports", "audit", "config")
+APPS = ("accounts", "audit", "calibration", "common", "config", "equipment", "reports")
 WRITES = {"save", "create", "bulk_create", "get_or_create", "update_or_create", "delete", "update"}
 # Modules that write besides the services, and why.
 WRITERS = {
     "audit/log.py": "the audit log appends its own events (every service's event goes through it)",
-    "calibration/tokens.py": "an API token found expired, or its owner logged out, is deleted where it is found",
+    "accounts/tokens.py": "an API token found expired, or its owner logged out, is deleted where it is found",
     "calibration/management/commands/seed_lab.py": "bench data in bulk, thousands of rows at once (bench/)",
-    "calibration/storage.py": "the file storage: files, not rows (the services call it, last in their transaction)",
-    "calibration/once.py": "the once-tokens of forms, in the cache: not records of the lab",
-    "calibration/throttling.py": "a rate counter, one atomic UPDATE per counted request: not a record of the lab",
+    "common/storage.py": "the file storage: files, not rows (the services call it, last in their transaction)",
+    "common/once.py": "the once-tokens of forms, in the cache: not records of the lab",
+    "accounts/throttling.py": "a rate counter, one atomic UPDATE per counted request: not a record of the lab",
     "reports/drafts.py": "drafts typeset ahead, and their 'in preparation' marks, in the cache: not records",
 }
 
@@ -36,7 +36,7 @@ def lint_imports(cwd: Path) -> subprocess.CompletedProcess:
 def test_the_contracts_are_kept():
     done = lint_imports(ROOT)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "Contracts: 2 kept, 0 broken." in done.stdout
+    assert "Contracts: 3 kept, 0 broken." in done.stdout
 
 
 def test_a_planted_import_breaks_the_contracts(tmp_path):
@@ -45,11 +45,17 @@ def test_a_planted_import_breaks_the_contracts(tmp_path):
     shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
     (tmp_path / "calibration" / "planted.py").write_text("from reports.models import Certificate  # noqa\n")
     (tmp_path / "calibration" / "reduction" / "planted.py").write_text("import django  # noqa\n")
+    (tmp_path / "common" / "planted.py").write_text("from equipment.models import Calibrator  # noqa\n")
+    (tmp_path / "accounts" / "planted.py").write_text("from equipment import models  # noqa\n")
+    api = tmp_path / "calibration" / "api.py"
+    api.write_text(api.read_text() + "\nfrom calibration.forms import MAX_FILES_PER_UPLOAD  # noqa\n")
     done = lint_imports(tmp_path)
     assert done.returncode == 1
-    assert "Contracts: 0 kept, 2 broken." in done.stdout
-    assert "calibration.planted -> reports.models" in done.stdout
-    assert "calibration.reduction.planted -> django" in done.stdout
+    assert "Contracts: 0 kept, 3 broken." in done.stdout
+    for planted in ("calibration.planted -> reports.models", "calibration.reduction.planted -> django",
+                    "common.planted -> equipment.models", "accounts.planted -> equipment.models",
+                    "calibration.api -> calibration.forms"):
+        assert planted in done.stdout
 
 
 def test_the_core_contract_names_every_other_module_of_calibration():
@@ -77,7 +83,8 @@ def test_only_the_services_write_the_database():
     for app in APPS:
         for path in sorted((ROOT / app).rglob("*.py")):
             relative = path.relative_to(ROOT).as_posix()
-            if "/migrations/" in relative or path.name == "services.py" or relative in WRITERS:
+            if "/migrations/" in relative or path.name == "services.py" or "/services/" in relative \
+                    or relative in WRITERS:
                 continue
             writes += _writes(path)
     assert writes == []
@@ -89,3 +96,36 @@ def test_the_scan_finds_a_write(tmp_path):
                        "    Model.objects.filter().update(x=1)\n")
     assert _writes(planted, tmp_path) == ["views.py:2: form.instance.save()",
                                           "views.py:4: Model.objects.filter().update()"]
+
+
+def test_the_records_app_keeps_at_most_15_top_level_modules():
+    """A module or package of its own in calibration/, Django's own folders aside (issue #32)."""
+    django_folders = {"management", "migrations", "templatetags", "demo"}
+    modules = [m.name for m in pkgutil.iter_modules([str(ROOT / "calibration")]) if m.name not in django_folders]
+    assert len(modules) <= 15, sorted(modules)
+
+
+def test_every_api_view_that_changes_names_an_action_of_the_one_table():
+    """Who may change what through the API is read from accounts.roles.ACTION_ROLES by the view's action, never
+    listed on the view (a view naming no action takes no change)."""
+    import django
+    from django.urls import get_resolver
+
+    from accounts.roles import ACTION_ROLES
+
+    django.setup()
+    views, stack = [], list(get_resolver().url_patterns)
+    while stack:
+        pattern = stack.pop()
+        if hasattr(pattern, "url_patterns"):
+            stack += pattern.url_patterns
+        elif (cls := getattr(pattern.callback, "cls", None)) is not None:
+            views.append(cls)
+    from accounts.permissions import RolePermission
+
+    changing = [cls for cls in views if {"post", "put", "patch", "delete"} & set(dir(cls))
+                and RolePermission in getattr(cls, "permission_classes", ())]
+    assert len(changing) >= 10
+    assert not [cls.__name__ for cls in views if hasattr(cls, "write_roles")]
+    unnamed = [cls.__name__ for cls in changing if getattr(cls, "write_action", None) not in ACTION_ROLES]
+    assert unnamed == []

@@ -11,7 +11,8 @@ from django.utils import timezone
 
 from audit import log
 from audit.models import AuditEvent
-from calibration.models import CalibratorConfiguration, Customer
+from calibration.models import Customer
+from equipment.models import CalibratorConfiguration
 
 # The newest migrations of the previous release (before the audit app).
 PREVIOUS_RELEASE = [("calibration", "0013_keyed_audit"), ("reports", "0007_verification_key")]

@@ -19,12 +19,12 @@ and Metashape measures cx, cy from the image centre.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize
 
-FORMATS = ("opencv", "colmap", "metashape")
 GRID_POINTS = 41  # per side of the format: 1681 directions
 # A pixel this size or smaller would make an image of more than a gigapixel per 230 mm side.
 MIN_PIXEL_MM = 0.001
@@ -122,8 +122,45 @@ def brown(xy: np.ndarray, radial, p_first: float, p_second: float) -> np.ndarray
                             y * (1 + factor) + p_first * (r2 + 2 * y * y) + 2 * p_second * x * y])
 
 
+@dataclass(frozen=True)
+class Setup:
+    """What every format's fit starts from: the certified lens, the pixel size, the image and the grid of
+    directions in the camera's axes."""
+
+    lens: CertifiedLens
+    pixel_mm: float
+    width: int
+    height: int
+    directions: np.ndarray
+    camera: np.ndarray
+    f_px: float
+    source: str
+
+
+@dataclass(frozen=True)
+class Format:
+    """A camera-model file: one registration (``register``) gives its name (the API's and the page's choice),
+    how a person names it, the file it downloads as, its media type, and the fit that writes it. The API's
+    schema, the download, the page's choices and the README read it from ``FORMATS``."""
+
+    name: str
+    label: str
+    file_name: str
+    media_type: str
+    description: str
+    fit: Callable[[Setup], Fit]
+
+
+FORMATS: dict[str, Format] = {}
+
+
+def register(format_: Format) -> Format:
+    FORMATS[format_.name] = format_
+    return format_
+
+
 def fit_camera_model(lens: CertifiedLens, target: str, pixel_mm: float, *, source: str = "") -> Fit:
-    """Fit ``target`` (opencv, colmap or metashape) to the certified model at ``pixel_mm``.
+    """Fit ``target`` (a name of ``FORMATS``) to the certified model at ``pixel_mm``.
 
     Raises
     ------
@@ -138,50 +175,66 @@ def fit_camera_model(lens: CertifiedLens, target: str, pixel_mm: float, *, sourc
                          f"(e.g. 0.012 for 12 um); got {pixel_mm!r}")
     width, height = image_size_px(lens, pixel_mm)
     directions = sample_directions(lens)
-    camera = to_camera(directions)
-    f_px = lens.principal_distance_mm / pixel_mm
-    if target == "metashape":
-        truth = certified_pixels(lens, directions, pixel_mm, origin=0.0)
+    return FORMATS[target].fit(Setup(lens, pixel_mm, width, height, directions, to_camera(directions),
+                                     lens.principal_distance_mm / pixel_mm, source))
 
-        def project(theta):  # f, cx, cy (from the image centre), k1..k4, p1, p2: Metashape's frame camera
-            f, cx, cy, *k, p1, p2 = theta
-            # Metashape's P1 is OpenCV's p2 and its P2 OpenCV's p1 (its x' carries P1 (r^2 + 2 x^2))
-            distorted = brown(camera, k, p2, p1)
-            return np.column_stack([width / 2 + cx + f * distorted[:, 0], height / 2 + cy + f * distorted[:, 1]])
 
-        names = ("f", "cx", "cy", "k1", "k2", "k3", "k4", "p1", "p2")
-        start = [f_px, lens.symmetry_mm[0] / pixel_mm, -lens.symmetry_mm[1] / pixel_mm, 0, 0, 0, 0, 0, 0]
-        theta, rms, worst = _fit(project, start, truth)
-        parameters = dict(zip(names, theta))
-        return Fit("metashape", "frame", width, height, parameters, rms, worst,
-                   _metashape_text(parameters, width, height, rms, worst, pixel_mm, lens, source))
+def _fit_metashape(s: Setup) -> Fit:
+    """Metashape's frame camera: f, cx, cy (from the image centre), k1..k4, p1, p2."""
+    truth = certified_pixels(s.lens, s.directions, s.pixel_mm, origin=0.0)
 
-    origin = -0.5 if target == "opencv" else 0.0
-    truth = certified_pixels(lens, directions, pixel_mm, origin=origin)
+    def project(theta):
+        f, cx, cy, *k, p1, p2 = theta
+        # Metashape's P1 is OpenCV's p2 and its P2 OpenCV's p1 (its x' carries P1 (r^2 + 2 x^2))
+        distorted = brown(s.camera, k, p2, p1)
+        return np.column_stack([s.width / 2 + cx + f * distorted[:, 0], s.height / 2 + cy + f * distorted[:, 1]])
 
-    def opencv(terms):
-        def project(theta):  # fx = fy, cx, cy, k1, k2, p1, p2, (k3)
-            f, cx, cy, k1, k2, p1, p2, *k3 = theta
-            distorted = brown(camera, (k1, k2, *k3), p1, p2)
-            return np.column_stack([f * distorted[:, 0] + cx, f * distorted[:, 1] + cy])
+    names = ("f", "cx", "cy", "k1", "k2", "k3", "k4", "p1", "p2")
+    start = [s.f_px, s.lens.symmetry_mm[0] / s.pixel_mm, -s.lens.symmetry_mm[1] / s.pixel_mm, 0, 0, 0, 0, 0, 0]
+    theta, rms, worst = _fit(project, start, truth)
+    parameters = dict(zip(names, theta))
+    return Fit("metashape", "frame", s.width, s.height, parameters, rms, worst,
+               _metashape_text(parameters, s.width, s.height, rms, worst, s.pixel_mm, s.lens, s.source))
 
-        centre = (origin + width / 2 + lens.symmetry_mm[0] / pixel_mm,
-                  origin + height / 2 - lens.symmetry_mm[1] / pixel_mm)
-        return _fit(project, [f_px, *centre, 0, 0, 0, 0] + [0] * (terms - 2), truth)
 
-    if target == "opencv":
-        theta, rms, worst = opencv(3)
-        parameters = dict(zip(("f", "cx", "cy", "k1", "k2", "p1", "p2", "k3"), theta))
-        return Fit("opencv", "opencv", width, height, parameters, rms, worst,
-                   _opencv_text(parameters, width, height, rms, worst, pixel_mm, lens, source))
-    theta, rms, worst = opencv(2)
+def _fit_brown(s: Setup, origin: float, terms: int):
+    """OpenCV's model with fx = fy and ``terms`` radial terms, pixels from ``origin``: (parameters, RMS, max)."""
+    truth = certified_pixels(s.lens, s.directions, s.pixel_mm, origin=origin)
+
+    def project(theta):  # fx = fy, cx, cy, k1, k2, p1, p2, (k3)
+        f, cx, cy, k1, k2, p1, p2, *k3 = theta
+        distorted = brown(s.camera, (k1, k2, *k3), p1, p2)
+        return np.column_stack([f * distorted[:, 0] + cx, f * distorted[:, 1] + cy])
+
+    centre = (origin + s.width / 2 + s.lens.symmetry_mm[0] / s.pixel_mm,
+              origin + s.height / 2 - s.lens.symmetry_mm[1] / s.pixel_mm)
+    theta, rms, worst = _fit(project, [s.f_px, *centre, 0, 0, 0, 0] + [0] * (terms - 2), truth)
+    return dict(zip(("f", "cx", "cy", "k1", "k2", "p1", "p2", "k3"), theta)), rms, worst
+
+
+def _fit_opencv(s: Setup) -> Fit:
+    """OpenCV: the first pixel's centre at (0, 0), three radial terms."""
+    parameters, rms, worst = _fit_brown(s, -0.5, 3)
+    return Fit("opencv", "opencv", s.width, s.height, parameters, rms, worst,
+               _opencv_text(parameters, s.width, s.height, rms, worst, s.pixel_mm, s.lens, s.source))
+
+
+def _fit_colmap(s: Setup) -> Fit:
+    """COLMAP: the first pixel's centre at (0.5, 0.5); OPENCV (two radial terms) when they fit within
+    COLMAP_OPENCV_MAX_PX, else FULL_OPENCV."""
     model = "OPENCV"
+    parameters, rms, worst = _fit_brown(s, 0.0, 2)
     if worst > COLMAP_OPENCV_MAX_PX:
-        theta, rms, worst = opencv(3)
         model = "FULL_OPENCV"
-    parameters = dict(zip(("f", "cx", "cy", "k1", "k2", "p1", "p2", "k3"), theta))
-    return Fit("colmap", model, width, height, parameters, rms, worst,
-               _colmap_text(model, parameters, width, height, rms, worst, pixel_mm, lens, source))
+        parameters, rms, worst = _fit_brown(s, 0.0, 3)
+    return Fit("colmap", model, s.width, s.height, parameters, rms, worst,
+               _colmap_text(model, parameters, s.width, s.height, rms, worst, s.pixel_mm, s.lens, s.source))
+
+
+register(Format("opencv", "OpenCV (YAML)", "opencv.yml", "text/plain", "OpenCV FileStorage YAML", _fit_opencv))
+register(Format("colmap", "COLMAP (cameras.txt)", "cameras.txt", "text/plain", "COLMAP cameras.txt", _fit_colmap))
+register(Format("metashape", "Agisoft Metashape (XML)", "metashape.xml", "application/xml",
+                "Metashape's calibration XML", _fit_metashape))
 
 
 def _fit(project, start, truth):

@@ -1,6 +1,6 @@
 """The rows of a workbook's first sheet, read by openpyxl, in a module that stands alone.
 
-It imports nothing of its package and no numpy, so that a confined child process (calibration/confined.py)
+It imports nothing of its package and no numpy, so that a confined child process (common/confined.py)
 loads this one file to read an untrusted workbook within a few seconds of CPU and 256 MB; the readers
 (readers.py) call it in process when no confined reader is installed (the command line).
 """

@@ -57,6 +57,8 @@ INSTALLED_APPS = [
     "drf_spectacular_sidecar",
     "simple_history",
     "axes",
+    "accounts",
+    "equipment",
     "calibration",
     "reports",
     "audit",
@@ -90,7 +92,7 @@ MIDDLEWARE = [
 
 AUTHENTICATION_BACKENDS = [
     "axes.backends.AxesStandaloneBackend",
-    "calibration.throttling.UsernameThrottleBackend",
+    "accounts.throttling.UsernameThrottleBackend",
     "django.contrib.auth.backends.ModelBackend",
 ]
 # After 5 failed logins for one username from one address, that pair is locked
@@ -102,12 +104,12 @@ AXES_COOLOFF_TIME_DELTA = datetime.timedelta(hours=AXES_COOLOFF_TIME)
 AXES_LOCKOUT_PARAMETERS = [["username", "ip_address"]]
 # Beside it, once one username has failed this many times in the cool-off from all addresses
 # together, logins from addresses it has never used wait a delay that doubles with each further
-# failure; addresses it has used and the signing form are not slowed (calibration/throttling.py).
+# failure; addresses it has used and the signing form are not slowed (accounts/throttling.py).
 AXES_USERNAME_FAILURE_LIMIT = int(os.environ.get("AXES_USERNAME_FAILURE_LIMIT", "50"))
 # Behind N reverse proxies (TLS termination, load balancer) the client's address is the
-# N-th from the right of X-Forwarded-For (calibration/clients.py); 0 when clients connect directly.
+# N-th from the right of X-Forwarded-For (common/clients.py); 0 when clients connect directly.
 TRUSTED_PROXY_COUNT = int(os.environ.get("TRUSTED_PROXY_COUNT", "0"))
-AXES_CLIENT_IP_CALLABLE = "calibration.clients.client_address"
+AXES_CLIENT_IP_CALLABLE = "common.clients.client_address"
 # Request bodies: signed-in users (uploads of r-tables and calibrator files), anonymous ones
 # (a PDF to verify, a login form). Set the proxy's limit (nginx client_max_body_size) to the first.
 MAX_REQUEST_BYTES = int(os.environ.get("MAX_REQUEST_BYTES", str(16 * 1024 * 1024)))
@@ -115,7 +117,7 @@ MAX_ANONYMOUS_REQUEST_BYTES = int(os.environ.get("MAX_ANONYMOUS_REQUEST_BYTES", 
 # Anonymous verification: requests per address and minute.
 VERIFY_RATE_PER_MINUTE = int(os.environ.get("VERIFY_RATE_PER_MINUTE", "20"))
 # Files checked on the verify pages: per address and minute; each check runs in a child process with these
-# limits of CPU time and memory (calibration/confined.py), past which it "could not be checked".
+# limits of CPU time and memory (common/confined.py), past which it "could not be checked".
 VERIFY_UPLOADS_PER_MINUTE = int(os.environ.get("VERIFY_UPLOADS_PER_MINUTE", "6"))
 FILE_CHECK_CPU_SECONDS = float(os.environ.get("FILE_CHECK_CPU_SECONDS", "5"))
 FILE_CHECK_MEMORY_MB = int(os.environ.get("FILE_CHECK_MEMORY_MB", "256"))
@@ -135,7 +137,7 @@ TEMPLATES = [
                 "django.template.context_processors.request",
                 "django.contrib.auth.context_processors.auth",
                 "django.contrib.messages.context_processors.messages",
-                "calibration.context_processors.laboratory",
+                "accounts.context_processors.laboratory",
                 "config.context_processors.waiting",
             ],
         },
@@ -212,7 +214,7 @@ STATIC_URL = "static/"
 STATICFILES_DIRS = [BASE_DIR / "static"]
 STATIC_ROOT = Path(os.environ.get("DJANGO_STATIC_ROOT", BASE_DIR / "staticfiles"))
 
-# Uploaded r-tables, calibrator files and issued PDFs (calibration/storage.py):
+# Uploaded r-tables, calibrator files and issued PDFs (common/storage.py):
 # a local folder by default. Several application servers share one storage:
 # a shared folder, or any Django storage backend with its options as JSON, e.g.
 #   DJANGO_STORAGE_BACKEND=storages.backends.s3.S3Storage
@@ -233,7 +235,7 @@ DATA_UPLOAD_MAX_MEMORY_SIZE = 25 * 1024 * 1024
 FILE_UPLOAD_MAX_MEMORY_SIZE = 2 * 1024 * 1024
 
 LAB_NAME = os.environ.get("LAB_NAME", "Camera Calibration Laboratory")
-# The placeholder of the demo and development, never on a real certificate (calibration/readiness.py).
+# The placeholder of the demo and development, never on a real certificate (reports/readiness.py).
 LAB_DEMO_ADDRESS = "1 Demo Road, Demo Town (the demo lab; set LAB_ADDRESS)"
 LAB_ADDRESS = os.environ.get("LAB_ADDRESS", LAB_DEMO_ADDRESS)
 # The laboratory's country (ISO 3166-1 alpha-2), for the machine-readable certificate (reports/dcc.py).
@@ -253,15 +255,15 @@ SIGNING_TRUST_FILE = os.environ.get("SIGNING_TRUST_FILE", "")
 
 REST_FRAMEWORK = {
     "DEFAULT_AUTHENTICATION_CLASSES": [
-        "calibration.tokens.HashedTokenAuthentication",
+        "accounts.tokens.HashedTokenAuthentication",
         "rest_framework.authentication.SessionAuthentication",
     ],
-    "DEFAULT_PERMISSION_CLASSES": ["calibration.permissions.RolePermission"],
-    "DEFAULT_PAGINATION_CLASS": "calibration.pagination.StrictPageNumberPagination",
+    "DEFAULT_PERMISSION_CLASSES": ["accounts.permissions.RolePermission"],
+    "DEFAULT_PAGINATION_CLASS": "common.pagination.StrictPageNumberPagination",
     "PAGE_SIZE": 50,
     "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
     "DEFAULT_PARSER_CLASSES": [
-        "calibration.parsers.StrictJSONParser",
+        "common.parsers.StrictJSONParser",
         "rest_framework.parsers.MultiPartParser",
         "rest_framework.parsers.FormParser",
     ],
@@ -312,7 +314,7 @@ AUDIT_KEYS = os.environ.get("AUDIT_KEYS", "") or "dev:" + hashlib.sha256(("audit
 # Events written before the audit log was keyed (plain SHA-256) are accepted up to this id, and
 # only these: set it once, on upgrade, to the last such event's id (0: every event is keyed).
 AUDIT_UNKEYED_UNTIL = int(os.environ.get("AUDIT_UNKEYED_UNTIL", "0"))
-# API tokens expire this many seconds after they were issued (calibration/tokens.py).
+# API tokens expire this many seconds after they were issued (accounts/tokens.py).
 API_TOKEN_TTL_S = int(os.environ.get("API_TOKEN_TTL_S", str(8 * 3600)))
 LAB_U_R_MM = float(os.environ.get("LAB_U_R_MM", "0.002"))
 LAB_U_BETA_DEG = float(os.environ.get("LAB_U_BETA_DEG", str(1.0 / 3600)))

@@ -2,11 +2,12 @@
 
 from django import template
 
-from calibration.certification import NotCertifiable, certified_figures
 from calibration.models import Calibration, ModelCheckDecision
-from calibration.readiness import DECISION_ITEMS, readiness
+from calibration.reduction.camera_model import FORMATS
 from reports import abilities, drafts
+from reports.certification import NotCertifiable, certified_figures
 from reports.models import WorkflowEvent
+from reports.readiness import DECISION_ITEMS, readiness
 from reports.selectors import (
     amendment_changes,
     calibration_certificates,
@@ -83,3 +84,9 @@ def camera_model_reason(certificate, audience: str = "") -> str:
     """Why a certificate gives no camera model, or "" (reports.selectors.camera_model_unavailable); to a
     customer (``audience`` "customer") in their words."""
     return camera_model_unavailable(certificate, for_customer=audience == "customer")
+
+
+@register.simple_tag
+def camera_model_formats():
+    """The camera-model files a certificate gives, as registered (calibration.reduction.camera_model.FORMATS)."""
+    return list(FORMATS.values())

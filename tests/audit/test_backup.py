@@ -13,7 +13,7 @@ from audit.backup import check_stored_files, stored_files
 from audit.log import verify
 from audit.models import AuditEvent
 from calibration.models import Customer, RTable
-from calibration.storage import StoredFileDamaged
+from common.storage import StoredFileDamaged
 from reports import services
 from reports.models import Certificate
 from tests.factories import PASSWORD
@@ -120,8 +120,8 @@ def test_the_backups_anchor_is_read_before_its_copy(issued, tmp_path, monkeypatc
     before the copy, so the restored chain always holds it."""
     from audit import backup
     from audit import log as audit
-    from calibration import events
-    from calibration.events import EventKind
+    from common import events
+    from common.events import EventKind
 
     copy = backup.sqlite3.connect if connection.vendor == "sqlite" else None
     head_before = audit.head()

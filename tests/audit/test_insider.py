@@ -112,7 +112,7 @@ def test_the_newest_backup_in_the_backup_folder_is_an_anchor_too(issued, tmp_pat
     # the PDFs are gone too: only the backup, outside the database, remembers the head
     from django.core.files.storage import storages
 
-    from calibration import storage
+    from common import storage
 
     for name in storage.all_names("certificates"):
         storages["default"].delete(name)

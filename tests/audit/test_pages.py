@@ -119,7 +119,7 @@ def test_a_certificate_timeline_lists_its_revisions_and_events(client, db, seed_
     people = {"tech": make_user("tech2", "Technician"), "reviewer": make_user("rev2", "Reviewer"),
               "signatory": make_user("sig2", "Signatory")}
     configuration = services.calibrator_configuration_create(
-        calibrator=__import__("calibration.models", fromlist=["Calibrator"]).Calibrator.objects.create(
+        calibrator=__import__("equipment.models", fromlist=["Calibrator"]).Calibrator.objects.create(
             name="C", serial="C-T"),
         file=services.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()),
         uncertainties={"expansion_ppm_per_k": 0.0}, calibrated_on=datetime.date(2026, 1, 10),
@@ -162,8 +162,8 @@ def test_a_timeline_names_a_status_as_its_pages_do(client, technician, plate, se
 def test_a_certificates_timeline_merges_its_calibrations_events_with_names_and_links(client, issued, people):
     """#31, 8: the certificate's timeline held only its revisions' rows; a revision opened read "Certificate
     amended"; objects and related records read as ids ("reports.certificate 3", "comparator: 1 → 3")."""
-    from calibration import events
-    from calibration.models import Equipment
+    from common import events
+    from equipment.models import Equipment
     from reports import services as workflow
     from tests.factories import PASSWORD, a_comparator, accepted, fiducial_file, make_user
 

@@ -11,9 +11,10 @@ from django.contrib.auth.models import Group, User
 from django.core.management import call_command
 from django.db import connection
 
+from accounts.models import Authorisation
 from audit import seals
 from audit.models import AuditEvent
-from calibration.models import Authorisation, RTable
+from calibration.models import RTable
 from reports.models import Certificate
 
 

@@ -4,11 +4,13 @@ every field of it, and ``verify_audit`` names a record changed, or deleted, outs
 import datetime
 
 import pytest
-from django.apps import apps
 from django.db.models import F
 
+from accounts import services as staff
+from accounts.models import Authorisation
+from audit import log as audit_log
 from audit import seals
-from calibration.models import Authorisation, Calibration, ModelCheckDecision
+from calibration.models import Calibration, ModelCheckDecision
 from reports.models import CustomerMembership, WorkflowEvent
 from tests.audit.test_insider import run_verify
 from tests.factories import CUSTOMER, make_user
@@ -20,7 +22,7 @@ def test_a_seal_holds_every_field_but_those_it_says_it_leaves_out():
         "auth.user": ("password", "last_login"),  # the hash sealed as its HMAC; the time of each login
         "calibration.reduction": ("result",), "calibration.certifiedevaluation": ("inputs", "result")}  # digests
     for label in seals.SEALED:
-        model = apps.get_model(*label.split("."))
+        model = audit_log.model_of(label)  # where it lives now (a moved model keeps its name in the log)
         fields = {f.attname for f in model._meta.concrete_fields if not f.primary_key} - set(seals.SEALED[label])
         assert fields <= set(seals.sealed_fields(model)), label
     for required in ("calibration.historicalcalibration", "calibration.historicalspecification",
@@ -85,7 +87,7 @@ def test_what_an_insider_changes_with_sql_alone_is_named(issued, people, insider
         Reduction.objects.filter(plate__calibration=calibration).update(orientation_deg=90.0)
         expected = "in orientation_deg"
     elif insider == "collimator angle edited":
-        from calibration.models import Collimator
+        from equipment.models import Collimator
 
         collimator = Collimator.objects.filter(configuration=calibration.configuration).first()
         Collimator.objects.filter(pk=collimator.pk).update(beta_deg=collimator.beta_deg + 0.001)
@@ -94,7 +96,7 @@ def test_what_an_insider_changes_with_sql_alone_is_named(issued, people, insider
         Calibration.history.filter(id=calibration.pk).update(history_user=None)
         expected = "in history_user_id"
     elif insider == "calibrator serial edited":  # the certificate's snapshot prints it (an outside tester)
-        from calibration.models import Calibrator
+        from equipment.models import Calibrator
 
         Calibrator.objects.filter(pk=calibration.configuration.calibrator_id).update(serial="FORGED-99")
         expected = "in serial"
@@ -122,14 +124,13 @@ def test_a_change_made_with_sql_stays_found_after_the_application_saves_the_reco
     grant revoked), read "intact" afterwards. Each is now kept in the seal of the save and named."""
     from django.contrib.auth.models import User
 
-    from calibration import services as lab
-    from calibration.models import StaffProfile
+    from accounts.models import StaffProfile
     from tests.audit.test_seals import sql
     from tests.factories import LAB_ADMIN, SIGNATORY
 
     admin = make_user("labadmin", LAB_ADMIN)
     site = User.objects.create_superuser("site", password="x" * 12)
-    puppet = lab.account_create(username="puppet", roles=(SIGNATORY,), user=admin)
+    puppet = staff.account_create(username="puppet", roles=(SIGNATORY,), user=admin)
     grant = Authorisation.objects.get(user=puppet, work="sign")
     profile = StaffProfile.objects.get(user=puppet)
     assert grant.awaiting_confirmation and run_verify()[0] == 0
@@ -142,8 +143,8 @@ def test_a_change_made_with_sql_stays_found_after_the_application_saves_the_reco
     admin = User.objects.get(pk=admin.pk)
     admin.set_password("a-new-passphrase-2026")
     admin.save()
-    lab.account_update(account=puppet, roles=(SIGNATORY,), active=True, user=site, title="Head of puppets")
-    lab.authorisation_revoke(authorisation=grant, user=site, confirm_last=True)
+    staff.account_update(account=puppet, roles=(SIGNATORY,), active=True, user=site, title="Head of puppets")
+    staff.authorisation_revoke(authorisation=grant, user=site, confirm_last=True)
     status, out = run_verify()
     assert status == 1 and "differs from its seal" not in out  # each row now agrees with its newest seal ...
     for label, pk, field in (("auth.user", admin.pk, "is_superuser"), ("calibration.staffprofile", profile.pk,
@@ -157,7 +158,6 @@ def test_a_deleted_row_stays_found_when_a_new_row_takes_its_id(issued, people):
     grant's history row took the id and its seal hid the deletion."""
     from django.db import connection
 
-    from calibration import services as lab
     from tests.audit.test_seals import sql
     from tests.factories import LAB_ADMIN
 
@@ -170,7 +170,7 @@ def test_a_deleted_row_stays_found_when_a_new_row_takes_its_id(issued, people):
     else:
         sql(f"SELECT setval(pg_get_serial_sequence('{table}', 'history_id'), %s)", [newest - 1])
     assert run_verify()[0] == 1
-    lab.authorisation_grant(account=people["tech"], work="review", valid_from=datetime.date.today(), user=admin)
+    staff.authorisation_grant(account=people["tech"], work="review", valid_from=datetime.date.today(), user=admin)
     assert Authorisation.history.filter(history_id=newest).exists()  # the id was taken again
     status, out = run_verify()
     assert status == 1 and f"calibration.historicalauthorisation {newest}: its row differed" in out

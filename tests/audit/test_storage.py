@@ -10,8 +10,9 @@ from django.core.management import call_command
 from django.urls import reverse
 
 from audit.models import AuditEvent
-from calibration import storage
-from calibration.models import CalibratorConfiguration, RTable
+from calibration.models import RTable
+from common import storage
+from equipment.models import CalibratorConfiguration
 from tests.factories import new_calibration
 
 
@@ -61,7 +62,7 @@ def test_verify_storage_passes_and_lists_unreferenced_files(issued):
 
 
 def test_verify_storage_checks_equipment_and_calibrator_certificates(issued):
-    from calibration.models import CalibratorConfiguration
+    from equipment.models import CalibratorConfiguration
     from tests.factories import a_comparator
 
     record = a_comparator().certificates.get()

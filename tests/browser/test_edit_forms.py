@@ -11,7 +11,8 @@ from django.utils import timezone
 
 from audit.models import AuditEvent
 from calibration import services
-from calibration.models import Calibration, Calibrator, Camera, Customer, Equipment, Specification
+from calibration.models import Calibration, Camera, Customer, Specification
+from equipment.models import Calibrator, Equipment
 
 # Date inputs whose value the browser dropped (it reads only YYYY-MM-DD), or that show empty
 DROPPED_DATES = """() => [...document.querySelectorAll("input[type=date]")]

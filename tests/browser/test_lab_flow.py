@@ -170,7 +170,8 @@ def configuration_plate(transactional_db, technician):
     import datetime
 
     from calibration import services
-    from calibration.models import Calibration, Calibrator, Camera, Customer
+    from calibration.models import Calibration, Camera, Customer
+    from equipment.models import Calibrator
 
     calibrator = Calibrator.objects.create(name="Seed calibrator", serial="SEED-B")
     configuration = services.calibrator_configuration_create(

@@ -6,7 +6,8 @@ from django.core.files.uploadedfile import SimpleUploadedFile
 from django.urls import reverse
 from rest_framework.test import APIClient
 
-from calibration.models import Calibrator, CalibratorConfiguration, Measurement, Reduction, RTable
+from calibration.models import Measurement, Reduction, RTable
+from equipment.models import Calibrator, CalibratorConfiguration
 from tests.conftest import lab_row_counts as counts
 from tests.factories import PASSWORD, grant
 
@@ -179,8 +180,8 @@ def test_tokens_expire_are_revoked_and_end_with_a_password_change(client, settin
 
     from django.contrib.auth.models import Group, User
 
-    from calibration.models import ApiToken
-    from calibration.tokens import digest_of
+    from accounts.models import ApiToken
+    from accounts.tokens import digest_of
 
     user = User.objects.create_user("tokentech", password="long-enough-pass-1")
     user.groups.add(Group.objects.get_or_create(name="Technician")[0])
@@ -291,7 +292,7 @@ def test_text_is_stored_as_a_page_saves_it_again(api, client, technician):
 
 def test_equipment_in_use_keeps_its_kind(calibration, people):
     from calibration import services as lab
-    from calibration.models import Equipment
+    from equipment.models import Equipment
     from tests.factories import a_comparator
 
     comparator = a_comparator()

@@ -11,10 +11,10 @@ from django.db import IntegrityError, transaction
 from django.urls import reverse
 from django.utils import timezone
 
+from accounts import services as staff
+from accounts.models import Authorisation
+from accounts.roles import LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
 from audit.models import AuditEvent
-from calibration import services as lab
-from calibration.models import Authorisation
-from calibration.roles import LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
 from reports import abilities, services
 from tests.factories import PASSWORD, accepted, decided, make_user
 
@@ -43,10 +43,10 @@ def admin(db):
 
 def granted(account, work, valid_from, valid_until=None, *, by) -> Authorisation:
     """A grant by ``by``, confirmed by the site's superuser (four eyes, tests/calibration/test_four_eyes_grants)."""
-    record = lab.authorisation_grant(account=account, work=work, valid_from=valid_from, valid_until=valid_until,
+    record = staff.authorisation_grant(account=account, work=work, valid_from=valid_from, valid_until=valid_until,
                                      user=by)
     site = User.objects.filter(username="site").first() or User.objects.create_superuser("site", password=PASSWORD)
-    return lab.authorisation_confirm(authorisation=record, user=site)
+    return staff.authorisation_confirm(authorisation=record, user=site)
 
 
 @pytest.mark.parametrize("period", ["none", "expired", "revoked today", "from tomorrow"])
@@ -58,7 +58,7 @@ def test_a_signatory_without_an_authorisation_in_force_on_the_day_signs_nothing(
                                      granted_by=admin)
     elif period == "revoked today":
         record = granted(signer, "sign", TODAY, by=admin)
-        lab.authorisation_revoke(authorisation=record, user=admin)
+        staff.authorisation_revoke(authorisation=record, user=admin)
     elif period == "from tomorrow":
         granted(signer, "sign", TODAY + DAY, by=admin)
     accepted(calibration, people)
@@ -84,10 +84,10 @@ def test_review_and_submission_need_their_authorisations_too(calibration, people
 
 
 def test_nobody_authorises_themselves_and_only_an_administrator_authorises(admin, people):
-    with pytest.raises(lab.AccountRefused, match="Nobody authorises themselves"):
-        lab.authorisation_grant(account=admin, work="sign", valid_from=TODAY, user=admin)
-    with pytest.raises(lab.AccountRefused, match="Only a lab administrator"):
-        lab.authorisation_grant(account=people["tech"], work="sign", valid_from=TODAY, user=people["reviewer"])
+    with pytest.raises(staff.AccountRefused, match="Nobody authorises themselves"):
+        staff.authorisation_grant(account=admin, work="sign", valid_from=TODAY, user=admin)
+    with pytest.raises(staff.AccountRefused, match="Only a lab administrator"):
+        staff.authorisation_grant(account=people["tech"], work="sign", valid_from=TODAY, user=people["reviewer"])
     with pytest.raises(IntegrityError), transaction.atomic():  # and the database refuses it too
         Authorisation.objects.create(user=admin, work="sign", valid_from=TODAY, granted_by=admin)
     assert not Authorisation.objects.filter(user=admin, work="sign").exists()
@@ -95,15 +95,15 @@ def test_nobody_authorises_themselves_and_only_an_administrator_authorises(admin
 
 def test_roles_given_and_taken_on_the_staff_page_authorise_and_revoke_their_work_audited(admin, people):
     tech = people["tech"]
-    lab.account_update(account=tech, roles=(TECHNICIAN, SIGNATORY), active=True, user=admin)
+    staff.account_update(account=tech, roles=(TECHNICIAN, SIGNATORY), active=True, user=admin)
     record = Authorisation.objects.get(user=tech, work="sign")
     assert (record.valid_from, record.granted_by, record.revoked_on) == (TODAY, admin, None)
-    lab.account_update(account=tech, roles=(TECHNICIAN,), active=True, user=admin)
+    staff.account_update(account=tech, roles=(TECHNICIAN,), active=True, user=admin)
     record.refresh_from_db()
     assert (record.revoked_on, record.revoked_by) == (TODAY, admin)
     assert not Authorisation.objects.filter(pk=record.pk).in_force(TODAY).exists()
     assert record.history.count() == 2  # created, then revoked: nothing silently changed
-    record = lab.authorisation_grant(account=tech, work="review", valid_from=TODAY, valid_until=TODAY + 90 * DAY,
+    record = staff.authorisation_grant(account=tech, work="review", valid_from=TODAY, valid_until=TODAY + 90 * DAY,
                                      user=admin)
     event = AuditEvent.objects.order_by("-id").first()
     assert event.data == {"action": "authorised", "username": "tech", "work": "review", "valid_from": str(TODAY),
@@ -111,21 +111,21 @@ def test_roles_given_and_taken_on_the_staff_page_authorise_and_revoke_their_work
     assert event.username == "labadmin"
     holds = Authorisation.objects.filter(pk=record.pk).in_force
     assert not holds(TODAY).exists()  # until a second administrator confirms it
-    record = lab.authorisation_confirm(authorisation=record, user=make_user("otheradmin", LAB_ADMIN))
+    record = staff.authorisation_confirm(authorisation=record, user=make_user("otheradmin", LAB_ADMIN))
     assert holds(TODAY + 90 * DAY).exists() and not holds(TODAY + 91 * DAY).exists()
 
 
 def test_two_administrators_cannot_remove_each_other_and_leave_none(admin, db):
     other = make_user("otheradmin", LAB_ADMIN)
     # both opened the staff page; the first removes the second's role ...
-    lab.account_update(account=other, roles=(), active=True, user=admin)
+    staff.account_update(account=other, roles=(), active=True, user=admin)
     # ... and the second's request, served after it, is refused: they are no longer an administrator
-    with pytest.raises(lab.AccountRefused, match="no longer an active lab administrator"):
-        lab.account_update(account=admin, roles=(), active=True, user=other)
+    with pytest.raises(staff.AccountRefused, match="no longer an active lab administrator"):
+        staff.account_update(account=admin, roles=(), active=True, user=other)
     assert admin.groups.filter(name=LAB_ADMIN).exists()
     root = User.objects.create_superuser("root", password=PASSWORD)
-    with pytest.raises(lab.AccountRefused, match="without an active lab administrator"):
-        lab.account_update(account=admin, roles=(), active=True, user=root)
+    with pytest.raises(staff.AccountRefused, match="without an active lab administrator"):
+        staff.account_update(account=admin, roles=(), active=True, user=root)
     assert admin.groups.filter(name=LAB_ADMIN).exists() and User.objects.get(pk=admin.pk).is_active
 
 
@@ -156,7 +156,7 @@ def test_an_authorisation_is_not_backdated(client, admin):
     """Granted today from 2020, it would make past work look authorised (issue #29, 5)."""
     signer = bare("newsig", SIGNATORY)
     with pytest.raises(ValidationError, match="starts on the day it is granted or later"):
-        lab.authorisation_grant(account=signer, work="sign", valid_from=datetime.date(2020, 1, 1), user=admin)
+        staff.authorisation_grant(account=signer, work="sign", valid_from=datetime.date(2020, 1, 1), user=admin)
     client.force_login(admin)
     page = client.post(reverse("calibration:authorisation-new"), {
         "account": signer.pk, "work": "sign", "valid_from": "2020-01-01"})
@@ -167,7 +167,7 @@ def test_an_authorisation_is_not_backdated(client, admin):
 def test_a_staff_row_saved_as_it_was_writes_nothing(admin, people, client):
     """#31, 1 (an outside tester): "Save" on an unchanged staff row said "Saved", recorded an event whose
     before and after were the same, and added history rows."""
-    from calibration.models import StaffProfile
+    from accounts.models import StaffProfile
 
     tech = people["tech"]
     StaffProfile.objects.update_or_create(user=tech, defaults={"title": "Technician"})

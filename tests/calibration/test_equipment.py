@@ -12,11 +12,11 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from calibration import services as lab
-from calibration.certification import certified_figures, evaluation_inputs
-from calibration.models import Equipment, EquipmentCertificate
-from calibration.readiness import readiness
 from calibration.selectors import certificate_in_force, equipment_falling_due
+from equipment.models import Equipment, EquipmentCertificate
 from reports import services
+from reports.certification import certified_figures, evaluation_inputs
+from reports.readiness import readiness
 from tests.conftest import lab_row_counts
 from tests.factories import LAB_ADMIN, PASSWORD, SEED, a_comparator, accepted, decided, make_user, new_calibration
 
@@ -71,7 +71,7 @@ def test_the_calibrators_own_certificate_is_kept_as_received_and_printed(admin, 
     client.force_login(people["tech"])
     download = client.get(reverse("calibration:configuration-certificate", args=[body["id"], body["configuration"]]))
     assert download.status_code == 200 and download.content == scan
-    from calibration.models import CalibratorConfiguration
+    from equipment.models import CalibratorConfiguration
 
     calibration = new_calibration(CalibratorConfiguration.objects.get(pk=body["configuration"]), user=people["tech"],
                                   temperature_c=20.0)  # the API's configuration states no expansion
@@ -102,7 +102,7 @@ def test_a_calibration_on_an_overdue_calibrator_cannot_be_submitted_through_the_
         calibrator = api.post(reverse("api-calibrators"), {
             "name": "Multicollimator", "serial": "MC-9", "file": file, "calibrated_on": "2025-11-30",
             "calibration_due": "2026-11-30"}, format="multipart").json()
-    from calibration.models import CalibratorConfiguration
+    from equipment.models import CalibratorConfiguration
 
     configuration = CalibratorConfiguration.objects.get(pk=calibrator["configuration"])
     # calibrated 2026-12-02, at 20 degC: the API's configuration states no expansion

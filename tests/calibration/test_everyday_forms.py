@@ -12,7 +12,7 @@ from django.urls import reverse
 from django.utils import timezone
 
 from calibration import services as lab
-from calibration.models import Equipment
+from equipment.models import Equipment
 from reports import drafts
 from reports import services as workflow
 from tests.factories import a_comparator, issue, new_calibration, seed_files

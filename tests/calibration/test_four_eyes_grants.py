@@ -10,10 +10,12 @@ from django.core import mail
 from django.urls import reverse
 from django.utils import timezone
 
+from accounts import services as staff
+from accounts.models import Authorisation
+from accounts.roles import AUDITOR, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
+from accounts.selectors import holders
 from audit.models import AuditEvent
-from calibration import services as lab
-from calibration.models import Authorisation, Customer
-from calibration.roles import AUDITOR, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
+from calibration.models import Customer
 from tests.factories import PASSWORD, make_user
 
 TODAY = timezone.localdate()
@@ -65,8 +67,8 @@ def test_a_puppet_administrator_grants_its_inviter_nothing_until_the_superuser_c
     page = client.get(reverse("home"))
     assert page.status_code == 200 and "await confirmation" in page.content.decode()
     assert client.get(reverse("calibration:staff")).status_code == 403
-    with pytest.raises(lab.AccountRefused, match="Only a lab administrator"):
-        lab.authorisation_grant(account=admin, work="sign", valid_from=TODAY, user=User.objects.get(pk=puppet.pk))
+    with pytest.raises(staff.AccountRefused, match="Only a lab administrator"):
+        staff.authorisation_grant(account=admin, work="sign", valid_from=TODAY, user=User.objects.get(pk=puppet.pk))
     # neither the inviter (the grantor) nor the puppet (the grantee) confirms it
     record = pending(puppet, "administer")
     for who in (admin, puppet):
@@ -76,28 +78,29 @@ def test_a_puppet_administrator_grants_its_inviter_nothing_until_the_superuser_c
     # the site's superuser confirms: the puppet is now an administrator, and grants its inviter every role
     assert "Confirmed: puppet" in confirm(client, site, record).content.decode()
     puppet = User.objects.get(pk=puppet.pk)
-    lab.account_update(account=admin, roles=(LAB_ADMIN, TECHNICIAN, REVIEWER, SIGNATORY), active=True, user=puppet)
+    staff.account_update(account=admin, roles=(LAB_ADMIN, TECHNICIAN, REVIEWER, SIGNATORY), active=True, user=puppet)
     for work in ("reduce", "review", "sign"):
         grant = pending(admin, work)
         assert grant.awaiting_confirmation and grant.granted_by == puppet
         assert not Authorisation.objects.filter(pk=grant.pk).in_force(TODAY).exists()
         # the grantee cannot confirm it, nor the grantor
         for who in (admin, puppet):
-            assert lab.confirmation_refused(grant, User.objects.get(pk=who.pk))
-            with pytest.raises(lab.AccountRefused):
-                lab.authorisation_confirm(authorisation=grant, user=User.objects.get(pk=who.pk))
+            assert staff.confirmation_refused(grant, User.objects.get(pk=who.pk))
+            with pytest.raises(staff.AccountRefused):
+                staff.authorisation_confirm(authorisation=grant, user=User.objects.get(pk=who.pk))
     # a third administrator in the same line of invitations (invited by the grantee) confirms nothing either
     third = invite(client, admin, "third", LAB_ADMIN)
-    lab.authorisation_confirm(authorisation=pending(third, "administer"), user=site)
+    staff.authorisation_confirm(authorisation=pending(third, "administer"), user=site)
     third = User.objects.get(pk=third.pk)
-    refusal = lab.confirmation_refused(pending(admin, "sign"), third)
+    refusal = staff.confirmation_refused(pending(admin, "sign"), third)
     assert "one line of invitations" in refusal
     response = confirm(client, third, pending(admin, "sign"))
     assert "one line of invitations" in response.content.decode() and pending(admin, "sign").awaiting_confirmation
     # one invited by the puppet (the grantor) neither
     fourth = invite(client, puppet, "fourth", LAB_ADMIN)
-    lab.authorisation_confirm(authorisation=pending(fourth, "administer"), user=site)
-    assert "one line of invitations" in lab.confirmation_refused(pending(admin, "sign"), User.objects.get(pk=fourth.pk))
+    staff.authorisation_confirm(authorisation=pending(fourth, "administer"), user=site)
+    refusal = staff.confirmation_refused(pending(admin, "sign"), User.objects.get(pk=fourth.pk))
+    assert "one line of invitations" in refusal
 
 
 def test_an_independent_administrator_confirms_and_the_grant_then_holds(client, admin, site):
@@ -178,8 +181,8 @@ def test_a_grant_awaiting_confirmation_is_withdrawn_not_confirmed_later(client, 
     client.post(reverse("calibration:authorisation-revoke", args=[grant.pk]))
     grant.refresh_from_db()
     assert grant.revoked_on == TODAY
-    with pytest.raises(lab.AccountRefused, match="awaits no confirmation"):
-        lab.authorisation_confirm(authorisation=grant, user=site)
+    with pytest.raises(staff.AccountRefused, match="awaits no confirmation"):
+        staff.authorisation_confirm(authorisation=grant, user=site)
     assert not Authorisation.objects.filter(pk=grant.pk).in_force(TODAY).exists()
 
 
@@ -200,7 +203,7 @@ def test_roles_awaiting_confirmation_open_nothing_until_confirmed(client, admin,
         assert response.status_code == 403 or "/login" in response.url
     assert Customer.objects.count() == customers and issued.calibration.revisions.count() == 0
     for record in Authorisation.objects.filter(user=puppet, awaiting_confirmation=True):
-        lab.authorisation_confirm(authorisation=record, user=site)
+        staff.authorisation_confirm(authorisation=record, user=site)
     client.force_login(User.objects.get(pk=puppet.pk))
     assert client.get(reverse("audit:events")).status_code == 200
 
@@ -212,10 +215,10 @@ def test_an_administrator_does_not_revoke_their_own_administration_nor_the_last_
     client.post(reverse("calibration:authorisation-revoke", args=[own.pk]))
     own.refresh_from_db()
     assert own.revoked_on is None
-    with pytest.raises(lab.AccountRefused, match="without an active lab administrator"):
-        lab.authorisation_revoke(authorisation=own, user=site, confirm_last=True)
+    with pytest.raises(staff.AccountRefused, match="without an active lab administrator"):
+        staff.authorisation_revoke(authorisation=own, user=site, confirm_last=True)
     own.refresh_from_db()
-    assert own.revoked_on is None and lab.holders("administer").filter(pk=admin.pk).exists()
+    assert own.revoked_on is None and holders("administer").filter(pk=admin.pk).exists()
 
 
 def test_a_withdrawn_or_revoked_grant_leaves_its_role_holding_nothing(client, admin, site, issued):
@@ -232,7 +235,7 @@ def test_a_withdrawn_or_revoked_grant_leaves_its_role_holding_nothing(client, ad
     # a signatory whose confirmed authorisation is revoked is told so, not given the role's pages
     signer = User.objects.get(username="signatory")
     record = Authorisation.objects.get(user=signer, work="sign")
-    lab.authorisation_revoke(authorisation=record, user=admin, confirm_last=True)
+    staff.authorisation_revoke(authorisation=record, user=admin, confirm_last=True)
     from reports import abilities
 
     refusal = abilities.sign(User.objects.get(pk=signer.pk))
@@ -245,12 +248,12 @@ def test_an_administration_ending_today_does_not_end_the_last_lasting_one(client
     second = invite(client, admin, "admin2", LAB_ADMIN)
     client.force_login(admin)
     client.post(reverse("calibration:authorisation-revoke", args=[pending(second, "administer").pk]))
-    record = lab.authorisation_grant(account=second, work="administer", valid_from=TODAY, valid_until=TODAY,
+    record = staff.authorisation_grant(account=second, work="administer", valid_from=TODAY, valid_until=TODAY,
                                      user=admin)
-    lab.authorisation_confirm(authorisation=record, user=site)
+    staff.authorisation_confirm(authorisation=record, user=site)
     second = User.objects.get(pk=second.pk)
     own = Authorisation.objects.get(user=admin, work="administer")
-    with pytest.raises(lab.AccountRefused, match="without an active lab administrator"):
-        lab.authorisation_revoke(authorisation=own, user=second, confirm_last=True)
+    with pytest.raises(staff.AccountRefused, match="without an active lab administrator"):
+        staff.authorisation_revoke(authorisation=own, user=second, confirm_last=True)
     own.refresh_from_db()
     assert own.revoked_on is None

@@ -10,9 +10,12 @@ from django.core.files.uploadedfile import SimpleUploadedFile
 from django.core.management import call_command
 from django.urls import reverse
 
+from accounts.models import Authorisation
+from accounts.roles import DEMO_USERS
 from calibration import services
-from calibration.models import Authorisation, Calibration, Calibrator, Camera, Customer, Plate, Reduction, RTable
-from calibration.roles import DEMO_USERS
+from calibration.models import Calibration, Camera, Customer, Plate, Reduction, RTable
+from equipment.models import Calibrator
+from reports import services as workflow_services
 from tests.conftest import lab_row_counts as counts
 from tests.factories import grant, once
 
@@ -296,7 +299,7 @@ def test_camera_history_lists_calibrations_with_a_cfl_trend(staff_client, reduce
     response = staff_client.get(first.camera.get_absolute_url())
     assert response.context["trend_svg"] is None  # no certified figures yet: no trend to draw
     for calibration in (first, second, undated):
-        services.certified_evaluation(calibration=calibration)
+        workflow_services.certified_evaluation(calibration=calibration)
     response = staff_client.get(first.camera.get_absolute_url())
     html = response.content.decode()
     # the table states each calibration's certified CFL with U, as its certificate would (issue #22, 2)
@@ -386,7 +389,7 @@ def test_load_demo_creates_the_lab_once(db):
 def test_the_demo_is_the_papers_two_plates_at_the_labs_u(db):
     """The demo's two-plate calibration is plates 1A and 2B of the paper, no plate repeating another's
     r-tables; u(r) is at most 3 um (never a value chosen to pass the check) and sigma0 at most 2.5."""
-    from calibration.certification import certified_figures
+    from reports.certification import certified_figures
 
     call_command("load_demo")
     for calibration in Calibration.objects.all():
@@ -472,9 +475,9 @@ def test_every_form_page_has_a_way_back(staff_client, reduced_plate):
 
 
 def test_the_lab_administrator_manages_staff_accounts_without_the_admin(client, people):
-    from calibration.models import ApiToken
-    from calibration.roles import LAB_ADMIN, REVIEWER
-    from calibration.tokens import new_token
+    from accounts.models import ApiToken
+    from accounts.roles import LAB_ADMIN, REVIEWER
+    from accounts.tokens import new_token
     from tests.factories import grant, invitation_link
 
     admin = grant(people["signatory"], LAB_ADMIN)
@@ -595,8 +598,8 @@ def test_an_uploaded_workbook_is_read_in_a_confined_child_and_its_limits_answer_
 
     import openpyxl
 
-    from calibration import confined
     from calibration.reduction import readers
+    from common import confined
 
     def workbook(name):
         book = openpyxl.Workbook()

@@ -5,7 +5,8 @@ from django.db import connection
 from django.test.utils import CaptureQueriesContext
 from django.urls import reverse
 
-from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+from calibration.models import Calibration, Camera, Customer, Plate
+from equipment.models import Calibrator
 
 LIST_URLS = [
     "dashboard", "calibration:customers", "calibration:cameras", "calibration:calibrators",

@@ -8,8 +8,9 @@ from django.db import connection
 from django.urls import reverse
 from rest_framework.test import APIClient
 
-from calibration.models import Customer, RateWindow
-from calibration.throttling import count_hit
+from accounts.models import RateWindow
+from accounts.throttling import count_hit
+from calibration.models import Customer
 
 
 @pytest.mark.parametrize("url", ["/verify/%00/", "/calibrations/?q=%00", "/customers/?q=a%00b",
@@ -43,7 +44,7 @@ def test_a_number_with_a_slash_is_told_what_a_number_is(client):
 
 
 def test_only_a_live_token_earns_the_larger_body_limit(client, people, settings):
-    from calibration.tokens import new_token
+    from accounts.tokens import new_token
 
     settings.MAX_ANONYMOUS_REQUEST_BYTES, settings.MAX_REQUEST_BYTES = 1000, 100_000
     body = b"{" + b" " * 5000 + b"}"
@@ -58,7 +59,7 @@ def test_only_a_live_token_earns_the_larger_body_limit(client, people, settings)
 
 
 def test_signed_in_pages_are_not_kept_by_caches_and_downloads_stay_private(client, issued, people):
-    from calibration.tokens import new_token
+    from accounts.tokens import new_token
 
     client.force_login(people["tech"])
     for url in (reverse("home"), reverse("calibration:calibrations"), issued.calibration.get_absolute_url()):

@@ -36,7 +36,7 @@ def test_the_api_token_endpoint_locks_too(technician):
 
 def test_the_signing_password_locks_too(client, db, seed_dir):
     from calibration import services as lab
-    from calibration.models import Calibrator
+    from equipment.models import Calibrator
     from tests.factories import accepted, make_user, new_calibration
 
     people = {"tech": make_user("tech", "Technician"), "reviewer": make_user("reviewer", "Reviewer"),
@@ -73,7 +73,7 @@ def test_behind_a_proxy_the_lock_is_per_client_not_for_everyone(client, technici
     locked = AuditEvent.objects.filter(kind="lockout", username="tech").first()
     assert locked.data["address"] == "198.51.100.7"
     # a client cannot choose its address: entries left of the proxy's are the client's own words
-    from calibration.clients import client_address
+    from common.clients import client_address
 
     class Request:
         META = {"REMOTE_ADDR": "10.0.0.1", "HTTP_X_FORWARDED_FOR": "1.2.3.4, 198.51.100.7"}
@@ -175,7 +175,7 @@ def test_a_refused_attempt_takes_back_one_failure_only_and_a_scripts_address_is_
     """An outside tester's two cases: guesses from one address under several user agents (one axes row
     each) were all taken back by one refusal, so guessing never slowed; and an account that logs in only
     through the API's token endpoint had no address axes knew."""
-    from calibration.throttling import username_failures
+    from accounts.throttling import username_failures
 
     settings.AXES_USERNAME_FAILURE_LIMIT = 3
     token = client.post(reverse("api-token"), {"username": "tech", "password": PASSWORD}, REMOTE_ADDR="203.0.113.5")

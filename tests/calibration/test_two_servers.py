@@ -93,7 +93,7 @@ def test_two_servers_share_sessions_files_and_figures(served_copy, tmp_path):
         remeasured = (SEED / "I-II.csv").read_bytes().replace(b"152.368", b"152.371")
         body, content_type = multipart(
             {"fit_min_deg": "20", "cfl_criterion": "balanced", "csrfmiddlewaretoken": tech.cookies["csrftoken"],
-             "once": uuid.uuid4().hex},  # the page's one-time token (calibration/once.py)
+             "once": uuid.uuid4().hex},  # the page's one-time token (common/once.py)
             [("I-II-remeasured.csv", remeasured)])
         status, _, _ = tech.request(f"{a}/plates/{plate}/rtables/", body, {"Content-Type": content_type})
         assert status == 302

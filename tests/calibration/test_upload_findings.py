@@ -5,8 +5,8 @@ file is byte for byte another file of the calibration, is an amber warning that 
 from django.core.files.uploadedfile import SimpleUploadedFile
 from django.urls import reverse
 
-from calibration import once
 from calibration.models import Plate, RTable
+from common import once
 from tests.factories import SEED, SEED_2B
 
 

@@ -218,7 +218,7 @@ def concrete_url(name, certificate):
     if short == "configuration-certificate":
         return reverse(name, args=[calibration.configuration.calibrator_id, calibration.configuration_id])
     if short in ("authorisation-revoke", "authorisation-confirm"):
-        from calibration.models import Authorisation
+        from accounts.models import Authorisation
 
         return reverse(name, args=[Authorisation.objects.get(user__username="tech").pk])
     if short == "equipment-certificate-file":

@@ -11,9 +11,9 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from calibration import services as lab
-from calibration import storage
 from calibration.models import Calibration, Reduction
 from calibration.selectors import active_rtables, certified_cfl_points
+from common import storage
 from reports import abilities, selectors, services
 from reports.models import Certificate
 from tests.factories import PASSWORD, accepted, new_calibration, seed_files

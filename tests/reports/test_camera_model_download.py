@@ -9,8 +9,8 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from calibration import services as lab
-from calibration.readiness import readiness
 from reports import services as workflow
+from reports.readiness import readiness
 from tests import factories
 from tests.factories import PASSWORD, issue, module_world, new_calibration
 
@@ -168,3 +168,35 @@ def test_a_camera_without_a_format_is_said_before_issue_to_the_staff_and_in_the_
             "format (width x height), which a camera model needs; the laboratory can state it in an amendment of "
             "the certificate.") in portal
     assert "administrative amendment" not in portal and "W x H" not in portal
+
+
+def test_a_format_is_one_registration_the_pages_the_api_its_schema_and_the_readme_read(client, certificate, people,
+                                                                                        monkeypatch):
+    from calibration.reduction import camera_model
+    from tests.servers import ROOT
+
+    readme = (ROOT / "README.md").read_text()
+    for format_ in camera_model.FORMATS.values():  # the docs name each registered format and its file
+        assert format_.file_name in readme and format_.label.split(" (")[0] in readme, format_.name
+    staff = APIClient()
+    staff.force_authenticate(people["reviewer"])
+    schema = staff.get(reverse("api-schema"), {"format": "json"}).json()
+    operation = next(op["get"] for path, op in schema["paths"].items() if path.endswith("/camera-model"))
+    assert sorted(next(p for p in operation["parameters"] if p["name"] == "format")["schema"]["enum"]) == sorted(
+        camera_model.FORMATS)
+
+    def plain(setup):  # a format of one registration: its fit writes the principal distance in pixels
+        return camera_model.Fit("plain", "plain", setup.width, setup.height, {"f": setup.f_px}, 0.0, 0.0,
+                                f"f_px = {setup.f_px:.3f}\n")
+
+    monkeypatch.setitem(camera_model.FORMATS, "plain", camera_model.Format(
+        "plain", "Plain text (f)", "plain.txt", "text/plain", "f in pixels", plain))
+    client.force_login(people["reviewer"])
+    page = client.get(certificate.calibration.get_absolute_url()).content.decode()
+    assert '<option value="plain">Plain text (f)</option>' in page
+    response = staff.get(reverse("api-certificate-camera-model", args=[certificate.number]),
+                         {"format": "plain", "pixel_mm": "0.01"})
+    assert response.status_code == 200 and response["Content-Type"] == "text/plain; charset=utf-8"
+    assert response["Content-Disposition"].endswith('-rev0-plain.txt"')
+    f_mm = certificate.certified.result["principal_distance_mm"]["value"]
+    assert response.content.decode() == f"f_px = {f_mm / 0.01:.3f}\n"

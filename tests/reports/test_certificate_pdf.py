@@ -245,9 +245,9 @@ def test_the_renderer_fetches_only_static_files():
 
 def test_the_conditions_and_the_signatorys_title_are_printed_and_an_empty_one_is_left_out(calibration, people,
                                                                                           tmp_path):
+    from accounts.models import StaffProfile
     from calibration import reduction as core
     from calibration import services as lab
-    from calibration.models import StaffProfile
     from tests.factories import issue
 
     readings = [{"beta_deg": b, "radial_lpmm": r, "tangential_lpmm": t}
@@ -296,7 +296,7 @@ def direct_adjustment(inputs: dict) -> dict:
     """The core's calibration adjustment of plate 1A read from the repository's files (not the database),
     with the evaluation's inputs: what the certificate must state."""
     from calibration import reduction as core
-    from calibration.certification import UNCERTAINTY_INPUTS
+    from reports.certification import UNCERTAINTY_INPUTS
     from tests.factories import SEED
 
     calibrator = core.read_calibrator((SEED / "calibrator.csv").read_bytes(), name="calibrator.csv")

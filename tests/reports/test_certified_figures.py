@@ -5,11 +5,11 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from calibration import services as lab
-from calibration.certification import NotCertifiable, certified_figures
 from calibration.models import Calibration, CertifiedEvaluation, Plate
 from calibration.reduction import adjust_calibration
-from calibration.services import certified_evaluation
 from reports import services
+from reports.certification import NotCertifiable, certified_figures
+from reports.services import certified_evaluation
 from tests.factories import new_calibration
 
 

@@ -10,11 +10,11 @@ import pytest
 from django.urls import reverse
 
 from calibration import services as lab
-from calibration.certification import certified_figures
-from calibration.conformity import CONFORMS, DOES_NOT_CONFORM, UNDECIDED, decide, statements
 from calibration.models import Specification
-from calibration.templatetags.reduction_format import expanded
+from common.numbers import expanded
 from reports import services
+from reports.certification import certified_figures
+from reports.conformity import CONFORMS, DOES_NOT_CONFORM, UNDECIDED, decide, statements
 from tests.factories import PASSWORD, accepted, new_calibration
 
 

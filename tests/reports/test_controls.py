@@ -8,9 +8,9 @@ import pytest
 from django.db import transaction
 from django.test import Client
 
+from accounts.roles import AUDITOR, CUSTOMER, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
 from calibration import services as lab
 from calibration.models import Calibration
-from calibration.roles import AUDITOR, CUSTOMER, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
 from reports import services
 from reports.models import CustomerMembership
 from tests.factories import (

@@ -52,7 +52,7 @@ def test_a_failed_model_check_waits_in_the_reviewers_queue_until_one_decides(cli
     client.force_login(reviewer)
     page = client.get(page_url).content.decode()
     summary = page.split('id="residual-summary"')[1].split("</table>")[0]
-    from calibration.certification import certified_figures
+    from reports.certification import certified_figures
 
     plate = certified_figures(calibration)["plates"][0]
     worst = max(plate["residuals"], key=lambda r: abs(r["mm"]))

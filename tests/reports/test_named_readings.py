@@ -9,11 +9,11 @@ import subprocess
 import pytest
 
 from calibration import services as lab
-from calibration import storage
-from calibration.certification import certified_figures, uncertainty_sources
-from calibration.readiness import readiness
 from calibration.selectors import active_rtables
+from common import storage
 from reports import services as workflow
+from reports.certification import certified_figures, uncertainty_sources
+from reports.readiness import readiness
 from reports.services import WorkflowError
 from tests.factories import PASSWORD, SEED_2B, accepted, new_calibration, seed_files
 
@@ -153,7 +153,7 @@ def test_with_the_model_check_passed_only_keeping_the_readings_settles_them():
     from types import SimpleNamespace
 
     from calibration.models import ModelCheckDecision
-    from calibration.readiness import decision_settles
+    from reports.readiness import decision_settles
 
     kept = SimpleNamespace(decision=ModelCheckDecision.Decision.ISSUE_KEPT)
     scaled = SimpleNamespace(decision=ModelCheckDecision.Decision.ISSUE_SCALED)

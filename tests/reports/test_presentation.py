@@ -6,8 +6,7 @@ import subprocess
 
 from django.urls import reverse
 
-from calibration import presentation
-from reports import services
+from reports import presentation, services
 from tests.factories import PASSWORD, accepted, new_calibration
 
 

@@ -11,9 +11,10 @@ from django.utils.html import escape
 from rest_framework.test import APIClient
 
 from calibration import services as lab
-from calibration.models import Calibration, CalibratorConfiguration, Equipment, ModelCheckDecision
-from calibration.readiness import readiness
+from calibration.models import Calibration, ModelCheckDecision
+from equipment.models import CalibratorConfiguration, Equipment
 from reports import services
+from reports.readiness import readiness
 from tests.factories import PASSWORD, SEED_DECISION, a_comparator, decided, new_calibration
 
 

@@ -74,8 +74,8 @@ def test_a_changed_certified_figure_is_listed(issued):
 def test_an_evaluation_made_before_2_1_is_reproduced_by_its_own_method(issued):
     """A certificate issued by adjustment 2.0 (the angles grown by the Birge ratio, a decentring bound uniform
     on its disc) reproduces under today's code, which recomputes it by method "2.0"; labelled 2.1 it would not."""
-    from calibration.certification import adjust, stated_fiducial_file
     from calibration.models import CertifiedEvaluation
+    from reports.certification import adjust, stated_fiducial_file
 
     evaluation = issued.certified
     inputs = dict(evaluation.inputs, version=[evaluation.inputs["version"][0], "2.0.0"], decentring_mm=0.004)

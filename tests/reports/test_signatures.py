@@ -186,7 +186,7 @@ def test_verify_certificate_says_the_same_offline(tmp_path, calibration, people)
 
 
 def test_without_a_key_a_real_laboratory_issues_nothing_and_a_demo_says_so(calibration, settings):
-    from calibration.readiness import readiness
+    from reports.readiness import readiness
 
     settings.SIGNING_KEY_FILE = settings.SIGNING_CERT_FILE = settings.SIGNING_CHAIN_FILE = ""
     settings.LAB_DEMO, settings.LAB_ADDRESS = False, "1 Test Road, Test Town"
@@ -240,7 +240,7 @@ def test_a_pkcs12_key_signs_and_a_wrong_passphrase_is_named(issued, tmp_path, se
     from cryptography.hazmat.primitives import serialization
     from cryptography.hazmat.primitives.serialization import pkcs12
 
-    from calibration.signing_keys import SigningError
+    from reports.signing_keys import SigningError
 
     paths = make_demo_signer(tmp_path, "PKCS laboratory")
     key = serialization.load_pem_private_key(paths["key"].read_bytes(), None)

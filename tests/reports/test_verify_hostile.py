@@ -9,7 +9,7 @@ from django.core.files.uploadedfile import SimpleUploadedFile
 from django.core.management import call_command
 from django.urls import reverse
 
-from calibration import confined
+from common import confined
 from tests.reports.hostile_files import nested_object_pdf
 
 

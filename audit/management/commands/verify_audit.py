@@ -21,7 +21,7 @@ from django.core.management.base import BaseCommand
 from audit import seals
 from audit.log import anchor_text, anchors_in, verify
 from audit.models import AuditEvent
-from calibration import storage
+from common import storage
 
 
 class Command(BaseCommand):

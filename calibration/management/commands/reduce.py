@@ -14,7 +14,7 @@ import sys
 from django.core.management.base import BaseCommand
 
 from calibration import reduction as core
-from calibration.text_tables import cell, row, table5_lines, table8_lines
+from calibration.reduction.text_tables import cell, row, table5_lines, table8_lines
 
 EXIT_BAD_INPUT = 2
 

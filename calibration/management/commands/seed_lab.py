@@ -14,7 +14,8 @@ from django.core.management.base import BaseCommand
 from django.db import transaction
 
 from calibration import services
-from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+from calibration.models import Calibration, Camera, Customer, Plate
+from equipment.models import Calibrator
 
 BATCH = 5000
 SEED = Path(__file__).resolve().parents[2] / "demo" / "seed-plate-1A"

@@ -15,9 +15,12 @@ from django.contrib.auth.models import User
 from django.core.management.base import BaseCommand
 from django.db import transaction
 
+from accounts import services as staff
+from accounts.models import Authorisation
+from accounts.roles import CUSTOMER, DEMO_USERS, LAB_ADMIN
 from calibration import services
-from calibration.models import Authorisation, Calibrator, Camera, Customer, Equipment
-from calibration.roles import CUSTOMER, DEMO_USERS, LAB_ADMIN
+from calibration.models import Camera, Customer
+from equipment.models import Calibrator, Equipment
 from reports import services as workflow
 
 DEMO = Path(__file__).resolve().parents[3] / "calibration" / "demo"
@@ -132,14 +135,14 @@ class Command(BaseCommand):
         administrator invites the others and grants their work; the superuser confirms each grant."""
         site = User.objects.create_superuser(DEMO_SUPERUSER, password=DEMO_PASSWORD, first_name="Site",
                                              last_name="Operator")
-        admin = services.account_create(username="labadmin", password=DEMO_PASSWORD, roles=(LAB_ADMIN,), user=site)
+        admin = staff.account_create(username="labadmin", password=DEMO_PASSWORD, roles=(LAB_ADMIN,), user=site)
         users = {"labadmin": admin}
         for name, role in DEMO_USERS.items():
             if role not in (CUSTOMER, LAB_ADMIN):
-                users[name] = services.account_create(username=name, password=DEMO_PASSWORD, roles=(role,),
+                users[name] = staff.account_create(username=name, password=DEMO_PASSWORD, roles=(role,),
                                                       user=admin, **DEMO_PEOPLE.get(name, {}))
         for grant in Authorisation.objects.filter(awaiting_confirmation=True).order_by("pk"):
-            services.authorisation_confirm(authorisation=grant, user=site)
+            staff.authorisation_confirm(authorisation=grant, user=site)
         return users
 
     def _equipment(self, admin) -> dict:

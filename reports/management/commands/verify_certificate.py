@@ -3,7 +3,7 @@
 Checks the file's signature (PAdES for a PDF, the XML signature of a DCC) against the laboratory's trust
 roots, and looks its bytes up among the issued revisions. Exit status 0 when the signature is intact and
 trusted and the bytes are an issued revision (a superseded one says so), 1 otherwise (also when the file
-could not be checked within the limits of calibration/confined.py).
+could not be checked within the limits of common/confined.py).
 """
 
 import sys

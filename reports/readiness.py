@@ -12,13 +12,6 @@ import numpy as np
 from django.conf import settings
 from django.utils import timezone
 
-from calibration import signing_keys
-from calibration.certification import (
-    NotCertifiable,
-    certified_figures_and_key,
-    expansion_stated,
-    uncertainty_sources,
-)
 from calibration.models import Calibration, ModelCheckDecision
 from calibration.selectors import (
     active_fiducial_file,
@@ -29,8 +22,12 @@ from calibration.selectors import (
     core_rtable,
     format_size_mm,
     model_check_decision,
+    named_readings,
+    swapped,
 )
-from calibration.templatetags.reduction_format import minus
+from common.numbers import minus
+from reports import signing_keys
+from reports.certification import NotCertifiable, certified_figures_and_key, expansion_stated, uncertainty_sources
 
 
 @dataclass(frozen=True)
@@ -156,16 +153,6 @@ def _swapped_rows(summary) -> list[Item]:
     return found
 
 
-def swapped(diameter: dict) -> str:
-    """A diameter's rows whose banks look swapped, as the readiness list and the plate page say it:
-    "banks I and II look swapped in I-II.csv at 30°" ("" when none do)."""
-    if not diameter.get("swapped_beta_deg"):
-        return ""
-    first, second = diameter["banks"]
-    angles = ", ".join(f"{b:g}°" for b in diameter["swapped_beta_deg"])
-    return f"banks {first} and {second} look swapped in {diameter['source']} at {angles}"
-
-
 # The items a reviewer's decision on the evaluation settles (the decision form shows while one stands).
 DECISION_ITEMS = ("model_check_failed", "model_check_decided", "readings_named", "readings_named_kept")
 
@@ -184,23 +171,6 @@ def decision_settles(document: dict, decision) -> bool:
     if document["model_check"]["failed"]:
         return decision.decision == ModelCheckDecision.Decision.ISSUE_SCALED
     return decision.decision == ModelCheckDecision.Decision.ISSUE_KEPT
-
-
-def named_readings(document: dict, plate_label: str | None = None) -> list[str]:
-    """Each reading the blunder test names (of the plate labelled ``plate_label``, or of every plate), as a
-    person finds it: plate, file, line, bank, angle, how far off."""
-    test = document.get("outlier_test") or {}
-    labels = [plate.get("label", f"{j + 1}") for j, plate in enumerate(document["plates"])]
-    found = []
-    for item in document.get("outliers") or []:
-        if plate_label is not None and labels[item["plate"]] != plate_label:
-            continue
-        where = f"{item['file']} line {item['line']}" if item.get("line") else item["file"]
-        statistic = test.get("statistic", "w").split(" ")[0]
-        found.append(f"plate {labels[item['plate']]}, {where}, bank {item['bank']} at {item['beta_deg']:g}°: "
-                     f"{_signed(item['error_mm'] * 1000, '+.1f')} µm from what the other readings say "
-                     f"({statistic} = {_signed(item['w'], '.1f')}, critical {item['critical_value']:.2f})")
-    return found
 
 
 def _readings(count: int) -> str:

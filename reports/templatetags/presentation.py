@@ -1,9 +1,10 @@
-"""The certified figures as every page states them (calibration/presentation.py)."""
+"""The certified figures as every page states them (reports/presentation.py)."""
 
 from django import template
 from django.utils.safestring import mark_safe
 
-from calibration import plots, presentation
+from calibration import plots
+from reports import presentation
 
 register = template.Library()
 

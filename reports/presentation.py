@@ -9,7 +9,7 @@ in the figure's name. Every value is printed with its expanded uncertainty U and
 
 from dataclasses import dataclass
 
-from calibration.templatetags.reduction_format import basis, expanded, minutes, mm
+from common.numbers import basis, expanded, minutes, mm
 
 
 @dataclass(frozen=True)

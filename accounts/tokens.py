@@ -20,7 +20,7 @@ from django.utils.crypto import salted_hmac
 from rest_framework.authentication import TokenAuthentication
 from rest_framework.exceptions import AuthenticationFailed
 
-from calibration.models import ApiToken
+from accounts.models import ApiToken
 
 
 def token_ttl() -> timedelta:
@@ -30,7 +30,7 @@ def token_ttl() -> timedelta:
 def digest_of(key: str) -> str:
     """The key's HMAC-SHA256 under the server's secret (SECRET_KEY, which the database never holds): a row
     written by hand with a digest of a key of one's choosing authenticates nothing."""
-    return salted_hmac("calibration.tokens.api-token", key, algorithm="sha256").hexdigest()
+    return salted_hmac("accounts.tokens.api-token", key, algorithm="sha256").hexdigest()
 
 
 def _owner_of(key: str) -> int | None:

@@ -14,8 +14,8 @@ import sys
 from django.core.management.base import BaseCommand
 
 from calibration import reduction as core
-from calibration.certified_text import certified_lines
 from calibration.management.commands.reduce import EXIT_BAD_INPUT, _finite
+from reports.certified_text import certified_lines
 
 
 class Command(BaseCommand):

@@ -1,6 +1,6 @@
 """What a user may do, and why not: the one check behind each button and the view it posts to.
 
-Every action has its roles here (``ACTION_ROLES``); the views' decorators take
+Every action has its roles in one table (``accounts.roles.ACTION_ROLES``); the views' decorators and the API take
 them from this table, the templates show a button only when its ability is
 allowed, and say the ability's reason when the user can act on it (the
 calibration is frozen, another reviewer must review it). The services check
@@ -9,27 +9,13 @@ the same abilities again inside their transactions.
 
 from dataclasses import dataclass
 
-from calibration.permissions import has_role, held_back, role_required
-from calibration.roles import AUDITOR, LAB_ADMIN, REVIEWER, ROLE_WORK, SIGNATORY, TECHNICIAN
+from accounts.permissions import has_role, held_back, role_required
+from accounts.roles import ACTION_ROLES, ROLE_WORK
 
-ACTION_ROLES = {
-    "record": (TECHNICIAN,),  # customers and cameras: create, edit
-    "calibrator": (LAB_ADMIN,),  # calibrators and their configurations
-    "calibration": (TECHNICIAN,),  # create, edit, add plates, upload, reduce, submit
-    "review": (REVIEWER,),
-    "issue": (SIGNATORY,),
-    "amend": (SIGNATORY,),
-    "revise": (TECHNICIAN, SIGNATORY),  # open a revision of an issued calibration to correct its certificate
-    "invite": (LAB_ADMIN,),
-    "accounts": (LAB_ADMIN,),  # staff accounts: invite, roles, deactivate
-    "audit": (AUDITOR, LAB_ADMIN),
-    "reverify": (AUDITOR, LAB_ADMIN),
-}
-_WHO = {"record": "a technician", "calibrator": "a lab administrator", "calibration": "a technician",
-        "review": "a reviewer", "issue": "a signatory", "amend": "a signatory",
-        "revise": "a technician or a signatory", "invite": "a lab administrator",
-        "accounts": "a lab administrator",
-        "audit": "an auditor or a lab administrator", "reverify": "an auditor or a lab administrator"}
+
+def _who(roles) -> str:
+    """Who holds any of ``roles``, in words: "a technician or a signatory"."""
+    return " or ".join(("an " if role[0] in "AEIOU" else "a ") + role.lower() for role in roles)
 
 
 @dataclass(frozen=True)
@@ -63,7 +49,6 @@ def may(user, action: str) -> Ability:
     return Ability(False, _only(action))
 
 
-WORK_OF = {"calibration": "reduce", "review": "review", "issue": "sign"}
 WORK_NAMES = {"reduce": "measure, reduce and submit calibrations", "review": "review calibrations",
               "sign": "sign certificates", "administer": "administer the laboratory's accounts and equipment",
               "audit": "audit the laboratory"}
@@ -74,12 +59,12 @@ def authorised(user, work: str) -> Ability:
     a dated authorisation granted by another lab administrator lets them submit, review or sign."""
     from django.utils import timezone
 
-    from calibration.selectors import authorisation_on
+    from accounts.selectors import authorisation_on
 
     today = timezone.localdate()
     if authorisation_on(user, work, today) is not None:
         return ALLOWED
-    from calibration.models import Authorisation
+    from accounts.models import Authorisation
 
     if Authorisation.objects.filter(user=user, work=work, awaiting_confirmation=True, revoked_on__isnull=True).exists():
         return refused(f"Your authorisation to {WORK_NAMES[work]} awaits a second lab administrator's confirmation "
@@ -89,22 +74,7 @@ def authorised(user, work: str) -> Ability:
 
 
 def _only(action: str) -> str:
-    return f"Only {_WHO[action]} may do this."
-
-
-def editable(calibration) -> Ability:
-    """A calibration changes only while it is in progress (or sent back)."""
-    if calibration.is_editable:
-        return ALLOWED
-    status = calibration.get_status_display().lower()
-    after = (" (a correction is an amendment of its certificate)." if calibration.status == calibration.Status.ISSUED
-             else " unless a reviewer sends it back.")
-    return refused(f"Calibration #{calibration.pk} is {status}: its plates and records no longer change{after}")
-
-
-def change_calibration(user, calibration) -> Ability:
-    """Edit the calibration, add plates, upload, reduce: a technician's, while it is in their hands."""
-    return may(user, "calibration") and editable(calibration)
+    return f"Only {_who(ACTION_ROLES[action])} may do this."
 
 
 def roles_context(user) -> dict[str, Ability]:

@@ -10,7 +10,7 @@ statement.
 import math
 from dataclasses import asdict, dataclass
 
-from calibration.templatetags.reduction_format import expanded
+from common.numbers import expanded
 
 CONFORMS = "conforms"
 DOES_NOT_CONFORM = "does not conform"

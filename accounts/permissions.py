@@ -1,18 +1,12 @@
 """Roles, and the one mechanism that enforces them in every view and API endpoint.
 
-A role is a group; one user may hold several. Reading the lab's records is
-for every staff role; each change needs its own role:
-
-    Technician         records, r-table uploads, reductions, submission for review
-    Reviewer           review (never of a calibration whose plates they uploaded or reduced)
-    Signatory          issue and amend certificates
-    Lab administrator  calibrators and their configurations, customer users, staff accounts (the role
-                       holds while its administer authorisation is in force: confirmed by a second one)
-    Auditor            reads everything, the audit log and history included; changes nothing
-    Customer           their own cameras and issued certificates only (the portal)
+A role is a group; one user may hold several. Reading the lab's records is for every staff role; each
+change is an action, and who may do each is one table, ``accounts.roles.ACTION_ROLES`` (a customer reads
+their own cameras and issued certificates only, in the portal). A lab administrator's role holds while its
+administer authorisation is in force, confirmed by a second one.
 
 Pages use ``role_required``; the API uses ``RolePermission`` with the view's
-``write_roles``. The services check the workflow roles again.
+``write_action``. The services check the workflow roles again.
 """
 
 from functools import wraps
@@ -21,7 +15,17 @@ from django.contrib.auth.decorators import login_required
 from django.core.exceptions import PermissionDenied
 from rest_framework.permissions import SAFE_METHODS, BasePermission
 
-from calibration.roles import AUDITOR, CUSTOMER, LAB_ADMIN, REVIEWER, ROLE_WORK, SIGNATORY, STAFF_ROLES, TECHNICIAN
+from accounts.roles import (
+    ACTION_ROLES,
+    AUDITOR,
+    CUSTOMER,
+    LAB_ADMIN,
+    REVIEWER,
+    ROLE_WORK,
+    SIGNATORY,
+    STAFF_ROLES,
+    TECHNICIAN,
+)
 
 __all__ = ["AUDITOR", "CUSTOMER", "LAB_ADMIN", "REVIEWER", "SIGNATORY", "TECHNICIAN", "STAFF_GROUPS", "has_role",
            "is_lab_staff", "role_required", "roles_of", "staff_required", "RolePermission"]
@@ -56,7 +60,7 @@ def _unconfirmed(user, roles) -> set[str]:
     from django.db.models import Q
     from django.utils import timezone
 
-    from calibration.models import Authorisation
+    from accounts.models import Authorisation
 
     in_force, recorded = set(), set()
     holding = Q(pk__in=Authorisation.objects.in_force(timezone.localdate()).values("pk"))
@@ -95,11 +99,12 @@ staff_required = role_required(*STAFF_GROUPS)
 
 
 class RolePermission(BasePermission):
-    """API: reads for every staff role, changes for the view's ``write_roles`` only."""
+    """API: reads for every staff role, changes for the roles of the view's ``write_action`` only
+    (accounts.roles.ACTION_ROLES); a view that names none takes no change."""
 
     message = "Your role may not do this."
 
     def has_permission(self, request, view):
         if request.method in SAFE_METHODS:
             return is_lab_staff(request.user)
-        return has_role(request.user, *getattr(view, "write_roles", ()))
+        return has_role(request.user, *ACTION_ROLES.get(getattr(view, "write_action", None), ()))

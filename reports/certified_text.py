@@ -5,8 +5,8 @@ document of ``CalibrationAdjustment.to_dict()``. Every figure is given with one
 expanded uncertainty U = k u, k from its effective degrees of freedom.
 """
 
-from calibration.templatetags.reduction_format import expanded
-from calibration.text_tables import cell
+from calibration.reduction.text_tables import cell
+from common.numbers import expanded
 
 
 def basis(q: dict) -> str:

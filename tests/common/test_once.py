@@ -1,12 +1,12 @@
-"""One submission per form (calibration/once.py): a second post of the same form acts not at all, and a
+"""One submission per form (common/once.py): a second post of the same form acts not at all, and a
 refused one may be sent again (issue #23: the upload's double post had no test; a failed signature burned
 its token)."""
 
 from django.core.files.uploadedfile import SimpleUploadedFile
 from django.urls import reverse
 
-from calibration import once
 from calibration.models import Reduction, RTable
+from common import once
 from reports.models import Certificate
 from tests.factories import PASSWORD, SEED, accepted
 

@@ -11,6 +11,7 @@ import json
 from django.conf import settings
 
 from calibration import reduction as core
+from calibration.certificates import NotCertifiable
 from calibration.models import CertifiedEvaluation, FiducialFile
 from calibration.reduction.adjustment import ADJUSTMENT_VERSION, METHOD
 from calibration.selectors import (
@@ -39,10 +40,6 @@ BEFORE_2_0 = {"u_tip_repeat_deg": 0.0, "u_temperature_c": 0.0, "expansion_ppm_pe
               "temperature_c": 20.0, "asymmetry": "never"}
 # Laboratory settings the adjustment reads besides the configuration's uncertainties.
 LAB_INPUTS = (("u_fiducial_mm", "LAB_U_FIDUCIAL_MM"),)
-
-
-class NotCertifiable(Exception):
-    """The calibration's plates cannot be adjusted yet; the message says why."""
 
 
 # How a certificate names each input, and its unit.

@@ -2,7 +2,7 @@
 
 A file built to be expensive (a PDF whose objects fan out, a workbook of a million styles) costs the child
 its limits and the page an answer "could not be checked", never the server's worker: the child is a new
-interpreter (``python -m calibration.confined``), which sets its own limits before it reads the file, has
+interpreter (``python -m common.confined``), which sets its own limits before it reads the file, has
 no database and no settings, logs nothing, and answers one JSON object on its standard output. What it
 runs is named as ``"module:function"``; the function takes the file's bytes and JSON arguments and returns
 what ``json`` can write.
@@ -46,7 +46,7 @@ def run(function: str, data: bytes, *, cpu_seconds: float = CPU_SECONDS, memory_
     ran out of CPU time or memory, or died."""
     request = json.dumps({"function": function, "data": base64.b64encode(data).decode("ascii"),
                           "arguments": arguments}).encode()
-    command = [sys.executable, "-m", "calibration.confined", str(cpu_seconds), str(memory_bytes)]
+    command = [sys.executable, "-m", "common.confined", str(cpu_seconds), str(memory_bytes)]
     wall = cpu_seconds + 2  # a child that sleeps, or waits for a core, rather than computes
     with _slot():
         try:

@@ -21,7 +21,7 @@ from django.db import transaction
 from django.db.models import F, Max, Sum
 from django.utils import timezone
 
-from calibration.models import RateWindow
+from accounts.models import RateWindow
 
 
 def count_hit(key: str, window_s: int) -> int:
@@ -67,7 +67,7 @@ class UsernameThrottleBackend:
     def authenticate(self, request, username=None, password=None, purpose=None, **kwargs):
         if not username or purpose == "signing":
             return None
-        from calibration.clients import client_address
+        from common.clients import client_address
 
         wait = username_wait(str(username), client_address(request) if request is not None else "")
         if wait > 0:
@@ -75,8 +75,8 @@ class UsernameThrottleBackend:
                 request.username_wait = wait  # the login form, and the API's token endpoint, say so
             window = int(settings.AXES_COOLOFF_TIME * 3600)
             if count_hit(f"username-slowed:{str(username)[:100]}", window) == 1:  # the first refusal: one event
-                from calibration import events
-                from calibration.events import EventKind
+                from common import events
+                from common.events import EventKind
 
                 events.record(EventKind.LOCKOUT, username=str(username)[:150], data={
                     "scope": "username, from addresses it has not used",
@@ -89,7 +89,7 @@ def forget_refused_attempt(request, username: str) -> None:
     """A login refused because it came within its wait was no guess (the password was never checked), but
     Django reports it as a failed login, which axes counts: the count is taken back, so that waiting, not
     trying, is what the wait costs, and a person retrying at a new address is not locked out for it."""
-    from calibration.clients import client_address
+    from common.clients import client_address
 
     newest = (AccessAttempt.objects.filter(username=username, ip_address=client_address(request),
                                            failures_since_start__gt=0).order_by("-attempt_time", "-id").first())

@@ -3,7 +3,7 @@
 Files outside the repository: a PEM key, certificate and chain (``SIGNING_KEY_FILE``, ``SIGNING_CERT_FILE``,
 ``SIGNING_CHAIN_FILE``), or one PKCS#12 file (``SIGNING_PKCS12_FILE``), with ``SIGNING_KEY_PASSPHRASE`` for
 an encrypted one; ``SIGNING_TRUST_FILE`` the roots a verification trusts. Loaded once per set of settings;
-reports/signing.py signs and checks with them, and readiness (calibration/readiness.py) refuses an issue
+reports/signing.py signs and checks with them, and readiness (reports/readiness.py) refuses an issue
 the key cannot sign.
 """
 

@@ -1,0 +1,124 @@
+"""A laboratory's database made before the staff's and the equipment records moved to their own apps (issue
+#32) migrates forward with nothing lost: the demo lab made by the code of that commit, with its certificates,
+seals and audit chain, keeps every row of every table, its audit log verifies and every issued certificate
+re-verifies, on the engine the suite runs on (SQLite, or the PostgreSQL server of CI)."""
+
+import hashlib
+import io
+import secrets
+import subprocess
+import sys
+import tarfile
+from pathlib import Path
+
+import pytest
+from django.db import connection
+
+from tests.servers import ROOT, production_environment, server_test
+
+# The last commit before the move: its code makes the database, ours migrates it.
+BEFORE_THE_MOVE = "11701db4f98fbe8a8e8872c28750c100f5313cbd"
+# What the migration changes: its own record, and the moved models' content types (their app's name).
+CHANGED = {"django_migrations", "django_content_type"}
+MOVED = {"accounts": {"staffprofile", "historicalstaffprofile", "authorisation", "historicalauthorisation",
+                      "apitoken", "ratewindow"},
+         "equipment": {"calibrator", "historicalcalibrator", "calibratorconfiguration",
+                       "historicalcalibratorconfiguration", "collimator", "historicalcollimator", "equipment",
+                       "historicalequipment", "equipmentcertificate", "historicalequipmentcertificate"}}
+
+
+def _tree_at(commit: str, where: Path) -> Path:
+    """The repository's files at ``commit`` (from its git history, as a fresh clone holds it)."""
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", commit], capture_output=True)
+    assert archive.returncode == 0, f"commit {commit} is not in this clone's history: {archive.stderr.decode()}"
+    with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+        tar.extractall(where, filter="data")
+    return where
+
+
+def _database(tmp_path):
+    """A new, empty database on the suite's engine: its URL, how to read every table of it, how to drop it."""
+    if connection.vendor == "sqlite":
+        path = tmp_path / "lab.sqlite3"
+
+        def tables():
+            import sqlite3
+
+            with sqlite3.connect(path) as db:
+                names = [row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type = 'table' "
+                                                      "AND name NOT LIKE 'sqlite_%'")]
+                return {name: list(db.execute(f'SELECT * FROM "{name}" ORDER BY 1')) for name in names}
+        return f"sqlite:///{path}", tables, lambda: None
+    import psycopg
+
+    settings = connection.settings_dict
+    name = f"upgrade_{secrets.token_hex(4)}"
+    server = dict(host=settings["HOST"], port=settings["PORT"] or 5432, user=settings["USER"],
+                  password=settings["PASSWORD"])
+    with psycopg.connect(dbname="postgres", autocommit=True, **server) as admin:
+        admin.execute(f'CREATE DATABASE "{name}"')
+
+    def tables():
+        with psycopg.connect(dbname=name, **server) as db:
+            names = [row[0] for row in db.execute("SELECT tablename FROM pg_tables WHERE schemaname = 'public'")]
+            return {table: list(db.execute(f'SELECT * FROM "{table}" ORDER BY 1')) for table in names}
+
+    def drop():
+        with psycopg.connect(dbname="postgres", autocommit=True, **server) as admin:
+            admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+    url = f"postgres://{server['user']}:{server['password']}@{server['host']}:{server['port']}/{name}"
+    return url, tables, drop
+
+
+def _manage(tree: Path, env: dict, *args: str) -> str:
+    done = subprocess.run([sys.executable, "manage.py", *args], cwd=tree, env=env, capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0, f"manage.py {' '.join(args)} in {tree}: {done.stdout[-3000:]}{done.stderr[-3000:]}"
+    return done.stdout
+
+
+def _digest(rows) -> str:
+    return hashlib.sha256(repr(rows).encode()).hexdigest()
+
+
+@server_test
+@pytest.mark.django_db
+def test_a_database_made_before_the_move_migrates_with_every_row_and_still_verifies(tmp_path):
+    old_tree = _tree_at(BEFORE_THE_MOVE, tmp_path / "before")
+    url, tables, drop = _database(tmp_path)
+    try:
+        env = {**production_environment(tmp_path), "DATABASE_URL": url,
+               "DJANGO_SETTINGS_MODULE": "config.settings.base"}
+        _manage(old_tree, env, "demo_signer", str(tmp_path / "signing"))
+        env.update(SIGNING_KEY_FILE=str(tmp_path / "signing" / "signer.key"),
+                   SIGNING_CERT_FILE=str(tmp_path / "signing" / "signer.pem"),
+                   SIGNING_CHAIN_FILE=str(tmp_path / "signing" / "chain.pem"))
+        _manage(old_tree, env, "migrate", "--no-input")
+        _manage(old_tree, env, "load_demo")
+        before = tables()
+        assert len(before["reports_certificate"]) >= 1 and len(before["calibration_authorisation"]) >= 4
+        assert len(before["calibration_calibrator"]) >= 1 and len(before["calibration_auditevent"]) > 100
+
+        _manage(ROOT, env, "migrate", "--no-input")
+        after = tables()
+
+        # every table of before is there, with every row as it was; only the migration's own tables differ
+        assert set(after) == set(before)
+        changed = {name for name in before if _digest(before[name]) != _digest(after[name])}
+        assert changed <= CHANGED, f"rows changed by the migration in {sorted(changed - CHANGED)}"
+        types = {(row[1], row[2]) for row in after["django_content_type"]}
+        assert {(app, model) for app, models in MOVED.items() for model in models} <= types
+        assert not {("calibration", model) for models in MOVED.values() for model in models} & types
+        # the moved records read through their new models, as many as their tables hold
+        counts = _manage(ROOT, env, "shell", "-c", (
+            "from accounts.models import Authorisation, StaffProfile; "
+            "from equipment.models import Calibrator, CalibratorConfiguration, Collimator, Equipment; "
+            "print(Authorisation.objects.count(), StaffProfile.objects.count(), Calibrator.objects.count(), "
+            "CalibratorConfiguration.objects.count(), Collimator.objects.count(), Equipment.objects.count())"))
+        assert counts.splitlines()[-1].split() == [str(len(before[f"calibration_{name}"])) for name in (
+            "authorisation", "staffprofile", "calibrator", "calibratorconfiguration", "collimator", "equipment")]
+        # the audit chain, its seals and every issued certificate check as before the move
+        assert "intact" in _manage(ROOT, env, "verify_audit").lower()
+        _manage(ROOT, env, "reverify", "--all")
+    finally:
+        drop()
