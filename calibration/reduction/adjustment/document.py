@@ -9,6 +9,7 @@ from .budget import BudgetLine
 from .geometry import RHO_SCALE_MM
 from .model import RADIAL_TERMS
 from .quantities import COVERAGE_PROBABILITY, Z_95, Quantity
+from .solve import MODEL_CHECK_LEVEL
 
 METHOD_NAME = ("weighted least-squares adjustment of all plates, linear propagation (JCGM 100), "
                "k from the effective degrees of freedom (Welch-Satterthwaite)")
@@ -83,18 +84,15 @@ class CalibrationAdjustment:
     @property
     def model_check_failed(self) -> bool:
         """The chi-squared test rejects the model at the 1 % level: the plates disagree."""
-        return self.p_value < 0.01
+        return self.p_value < MODEL_CHECK_LEVEL
 
     @property
     def asymmetry_used(self) -> bool:
         return bool(self.asymmetry)
 
     def to_dict(self) -> dict:
+        """The document of ``manage.py certify --json``: every figure with its uncertainty, and how it came."""
         pos = self.point_of_symmetry_mm
-        names = COEFFICIENT_NAMES[:RADIAL_TERMS + 1]
-        covariance = np.array(self.coefficient_covariance)[:RADIAL_TERMS + 1, :RADIAL_TERMS + 1]
-        sd = np.sqrt(np.diag(covariance))
-        correlation = covariance / np.outer(sd, sd) if np.all(sd > 0) else np.eye(len(names))
         return {
             "method": METHOD_NAME,
             "cfl_criterion": self.cfl_criterion,
@@ -114,7 +112,7 @@ class CalibrationAdjustment:
                         "frame": "calibrator", "separable_from_camera": self.separable},
             "model_check": {"sigma0": self.sigma0, "dof": self.dof, "chi2": self.chi2, "p_value": self.p_value,
                             "failed": self.model_check_failed, "uncertainty_scale": self.uncertainty_scale,
-                            "level": 0.01},
+                            "level": MODEL_CHECK_LEVEL},
             "reading_noise": self.reading_noise,
             "between_plates": self.between_plates,
             "outlier_test": self.outlier_test,
@@ -129,17 +127,25 @@ class CalibrationAdjustment:
             "distortion_at_angles": [{"beta_deg": beta, "mm": q.to_dict()} for beta, q in self.distortion_at_angles],
             "asymmetry_at_angles": [{"beta_deg": beta, "mm": q.to_dict()} for beta, q in self.asymmetry],
             "distortion_semi_diagonals": list(self.semi_diagonals),
-            "coefficients": {
-                **{name: q.to_dict() for name, q in zip(COEFFICIENT_NAMES, self.coefficients)},
-                "units": dict(zip(COEFFICIENT_NAMES, COEFFICIENT_UNITS)),
-                "covariance": [list(row) for row in self.coefficient_covariance],
-                "correlation": {"names": list(names), "matrix": [[float(v) for v in row] for row in correlation]},
-                "polynomial": "Delta r = K0 rho + K1 rho^3 + K2 rho^5 + K3 rho^7 + K4 rho^9; rho = CFL tan beta "
-                              "and Delta r in mm, positive outward; K4 = 0: the model has three radial terms",
-                # the USGS states coefficients as corrections of the measured position: the opposite sign
-                "correction_convention": {name: -q.value if q.value else 0.0
-                                          for name, q in zip(COEFFICIENT_NAMES, self.coefficients)},
-                "decentring": DECENTRING_STATEMENT,
-            },
+            "coefficients": self._coefficients_document(),
             "fiducials": self.fiducials,
+        }
+
+    def _coefficients_document(self) -> dict:
+        """The polynomial's coefficients, their covariance and correlation (K0..K3), and the conventions."""
+        names = COEFFICIENT_NAMES[:RADIAL_TERMS + 1]
+        covariance = np.array(self.coefficient_covariance)[:RADIAL_TERMS + 1, :RADIAL_TERMS + 1]
+        sd = np.sqrt(np.diag(covariance))
+        correlation = covariance / np.outer(sd, sd) if np.all(sd > 0) else np.eye(len(names))
+        return {
+            **{name: q.to_dict() for name, q in zip(COEFFICIENT_NAMES, self.coefficients)},
+            "units": dict(zip(COEFFICIENT_NAMES, COEFFICIENT_UNITS)),
+            "covariance": [list(row) for row in self.coefficient_covariance],
+            "correlation": {"names": list(names), "matrix": [[float(v) for v in row] for row in correlation]},
+            "polynomial": "Delta r = K0 rho + K1 rho^3 + K2 rho^5 + K3 rho^7 + K4 rho^9; rho = CFL tan beta "
+                          "and Delta r in mm, positive outward; K4 = 0: the model has three radial terms",
+            # the USGS states coefficients as corrections of the measured position: the opposite sign
+            "correction_convention": {name: -q.value if q.value else 0.0
+                                      for name, q in zip(COEFFICIENT_NAMES, self.coefficients)},
+            "decentring": DECENTRING_STATEMENT,
         }

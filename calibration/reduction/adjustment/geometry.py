@@ -7,8 +7,6 @@ import numpy as np
 # Image radii are scaled by 100 mm in the distortion polynomial, so that
 # K1..K3 are of like size and the normal equations stay well conditioned.
 RHO_SCALE_MM = 100.0
-
-
 # sin(e)/e = sum (-s)^k / (2k+1)! and (1 - cos e)/e^2 = sum (-s)^k / (2k+2)!, s = e^2: eight terms reach
 # double precision for any tip below several degrees.
 _SIN_SERIES = tuple(1.0 / math.factorial(2 * k + 1) for k in range(8))
@@ -66,5 +64,6 @@ def distort(q, k, e=None) -> np.ndarray:
 
 
 def angle_apart_deg(a: float, b: float) -> float:
+    """How far apart two directions are (degrees, 0 to 180)."""
     difference = (a - b) % 360.0
     return min(difference, 360.0 - difference)

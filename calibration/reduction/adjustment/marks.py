@@ -117,46 +117,20 @@ def fiducial_document(model, x, gain, propagation, fiducials, *, u_fiducial_mm) 
     covariance, through the model's central image and PPA, grown by the Birge ratio like every figure),
     the comparator's scale and temperature (on r and on the marks together), the decentring bound (the
     point of symmetry), and the pointing of the marks."""
-    X = np.tile(x.astype(complex), (model.size, 1))
-    X[np.arange(model.size), np.arange(model.size)] += 1j * COMPLEX_STEP
-    central = model.central_images(x[None, :])[0]
-    d_central = model.central_images(X).imag / COMPLEX_STEP  # (parameters, plates, 2)
-    ppa_rel = model.ppa(x[None, :])[0]
-    d_ppa = model.ppa(X).imag / COMPLEX_STEP  # (parameters, 2)
-
+    central, d_central, ppa_rel, d_ppa = _central_and_ppa(model, x)
     used = [j for j, item in enumerate(fiducials) if item is not None]
     plates = _PlateMarks([fiducials[j] for j in used], [central[j] for j in used], u_fiducial_mm=u_fiducial_mm,
                          scale_ppm=propagation.scale_ppm, temperature_ppm=propagation.temperature_ppm,
                          r_factor=model.r_factor)
     with_central = [j for j, (figures, _, _) in zip(used, plates.plates) if "symmetry" in figures]
-    per_plate = [{
-        "orientation_deg": model.orientations_deg[j],
-        "centre_mm": [float(v) for v in figures["centre"]],
-        "angle_between_lines_deg": float(figures["angle"][0]),
-        "ppa_mm": dict(zip("xy", (float(v) for v in figures["symmetry"] + ppa_rel)))
-        if "symmetry" in figures and model.separable else None,
-    } for j, (figures, _, _) in zip(used, plates.plates)]
-
-    def positions(offset, d_offset, symmetry_rows):
-        """Mean over the plates of (central image in the frame - model central image) + offset, with its region."""
-        if not with_central:
-            return None
-        symmetry, mark_variance, ppm = plates.mean_of("symmetry")
-        d_mean = -np.mean(d_central[:, with_central], axis=1) + d_offset  # (parameters, 2)
-        quantities, covariance, adjustment, _ = propagation.quantities(
-            symmetry + offset, d_mean.T @ gain, scale_extra=ppm * propagation.scale_ppm,
-            temperature_extra=ppm * propagation.temperature_ppm, symmetry_rows=symmetry_rows)
-        covariance = covariance + np.diag(mark_variance)
-        quantities = [Quantity(q.value, float(math.sqrt(covariance[i, i])),
-                               propagation.effective_dof(covariance[i, i], adjustment[i, i]))
-                      for i, q in enumerate(quantities)]
-        return {**{axis: q.to_dict() for axis, q in zip("xy", quantities)},
-                "region_95": propagation.region(covariance, adjustment, [0, 1])}
-
-    # the PPA in the fiducial frame is where the untipped camera's axis meets the plate: the decentring,
-    # which moves the point of symmetry against the deviation P, leaves it where it is
-    ppa = positions(ppa_rel, d_ppa, ()) if model.separable else None
-    symmetry = positions(np.zeros(2), np.zeros_like(d_ppa), (0, 1))
+    ppa = symmetry = None
+    if with_central:
+        d_mean = -np.mean(d_central[:, with_central], axis=1)  # (parameters, 2)
+        # the PPA in the fiducial frame is where the untipped camera's axis meets the plate: the decentring,
+        # which moves the point of symmetry against the deviation P, leaves it where it is
+        if model.separable:
+            ppa = _position(plates, propagation, ppa_rel, d_mean + d_ppa, gain, ())
+        symmetry = _position(plates, propagation, np.zeros(2), d_mean + np.zeros_like(d_ppa), gain, (0, 1))
     return {
         "frame": FIDUCIAL_FRAME,
         "u_fiducial_mm": u_fiducial_mm,
@@ -170,5 +144,38 @@ def fiducial_document(model, x, gain, propagation, fiducials, *, u_fiducial_mm) 
         # kept for documents before 2.0: the PPA stated apart from the point of symmetry
         "ppa_separate_from_symmetry": model.separable,
         "point_of_symmetry_mm": symmetry,
-        "plates": per_plate,
+        "plates": [{
+            "orientation_deg": model.orientations_deg[j],
+            "centre_mm": [float(v) for v in figures["centre"]],
+            "angle_between_lines_deg": float(figures["angle"][0]),
+            "ppa_mm": dict(zip("xy", (float(v) for v in figures["symmetry"] + ppa_rel)))
+            if "symmetry" in figures and model.separable else None,
+        } for j, (figures, _, _) in zip(used, plates.plates)],
     }
+
+
+def _central_and_ppa(model, x):
+    """Each plate's central image relative to the point of symmetry (plates, 2), the PPA relative to it (2),
+    and their derivatives by the parameters, by complex steps: (parameters, plates, 2) and (parameters, 2)."""
+    X = np.tile(x.astype(complex), (model.size, 1))
+    X[np.arange(model.size), np.arange(model.size)] += 1j * COMPLEX_STEP
+    central = model.central_images(x[None, :])[0]
+    d_central = model.central_images(X).imag / COMPLEX_STEP
+    ppa_rel = model.ppa(x[None, :])[0]
+    d_ppa = model.ppa(X).imag / COMPLEX_STEP
+    return central, d_central, ppa_rel, d_ppa
+
+
+def _position(plates, propagation, offset, d_position, gain, symmetry_rows) -> dict:
+    """Mean over the plates of (central image in the frame - model central image) + offset, its derivative by
+    the parameters ``d_position`` (parameters, 2), with its uncertainty and region."""
+    symmetry, mark_variance, ppm = plates.mean_of("symmetry")
+    quantities, covariance, adjustment, _ = propagation.quantities(
+        symmetry + offset, d_position.T @ gain, scale_extra=ppm * propagation.scale_ppm,
+        temperature_extra=ppm * propagation.temperature_ppm, symmetry_rows=symmetry_rows)
+    covariance = covariance + np.diag(mark_variance)
+    quantities = [Quantity(q.value, float(math.sqrt(covariance[i, i])),
+                           propagation.effective_dof(covariance[i, i], adjustment[i, i]))
+                  for i, q in enumerate(quantities)]
+    return {**{axis: q.to_dict() for axis, q in zip("xy", quantities)},
+            "region_95": propagation.region(covariance, adjustment, [0, 1])}

@@ -13,10 +13,9 @@ from .geometry import RHO_SCALE_MM, angle_apart_deg, distort, radial_distortion,
 RADIAL_TERMS = 3
 # The 2-theta term 100 (e3 s^3 + e5 s^5) sin 2 theta: two coefficients.
 ASYMMETRY_NAMES = ("e3", "e5")
-
-
 # A calibration is separable into T and P when two orientations differ by more than this.
 ORIENTATION_SLACK_DEG = 1e-6
+# The imaginary step of complex-step differentiation: derivatives exact to rounding, with no cancellation.
 COMPLEX_STEP = 1e-30
 
 
@@ -24,52 +23,36 @@ class Model:
     """The observation equations of METHOD.md part 2, evaluated for a batch of
     parameter vectors at once (rows of X, real or complex)."""
 
-    def __init__(self, calibrator, plates, *, u_r_mm, u_beta_deg, u_center_mm, u_tip_repeat_deg=0.0,
-                 platen_flatness_mm=0.0,
-                 flatness_mm=0.0, asymmetry=False, field_angles_deg=(), r_factor=1.0):
-        self.u_r_mm = u_r_mm
-        self.flatness_mm = flatness_mm
-        self.platen_mm = platen_flatness_mm
-        self.u_beta_rad = math.radians(u_beta_deg)
-        self.u_center_mm = u_center_mm
-        self.u_tip_rad = math.radians(u_tip_repeat_deg)
+    def __init__(self, calibrator, plates, options, *, asymmetry: bool):
+        self.u_r_mm = options.u_r_mm
+        self.flatness_mm = options.flatness_mm
+        self.platen_mm = options.platen_flatness_mm
+        self.u_beta_rad = math.radians(options.u_beta_deg)
+        self.u_center_mm = options.u_center_mm
+        self.u_tip_rad = math.radians(options.u_tip_repeat_deg)
         self.asymmetry = asymmetry
         self.orientations_deg = tuple(orientation for orientation, _ in plates)
-        distinct = []
-        for orientation in self.orientations_deg:
-            if all(angle_apart_deg(orientation, seen) > ORIENTATION_SLACK_DEG for seen in distinct):
-                distinct.append(orientation)
-        self.separable = len(distinct) >= 2
+        self.separable = _separable(self.orientations_deg)
+        self.n_plates = len(plates)
+        observations, collimators = _observations(calibrator, plates)
+        self._observe(observations, options.r_factor)
+        self.nominal_deg = np.array(sorted({nominal for _, nominal in collimators}))
+        self.field_deg = np.array(field_angles(options.field_angles_deg, self.nominal_deg))
+        self._lay_out_parameters()
+        self.columns = _certified_columns(len(self.nominal_deg), len(self.field_deg))
 
-        collimators: dict[tuple[str, float], int] = {}
-        beta_file, plate_index, collimator_index, azimuth, r_obs, labels, read = [], [], [], [], [], [], []
-        for j, (_, tables) in enumerate(plates):
-            for table in tables:
-                for side, values, lines in ((0, table.r_first_mm, table.lines_first),
-                                            (1, table.r_second_mm, table.lines_second)):
-                    bank = calibrator.bank(table.banks[side])
-                    for nominal, r, line in zip(table.beta_nominal_deg, values, lines or (None,) * len(values)):
-                        key = (bank.name, nominal)
-                        if key not in collimators:
-                            collimators[key] = len(beta_file)
-                            beta_file.append(math.radians(bank.calibrated_angle_deg(nominal)))
-                        plate_index.append(j)
-                        collimator_index.append(collimators[key])
-                        azimuth.append(math.radians(bank.azimuth_deg))
-                        r_obs.append(r)
-                        labels.append(key)
-                        read.append((table.source, line))
+    def _observe(self, observations, r_factor):
+        """Every measured r: where it was read, on which plate, of which collimator, at which azimuth."""
+        beta_file, plate_index, collimator_index, azimuth, r_obs, labels, read = observations
         self.labels = tuple(labels)
         self.read_from = tuple(read)  # (file, line) of every r
-        self.nominal_deg = np.array(sorted({nominal for _, nominal in collimators}))
-        self.field_deg = np.array(field_angles(field_angles_deg, self.nominal_deg))
         self.beta_file_rad = np.array(beta_file)
         self.plate_index = np.array(plate_index)
         self.collimator_index = np.array(collimator_index)
         self.cos_azimuth, self.sin_azimuth = np.cos(azimuth), np.sin(azimuth)
         self.r_factor = r_factor  # the correction to 20 degC, for the marks read on the same comparator
-        self.r_measured_mm = np.array(r_obs)
-        self.r_obs_mm = self.r_measured_mm * r_factor
+        self.r_obs_mm = np.array(r_obs) * r_factor
+        self.n_r = len(r_obs)
         omega = np.radians(self.orientations_deg)
         # R_z(-omega): the camera turned counter-clockwise by omega (METHOD.md part 2).
         self.turn = np.array([[[math.cos(w), math.sin(w), 0.0], [-math.sin(w), math.cos(w), 0.0], [0.0, 0.0, 1.0]]
@@ -78,20 +61,20 @@ class Model:
         camera_azimuth = np.array(azimuth) - omega[self.plate_index]
         self.asymmetry_observable = bool(np.max(np.abs(np.sin(2 * camera_azimuth))) > 0.5)
 
-        # The parameter vector: f, K1..K3, e3 and e5 (with the 2-theta term), T, P (when separable), then
-        # the parameters with pseudo-observations: each plate's tip departure (units of u_tip), each plate's
-        # emulsion dome (units of u_flatness), the dome common to every plate (units of u_platen), pointing
-        # errors (units of u_center), calibrated angles (corrections in units of u_beta).
-        # An input whose uncertainty is zero is held fixed, not estimated.
-        self.n_plates = len(plates)
+    def _lay_out_parameters(self):
+        """The parameter vector: f, K1..K3, e3 and e5 (with the 2-theta term), T, P (when separable), then
+        the parameters with pseudo-observations: each plate's tip departure (units of u_tip), each plate's
+        emulsion dome (units of u_flatness), the dome common to every plate (units of u_platen), pointing
+        errors (units of u_center), calibrated angles (corrections in units of u_beta). An input whose
+        uncertainty is zero is held fixed, not estimated."""
         self.n_repeat = 2 * self.n_plates if self.u_tip_rad > 0 else 0
-        self.n_dome = self.n_plates if flatness_mm > 0 else 0
-        self.n_platen = 1 if platen_flatness_mm > 0 else 0
-        self.n_pointing = 2 * self.n_plates if u_center_mm > 0 else 0
-        self.n_angles = len(beta_file) if self.u_beta_rad > 0 else 0
+        self.n_dome = self.n_plates if self.flatness_mm > 0 else 0
+        self.n_platen = 1 if self.platen_mm > 0 else 0
+        self.n_pointing = 2 * self.n_plates if self.u_center_mm > 0 else 0
+        self.n_angles = len(self.beta_file_rad) if self.u_beta_rad > 0 else 0
         self.i_k = 1
         self.i_e = self.i_k + RADIAL_TERMS
-        self.i_t = self.i_e + (len(ASYMMETRY_NAMES) if asymmetry else 0)
+        self.i_t = self.i_e + (len(ASYMMETRY_NAMES) if self.asymmetry else 0)
         self.i_p = self.i_t + 2
         self.i_w = self.i_p + (2 if self.separable else 0)
         self.i_h = self.i_w + self.n_repeat
@@ -99,16 +82,12 @@ class Model:
         self.i_c = self.i_g + self.n_platen
         self.i_z = self.i_c + self.n_pointing
         self.size = self.i_z + self.n_angles
-        self.n_r = len(r_obs)
         self.n_obs = self.n_r + self.size - self.i_w
-        # the columns of ``certified``
-        n, m = len(self.nominal_deg), len(self.field_deg)
-        self.columns = {"cfl": 0, "f": 1, "distortion": slice(2, 2 + n), "symmetry": slice(2 + n, 4 + n),
-                        "epsilon": 4 + n, "field": slice(5 + n, 5 + n + m),
-                        "coefficients": slice(5 + n + m, 6 + n + m + RADIAL_TERMS),
-                        "tip": slice(6 + n + m + RADIAL_TERMS, 8 + n + m + RADIAL_TERMS),
-                        "asymmetry": slice(8 + n + m + RADIAL_TERMS, 8 + n + 2 * m + RADIAL_TERMS),
-                        "asymmetry_coefficients": slice(8 + n + 2 * m + RADIAL_TERMS, 10 + n + 2 * m + RADIAL_TERMS)}
+
+    @property
+    def symmetry_rows(self):
+        """The rows of the point of symmetry (x, y) among the certified figures, where it is determined."""
+        return range(self.columns["symmetry"].start, self.columns["symmetry"].stop) if self.separable else ()
 
     def start(self, starts) -> np.ndarray:
         """Starting values from Part 1: f = EFL_mean, T from d turned by +omega, P the rest, K from the curve."""
@@ -272,3 +251,47 @@ class Model:
         asymmetry = radial_distortion(f * t_field, e)  # rho x^2 (e3 + e5 x^2) = 100 (e3 s^3 + e5 s^5)
         return np.column_stack([p["f"] - shift, p["f"], distortion, -ppa, np.hypot(*p["tip"].T), at_field,
                                 s - 1.0, higher, p["tip"], asymmetry, e])
+
+
+def _separable(orientations_deg) -> bool:
+    """Whether the plates span two orientations, so that the set-up's tip T and the camera's deviation P part."""
+    distinct = []
+    for orientation in orientations_deg:
+        if all(angle_apart_deg(orientation, seen) > ORIENTATION_SLACK_DEG for seen in distinct):
+            distinct.append(orientation)
+    return len(distinct) >= 2
+
+
+def _observations(calibrator, plates):
+    """Every measured r of every plate, in the order of the plates, their r-tables and banks: (file angle of
+    each collimator in radians, then per r its plate, its collimator, its bank's azimuth in radians, r, its
+    (bank, nominal angle) and its (file, line)), and each collimator's row among the file angles."""
+    collimators: dict[tuple[str, float], int] = {}
+    beta_file, plate_index, collimator_index, azimuth, r_obs, labels, read = [], [], [], [], [], [], []
+    for j, (_, tables) in enumerate(plates):
+        for table in tables:
+            for side, values, lines in ((0, table.r_first_mm, table.lines_first),
+                                        (1, table.r_second_mm, table.lines_second)):
+                bank = calibrator.bank(table.banks[side])
+                for nominal, r, line in zip(table.beta_nominal_deg, values, lines or (None,) * len(values)):
+                    key = (bank.name, nominal)
+                    if key not in collimators:
+                        collimators[key] = len(beta_file)
+                        beta_file.append(math.radians(bank.calibrated_angle_deg(nominal)))
+                    plate_index.append(j)
+                    collimator_index.append(collimators[key])
+                    azimuth.append(math.radians(bank.azimuth_deg))
+                    r_obs.append(r)
+                    labels.append(key)
+                    read.append((table.source, line))
+    return (beta_file, plate_index, collimator_index, azimuth, r_obs, labels, read), collimators
+
+
+def _certified_columns(n: int, m: int) -> dict:
+    """The columns of ``Model.certified`` with n nominal and m field angles."""
+    return {"cfl": 0, "f": 1, "distortion": slice(2, 2 + n), "symmetry": slice(2 + n, 4 + n),
+            "epsilon": 4 + n, "field": slice(5 + n, 5 + n + m),
+            "coefficients": slice(5 + n + m, 6 + n + m + RADIAL_TERMS),
+            "tip": slice(6 + n + m + RADIAL_TERMS, 8 + n + m + RADIAL_TERMS),
+            "asymmetry": slice(8 + n + m + RADIAL_TERMS, 8 + n + 2 * m + RADIAL_TERMS),
+            "asymmetry_coefficients": slice(8 + n + 2 * m + RADIAL_TERMS, 10 + n + 2 * m + RADIAL_TERMS)}

@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 
-from .options import METHOD
 from .quantities import Quantity, region_95
 
 
@@ -24,11 +23,10 @@ class Propagation:
     - where the plates disagree beyond their own uncertainties, the spread between them (a variance per
       figure, with the plates' degrees of freedom less one)."""
 
-    ESTIMATED = ("r", "repeat", "flatness", "pointing")  # grown by the Birge ratio
-    STATED = ("angles", "platen")  # never grown
+    ESTIMATED = ("r", "repeat", "flatness", "pointing")  # grown by the Birge ratio; the stated inputs never
 
-    def __init__(self, model, uncertainties, scale, dof, method=METHOD):
-        self.model, self.scale, self.dof = model, scale, dof
+    def __init__(self, model, options, scale, dof):
+        self.scale, self.dof = scale, dof
         n_r = model.n_r
         start = n_r
         self.rows = {}
@@ -38,11 +36,11 @@ class Propagation:
             start += count
         self.rows["r"] = slice(0, n_r)
         self.estimated = np.zeros(model.n_obs, dtype=bool)
-        for name in self.ESTIMATED + (("angles",) if method == "2.0" else ()):
+        for name in self.ESTIMATED + (("angles",) if options.method == "2.0" else ()):
             self.estimated[self.rows[name]] = True
         r = model.r_obs_mm / model.u_r_mm
-        self.temperature_ppm = abs(uncertainties["expansion_ppm_per_k"]) * uncertainties["u_temperature_c"]
-        self.scale_ppm = uncertainties["scale_ppm"]
+        self.temperature_ppm = abs(options.expansion_ppm_per_k) * options.u_temperature_c
+        self.scale_ppm = options.scale_ppm
         self.shares = {"scale": r[:, None] * self.scale_ppm * 1e-6,
                        "temperature": r[:, None] * self.temperature_ppm * 1e-6}
         # decentring's radial part 3 r (P1 x + P2 y) is a tip's pattern: it moves the point of symmetry by
@@ -50,12 +48,10 @@ class Propagation:
         # in an unknown direction (uniform on the circle) has u = 3 f^2 |P|max / sqrt(2) per axis, the largest
         # of any distribution on the disc whose direction is unknown (uniform on the disc gives / 2)
         tan_max = math.tan(math.radians(float(model.nominal_deg[-1])))
-        self.u_decentring_mm = (3.0 * uncertainties["decentring_mm"] / tan_max**2
-                                / (2.0 if method == "2.0" else math.sqrt(2.0)))
-        # the spread between plates, when budgeted (``compare_plates``): a variance per certified figure
-        self.between = None
+        self.u_decentring_mm = (3.0 * options.decentring_mm / tan_max**2
+                                / (2.0 if options.method == "2.0" else math.sqrt(2.0)))
+        # the plates' degrees of freedom less one, when the spread between them is budgeted (``compare_plates``)
         self.between_dof = None
-        self.within_scale, self.within_dof = scale, dof  # the Birge ratio of the figures with that spread
 
     def covariance(self, sensitivity, *, scale_extra=None, temperature_extra=None, symmetry_rows=(), scales=None,
                    between=None):
@@ -100,10 +96,10 @@ class Propagation:
             return None
         return float(variance**2 / terms)
 
-    def quantities(self, values, sensitivity, *, scales=None, dofs=None, between=None, **options):
+    def quantities(self, values, sensitivity, *, scales=None, dofs=None, between=None, **shares):
         """The figures as Quantities, with their covariance, the adjustment's unscaled share and each
         source's variances."""
-        covariance, adjustment, parts = self.covariance(sensitivity, scales=scales, between=between, **options)
+        covariance, adjustment, parts = self.covariance(sensitivity, scales=scales, between=between, **shares)
         n = len(values)
         scales = np.full(n, self.scale) if scales is None else scales
         dofs = np.full(n, self.dof) if dofs is None else dofs

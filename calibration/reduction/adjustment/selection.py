@@ -6,13 +6,51 @@ import numpy as np
 from scipy import stats
 
 from .geometry import angle_apart_deg
+from .model import ASYMMETRY_NAMES, RADIAL_TERMS, Model
+from .outliers import snoop
+from .solve import solve
 
 # "test": the 2-theta term is used when the F test of nested models asks for it at this level.
 ASYMMETRY_CHOICES = ("test", "always", "never")
 MODEL_TEST_LEVEL = 0.01
 
 
-def nested_test(narrow, narrow_solution, wide, wide_solution, set_aside=()) -> dict:
+def choose_model(calibrator, plates, starts, options):
+    """The radial model, solved from Part 1's starting values, or the one with the 2-theta term where
+    ``options.asymmetry`` says so: always, or where the F test asks for it ("test"). Returns the model, its
+    solution and the document's "selection": which terms, the test that chose them, what the orientations
+    tell of a 2-theta pattern."""
+    model = Model(calibrator, plates, options, asymmetry=False)
+    solution = solve(model, model.start(starts))
+    selection = {"radial_terms": RADIAL_TERMS, "asymmetry": options.asymmetry, "test": None}
+    if options.asymmetry != "never":
+        wider, wide_solution, selection["test"] = _test_asymmetry(calibrator, plates, options, model, solution)
+        if wide_solution is not None and (options.asymmetry == "always" or selection["test"]["rejects_radial"]):
+            model, solution = wider, wide_solution
+    selection["asymmetry_used"] = model.asymmetry
+    selection["terms"] = ["K1", "K2", "K3"] + (list(ASYMMETRY_NAMES) if model.asymmetry else [])
+    selection["orientation_note"] = _asymmetry_frame_note(model)
+    return model, solution, selection
+
+
+def _test_asymmetry(calibrator, plates, options, radial, radial_solution):
+    """The model with the 2-theta term, its solution (None where it has none) and the test of it against the
+    radial model, or the note of why it is not testable. Readings gone wrong in the radial model are set aside
+    for the test: one blunder on a diagonal bank must not pass for the lens's diameters differing."""
+    _, named_radial, set_aside = snoop(radial, radial_solution[1], radial_solution[2])
+    wider = Model(calibrator, plates, options, asymmetry=True)
+    if not wider.asymmetry_observable:
+        return wider, None, {"note": "not testable: no bank lies near a diagonal (sin 2 theta = 0)"}
+    try:
+        wide_solution = solve(wider, wider.widen(radial_solution[0]))
+    except ValueError as error:  # the radial model stands; say why the wider one does not
+        return wider, None, {"note": f"not testable: {error}"}
+    test = _nested_test(radial, radial_solution, wider, wide_solution, set_aside)
+    test["readings_set_aside"] = list(named_radial)
+    return wider, wide_solution, test
+
+
+def _nested_test(narrow, narrow_solution, wide, wide_solution, set_aside=()) -> dict:
     """The F test of the radial model (narrow) against the one with the 2-theta term (wide):
     F = ((chi2_0 - chi2_1) / q) / (chi2_1 / nu_1), q = 2 added parameters, at MODEL_TEST_LEVEL; both
     chi-squared without the readings ``set_aside`` (rows the radial model's blunder test names)."""
@@ -47,7 +85,7 @@ def _chi2_without(residuals, jacobian, rows) -> float:
     return float(rest @ rest)
 
 
-def asymmetry_frame_note(model) -> str:
+def _asymmetry_frame_note(model) -> str:
     """Whether a 2-theta pattern can be told camera-fixed from calibrator-fixed with these orientations."""
     doubled = {round((2 * w) % 360.0, 6) % 360.0 for w in model.orientations_deg}
     if len(doubled) >= 2 and any(angle_apart_deg(a, b) > 1.0 for a in doubled for b in doubled):

@@ -7,6 +7,9 @@ from scipy import optimize, stats
 
 from .model import Model
 
+# The chi-squared test of the model: it fails, and the adjustment's own share grows, below this p value.
+MODEL_CHECK_LEVEL = 0.01
+
 
 def solve(model: Model, start: np.ndarray):
     """The least-squares solution, with the Jacobian there. Tolerances near double
@@ -20,8 +23,8 @@ def solve(model: Model, start: np.ndarray):
 
 
 def linearised(model, solution, criterion):
-    """What the propagation needs of a solution: the covariance root R (cov = R R'), the gain
-    d(theta)/d(weighted observation), the certified figures and their sensitivity to the observations."""
+    """What the propagation needs of a solution: the gain d(theta)/d(weighted observation), from the
+    covariance root R (cov = R R'), the certified figures and their sensitivity to the observations."""
     x, _, jacobian = solution
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
     if singular[-1] <= singular[0] * 1e-12:
@@ -29,8 +32,8 @@ def linearised(model, solution, criterion):
     covariance_root = vt.T / singular
     gain = covariance_root @ covariance_root.T @ jacobian.T
     values = model.certified(x[None, :], criterion)[0]
-    sensitivity = gradient(model, x, covariance_root, criterion) @ gain
-    return covariance_root, gain, values, sensitivity
+    sensitivity = _gradient(model, x, covariance_root, criterion) @ gain
+    return gain, values, sensitivity
 
 
 def fit_statistics(model, residuals):
@@ -41,13 +44,19 @@ def fit_statistics(model, residuals):
     model."""
     dof = len(residuals) - model.size
     chi2 = float(residuals @ residuals)
+    return dof, chi2, *model_check(chi2, dof)
+
+
+def model_check(chi2: float, dof: int) -> tuple[float, float, float]:
+    """(sigma0, p value, Birge ratio) of a chi-squared on ``dof`` degrees of freedom: the ratio is sigma0
+    where the check fails (p below MODEL_CHECK_LEVEL) and sigma0 > 1, else 1."""
     sigma0 = math.sqrt(chi2 / dof) if dof > 0 else float("nan")
     p_value = float(stats.chi2.sf(chi2, dof)) if dof > 0 else float("nan")
-    scale = sigma0 if dof > 0 and p_value < 0.01 and sigma0 > 1.0 else 1.0
-    return dof, chi2, sigma0, p_value, scale
+    scale = sigma0 if dof > 0 and p_value < MODEL_CHECK_LEVEL and sigma0 > 1.0 else 1.0
+    return sigma0, p_value, scale
 
 
-def gradient(model, x, covariance_root, criterion) -> np.ndarray:
+def _gradient(model, x, covariance_root, criterion) -> np.ndarray:
     """d(certified figure) / d(parameter) by central differences, a thousandth of a
     standard deviation wide: the balanced CFL is piecewise linear, not differentiable."""
     width = 1e-3 * np.sqrt((covariance_root**2).sum(axis=1))
