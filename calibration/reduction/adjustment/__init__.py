@@ -32,10 +32,11 @@ differentiation of the model (every operation in it is analytic), so the
 solver converges to the tolerance of double precision.
 
 One topic per module: the model (``model``, ``geometry``), the solve
-(``solve``), the propagation and budget (``propagation``, ``budget``), the
-choice of model and the blunder test (``selection``, ``outliers``), the plates
-adjusted alone (``between_plates``), the figures (``semi_diagonals``,
-``marks``, ``certify``) and the document (``document``); ``adjust`` runs them.
+(``solve``), the propagation and budget (``quantities``, ``propagation``,
+``budget``), the choice of model and the blunder test (``selection``,
+``outliers``), the plates adjusted alone (``between_plates``), the figures
+(``semi_diagonals``, ``marks``, ``certify``) and the document (``document``);
+``adjust`` runs them with the inputs that ``options`` checks.
 """
 
 from .adjust import adjust_calibration

@@ -44,11 +44,10 @@ def compare_plates(model, alone, values, sensitivity, propagation, options):
         return {"note": f"not compared: {per_plate}"}, [None] * n, None
     pooled_chi2, pooled_dof = sum(p["chi2"] for p in per_plate), sum(p["dof"] for p in per_plate)
     within_sigma0, within_p, within_scale = model_check(pooled_chi2, pooled_dof)
-    columns = model.columns
-    invariant = _plate_invariant_rows(columns)
+    invariant = [i for name in _PLATE_INVARIANT for i in model.rows_of(name)]
     own_variance = within_scale**2 * propagation.own_variance(sensitivity)  # the joint figure's own
     statistics = _cochran(per_plate, invariant, within_scale)
-    i_cfl, distortion = columns["cfl"], range(columns["distortion"].start, columns["distortion"].stop)
+    i_cfl, distortion = model.columns["cfl"], model.rows_of("distortion")
     flagged = i_cfl in statistics and statistics[i_cfl]["p_value"] < BETWEEN_PLATES_LEVEL
     document = {
         "test": "Cochran's Q of the plates adjusted alone, on the CFL",
@@ -73,14 +72,6 @@ def compare_plates(model, alone, values, sensitivity, propagation, options):
         if i in statistics:
             between[i] = statistics[i]["between"]
     return document, plates_alone, (scales, dofs, between)
-
-
-def _plate_invariant_rows(columns) -> list[int]:
-    rows = []
-    for name in _PLATE_INVARIANT:
-        column = columns[name]
-        rows += list(range(column.start, column.stop)) if isinstance(column, slice) else [column]
-    return rows
 
 
 def _plates_alone(alone, values, options) -> list[dict] | str:
@@ -129,8 +120,7 @@ def _cochran(per_plate, rows, within_scale) -> dict:
 def _alone_documents(model, per_plate, statistics, values, own_variance) -> list[dict]:
     """Each plate's "alone": its CFL, tip and distortion, its model check, and E_n against the certified
     figures."""
-    columns = model.columns
-    i_cfl, distortion = columns["cfl"], range(columns["distortion"].start, columns["distortion"].stop)
+    i_cfl, i_epsilon, distortion = model.columns["cfl"], model.columns["epsilon"], model.rows_of("distortion")
 
     def en(i, j):
         """E_n of plate j against the certified figure: (g_j - g) / (2 sqrt(u_j^2 - u_g^2)), both with only
@@ -145,7 +135,7 @@ def _alone_documents(model, per_plate, statistics, values, own_variance) -> list
 
     return [{
         "cfl_mm": p["figures"][i_cfl].to_dict(),
-        "epsilon_deg": p["figures"][columns["epsilon"]].scaled(180.0 / math.pi).to_dict(),
+        "epsilon_deg": p["figures"][i_epsilon].scaled(180.0 / math.pi).to_dict(),
         "distortion": [{"beta_deg": float(beta), "mm": p["figures"][i].to_dict(), "en": en(i, j)}
                        for beta, i in zip(model.nominal_deg, distortion)],
         "sigma0": p["sigma0"], "dof": p["dof"], "p_value": p["p_value"],

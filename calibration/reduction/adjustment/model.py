@@ -84,10 +84,15 @@ class Model:
         self.size = self.i_z + self.n_angles
         self.n_obs = self.n_r + self.size - self.i_w
 
+    def rows_of(self, name: str) -> range:
+        """The rows of one of the certified figures (``columns``) among them all."""
+        column = self.columns[name]
+        return range(column.start, column.stop) if isinstance(column, slice) else range(column, column + 1)
+
     @property
     def symmetry_rows(self):
         """The rows of the point of symmetry (x, y) among the certified figures, where it is determined."""
-        return range(self.columns["symmetry"].start, self.columns["symmetry"].stop) if self.separable else ()
+        return self.rows_of("symmetry") if self.separable else ()
 
     def start(self, starts) -> np.ndarray:
         """Starting values from Part 1: f = EFL_mean, T from d turned by +omega, P the rest, K from the curve."""
