@@ -83,9 +83,30 @@ def read_calibrator(source, *, name: str | None = None) -> Calibrator:
     header_line, header = rows[0]
     columns = _columns(name, header_line, header, _CALIBRATOR, CalibratorError)
 
+    azimuths, collimators = _calibrator_rows(name, rows[1:], columns)
+    if not azimuths:
+        raise CalibratorError(name, header_line, "no collimators: the file has a header but no rows")
+    banks = tuple(
+        Bank(
+            name=bank,
+            azimuth_deg=azimuths[bank][0],
+            collimators=tuple(
+                Collimator(beta_nominal_deg=nominal, beta_deg=beta)
+                for nominal, (beta, _) in sorted(collimators[bank].items())
+            ),
+        )
+        for bank in azimuths
+    )
+    diameters = _pair_diameters(name, header_line, banks, {b: line for b, (_, line) in azimuths.items()})
+    return Calibrator(banks=banks, diameters=diameters, source=name)
+
+
+def _calibrator_rows(name, rows, columns):
+    """The collimators of a calibrator file's data rows, each checked: every bank's azimuth and the line
+    that first gives it, and every bank's calibrated angle and line by nominal angle."""
     azimuths: dict[str, tuple[float, int]] = {}
     collimators: dict[str, dict[float, tuple[float, int]]] = {}
-    for line, cells in rows[1:]:
+    for line, cells in rows:
         values = _cells_by_column(name, line, cells, columns, CalibratorError)
         bank = _bank_name(name, line, values["bank"], CalibratorError)
         azimuth = _number(name, line, "azimuth_deg", values["azimuth_deg"], CalibratorError, positive=False)
@@ -111,22 +132,7 @@ def read_calibrator(source, *, name: str | None = None) -> Calibrator:
                 name, line, f"bank {bank} at {nominal:g} degrees repeats line {bank_collimators[nominal][1]}"
             )
         bank_collimators[nominal] = (beta, line)
-
-    if not azimuths:
-        raise CalibratorError(name, header_line, "no collimators: the file has a header but no rows")
-    banks = tuple(
-        Bank(
-            name=bank,
-            azimuth_deg=azimuths[bank][0],
-            collimators=tuple(
-                Collimator(beta_nominal_deg=nominal, beta_deg=beta)
-                for nominal, (beta, _) in sorted(collimators[bank].items())
-            ),
-        )
-        for bank in azimuths
-    )
-    diameters = _pair_diameters(name, header_line, banks, {b: line for b, (_, line) in azimuths.items()})
-    return Calibrator(banks=banks, diameters=diameters, source=name)
+    return azimuths, collimators
 
 
 def read_rtable(source, calibrator: Calibrator, *, name: str | None = None) -> RTable:
