@@ -1,8 +1,9 @@
 """The architecture as a checked contract (docs/ARCHITECTURE.md).
 
 import-linter keeps the apps one-way and the core alone (``make lint``; here it
-is shown to fail on a planted import), and the services are the only code
-that writes the database.
+is shown to fail on a planted import), the services are the only code
+that writes the database, and the numerical core's functions are short
+enough to see whole.
 """
 
 import ast
@@ -26,6 +27,8 @@ WRITERS = {
     "calibration/throttling.py": "a rate counter, one atomic UPDATE per counted request: not a record of the lab",
     "reports/drafts.py": "drafts typeset ahead, and their 'in preparation' marks, in the cache: not records",
 }
+# The longest function of the numerical core, from its def line to its last line, docstring included (#32).
+MAX_CORE_FUNCTION_LINES = 60
 
 
 def lint_imports(cwd: Path) -> subprocess.CompletedProcess:
@@ -89,3 +92,27 @@ def test_the_scan_finds_a_write(tmp_path):
                        "    Model.objects.filter().update(x=1)\n")
     assert _writes(planted, tmp_path) == ["views.py:2: form.instance.save()",
                                           "views.py:4: Model.objects.filter().update()"]
+
+
+def _long_functions(package: Path, root: Path = ROOT) -> list[str]:
+    """The functions and methods under ``package`` longer than MAX_CORE_FUNCTION_LINES."""
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                length = node.end_lineno - node.lineno + 1
+                if length > MAX_CORE_FUNCTION_LINES:
+                    found.append(f"{path.relative_to(root)}:{node.lineno}: {node.name} ({length} lines)")
+    return found
+
+
+def test_no_function_of_the_core_is_over_60_lines():
+    assert _long_functions(ROOT / "calibration" / "reduction") == []
+
+
+def test_the_scan_finds_a_long_function(tmp_path):
+    (tmp_path / "core").mkdir()
+    (tmp_path / "core" / "long.py").write_text(
+        "def short():\n    return 1\n\n\nclass Plate:\n    def long(self):\n" + "        x = 1\n" * 59
+        + "        return x\n")
+    assert _long_functions(tmp_path / "core", tmp_path) == ["core/long.py:6: long (61 lines)"]
