@@ -25,7 +25,7 @@ def token_issue(*, user, address: str = "") -> tuple[ApiToken, str]:
     audit log, with the token's prefix."""
     from accounts.throttling import remember_address
 
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         token, key = new_token(user)
         remember_address(user.get_username(), address)
         events.record(EventKind.LOGIN, user=user, data={"via": "api-token", "address": address,
@@ -34,7 +34,7 @@ def token_issue(*, user, address: str = "") -> tuple[ApiToken, str]:
 
 
 def token_revoke(*, token: ApiToken, user) -> None:
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         prefix = token.prefix
         token.delete()
         events.record(EventKind.LOGOUT, user=user, data={"via": "api-token", "token": prefix})
@@ -114,7 +114,7 @@ def authorisation_grant(*, account: User, work: str, valid_from, valid_until=Non
     if valid_from is not None and valid_from < today:  # an authorisation is no record of the past
         raise ValidationError({"valid_from": f"An authorisation starts on the day it is granted or later, not "
                                              f"before ({valid_from:%Y-%m-%d} is before today, {today:%Y-%m-%d})."})
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         record = _grant(account, work, valid_from, valid_until, user)
         events.record(EventKind.RECORD, user=user, obj=record, data={
             "action": "authorised", "username": account.username, "work": work, "valid_from": str(valid_from),
@@ -166,7 +166,7 @@ def authorisation_confirm(*, authorisation: Authorisation, user) -> Authorisatio
     AccountRefused
         ``confirmation_refused`` says why (the grant is not touched).
     """
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         record = Authorisation.objects.select_for_update().get(pk=authorisation.pk)
         problem = confirmation_refused(record, user)
         if problem:
@@ -205,7 +205,7 @@ def authorisation_revoke(*, authorisation: Authorisation, user, on=None, confirm
     if not abilities.may(user, "accounts"):
         raise AccountRefused("Only a lab administrator revokes authorisations.")
     on = on or timezone.localdate()
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         record = Authorisation.objects.select_for_update().get(pk=authorisation.pk)
         if record.revoked_on is not None and record.revoked_on <= on:
             return record
@@ -276,7 +276,7 @@ def account_update(*, account: User, roles: tuple[str, ...], active: bool, user,
         title = " ".join(title.split())
         if len(title) > StaffProfile._meta.get_field("title").max_length:
             raise AccountRefused("A title has at most 100 characters.")
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         # One change of accounts at a time (the lab administrators' group row is the lock): two administrators
         # removing each other at once are served one after the other, and the second is refused below.
         Group.objects.get_or_create(name=LAB_ADMIN)

@@ -13,6 +13,7 @@ from accounts.roles import STAFF_ROLES
 from calibration import reduction as core
 from calibration.models import Calibration, Camera, Customer, Plate, Specification
 from calibration.reduction import MAX_FILE_BYTES, MAX_FILES_PER_UPLOAD
+from calibration.reduction.adjustment.stated import CONFIGURATION, stated_by
 from equipment.models import Calibrator, Equipment, EquipmentCertificate
 
 # What a certificate file input offers to choose (the content decides: calibration.services.certificate_file_type)
@@ -112,30 +113,16 @@ class CalibratorConfigurationForm(forms.Form):
                                                             "JPEG or TIFF; at most 15 MB)",
                                        widget=forms.ClearableFileInput(attrs={"accept": CERTIFICATE_ACCEPT}),
                                        help_text="Kept as received")
-    u_r_mm = forms.FloatField(required=False, min_value=1e-6, label="u(r) (mm)",
-                              help_text="Standard uncertainty of one measured r; empty: the laboratory's setting")
-    u_beta_deg = forms.FloatField(required=False, min_value=0.0, label="u(β) (°)",
-                                  help_text="Standard uncertainty of each calibrated angle; empty: the laboratory's")
-    u_center_mm = forms.FloatField(required=False, min_value=0.0, label="u(central image) (mm)",
-                                   help_text="Pointing the central image; empty: the laboratory's setting")
-    scale_ppm = forms.FloatField(required=False, min_value=0.0, label="u(scale) (ppm)",
-                                 help_text="The comparator's scale; empty: the laboratory's setting")
-    flatness_mm = forms.FloatField(required=False, min_value=0.0, label="u(flatness) (mm)",
-                                   help_text="Each plate's emulsion dome h, z = h (ρ/f)²; empty: the laboratory's")
-    u_tip_repeat_deg = forms.FloatField(required=False, min_value=0.0, label="u(tip repeatability) (°)",
-                                        help_text="Each plate's own set-up tip about the common one, per "
-                                                  "component; empty: the laboratory's setting")
-    u_temperature_c = forms.FloatField(required=False, min_value=0.0, label="u(temperature) (°C)",
-                                       help_text="The plates' temperature on the comparator; empty: the laboratory's")
-    expansion_ppm_per_k = forms.FloatField(required=False, min_value=-100.0, max_value=100.0,
-                                           label="Expansion, plate less scale (ppm/K)",
-                                           help_text="r is corrected to 20 °C with it; empty: the laboratory's")
-    decentring_mm = forms.FloatField(required=False, min_value=0.0, label="Decentring bound (mm)",
-                                     help_text="The lens's decentring profile at the largest angle, at most; "
-                                               "budgeted on the point of symmetry; empty: the laboratory's")
+    # the inputs the configuration states, after its certificate (calibration.reduction's INPUTS)
+    UNCERTAINTIES = tuple(spec.name for spec in stated_by(CONFIGURATION))
 
-    UNCERTAINTIES = ("u_r_mm", "u_beta_deg", "u_center_mm", "scale_ppm", "flatness_mm", "u_tip_repeat_deg",
-                     "u_temperature_c", "expansion_ppm_per_k", "decentring_mm")
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        for spec in stated_by(CONFIGURATION):
+            label = spec.label if spec.label.startswith("u(") else spec.label[:1].upper() + spec.label[1:]
+            self.fields[spec.name] = forms.FloatField(
+                required=False, min_value=spec.minimum, max_value=spec.maximum, label=f"{label} ({spec.unit})",
+                help_text=f"{spec.meaning.rsplit(' (', 1)[0]}; empty: the laboratory's setting")
 
     def clean(self):
         cleaned = super().clean()

@@ -37,6 +37,7 @@ from calibration.forms import (
     StaffInviteForm,
 )
 from calibration.models import Calibration, Camera, Customer, FiducialFile, Plate, RTable, Specification
+from calibration.reduction.adjustment.stated import CONFIGURATION, stated_by
 from calibration.selectors import named_readings, swapped
 from common import once, storage
 from equipment.models import Calibrator, CalibratorConfiguration, Equipment, EquipmentCertificate
@@ -192,8 +193,13 @@ def _calibrator_context(calibrator, form, errors=()):
     configurations = list(selectors.calibrator_configurations(calibrator))
     current = configurations[0] if configurations else None
     return {"calibrator": calibrator, "configurations": configurations, "current": current,
-            "current_uncertainties": uncertainty_inputs(current) if current else None,
+            "current_uncertainties": _stated(uncertainty_inputs(current)) if current else None,
             "form": form, "upload_errors": errors}
+
+
+def _stated(values: dict) -> list[tuple]:
+    """(label, value, unit) of each input a configuration states (calibration.reduction's INPUTS), in order."""
+    return [(spec.label, values[spec.name], spec.unit) for spec in stated_by(CONFIGURATION)]
 
 
 @action_required("calibrator")

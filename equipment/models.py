@@ -10,6 +10,7 @@ from django.db.models import Q
 from django.urls import reverse
 from simple_history.models import HistoricalRecords
 
+from calibration.reduction.adjustment.stated import CONFIGURATION, stated_by
 from common.files import ReceivedFile
 
 
@@ -31,7 +32,19 @@ class Calibrator(models.Model):
         return reverse("calibration:calibrator", args=[self.pk])
 
 
-class CalibratorConfiguration(ReceivedFile):
+def _stated_inputs() -> type[models.Model]:
+    """The fields of the inputs a calibrator configuration states (calibration.reduction's ``INPUTS``), each
+    empty for the laboratory's setting (LAB_U_R_MM, ...; README, "Uncertainty")."""
+    fields = {spec.name: models.FloatField(null=True, blank=True, help_text=spec.meaning, validators=[
+        MinValueValidator(spec.minimum), MaxValueValidator(spec.maximum)]) for spec in stated_by(CONFIGURATION)}
+    meta = type("Meta", (), {"abstract": True})
+    return type("StatedInputs", (models.Model,), {"__module__": __name__, "Meta": meta, **fields})
+
+
+StatedInputs = _stated_inputs()
+
+
+class CalibratorConfiguration(ReceivedFile, StatedInputs):
     """The collimator angles of a calibrator from one calibrator file, as received.
 
     Angles are revised by a new configuration; reductions keep the one they used.
@@ -40,31 +53,6 @@ class CalibratorConfiguration(ReceivedFile):
     calibrator = models.ForeignKey(Calibrator, on_delete=models.PROTECT, related_name="configurations")
     traceability = models.TextField(blank=True, help_text="Reference of the calibrator's own calibration")
     calibrated_on = models.DateField(null=True, blank=True)
-    # The uncertainties of the calibration adjustment that belong to this calibrator and its
-    # comparator; empty means the laboratory's setting (LAB_U_R_MM, ...; README, "Uncertainty").
-    u_r_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(1e-6)],
-                               help_text="Standard uncertainty of one measured r (mm)")
-    u_beta_deg = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
-                                   help_text="Standard uncertainty of each calibrated collimator angle (degrees)")
-    u_center_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
-                                    help_text="Standard uncertainty of pointing the central image (mm)")
-    scale_ppm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
-                                  help_text="Standard uncertainty of the comparator's scale (ppm)")
-    flatness_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
-                                    help_text="Standard uncertainty of each plate's emulsion dome (mm)")
-    u_tip_repeat_deg = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
-                                         help_text="Standard uncertainty, per component, of each plate's own "
-                                                   "set-up tip about the common one (degrees)")
-    u_temperature_c = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
-                                        help_text="Standard uncertainty of the plates' temperature on the "
-                                                  "comparator (°C)")
-    expansion_ppm_per_k = models.FloatField(null=True, blank=True,
-                                            validators=[MinValueValidator(-100.0), MaxValueValidator(100.0)],
-                                            help_text="Expansion of the plate glass less that of the comparator's "
-                                                      "scale (ppm/K)")
-    decentring_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
-                                      help_text="Stated bound on the lens's decentring profile at the largest "
-                                                "angle (mm); not determined from radial r-tables")
     calibration_due = models.DateField(null=True, blank=True,
                                        help_text="When the calibrator's own calibration falls due: no calibration "
                                                  "after it is certified on this configuration")

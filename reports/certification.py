@@ -14,6 +14,7 @@ from calibration import reduction as core
 from calibration.certificates import NotCertifiable
 from calibration.models import CertifiedEvaluation, FiducialFile
 from calibration.reduction.adjustment import ADJUSTMENT_VERSION, METHOD
+from calibration.reduction.adjustment.stated import BY_NAME, CONFIGURATION, INPUTS, LABORATORY, stated_by
 from calibration.selectors import (
     active_fiducial_file,
     calibration_summary,
@@ -23,35 +24,17 @@ from calibration.selectors import (
     core_rtable,
 )
 
-# (name of the adjustment's input, field of the calibrator configuration, laboratory setting)
-UNCERTAINTY_INPUTS = (
-    ("u_r_mm", "LAB_U_R_MM"),
-    ("u_beta_deg", "LAB_U_BETA_DEG"),
-    ("u_center_mm", "LAB_U_CENTER_MM"),
-    ("scale_ppm", "LAB_SCALE_PPM"),
-    ("flatness_mm", "LAB_FLATNESS_MM"),
-    ("u_tip_repeat_deg", "LAB_U_TIP_REPEAT_DEG"),
-    ("u_temperature_c", "LAB_U_TEMPERATURE_C"),
-    ("expansion_ppm_per_k", "LAB_EXPANSION_PPM_PER_K"),
-    ("decentring_mm", "LAB_DECENTRING_MM"),
-)
+# (input of the adjustment, laboratory setting) of the inputs a configuration states (the core declares each)
+UNCERTAINTY_INPUTS = tuple((spec.name, spec.setting) for spec in stated_by(CONFIGURATION))
 # Inputs that evaluations before adjustment 2.0 did not have: what those evaluations were computed with.
 BEFORE_2_0 = {"u_tip_repeat_deg": 0.0, "u_temperature_c": 0.0, "expansion_ppm_per_k": 0.0, "decentring_mm": 0.0,
               "temperature_c": 20.0, "asymmetry": "never"}
 # Laboratory settings the adjustment reads besides the configuration's uncertainties.
-LAB_INPUTS = (("u_fiducial_mm", "LAB_U_FIDUCIAL_MM"),)
-
-
+LAB_INPUTS = tuple((spec.name, spec.setting) for spec in stated_by(LABORATORY))
 # How a certificate names each input, and its unit.
-INPUT_LABELS = {"u_r_mm": ("u(r)", "mm"), "u_beta_deg": ("u(β)", "°"), "u_center_mm": ("u(central image)", "mm"),
-                "scale_ppm": ("u(scale)", "ppm"), "flatness_mm": ("u(flatness)", "mm"),
-                "u_tip_repeat_deg": ("u(tip repeatability)", "°"), "u_temperature_c": ("u(temperature)", "°C"),
-                "expansion_ppm_per_k": ("expansion, plate less scale", "ppm/K"),
-                "decentring_mm": ("decentring bound", "mm"),
-                "platen_flatness_mm": ("u(platen flatness, common to every plate)", "mm"),
-                "u_fiducial_mm": ("u(fiducial mark pointing)", "mm")}
+INPUT_LABELS = {spec.name: (spec.label, spec.unit) for spec in INPUTS}
 # The inputs a comparator's calibration certificate states: (input of the adjustment, field of the certificate).
-COMPARATOR_INPUTS = (("u_r_mm", "repeatability_mm"), ("scale_ppm", "scale_ppm"), ("flatness_mm", "flatness_mm"))
+COMPARATOR_INPUTS = tuple((spec.name, spec.comparator_field) for spec in INPUTS if spec.comparator_field)
 
 
 def _inputs_and_origins(configuration, comparator_certificate=None):
@@ -118,7 +101,8 @@ def platen_flatness(camera) -> tuple[float, str]:
     laboratory's setting (its name)."""
     if camera.platen_flatness_mm is not None:
         return float(camera.platen_flatness_mm), "camera"
-    return float(settings.LAB_PLATEN_FLATNESS_MM), "LAB_PLATEN_FLATNESS_MM"
+    setting = BY_NAME["platen_flatness_mm"].setting
+    return float(getattr(settings, setting)), setting
 
 
 def certified_figures(calibration) -> dict:

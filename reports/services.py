@@ -62,7 +62,7 @@ def _ready(calibration: Calibration) -> None:
 
 
 def calibration_submit(*, calibration: Calibration, user) -> Calibration:
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         calibration = _locked(calibration)
         _check(abilities.submit(user, calibration))
         _certified(calibration)  # the reviewer reviews the certified figures: they must exist
@@ -76,7 +76,7 @@ def calibration_submit(*, calibration: Calibration, user) -> Calibration:
 
 
 def calibration_review(*, calibration: Calibration, user, accept: bool, comment: str = "") -> Calibration:
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         calibration = _locked(calibration)
         _check(abilities.review(user, calibration))
         if not accept and not comment.strip():
@@ -107,7 +107,7 @@ def model_check_decide(*, calibration: Calibration, user, cause: str, decision: 
         raise WorkflowError("Say what the residuals show: the cause of the failed model check.")
     if decision not in ModelCheckDecision.Decision.values:
         raise WorkflowError(f"Choose a decision: {', '.join(ModelCheckDecision.Decision.labels)}.")
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         calibration = _locked(calibration)
         _check(abilities.decide_model_check(user, calibration))
         evaluation = _failed_evaluation(calibration)
@@ -128,7 +128,7 @@ def model_check_request(*, calibration: Calibration, user, note: str = "") -> Wo
     """The technician asks a reviewer to decide on the failed model check of the calibration's current
     evaluation (stored first): the calibration waits in the reviewers' queue until one decides. An audit
     event; asking again while a request is open changes nothing."""
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         calibration = _locked(calibration)
         _check(abilities.request_decision(user, calibration))
         evaluation = _failed_evaluation(calibration)
@@ -217,7 +217,7 @@ def _next_number(year: int) -> str:
 
 def certificate_issue(*, calibration: Calibration, user, password: str, request=None) -> Certificate:
     _check_signatory(user, password, request)
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         calibration = _locked(calibration)
         made = abilities.contributors(calibration)  # once: the signatory's ability and the acceptance ask
         _check(abilities.issue(user, calibration, made))
@@ -251,7 +251,7 @@ def amendment_open(*, certificate: Certificate, user, reason: str) -> Calibratio
     reason = reason.strip()
     if not reason:
         raise WorkflowError("An amendment needs its reason: what is wrong, and why it is corrected.")
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         current = Certificate.objects.select_for_update().get(pk=certificate.pk)
         _locked(current.calibration)  # one revision at a time: a second request waits, then is refused
         _check(abilities.revise(user, current))
@@ -296,7 +296,7 @@ def certificate_amend(*, certificate: Certificate, user, password: str, reason: 
     _check_signatory(user, password, request)
     if not reason.strip():
         raise WorkflowError("An amendment needs its reason: what changed and why.")
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         current = Certificate.objects.select_for_update().get(pk=certificate.pk)
         _check(abilities.amend(user, current))
         if current.certified is not None and current.certified.inputs_key != certified_figures_and_key(
@@ -400,7 +400,7 @@ def verification_record(*, number: str, sha256: str, matched: Certificate | None
 
 def customer_invite(*, customer, username: str, email: str = "", invited_by=None, password: str | None = None):
     """A customer's account, without a password until they choose one through their invitation link."""
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         user = account_create(username=username, email=email, password=password, roles=(CUSTOMER,), user=invited_by)
         membership = CustomerMembership.objects.create(user=user, customer=customer, invited_by=invited_by)
         events.record(EventKind.RECORD, user=invited_by, obj=membership, data={

@@ -191,7 +191,17 @@ def a_calibrator(serial: str, user=None) -> Calibrator:
 def module_world(django_db_blocker, media):
     """Where a module-scoped world is built: the database unblocked, the stored files in ``media``, and
     one transaction rolled back at the end (each test runs in a savepoint inside it)."""
-    with django_db_blocker.unblock(), override_settings(MEDIA_ROOT=media), transaction.atomic():
+    with django_db_blocker.unblock(), override_settings(MEDIA_ROOT=media), rolled_back():
+        yield
+
+
+@contextmanager
+def rolled_back():
+    """A transaction rolled back at its end, marked as Django's TestCase marks its own (setUpTestData): the
+    services' outermost transactions (``atomic(durable=True)``) run inside it as they run inside a test."""
+    block = transaction.atomic()
+    block._from_testcase = True
+    with block:
         try:
             yield
         finally:

@@ -156,3 +156,32 @@ def test_the_scan_finds_a_long_function(tmp_path):
         "def short():\n    return 1\n\n\nclass Plate:\n    def long(self):\n" + "        x = 1\n" * 59
         + "        return x\n")
     assert _long_functions(tmp_path / "core", tmp_path) == ["core/long.py:6: long (61 lines)"]
+
+
+SERVICE_MODULES = ("accounts/services.py", "calibration/services", "reports/services.py")
+
+
+def _services() -> dict[str, ast.FunctionDef]:
+    found = {}
+    for where in SERVICE_MODULES:
+        paths = sorted((ROOT / where).glob("*.py")) if (ROOT / where).is_dir() else [ROOT / where]
+        for path in paths:
+            found.update({n.name: n for n in ast.parse(path.read_text()).body if isinstance(n, ast.FunctionDef)})
+    return found
+
+
+def test_a_service_no_other_service_calls_opens_its_transaction_durable():
+    """The outermost services commit on their own (zulip's actions): a caller cannot wrap one in a transaction
+    of its own and roll it back after it has stored files and recorded its events; those that other services
+    call join their caller's."""
+    services = _services()
+    called = {node.func.id if isinstance(node.func, ast.Name) else node.func.attr
+              for function in services.values() for node in ast.walk(function)
+              if isinstance(node, ast.Call) and isinstance(node.func, ast.Name | ast.Attribute)}
+    opening = {name: [ast.unparse(item.context_expr) for node in ast.walk(function) if isinstance(node, ast.With)
+                      for item in node.items if "transaction.atomic" in ast.unparse(item.context_expr)]
+               for name, function in services.items() if not name.startswith("_")}
+    outermost = {name: blocks for name, blocks in opening.items() if blocks and name not in called}
+    assert len(outermost) >= 15
+    assert [name for name, blocks in outermost.items() if blocks[0] != "transaction.atomic(durable=True)"] == []
+    assert [name for name, blocks in opening.items() if name in called and "durable=True" in " ".join(blocks)] == []

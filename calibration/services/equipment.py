@@ -170,7 +170,7 @@ def equipment_certificate_create(*, equipment: Equipment, file: UploadedFile, fi
     """
     if problem := certificate_file_problem(file):
         raise ValidationError({"file": f"{file.name[:60]}: {problem}."})
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         record = EquipmentCertificate(equipment=equipment, file_name=file.name,
                                       **stored_fields("equipment", file), created_by=user, **fields)
         record.full_clean()
@@ -194,7 +194,7 @@ def calibrator_create(*, fields: dict, user=None, file: UploadedFile | None = No
     UploadRejected
         The calibrator file is refused; neither the calibrator nor its configuration is saved.
     """
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         calibrator = record_create(model=Calibrator, fields=fields, user=user, through=through)
         if file is not None:
             calibrator_configuration_create(calibrator=calibrator, file=file, user=user, traceability=traceability,

@@ -53,7 +53,7 @@ def check_editable(calibration: Calibration) -> None:
 
 def plate_create(*, calibration: Calibration, label: str, orientation_deg: float = 0.0, notes: str = "",
                  user=None) -> Plate:
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         check_editable(Calibration.objects.select_for_update().get(pk=calibration.pk))
         plate = Plate(calibration=calibration, label=label, orientation_deg=orientation_deg, notes=notes)
         plate.full_clean()

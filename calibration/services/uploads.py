@@ -79,7 +79,7 @@ def rtables_upload(
     if errors:
         raise UploadRejected(errors)
 
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         # Lock the calibration and look again: a submission may have come in meanwhile.
         check_editable(Calibration.objects.select_for_update().get(pk=plate.calibration_id))
         previous = {rtable.diameter: rtable for rtable in active_rtables(plate).select_for_update()}
@@ -176,7 +176,7 @@ def plate_reduce(
         A diameter lacks an r-table, or the parameters leave too few fit angles.
     """
     configuration = plate.calibration.configuration
-    with transaction.atomic():
+    with transaction.atomic(durable=True):
         check_editable(Calibration.objects.select_for_update().get(pk=plate.calibration_id))
         return _reduce(
             plate=plate, calibrator=core_calibrator(configuration), rtables=list(active_rtables(plate)),

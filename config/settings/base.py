@@ -31,6 +31,8 @@ from pathlib import Path
 import dj_database_url
 from django.core.exceptions import ImproperlyConfigured
 
+from calibration.reduction.adjustment import stated
+
 BASE_DIR = Path(__file__).resolve().parent.parent.parent
 
 DEBUG = os.environ.get("DJANGO_DEBUG", "1") == "1"
@@ -316,16 +318,13 @@ AUDIT_KEYS = os.environ.get("AUDIT_KEYS", "") or "dev:" + hashlib.sha256(("audit
 AUDIT_UNKEYED_UNTIL = int(os.environ.get("AUDIT_UNKEYED_UNTIL", "0"))
 # API tokens expire this many seconds after they were issued (accounts/tokens.py).
 API_TOKEN_TTL_S = int(os.environ.get("API_TOKEN_TTL_S", str(8 * 3600)))
-LAB_U_R_MM = float(os.environ.get("LAB_U_R_MM", "0.002"))
-LAB_U_BETA_DEG = float(os.environ.get("LAB_U_BETA_DEG", str(1.0 / 3600)))
-LAB_U_CENTER_MM = float(os.environ.get("LAB_U_CENTER_MM", "0.001"))
-LAB_SCALE_PPM = float(os.environ.get("LAB_SCALE_PPM", "0"))
-LAB_FLATNESS_MM = float(os.environ.get("LAB_FLATNESS_MM", "0"))
-# one dome common to every plate (the camera's platen, the plate holder), where the camera records none
-LAB_PLATEN_FLATNESS_MM = float(os.environ.get("LAB_PLATEN_FLATNESS_MM", "0"))
-LAB_U_TIP_REPEAT_DEG = float(os.environ.get("LAB_U_TIP_REPEAT_DEG", "0"))
-LAB_U_TEMPERATURE_C = float(os.environ.get("LAB_U_TEMPERATURE_C", "0"))
-LAB_EXPANSION_PPM_PER_K = float(os.environ.get("LAB_EXPANSION_PPM_PER_K", "0"))
+# The laboratory's value of each stated input of the adjustment, where a configuration or the camera states none:
+# LAB_U_R_MM, LAB_U_BETA_DEG, LAB_U_CENTER_MM, LAB_SCALE_PPM, LAB_FLATNESS_MM, LAB_PLATEN_FLATNESS_MM (one dome
+# common to every plate, where the camera records none), LAB_U_TIP_REPEAT_DEG, LAB_U_TEMPERATURE_C,
+# LAB_EXPANSION_PPM_PER_K, LAB_DECENTRING_MM, LAB_U_FIDUCIAL_MM (pointing a fiducial mark, per coordinate);
+# their defaults are the core's (calibration/reduction/adjustment/stated.py declares each).
+for _input in stated.INPUTS:
+    globals()[_input.setting] = float(os.environ.get(_input.setting, repr(_input.default)))
 # whether the laboratory states it (0 is then a statement, not the absence of one): readiness refuses a
 # calibration away from 20 degC whose expansion nobody states
 LAB_EXPANSION_STATED = "LAB_EXPANSION_PPM_PER_K" in os.environ
@@ -341,9 +340,6 @@ if not (isinstance(LAB_UNCERTAINTY_EVIDENCE, dict)
                 for v in LAB_UNCERTAINTY_EVIDENCE.values())):
     raise ImproperlyConfigured('LAB_UNCERTAINTY_EVIDENCE must map inputs to texts with their dates (YYYY-MM-DD): '
                                '{"u_r_mm": "repeatability study RS-3 of 2026-05-02"}')
-LAB_DECENTRING_MM = float(os.environ.get("LAB_DECENTRING_MM", "0"))
-# The standard uncertainty of pointing a fiducial mark on the comparator, per coordinate (mm).
-LAB_U_FIDUCIAL_MM = float(os.environ.get("LAB_U_FIDUCIAL_MM", "0.001"))
 # Where certificates state the distortion besides the calibrator's own angles (degrees, comma-separated).
 LAB_FIELD_ANGLES_DEG = tuple(float(a) for a in os.environ.get("LAB_FIELD_ANGLES_DEG", "7.5,15,22.5,30,35,40").split(",")
                              if a.strip())

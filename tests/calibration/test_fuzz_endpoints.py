@@ -9,7 +9,6 @@ import json
 
 import pytest
 from django.core.files.uploadedfile import SimpleUploadedFile
-from django.db import transaction
 from django.test import Client
 from django.urls import reverse
 from hypothesis import HealthCheck, given, settings
@@ -17,7 +16,7 @@ from hypothesis import strategies as st
 
 from calibration.models import Calibration, Customer
 from tests.conftest import lab_row_counts
-from tests.factories import grant, once
+from tests.factories import grant, once, rolled_back
 
 text = st.one_of(st.text(max_size=40), st.sampled_from(["", " ", "nan", "-1", "1e999", "0", "20", "balanced",
                                                         "least-squares", "2026-13-45", "x" * 300, "\x00"]))
@@ -79,9 +78,8 @@ def targets(plate, seed_files, technician):
 @settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_requests_never_crash_and_rejected_ones_change_nothing(technician, targets, data):
-    with transaction.atomic():
+    with rolled_back():
         one_example(technician, targets, data)
-        transaction.set_rollback(True)
 
 
 def one_example(technician, targets, data):

@@ -361,6 +361,19 @@ def test_dashboard_lists_calibrations_with_a_constant_number_of_queries(
 # --- the demo lab (make run) -------------------------------------------------
 
 
+def test_a_demo_load_that_stopped_is_said_not_taken_for_a_demo(db):
+    """Each service of the demo commits on its own (its transaction is the outermost): a load that stopped
+    half-way leaves its calibrator, and loading again says so rather than calling it the demo lab."""
+    from django.core.management.base import CommandError
+
+    from tests.factories import a_calibrator
+
+    a_calibrator("DEMO-MC-01")
+    with pytest.raises(CommandError, match="loaded in part"):
+        call_command("load_demo")
+    assert not Calibration.objects.exists()
+
+
 def test_load_demo_creates_the_lab_once(db):
     call_command("load_demo")
     call_command("load_demo")

@@ -168,3 +168,12 @@ def test_two_fiducial_files_in_one_upload_are_refused(plate):
         services.rtables_upload(plate=plate, files=[fiducial_file("1A"), fiducial_file("2B")])
     assert "a second fiducial file in this upload (the first is 1A-fiducials.csv)" in str(rejected.value)
     assert counts() == before
+
+
+def test_an_outermost_service_refuses_to_run_inside_a_callers_transaction(plate):
+    """Its commit is its own (atomic(durable=True)): a caller cannot hold it open, or roll it back after."""
+    from django.db import transaction
+
+    with pytest.raises(RuntimeError, match="durable"), transaction.atomic():
+        services.plate_create(calibration=plate.calibration, label="9Z")
+    assert not plate.calibration.plates.filter(label="9Z").exists()

@@ -5,7 +5,6 @@ the user can act on, the page says it."""
 from html.parser import HTMLParser
 
 import pytest
-from django.db import transaction
 from django.test import Client
 
 from accounts.roles import AUDITOR, CUSTOMER, LAB_ADMIN, REVIEWER, SIGNATORY, TECHNICIAN
@@ -22,6 +21,7 @@ from tests.factories import (
     make_user,
     module_world,
     new_calibration,
+    rolled_back,
 )
 
 ROLES = (TECHNICIAN, REVIEWER, SIGNATORY, LAB_ADMIN, AUDITOR, CUSTOMER, "Technician and reviewer")
@@ -101,9 +101,8 @@ def pages(world) -> list[str]:
 
 def answer(client, method, url):
     """The status of a request, in a savepoint rolled back afterwards (a post may change the world)."""
-    with transaction.atomic():
+    with rolled_back():
         response = client.post(url, {}) if method == "post" else client.get(url)
-        transaction.set_rollback(True)
     return response.status_code
 
 

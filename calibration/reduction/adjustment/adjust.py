@@ -12,7 +12,7 @@ from .selection import choose_model
 
 
 def adjust_calibration(calibrator: Calibrator, plates, *, cfl_criterion: str = DEFAULT_CFL_CRITERION,
-                       fit_min_deg: float = DEFAULT_FIT_MIN_DEG, u_r_mm: float = 0.002, u_beta_deg: float = 0.000278,
+                       fit_min_deg: float = DEFAULT_FIT_MIN_DEG, u_r_mm: float = 0.002, u_beta_deg: float = 1.0 / 3600,
                        u_center_mm: float = 0.001, scale_ppm: float = 0.0, flatness_mm: float = 0.0,
                        platen_flatness_mm: float = 0.0, u_tip_repeat_deg: float = 0.0, temperature_c: float = 20.0,
                        u_temperature_c: float = 0.0, expansion_ppm_per_k: float = 0.0, decentring_mm: float = 0.0,

@@ -6,22 +6,21 @@ from dataclasses import dataclass
 
 from ..focal_length import CFL_CRITERIA
 from .selection import ASYMMETRY_CHOICES
+from .stated import BY_NAME, INPUTS
 
 # The method an evaluation was made with, so that an issued certificate is reproduced by its own: "2.0" grew
 # every adjusted input by the Birge ratio (the calibrated angles too), took a decentring bound as uniform on
 # its disc and budgeted no spread between plates.
 METHODS = ("2.0", "2.1")
 METHOD = "2.1"
-# The stated standard uncertainties, in the order the document's "inputs" gives them.
-STATED_UNCERTAINTIES = ("u_r_mm", "u_beta_deg", "u_center_mm", "scale_ppm", "flatness_mm", "platen_flatness_mm",
-                        "u_tip_repeat_deg", "u_temperature_c", "decentring_mm")
+# The stated standard uncertainties, in the order the document's "inputs" gives them (stated.py declares each).
+STATED_UNCERTAINTIES = tuple(spec.name for spec in INPUTS if spec.minimum >= 0 and spec.name != "u_fiducial_mm")
 # The largest standard uncertainty of each input that this method can mean (beyond it the adjustment is no longer
 # linear, or the input is a typing error): mm, degrees, ppm, degC.
-PLAUSIBLE_MAX = {"u_r_mm": 1.0, "u_beta_deg": 1.0, "u_center_mm": 1.0, "scale_ppm": 1e4, "flatness_mm": 1.0,
-                 "platen_flatness_mm": 1.0, "u_tip_repeat_deg": 1.0, "u_temperature_c": 100.0, "decentring_mm": 1.0,
-                 "u_fiducial_mm": 1.0}
+PLAUSIBLE_MAX = {spec.name: spec.maximum for spec in INPUTS if spec.minimum >= 0}
 # The range of the temperature and of the expansion that this method takes.
-RANGES = {"temperature_c": (-50.0, 100.0), "expansion_ppm_per_k": (-100.0, 100.0)}
+RANGES = {"temperature_c": (-50.0, 100.0), **{spec.name: (spec.minimum, spec.maximum) for spec in INPUTS
+                                              if spec.minimum < 0}}
 
 
 @dataclass(frozen=True)
@@ -64,8 +63,9 @@ class Options:
             value = getattr(self, name)
             if not (math.isfinite(value) and low <= value <= high):
                 raise ValueError(f"{name} must be a number from {low:g} to {high:g}; got {value!r}")
-        if self.u_r_mm < 1e-6:
-            raise ValueError(f"u_r_mm must be at least 1e-6 mm: it weighs every measured r; got {self.u_r_mm!r}")
+        if self.u_r_mm < BY_NAME["u_r_mm"].minimum:
+            floor = f"{BY_NAME['u_r_mm'].minimum:g}".replace("e-0", "e-")  # 1e-6
+            raise ValueError(f"u_r_mm must be at least {floor} mm: it weighs every measured r; got {self.u_r_mm!r}")
 
     @property
     def r_factor(self) -> float:

@@ -15,7 +15,11 @@ from django.core.management.base import BaseCommand
 
 from calibration import reduction as core
 from calibration.management.commands.reduce import EXIT_BAD_INPUT, _finite
+from calibration.reduction.adjustment.stated import INPUTS
 from reports.certified_text import certified_lines
+
+# A value's name in the help, by its unit (ASCII, as a shell user types it).
+METAVARS = {"mm": "MM", "°": "DEG", "ppm": "PPM", "°C": "DEGC", "ppm/K": "PPM/K"}
 
 
 class Command(BaseCommand):
@@ -42,36 +46,14 @@ class Command(BaseCommand):
                             help="criterion for the calibrated focal length (default balanced)")
         parser.add_argument("--fit-min-deg", type=_finite, default=core.DEFAULT_FIT_MIN_DEG, metavar="DEG",
                             help="fit angles of Part 1, which gives the starting values (default 20)")
-        parser.add_argument("--u-r-mm", type=_finite, default=0.002, metavar="MM",
-                            help="standard uncertainty of one measured r (default 0.002)")
-        parser.add_argument("--u-beta-deg", type=_finite, default=0.000278, metavar="DEG",
-                            help="standard uncertainty of a calibrated collimator angle (default 0.000278, 1 second)")
-        parser.add_argument("--u-center-mm", type=_finite, default=0.001, metavar="MM",
-                            help="standard uncertainty of pointing the central image (default 0.001)")
-        parser.add_argument("--scale-ppm", type=_finite, default=0.0, metavar="PPM",
-                            help="standard uncertainty of the comparator scale (default 0)")
-        parser.add_argument("--flatness-mm", type=_finite, default=0.0, metavar="MM",
-                            help="standard uncertainty of each plate's emulsion dome, z = h (rho/f)^2 (default 0)")
-        parser.add_argument("--platen-flatness-mm", type=_finite, default=0.0, metavar="MM",
-                            help="standard uncertainty of one dome common to every plate (the camera's platen, "
-                                 "the plate holder), z = h (rho/f)^2 (default 0)")
-        parser.add_argument("--u-tip-repeat-deg", type=_finite, default=0.0, metavar="DEG",
-                            help="standard uncertainty, per component, of each plate's own tip about the "
-                                 "common one (default 0)")
+        for spec in INPUTS:  # each stated input, as the core declares it (its default, unit and meaning)
+            parser.add_argument(spec.flag, type=_finite, default=spec.default, metavar=METAVARS[spec.unit],
+                                help=f"{spec.meaning[:1].lower()}{spec.meaning[1:]} (default {spec.default:g})")
         parser.add_argument("--temperature-c", type=_finite, default=20.0, metavar="DEGC",
                             help="temperature of the plates on the comparator; r is corrected to 20 (default 20)")
-        parser.add_argument("--u-temperature-c", type=_finite, default=0.0, metavar="DEGC",
-                            help="standard uncertainty of that temperature (default 0)")
-        parser.add_argument("--expansion-ppm-per-k", type=_finite, default=0.0, metavar="PPM",
-                            help="expansion of the plate glass less that of the comparator's scale (default 0)")
-        parser.add_argument("--decentring-mm", type=_finite, default=0.0, metavar="MM",
-                            help="stated bound on the lens's decentring profile at the largest angle; "
-                                 "budgeted on the point of symmetry (default 0)")
         parser.add_argument("--asymmetry", choices=core.ASYMMETRY_CHOICES, default="test",
                             help="the 2-theta term: used when the F test at 1 %% asks for it (test, the default), "
                                  "always or never")
-        parser.add_argument("--u-fiducial-mm", type=_finite, default=0.001, metavar="MM",
-                            help="standard uncertainty of pointing a fiducial mark (default 0.001)")
         parser.add_argument("--json", action="store_true", help="print the certified document as JSON")
 
     def handle(self, *args, **options):
@@ -89,13 +71,8 @@ class Command(BaseCommand):
                 plates.append((orientation, [item for item in read if not isinstance(item, core.FiducialFile)]))
             adjustment = core.adjust_calibration(
                 calibrator, plates, cfl_criterion=options["cfl"], fit_min_deg=options["fit_min_deg"],
-                u_r_mm=options["u_r_mm"], u_beta_deg=options["u_beta_deg"], u_center_mm=options["u_center_mm"],
-                scale_ppm=options["scale_ppm"], flatness_mm=options["flatness_mm"],
-                platen_flatness_mm=options["platen_flatness_mm"],
-                u_tip_repeat_deg=options["u_tip_repeat_deg"], temperature_c=options["temperature_c"],
-                u_temperature_c=options["u_temperature_c"], expansion_ppm_per_k=options["expansion_ppm_per_k"],
-                decentring_mm=options["decentring_mm"], asymmetry=options["asymmetry"], fiducials=fiducials,
-                u_fiducial_mm=options["u_fiducial_mm"],
+                temperature_c=options["temperature_c"], asymmetry=options["asymmetry"], fiducials=fiducials,
+                **{spec.name: options[spec.name] for spec in INPUTS},
             )
         except core.ReductionInputError as error:
             self.stderr.write(str(error))

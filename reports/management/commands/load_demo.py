@@ -12,8 +12,7 @@ from pathlib import Path
 
 from django.conf import settings
 from django.contrib.auth.models import User
-from django.core.management.base import BaseCommand
-from django.db import transaction
+from django.core.management.base import BaseCommand, CommandError
 
 from accounts import services as staff
 from accounts.models import Authorisation
@@ -22,6 +21,7 @@ from calibration import services
 from calibration.models import Camera, Customer
 from equipment.models import Calibrator, Equipment
 from reports import services as workflow
+from reports.models import Certificate, WorkflowEvent
 
 DEMO = Path(__file__).resolve().parents[3] / "calibration" / "demo"
 SEED = DEMO / "seed-plate-1A"
@@ -31,6 +31,7 @@ FIDUCIALS = DEMO / "fiducials"
 DEMO_PASSWORD = "calibrate"
 DEMO_SUPERUSER = "site"  # the site's superuser: outside the lab's roles, confirms the one administrator's grants
 DEMO_CALIBRATOR_SERIAL = "DEMO-MC-01"
+DEMO_CAMERA_SERIAL = "DEMO-001"
 # Who signs the demo's certificates, as they print it.
 DEMO_PEOPLE = {
     "signatory": {"first_name": "Sam", "last_name": "Signer", "title": "Head of the calibration laboratory"},
@@ -65,15 +66,26 @@ def demo_pdf(text: str) -> bytes:
     return bytes(out)
 
 
+def _loaded_whole() -> bool:
+    """The demo's last steps are there: its issued certificate and the draft's request for a decision."""
+    camera = {"calibration__camera__serial": DEMO_CAMERA_SERIAL}
+    return (Certificate.objects.filter(**camera).exists()
+            and WorkflowEvent.objects.filter(kind=WorkflowEvent.Kind.DECISION_REQUESTED, **camera).exists())
+
+
 class Command(BaseCommand):
     help = "Load the demo laboratory: seed calibrator, a customer and camera, plates 1A and 2B reduced, demo users."
 
     def handle(self, *args, **options):
-        if Calibrator.objects.filter(serial=DEMO_CALIBRATOR_SERIAL).exists():
+        if _loaded_whole():
             self.stdout.write("The demo laboratory is already loaded.")
+        elif Calibrator.objects.filter(serial=DEMO_CALIBRATOR_SERIAL).exists():
+            # each service commits on its own (its transaction is the outermost), so a load that stopped keeps
+            # what it made: said, never taken for a demo
+            raise CommandError("The demo laboratory was loaded in part: an earlier load stopped before its end. "
+                               "Load it into an empty database (make clean, then make run).")
         else:
-            with transaction.atomic():
-                self._load()
+            self._load()
             self.stdout.write(self.style.SUCCESS("Loaded the demo laboratory: seed calibrator and plates 1A and 2B."))
         self.stdout.write(f"Demo users (password '{DEMO_PASSWORD}'): " + ", ".join(
             f"{name} ({role.lower()})" for name, role in DEMO_USERS.items()
@@ -105,7 +117,7 @@ class Command(BaseCommand):
         customer = services.record_create(model=Customer, fields={
             "name": "Demo Aerial Survey Ltd", "address": "1 Airfield Road\nDemo Town", "contact": "survey@example.org"})
         camera = services.record_create(model=Camera, fields={
-            "customer": customer, "make": "Demo Optics", "model": "Survey 6", "serial": "DEMO-001",
+            "customer": customer, "make": "Demo Optics", "model": "Survey 6", "serial": DEMO_CAMERA_SERIAL,
             "lens_make": "Demo Optics", "lens_model": "Wide-angle 6 in f/6.3", "lens_serial": "L-001",
             "nominal_focal_length_mm": Decimal("152.400"), "format": "230 x 230 mm", "platen_flatness_mm": 0.0,
             "platen_flatness_evidence": "illustrative: the demo camera's platen taken as flat (demo only, 2026-01-10)"})
