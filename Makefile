@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 ADDR ?= 127.0.0.1:8000
 
-.PHONY: schemathesis run serve test test-postgres install install-test system-deps lint bench bench-load bench-faults backup restore clean
+.PHONY: schemathesis run serve test test-postgres install install-test system-deps lint mutate bench bench-load bench-faults backup restore clean
 
 # Debian packages the tests need: Chromium for the browser tests (Playwright
 # drives it; it never downloads a browser of its own), poppler-utils for
@@ -78,6 +78,11 @@ schemathesis: install system-deps
 lint: install-test
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/lint-imports
+
+# Mutation testing of the code that makes the main claims true (scripts/mutate.py: its table says what is
+# mutated and which tests run against it); by hand, not in CI. ONLY=path[,path]: those modules alone.
+mutate: install-test
+	nice -n 10 $(PY) scripts/mutate.py $(if $(ONLY),--only $(ONLY))
 
 bench: install
 	$(PY) bench/reduce.py
