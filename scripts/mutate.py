@@ -101,16 +101,21 @@ TARGETS = [
       ("tests/reports/test_readiness.py",)),
     # the swap detector
     T("calibration/reduction/plate.py", ("swapped_angles", "DiameterResult.swapped_beta_deg"),
-      ("tests/reduction/test_swapped.py",
+      ("tests/reduction/test_swap_mutants.py", "tests/reduction/test_swapped.py",
        "tests/reports/test_readiness.py::test_banks_swapped_in_one_row_are_named_and_block_the_submission")),
     # the reader's own check: an r whose focal length is 5 % off the table's (banks swapped, a wrong unit)
     T("calibration/reduction/readers.py", ("_check_focal_spread",),
-      ("tests/calibration/test_reduce_command.py::test_bad_rtable_gives_one_line_with_file_line_and_reason",
+      ("tests/reduction/test_swap_mutants.py",
+       "tests/calibration/test_reduce_command.py::test_bad_rtable_gives_one_line_with_file_line_and_reason",
        "tests/reduction/test_readers.py")),
 ]
 
 # -- survivors no test can kill: (path, function, operator, the source line as written, reason) -------------
 EQUIVALENT = [
+    ("calibration/reduction/readers.py", "_check_focal_spread", "ReplaceComparisonOperator_Gt_GtE",
+     "if spread > MAX_FOCAL_SPREAD:",
+     "a spread of exactly 5.000...% (a float r / tan(beta) against the median) is met by no table that can be "
+     "written: > and >= differ at that one number only"),
     ("calibration/once.py", "*", "ReplaceTrueWithFalse",
      "return None if cache.add(_key(token), True, timeout=TTL_S) else ALREADY_RECEIVED",
      "the value stored under a used token is never read: the key's presence is the use (cache.add answers "
