@@ -83,14 +83,15 @@ TARGETS = [
       ("tests/audit/test_seals.py", "tests/audit/test_seals_everywhere.py")),
     # the audit chain, its keys and anchors, and verify_audit's core
     T("audit/log.py", ("*",),
-      ("tests/audit/test_insider.py", "tests/audit/test_log.py")),
+      ("tests/audit/test_chain_mutants.py", "tests/audit/test_insider.py", "tests/audit/test_log.py")),
     T("audit/keys.py", ("parse_audit_keys",),
-      ("tests/calibration/test_hardening.py::test_the_system_check_refuses_a_short_audit_key_in_any_environment",
+      ("tests/audit/test_chain_mutants.py",
+       "tests/calibration/test_hardening.py::test_the_system_check_refuses_a_short_audit_key_in_any_environment",
        "tests/calibration/test_hardening.py::test_production_settings_refuse_a_short_or_malformed_audit_key",
        "tests/audit/test_insider.py::test_keys_rotate_and_old_events_still_verify")),
     T("audit/management/commands/verify_audit.py", ("Command.handle", "_anchor_bytes", "newest_anchors",
                                                     "_newest_stored", "_read"),
-      ("tests/audit/test_insider.py", "tests/audit/test_seals.py")),
+      ("tests/audit/test_chain_mutants.py", "tests/audit/test_insider.py", "tests/audit/test_seals.py")),
     # the once-tokens (each row's tests: those written for its mutants first, they are the quickest)
     T("calibration/once.py", ("*",), ("tests/calibration/test_once_mutants.py", "tests/calibration/test_once.py")),
     # readiness: the blocking and advisory rules
