@@ -80,7 +80,7 @@ TARGETS = [
        "tests/reports/test_integrity.py::test_reverify_checks_the_stated_configuration")),
     # the seals
     T("audit/seals.py", ("*",),
-      ("tests/audit/test_seals.py", "tests/audit/test_seals_everywhere.py")),
+      ("tests/audit/test_seal_mutants.py", "tests/audit/test_seals.py", "tests/audit/test_seals_everywhere.py")),
     # the audit chain, its keys and anchors, and verify_audit's core
     T("audit/log.py", ("*",),
       ("tests/audit/test_chain_mutants.py", "tests/audit/test_insider.py", "tests/audit/test_log.py")),
