@@ -130,7 +130,7 @@ def test_bytes_after_the_signature_are_not_covered(files, roots):
 
 def test_a_changed_byte_under_the_signature_breaks_it(files, roots):
     pdf = bytearray(files[0])
-    pdf[len(pdf) // 3] ^= 0x01
+    pdf[files[0].index(b"stream\n") + 12] ^= 0x01  # inside the first stream's data: the file still reads
     found = check(bytes(pdf), roots)
     assert found.signed and not found.intact and not found.genuine_signature
     assert "the PDF was changed after it was signed: its signature no longer matches its bytes" in found.problems
