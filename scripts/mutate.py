@@ -19,7 +19,7 @@ twelve-way replacement of every operator (OPERATORS below): each arithmetic oper
 * and /, ...), each comparison by its negation and its boundary (== and !=, < by <= and >=, is and is not),
 unary operators removed or their sign flipped, and every number (+1, -1), boolean, and/or, not, loop,
 exception handler and decorator. Nothing in a type annotation, nothing outside the listed functions, no
-string literal, and nothing in calibration/reduction/adjustment.py (the F test and the coverage statements, done apart).
+string literal.
 
 HOW: the tree (tracked and untracked files, not ignored ones) is copied to a temporary folder and mutated
 there, never in the work tree; each row's tests first run unmutated (they must pass); every mutant's test
@@ -93,13 +93,30 @@ TARGETS = [
                                                     "_newest_stored", "_read"),
       ("tests/audit/test_chain_mutants.py", "tests/audit/test_insider.py", "tests/audit/test_seals.py")),
     # the once-tokens (each row's tests: those written for its mutants first, they are the quickest)
-    T("calibration/once.py", ("*",), ("tests/calibration/test_once_mutants.py", "tests/calibration/test_once.py")),
+    T("common/once.py", ("*",), ("tests/calibration/test_once_mutants.py", "tests/common/test_once.py")),
     # readiness: the blocking and advisory rules
-    T("calibration/readiness.py",
+    T("reports/readiness.py",
       ("Readiness.blocking", "Readiness.advisory", "Readiness.ready", "Readiness.refusal", "readiness",
-       "_repeated_rtables", "_parameters", "_swapped_rows", "swapped", "needs_decision", "decision_settles",
+       "_repeated_rtables", "_parameters", "_swapped_rows", "needs_decision", "decision_settles",
        "_model_check", "_temperature", "_evidence", "_equipment", "_laboratory", "_advisories"),
       ("tests/reports/test_readiness.py",)),
+    # the swap detector, and how the plate page and readiness name a swapped row
+    T("calibration/selectors.py", ("swapped",),
+      ("tests/reports/test_readiness.py::test_banks_swapped_in_one_row_are_named_and_block_the_submission",
+       "tests/calibration/test_upload_findings.py")),
+    # the F test of the 2-theta term at its 1 % level (which distortion model a certificate states)
+    T("calibration/reduction/adjustment/selection.py", ("choose_model", "_test_asymmetry", "_nested_test",
+                                                        "_chi2_without"),
+      ("tests/reduction/test_adjustment.py::test_the_radial_model_is_kept_when_the_test_does_not_ask_for_more",
+       "tests/reduction/test_adjustment.py::test_noise_free_asymmetric_lens_is_found_by_the_test_and_given_back",
+       "tests/reduction/test_systematics.py::test_the_f_test_rejects_the_radial_model_of_a_radial_lens_at_its_level")),
+    # the coverage statements: k from the effective degrees of freedom, the 95 % interval and region
+    T("calibration/reduction/adjustment/quantities.py", ("coverage_factor", "Quantity.coverage_factor",
+                                                         "Quantity.expanded_uncertainty", "Quantity.interval_95",
+                                                         "Quantity.scaled", "Quantity.to_dict", "region_95"),
+      ("tests/reduction/test_quantity_mutants.py",
+       "tests/reduction/test_adjustment.py::test_every_quantity_states_its_coverage_factor_and_degrees_of_freedom",
+       "tests/reduction/test_adjustment.py::test_95_percent_intervals_cover_the_truth_of_1000_noisy_calibrations")),
     # the swap detector
     T("calibration/reduction/plate.py", ("swapped_angles", "DiameterResult.swapped_beta_deg"),
       ("tests/reduction/test_swap_mutants.py", "tests/reduction/test_swapped.py",
@@ -117,7 +134,7 @@ EQUIVALENT = [
      "if spread > MAX_FOCAL_SPREAD:",
      "a spread of exactly 5.000...% (a float r / tan(beta) against the median) is met by no table that can be "
      "written: > and >= differ at that one number only"),
-    ("calibration/once.py", "*", "ReplaceTrueWithFalse",
+    ("common/once.py", "*", "ReplaceTrueWithFalse",
      "return None if cache.add(_key(token), True, timeout=TTL_S) else ALREADY_RECEIVED",
      "the value stored under a used token is never read: the key's presence is the use (cache.add answers "
      "whether it was absent, whatever the value)"),
