@@ -1,11 +1,14 @@
 """Benchmark of the staff pages on a large lab: list pages and upload-to-results.
 
     .venv/bin/python bench/pages.py [--database-url URL] [--cameras 10000] [--plates 100000] [--repeat 30]
+    .venv/bin/python bench/pages.py --smoke     # 100 cameras, 500 plates, 3 repeats: seconds
 
 Seeds a scratch database (default: SQLite at bench/out/bench.sqlite3, made
 anew) with ``seed_lab``, then times in-process requests through Django's
-test client: the median of each list page, and of upload-to-results for one
-plate (POST both r-tables, the reduction, and the plate page that follows).
+test client, as a technician authorised through the services: the median of
+each list page (each must answer 200), and of upload-to-results for one plate
+(POST both r-tables with the form's one-time token, the reduction, and the
+plate page that follows, which must show the seed plate's CFL 153.368 mm).
 Run by hand, never by the test suite.
 """
 
@@ -13,7 +16,7 @@ import argparse
 import statistics
 import time
 
-from scratch import ROOT, default_url, scratch_django
+from scratch import ROOT, default_url, parse, scratch_django, staff
 
 
 def main():
@@ -22,24 +25,24 @@ def main():
     parser.add_argument("--cameras", type=int, default=10_000)
     parser.add_argument("--plates", type=int, default=100_000)
     parser.add_argument("--repeat", type=int, default=30)
-    options = parser.parse_args()
+    options = parse(parser, cameras=100, plates=500, repeat=3)
 
     scratch_django(options.database_url)
     from django.conf import settings
-    from django.contrib.auth.models import Group, User
     from django.core.files.uploadedfile import SimpleUploadedFile
     from django.core.management import call_command
     from django.test import Client
     from django.urls import reverse
 
+    from calibration import once
     from calibration.models import Plate
+    from calibration.roles import TECHNICIAN
 
     started = time.perf_counter()
     call_command("seed_lab", cameras=options.cameras, plates=options.plates)
     print(f"seeded in {time.perf_counter() - started:.1f} s on {settings.DATABASES['default']['ENGINE']}")
 
-    user = User.objects.create_user("bench", password="unused-bench-password")
-    user.groups.add(Group.objects.get_or_create(name="Technician")[0])
+    user = staff("bench", TECHNICIAN, password="unused-bench-password")
     client = Client()
     client.force_login(user)
 
@@ -50,7 +53,7 @@ def main():
             t0 = time.perf_counter()
             response = make_request()
             times.append((time.perf_counter() - t0) * 1000)
-            assert response.status_code in (200, 302), response.status_code
+            assert response.status_code == 200, response.status_code
         return statistics.median(times), max(times)
 
     pages = {
@@ -84,10 +87,11 @@ def main():
         target = next(fresh)
         response = client.post(reverse("calibration:plate-upload", args=[target.pk]), {
             "files": [SimpleUploadedFile(name, content, "text/csv") for name, content in files],
-            "fit_min_deg": "20", "cfl_criterion": "balanced",
+            "fit_min_deg": "20", "cfl_criterion": "balanced", once.FIELD: once.new_token(),
         })
         assert response.status_code == 302, response.status_code
         page = client.get(response["Location"])
+        assert b"Stored 2 r-tables and reduced the plate" in page.content, page.content.decode()[:2000]
         assert b"153.368" in page.content
         return page
 
