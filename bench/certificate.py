@@ -1,13 +1,15 @@
 """Benchmark of certificates: rendering a two-plate certificate, and downloading an issued one.
 
     .venv/bin/python bench/certificate.py [--repeat 10] [--issues 5] [--database-url URL]
+    .venv/bin/python bench/certificate.py --smoke     # 2 repeats, 1 issue: seconds
 
 Builds a scratch database (default SQLite at bench/out/certificate.sqlite3)
 with the demo's two-plate calibration (1A and 2B of the seed plate, with their
 fiducial files, and the conditions with resolving power: every section), renders
 it once (the calibration adjustment and the figures, as at the first
 preview), then times ``render_certificate``; then, for each of ``--issues``
-calibrations of the same two plates uploaded anew, the first preview (nobody
+calibrations of the same two plates uploaded anew through the services
+(``scratch.demo_calibration``), the first preview (nobody
 has looked at it) and a second one (cached), the acceptance in review (which
 prepares a certificate: the stored adjustment and the figures) and the issue
 (medians), and of the issue the signing alone (the DCC built and signed, attached
@@ -17,12 +19,10 @@ certificate. Run by hand, never by the test suite.
 """
 
 import argparse
-import os
 import statistics
-import sys
 import time
 
-from scratch import ROOT, default_url, scratch_django
+from scratch import default_url, demo_calibration, demo_signer, parse, scratch_django
 
 
 def median_ms(work, repeat):
@@ -40,12 +40,8 @@ def main():
     parser.add_argument("--database-url", default=default_url("certificate.sqlite3"))
     parser.add_argument("--repeat", type=int, default=10)
     parser.add_argument("--issues", type=int, default=5, help="calibrations previewed and issued")
-    options = parser.parse_args()
-    if not os.environ.get("SIGNING_KEY_FILE"):  # sign as make run's demo does, with a demo CA of the bench's own
-        sys.path.insert(0, str(ROOT))
-        from reports.demo_keys import environment, make_demo_signer
-
-        os.environ.update(environment(make_demo_signer(ROOT / "bench" / "out" / "signing", "Bench Laboratory")))
+    options = parse(parser, repeat=2, issues=1)
+    demo_signer()
     scratch_django(options.database_url)
     from django.conf import settings
     from django.contrib.auth.models import User
@@ -55,8 +51,9 @@ def main():
     from django.utils import timezone
 
     from calibration import services as lab
-    from calibration.models import Calibration, Plate
+    from calibration.models import Plate
     from reports import services
+    from reports.management.commands.load_demo import DEMO_PASSWORD
     from reports.pdf import render_certificate
 
     settings.DRAFTS_AHEAD = False  # the first preview timed cold, as nobody typeset it ahead (bench/drafts_ahead.py)
@@ -84,15 +81,7 @@ def main():
     staff.force_login(reviewer)
     first, cached, accepted, issued = [], [], [], []
     for index in range(options.issues):
-        camera = draft.camera  # a camera of its own, so that no draft of another is the same document
-        camera.pk, camera.serial = None, f"BENCH-{index + 1}"
-        camera.save()
-        fresh = Calibration.objects.create(camera=camera, configuration=draft.configuration, technician=tech)
-        for label, orientation in (("1A", 0.0), ("2B", 180.0)):  # the paper's two plates, each its own files
-            plate = Plate.objects.create(calibration=fresh, label=label, orientation_deg=orientation)
-            files = ROOT / "calibration" / "demo" / f"seed-plate-{label}"
-            lab.rtables_upload(plate=plate, user=tech, files=[
-                lab.UploadedFile(name, (files / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")])
+        fresh = demo_calibration(draft, f"BENCH-{index + 1}", tech)  # a camera of its own: no draft is another's
         preview = reverse("reports:preview", args=[fresh.pk])
         t0 = time.perf_counter()
         assert staff.get(preview).status_code == 200
@@ -107,7 +96,7 @@ def main():
         services.calibration_review(calibration=fresh, user=reviewer, accept=True)
         accepted.append((time.perf_counter() - t0) * 1000)
         t0 = time.perf_counter()
-        certificate = services.certificate_issue(calibration=fresh, user=signatory, password="calibrate")
+        certificate = services.certificate_issue(calibration=fresh, user=signatory, password=DEMO_PASSWORD)
         issued.append((time.perf_counter() - t0) * 1000)
     n = options.issues
     print(f"first preview of a calibration nobody has looked at (typesetting), {n} calibrations: "
@@ -119,7 +108,7 @@ def main():
     passwords = []
     for _ in range(5):
         t0 = time.perf_counter()
-        signatory.check_password("calibrate")
+        signatory.check_password(DEMO_PASSWORD)
         passwords.append((time.perf_counter() - t0) * 1000)
     print(f"issue (sign, number, render, store), {n} calibrations: median {statistics.median(issued):.0f} ms, "
           f"max {max(issued):.0f} ms, of which the password check ({signatory.password.split('$')[0]}) "
@@ -139,6 +128,7 @@ def main():
     customer = Client()
     customer.force_login(User.objects.get(username="customer"))
     url = reverse("reports:portal-pdf", args=[certificate.number])
+    assert customer.get(url).content.startswith(b"%PDF")
     median, worst = median_ms(lambda: customer.get(url), options.repeat * 10)
     print(f"download an issued PDF ({len(bytes(certificate.pdf))} bytes): median {median:.1f} ms, max {worst:.1f} ms")
     demo = type(certificate).objects.order_by("issued_at").first()  # the demo's, with fiducial files

@@ -1,27 +1,29 @@
 """Benchmark of drafts typeset ahead (#31, 13): the reviewer's first preview, cold and typeset ahead.
 
     .venv/bin/python bench/drafts_ahead.py [--calibrations 5] [--database-url URL]
+    .venv/bin/python bench/drafts_ahead.py --smoke     # 1 calibration: seconds
 
 Builds a scratch database (default SQLite at bench/out/drafts.sqlite3) with the demo laboratory, then for
 each of ``--calibrations`` two-plate calibrations (the paper's 1A and 2B, a camera of their own so that no
-two drafts are the same document): the plates uploaded (not ready: the seed's model check fails), the
-reviewer's decision (ready: its draft is queued, reports/drafts.py), the background job timed until the
-draft is in the cache, then the reviewer's first preview timed; and, the cache cleared, the same preview
-cold, as it was before drafts were typeset ahead. Medians and maxima. Run by hand, never by the tests.
+two drafts are the same document; made through the services, ``scratch.demo_calibration``): the plates
+uploaded (not ready: the seed's model check fails, nothing typeset), the reviewer's decision (ready: its
+draft is queued, reports/drafts.py), the background job timed until the draft is in the cache, then the
+reviewer's first preview timed; and, the cache cleared, the same preview cold, as it was before drafts
+were typeset ahead. Medians and maxima. Run by hand, never by the tests.
 """
 
 import argparse
 import statistics
 import time
 
-from scratch import ROOT, default_url, scratch_django
+from scratch import default_url, demo_calibration, parse, scratch_django
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--database-url", default=default_url("drafts.sqlite3"))
     parser.add_argument("--calibrations", type=int, default=5)
-    options = parser.parse_args()
+    options = parse(parser, calibrations=1)
     scratch_django(options.database_url)
     from django.conf import settings
     from django.contrib.auth.models import User
@@ -30,8 +32,7 @@ def main():
     from django.test import Client
     from django.urls import reverse
 
-    from calibration import services as lab
-    from calibration.models import Calibration, Plate
+    from calibration.models import Calibration
     from reports import drafts, services
 
     settings.DRAFTS_AHEAD = True
@@ -43,18 +44,8 @@ def main():
     staff.force_login(reviewer)
     job, ahead, cold = [], [], []
     for index in range(options.calibrations):
-        camera = template.camera
-        camera.pk, camera.serial = None, f"DRAFT-{index + 1}"
-        camera.save()
-        fresh = Calibration.objects.create(  # dated and equipped as the demo's: ready once decided
-            camera=camera, configuration=template.configuration, technician=tech, received_on=template.received_on,
-            calibrated_on=template.calibrated_on, temperature_c=template.temperature_c,
-            comparator=template.comparator, thermometer=template.thermometer)
-        for label, orientation in (("1A", 0.0), ("2B", 180.0)):
-            plate = Plate.objects.create(calibration=fresh, label=label, orientation_deg=orientation)
-            files = ROOT / "calibration" / "demo" / f"seed-plate-{label}"
-            lab.rtables_upload(plate=plate, user=tech, files=[
-                lab.UploadedFile(name, (files / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")])
+        fresh = demo_calibration(template, f"DRAFT-{index + 1}", tech)  # dated and equipped as the demo's
+        assert not drafts.typeset(fresh)
         services.model_check_decide(calibration=fresh, user=reviewer, decision="issue_scaled",
                                     cause="The diameters differ beyond the 2-theta term (bench).")
         t0 = time.perf_counter()
