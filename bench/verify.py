@@ -1,24 +1,25 @@
 """Benchmark of the public verify page against what an outsider uploads (issue #29, 1).
 
     .venv/bin/python bench/verify.py [--repeat 5] [--depths 16,18,24,30]
+    .venv/bin/python bench/verify.py --smoke     # 1 repeat, depth 16: seconds
 
 A scratch SQLite database with the demo lab (its issued certificate signed by a demo CA of the bench's
 own); then, anonymously through Django's test client, the median wall time and the server's own CPU
 time (this process and its children) of one POST to /verify/ with: the issued PDF, its DCC, and PDFs
 signed by a self-made key whose catalogue fans out 2^N ways to an object changed after the signature
-(tests/reports/hostile_files.py). Then an r-table workbook read as an upload is (its parse in the confined
-child, calibration/confined.py) and one with 2 MB of shared strings renamed xl/strs.xml, refused by its
-part cap (issue #29, 7). Run by hand, never by the test suite.
+(tests/reports/hostile_files.py); each verdict must be the expected one. Then an r-table workbook read
+as an upload is (its parse in the confined child, calibration/confined.py) and one with 2 MB of shared
+strings renamed xl/strs.xml, which must be refused by its part cap (issue #29, 7). Run by hand, never by
+the test suite.
 """
 
 import argparse
 import os
 import resource
 import statistics
-import sys
 import time
 
-from scratch import ROOT, default_url, scratch_django
+from scratch import ROOT, default_url, demo_signer, parse, scratch_django
 
 
 def cpu_seconds() -> float:
@@ -30,11 +31,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--depths", default="16,18,24,30")
-    options = parser.parse_args()
-    sys.path.insert(0, str(ROOT))
-    from reports.demo_keys import environment, make_demo_signer
-
-    os.environ.update(environment(make_demo_signer(ROOT / "bench" / "out" / "signing", "Bench Laboratory")))
+    options = parse(parser, repeat=1, depths="16")
+    demo_signer()
     os.environ["VERIFY_UPLOADS_PER_MINUTE"] = "100000"
     scratch_django(default_url("verify.sqlite3"))
     from django.core.files.uploadedfile import SimpleUploadedFile
@@ -99,6 +97,7 @@ def workbooks(repeat: int) -> None:
             walls.append(time.perf_counter() - wall)
             cpus.append(cpu_seconds() - cpu)
         print(f"{name:<28} {statistics.median(walls):>12.2f} s {statistics.median(cpus):>11.2f} s  {verdict}")
+        assert (verdict == "read") if data is good else (verdict.startswith("refused: ") and "strs.xml" in verdict)
 
 
 if __name__ == "__main__":

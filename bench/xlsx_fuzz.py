@@ -1,19 +1,21 @@
 """Adversarial .xlsx r-tables: no input may cost more than 2 s or 100 MB to read or refuse.
 
     .venv/bin/python bench/xlsx_fuzz.py [--cases 300] [--seed 1956]
+    .venv/bin/python bench/xlsx_fuzz.py --smoke     # 40 cases: seconds
 
 Each case is a small workbook built to be expensive: a declared <dimension> of
 the whole sheet, a last row at 1,048,576 (blank rows between), rows of 16,384
 cells, thousands of shared strings, or a member that inflates to megabytes.
 Every case must end in a result or an RTableError (nothing else); the worst
-time and the worst peak of traced memory are printed. Timed, so never in the
-test suite: the machines are shared.
+time and the worst peak of traced memory are printed, and the run fails (exit 1)
+past either limit. Timed, so never in the test suite: the machines are shared.
 """
 
 import argparse
 import io
 import random
 import sys
+import tempfile
 import time
 import tracemalloc
 import zipfile
@@ -23,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import openpyxl  # noqa: E402
+from scratch import parse  # noqa: E402
 
 from calibration.reduction import RTableError, read_calibrator, read_rtable  # noqa: E402
 
@@ -110,13 +113,13 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=300)
     parser.add_argument("--seed", type=int, default=1956)
-    args = parser.parse_args()
+    args = parse(parser, cases=40)
     rng = random.Random(args.seed)
     calibrator = read_calibrator(SEED / "calibrator.csv")
     worst = {}
+    path = Path(tempfile.mkdtemp(prefix="xlsx-fuzz-")) / "fuzz.xlsx"  # read from a file, as a path upload is
     for _ in range(args.cases):
         kind, data = case(rng)
-        path = Path("/tmp/fuzz.xlsx")
         path.write_bytes(data)
         tracemalloc.start()
         start = time.perf_counter()
@@ -135,8 +138,13 @@ def main():
               f"files up to {size / 1024:6.1f} KiB (last: {outcome})")
     slowest = max(w[0] for w in worst.values())
     largest = max(w[1] for w in worst.values())
+    path.unlink()
+    path.parent.rmdir()
+    within = slowest < 2 and largest < 100
     print(f"all {args.cases} cases: worst {slowest:.2f} s, {largest:.1f} MB (limits 2 s, 100 MB): "
-          + ("within" if slowest < 2 and largest < 100 else "EXCEEDED"))
+          + ("within" if within else "EXCEEDED"))
+    if not within:
+        sys.exit(1)
 
 
 if __name__ == "__main__":
