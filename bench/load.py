@@ -1,35 +1,51 @@
 """Load, concurrency and fault tests of the production configuration on PostgreSQL.
 
-    .venv/bin/pip install -r requirements-bench.txt
+    make bench-load / make bench-faults     (install requirements-bench.txt, then run this)
     .venv/bin/python bench/load.py [--plates 100000] [--duration 60] [--users 50] [--faults]
+    .venv/bin/python bench/load.py --smoke  # the fault run at smoke size: 1,000 plates, 8 users, 20 s
 
-1. Seeds a scratch PostgreSQL database (``calibration_load`` on 127.0.0.1,
-   flushed first) with ``seed_lab`` (10,000 cameras, 100,000 plates), and
-   through the services: staff, technician, signatory and customer accounts,
-   200 reduced plates, 20 issued certificates, 5 accepted calibrations.
+1. Starts a PostgreSQL server of its own (a new cluster in bench/out/pg-load on
+   127.0.0.1:18543, stopped at the end), so that restarting it touches nobody's
+   server; or, with ``--database-url``, uses that database (flushed first; with
+   ``--faults`` its server, the machine's, is restarted with pg_ctlcluster).
+   Seeds it with the production settings: the demo's laboratory
+   (``load_demo``: a configuration, equipment and people as the test suite's
+   production site has them), ``seed_lab`` (10,000 cameras, 100,000 plates),
+   and through the services: staff, technician, signatory and customer
+   accounts (``scratch.staff``: authorised as the command line grants), 200
+   reduced plates, 20 issued certificates, calibrations accepted for the bursts.
 2. Serves it with gunicorn (4 workers, ``config.settings.production``) on
-   127.0.0.1:8765, files in ``bench/out/load-media``.
+   127.0.0.1:18565, files in ``bench/out/load-media``.
 3. Runs ``bench/locustfile.py`` headless for ``--duration`` seconds with
-   ``--users`` users (customers : staff : technicians = 4 : 4 : 1).
-4. At a third of the run, the burst: 20 clients upload r-tables to the same
+   ``--users`` users (customers : staff : technicians = 4 : 4 : 1); each
+   technician's upload is a file of its own and its answer is written down.
+4. The burst, at a third of the run: 20 clients upload r-tables to the same
    plate (15 valid, 5 refused) and 5 signatories issue certificates, all at
-   once. With ``--faults`` instead: at a third a gunicorn worker is killed
-   (SIGKILL, its own pid), at two thirds PostgreSQL is restarted; a probe
-   asks ``/healthz`` every 0.1 s and times each outage.
-5. Afterwards checks what was stored: every accepted upload exactly once,
-   nothing of a refused one, certificate numbers without duplicates or gaps,
-   every r-table with its measurements and every reduction with its r-tables,
-   ``verify_audit`` and ``verify_storage``.
+   once. With ``--faults``, three bursts: at a quarter (no fault), at a half
+   with a busy gunicorn worker killed (SIGKILL) while it is in flight, at three
+   quarters with PostgreSQL restarted (fast: connections cut) while it is in
+   flight; a probe asks ``/healthz`` every 0.1 s and times each outage; after
+   the load, each calibration whose issue got no answer is issued again.
+5. Afterwards counts what was stored: every upload answered 302 (the
+   technicians' and the bursts') stored exactly once with its event and its
+   file, an upload without an answer stored whole or not at all, nothing of a
+   refused one; every calibration of the bursts issued once, certificate
+   numbers without duplicates or gaps; every r-table with its measurements and
+   every reduction with its r-tables; ``verify_audit`` and ``verify_storage``.
+   Exits 1 on any problem: besides those, a 500 in the access log, or a failed
+   request other than a 503 or a cut connection (outside ``--faults``: any).
 
 Bounded: only 127.0.0.1, one run of ``--duration`` seconds, ``--users`` users.
-Run by hand, never by the test suite.
+Run by hand (or at smoke size by ``make bench-smoke``), never by the test suite.
 """
 
 import argparse
 import csv
 import hashlib
 import json
+import logging
 import os
+import re
 import secrets
 import shutil
 import signal
@@ -40,123 +56,174 @@ import time
 from pathlib import Path
 
 import requests
-from scratch import ROOT, plain_http_cookie_jar, scratch_django
+from scratch import (
+    OUT,
+    ROOT,
+    Postgres,
+    demo_calibration,
+    demo_signer,
+    parse,
+    plain_http_cookie_jar,
+    scratch_django,
+    staff,
+)
 
-OUT = ROOT / "bench" / "out"
 MEDIA = OUT / "load-media"
 PLAN_FILE = OUT / "load-plan.json"
-BIND = "127.0.0.1:8765"
-HOST = f"http://{BIND}"
-PROXY = {"X-Forwarded-Proto": "https", "Origin": f"https://{BIND}", "Referer": f"https://{BIND}/"}
+UPLOADS_LOG = OUT / "load-uploads.jsonl"
+PROXY = {"X-Forwarded-Proto": "https"}
 PASSWORD = "load-test-password-2026"
 SEED = ROOT / "calibration" / "demo" / "seed-plate-1A"
-PG_URL = "postgres://calibration:calibration@127.0.0.1:5432/calibration_load"
-BURST_UPLOADS, BURST_REFUSED, SIGNATORIES = 20, 5, 5
+LOAD_AUDIT_KEYS = "load:" + "y" * 40  # a scratch laboratory's audit key
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--database-url", default=PG_URL)
+    parser.add_argument("--database-url", help="a PostgreSQL database on 127.0.0.1 (default: a server of its own)")
+    parser.add_argument("--pg-port", type=int, default=18543, help="the port of the server of its own")
+    parser.add_argument("--port", type=int, default=18565, help="gunicorn's port on 127.0.0.1")
     parser.add_argument("--cameras", type=int, default=10_000)
     parser.add_argument("--plates", type=int, default=100_000)
+    parser.add_argument("--reduced", type=int, default=200, help="plates reduced for the staff's plate pages")
+    parser.add_argument("--customers", type=int, default=20, help="customers, each with an issued certificate")
     parser.add_argument("--duration", type=int, default=60)
     parser.add_argument("--users", type=int, default=50)
     parser.add_argument("--workers", type=int, default=4)
+    parser.add_argument("--burst-uploads", type=int, default=20, help="uploads of a burst (a quarter refused)")
+    parser.add_argument("--burst-issues", type=int, default=5, help="issues of a burst (one signatory each)")
     parser.add_argument("--faults", action="store_true", help="kill a worker and restart PostgreSQL during the load")
-    options = parser.parse_args()
-    if "127.0.0.1" not in options.database_url and "localhost" not in options.database_url:
+    options = parse(parser, cameras=100, plates=1000, reduced=10, customers=2, duration=20, users=8,
+                    burst_uploads=4, burst_issues=1, faults=True)
+    if options.database_url and not re.match(r"postgres(ql)?://[^/]*@(127\.0\.0\.1|localhost)[:/]",
+                                             options.database_url):
         sys.exit("load.py runs against 127.0.0.1 only")
+    options.host = f"http://127.0.0.1:{options.port}"
+    options.rounds = 3 if options.faults else 1
 
     OUT.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(MEDIA, ignore_errors=True)
-    os.environ["MEDIA_ROOT"] = str(MEDIA)
-    os.environ["AUDIT_KEYS"] = LOAD_AUDIT_KEYS  # the servers' key, so that the final checks can verify their events
-    subprocess.run(["bash", str(ROOT / "scripts" / "postgres-setup.sh")], check=True,
-                   env={**os.environ, "PG_DATABASE": options.database_url.rsplit("/", 1)[1]}, stdout=subprocess.DEVNULL)
-    plan = prepare(options)
-    PLAN_FILE.write_text(json.dumps(plan))
-
-    from django.db import connection
-
-    connection.close()
-    server = serve(options)
+    for name in ("load-uploads.jsonl", "load-access.log", "load-error.log", "load-app.log"):
+        (OUT / name).unlink(missing_ok=True)
+    postgres = None
+    if options.database_url is None:
+        postgres = Postgres(OUT / "pg-load", options.pg_port, "bench_load").start()
+        options.database_url = postgres.url
+    else:  # the machine's server: its role and this database made when missing
+        subprocess.run(["bash", str(ROOT / "scripts" / "postgres-setup.sh")], check=True, stdout=subprocess.DEVNULL,
+                       env={**os.environ, "PG_DATABASE": options.database_url.rsplit("/", 1)[1]})
+    options.postgres = postgres
     try:
-        outcome = run(options, plan, server)
+        started = time.monotonic()
+        demo_signer()
+        os.environ.update(server_environment(options))  # the lab is made with the server's settings
+        static = collectstatic()  # meanwhile, the lab
+        plan = prepare(options)
+        if static.wait():
+            sys.exit(f"collectstatic failed: see {OUT / 'load-collectstatic.log'}")
+        PLAN_FILE.write_text(json.dumps(plan))
+        print(f"lab ready in {time.monotonic() - started:.0f} s")
+
+        from django.db import connection
+
+        connection.close()
+        server = serve(options)
+        try:
+            outcome = run(options, plan, server)
+        finally:
+            server.send_signal(signal.SIGTERM)
+            server.wait(timeout=30)
+        connection.close()
+        checked = time.monotonic()
+        problems = report(options, plan, outcome)
+        print(f"(set-up {outcome['started'] - started:.0f} s, load {outcome['measured_s']:.0f} s, "
+              f"checks {time.monotonic() - checked:.0f} s)")
     finally:
-        server.send_signal(signal.SIGTERM)
-        server.wait(timeout=30)
-    connection.close()
-    report(options, plan, outcome)
+        if postgres is not None:
+            postgres.stop()
+    sys.exit(1 if problems else 0)
 
 
 # --- 1. the lab ---------------------------------------------------------------
 
 
+def server_environment(options) -> dict:
+    """The production settings of ``make serve``, as the test suite's production site has them (tests/servers.py),
+    on the bench's database, storage and audit key."""
+    sys.path.insert(0, str(ROOT))
+    from tests.servers import production_environment
+
+    return {**production_environment(OUT / "load-site"), "DJANGO_SECRET_KEY": "load-test-only-" + "x" * 40,
+            "AUDIT_KEYS": LOAD_AUDIT_KEYS, "LAB_ADDRESS": "1 Load Road, Bench Town",
+            "DATABASE_URL": options.database_url, "MEDIA_ROOT": str(MEDIA),
+            "DJANGO_STATIC_ROOT": str(OUT / "load-static")}
+
+
+def collectstatic() -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "manage.py", "collectstatic", "--no-input", "-v", "0"], cwd=ROOT,
+                            stdout=open(OUT / "load-collectstatic.log", "w"), stderr=subprocess.STDOUT)
+
+
 def prepare(options) -> dict:
     started = time.perf_counter()
+    logging.disable(logging.WARNING)  # the production settings log every step of every PDF
     scratch_django(options.database_url)
-    from django.contrib.auth.models import Group, User
+    from django.conf import settings
     from django.core.management import call_command
 
     from calibration import plots
     from calibration import services as lab
-    from calibration.models import Calibration, CalibratorConfiguration, Camera, Plate
+    from calibration.models import Calibration, Calibrator, Camera, Customer, Plate
+    from calibration.roles import REVIEWER, SIGNATORY, TECHNICIAN
     from reports import services
-    from reports.models import CustomerMembership
+    from tests import factories
 
+    settings.DRAFTS_AHEAD = False  # nobody previews here: no background typesetting while the lab is made
+    call_command("load_demo", stdout=open(os.devnull, "w"))
+    bulk = (Customer, Camera, Calibration, Plate, Calibrator)  # what seed_lab writes in bulk, not through the services
+    before = {model: model.objects.order_by("-pk").values_list("pk", flat=True).first() or 0 for model in bulk}
     call_command("seed_lab", cameras=options.cameras, plates=options.plates, stdout=open(os.devnull, "w"))
+    seeded = {str(model._meta.verbose_name): [before[model] + 1, model.objects.order_by("-pk").values_list(
+        "pk", flat=True).first()] for model in bulk}
     print(f"seeded {Plate.objects.count():,} plates, {Camera.objects.count():,} cameras "
           f"in {time.perf_counter() - started:.0f} s")
 
-    def account(name, group):
-        user = User.objects.create_user(name, password=PASSWORD, first_name=name.capitalize(), last_name="Load")
-        user.groups.add(Group.objects.get_or_create(name=group)[0])
-        return user
+    def accounts(name, role, count, **names):
+        return [staff(f"{name}{i}", role, password=PASSWORD, first_name=name.capitalize(), last_name=f"Load {i}",
+                      **names) for i in range(1, count + 1)]
 
-    staff = [account(f"staff{i}", "Reviewer") for i in range(1, 6)]
-    technicians = [account(f"tech{i}", "Technician") for i in range(1, 6)]
-    reviewer = account("reviewer", "Reviewer")
-    signatories = [account(f"sign{i}", "Signatory") for i in range(1, SIGNATORIES + 1)]
-    configuration = CalibratorConfiguration.objects.get()
-    seed_files = [lab.UploadedFile(name, (SEED / name).read_bytes()) for name in ("I-II.csv", "III-IV.csv")]
+    reviewers = accounts("staff", REVIEWER, 5)
+    technicians = accounts("tech", TECHNICIAN, 5)
+    signatories = accounts("sign", SIGNATORY, options.burst_issues, title="Signatory (load test)")
+    people = {"tech": technicians[0], "reviewer": reviewers[0]}
+    seed_files = factories.seed_files()
 
-    in_progress = Plate.objects.filter(calibration__status=Calibration.Status.IN_PROGRESS).order_by("pk")
-    reduced = list(in_progress[:200])
+    seeded_plates = list(Plate.objects.filter(calibration__status=Calibration.Status.IN_PROGRESS,
+                                              rtables__isnull=True).order_by("pk")[:options.reduced + 200])
+    reduced, upload_plates = seeded_plates[:options.reduced], [p.pk for p in seeded_plates[options.reduced:]]
     for plate in reduced:  # as a technician's upload does, figures drawn by the page that follows it
         reduction = lab.rtables_upload(plate=plate, files=seed_files, user=technicians[0])
         plots.plate_figures(reduction.result)
-    upload_plates = list(in_progress[200:400].values_list("pk", flat=True))
 
-    def new_calibration(camera, label="1A", upload=True):
-        calibration = Calibration.objects.create(camera=camera, configuration=configuration,
-                                                 technician=technicians[0])
-        plate = Plate.objects.create(calibration=calibration, label=label)
-        if upload:
-            lab.rtables_upload(plate=plate, files=seed_files, user=technicians[0])
-        return calibration, plate
+    template = Calibration.objects.filter(status=Calibration.Status.IN_PROGRESS, camera__serial="DEMO-001").get()
 
-    def accept(calibration):
-        services.calibration_submit(calibration=calibration, user=technicians[0])
-        services.calibration_review(calibration=calibration, user=reviewer, accept=True)
+    def accepted(serial, customer=None):  # the demo's draft again, of a camera of its own: decided, accepted
+        return factories.accepted(demo_calibration(template, serial, technicians[0], customer), people)
 
     customers = []
-    for i, camera in enumerate(Camera.objects.order_by("pk")[:200:10], start=1):  # one camera of 20 customers
-        calibration, _ = new_calibration(camera)
-        accept(calibration)
+    of_seed_lab = Customer.objects.filter(name__startswith="Seeded customer").order_by("pk")
+    for i, customer in enumerate(of_seed_lab[:options.customers], start=1):
+        calibration = accepted(f"LOAD-C{i:03d}", customer)
         certificate = services.certificate_issue(calibration=calibration, user=signatories[0], password=PASSWORD)
-        user = account(f"customer{i:02d}", "Customer")
-        CustomerMembership.objects.create(user=user, customer=camera.customer)
-        customers.append({"username": user.username, "camera": camera.pk, "number": certificate.number})
-    to_sign = []
-    for camera in Camera.objects.order_by("pk")[1:6]:
-        calibration, _ = new_calibration(camera)
-        accept(calibration)
-        to_sign.append(calibration.pk)
-    _, burst_plate = new_calibration(Camera.objects.order_by("pk")[6], label="burst", upload=False)
-    print(f"lab ready in {time.perf_counter() - started:.0f} s")
+        user = services.customer_invite(customer=calibration.camera.customer, username=f"customer{i:02d}",
+                                        password=PASSWORD)
+        customers.append({"username": user.username, "camera": calibration.camera_id, "number": certificate.number})
+    to_sign = [accepted(f"LOAD-S{i:03d}").pk for i in range(1, options.rounds * options.burst_issues + 1)]
+    burst_plate = lab.plate_create(calibration=lab.calibration_create(
+        fields={"camera": template.camera, "configuration": template.configuration}, technician=technicians[0],
+        user=technicians[0]), label="burst", user=technicians[0])
     return {
         "password": PASSWORD,
-        "staff": [u.username for u in staff],
+        "staff": [u.username for u in reviewers],
         "technicians": [u.username for u in technicians],
         "signatories": [u.username for u in signatories],
         "customers": customers,
@@ -164,42 +231,31 @@ def prepare(options) -> dict:
         "calibrations": list(Calibration.objects.order_by("-pk").values_list("pk", flat=True)[:200]),
         "upload_plates": upload_plates,
         "rtables": {f.name: f.content.decode() for f in seed_files},
+        "uploads_log": str(UPLOADS_LOG),
         "to_sign": to_sign,
         "burst_plate": burst_plate.pk,
+        "seeded": seeded,
     }
 
 
 # --- 2. the server ------------------------------------------------------------
 
-LOAD_AUDIT_KEYS = "load:" + "y" * 40  # a scratch laboratory's audit key
-
-
-def server_environment(options) -> dict:
-    return {**os.environ, "DJANGO_SETTINGS_MODULE": "config.settings.production",
-            "DJANGO_SECRET_KEY": "load-test-only-" + "x" * 40, "DJANGO_ALLOWED_HOSTS": "127.0.0.1",
-            "SITE_URL": "http://127.0.0.1",
-            "AUDIT_KEYS": LOAD_AUDIT_KEYS, "LAB_ADDRESS": "1 Load Road, Bench Town",
-            "DJANGO_SSL_REDIRECT": "0", "DATABASE_URL": options.database_url, "MEDIA_ROOT": str(MEDIA)}
-
 
 def serve(options) -> subprocess.Popen:
-    env = server_environment(options)
-    python = ROOT / ".venv" / "bin" / "python"
-    subprocess.run([str(python), "manage.py", "collectstatic", "--no-input", "-v", "0"], cwd=ROOT, env=env, check=True)
     server = subprocess.Popen(
-        [str(ROOT / ".venv" / "bin" / "gunicorn"), "config.wsgi:application", "--bind", BIND,
-         "--workers", str(options.workers), "--timeout", "60", "--access-logfile", str(OUT / "load-access.log"),
-         "--error-logfile", str(OUT / "load-error.log")],
-        cwd=ROOT, env=env, stdout=open(OUT / "load-app.log", "w"), stderr=subprocess.STDOUT)
-    for _ in range(100):
+        [str(Path(sys.executable).parent / "gunicorn"), "config.wsgi:application",
+         "--bind", f"127.0.0.1:{options.port}", "--workers", str(options.workers), "--timeout", "60",
+         "--access-logfile", str(OUT / "load-access.log"), "--error-logfile", str(OUT / "load-error.log")],
+        cwd=ROOT, stdout=open(OUT / "load-app.log", "w"), stderr=subprocess.STDOUT)
+    for _ in range(150):
         try:
-            if requests.get(f"{HOST}/healthz", timeout=1).ok:
+            if requests.get(f"{options.host}/healthz", timeout=1).ok:
                 return server
         except requests.RequestException:
             pass
         time.sleep(0.2)
     server.kill()
-    sys.exit(f"gunicorn did not answer on {HOST}; see {OUT / 'load-error.log'}")
+    sys.exit(f"gunicorn did not answer on {options.host}; see {OUT / 'load-error.log'}")
 
 
 def workers(server) -> list[int]:
@@ -222,107 +278,159 @@ def busy_worker(server) -> tuple[int, bool]:
     return workers(server)[0], False
 
 
-# --- 3-4. the load, the burst, the faults --------------------------------------
+# --- 3-4. the load, the bursts, the faults --------------------------------------
 
 
-def session(username: str) -> requests.Session:
+def session(options, username: str) -> requests.Session:
     client = requests.Session()
-    client.headers.update(PROXY)
+    client.headers.update({**PROXY, "Origin": options.host.replace("http:", "https:"),
+                           "Referer": options.host.replace("http:", "https:") + "/"})
     client.cookies = plain_http_cookie_jar()
-    page = client.get(f"{HOST}/accounts/login/", timeout=30)
+    page = client.get(f"{options.host}/accounts/login/", timeout=30)
     token = page.text.split('name="csrfmiddlewaretoken" value="', 1)[1].split('"', 1)[0]
-    answer = client.post(f"{HOST}/accounts/login/", allow_redirects=False, timeout=30,
+    answer = client.post(f"{options.host}/accounts/login/", allow_redirects=False, timeout=30,
                          data={"username": username, "password": PASSWORD, "csrfmiddlewaretoken": token})
     assert answer.status_code == 302, (username, answer.status_code)
     return client
 
 
-def burst_files(k: int) -> list[tuple[str, bytes]]:
-    """Client k's two r-tables: valid ones differ in their last r by k + 1 µm; refused ones have a bad number."""
+def refused(options, k: int) -> bool:
+    return k % options.burst_uploads >= options.burst_uploads - options.burst_uploads // 4
+
+
+def burst_files(options, k: int) -> list[tuple[str, bytes]]:
+    """Upload k's two r-tables: valid ones differ in their last r by k + 1 um; refused ones have a bad number."""
     first = (SEED / "I-II.csv").read_bytes()
-    if k >= BURST_UPLOADS - BURST_REFUSED:
+    if refused(options, k):
         first = first.replace(b"117.234", f"117.2x{k}".encode())
     else:
         first = first.replace(b"153.690", f"{153.690 + (k + 1) / 1000:.3f}".encode())
     return [("I-II.csv", first), ("III-IV.csv", (SEED / "III-IV.csv").read_bytes())]
 
 
-def burst(plan) -> dict:
-    """20 uploads to one plate and 5 issues, released together by a barrier."""
-    uploaders = [session(plan["technicians"][k % len(plan["technicians"])]) for k in range(BURST_UPLOADS)]
-    signers = [session(name) for name in plan["signatories"]]
-    barrier = threading.Barrier(BURST_UPLOADS + SIGNATORIES)
-    uploads, issues = {}, {}
+def issue(options, client, calibration: int) -> int | None:
+    try:
+        return client.post(f"{options.host}/calibrations/{calibration}/issue/", allow_redirects=False, timeout=60,
+                           data={"password": PASSWORD, "once": secrets.token_hex(16),
+                                 "csrfmiddlewaretoken": client.cookies.get("csrftoken")}).status_code
+    except requests.RequestException:
+        return None  # no answer: the connection was cut
 
-    def upload(k):
-        client = uploaders[k]
-        files = [("files", (name, content, "text/csv")) for name, content in burst_files(k)]
-        barrier.wait()
-        answer = client.post(f"{HOST}/plates/{plan['burst_plate']}/rtables/", files=files, allow_redirects=False,
-                             data={"fit_min_deg": "20", "cfl_criterion": "balanced", "once": secrets.token_hex(16),
-                                   "csrfmiddlewaretoken": client.cookies.get("csrftoken")}, timeout=60)
-        uploads[k] = answer.status_code
 
-    def issue(k):
-        client = signers[k]
-        barrier.wait()
-        answer = client.post(f"{HOST}/calibrations/{plan['to_sign'][k]}/issue/", allow_redirects=False, timeout=60,
-                             data={"password": PASSWORD, "once": secrets.token_hex(16),
-                                   "csrfmiddlewaretoken": client.cookies.get("csrftoken")})
-        issues[k] = answer.status_code
+class Burst(threading.Thread):
+    """Round ``number``'s uploads to one plate and issues, released together by a barrier; None: no answer."""
 
-    threads = [threading.Thread(target=upload, args=(k,)) for k in range(BURST_UPLOADS)]
-    threads += [threading.Thread(target=issue, args=(k,)) for k in range(SIGNATORIES)]
-    started = time.perf_counter()
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
-    return {"uploads": uploads, "issues": issues, "seconds": time.perf_counter() - started}
+    def __init__(self, options, plan, number: int):
+        super().__init__()
+        self.options, self.plan, self.number = options, plan, number
+        n, m = options.burst_uploads, options.burst_issues
+        self.uploads_k = range(number * n, (number + 1) * n)
+        self.to_sign = plan["to_sign"][number * m:(number + 1) * m]
+        technicians = plan["technicians"]
+        self.uploaders = [session(options, technicians[k % len(technicians)]) for k in self.uploads_k]
+        self.signers = [session(options, name) for name in plan["signatories"]]
+        self.uploads, self.issues, self.seconds = {}, {}, 0.0
+
+    def run(self):
+        barrier = threading.Barrier(len(self.uploaders) + len(self.to_sign))
+
+        def upload(k, client):
+            files = [("files", (name, content, "text/csv")) for name, content in burst_files(self.options, k)]
+            barrier.wait()
+            try:
+                self.uploads[k] = client.post(
+                    f"{self.options.host}/plates/{self.plan['burst_plate']}/rtables/", files=files,
+                    allow_redirects=False, timeout=60, data={
+                        "fit_min_deg": "20", "cfl_criterion": "balanced", "once": secrets.token_hex(16),
+                        "csrfmiddlewaretoken": client.cookies.get("csrftoken")}).status_code
+            except requests.RequestException:
+                self.uploads[k] = None
+
+        def sign(client, calibration):
+            barrier.wait()
+            self.issues[calibration] = issue(self.options, client, calibration)
+
+        threads = [threading.Thread(target=upload, args=pair) for pair in zip(self.uploads_k, self.uploaders)]
+        threads += [threading.Thread(target=sign, args=pair) for pair in zip(self.signers, self.to_sign)]
+        started = time.perf_counter()
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        self.seconds = time.perf_counter() - started
 
 
 class Probe(threading.Thread):
-    """Asks /healthz every 0.1 s; keeps (time, ok)."""
+    """Asks /healthz every 0.1 s; keeps (time of the answer, what it was: "ok", "503", "cut" for no answer,
+    "slow" for none within 2 s)."""
 
-    def __init__(self):
+    def __init__(self, host):
         super().__init__(daemon=True)
-        self.samples, self.running = [], True
+        self.host, self.samples, self.running = host, [], True
 
     def run(self):
         while self.running:
             t = time.monotonic()
             try:
-                ok = requests.get(f"{HOST}/healthz", timeout=2).status_code == 200
+                status = requests.get(f"{self.host}/healthz", timeout=2).status_code
+                found = "ok" if status == 200 else str(status)
+            except requests.Timeout:
+                found = "slow"
             except requests.RequestException:
-                ok = False
-            self.samples.append((t, ok))
+                found = "cut"
+            self.samples.append((time.monotonic(), found))
             time.sleep(max(0.0, 0.1 - (time.monotonic() - t)))
 
-    def recovery_after(self, moment: float) -> tuple[float, float]:
-        """Seconds of failed probes after ``moment``, and when (s after it) the first good probe came."""
-        after = [(t, ok) for t, ok in self.samples if t >= moment]
-        failed = [t for t, ok in after if not ok]
-        if not failed:
-            return 0.0, 0.0
-        back = next((t for t, ok in after if ok and t > failed[0]), None)
-        return (len(failed) * 0.1, (back - moment) if back else float("inf"))
+    def outages(self, since: float, until: float) -> list[tuple[float, float, str]]:
+        """The runs of probes not answered 200 between ``since`` and ``until``: (start in s after ``since``,
+        seconds, what they were)."""
+        found, run = [], []
+        for t, what in [*self.samples, (float("inf"), "ok")]:
+            if since <= t < until and what != "ok":
+                run.append((t, what))
+            elif run:
+                found.append((run[0][0] - since, run[-1][0] - run[0][0] + 0.1,
+                              "/".join(sorted({kind for _, kind in run}))))
+                run = []
+        return found
 
 
 def run(options, plan, server) -> dict:
-    env = {**os.environ, "LOAD_PLAN": str(PLAN_FILE)}
     prefix = OUT / ("load-faults" if options.faults else "load")
     spawn = max(5, options.users // 4)
-    ramp = options.users / spawn + 15  # logins (PBKDF2) of every user, then the stats start again
-    locust = subprocess.Popen(
-        [str(ROOT / ".venv" / "bin" / "locust"), "-f", str(ROOT / "bench" / "locustfile.py"), "--headless",
-         "-u", str(options.users), "-r", str(spawn), "-t", f"{int(ramp + options.duration)}s", "--reset-stats",
-         "--host", HOST, "--csv", str(prefix), "--only-summary", "--loglevel", "WARNING"],
-        cwd=ROOT, env=env, stdout=open(f"{prefix}-locust.log", "w"), stderr=subprocess.STDOUT)
-    outcome = {"prefix": str(prefix)}
-    time.sleep(ramp + options.duration / 3)
-    if options.faults:
-        probe = Probe()
-        probe.start()
+    ramp = options.users / spawn + options.users * 0.15 + 3  # logins (Argon2) of every user; then stats anew
+    bursts = [Burst(options, plan, number) for number in range(options.rounds)]  # their logins before the load
+    locust = subprocess.Popen(  # stopped (SIGTERM: stats written) once the run's events are over
+        [str(Path(sys.executable).parent / "locust"), "-f", str(ROOT / "bench" / "locustfile.py"), "--headless",
+         "-u", str(options.users), "-r", str(spawn), "-t", f"{int(ramp + options.duration + 600)}s",
+         "--reset-stats", "--host", options.host, "--csv", str(prefix), "--only-summary", "--loglevel", "WARNING"],
+        cwd=ROOT, env={**os.environ, "LOAD_PLAN": str(PLAN_FILE)}, stdout=open(f"{prefix}-locust.log", "w"),
+        stderr=subprocess.STDOUT)
+    outcome = {"prefix": str(prefix), "bursts": bursts}
+    outcome["started"] = time.monotonic()
+    time.sleep(ramp)
+    start = time.monotonic()
+    probe = Probe(options.host)
+    probe.start()
+
+    def at(fraction, after=0.0):  # a fraction of the run, and never before ``after`` (a burst may overrun)
+        time.sleep(max(0.0, start + fraction * options.duration - time.monotonic(), after - time.monotonic()))
+
+    def burst(number):
+        bursts[number].start()
+        bursts[number].join()
+        return time.monotonic()
+
+    if not options.faults:
+        at(1 / 3)
+        burst(0)
+        at(1)
+    else:
+        at(1 / 4)
+        done = burst(0)  # no fault: every answer as it should be
+        at(2 / 4, after=done + 1)
+        bursts[1].start()
+        time.sleep(0.3)  # the burst in flight
         victim, busy = busy_worker(server)
         killed_at = time.monotonic()
         os.kill(victim, signal.SIGKILL)
@@ -333,58 +441,124 @@ def run(options, plan, server) -> dict:
                 respawned = time.monotonic() - killed_at
                 break
             time.sleep(0.05)
-        outcome["worker"] = {"pid": victim, "busy": busy, "respawned_s": respawned,
-                             "probe": probe.recovery_after(killed_at)}
-        time.sleep(max(0.0, options.duration / 3 - (time.monotonic() - killed_at)))
-        version = sorted(os.listdir("/etc/postgresql"))[-1]
+        bursts[1].join()
+        outcome["worker"] = {"pid": victim, "busy": busy, "respawned_s": respawned, "at": killed_at}
+        at(3 / 4, after=time.monotonic() + 1)
+        bursts[2].start()
+        time.sleep(0.3)
         restarted_at = time.monotonic()
-        subprocess.run(["pg_ctlcluster", "--skip-systemctl-redirect", version, "main", "restart"], check=True)
-        restart_s = time.monotonic() - restarted_at
-        time.sleep(12)
-        outcome["postgres"] = {"restart_command_s": restart_s, "probe": probe.recovery_after(restarted_at)}
-        probe.running = False
-    else:
-        outcome["burst"] = burst(plan)
-    locust.wait(timeout=options.duration + ramp + 120)
+        outcome["postgres"] = {"restart_command_s": restart_postgres(options), "at": restarted_at}
+        bursts[2].join()
+        outcome["worker"]["until"] = restarted_at
+        at(1, after=restarted_at + 5)  # the load goes on through the recovery
+    locust.send_signal(signal.SIGTERM)
+    locust.wait(timeout=60)
+    outcome["measured_s"] = time.monotonic() - start
+    if options.faults:
+        outcome["postgres"]["until"] = time.monotonic()
+        outcome["reissued"] = reissue(options, plan)
+    probe.running = False
+    probe.join()
+    outcome["probe"] = probe
     return outcome
+
+
+def restart_postgres(options) -> float:
+    if options.postgres is not None:
+        return options.postgres.pg_ctl("restart")
+    version = sorted(os.listdir("/etc/postgresql"))[-1]
+    started = time.monotonic()
+    subprocess.run(["pg_ctlcluster", "--skip-systemctl-redirect", version, "main", "restart"], check=True)
+    return time.monotonic() - started
+
+
+def reissue(options, plan) -> dict:
+    """Each calibration of the bursts that is not issued (its issue had no answer) issued again, as its signatory
+    would; the answers."""
+    from django.db import connection
+
+    from calibration.models import Calibration
+
+    connection.close()  # the bench's own connection did not survive the restart
+    left = list(Calibration.objects.filter(pk__in=plan["to_sign"]).exclude(status=Calibration.Status.ISSUED)
+                .values_list("pk", flat=True))
+    client = session(options, plan["signatories"][0]) if left else None
+    return {pk: issue(options, client, pk) for pk in left}
 
 
 # --- 5. what was stored ---------------------------------------------------------
 
 
-def report(options, plan, outcome):
-    print(f"\n{options.users} users, {options.workers} gunicorn workers, {options.duration} s measured"
+def report(options, plan, outcome) -> list[str]:
+    print(f"\n{options.users} users, {options.workers} gunicorn workers, {outcome['measured_s']:.0f} s measured"
           + (", with faults" if options.faults else ""))
     stats = list(csv.DictReader(open(f"{outcome['prefix']}_stats.csv")))
-    print(f"{'kind':34} {'requests':>8} {'fails':>6} {'req/s':>7} {'median':>7} {'p95':>6} {'max':>7}  (ms)")
+    print(f"{'kind':34} {'requests':>8} {'fails':>6} {'req/s':>7} {'median':>7} {'p95':>6} {'p99':>6} {'max':>7}"
+          "  (ms)")
     for row in stats:
         print(f"{row['Name']:34} {row['Request Count']:>8} {row['Failure Count']:>6} {float(row['Requests/s']):7.1f} "
-              f"{row['50%']:>7} {row['95%']:>6} {float(row['Max Response Time']):7.0f}")
+              f"{row['50%']:>7} {row['95%']:>6} {row['99%']:>6} {float(row['Max Response Time']):7.0f}")
     failures = list(csv.DictReader(open(f"{outcome['prefix']}_failures.csv")))
     for row in failures:
         print(f"  failure: {row['Name']}: {row['Error']} x{row['Occurrences']}")
-    if "burst" in outcome:
-        b = outcome["burst"]
-        print(f"\nburst in {b['seconds']:.2f} s: uploads answered {sorted(b['uploads'].values())}, "
-              f"issues answered {sorted(b['issues'].values())}")
-    for fault in ("worker", "postgres"):
-        if fault in outcome:
-            failed_s, back_s = outcome[fault]["probe"]
-            extra = (f"worker {outcome[fault]['pid']} killed ({'while running' if outcome[fault]['busy'] else 'idle'}),"
-                     f" respawned after {outcome[fault]['respawned_s']:.2f} s"
-                     if fault == "worker" else
-                     f"pg_ctlcluster restart took {outcome[fault]['restart_command_s']:.2f} s")
-            print(f"{fault}: {extra}; /healthz failed for {failed_s:.1f} s, answered again {back_s:.2f} s after")
-    problems = check(plan, outcome)
+    for number, burst in enumerate(outcome["bursts"]):
+        during = ("", ", a worker killed", ", PostgreSQL restarted")[number] if options.faults else ""
+        print(f"burst {number + 1}{during}: {burst.seconds:.2f} s, uploads answered "
+              f"{sorted(burst.uploads.values(), key=str)}, issues answered {sorted(burst.issues.values(), key=str)}")
+    probe = outcome["probe"]
+
+    def outages(since, until):
+        found = probe.outages(since, until)
+        return ", ".join(f"{seconds:.1f} s ({what}) from +{begun:.1f} s" for begun, seconds, what in found) or "never"
+
+    if options.faults:
+        worker, postgres = outcome["worker"], outcome["postgres"]
+        respawned = f"{worker['respawned_s']:.2f} s" if worker["respawned_s"] is not None else "never (20 s)"
+        print(f"worker: {worker['pid']} killed ({'while running' if worker['busy'] else 'idle'}), respawned after "
+              f"{respawned}; /healthz failed {outages(worker['at'], worker['until'])}")
+        print(f"postgres: restarted in {postgres['restart_command_s']:.2f} s; /healthz failed "
+              f"{outages(postgres['at'], postgres['until'])}")
+        print(f"issued again after the load: {outcome['reissued'] or 'none needed'}")
+    else:
+        print(f"/healthz failed {outages(0, float('inf'))}")
+    problems = answers(options, failures) + check(options, plan, outcome)
     print("\nchecks: " + ("all passed" if not problems else "FAILED"))
     for problem in problems:
         print("  " + problem)
+    return problems
 
 
-def check(plan, outcome) -> list[str]:
+FAULT_ERRORS = re.compile(r"\b503 Server Error|answered (503|0)\b|RemoteDisconnected|Connection(Reset|Refused|Aborted)"
+                          r"|Connection aborted|BadStatusLine")
+
+
+def answers(options, failures) -> list[str]:
+    """A 500 anywhere; a failed request outside the faults; in them, one that is not a 503 or a cut connection."""
+    problems = []
+    log = (OUT / "load-access.log").read_text()
+    errors = re.findall(r'" (5\d\d) ', log)
+    counts = {code: errors.count(code) for code in sorted(set(errors))}
+    print(f"access log: {len(log.splitlines())} requests, server errors {counts or 'none'}")
+    if [code for code in errors if code != "503"]:
+        problems.append(f"server errors other than 503 in the access log: {counts}")
+    for row in failures:
+        if not options.faults or not FAULT_ERRORS.search(row["Error"]):
+            problems.append(f"failed requests: {row['Name']}: {row['Error']} x{row['Occurrences']}")
+    return problems
+
+
+def seeded_unsealed(plan, problem: str) -> bool:
+    """Whether ``problem`` of verify_audit is a row that seed_lab wrote in bulk (without a seal)."""
+    found = re.match(r"(\w[\w ]*?) (\d+): no seal in the audit log", problem)
+    low, high = plan["seeded"].get(found.group(1), (0, -1)) if found else (0, -1)
+    return found is not None and low <= int(found.group(2)) <= high
+
+
+def check(options, plan, outcome) -> list[str]:
     from io import StringIO
 
     from django.core.management import call_command
+    from django.db import connection
     from django.db.models import Count
 
     from audit.models import AuditEvent
@@ -392,30 +566,72 @@ def check(plan, outcome) -> list[str]:
     from calibration.models import Calibration, Reduction, RTable
     from reports.models import Certificate, CertificateCounter
 
+    connection.close()
     problems = []
-    if "burst" in outcome:
-        uploads = outcome["burst"]["uploads"]
-        for k, status in sorted(uploads.items()):
-            digest = hashlib.sha256(burst_files(k)[0][1]).hexdigest()
-            stored = RTable.objects.filter(sha256=digest)
-            events = AuditEvent.objects.filter(kind=AuditEvent.Kind.UPLOAD, data__sha256=digest).count()
-            on_storage = storage.name_for("rtables", digest, ".csv") in storage.all_names("rtables")
-            if k < BURST_UPLOADS - BURST_REFUSED:
-                if status != 302 or stored.count() != 1 or events != 1 or not on_storage or \
-                        storage.read(stored.get().stored_as, digest) != burst_files(k)[0][1]:
-                    problems.append(f"upload {k}: answered {status}, stored {stored.count()} times, {events} events")
-            elif status != 400 or stored.exists() or events or on_storage:
-                problems.append(f"refused upload {k}: answered {status}, yet left {stored.count()} rows, "
-                                f"{events} events, file stored: {on_storage}")
-        plate_rtables = RTable.objects.filter(plate=plan["burst_plate"])
-        accepted = sum(1 for s in uploads.values() if s == 302)
-        if plate_rtables.filter(diameter="I-II").count() != accepted or \
-                plate_rtables.filter(superseded_at__isnull=True).count() != 2 or \
-                Reduction.objects.filter(plate=plan["burst_plate"]).count() != accepted:
-            problems.append("the burst plate's r-tables or reductions do not add up to the accepted uploads")
-        issued = Calibration.objects.filter(pk__in=plan["to_sign"], status=Calibration.Status.ISSUED).count()
-        if issued != SIGNATORIES or Certificate.objects.filter(calibration__in=plan["to_sign"]).count() != SIGNATORIES:
-            problems.append(f"{issued} of {SIGNATORIES} calibrations signed at once were issued")
+    on_storage = set(storage.all_names("rtables"))
+
+    def stored(digest: str) -> tuple[int, int, bool]:
+        """Its r-tables, its upload events, and whether each r-table is whole (measurements, file; the file's
+        bytes are verify_storage's)."""
+        rows = list(RTable.objects.filter(sha256=digest))
+        events = AuditEvent.objects.filter(kind=AuditEvent.Kind.UPLOAD, data__sha256=digest).count()
+        return len(rows), events, all(row.measurements.exists() and row.stored_as in on_storage for row in rows)
+
+    # the technicians' uploads under load
+    log = [json.loads(line) for line in UPLOADS_LOG.read_text().splitlines()] if UPLOADS_LOG.exists() else []
+    counted = {"answered 302": 0, "stored once": 0, "unanswered": 0, "unanswered, stored whole": 0}
+    for entry in log:
+        rows, events, whole = stored(entry["sha256"])
+        if entry["status"] == 302:
+            counted["answered 302"] += 1
+            if (rows, events, whole) == (1, 1, True):
+                counted["stored once"] += 1
+            else:
+                problems.append(f"upload {entry['sha256'][:12]} answered 302: stored {rows} times, {events} events")
+        elif entry["status"] in (0, 503) and options.faults:
+            counted["unanswered"] += 1
+            counted["unanswered, stored whole"] += rows
+            if rows > 1 or events != rows or not whole:
+                problems.append(f"upload {entry['sha256'][:12]} without an answer ({entry['status']}): "
+                                f"stored {rows} times, {events} events, whole: {whole}")
+        else:
+            problems.append(f"upload {entry['sha256'][:12]} answered {entry['status']}")
+    print(f"uploads under load: {len(log)}, " + ", ".join(f"{name} {n}" for name, n in counted.items())
+          + f"; lost {counted['answered 302'] - counted['stored once']}")
+
+    # the bursts
+    accepted = 0
+    for number, burst in enumerate(outcome["bursts"]):
+        faulted = options.faults and number > 0
+        for k, status in sorted(burst.uploads.items()):
+            rows, events, whole = stored(hashlib.sha256(burst_files(options, k)[0][1]).hexdigest())
+            if refused(options, k):
+                if (status != 400 and not (faulted and status in (None, 503))) or rows or events:
+                    problems.append(f"refused upload {k}: answered {status}, yet left {rows} rows, {events} events")
+            elif status == 302 or (faulted and status in (None, 503)):
+                accepted += rows
+                if (status == 302 and (rows, events, whole) != (1, 1, True)) or rows > 1 or events != rows \
+                        or not whole:
+                    problems.append(f"upload {k} answered {status}: stored {rows} times, {events} events, "
+                                    f"whole: {whole}")
+            else:
+                problems.append(f"upload {k} answered {status}")
+        for calibration, status in burst.issues.items():
+            if status != 302 and not (faulted and status in (None, 503)):
+                problems.append(f"issue of calibration {calibration} answered {status}")
+    plate_rtables = RTable.objects.filter(plate=plan["burst_plate"])
+    if plate_rtables.filter(diameter="I-II").count() != accepted or \
+            plate_rtables.filter(superseded_at__isnull=True).count() != 2 or \
+            Reduction.objects.filter(plate=plan["burst_plate"]).count() != accepted:
+        problems.append("the burst plate's r-tables or reductions do not add up to the accepted uploads")
+    issued = Calibration.objects.filter(pk__in=plan["to_sign"], status=Calibration.Status.ISSUED).count()
+    certificates = Certificate.objects.filter(calibration__in=plan["to_sign"]).count()
+    print(f"bursts: {accepted} uploads stored of {sum(len(b.uploads) for b in outcome['bursts'])}; "
+          f"{issued} of {len(plan['to_sign'])} calibrations issued, {certificates} certificates")
+    if issued != len(plan["to_sign"]) or certificates != len(plan["to_sign"]):
+        problems.append(f"{issued} of {len(plan['to_sign'])} calibrations of the bursts issued, "
+                        f"with {certificates} certificates")
+
     numbers = sorted(Certificate.objects.filter(revision=0).values_list("number", flat=True))
     for counter in CertificateCounter.objects.all():
         of_year = [n for n in numbers if n.startswith(f"CAL-{counter.year}-")]
@@ -434,7 +650,12 @@ def check(plan, outcome) -> list[str]:
             call_command(command, stdout=out, stderr=err)
             print(out.getvalue().strip().splitlines()[-1])
         except SystemExit:
-            problems.append(f"{command}: {err.getvalue().strip()}")
+            found = err.getvalue().strip().splitlines()
+            others = [line for line in found if not seeded_unsealed(plan, line)]
+            if others:
+                problems += [f"{command}: {line}" for line in others]
+            else:  # seed_lab writes in bulk, outside the services: its rows have no seals
+                print(f"{command}: nothing but the {len(found):,} rows seed_lab wrote in bulk reported unsealed")
     return problems
 
 

@@ -1,11 +1,16 @@
 """The mixed load of ``bench/load.py``: customers, staff and technicians of one lab.
 
-Run by ``bench/load.py``, which seeds the lab, writes the plan this file reads
-(``LOAD_PLAN``: users, plates, certificates) and starts gunicorn. Requests carry
+Run by ``bench/load.py`` (its smoke run runs this file too), which seeds the lab, writes the plan this
+file reads (``LOAD_PLAN``: users, plates, certificates) and starts gunicorn. Requests carry
 ``X-Forwarded-Proto: https``, as behind the TLS proxy of a real deployment, so
-that the production settings (secure cookies, CSRF origin checks) hold.
+that the production settings (secure cookies, CSRF origin checks) hold. Each
+technician's upload is a file of its own (its last r differs below 0.1 um), and
+its answer is written to the plan's ``uploads_log``, so that load.py can count
+every upload afterwards: each answered 302 stored exactly once.
 """
 
+import hashlib
+import itertools
 import json
 import os
 import random
@@ -17,6 +22,8 @@ from scratch import plain_http_cookie_jar
 
 PLAN = json.loads(open(os.environ["LOAD_PLAN"]).read())
 PROXY = {"X-Forwarded-Proto": "https"}
+UPLOADS = itertools.count(1)
+UPLOADS_LOG = open(PLAN["uploads_log"], "a", buffering=1)  # one line per answer: {"sha256", "status"}
 
 
 class LabUser(HttpUser):
@@ -93,12 +100,16 @@ class Technician(LabUser):
     @task
     def upload(self):
         plate = random.choice(PLAN["upload_plates"])
-        files = [("files", (name, content.encode(), "text/csv")) for name, content in PLAN["rtables"].items()]
+        first = PLAN["rtables"]["I-II.csv"].replace("153.690", f"153.690{next(UPLOADS):05d}", 1).encode()
+        files = [("files", ("I-II.csv", first, "text/csv")),
+                 ("files", ("III-IV.csv", PLAN["rtables"]["III-IV.csv"].encode(), "text/csv"))]
         with self.client.post(f"/plates/{plate}/rtables/", name="technician: upload r-tables", files=files,
                               data={"fit_min_deg": "20", "cfl_criterion": "balanced", "once": secrets.token_hex(16),
                                     "csrfmiddlewaretoken": self.csrf()},
                               allow_redirects=False, catch_response=True) as response:
-            if response.status_code != 302:
+            UPLOADS_LOG.write(json.dumps({"sha256": hashlib.sha256(first).hexdigest(),
+                                          "status": response.status_code}) + "\n")
+            if response.status_code != 302:  # 0: no answer (the connection cut)
                 response.failure(f"upload answered {response.status_code}")
 
 
