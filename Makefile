@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 ADDR ?= 127.0.0.1:8000
 
-.PHONY: schemathesis run serve test test-postgres install install-test system-deps lint bench bench-load bench-faults backup restore clean
+.PHONY: schemathesis run serve test test-postgres install install-test system-deps lint bench bench-load bench-faults bench-smoke backup restore clean
 
 # Debian packages the tests need: Chromium for the browser tests (Playwright
 # drives it; it never downloads a browser of its own), poppler-utils for
@@ -97,6 +97,11 @@ bench-load: $(VENV)/.installed-bench
 
 bench-faults: $(VENV)/.installed-bench
 	$(PY) bench/load.py --faults
+
+# Every bench of bench/ at smoke size, in a few minutes: each runs and its checks hold (scripts/bench_smoke.py;
+# load.py's fault run on a PostgreSQL server of its own, on 127.0.0.1:18543, and gunicorn on 127.0.0.1:18565).
+bench-smoke: $(VENV)/.installed-bench $(VENV)/.installed-test system-deps
+	$(PY) scripts/bench_smoke.py
 
 # A consistent backup of the database named by DATABASE_URL (records, uploaded files, issued PDFs).
 backup: install
