@@ -4,10 +4,11 @@
     .venv/bin/python bench/load.py [--plates 100000] [--duration 60] [--users 50] [--faults]
     .venv/bin/python bench/load.py --smoke  # the fault run at smoke size: 1,000 plates, 8 users, 20 s
 
-1. Starts a PostgreSQL server of its own (a new cluster in bench/out/pg-load on
-   127.0.0.1:18543, stopped at the end), so that restarting it touches nobody's
-   server; or, with ``--database-url``, uses that database (flushed first; with
-   ``--faults`` its server, the machine's, is restarted with pg_ctlcluster).
+1. Starts a PostgreSQL server of its own (a new cluster on 127.0.0.1:18543,
+   removed at the end, its log in bench/out/load-postgres.log), so that
+   restarting it touches nobody's server; or, with ``--database-url``, uses
+   that database (flushed first; with ``--faults`` its server, the machine's,
+   is restarted with pg_ctlcluster).
    Seeds it with the production settings: the demo's laboratory
    (``load_demo``: a configuration, equipment and people as the test suite's
    production site has them), ``seed_lab`` (10,000 cameras, 100,000 plates),
@@ -106,7 +107,7 @@ def main():
         (OUT / name).unlink(missing_ok=True)
     postgres = None
     if options.database_url is None:
-        postgres = Postgres(OUT / "pg-load", options.pg_port, "bench_load").start()
+        postgres = Postgres(options.pg_port, "bench_load", log=OUT / "load-postgres.log").start()
         options.database_url = postgres.url
     else:  # the machine's server: its role and this database made when missing
         subprocess.run(["bash", str(ROOT / "scripts" / "postgres-setup.sh")], check=True, stdout=subprocess.DEVNULL,
@@ -330,6 +331,7 @@ class Burst(threading.Thread):
         self.uploaders = [session(options, technicians[k % len(technicians)]) for k in self.uploads_k]
         self.signers = [session(options, name) for name in plan["signatories"]]
         self.uploads, self.issues, self.seconds = {}, {}, 0.0
+        self.answered = threading.Event()  # the first answer: the others are in flight (uploads wait on the plate)
 
     def run(self):
         barrier = threading.Barrier(len(self.uploaders) + len(self.to_sign))
@@ -345,10 +347,12 @@ class Burst(threading.Thread):
                         "csrfmiddlewaretoken": client.cookies.get("csrftoken")}).status_code
             except requests.RequestException:
                 self.uploads[k] = None
+            self.answered.set()
 
         def sign(client, calibration):
             barrier.wait()
             self.issues[calibration] = issue(self.options, client, calibration)
+            self.answered.set()
 
         threads = [threading.Thread(target=upload, args=pair) for pair in zip(self.uploads_k, self.uploaders)]
         threads += [threading.Thread(target=sign, args=pair) for pair in zip(self.signers, self.to_sign)]
@@ -381,18 +385,21 @@ class Probe(threading.Thread):
             self.samples.append((time.monotonic(), found))
             time.sleep(max(0.0, 0.1 - (time.monotonic() - t)))
 
-    def outages(self, since: float, until: float) -> list[tuple[float, float, str]]:
-        """The runs of probes not answered 200 between ``since`` and ``until``: (start in s after ``since``,
-        seconds, what they were)."""
+    def outages(self, since: float, until: float) -> list[tuple[float, float]]:
+        """The runs of probes answered otherwise than 200 or not at all (a queue longer than 2 s apart) between
+        ``since`` and ``until``: (start in s after ``since``, seconds)."""
         found, run = [], []
         for t, what in [*self.samples, (float("inf"), "ok")]:
-            if since <= t < until and what != "ok":
-                run.append((t, what))
-            elif run:
-                found.append((run[0][0] - since, run[-1][0] - run[0][0] + 0.1,
-                              "/".join(sorted({kind for _, kind in run}))))
+            if since <= t < until and what not in ("ok", "slow"):
+                run.append(t)
+            elif run and what != "slow":
+                found.append((run[0] - since, run[-1] - run[0] + 0.1))
                 run = []
         return found
+
+    def slow(self, since: float, until: float) -> float:
+        """Seconds of probes between ``since`` and ``until`` that waited more than 2 s (a busy server)."""
+        return sum(2.0 for t, what in self.samples if since <= t < until and what == "slow")
 
 
 def run(options, plan, server) -> dict:
@@ -430,7 +437,7 @@ def run(options, plan, server) -> dict:
         done = burst(0)  # no fault: every answer as it should be
         at(2 / 4, after=done + 1)
         bursts[1].start()
-        time.sleep(0.3)  # the burst in flight
+        bursts[1].answered.wait(timeout=60)  # the rest of the burst in flight
         victim, busy = busy_worker(server)
         killed_at = time.monotonic()
         os.kill(victim, signal.SIGKILL)
@@ -445,7 +452,7 @@ def run(options, plan, server) -> dict:
         outcome["worker"] = {"pid": victim, "busy": busy, "respawned_s": respawned, "at": killed_at}
         at(3 / 4, after=time.monotonic() + 1)
         bursts[2].start()
-        time.sleep(0.3)
+        bursts[2].answered.wait(timeout=60)
         restarted_at = time.monotonic()
         outcome["postgres"] = {"restart_command_s": restart_postgres(options), "at": restarted_at}
         bursts[2].join()
@@ -508,8 +515,9 @@ def report(options, plan, outcome) -> list[str]:
     probe = outcome["probe"]
 
     def outages(since, until):
-        found = probe.outages(since, until)
-        return ", ".join(f"{seconds:.1f} s ({what}) from +{begun:.1f} s" for begun, seconds, what in found) or "never"
+        found = ", ".join(f"{seconds:.1f} s from +{begun:.1f} s" for begun, seconds in probe.outages(since, until))
+        slow = probe.slow(since, until)
+        return (found or "never") + (f" (and waited over 2 s for {slow:.0f} s: a busy server)" if slow else "")
 
     if options.faults:
         worker, postgres = outcome["worker"], outcome["postgres"]

@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -113,12 +114,13 @@ def plain_http_cookie_jar():
 
 
 class Postgres:
-    """A PostgreSQL server of the bench's own: a new cluster in ``folder`` on 127.0.0.1:``port`` (trust, for the
-    scratch role ``bench``), so that a bench may restart it without touching the machine's server or anybody's
-    test run on it. Run as root, the server runs as the ``postgres`` user (initdb refuses root)."""
+    """A PostgreSQL server of the bench's own: a new cluster in a temporary folder on 127.0.0.1:``port`` (trust,
+    for the scratch role ``bench``), so that a bench may restart it without touching the machine's server or
+    anybody's test run on it; removed when stopped, its log kept as ``log``. Run as root, the server runs as the
+    ``postgres`` user (initdb refuses root), in a folder that user may reach wherever the clone is."""
 
-    def __init__(self, folder: Path, port: int, database: str):
-        self.folder, self.port, self.database = folder, port, database
+    def __init__(self, port: int, database: str, log: Path):
+        self.port, self.database, self.log = port, database, log
         self.url = f"postgres://bench@127.0.0.1:{port}/{database}"
         found = shutil.which("initdb")
         if found is None:
@@ -131,14 +133,13 @@ class Postgres:
             sys.exit("PostgreSQL's server programs (initdb, pg_ctl) are not installed: apt-get install postgresql")
         self.bin = Path(found).resolve().parent
         self.as_postgres = ["runuser", "-u", "postgres", "--"] if os.getuid() == 0 else []
+        self.folder = None
 
-    def _run(self, *command: str, **kwargs):
-        return subprocess.run([*self.as_postgres, *command], check=True, stdout=subprocess.DEVNULL, **kwargs)
+    def _run(self, *command: str):
+        subprocess.run([*self.as_postgres, *command], check=True, stdout=subprocess.DEVNULL)
 
     def start(self) -> "Postgres":
-        self.stop(quiet=True)
-        shutil.rmtree(self.folder, ignore_errors=True)
-        self.folder.mkdir(parents=True)
+        self.folder = Path(tempfile.mkdtemp(prefix=f"bench-pg-{self.port}-"))
         if self.as_postgres:
             shutil.chown(self.folder, "postgres", "postgres")
         data = self.folder / "data"
@@ -160,10 +161,14 @@ class Postgres:
                   "-m", "fast", "-w", "-t", "60", action)
         return time.monotonic() - started
 
-    def stop(self, quiet=False) -> None:
-        if (self.folder / "data" / "postmaster.pid").exists():
-            try:
+    def stop(self) -> None:
+        if self.folder is None:
+            return
+        try:
+            if (self.folder / "data" / "postmaster.pid").exists():
                 self.pg_ctl("stop")
-            except subprocess.CalledProcessError:
-                if not quiet:
-                    raise
+        finally:
+            if (self.folder / "server.log").exists():
+                shutil.copyfile(self.folder / "server.log", self.log)
+            shutil.rmtree(self.folder, ignore_errors=True)
+            self.folder = None
