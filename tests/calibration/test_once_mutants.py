@@ -1,5 +1,5 @@
 """What the one-time tokens promise, each held by a test that fails when the promise is broken (the mutants of
-calibration/once.py that its page tests let through: scripts/mutate.py).
+common/once.py that its page tests let through: scripts/mutate.py).
 
 The token's request is the form's post as the views read it (``once.refusal`` and ``once.release`` are all the
 views call); the cache is the shared one of the servers (the database's), its clock set by the test."""
