@@ -185,3 +185,15 @@ def test_a_service_no_other_service_calls_opens_its_transaction_durable():
     assert len(outermost) >= 15
     assert [name for name, blocks in outermost.items() if blocks[0] != "transaction.atomic(durable=True)"] == []
     assert [name for name, blocks in opening.items() if name in called and "durable=True" in " ".join(blocks)] == []
+
+
+def test_the_map_names_every_app_and_module():
+    """docs/ARCHITECTURE.md names each top-level module of every app, of the services and of the core."""
+    text = (ROOT / "docs" / "ARCHITECTURE.md").read_text()
+    folders = [*APPS, "calibration/services", "calibration/reduction", "calibration/reduction/adjustment"]
+    missing = [f"{folder}/{m.name}" for folder in folders for m in pkgutil.iter_modules([str(ROOT / folder)])
+               if m.name not in {"migrations", "management", "templatetags", "demo", "settings"}
+               and f"`{m.name}`" not in text and f"`{m.name}/`" not in text]
+    assert missing == []
+    assert all(f"**{app}/**" in text for app in APPS)
+    assert len(text.splitlines()) <= 200
