@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from django.db import connection
 
-from tests.servers import ROOT, production_environment, server_test
+from tests.servers import ROOT, production_environment
 
 # The last commit before the move: its code makes the database, ours migrates it.
 BEFORE_THE_MOVE = "11701db4f98fbe8a8e8872c28750c100f5313cbd"
@@ -81,7 +81,8 @@ def _digest(rows) -> str:
     return hashlib.sha256(repr(rows).encode()).hexdigest()
 
 
-@server_test
+# slow (subprocesses), but no server: it runs beside the servers' worker, not after it
+@pytest.mark.slow
 @pytest.mark.django_db
 def test_a_database_made_before_the_move_migrates_with_every_row_and_still_verifies(tmp_path):
     old_tree = _tree_at(BEFORE_THE_MOVE, tmp_path / "before")
