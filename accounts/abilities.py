@@ -9,7 +9,7 @@ the same abilities again inside their transactions.
 
 from dataclasses import dataclass
 
-from accounts.permissions import has_role, held_back, role_required
+from accounts.permissions import has_role, held_back, role_required, roles_of
 from accounts.roles import ACTION_ROLES, ROLE_WORK
 
 
@@ -71,6 +71,14 @@ def authorised(user, work: str) -> Ability:
                        "(four eyes): it holds once confirmed on the staff page.")
     return refused(f"You are not authorised to {WORK_NAMES[work]} on {today:%Y-%m-%d}: a lab administrator "
                    "records the authorisation, with its dates, on the staff page.")
+
+
+def authorised_for(user, action: str) -> Ability:
+    """The authorisation in force today of the work an action's role does ("issue": a signatory's, to sign;
+    "revise": a technician's or a signatory's, whichever the user holds), by the one table of roles."""
+    roles = [role for role in ACTION_ROLES[action] if role in ROLE_WORK]
+    held = [role for role in roles if role in roles_of(user)] or roles
+    return authorised(user, ROLE_WORK[held[0]])
 
 
 def _only(action: str) -> str:

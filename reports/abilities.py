@@ -7,7 +7,7 @@ ability is allowed, and the reason when the user can act on it).
 
 from django.conf import settings
 
-from accounts.abilities import ALLOWED, Ability, authorised, may, refused
+from accounts.abilities import ALLOWED, Ability, authorised_for, may, refused
 from calibration.models import Calibration, FiducialFile, Reduction, RTable, Specification
 from calibration.selectors import calibration_summary
 from calibration.services import EDITED, change_calibration
@@ -76,7 +76,7 @@ def submit(user, calibration: Calibration) -> Ability:
                               f"{calibration.get_status_display().lower()}.")
     if not (role := may(user, "calibration")):
         return role if role.actionable else Ability(False, "Only a technician submits a calibration for review.")
-    if not (work := authorised(user, "reduce")):
+    if not (work := authorised_for(user, "calibration")):
         return work
     summary = calibration_summary(calibration)
     if not summary.plates or any(p.reduction is None for p in summary.plates):
@@ -90,7 +90,7 @@ def review(user, calibration: Calibration, known_contributors: set[int] | None =
         return Ability(False, "Only a submitted calibration can be reviewed.")
     if not (role := may(user, "review")):
         return role if role.actionable else Ability(False, "Only a reviewer reviews a calibration.")
-    if not (work := authorised(user, "review")):
+    if not (work := authorised_for(user, "review")):
         return work
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
         return refused("You measured, reduced or changed this calibration; another reviewer must review it.")
@@ -103,7 +103,7 @@ def decide_model_check(user, calibration: Calibration, known_contributors: set[i
         return Ability(False, "The decision on the model check is taken before the calibration is accepted.")
     if not (role := may(user, "review")):
         return role if role.actionable else Ability(False, "Only a reviewer decides on a failed model check.")
-    if not (work := authorised(user, "review")):
+    if not (work := authorised_for(user, "review")):
         return work
     if user.pk in (known_contributors if known_contributors is not None else contributors(calibration)):
         return refused("You measured, reduced or changed this calibration; another reviewer must decide.")
@@ -123,7 +123,7 @@ def sign(user) -> Ability:
     """Sign a certificate (issue or amend): a signatory's, while the laboratory's address is set."""
     if not (role := may(user, "issue")):
         return role if role.actionable else Ability(False, "Only a signatory issues certificates.")
-    if not (work := authorised(user, "sign")):
+    if not (work := authorised_for(user, "issue")):
         return work
     return lab_address()
 

@@ -7,6 +7,7 @@ enough to see whole.
 """
 
 import ast
+import pickle
 import pkgutil
 import shutil
 import subprocess
@@ -29,6 +30,16 @@ WRITERS = {
 }
 # The longest function of the numerical core, from its def line to its last line, docstring included (#32).
 MAX_CORE_FUNCTION_LINES = 60
+
+
+def parse(path: Path) -> ast.Module:
+    """A module's syntax tree, parsed in a child Python: CPython 3.11 keeps one recursion counter for the AST
+    of every thread (gh-106905), and a server thread of another test importing a module while this one parses
+    can leave it unbalanced ("AST constructor recursion depth mismatch")."""
+    done = subprocess.run([sys.executable, "-c", "import ast, pickle, sys; sys.stdout.buffer.write(pickle.dumps("
+                           "ast.parse(open(sys.argv[1], encoding='utf-8').read(), sys.argv[1])))", str(path)],
+                          capture_output=True, check=True, timeout=60)
+    return pickle.loads(done.stdout)
 
 
 def lint_imports(cwd: Path) -> subprocess.CompletedProcess:
@@ -72,7 +83,7 @@ def test_the_core_contract_names_every_other_module_of_calibration():
 def _writes(path: Path, root: Path = ROOT) -> list[str]:
     """``.save()``, ``.create()``, ... calls in a module; ``update`` only on a query (``objects``, ``filter``)."""
     found = []
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in ast.walk(parse(path)):
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr in WRITES:
             receiver = ast.unparse(node.func.value)
             if node.func.attr == "update" and not any(w in receiver for w in ("objects", "filter(", "all(")):
@@ -138,7 +149,7 @@ def _long_functions(package: Path, root: Path = ROOT) -> list[str]:
     """The functions and methods under ``package`` longer than MAX_CORE_FUNCTION_LINES."""
     found = []
     for path in sorted(package.rglob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        for node in ast.walk(parse(path)):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 length = node.end_lineno - node.lineno + 1
                 if length > MAX_CORE_FUNCTION_LINES:
@@ -166,7 +177,7 @@ def _services() -> dict[str, ast.FunctionDef]:
     for where in SERVICE_MODULES:
         paths = sorted((ROOT / where).glob("*.py")) if (ROOT / where).is_dir() else [ROOT / where]
         for path in paths:
-            found.update({n.name: n for n in ast.parse(path.read_text()).body if isinstance(n, ast.FunctionDef)})
+            found.update({n.name: n for n in parse(path).body if isinstance(n, ast.FunctionDef)})
     return found
 
 

@@ -21,8 +21,12 @@
   input.addEventListener("change", show);
   // back to the page from the browser's history: the files were sent, the picker starts empty again
   // (from the back-forward cache, or a reload whose form the browser refilled: either way it was sent)
-  window.addEventListener("pageshow", () => {
-    input.value = "";
-    show();
+  // Only then: on a first visit, files chosen before the page has finished loading stay chosen.
+  window.addEventListener("pageshow", (event) => {
+    const navigation = performance.getEntriesByType("navigation")[0];
+    if (event.persisted || (navigation && ["back_forward", "reload"].includes(navigation.type))) {
+      input.value = "";
+      show();
+    }
   });
 })();

@@ -13,7 +13,7 @@ from django.core.cache.backends import base as cache_base
 from django.core.cache.backends import db as cache_db
 from django.test import RequestFactory
 
-from calibration import once
+from common import once
 
 
 def post(token: str):

@@ -42,8 +42,11 @@ def pdf_signer(key, certificate, chain=()):
 
 
 def sign(pdf: bytes, signer, subfilter=fields.SigSeedSubFilter.PADES) -> bytes:
+    """``pdf`` signed (outside any event loop a browser test of the same worker may have left running)."""
+    from reports.signing import outside_any_loop
+
     out = io.BytesIO()
-    signers.sign_pdf(IncrementalPdfFileWriter(io.BytesIO(pdf)), signers.PdfSignatureMetadata(
+    outside_any_loop(signers.sign_pdf, IncrementalPdfFileWriter(io.BytesIO(pdf)), signers.PdfSignatureMetadata(
         field_name="Signature", md_algorithm="sha256", subfilter=subfilter), signer=signer, output=out)
     return out.getvalue()
 

@@ -49,7 +49,9 @@ def roots():
 
 
 def check(data: bytes, roots) -> Examination:
-    return Examination.from_dict(examination.examine_file(data, roots))
+    """As the confined child examines a file: in a thread of its own, with no event loop running (pyHanko's
+    validation runs one; a browser test of the same worker may have left its own running)."""
+    return Examination.from_dict(signing.outside_any_loop(examination.examine_file, data, roots))
 
 
 def tree(data: bytes):
