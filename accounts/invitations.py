@@ -2,6 +2,8 @@
 token), mailed to the invitee alone. The one who invites never sees it, so an administrator cannot invite a
 puppet account and use it (ISO/IEC 17025 6.2: nobody authorises themselves)."""
 
+import smtplib
+
 from django.conf import settings
 from django.contrib.auth.tokens import default_token_generator
 from django.core.mail import send_mail
@@ -27,3 +29,20 @@ def send_invitation(request, user) -> None:
                  f"{days:g} day{'s' if days != 1 else ''}):\n\n{set_password_link(request, user)}\n\n"
                  "If you did not expect this, ignore this mail.\n"),
         from_email=settings.DEFAULT_FROM_EMAIL, recipient_list=[user.email], fail_silently=False)
+
+
+class NotMailed(Exception):
+    """The invitation could not be mailed (the mail server refused or could not be reached)."""
+
+
+def mailer(request):
+    """What the services call to mail an invitation from this request's site, last in their transaction; a
+    mail that cannot be sent raises NotMailed (which undoes the account)."""
+    def invite(user) -> None:
+        try:
+            send_invitation(request, user)
+        except (OSError, smtplib.SMTPException) as error:
+            raise NotMailed(f"the invitation to {user.email or 'the account'} could not be mailed ({error}): "
+                            "nothing was saved. Check the mail settings (EMAIL_HOST, README \"Production\") and "
+                            "invite again.") from error
+    return invite

@@ -41,10 +41,12 @@ def token_revoke(*, token: ApiToken, user) -> None:
 
 
 def account_create(*, username: str, roles: tuple[str, ...] = (), password: str | None = None, email: str = "",
-                   first_name: str = "", last_name: str = "", title: str = "", user=None) -> User:
+                   first_name: str = "", last_name: str = "", title: str = "", user=None, invitation=None) -> User:
     """A lab account with its roles (groups) and, for a signatory, the title their certificates print;
     without ``password`` none is usable until one is chosen. ``user`` invites it (None: the command line); the
-    work of its roles is granted by ``user`` and holds once a second administrator confirms it."""
+    work of its roles is granted by ``user`` and holds once a second administrator confirms it.
+    ``invitation(account)`` mails the link to choose a password, last in the transaction: when the mail cannot
+    be sent it raises, and no account is left behind that nobody was told of."""
     with transaction.atomic():
         account = User.objects.create_user(username, email=email, password=password, first_name=first_name,
                                            last_name=last_name)
@@ -57,6 +59,8 @@ def account_create(*, username: str, roles: tuple[str, ...] = (), password: str 
         _authorise_roles(account, roles, (), user)
         events.record(EventKind.RECORD, user=user, obj=account, data={
             "action": "created", "username": username, "roles": list(roles)})
+        if invitation is not None:
+            invitation(account)
     return account
 
 

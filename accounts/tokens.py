@@ -30,7 +30,9 @@ def token_ttl() -> timedelta:
 def digest_of(key: str) -> str:
     """The key's HMAC-SHA256 under the server's secret (SECRET_KEY, which the database never holds): a row
     written by hand with a digest of a key of one's choosing authenticates nothing."""
-    return salted_hmac("accounts.tokens.api-token", key, algorithm="sha256").hexdigest()
+    # the salt every stored digest was made with (named after the module that first held it): changed, every
+    # token issued before would stop authenticating
+    return salted_hmac("calibration.tokens.api-token", key, algorithm="sha256").hexdigest()
 
 
 def _owner_of(key: str) -> int | None:

@@ -4,6 +4,7 @@ Same services and selectors as the pages. A refused file answers 400 with
 ``{"errors": [{"file": ..., "line": ..., "message": ...}]}`` and saves nothing.
 """
 
+import math
 from decimal import Decimal
 
 from django.core.exceptions import ValidationError as DjangoValidationError
@@ -24,6 +25,7 @@ from calibration import reduction as core
 from calibration import selectors, services
 from calibration.certificates import NotCertifiable, certified_figures, readiness
 from calibration.models import Calibration, Camera, Customer, Plate, Reduction
+from calibration.reduction.adjustment.stated import CONFIGURATION, stated_by
 from common.clients import client_address
 from common.parsers import StrictJSONParser
 from equipment.models import Calibrator
@@ -333,6 +335,21 @@ class ConfigurationSerializer(serializers.Serializer):
 
     validate = CalibratorSerializer.validate
 
+    def get_fields(self):
+        """And the inputs a configuration states, as the core declares them (calibration.reduction's INPUTS);
+        one left out is the laboratory's setting."""
+        fields = super().get_fields()
+        for spec in stated_by(CONFIGURATION):
+            fields[spec.name] = serializers.FloatField(
+                required=False, allow_null=True, default=None, min_value=spec.minimum, max_value=spec.maximum,
+                validators=[_finite], help_text=f"{spec.meaning}; empty: the laboratory's setting")
+        return fields
+
+
+def _finite(value) -> None:
+    if value is not None and not math.isfinite(value):
+        raise serializers.ValidationError("A finite number is required.")
+
 
 def certificate_of(data: dict) -> dict:
     """The calibrator's own certificate from an upload's fields (its file kept as received)."""
@@ -363,7 +380,8 @@ class CalibratorConfigurations(generics.GenericAPIView):
             services.calibrator_configuration_create(
                 calibrator=calibrator, file=uploaded(data["file"]), traceability=data["traceability"],
                 calibrated_on=data["calibrated_on"], calibration_due=data["calibration_due"], user=request.user,
-                certificate=certificate_of(data))
+                certificate=certificate_of(data),
+                uncertainties={spec.name: data[spec.name] for spec in stated_by(CONFIGURATION)})
         except services.UploadRejected as error:
             return rejected(error.errors)
         except DjangoValidationError as error:

@@ -24,7 +24,7 @@ from simple_history.models import HistoricalRecords
 
 from calibration import reduction as core
 from common.files import ReceivedFile
-from equipment.models import CalibratorConfiguration, Equipment
+from equipment.models import CalibratorConfiguration, Equipment, bounded
 
 
 class Customer(models.Model):
@@ -89,7 +89,7 @@ class Camera(models.Model):
     format = models.CharField(max_length=50, blank=True, validators=[validate_camera_format],
                               help_text="width x height in mm, e.g. 230 x 230 mm")
     platen_flatness_mm = models.FloatField(
-        null=True, blank=True, validators=[MinValueValidator(0.0)],
+        null=True, blank=True, validators=bounded("platen_flatness_mm"),
         help_text="Standard uncertainty of the platen's flatness as recorded for this camera (mm): one dome "
                   "common to every plate of its calibrations. Empty: the laboratory's LAB_PLATEN_FLATNESS_MM.")
     platen_flatness_evidence = models.CharField(

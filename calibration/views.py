@@ -14,7 +14,7 @@ from django.views.decorators.http import require_POST
 
 from accounts import services as account_services
 from accounts.abilities import action_required
-from accounts.invitations import send_invitation
+from accounts.invitations import NotMailed, mailer
 from accounts.models import Authorisation
 from accounts.permissions import staff_required
 from accounts.roles import STAFF_ROLES
@@ -661,10 +661,14 @@ def staff_accounts(request):
     if not form.is_valid():
         return _staff_page(request, form, status=400)
     data = form.cleaned_data
-    account = account_services.account_create(
-        username=data["username"], roles=tuple(data["roles"]), email=data["email"], first_name=data["first_name"],
-        last_name=data["last_name"], title=data["title"], user=request.user)
-    send_invitation(request, account)
+    try:
+        account = account_services.account_create(
+            username=data["username"], roles=tuple(data["roles"]), email=data["email"],
+            first_name=data["first_name"], last_name=data["last_name"], title=data["title"], user=request.user,
+            invitation=mailer(request))
+    except NotMailed as refused:
+        form.add_error(None, str(refused))
+        return _staff_page(request, form, status=503)
     messages.success(request, f"Invited {account.username}: the link to choose a password was mailed to "
                               f"{account.email}, to them alone.")
     return redirect("calibration:staff")

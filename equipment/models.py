@@ -2,6 +2,8 @@
 calibrator file, as received), the comparators and thermometers, and their calibration certificates and due
 dates (ISO/IEC 17025 6.4, 6.5). The tables keep the names they had in the records app (issue #32)."""
 
+import math
+
 from django.conf import settings
 from django.core.exceptions import ValidationError
 from django.core.validators import MaxValueValidator, MinValueValidator
@@ -10,7 +12,7 @@ from django.db.models import Q
 from django.urls import reverse
 from simple_history.models import HistoricalRecords
 
-from calibration.reduction.adjustment.stated import CONFIGURATION, stated_by
+from calibration.reduction.adjustment.stated import BY_NAME, CONFIGURATION, stated_by
 from common.files import ReceivedFile
 
 
@@ -32,11 +34,23 @@ class Calibrator(models.Model):
         return reverse("calibration:calibrator", args=[self.pk])
 
 
+def _finite(value) -> None:
+    if value is not None and not math.isfinite(value):
+        raise ValidationError("Enter a finite number.")
+
+
+def bounded(name: str) -> list:
+    """The validators of a stated input's field, from its declaration (calibration.reduction's ``INPUTS``):
+    finite, within its bounds (the adjustment refuses what they refuse)."""
+    spec = BY_NAME[name]
+    return [_finite, MinValueValidator(spec.minimum), MaxValueValidator(spec.maximum)]
+
+
 def _stated_inputs() -> type[models.Model]:
     """The fields of the inputs a calibrator configuration states (calibration.reduction's ``INPUTS``), each
     empty for the laboratory's setting (LAB_U_R_MM, ...; README, "Uncertainty")."""
-    fields = {spec.name: models.FloatField(null=True, blank=True, help_text=spec.meaning, validators=[
-        MinValueValidator(spec.minimum), MaxValueValidator(spec.maximum)]) for spec in stated_by(CONFIGURATION)}
+    fields = {spec.name: models.FloatField(null=True, blank=True, help_text=spec.meaning, validators=bounded(spec.name))
+              for spec in stated_by(CONFIGURATION)}
     meta = type("Meta", (), {"abstract": True})
     return type("StatedInputs", (models.Model,), {"__module__": __name__, "Meta": meta, **fields})
 
@@ -121,11 +135,11 @@ class EquipmentCertificate(ReceivedFile):
     calibrated_on = models.DateField()
     calibration_due = models.DateField()
     traceability = models.TextField(help_text="To what national standards its values are traceable, and how")
-    repeatability_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(1e-6)],
+    repeatability_mm = models.FloatField(null=True, blank=True, validators=bounded("u_r_mm"),
                                          help_text="A comparator's: standard uncertainty of one measured r (mm)")
-    scale_ppm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+    scale_ppm = models.FloatField(null=True, blank=True, validators=bounded("scale_ppm"),
                                   help_text="A comparator's: standard uncertainty of its scale (ppm)")
-    flatness_mm = models.FloatField(null=True, blank=True, validators=[MinValueValidator(0.0)],
+    flatness_mm = models.FloatField(null=True, blank=True, validators=bounded("flatness_mm"),
                                     help_text="A comparator's: standard uncertainty of its stage's flatness, "
                                               "per plate (mm)")
     created_at = models.DateTimeField(auto_now_add=True)

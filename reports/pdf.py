@@ -99,8 +99,8 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         })
     try:
         (certified, key), certified_error = certified_figures_and_key(calibration), ""
-    except NotCertifiable as reason:  # only a draft gets here: issuing refuses it first
-        (certified, key), certified_error = (None, None), str(reason)
+    except NotCertifiable as why:  # only a draft gets here: issuing refuses it first
+        (certified, key), certified_error = (None, None), str(why)
     url = verification_url(number, verification_key) if number else ""
     conditions = calibration_conditions(calibration, certified["cfl_mm"]["value"] if certified else None)
     return {

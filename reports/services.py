@@ -398,13 +398,17 @@ def verification_record(*, number: str, sha256: str, matched: Certificate | None
         "address": address})
 
 
-def customer_invite(*, customer, username: str, email: str = "", invited_by=None, password: str | None = None):
-    """A customer's account, without a password until they choose one through their invitation link."""
+def customer_invite(*, customer, username: str, email: str = "", invited_by=None, password: str | None = None,
+                    invitation=None):
+    """A customer's account, without a password until they choose one through their invitation link
+    (``invitation(user)``, mailed last in the transaction: when it cannot be sent, nothing is saved)."""
     with transaction.atomic(durable=True):
         user = account_create(username=username, email=email, password=password, roles=(CUSTOMER,), user=invited_by)
         membership = CustomerMembership.objects.create(user=user, customer=customer, invited_by=invited_by)
         events.record(EventKind.RECORD, user=invited_by, obj=membership, data={
             "action": "invited", "customer": customer.pk, "username": username, "email": email})
+        if invitation is not None:
+            invitation(user)
     return user
 
 

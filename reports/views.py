@@ -12,7 +12,7 @@ from django.urls import reverse
 from django.views.decorators.http import require_POST
 
 from accounts.abilities import action_required
-from accounts.invitations import send_invitation
+from accounts.invitations import NotMailed, mailer
 from accounts.permissions import staff_required
 from accounts.throttling import count_hit
 from calibration.forms import AccountInviteForm
@@ -181,9 +181,13 @@ def customer_invite(request, pk: int):
     customer = get_object_or_404(Customer, pk=pk)
     form = AccountInviteForm(request.POST if request.method == "POST" else None)
     if request.method == "POST" and form.is_valid():
-        user = services.customer_invite(customer=customer, username=form.cleaned_data["username"],
-                                        email=form.cleaned_data["email"], invited_by=request.user)
-        send_invitation(request, user)
+        try:
+            user = services.customer_invite(customer=customer, username=form.cleaned_data["username"],
+                                            email=form.cleaned_data["email"], invited_by=request.user,
+                                            invitation=mailer(request))
+        except NotMailed as refused:
+            form.add_error(None, str(refused))
+            return render(request, "reports/invite.html", {"customer": customer, "form": form}, status=503)
         messages.success(request, f"Invited {user.username}: the link to choose a password was mailed to "
                                   f"{user.email}, to them alone.")
         return redirect(customer)

@@ -96,6 +96,10 @@ def test_a_database_made_before_the_move_migrates_with_every_row_and_still_verif
                    SIGNING_CHAIN_FILE=str(tmp_path / "signing" / "chain.pem"))
         _manage(old_tree, env, "migrate", "--no-input")
         _manage(old_tree, env, "load_demo")
+        # an API token of a device, issued before the move, keeps working after it
+        key = _manage(old_tree, env, "shell", "-c", (
+            "from django.contrib.auth.models import User; from calibration.services import token_issue; "
+            "print(token_issue(user=User.objects.get(username='tech'))[1])")).splitlines()[-1]
         before = tables()
         assert len(before["reports_certificate"]) >= 1 and len(before["calibration_authorisation"]) >= 4
         assert len(before["calibration_calibrator"]) >= 1 and len(before["calibration_auditevent"]) > 100
@@ -118,6 +122,10 @@ def test_a_database_made_before_the_move_migrates_with_every_row_and_still_verif
             "CalibratorConfiguration.objects.count(), Collimator.objects.count(), Equipment.objects.count())"))
         assert counts.splitlines()[-1].split() == [str(len(before[f"calibration_{name}"])) for name in (
             "authorisation", "staffprofile", "calibrator", "calibratorconfiguration", "collimator", "equipment")]
+        owner = _manage(ROOT, env, "shell", "-c", (
+            "from accounts.tokens import HashedTokenAuthentication; "
+            f"print(HashedTokenAuthentication().authenticate_credentials({key!r})[0].username)"))
+        assert owner.splitlines()[-1] == "tech"
         # the audit chain, its seals and every issued certificate check as before the move
         assert "intact" in _manage(ROOT, env, "verify_audit").lower()
         _manage(ROOT, env, "reverify", "--all")

@@ -20,7 +20,9 @@ def content_types_follow(apps, schema_editor):
     for app, models in MOVED.items():
         for model in models:
             old = ContentType.objects.filter(app_label="calibration", model=model)
-            if not ContentType.objects.filter(app_label=app, model=model).exists():
+            if old.exists():  # a migrate of one app before may have made a new one: the old one (with the
+                # permissions and admin history that point to it) is the one kept
+                ContentType.objects.filter(app_label=app, model=model).delete()
                 old.update(app_label=app)
 
 

@@ -324,7 +324,15 @@ API_TOKEN_TTL_S = int(os.environ.get("API_TOKEN_TTL_S", str(8 * 3600)))
 # LAB_EXPANSION_PPM_PER_K, LAB_DECENTRING_MM, LAB_U_FIDUCIAL_MM (pointing a fiducial mark, per coordinate);
 # their defaults are the core's (calibration/reduction/adjustment/stated.py declares each).
 for _input in stated.INPUTS:
-    globals()[_input.setting] = float(os.environ.get(_input.setting, repr(_input.default)))
+    _text = os.environ.get(_input.setting, repr(_input.default))
+    try:
+        _value = float(_text)
+    except ValueError:
+        raise ImproperlyConfigured(f"{_input.setting} is not a number: {_text!r}") from None
+    if not (_input.minimum <= _value <= _input.maximum):  # NaN too
+        raise ImproperlyConfigured(f"{_input.setting} must be a number from {_input.minimum:g} to "
+                                   f"{_input.maximum:g} ({_input.unit}); got {_text!r}")
+    globals()[_input.setting] = _value
 # whether the laboratory states it (0 is then a statement, not the absence of one): readiness refuses a
 # calibration away from 20 degC whose expansion nobody states
 LAB_EXPANSION_STATED = "LAB_EXPANSION_PPM_PER_K" in os.environ

@@ -9,6 +9,7 @@ import math
 
 import pytest
 from django.conf import settings
+from django.core.exceptions import ValidationError
 from django.urls import reverse
 
 from audit import seals
@@ -42,9 +43,11 @@ def test_a_configuration_holds_a_bounded_field_for_each_input_it_states_and_its_
     for spec in stated_by(CONFIGURATION):
         field = CalibratorConfiguration._meta.get_field(spec.name)
         assert field.null and field.help_text == spec.meaning, spec.name
-        limits = {type(v).__name__: v.limit_value for v in field.validators}
+        limits = {type(v).__name__: v.limit_value for v in field.validators if hasattr(v, "limit_value")}
         assert limits == {"MinValueValidator": spec.minimum, "MaxValueValidator": spec.maximum}, spec.name
         assert spec.name in sealed, spec.name
+        with pytest.raises(ValidationError):  # not a number is no uncertainty
+            field.run_validators(math.nan)
     stated = {spec.name for spec in stated_by(CONFIGURATION)}
     assert {spec.name for spec in INPUTS} - stated == {spec.name for spec in (*stated_by(CAMERA),
                                                                             *stated_by(LABORATORY))}
@@ -88,3 +91,29 @@ def test_the_certificate_names_each_input_and_the_calibrator_page_shows_those_it
     page = client.get(reverse("calibration:calibrator", args=[lab_setup.calibrator_id])).content.decode()
     for spec in stated_by(CONFIGURATION):
         assert f"{spec.label} " in page.replace("&#x27;", "'"), spec.name
+
+
+def test_the_api_takes_each_input_a_configuration_states_and_refuses_one_out_of_bounds(lab_setup, people, seed_dir):
+    from django.core.files.uploadedfile import SimpleUploadedFile
+    from rest_framework.test import APIClient
+
+    from tests.factories import grant
+
+    api = APIClient()
+    api.force_authenticate(grant(people["tech"], "Lab administrator"))
+    url = reverse("api-calibrator-configurations", args=[lab_setup.calibrator_id])
+
+    def post(**values):
+        calibrator = SimpleUploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes(), "text/csv")
+        return api.post(url, {"file": calibrator, **values}, format="multipart")
+
+    count = CalibratorConfiguration.objects.count()
+    for name, value in (("u_r_mm", "nan"), ("u_r_mm", "abc"), ("scale_ppm", "1e9"), ("u_beta_deg", "-1"),
+                        ("expansion_ppm_per_k", "inf")):
+        response = post(**{name: value})
+        assert response.status_code == 400 and name in response.content.decode(), (name, value)
+    assert CalibratorConfiguration.objects.count() == count
+    given = {spec.name: (spec.minimum + spec.maximum) / 1e3 for spec in stated_by(CONFIGURATION)}
+    assert post(**{name: repr(value) for name, value in given.items()}).status_code == 201
+    made = CalibratorConfiguration.objects.latest()
+    assert {name: getattr(made, name) for name in given} == pytest.approx(given)

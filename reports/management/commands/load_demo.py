@@ -79,7 +79,8 @@ class Command(BaseCommand):
     def handle(self, *args, **options):
         if _loaded_whole():
             self.stdout.write("The demo laboratory is already loaded.")
-        elif Calibrator.objects.filter(serial=DEMO_CALIBRATOR_SERIAL).exists():
+        elif (Calibrator.objects.filter(serial=DEMO_CALIBRATOR_SERIAL).exists()
+              or User.objects.filter(username__in=[DEMO_SUPERUSER, *DEMO_USERS]).exists()):
             # each service commits on its own (its transaction is the outermost), so a load that stopped keeps
             # what it made: said, never taken for a demo
             raise CommandError("The demo laboratory was loaded in part: an earlier load stopped before its end. "
