@@ -60,7 +60,7 @@ serve: install
 
 # In parallel, one worker per core; the servers in subprocesses (marked slow) share one worker,
 # which prepares their site once (tests/calibration/conftest.py).
-PYTEST := $(PY) -m pytest -n auto --dist loadgroup
+PYTEST := $(PY) -m pytest -n auto --dist loadgroup --durations=25
 test: install-test system-deps
 	$(PYTEST)
 
