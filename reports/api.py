@@ -12,7 +12,7 @@ from rest_framework.views import APIView
 
 from accounts.permissions import is_lab_staff
 from calibration.models import Calibration, ModelCheckDecision
-from calibration.reduction.camera_model import FORMATS
+from calibration.reduction.camera_model import FORMATS, MAX_PIXEL_MM, MIN_PIXEL_MM
 from reports import selectors, services
 from reports.models import Certificate
 
@@ -116,9 +116,9 @@ class CertificateCameraModel(APIView):
 
     @extend_schema(
         parameters=[OpenApiParameter("format", str, enum=list(FORMATS), required=True),
-                    OpenApiParameter("pixel_mm", {"type": "number", "minimum": 0.001, "maximum": 1}, required=True,
-                                     description="The pixel size of the scan or digital back (mm), 0.001 to 1, "
-                                                 "e.g. 0.012"),
+                    OpenApiParameter("pixel_mm", {"type": "number", "minimum": MIN_PIXEL_MM, "maximum": MAX_PIXEL_MM},
+                                     required=True, description="The pixel size of the scan or digital back (mm), "
+                                                                f"{MIN_PIXEL_MM:g} to {MAX_PIXEL_MM:g}, e.g. 0.012"),
                     OpenApiParameter("revision", int, required=False)],
         responses={**{(200, media_type): OpenApiResponse(response=OpenApiTypes.STR, description=(
                        "The camera model file: " + " or ".join(f.description for f in FORMATS.values()

@@ -3,7 +3,7 @@
 from django import template
 
 from calibration.models import Calibration, ModelCheckDecision
-from calibration.reduction.camera_model import FORMATS
+from calibration.reduction.camera_model import FORMATS, MAX_PIXEL_MM, MIN_PIXEL_MM
 from reports import abilities, drafts
 from reports.certification import NotCertifiable, certified_figures
 from reports.models import WorkflowEvent
@@ -88,5 +88,6 @@ def camera_model_reason(certificate, audience: str = "") -> str:
 
 @register.simple_tag
 def camera_model_formats():
-    """The camera-model files a certificate gives, as registered (calibration.reduction.camera_model.FORMATS)."""
-    return list(FORMATS.values())
+    """The camera-model files a certificate gives, as registered (calibration.reduction.camera_model.FORMATS),
+    and the pixel sizes their fit takes."""
+    return {"formats": list(FORMATS.values()), "min_pixel_mm": f"{MIN_PIXEL_MM:g}", "max_pixel_mm": f"{MAX_PIXEL_MM:g}"}

@@ -184,6 +184,8 @@ def test_a_format_is_one_registration_the_pages_the_api_its_schema_and_the_readm
     operation = next(op["get"] for path, op in schema["paths"].items() if path.endswith("/camera-model"))
     assert sorted(next(p for p in operation["parameters"] if p["name"] == "format")["schema"]["enum"]) == sorted(
         camera_model.FORMATS)
+    pixel = next(p for p in operation["parameters"] if p["name"] == "pixel_mm")["schema"]
+    assert (pixel["minimum"], pixel["maximum"]) == (camera_model.MIN_PIXEL_MM, camera_model.MAX_PIXEL_MM)
 
     def plain(setup):  # a format of one registration: its fit writes the principal distance in pixels
         return camera_model.Fit("plain", "plain", setup.width, setup.height, {"f": setup.f_px}, 0.0, 0.0,
@@ -194,6 +196,7 @@ def test_a_format_is_one_registration_the_pages_the_api_its_schema_and_the_readm
     client.force_login(people["reviewer"])
     page = client.get(certificate.calibration.get_absolute_url()).content.decode()
     assert '<option value="plain">Plain text (f)</option>' in page
+    assert f'min="{camera_model.MIN_PIXEL_MM:g}" max="{camera_model.MAX_PIXEL_MM:g}"' in page
     response = staff.get(reverse("api-certificate-camera-model", args=[certificate.number]),
                          {"format": "plain", "pixel_mm": "0.01"})
     assert response.status_code == 200 and response["Content-Type"] == "text/plain; charset=utf-8"
