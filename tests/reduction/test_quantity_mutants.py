@@ -59,3 +59,12 @@ def test_a_region_along_minus_30_degrees_points_there():
     rotation = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
     region = region_95(rotation @ np.diag([4e-6, 1e-6]) @ rotation.T, None)
     assert region["orientation_deg"] == pytest.approx(150.0, abs=1e-9) and region["correlation"] < 0
+
+
+@pytest.mark.parametrize("variances", [(0.0, 1e-6), (1e-6, 0.0), (0.0, 0.0)])
+def test_a_region_with_a_coordinate_held_fixed_states_no_correlation(variances):
+    """A coordinate without variance (held fixed by the adjustment) correlates with nothing: 0, not 0/0."""
+    region = region_95(np.diag(variances), None)
+    assert region["correlation"] == 0.0
+    assert sorted(region["semi_axes_mm"]) == pytest.approx(sorted(math.sqrt(stats.chi2.ppf(0.95, 2) * v)
+                                                                  for v in variances))
