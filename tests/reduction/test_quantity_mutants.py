@@ -68,3 +68,12 @@ def test_a_region_with_a_coordinate_held_fixed_states_no_correlation(variances):
     assert region["correlation"] == 0.0
     assert sorted(region["semi_axes_mm"]) == pytest.approx(sorted(math.sqrt(stats.chi2.ppf(0.95, 2) * v)
                                                                   for v in variances))
+
+
+def test_a_region_of_two_fully_correlated_coordinates_is_a_line_not_an_error():
+    """Rounding makes the smaller eigenvalue of this rank-1 covariance -4e-22: the region is a segment (its
+    minor semi-axis 0), not the square root of a negative number."""
+    covariance = np.array([[9e-6, 6e-6], [6e-6, 4e-6]])
+    region = region_95(covariance, None)
+    assert region["semi_axes_mm"] == pytest.approx([math.sqrt(stats.chi2.ppf(0.95, 2) * 13e-6), 0.0], abs=1e-12)
+    assert region["correlation"] == pytest.approx(1.0)
