@@ -107,7 +107,8 @@ TARGETS = [
     # the F test of the 2-theta term at its 1 % level (which distortion model a certificate states)
     T("calibration/reduction/adjustment/selection.py", ("choose_model", "_test_asymmetry", "_nested_test",
                                                         "_chi2_without"),
-      ("tests/reduction/test_adjustment.py::test_the_radial_model_is_kept_when_the_test_does_not_ask_for_more",
+      ("tests/reduction/test_f_test_mutants.py",
+       "tests/reduction/test_adjustment.py::test_the_radial_model_is_kept_when_the_test_does_not_ask_for_more",
        "tests/reduction/test_adjustment.py::test_noise_free_asymmetric_lens_is_found_by_the_test_and_given_back",
        "tests/reduction/test_systematics.py::test_the_f_test_rejects_the_radial_model_of_a_radial_lens_at_its_level")),
     # the coverage statements: k from the effective degrees of freedom, the 95 % interval and region
@@ -130,6 +131,10 @@ TARGETS = [
 
 # -- survivors no test can kill: (path, function, operator, the source line as written, reason) -------------
 EQUIVALENT = [
+    ("calibration/reduction/adjustment/selection.py", "_nested_test", "ReplaceComparisonOperator_Lt_LtE",
+     "rejects = bool(p_value < MODEL_TEST_LEVEL)",
+     "< and <= differ only at a p-value of exactly 0.01, which the F distribution's survival function of a "
+     "statistic computed from measured residuals does not return"),
     ("calibration/reduction/readers.py", "_check_focal_spread", "ReplaceComparisonOperator_Gt_GtE",
      "if spread > MAX_FOCAL_SPREAD:",
      "a spread of exactly 5.000...% (a float r / tan(beta) against the median) is met by no table that can be "
