@@ -59,6 +59,9 @@ def test_no_degrees_of_freedom_left_is_no_test():
     assert none_left["sigma0_with_asymmetry"] is None and none_left["sigma0_radial"] == pytest.approx(0.5 ** 0.5)
     one_left = _nested_test(model(8, 5), solution(2.0), model(8, 7), solution(0.5))
     assert one_left["sigma0_with_asymmetry"] == pytest.approx(math.sqrt(0.5)) and one_left["dof"] == [2, 1]
+    assert one_left["statistic"] == pytest.approx(1.5 / 2 / 0.5) and one_left["p_value"] is not None
+    radial_one = _nested_test(model(6, 5), solution(2.0), model(6, 7), solution(0.5))
+    assert radial_one["sigma0_radial"] == pytest.approx(math.sqrt(2.0))
     narrow_none = _nested_test(model(5, 5), solution(1.0), model(5, 7), solution(0.5))
     assert narrow_none["sigma0_radial"] is None
 
@@ -73,6 +76,10 @@ def test_noise_free_data_reject_the_radial_model_only_where_it_misses():
     many = 10 ** 18
     edge = _nested_test(model(many, 5), solution(4.0), model(many, 7), solution(1.0))
     assert edge["statistic"] == 0.0 and edge["p_value"] == 1.0
+    # the radial model's chi2 at its own threshold (1e-12 n) counts as a fit
+    trillion = 10 ** 12
+    fits_at_edge = _nested_test(model(trillion, 5), solution(1.0), model(trillion, 7), solution(0.0))
+    assert fits_at_edge["statistic"] == 0.0 and not fits_at_edge["rejects_radial"]
 
 
 def test_the_chi_squared_without_readings_is_the_residuals_solved_again_without_them():
