@@ -4,7 +4,6 @@ Same services and selectors as the pages. A refused file answers 400 with
 ``{"errors": [{"file": ..., "line": ..., "message": ...}]}`` and saves nothing.
 """
 
-import math
 from decimal import Decimal
 
 from django.core.exceptions import ValidationError as DjangoValidationError
@@ -28,7 +27,7 @@ from calibration.models import Calibration, Camera, Customer, Plate, Reduction
 from calibration.reduction.adjustment.stated import CONFIGURATION, stated_by
 from common.clients import client_address
 from common.parsers import StrictJSONParser
-from equipment.models import Calibrator
+from equipment.models import Calibrator, finite
 
 ERRORS = inline_serializer("UploadErrors", fields={
     "errors": serializers.ListField(child=inline_serializer("UploadError", fields={
@@ -342,13 +341,8 @@ class ConfigurationSerializer(serializers.Serializer):
         for spec in stated_by(CONFIGURATION):
             fields[spec.name] = serializers.FloatField(
                 required=False, allow_null=True, default=None, min_value=spec.minimum, max_value=spec.maximum,
-                validators=[_finite], help_text=f"{spec.meaning}; empty: the laboratory's setting")
+                validators=[finite], help_text=f"{spec.meaning}; empty: the laboratory's setting")
         return fields
-
-
-def _finite(value) -> None:
-    if value is not None and not math.isfinite(value):
-        raise serializers.ValidationError("A finite number is required.")
 
 
 def certificate_of(data: dict) -> dict:

@@ -34,7 +34,8 @@ class Calibrator(models.Model):
         return reverse("calibration:calibrator", args=[self.pk])
 
 
-def _finite(value) -> None:
+def finite(value) -> None:
+    """A stated value is a finite number (NaN and infinity pass the bounds' comparisons)."""
     if value is not None and not math.isfinite(value):
         raise ValidationError("Enter a finite number.")
 
@@ -43,7 +44,7 @@ def bounded(name: str) -> list:
     """The validators of a stated input's field, from its declaration (calibration.reduction's ``INPUTS``):
     finite, within its bounds (the adjustment refuses what they refuse)."""
     spec = BY_NAME[name]
-    return [_finite, MinValueValidator(spec.minimum), MaxValueValidator(spec.maximum)]
+    return [finite, MinValueValidator(spec.minimum), MaxValueValidator(spec.maximum)]
 
 
 def _stated_inputs() -> type[models.Model]:

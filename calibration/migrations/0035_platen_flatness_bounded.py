@@ -16,11 +16,11 @@ class Migration(migrations.Migration):
         migrations.AlterField(
             model_name='camera',
             name='platen_flatness_mm',
-            field=models.FloatField(blank=True, help_text="Standard uncertainty of the platen's flatness as recorded for this camera (mm): one dome common to every plate of its calibrations. Empty: the laboratory's LAB_PLATEN_FLATNESS_MM.", null=True, validators=[equipment.models._finite, django.core.validators.MinValueValidator(0.0), django.core.validators.MaxValueValidator(1.0)]),
+            field=models.FloatField(blank=True, help_text="Standard uncertainty of the platen's flatness as recorded for this camera (mm): one dome common to every plate of its calibrations. Empty: the laboratory's LAB_PLATEN_FLATNESS_MM.", null=True, validators=[equipment.models.finite, django.core.validators.MinValueValidator(0.0), django.core.validators.MaxValueValidator(1.0)]),
         ),
         migrations.AlterField(
             model_name='historicalcamera',
             name='platen_flatness_mm',
-            field=models.FloatField(blank=True, help_text="Standard uncertainty of the platen's flatness as recorded for this camera (mm): one dome common to every plate of its calibrations. Empty: the laboratory's LAB_PLATEN_FLATNESS_MM.", null=True, validators=[equipment.models._finite, django.core.validators.MinValueValidator(0.0), django.core.validators.MaxValueValidator(1.0)]),
+            field=models.FloatField(blank=True, help_text="Standard uncertainty of the platen's flatness as recorded for this camera (mm): one dome common to every plate of its calibrations. Empty: the laboratory's LAB_PLATEN_FLATNESS_MM.", null=True, validators=[equipment.models.finite, django.core.validators.MinValueValidator(0.0), django.core.validators.MaxValueValidator(1.0)]),
         ),
     ]
