@@ -9,7 +9,7 @@ With nothing installed, a call refuses rather than showing a page without its fi
 
 from typing import Protocol
 
-from django.core.exceptions import ImproperlyConfigured
+from common.hooks import Hook
 
 
 class NotCertifiable(Exception):
@@ -26,18 +26,8 @@ class Certificates(Protocol):
     def conformity(self, calibration, certified: dict | None, conditions: dict): ...
 
 
-_certificates: Certificates | None = None
-
-
-def install(certificates: Certificates) -> None:
-    global _certificates
-    _certificates = certificates
-
-
-def _installed() -> Certificates:
-    if _certificates is None:
-        raise ImproperlyConfigured("No certificates are installed: INSTALLED_APPS must hold 'reports'")
-    return _certificates
+_installed = Hook("certificates", "reports")
+install = _installed.install
 
 
 def certified_figures(calibration) -> dict:

@@ -10,8 +10,9 @@ refuses rather than losing the event.
 
 from typing import Protocol
 
-from django.core.exceptions import ImproperlyConfigured
 from django.db import models
+
+from common.hooks import Hook
 
 
 class EventKind(models.TextChoices):
@@ -45,18 +46,8 @@ class EventLog(Protocol):
     def unsealed(self, obj) -> list[str]: ...
 
 
-_log: EventLog | None = None
-
-
-def install(log: EventLog) -> None:
-    global _log
-    _log = log
-
-
-def _installed() -> EventLog:
-    if _log is None:
-        raise ImproperlyConfigured("No audit log is installed: INSTALLED_APPS must hold 'audit'")
-    return _log
+_installed = Hook("audit log", "audit")
+install = _installed.install
 
 
 def record(kind: EventKind, *, user=None, username: str = "", obj=None, data: dict | None = None):

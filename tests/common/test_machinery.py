@@ -61,7 +61,7 @@ def test_the_client_is_what_the_nearest_trusted_proxy_saw(settings):
 
 
 def test_an_event_with_no_audit_log_installed_is_refused_not_lost(monkeypatch):
-    monkeypatch.setattr(events, "_log", None)
+    monkeypatch.setattr(events._installed, "installed", None)
     with pytest.raises(ImproperlyConfigured, match="No audit log is installed"):
         events.record(events.EventKind.RECORD, data={"action": "lost?"})
 
