@@ -5,6 +5,10 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 ADDR ?= 127.0.0.1:8000
+# Python keeps its compiled modules (__pycache__, ignored by git) even where the environment says not to:
+# every test worker, server and command in a subprocess otherwise compiles the project and the tests anew
+# (pytest's assertion rewriting alone is 3 s a process).
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: schemathesis run serve test test-postgres install install-test system-deps lint mutate bench bench-load bench-faults bench-smoke backup restore clean
 

@@ -18,9 +18,11 @@ SEED = factories.SEED
 
 
 @pytest.fixture(autouse=True)
-def media_root(settings, tmp_path):
-    """Each test stores its files in a folder of its own (the storage is a folder in tests)."""
-    settings.MEDIA_ROOT = tmp_path / "media"
+def media_root(request, settings, tmp_path):
+    """Each test stores its files in a folder of its own (the storage is a folder in tests); in a module of
+    one issued certificate (``certificate_world``), the world's folder."""
+    shared = _shared(request)
+    settings.MEDIA_ROOT = shared["media"] if shared else tmp_path / "media"
     return settings.MEDIA_ROOT
 
 
@@ -60,8 +62,43 @@ def seed_files():
 # --- the lab's people and records (tests/factories.py) ----------------------
 
 
+# A module whose tests each need an issued certificate, and do not change the stored files, shares one:
+#     pytestmark = pytest.mark.usefixtures("certificate_world")
+# Its tests then get the world's people, calibrator configuration, calibration and certificate from the
+# fixtures below (read afresh from the database each time); each test runs in a savepoint of the world's
+# transaction, so that what it changes in the database is rolled back before the next (#32, 4).
+
+@pytest.fixture(scope="module")
+def certificate_world(django_db_setup, django_db_blocker, tmp_path_factory):
+    """The people, the seed configuration, a calibration of plate 1A and its issued certificate, built once
+    for the module in a transaction rolled back at its end, with stored files of their own."""
+    media = tmp_path_factory.mktemp("media")
+    with factories.module_world(django_db_blocker, media):
+        people = factories.people()
+        configuration = factories.lab_configuration()
+        calibration = factories.new_calibration(configuration, user=people["tech"])
+        certificate = factories.issue(calibration, people)
+        yield {"media": media, "people": {role: user.pk for role, user in people.items()},
+               "configuration": configuration.pk, "calibration": calibration.pk, "certificate": certificate.pk}
+
+
+def _shared(request) -> dict | None:
+    if "certificate_world" not in request.fixturenames:
+        return None
+    marker = request.node.get_closest_marker("django_db")
+    if "transactional_db" in request.fixturenames or (marker and marker.kwargs.get("transaction")):
+        pytest.fail("a transactional test would commit inside the module's shared certificate_world: "
+                    "move it to a module of its own")
+    return request.getfixturevalue("certificate_world")
+
+
 @pytest.fixture
-def people(db):
+def people(request, db):
+    shared = _shared(request)
+    if shared:
+        from django.contrib.auth.models import User
+
+        return {role: User.objects.get(pk=pk) for role, pk in shared["people"].items()}
     return factories.people()
 
 
@@ -71,8 +108,13 @@ def technician(people):
 
 
 @pytest.fixture
-def lab_setup(db, people):
+def lab_setup(request, db, people):
     """A calibrator configuration from the seed plate's calibrator file."""
+    shared = _shared(request)
+    if shared:
+        from equipment.models import CalibratorConfiguration
+
+        return CalibratorConfiguration.objects.get(pk=shared["configuration"])
     return factories.lab_configuration()
 
 
@@ -89,13 +131,24 @@ def plate(lab_setup, technician):
 
 
 @pytest.fixture
-def calibration(lab_setup, people):
-    """A calibration in progress whose plate 1A is uploaded and reduced."""
+def calibration(request, lab_setup, people):
+    """A calibration in progress whose plate 1A is uploaded and reduced (in a module of one certificate,
+    the world's calibration, issued)."""
+    shared = _shared(request)
+    if shared:
+        from calibration.models import Calibration
+
+        return Calibration.objects.get(pk=shared["calibration"])
     return factories.new_calibration(lab_setup, user=people["tech"])
 
 
 @pytest.fixture
-def issued(calibration, people):
+def issued(request, calibration, people):
+    shared = _shared(request)
+    if shared:
+        from reports.models import Certificate
+
+        return Certificate.objects.get(pk=shared["certificate"])
     return factories.issue(calibration, people)
 
 
@@ -131,5 +184,11 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_collection_modifyitems(items):
-    """The slowest tests (servers in subprocesses) first, so that a parallel run does not end waiting for them."""
+    """The slowest tests (servers in subprocesses) first, so that a parallel run does not end waiting for them;
+    the tests of a module that builds a world of records once (a module-scoped fixture on the database) on
+    one worker, which builds it once."""
+    for item in items:
+        definitions = item._fixtureinfo.name2fixturedefs.values()
+        if any(defs[-1].scope == "module" and "django_db_blocker" in defs[-1].argnames for defs in definitions):
+            item.add_marker(pytest.mark.xdist_group(f"world of {item.module.__name__}"))
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)

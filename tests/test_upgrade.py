@@ -94,10 +94,11 @@ def test_a_database_made_before_the_move_migrates_with_every_row_and_still_verif
         env.update(SIGNING_KEY_FILE=str(tmp_path / "signing" / "signer.key"),
                    SIGNING_CERT_FILE=str(tmp_path / "signing" / "signer.pem"),
                    SIGNING_CHAIN_FILE=str(tmp_path / "signing" / "chain.pem"))
-        _manage(old_tree, env, "migrate", "--no-input")
-        _manage(old_tree, env, "load_demo")
-        # an API token of a device, issued before the move, keeps working after it
+        # migrate and load_demo as `make run` calls them (in one process, to start Django once), and an API
+        # token of a device, issued before the move, which keeps working after it
         key = _manage(old_tree, env, "shell", "-c", (
+            "from django.core.management import call_command; call_command('migrate', '--no-input'); "
+            "call_command('load_demo'); "
             "from django.contrib.auth.models import User; from calibration.services import token_issue; "
             "print(token_issue(user=User.objects.get(username='tech'))[1])")).splitlines()[-1]
         before = tables()
@@ -114,20 +115,22 @@ def test_a_database_made_before_the_move_migrates_with_every_row_and_still_verif
         types = {(row[1], row[2]) for row in after["django_content_type"]}
         assert {(app, model) for app, models in MOVED.items() for model in models} <= types
         assert not {("calibration", model) for models in MOVED.values() for model in models} & types
-        # the moved records read through their new models, as many as their tables hold
-        counts = _manage(ROOT, env, "shell", "-c", (
+        # In one process (Django started once): the moved records read through their new models, as many as
+        # their tables hold; the old token's owner; the audit chain, its seals and every issued certificate
+        # checked as before the move (verify_audit and reverify exit non-zero on a finding: _manage fails).
+        lines = _manage(ROOT, env, "shell", "-c", (
             "from accounts.models import Authorisation, StaffProfile; "
             "from equipment.models import Calibrator, CalibratorConfiguration, Collimator, Equipment; "
-            "print(Authorisation.objects.count(), StaffProfile.objects.count(), Calibrator.objects.count(), "
-            "CalibratorConfiguration.objects.count(), Collimator.objects.count(), Equipment.objects.count())"))
-        assert counts.splitlines()[-1].split() == [str(len(before[f"calibration_{name}"])) for name in (
-            "authorisation", "staffprofile", "calibrator", "calibratorconfiguration", "collimator", "equipment")]
-        owner = _manage(ROOT, env, "shell", "-c", (
+            "print('counts', Authorisation.objects.count(), StaffProfile.objects.count(), Calibrator.objects.count(), "
+            "CalibratorConfiguration.objects.count(), Collimator.objects.count(), Equipment.objects.count()); "
             "from accounts.tokens import HashedTokenAuthentication; "
-            f"print(HashedTokenAuthentication().authenticate_credentials({key!r})[0].username)"))
-        assert owner.splitlines()[-1] == "tech"
-        # the audit chain, its seals and every issued certificate check as before the move
-        assert "intact" in _manage(ROOT, env, "verify_audit").lower()
-        _manage(ROOT, env, "reverify", "--all")
+            f"print('owner', HashedTokenAuthentication().authenticate_credentials({key!r})[0].username); "
+            "from django.core.management import call_command; "
+            "call_command('verify_audit'); call_command('reverify', '--all')")).splitlines()
+        said = {line.split()[0]: line.split()[1:] for line in lines if line.startswith(("counts ", "owner "))}
+        assert said["counts"] == [str(len(before[f"calibration_{name}"])) for name in (
+            "authorisation", "staffprofile", "calibrator", "calibratorconfiguration", "collimator", "equipment")]
+        assert said["owner"] == ["tech"]
+        assert any("intact" in line.lower() for line in lines), lines[-20:]
     finally:
         drop()

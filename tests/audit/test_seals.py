@@ -17,6 +17,10 @@ from audit.models import AuditEvent
 from calibration.models import RTable
 from reports.models import Certificate
 
+# One issued certificate for the module: its tests tamper with rows inside their own savepoint, never
+# with the stored files.
+pytestmark = pytest.mark.usefixtures("certificate_world")
+
 
 def run_verify():
     out, err = StringIO(), StringIO()

@@ -17,7 +17,9 @@ def production_site(tmp_path_factory):
     prepare = ("import django; django.setup(); from django.core.management import call_command; "
                "call_command('migrate', verbosity=0); call_command('collectstatic', interactive=False, verbosity=0); "
                "call_command('load_demo')")
-    subprocess.run([sys.executable, "-c", prepare], cwd=ROOT, env=env, check=True, timeout=300, capture_output=True)
+    done = subprocess.run([sys.executable, "-c", prepare], cwd=ROOT, env=env, timeout=300, capture_output=True,
+                          text=True)
+    assert done.returncode == 0, f"preparing the site failed ({done.returncode}):\n{done.stderr[-3000:]}"
     return site, env
 
 

@@ -1,5 +1,6 @@
 """A customer reaches their own cameras and issued certificates, and nothing else."""
 
+import pytest
 from django.contrib.auth.models import User
 from django.urls import reverse
 from rest_framework.test import APIClient
@@ -7,6 +8,10 @@ from rest_framework.test import APIClient
 from reports import services
 from reports.models import CustomerMembership
 from tests.factories import PASSWORD, accept_invitation, accepted, invitation_link, make_user, new_calibration
+
+# One issued certificate for the module, of the customer whose portal the tests open; other calibrations are
+# made inside each test's own savepoint.
+pytestmark = pytest.mark.usefixtures("certificate_world")
 
 
 def other_customers_certificate(lab_setup, seed_dir, people):

@@ -10,6 +10,9 @@ from rest_framework.test import APIClient
 
 from reports import dcc
 
+# One issued certificate for the module: its tests read its DCC.
+pytestmark = pytest.mark.usefixtures("certificate_world")
+
 NS = {"dcc": dcc.DCC, "si": dcc.SI}
 
 

@@ -12,7 +12,11 @@ from calibration.models import Calibration, Camera, Customer, Plate
 from reports import services
 from reports.models import Certificate, CustomerMembership
 from reports.reverify import reverify_certificate
-from tests.factories import PASSWORD, decided, make_user, new_calibration
+from tests.factories import PASSWORD, make_user
+
+# One issued certificate for the module: its tests try to change it inside their own savepoint; those that need
+# a calibration in progress of their own are tests/reports/test_integrity_in_progress.py.
+pytestmark = pytest.mark.usefixtures("certificate_world")
 
 
 def camera_form(camera, **changes):
@@ -20,20 +24,6 @@ def camera_form(camera, **changes):
               "lens_make": camera.lens_make, "lens_model": camera.lens_model, "lens_serial": camera.lens_serial,
               "nominal_focal_length_mm": camera.nominal_focal_length_mm or "", "format": camera.format}
     return fields | changes
-
-
-def test_the_configuration_of_a_calibration_with_reductions_cannot_change(client, calibration, people, seed_dir):
-    other = lab.calibrator_configuration_create(
-        calibrator=calibration.configuration.calibrator,
-        file=lab.UploadedFile("calibrator.csv", (seed_dir / "calibrator.csv").read_bytes()))
-    client.force_login(people["tech"])
-    response = client.post(reverse("calibration:calibration-edit", args=[calibration.pk]), {
-        "camera": calibration.camera_id, "configuration": other.pk, "cfl_criterion": "balanced",
-        "fit_min_deg": "20"})
-    assert response.status_code == 400
-    assert "has reduced plates: its calibrator configuration cannot change" in response.content.decode()
-    calibration.refresh_from_db()
-    assert calibration.configuration_id != other.pk
 
 
 def test_an_issued_cameras_identity_cannot_change(client, issued, people):
@@ -127,16 +117,6 @@ def test_reverify_checks_the_stated_configuration(issued, seed_dir):
     assert [d.path for d in reverify_certificate(issued)] == ["stated calibrator configuration"]
 
 
-def test_a_two_customer_world_keeps_each_certificate_with_its_customer(lab_setup, seed_dir, people):
-    first = new_calibration(lab_setup, seed_dir, people["tech"], customer_name="A Survey", serial="A-1")
-    assert Certificate.objects.count() == 0
-    decided(first, people)
-    services.calibration_submit(calibration=first, user=people["tech"])
-    services.calibration_review(calibration=first, user=people["reviewer"], accept=True)
-    certificate = services.certificate_issue(calibration=first, user=people["signatory"], password=PASSWORD)
-    assert certificate.customer.name == "A Survey" and certificate.snapshot["customer"]["name"] == "A Survey"
-
-
 @pytest.mark.parametrize(("typed", "message"), [
     ("tech\u200b", "invisible or control characters"),
     ("ｔｅｃｈ", "The username &#x27;tech&#x27; is taken."),  # NFKC: the same name as the technician's
@@ -179,21 +159,6 @@ def test_one_rule_for_a_calibration_through_page_api_and_admin(client, calibrati
         response = client.post(reverse("admin:calibration_calibration_add"), fields | change)
         assert response.status_code == 200 and message in str(response.context["adminform"].form.errors[field])
     assert Calibration.objects.count() == before
-
-
-def test_a_file_with_an_absurd_extension_is_stored_under_a_known_one(plate_files, people, seed_dir):
-    plate, files = plate_files
-    odd = lab.UploadedFile("I-II." + "c" * 200, files[0].content)
-    lab.rtables_upload(plate=plate, files=[odd, files[1]], user=people["tech"])
-    stored = plate.rtables.get(diameter="I-II")
-    assert stored.file_name == odd.name and stored.stored_as.endswith(".bin")
-
-
-@pytest.fixture
-def plate_files(lab_setup, seed_dir, people):
-    calibration = new_calibration(lab_setup, seed_dir, people["tech"], plates=())
-    plate = Plate.objects.create(calibration=calibration, label="1A")
-    return plate, [lab.UploadedFile(n, (seed_dir / n).read_bytes()) for n in ("I-II.csv", "III-IV.csv")]
 
 
 def test_verification_shows_details_only_with_the_printed_key(client, issued, tmp_path):

@@ -8,6 +8,10 @@ from django.core.management.base import CommandError
 
 from calibration.models import Reduction
 
+# One issued certificate for the module: its tests recompute it, and change its figures only inside
+# their own savepoint.
+pytestmark = pytest.mark.usefixtures("certificate_world")
+
 
 def run(*args):
     out = StringIO()

@@ -7,6 +7,7 @@ verdict is tested for the examination that leads to it; the page through the tes
 
 import datetime
 
+import pytest
 from django.core.files.uploadedfile import SimpleUploadedFile
 from django.urls import reverse
 
@@ -15,6 +16,9 @@ from reports import services
 from reports.examination import Examination
 from reports.selectors import examination_verdict
 from tests import factories
+
+# One issued certificate for the module: its tests check the issued files and altered copies.
+pytestmark = pytest.mark.usefixtures("certificate_world")
 
 WHEN = datetime.datetime(2026, 3, 4, 5, 6, 7, tzinfo=datetime.UTC)
 

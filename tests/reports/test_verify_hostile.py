@@ -12,6 +12,9 @@ from django.urls import reverse
 from common import confined
 from tests.reports.hostile_files import nested_object_pdf
 
+# One issued certificate for the module: its tests read its files and check altered copies, never changing them.
+pytestmark = pytest.mark.usefixtures("certificate_world")
+
 
 def test_a_pdf_whose_objects_fan_out_is_answered_changed_after_signing_and_logs_nothing(client, issued, caplog,
                                                                                      tmp_path):

@@ -1,0 +1,77 @@
+"""An insider with the database (but not the audit key) against the backups: a backup is an anchor of the
+audit chain, and a manifest edited or signed with another key is refused (issue 12, item 5). Apart from
+tests/audit/test_insider.py because a backup commits (these tests are transactional)."""
+
+import io
+import json
+import tarfile
+from io import StringIO
+
+import pytest
+from django.core.management import call_command
+from django.db import connection
+
+from audit import backup
+from audit import log as audit
+from audit.models import AuditChain, AuditEvent
+from tests.audit.test_insider import run_verify
+
+pytestmark = pytest.mark.usefixtures("table_owner")  # tests/audit/conftest.py
+
+
+@pytest.mark.django_db(transaction=True)
+def test_the_newest_backup_in_the_backup_folder_is_an_anchor_too(issued, tmp_path, settings):
+    settings.BACKUP_DIR = tmp_path / "backups"
+    call_command("backup", stdout=StringIO())
+    head = audit.head()[0]
+    # the PDFs are gone too: only the backup, outside the database, remembers the head
+    from django.core.files.storage import storages
+
+    from common import storage
+
+    for name in storage.all_names("certificates"):
+        storages["default"].delete(name)
+    with connection.cursor() as cursor:
+        cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id >= %s", [head])
+    survivor = AuditEvent.objects.order_by("-id").first()
+    AuditChain.objects.filter(pk=1).update(last_id=survivor.id, last_hash=survivor.hash)
+    status, out = run_verify()
+    assert status == 1 and f"event {head} (the backup lab-" in out
+
+
+@pytest.mark.django_db(transaction=True)
+def test_a_truncated_log_is_caught_by_a_backups_anchor(issued, tmp_path):
+    archive = tmp_path / "lab.tar.gz"
+    manifest = backup.create_backup(archive)
+    assert manifest["audit_head"] == audit.anchor_text()
+    AuditEvent.objects.all().delete()
+    AuditChain.objects.filter(pk=1).update(last_id=0, last_hash=audit.GENESIS)
+    status, out = run_verify("--anchor", str(archive))
+    assert status == 1 and "is recorded outside the database but no longer in the chain" in out
+
+
+@pytest.mark.django_db(transaction=True)
+def test_a_manifest_edited_and_re_hashed_is_refused_by_restore(issued, tmp_path):
+    archive = tmp_path / "lab.tar.gz"
+    backup.create_backup(archive)
+    edited = tmp_path / "edited.tar.gz"
+    with tarfile.open(archive) as source, tarfile.open(edited, "w:gz") as target:
+        for member in source.getmembers():
+            content = source.extractfile(member).read()
+            if member.name == "manifest.json":
+                manifest = json.loads(content)
+                manifest["created_at"] = "2020-01-01T00:00:00+00:00"  # the sha256s stay consistent
+                content = json.dumps(manifest).encode()
+            member.size = len(content)
+            target.addfile(member, io.BytesIO(content))
+    with pytest.raises(backup.BackupError, match="does not match its signature"):
+        backup.restore_backup(edited)
+
+
+@pytest.mark.django_db(transaction=True)
+def test_a_manifest_signed_with_another_key_is_refused(issued, tmp_path, settings):
+    archive = tmp_path / "lab.tar.gz"
+    backup.create_backup(archive)
+    settings.AUDIT_KEYS = "other:" + "z" * 40
+    with pytest.raises(backup.BackupError, match="not signed with a key of this laboratory"):
+        backup.restore_backup(archive)
