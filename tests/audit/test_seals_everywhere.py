@@ -15,6 +15,10 @@ from reports.models import CustomerMembership, WorkflowEvent
 from tests.audit.test_insider import run_verify
 from tests.factories import CUSTOMER, make_user
 
+# One issued certificate for the module: its tests change its records with SQL inside their own savepoint (a
+# calibration still in progress: tests/audit/test_seals_in_progress.py).
+pytestmark = pytest.mark.usefixtures("certificate_world")
+
 
 def test_a_seal_holds_every_field_but_those_it_says_it_leaves_out():
     """Derived from the model: a field left out of a seal must be named here, with its reason in SEALED."""
@@ -175,22 +179,3 @@ def test_a_deleted_row_stays_found_when_a_new_row_takes_its_id(issued, people):
     status, out = run_verify()
     assert status == 1 and f"calibration.historicalauthorisation {newest}: its row differed" in out
     assert "a row of this id sealed before" in out
-
-
-def test_a_measured_r_edited_with_sql_stays_found_after_its_r_table_is_superseded(calibration, people):
-    """An outside tester's case: a measured r edited with SQL, then a new upload superseded its r-table (the
-    application saves it again): the seal of that save took the edited measurements as they were."""
-    from calibration import services as lab
-    from calibration.models import Measurement, RTable
-    from tests.factories import seed_files
-
-    rtable = RTable.objects.filter(plate__calibration=calibration, superseded_at__isnull=True).order_by("pk").first()
-    Measurement.objects.filter(pk=rtable.measurements.order_by("pk").first().pk).update(r_mm=F("r_mm") + 0.01)
-    assert run_verify()[0] == 1
-    files = [lab.UploadedFile(f.name, f.content + b"\n") for f in seed_files()]
-    lab.rtables_upload(plate=rtable.plate, files=files, user=people["tech"])
-    rtable.refresh_from_db()
-    assert rtable.superseded_at is not None
-    status, out = run_verify()
-    assert status == 1 and f"calibration.rtable {rtable.pk}: its row differed from its seal" in out
-    assert "in measurements_sha256" in out
