@@ -10,6 +10,7 @@ from rest_framework.permissions import BasePermission
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
+from accounts import reentry
 from accounts.permissions import is_lab_staff
 from calibration.models import Calibration, ModelCheckDecision
 from calibration.reduction.camera_model import FORMATS, MAX_PIXEL_MM, MIN_PIXEL_MM
@@ -232,7 +233,8 @@ class Issue(APIView):
         calibration = get_object_or_404(Calibration, pk=pk)
         try:
             certificate = services.certificate_issue(calibration=calibration, user=request.user,
-                                                     password=serializer.validated_data["password"], request=request)
+                                                     password=serializer.validated_data["password"],
+                                                     check_password=reentry.as_login(request))
         except services.WorkflowError as error:
             return _refused(error)
         calibration.refresh_from_db()

@@ -10,10 +10,10 @@ calibration is then frozen.
 import hashlib
 import secrets
 
-from django.contrib.auth import authenticate
 from django.db import IntegrityError, transaction
 from django.utils import timezone
 
+from accounts import reentry
 from accounts.roles import CUSTOMER, SIGNATORY
 from accounts.services import account_create
 from calibration import plots
@@ -161,26 +161,19 @@ def _prepare_issue(calibration: Calibration) -> None:
             plots.plate_figures(item.reduction.result, print_=True)
 
 
-def _check_signatory(user, password: str, request=None):
-    """The signatory re-enters their password. Through a request it is a login
-    like any other (counted, and locked after repeated failures); without one
-    (``load_demo``, scripts) it is checked against the account directly."""
+def _check_signatory(user, password: str, check_password: reentry.PasswordCheck):
+    """The signatory re-enters their password, checked as the caller says (``accounts/reentry.py``): through a
+    page or the API it is a login like any other (counted, and locked after repeated failures); without one
+    (``load_demo``, scripts) against the account directly."""
     _check(abilities.sign(user))
     if not password:  # not a failed login: nothing was typed
         raise WorkflowError("Type your password to sign.")
-    if request is not None:
-        signed = authenticate(request=request, username=user.get_username(), password=password,
-                              purpose="signing") is not None
-        if getattr(request, "axes_locked_out", False):  # this session's own failures, from this address
-            raise WorkflowError("Too many failed passwords: signing is locked for a while.")
-    else:
-        signed = user.check_password(password)
+    try:
+        signed = check_password(user, password)
+    except reentry.LockedOut:  # this session's own failures, from this address
+        raise WorkflowError("Too many failed passwords: signing is locked for a while.") from None
     if not signed:
         raise WorkflowError("The password is not right; the certificate was not signed.")
-    if request is not None:  # a right password ends the count of wrong ones, as a login does
-        from axes.utils import reset
-
-        reset(ip=getattr(request, "axes_ip_address", None), username=user.get_username())
 
 
 def _accepted_in_review(calibration: Calibration, contributors: set[int]) -> None:
@@ -215,8 +208,9 @@ def _next_number(year: int) -> str:
     return f"CAL-{year}-{counter.last:04d}"
 
 
-def certificate_issue(*, calibration: Calibration, user, password: str, request=None) -> Certificate:
-    _check_signatory(user, password, request)
+def certificate_issue(*, calibration: Calibration, user, password: str,
+                      check_password: reentry.PasswordCheck = reentry.directly) -> Certificate:
+    _check_signatory(user, password, check_password)
     with transaction.atomic(durable=True):
         calibration = _locked(calibration)
         made = abilities.contributors(calibration)  # once: the signatory's ability and the acceptance ask
@@ -289,11 +283,12 @@ def _issue_revision(*, calibration: Calibration, user, now) -> Certificate:
     return amendment
 
 
-def certificate_amend(*, certificate: Certificate, user, password: str, reason: str, request=None) -> Certificate:
+def certificate_amend(*, certificate: Certificate, user, password: str, reason: str,
+                      check_password: reentry.PasswordCheck = reentry.directly) -> Certificate:
     """An administrative amendment (an address, a name): a new revision of an issued certificate from the same
     calibration, which says it changes no result; the earlier one is marked superseded, its bytes untouched.
     A correction of results opens a revision instead (``amendment_open``)."""
-    _check_signatory(user, password, request)
+    _check_signatory(user, password, check_password)
     if not reason.strip():
         raise WorkflowError("An amendment needs its reason: what changed and why.")
     with transaction.atomic(durable=True):

@@ -11,6 +11,7 @@ from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.views.decorators.http import require_POST
 
+from accounts import reentry
 from accounts.abilities import action_required
 from accounts.invitations import NotMailed, mailer
 from accounts.permissions import staff_required
@@ -104,7 +105,8 @@ def calibration_issue(request, pk: int):
         return _back(request, calibration, refused, error=refused == once.NO_TOKEN)
     try:
         certificate = services.certificate_issue(calibration=calibration, user=request.user,
-                                                 password=request.POST.get("password", ""), request=request)
+                                                 password=request.POST.get("password", ""),
+                                                 check_password=reentry.as_login(request))
     except services.WorkflowError as error:
         once.release(request)  # nothing was signed: a corrected password may sign with the same form
         return _back(request, calibration, str(error), error=True)
@@ -120,7 +122,8 @@ def certificate_amend(request, number: str):
     try:
         amendment = services.certificate_amend(certificate=certificate, user=request.user,
                                                password=request.POST.get("password", ""),
-                                               reason=request.POST.get("reason", "")[:2000], request=request)
+                                               reason=request.POST.get("reason", "")[:2000],
+                                               check_password=reentry.as_login(request))
     except services.WorkflowError as error:
         once.release(request)
         return _back(request, certificate.calibration, str(error), error=True)

@@ -198,6 +198,18 @@ def test_a_service_no_other_service_calls_opens_its_transaction_durable():
     assert [name for name, blocks in opening.items() if name in called and "durable=True" in " ".join(blocks)] == []
 
 
+def test_no_service_takes_a_request():
+    """Services take clean values (docs/ARCHITECTURE.md): no parameter of a service, private or not, is a
+    request, and none reads one's attributes; how a page checks a signing password is handed as a function."""
+    services = _services()
+    assert len(services) >= 30
+    taking = [name for name, function in services.items()
+              if any(arg.arg == "request" for arg in [*function.args.args, *function.args.kwonlyargs])]
+    reading = [name for name, function in services.items() for node in ast.walk(function)
+               if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "request"]
+    assert taking == [] and reading == []
+
+
 def test_the_map_names_every_app_and_module():
     """docs/ARCHITECTURE.md names each top-level module of every app, of the services and of the core."""
     text = (ROOT / "docs" / "ARCHITECTURE.md").read_text()

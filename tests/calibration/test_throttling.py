@@ -191,3 +191,24 @@ def test_a_refused_attempt_takes_back_one_failure_only_and_a_scripts_address_is_
     assert username_failures("tech")[0] == before  # one counted by axes, one taken back
     again = client.post(reverse("api-token"), {"username": "tech", "password": PASSWORD}, REMOTE_ADDR="203.0.113.5")
     assert again.status_code == 200
+
+
+def test_the_apis_signing_password_locks_too(calibration, people):
+    """The API's issue hands the signing service the same check as the page (accounts/reentry.py): each
+    wrong password counted against this address, the fifth locking signing, even with the right one."""
+    from axes.models import AccessAttempt
+
+    from tests.factories import accepted
+
+    accepted(calibration, people)
+    api = APIClient()
+    api.force_authenticate(people["signatory"])
+    url = reverse("api-issue", args=[calibration.pk])
+    for _ in range(LIMIT - 1):
+        assert api.post(url, {"password": "typo"}).status_code == 409
+    assert AccessAttempt.objects.get(username="signatory").failures_since_start == LIMIT - 1
+    api.post(url, {"password": "typo"})
+    response = api.post(url, {"password": PASSWORD})
+    assert response.status_code == 409 and "signing is locked for a while" in response.content.decode()
+    calibration.refresh_from_db()
+    assert calibration.status == "accepted" and not calibration.certificates.exists()
