@@ -8,11 +8,19 @@ table with SQL, the guard lifted (tests/audit/conftest.py); ``verify`` and ``anc
 
 import hashlib
 import hmac
+import io
 import json
+import os
+import tarfile
+import time
 import zlib
+from io import StringIO
 
 import pytest
 from django.core.exceptions import ImproperlyConfigured
+from django.core.files.base import ContentFile
+from django.core.files.storage import FileSystemStorage, storages
+from django.core.management import call_command
 from django.db import connection
 
 from audit import log as audit
@@ -181,3 +189,143 @@ def test_a_stream_is_inflated_up_to_16_mib():
     beyond = zlib.compress(b" " * (limit - len(anchor) + 1) + anchor)
     assert audit.anchors_in(pdf_with(within)) == [(7, HEAD_A)]
     assert audit.anchors_in(pdf_with(beyond)) == []
+
+
+# -- verify_audit: the anchors it finds outside the database ------------------------------------------------
+
+def run_verify_audit(*args):
+    """verify_audit as cron runs it: its exit status and what it wrote."""
+    out, err = StringIO(), StringIO()
+    try:
+        call_command("verify_audit", *args, stdout=out, stderr=err)
+        return 0, out.getvalue() + err.getvalue()
+    except SystemExit as exit_:
+        return exit_.code, out.getvalue() + err.getvalue()
+
+
+@pytest.fixture
+def truncated(chain, table_owner):
+    """The chain cut as an insider would cut it: its two newest events deleted and the head moved back to the
+    first, so that only anchors kept outside the database remember them. Their anchor lines, newest first."""
+    first, second, third = chain
+    assert run_verify_audit()[0] == 0  # intact before the cut
+    AuditEvent.objects.filter(id__in=(second.id, third.id)).delete()
+    AuditChain.objects.filter(pk=1).update(last_id=first.id, last_hash=first.hash)
+    return f"audit-head {third.id} {third.hash}", f"audit-head {second.id} {second.hash}", first
+
+
+def missing(anchor: str) -> str:
+    return f"anchor: event {anchor.split()[1]} is recorded outside the database but no longer in the chain"
+
+
+def stored_pdf(name: str, text: str, age_s: float) -> str:
+    """A file in the storage's certificates folder, last written ``age_s`` seconds ago."""
+    storage = storages["default"]
+    saved = storage.save(f"certificates/{name}", ContentFile(text.encode()))
+    when = time.time() - age_s
+    os.utime(storage.path(saved), (when, when))
+    return saved
+
+
+def a_backup(folder, name: str, manifest: dict | None, age_s: float, *, cut_at: int | None = None):
+    """A .tar.gz in the backup folder, last written ``age_s`` seconds ago: its manifest (none when None), and
+    when ``cut_at`` only its first bytes (a backup still being written, or cut short by a full disk)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    with tarfile.open(path, "w:gz") as archive:
+        payload = os.urandom(64 * 1024)  # the database copy, which comes first
+        info = tarfile.TarInfo("database.sqlite3")
+        info.size = len(payload)
+        archive.addfile(info, io.BytesIO(payload))
+        if manifest is not None:
+            content = json.dumps(manifest).encode()
+            info = tarfile.TarInfo("manifest.json")
+            info.size = len(content)
+            archive.addfile(info, io.BytesIO(content))
+    if cut_at is not None:
+        path.write_bytes(path.read_bytes()[:cut_at])
+    when = time.time() - age_s
+    os.utime(path, (when, when))
+    return path
+
+
+def test_the_newest_20_issued_pdfs_are_read_for_anchors_not_the_oldest(truncated):
+    newest, older, first = truncated
+    for n in range(20):
+        stored_pdf(f"kept-{n}.pdf", f"audit-head {first.id} {first.hash}", age_s=100 + n)
+    stored_pdf("oldest.pdf", older, age_s=1000)  # the 21st: beyond the 20 read
+    stored_pdf("newest.pdf", newest, age_s=1)
+    status, out = run_verify_audit()
+    assert status == 1 and missing(newest) in out and missing(older) not in out
+    assert f"Newest anchor found outside the database: event {newest.split()[1]} (the issued PDF " \
+           "certificates/newest.pdf)." in out
+
+
+def test_the_newest_20_backups_are_read_for_anchors_not_the_oldest(truncated, settings, tmp_path):
+    newest, older, first = truncated
+    settings.BACKUP_DIR = tmp_path / "backups"
+    for n in range(20):
+        a_backup(settings.BACKUP_DIR, f"lab-kept-{n}.tar.gz", {"audit_head": f"audit-head {first.id} {first.hash}"},
+                 age_s=100 + n)
+    a_backup(settings.BACKUP_DIR, "lab-oldest.tar.gz", {"audit_head": older}, age_s=1000)
+    a_backup(settings.BACKUP_DIR, "lab-newest.tar.gz", {"audit_head": newest}, age_s=1)
+    status, out = run_verify_audit()
+    assert status == 1 and missing(newest) in out and missing(older) not in out
+    assert f"event {newest.split()[1]} (the backup lab-newest.tar.gz)." in out
+
+
+class RefusingStorage(FileSystemStorage):
+    """A storage that refuses to open one file (an object store's access denied)."""
+
+    def _open(self, name, mode="rb"):
+        if "refused" in name:
+            raise PermissionError(f"access to {name} denied")
+        return super()._open(name, mode)
+
+
+class TimelessStorage(FileSystemStorage):
+    """A storage that keeps no modification times (Django's Storage.get_modified_time unimplemented)."""
+
+    def get_modified_time(self, name):
+        raise NotImplementedError("this storage keeps no times")
+
+
+def test_an_issued_pdf_the_storage_refuses_to_open_is_passed_over_and_the_older_ones_still_read(truncated,
+                                                                                               settings):
+    newest, older, first = truncated
+    settings.STORAGES = {**settings.STORAGES, "default": {"BACKEND": f"{__name__}.RefusingStorage"}}
+    stored_pdf("refused.pdf", f"audit-head {first.id} {first.hash}", age_s=1)
+    stored_pdf("older.pdf", newest, age_s=100)
+    status, out = run_verify_audit()
+    assert status == 1 and missing(newest) in out
+
+
+def test_every_pdf_is_read_from_a_storage_that_keeps_no_times(truncated, settings):
+    newest, older, first = truncated
+    settings.STORAGES = {**settings.STORAGES, "default": {"BACKEND": f"{__name__}.TimelessStorage"}}
+    for n in range(25):
+        stored_pdf(f"kept-{n}.pdf", f"audit-head {first.id} {first.hash}", age_s=0)
+    stored_pdf("cut.pdf", newest, age_s=0)
+    status, out = run_verify_audit()
+    assert status == 1 and missing(newest) in out
+
+
+def test_a_damaged_or_unfinished_backup_is_passed_over_and_the_older_ones_still_read(truncated, settings,
+                                                                                     tmp_path):
+    newest, older, first = truncated
+    settings.BACKUP_DIR = folder = tmp_path / "backups"
+    (folder / "lab-a-folder.tar.gz").mkdir(parents=True)  # not a file: reading it is an OSError
+    a_backup(folder, "lab-no-manifest.tar.gz", None, age_s=10)  # no manifest: a KeyError
+    a_backup(folder, "lab-being-written.tar.gz", {"audit_head": older}, age_s=5, cut_at=2000)  # an EOFError
+    a_backup(folder, "lab-good.tar.gz", {"audit_head": newest}, age_s=100)
+    os.utime(folder / "lab-a-folder.tar.gz", (time.time(), time.time()))  # the newest of all
+    status, out = run_verify_audit()
+    assert status == 1 and missing(newest) in out and missing(older) not in out
+    assert "Traceback" not in out
+
+
+def test_an_anchor_file_that_holds_no_anchor_stops_with_status_2(chain, tmp_path):
+    empty = tmp_path / "notes.txt"
+    empty.write_text("no head of the chain here\n")
+    status, out = run_verify_audit("--anchor", str(empty))
+    assert status == 2 and out.strip() == f"{empty}: holds no 'audit-head ID HASH' anchor"

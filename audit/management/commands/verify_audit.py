@@ -85,7 +85,7 @@ def newest_anchors() -> list[tuple[int, str, str]]:
         try:
             found += [(event_id, digest, f"the backup {path.name}") for event_id, digest in
                       anchors_in(_anchor_bytes(path))]
-        except (OSError, KeyError, tarfile.TarError):
+        except (OSError, KeyError, EOFError, tarfile.TarError):  # EOFError: a backup still being written
             continue
     return found
 
