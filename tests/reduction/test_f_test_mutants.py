@@ -90,3 +90,25 @@ def test_the_chi_squared_without_readings_is_the_residuals_solved_again_without_
     assert _chi2_without(residuals, jacobian, [3]) == pytest.approx(kept @ kept, rel=1e-12)
     tilted = np.column_stack([np.ones(4), np.arange(4.0)])  # two parameters: the three kept lie on a line
     assert _chi2_without(np.array([1.0, 2.0, 3.0, 50.0]), tilted, [3]) == pytest.approx(0.0, abs=1e-20)
+
+
+def test_a_wider_model_that_cannot_be_solved_leaves_the_radial_model_and_says_why(seed_calibrator, seed_plates,
+                                                                                  monkeypatch):
+    """The adjustment with the 2-theta term failing (solve's ValueError: it did not converge) is no reason to
+    refuse the calibration: the radial model stands, and the selection says why the test was not made."""
+    from calibration.reduction import adjust_calibration
+    from calibration.reduction.adjustment import selection
+
+    solve = selection.solve
+    reason = "the adjustment did not converge: check the plates' orientations and r-tables"
+
+    def wider_fails(model, start):
+        if model.asymmetry:
+            raise ValueError(reason)
+        return solve(model, start)
+
+    radial = adjust_calibration(seed_calibrator, seed_plates, asymmetry="never")
+    monkeypatch.setattr(selection, "solve", wider_fails)
+    adjustment = adjust_calibration(seed_calibrator, seed_plates)
+    assert adjustment.model_selection["test"] == {"note": f"not testable: {reason}"}
+    assert not adjustment.asymmetry_used and adjustment.cfl_mm.value == radial.cfl_mm.value
