@@ -151,3 +151,13 @@ def test_the_certificates_details_need_the_key_of_one_of_its_revisions(client, i
     missing = client.post(reverse("reports:verify", args=["CAL-1999-0001"]),
                           {"pdf": SimpleUploadedFile("c.pdf", bytes(issued.pdf))})
     assert missing.status_code == 404 and missing.context["checked"] is None
+
+
+def test_a_throttled_page_says_so_and_no_verdict_on_the_number(client, db, settings):
+    """Past its rate the page answers 429 and says why: not "Not issued by this laboratory", which would tell a
+    customer that a genuine certificate is a forgery."""
+    settings.VERIFY_RATE_PER_MINUTE = 0
+    page = client.get(reverse("reports:verify", args=["CAL-2026-0001"]))
+    text = page.content.decode()
+    assert page.status_code == 429 and "Too many verifications from your address in the last minute" in text
+    assert "Not issued by this laboratory" not in text
