@@ -139,6 +139,15 @@ EQUIVALENT = [
      "if spread > MAX_FOCAL_SPREAD:",
      "a spread of exactly 5.000...% (a float r / tan(beta) against the median) is met by no table that can be "
      "written: > and >= differ at that one number only"),
+    ("audit/seals.py", "*", "ReplaceBinaryOperator_Mul_Div",
+     "def seal(obj, *, user=None, created: bool = False) -> None:",
+     "'/' for '*' only lets user and created be passed by position as well; every caller (audit/signals.py, "
+     "complete, migration audit/0003) names them, so no call binds differently"),
+    ("audit/seals.py", "*", "ReplaceBinaryOperator_Mul_Div",
+     "def unsealed(obj, *, before_save: bool = False) -> list[str]:",
+     "'/' for '*' only lets before_save be passed by position as well; every caller names it"),
+    ("audit/seals.py", "*", "NumberReplacer", "for obj in queryset.iterator(chunk_size=500):",
+     "the rows fetched per query: every row is read and checked whatever the size, in the same order"),
     ("common/once.py", "*", "ReplaceTrueWithFalse",
      "return None if cache.add(_key(token), True, timeout=TTL_S) else ALREADY_RECEIVED",
      "the value stored under a used token is never read: the key's presence is the use (cache.add answers "

@@ -95,3 +95,42 @@ def test_before_the_applications_own_save_the_rows_it_inserted_in_bulk_are_left_
     RTable.objects.filter(pk=rtable.pk).update(sha256="0" * 64)
     rtable.refresh_from_db()
     assert seals.unsealed(rtable, before_save=True) == ["sha256"]
+
+
+def test_a_fact_an_older_seal_lacks_or_the_record_no_longer_has_is_not_a_difference(customer):
+    """A seal written before a fact was sealed (or after one was dropped) compares the facts both hold."""
+    audit.record(AuditEvent.Kind.SEAL, obj=customer, data={"facts": {"name": "Aero Mapping", "contact": "Ann",
+                                                                     "retired_field": "x"}})
+    assert seals.unsealed(customer) == []
+    assert not [problem for problem in seals.check() if problem.startswith(f"customer {customer.pk}:")]
+
+
+def test_a_users_credential_is_checked_with_the_key_its_seal_was_made_with(db, settings):
+    from tests.factories import make_user
+
+    settings.AUDIT_KEYS = KEY_OLD
+    user = make_user("sealed-under-the-old-key")
+    assert latest_seal(user).key_id == "old"
+    settings.AUDIT_KEYS = f"{KEY_NEW},{KEY_OLD}"  # rotated: new seals with the new key, the old one kept to check
+    assert seals.unsealed(user) == []
+    type(user).objects.filter(pk=user.pk).update(password="md5$planted$0123")
+    user.refresh_from_db()
+    assert seals.unsealed(user) == ["credential"]
+
+
+def test_a_users_seal_without_its_credential_does_not_vouch_for_the_password(db):
+    from tests.factories import make_user
+
+    user = make_user("sealed-without-credential")
+    facts = {name: value for name, value in latest_seal(user).data["facts"].items() if name != "credential"}
+    audit.record(AuditEvent.Kind.SEAL, obj=user, data={"facts": facts})
+    assert seals.unsealed(user) == ["credential"]
+
+
+def test_a_reductions_results_are_sealed_by_content_whatever_their_keys_order_and_its_r_tables_by_id(calibration):
+    """Postgres's jsonb gives a result's keys back in its own order: the hash is of the content, keys sorted."""
+    reduction = calibration.plates.get().reductions.get()
+    assert latest_seal(reduction).data["facts"]["rtable_ids"] == sorted(reduction.rtables.values_list("pk",
+                                                                                                      flat=True))
+    reduction.result = dict(reversed(list(reduction.result.items())))
+    assert seals.unsealed(reduction) == []
