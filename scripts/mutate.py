@@ -139,6 +139,10 @@ EQUIVALENT = [
      "if spread > MAX_FOCAL_SPREAD:",
      "a spread of exactly 5.000...% (a float r / tan(beta) against the median) is met by no table that can be "
      "written: > and >= differ at that one number only"),
+    ("audit/log.py", "*", "ReplaceBinaryOperator_Mul_Div",
+     'def record(kind: str, *, user=None, username: str = "", obj=None, data: dict | None = None) -> AuditEvent:',
+     "'/' for '*' makes kind positional-only, and every caller passes it by position, and lets the others be "
+     "passed by position as well, and every caller names them: no call binds differently"),
     ("audit/seals.py", "*", "ReplaceBinaryOperator_Mul_Div",
      "def seal(obj, *, user=None, created: bool = False) -> None:",
      "'/' for '*' only lets user and created be passed by position as well; every caller (audit/signals.py, "

@@ -154,6 +154,9 @@ def test_anchors_must_still_be_in_the_chain_with_their_hash(chain, table_owner):
         f"anchor: event {third.id + 1} is recorded outside the database but no longer in the chain"]
     assert audit.verify([(second.id, first.hash)]) == [
         f"anchor: event {second.id} has another hash than the one recorded outside the database"]
+    # the head of an empty log (a backup made before the first event) anchors nothing, and the next is checked
+    assert audit.verify([(0, audit.GENESIS), (third.id + 1, third.hash)]) == [
+        f"anchor: event {third.id + 1} is recorded outside the database but no longer in the chain"]
     edit(second.id, key_id="gone")  # an event this server cannot check holds no anchor
     assert audit.verify([(second.id, second.hash)])[-1] == (
         f"anchor: event {second.id} is recorded outside the database but no longer in the chain")
