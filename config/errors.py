@@ -7,6 +7,8 @@ that touches neither the database nor the session, and the fault is logged.
 
 import logging
 
+from django.contrib.sessions.exceptions import SessionInterrupted
+from django.contrib.sessions.middleware import SessionMiddleware as DjangoSessionMiddleware
 from django.db import InterfaceError, OperationalError
 from django.http import HttpResponse, JsonResponse
 from django.template.loader import render_to_string
@@ -46,6 +48,34 @@ class UnavailableMiddleware:
 
     def process_exception(self, request, exception):
         return unavailable_response(request, exception)
+
+
+class SessionMiddleware(DjangoSessionMiddleware):
+    """Django's, but a session that cannot be saved after the view because the database has just gone (it is
+    restarting) is answered as that fault, a 503 to try again, not as Django's SessionInterrupted (a 500 in
+    production, found by ``bench/load.py --faults``). A session deleted by a concurrent logout stays Django's
+    answer."""
+
+    def process_response(self, request, response):
+        try:
+            return super().process_response(request, response)
+        except SessionInterrupted as interrupted:
+            fault = _database_fault(interrupted)
+            if fault is None:
+                raise
+            return unavailable_response(request, fault)
+
+
+def _database_fault(exception):
+    """The lost connection behind ``exception`` (its causes and the exceptions it was raised while handling),
+    if there is one."""
+    seen = set()
+    while exception is not None and id(exception) not in seen:
+        if isinstance(exception, (OperationalError, InterfaceError)):
+            return exception
+        seen.add(id(exception))
+        exception = exception.__cause__ or exception.__context__
+    return None
 
 
 def _superuser(request) -> bool:

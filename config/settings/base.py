@@ -72,7 +72,8 @@ MIDDLEWARE = [
     # NUL characters refused with 400 before anything passes them to the database
     "config.security.NulByteMiddleware",
     "config.errors.UnavailableMiddleware",
-    "django.contrib.sessions.middleware.SessionMiddleware",
+    # Django's, with a session that cannot be saved while the database restarts answered 503
+    "config.errors.SessionMiddleware",
     "django.middleware.common.CommonMiddleware",
     "django.middleware.csrf.CsrfViewMiddleware",
     "django.contrib.auth.middleware.AuthenticationMiddleware",

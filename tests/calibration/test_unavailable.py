@@ -86,3 +86,38 @@ def test_a_lost_database_while_a_large_body_is_weighed_is_a_503_too(client, tech
         response = client.generic("POST", reverse("calibration:customer-new"), b"name=" + b"x" * 500,
                                   content_type="application/x-www-form-urlencoded")
     assert response.status_code == 503 and response["Retry-After"] == "5"
+
+
+@pytest.mark.parametrize("debug", [False, True])  # production, and make run's DEBUG
+def test_a_session_that_cannot_be_saved_while_the_database_restarts_is_a_503(client, tech, settings, debug):
+    """Found by bench/load.py --faults: a signatory's issue answered 500 while PostgreSQL restarted, because
+    the session, saved after the view, met the restart (Django's SessionInterrupted). Here the session's row
+    cannot be written, as while the server shuts down; Django's own session code turns that into the
+    interruption."""
+    from django.contrib.sessions.models import Session
+
+    settings.DEBUG = debug
+    client.raise_request_exception = False
+    client.force_login(tech)  # the first request after it writes the session (its last request's time)
+
+    def shutting_down(*args, **kwargs):
+        raise OperationalError("FATAL:  the database system is shutting down")
+
+    with mock.patch.object(Session, "save", shutting_down):
+        response = client.get(reverse("calibration:customers"))
+    assert response.status_code == 503 and response["Retry-After"] == "5"
+    assert b"The database cannot be reached just now" in response.content
+
+
+def test_a_session_deleted_by_a_concurrent_logout_stays_djangos_answer(client, tech):
+    """Not every interrupted session is a fault of the database: one deleted by a logout in a concurrent request
+    keeps Django's 400 (its row is not there to update)."""
+    from django.contrib.sessions.models import Session
+
+    client.raise_request_exception = False
+    client.force_login(tech)
+    deleted = Session.objects.all().delete  # as the concurrent logout does, while this request runs
+
+    with mock.patch("calibration.selectors.customers_list", side_effect=lambda *a, **k: deleted() and []):
+        response = client.get(reverse("calibration:customers"))
+    assert response.status_code == 400
