@@ -52,14 +52,15 @@ class UnavailableMiddleware:
 
 class SessionMiddleware(DjangoSessionMiddleware):
     """Django's, but a session that cannot be saved after the view because the database has just gone (it is
-    restarting) is answered as that fault, a 503 to try again, not as Django's SessionInterrupted (a 500 in
-    production, found by ``bench/load.py --faults``). A session deleted by a concurrent logout stays Django's
-    answer."""
+    restarting) is answered as that fault, a 503 to try again: a session being updated raises Django's
+    SessionInterrupted (a 500 in production, found by ``bench/load.py --faults``), a new one the database's
+    own error (an outside tester's case: an invitation's token put in an anonymous session). A session
+    deleted by a concurrent logout stays Django's answer."""
 
     def process_response(self, request, response):
         try:
             return super().process_response(request, response)
-        except SessionInterrupted as interrupted:
+        except (SessionInterrupted, OperationalError, InterfaceError) as interrupted:
             fault = _database_fault(interrupted)
             if fault is None:
                 raise

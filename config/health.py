@@ -25,4 +25,7 @@ def healthz(request):
     except Exception as error:  # noqa: BLE001
         checks["storage"] = f"failed: {type(error).__name__}"
     healthy = all(value == "ok" for value in checks.values())
-    return JsonResponse({"status": "ok" if healthy else "unavailable", **checks}, status=200 if healthy else 503)
+    response = JsonResponse({"status": "ok" if healthy else "unavailable", **checks}, status=200 if healthy else 503)
+    if not healthy:  # as every other 503 of the site: try again shortly
+        response["Retry-After"] = "5"
+    return response

@@ -72,7 +72,7 @@ def test_healthz(client, db, settings, tmp_path):
     assert "no-cache" in response["Cache-Control"]
     with mock.patch("config.health.connection.cursor", failing):
         response = client.get("/healthz")
-    assert response.status_code == 503
+    assert response.status_code == 503 and response["Retry-After"] == "5"
     assert response.json() == {"status": "unavailable", "database": "failed: OperationalError", "storage": "ok"}
 
 
@@ -121,3 +121,26 @@ def test_a_session_deleted_by_a_concurrent_logout_stays_djangos_answer(client, t
     with mock.patch("calibration.selectors.customers_list", side_effect=lambda *a, **k: deleted() and []):
         response = client.get(reverse("calibration:customers"))
     assert response.status_code == 400
+
+
+def test_a_new_session_that_cannot_be_saved_while_the_database_restarts_is_a_503(client, tech):
+    """An outside tester's case: an invitation's token, posted, is kept in a new (anonymous) session; creating
+    it while the database restarts raised the database's own error from the session middleware, a 500."""
+    from django.contrib.auth.tokens import default_token_generator
+    from django.contrib.sessions.models import Session
+    from django.utils.encoding import force_bytes
+    from django.utils.http import urlsafe_base64_encode
+
+    client.raise_request_exception = False
+    path = reverse("invitation", args=[urlsafe_base64_encode(force_bytes(tech.pk))])
+
+    def shutting_down(*args, **kwargs):
+        raise OperationalError("FATAL:  the database system is shutting down")
+
+    with mock.patch.object(Session, "save", shutting_down):
+        response = client.post(path, {"token": default_token_generator.make_token(tech)})
+    assert response.status_code == 503 and response["Retry-After"] == "5"
+    assert b"The database cannot be reached just now" in response.content
+    assert not Session.objects.exists()
+    # and with the database back, the same post keeps the token and sends on to choose a password
+    assert client.post(path, {"token": default_token_generator.make_token(tech)}).status_code == 302
