@@ -51,7 +51,13 @@ def _password_after(sender, instance, created, raw=False, **kwargs):
 
 @receiver(user_locked_out, dispatch_uid="audit-lockout")
 def locked_out(sender, request, username, ip_address, **kwargs):
-    audit.record(AuditEvent.Kind.LOCKOUT, username=str(username or "")[:150], data={"address": ip_address})
+    from accounts.reentry import SIGNING_SUFFIX
+
+    username = str(username or "")
+    data = {"address": ip_address}
+    if username.endswith(SIGNING_SUFFIX):  # the signing form locked, not the account's logins
+        username, data["scope"] = username.removesuffix(SIGNING_SUFFIX), "signing"
+    audit.record(AuditEvent.Kind.LOCKOUT, username=username[:150], data=data)
 
 
 def _address(request) -> str:

@@ -105,6 +105,8 @@ AXES_FAILURE_LIMIT = int(os.environ.get("AXES_FAILURE_LIMIT", "5"))
 AXES_COOLOFF_TIME = float(os.environ.get("AXES_COOLOFF_MINUTES", "15")) / 60
 AXES_COOLOFF_TIME_DELTA = datetime.timedelta(hours=AXES_COOLOFF_TIME)
 AXES_LOCKOUT_PARAMETERS = [["username", "ip_address"]]
+# A signing password's failures are counted apart from the account's logins (accounts/reentry.py).
+AXES_USERNAME_CALLABLE = "accounts.reentry.axes_username"
 # Beside it, once one username has failed this many times in the cool-off from all addresses
 # together, logins from addresses it has never used wait a delay that doubles with each further
 # failure; addresses it has used and the signing form are not slowed (accounts/throttling.py).

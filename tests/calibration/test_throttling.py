@@ -8,6 +8,7 @@ from django.urls import reverse
 from django.utils import timezone
 from rest_framework.test import APIClient
 
+from accounts.reentry import signing_name
 from audit.models import AuditEvent
 from tests.factories import PASSWORD, once
 
@@ -150,12 +151,12 @@ def test_a_right_signing_password_ends_the_count_of_wrong_ones(client, calibrati
     url = reverse("reports:issue", args=[calibration.pk])
     for _ in range(LIMIT - 1):
         client.post(url, {"password": "typo", **once()})
-    assert AccessAttempt.objects.filter(username="signatory").exists()
+    assert AccessAttempt.objects.filter(username=signing_name("signatory")).exists()
     # a wrong signing password is its own event, not a failed login (issue #22, 11)
     assert AuditEvent.objects.filter(kind="sign_failed", username="signatory").count() == LIMIT - 1
     assert not AuditEvent.objects.filter(kind="login_failed", username="signatory").exists()
     assert "Issued certificate" in client.post(url, {"password": PASSWORD, **once()}, follow=True).content.decode()
-    assert not AccessAttempt.objects.filter(username="signatory").exists()
+    assert not AccessAttempt.objects.filter(username=signing_name("signatory")).exists()
 
 
 def test_logouts_and_password_changes_are_audit_events(client, technician):
@@ -206,9 +207,35 @@ def test_the_apis_signing_password_locks_too(calibration, people):
     url = reverse("api-issue", args=[calibration.pk])
     for _ in range(LIMIT - 1):
         assert api.post(url, {"password": "typo"}).status_code == 409
-    assert AccessAttempt.objects.get(username="signatory").failures_since_start == LIMIT - 1
+    assert AccessAttempt.objects.get(username=signing_name("signatory")).failures_since_start == LIMIT - 1
     api.post(url, {"password": "typo"})
     response = api.post(url, {"password": PASSWORD})
     assert response.status_code == 409 and "signing is locked for a while" in response.content.decode()
     calibration.refresh_from_db()
     assert calibration.status == "accepted" and not calibration.certificates.exists()
+
+
+def test_failed_logins_from_the_signatorys_address_never_lock_signing(client, calibration, people):
+    """An outside tester's case: five wrong logins for the signatory's username from the signatory's own address
+    (anyone behind the same NAT) locked the signed-in signatory out of signing. The signing form counts its own
+    failures; the login page its own."""
+    from django.test import Client
+
+    from tests.factories import accepted
+
+    accepted(calibration, people)
+    stranger = Client()
+    for _ in range(LIMIT):
+        stranger.post(reverse("login"), {"username": "signatory", "password": "wrong"})
+    assert stranger.post(reverse("login"), {"username": "signatory", "password": PASSWORD}).status_code == 429
+    client.force_login(people["signatory"])
+    issued = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": PASSWORD, **once()},
+                         follow=True)
+    assert "Issued certificate" in issued.content.decode()
+    # five wrong signing passwords lock signing, named so in the log
+    other = Client()
+    other.force_login(people["signatory"])
+    for _ in range(LIMIT):
+        other.post(reverse("reports:issue", args=[calibration.pk]), {"password": "typo", **once()})
+    lock = AuditEvent.objects.filter(kind="lockout", username="signatory").order_by("-id").first()
+    assert lock.data["scope"] == "signing"
