@@ -43,16 +43,16 @@ def test_the_honest_lab_verifies(issued):
 
 
 @pytest.mark.parametrize("insider", [
-    "calibration set to accepted", "decision's cause edited", "workflow comment edited", "authorisation deleted",
+    "issued calibration set back to accepted", "decision's cause edited", "workflow comment edited",
+    "authorisation deleted",
     "customer user moved", "signatory changed", "evaluation forged", "reduction's orientation flipped",
     "collimator angle edited", "camera serial edited", "editor erased from history", "history row deleted",
     "calibrator serial edited", "measured r edited"])
 def test_what_an_insider_changes_with_sql_alone_is_named(issued, people, insider):
     calibration = issued.calibration
-    if insider == "calibration set to accepted":
-        draft = Calibration.objects.exclude(pk=calibration.pk).first() or calibration
-        Calibration.objects.filter(pk=draft.pk).update(status="accepted")
-        expected = f"calibration {draft.pk}: differs from its seal"
+    if insider == "issued calibration set back to accepted":  # a draft set to accepted: test_seals_in_progress.py
+        Calibration.objects.filter(pk=calibration.pk).update(status="accepted")
+        expected = f"calibration {calibration.pk}: differs from its seal"
     elif insider == "decision's cause edited":
         decision = ModelCheckDecision.objects.filter(calibration=calibration).first()
         ModelCheckDecision.objects.filter(pk=decision.pk).update(cause="nothing to see")

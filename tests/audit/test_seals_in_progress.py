@@ -23,3 +23,15 @@ def test_a_measured_r_edited_with_sql_stays_found_after_its_r_table_is_supersede
     status, out = run_verify()
     assert status == 1 and f"calibration.rtable {rtable.pk}: its row differed from its seal" in out
     assert "in measurements_sha256" in out
+
+
+def test_a_draft_set_to_accepted_with_sql_is_named(calibration):
+    """An outside tester's case: the shared world of tests/audit/test_seals_everywhere.py holds only an issued
+    calibration, so a calibration still in progress set to accepted with SQL (to skip review) was checked
+    nowhere; here it is, and verify_audit names it."""
+    from calibration.models import Calibration
+
+    assert calibration.status == Calibration.Status.IN_PROGRESS and not calibration.certificates.exists()
+    Calibration.objects.filter(pk=calibration.pk).update(status="accepted")
+    status, out = run_verify()
+    assert status == 1 and f"calibration {calibration.pk}: differs from its seal" in out and "in status" in out
