@@ -80,10 +80,12 @@ TARGETS = [
        "tests/reports/test_integrity.py::test_reverify_checks_the_stated_configuration")),
     # the seals
     T("audit/seals.py", ("*",),
-      ("tests/audit/test_seal_mutants.py", "tests/audit/test_seals.py", "tests/audit/test_seals_everywhere.py")),
+      ("tests/audit/test_seal_mutants.py", "tests/audit/test_seals.py", "tests/audit/test_seals_everywhere.py",
+       "tests/audit/test_seals_in_progress.py")),
     # the audit chain, its keys and anchors, and verify_audit's core
     T("audit/log.py", ("*",),
-      ("tests/audit/test_chain_mutants.py", "tests/audit/test_insider.py", "tests/audit/test_log.py")),
+      ("tests/audit/test_chain_mutants.py", "tests/audit/test_insider.py", "tests/audit/test_insider_backups.py",
+       "tests/audit/test_log.py")),
     T("audit/keys.py", ("parse_audit_keys",),
       ("tests/audit/test_chain_mutants.py",
        "tests/calibration/test_hardening.py::test_the_system_check_refuses_a_short_audit_key_in_any_environment",
@@ -91,7 +93,8 @@ TARGETS = [
        "tests/audit/test_insider.py::test_keys_rotate_and_old_events_still_verify")),
     T("audit/management/commands/verify_audit.py", ("Command.handle", "_anchor_bytes", "newest_anchors",
                                                     "_newest_stored", "_read"),
-      ("tests/audit/test_chain_mutants.py", "tests/audit/test_insider.py", "tests/audit/test_seals.py")),
+      ("tests/audit/test_chain_mutants.py", "tests/audit/test_insider.py", "tests/audit/test_insider_backups.py",
+       "tests/audit/test_seals.py")),
     # the once-tokens (each row's tests: those written for its mutants first, they are the quickest)
     T("common/once.py", ("*",), ("tests/calibration/test_once_mutants.py", "tests/common/test_once.py")),
     # readiness: the blocking and advisory rules
