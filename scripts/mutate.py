@@ -76,7 +76,7 @@ TARGETS = [
        "tests/reports/test_verify_hostile.py", "tests/reports/test_integrity.py")),
     # re-verification: the figures recomputed and compared
     T("reports/reverify.py", ("_reverify", "_stated_configuration", "_reverify_certified", "_compare"),
-      ("tests/reports/test_reverify.py",
+      ("tests/reports/test_reverify_mutants.py", "tests/reports/test_reverify.py",
        "tests/reports/test_integrity.py::test_reverify_checks_the_stated_configuration")),
     # the seals
     T("audit/seals.py", ("*",),
@@ -130,11 +130,16 @@ TARGETS = [
 ]
 
 # -- survivors no test can kill: (path, function, operator, the source line as written, reason) -------------
+# (where one operator mutates a line in several ways, "line as written => line as mutated" names the one)
 EQUIVALENT = [
     ("calibration/reduction/adjustment/selection.py", "_nested_test", "ReplaceComparisonOperator_Lt_LtE",
      "rejects = bool(p_value < MODEL_TEST_LEVEL)",
      "< and <= differ only at a p-value of exactly 0.01, which the F distribution's survival function of a "
      "statistic computed from measured residuals does not return"),
+    ("reports/reverify.py", "_compare", "NumberReplacer",
+     'if path.rsplit(".", 1)[-1] in ("beta_deg", "fit_min_deg", "orientation_deg", "t"): => '
+     'if path.rsplit(".", 2)[-1] in ("beta_deg", "fit_min_deg", "orientation_deg", "t"):',
+     "the last part after a dot is the same whether the path is split once or twice from the right"),
     ("calibration/reduction/readers.py", "_check_focal_spread", "ReplaceComparisonOperator_Gt_GtE",
      "if spread > MAX_FOCAL_SPREAD:",
      "a spread of exactly 5.000...% (a float r / tan(beta) against the median) is met by no table that can be "
@@ -357,9 +362,11 @@ def outcomes(work: Path, index: int, session: Path) -> list[dict]:
 
 
 def equivalent_reason(entry: dict) -> str | None:
+    mutated = next((d[1:].strip() for d in entry["diff"] if d.startswith("+")), "")
     for path, function, operator, source, reason in EQUIVALENT:
-        if (path, function, operator, source) == (entry["path"], entry["function"], entry["operator"],
-                                                  entry["source"]):
+        written, _, becomes = source.partition(" => ")
+        if (path, function, operator, written) == (entry["path"], entry["function"], entry["operator"],
+                                                   entry["source"]) and becomes in ("", mutated):
             return reason
     return None
 
