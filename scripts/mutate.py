@@ -140,6 +140,11 @@ EQUIVALENT = [
      'if path.rsplit(".", 1)[-1] in ("beta_deg", "fit_min_deg", "orientation_deg", "t"): => '
      'if path.rsplit(".", 2)[-1] in ("beta_deg", "fit_min_deg", "orientation_deg", "t"):',
      "the last part after a dot is the same whether the path is split once or twice from the right"),
+    ("reports/reverify.py", "_reverify_certified", "NumberReplacer",
+     "fresh = adjust(plates[0][1].configuration, plates, inputs)",
+     "the first plate's configuration or the last's: one, since a certificate's plates are all reduced on its "
+     "calibration's configuration (reports/certification.py refuses another); a reduction moved to another in "
+     "the database is listed as 'stated calibrator configuration' either way, and reverify exits 1"),
     ("calibration/reduction/readers.py", "_check_focal_spread", "ReplaceComparisonOperator_Gt_GtE",
      "if spread > MAX_FOCAL_SPREAD:",
      "a spread of exactly 5.000...% (a float r / tan(beta) against the median) is met by no table that can be "
