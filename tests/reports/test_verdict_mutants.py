@@ -191,6 +191,37 @@ def test_the_last_byte_range_is_the_one_nearest_the_end(byte_range, last):
                                         else b"%PDF") == last
 
 
+def signed_again_with_a_byte_range_hidden(pdf: bytes, signer) -> bytes:
+    """``pdf`` with its /ByteRange's name written with a #-escape (``/Byte#52ange``, the same name to a PDF
+    reader, and the same length: two of the padding spaces after it dropped), signed again by ``signer`` over
+    the same byte range: a signature that covers the whole file, whose byte range no text search finds."""
+    import asyncio
+    import re
+
+    a, b, c, d = (int(n) for n in re.search(rb"/ByteRange \[(\d+) (\d+) (\d+) (\d+)\]", pdf).groups())
+    start = pdf.index(b"/ByteRange [")
+    end = pdf.index(b"]", start) + 1
+    assert pdf[end:end + 2] == b"  "  # the padding pyHanko leaves after the numbers
+    edited = pdf[:start] + b"/Byte#52ange [" + pdf[start + len(b"/ByteRange ["):end] + pdf[end + 2:]
+    assert len(edited) == len(pdf) and c + d == len(pdf)
+    digest = hashlib.sha256(edited[a:a + b] + edited[c:c + d]).digest()
+    cms = signing.outside_any_loop(lambda: asyncio.run(signer.async_sign(digest, "sha256", use_pades=True)))
+    value = cms.dump().hex().encode()
+    hole = c - (a + b) - 2  # the hex digits between < and >
+    assert len(value) <= hole
+    return edited[:a + b] + b"<" + value + b"0" * (hole - len(value)) + b">" + edited[c:]
+
+
+def test_a_signature_whose_byte_range_cannot_be_read_as_written_is_not_intact(files, roots):
+    """pyHanko reads the escaped name and finds the whole file covered; the examination's own reading of the
+    /ByteRange, made before pyHanko's, finds none: not intact, whatever pyHanko says of its coverage."""
+    hidden = signed_again_with_a_byte_range_hidden(files[0], signing._pdf_signer(signing.credentials()))
+    assert examination._last_byte_range(hidden) is None
+    found = check(hidden, roots)
+    assert found.signed and found.trusted and not found.intact and not found.genuine_signature
+    assert found.problems == [NOT_WHOLE]
+
+
 # -- a DCC --------------------------------------------------------------------------------------------------
 
 def test_the_issued_dcc_is_genuine_and_names_its_revision(files, roots):
