@@ -11,6 +11,7 @@ issue's own code) and checked by ``examine_file``, the function the confined chi
 import copy
 import datetime
 import hashlib
+import io
 
 import pytest
 from django.conf import settings
@@ -220,6 +221,30 @@ def test_a_signature_whose_byte_range_cannot_be_read_as_written_is_not_intact(fi
     found = check(hidden, roots)
     assert found.signed and found.trusted and not found.intact and not found.genuine_signature
     assert found.problems == [NOT_WHOLE]
+
+
+def test_a_pdf_with_a_defect_readers_tolerate_is_still_examined(roots):
+    """A key given twice in the cross-reference dictionary (a strict reader refuses the file; PDF readers, and
+    the examination, read it): the outsider's signature over it is judged, intact and not ours, not "the PDF
+    cannot be read"."""
+    from pyhanko.pdf_utils.incremental_writer import IncrementalPdfFileWriter
+    from pyhanko.sign import fields, signers
+
+    from reports.pdf import _pdf
+
+    pdf = _pdf("<p>x</p>")
+    info = pdf[pdf.rindex(b"/Type /XRef"):].index(b"/Info ") + pdf.rindex(b"/Type /XRef")
+    end = pdf.index(b" R", info) + 2
+    root = pdf[pdf.rindex(b"/Root ", 0, info):].split(b" R", 1)[0] + b" R"
+    twice = pdf[:info] + root.ljust(end - info) + pdf[end:]  # /Info replaced by /Root again: the same length
+    assert len(twice) == len(pdf) and twice.count(root) == pdf.count(root) + 1
+    out = io.BytesIO()
+    signing.outside_any_loop(signers.sign_pdf, IncrementalPdfFileWriter(io.BytesIO(twice), strict=False),
+                             signers.PdfSignatureMetadata(field_name="Signature", md_algorithm="sha256",
+                                                          subfilter=fields.SigSeedSubFilter.PADES),
+                             signer=pdf_signer(*self_made_key()), output=out)
+    found = check(out.getvalue(), roots)
+    assert found.signed and found.intact and not found.trusted and found.problems == [NOT_OURS]
 
 
 # -- a DCC --------------------------------------------------------------------------------------------------
