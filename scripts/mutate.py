@@ -140,6 +140,15 @@ EQUIVALENT = [
      'if path.rsplit(".", 1)[-1] in ("beta_deg", "fit_min_deg", "orientation_deg", "t"): => '
      'if path.rsplit(".", 2)[-1] in ("beta_deg", "fit_min_deg", "orientation_deg", "t"):',
      "the last part after a dot is the same whether the path is split once or twice from the right"),
+    ("reports/examination.py", "_unsigned_parts", "NumberReplacer",
+     "signature = signatures[0] => signature = signatures[ -1]",
+     "reached only with exactly one signature (two or more are named in the branch before): its first is its "
+     "last"),
+    ("reports/examination.py", "_unsigned_parts", "NumberReplacer",
+     'if len(references) != 1 or references[0].get("URI") != "": => '
+     'if len(references) != 1 or references[ -1].get("URI") != "":',
+     "the reference is read only when there is exactly one (the 'or' stops at any other count): its first is "
+     "its last"),
     ("reports/reverify.py", "_reverify_certified", "NumberReplacer",
      "fresh = adjust(plates[0][1].configuration, plates, inputs)",
      "the first plate's configuration or the last's: one, since a certificate's plates are all reduced on its "
