@@ -321,6 +321,21 @@ def test_what_a_dcc_holds_outside_its_signature_is_named(files, roots):
     assert unsigned_part(check(both.encode(), roots)) == "an XML comment, a processing instruction"
 
 
+def test_a_dcc_entity_is_never_expanded_not_even_from_a_local_file(files, roots, tmp_path):
+    """An entity declared in the DCC's own DTD, naming a file of the server (XXE): left unexpanded, so that no
+    byte of that file reaches the verdict; the DTD and the reference are named."""
+    _, dcc = files
+    secret = tmp_path / "secret.txt"
+    secret.write_text("the server's secret")
+    text = dcc.decode()
+    body = text[text.index("<dcc:digitalCalibrationCertificate"):]
+    planted = (f'<?xml version="1.0"?>\n<!DOCTYPE x [<!ENTITY s SYSTEM "{secret.as_uri()}">]>\n'
+               + body.replace(">153.28<", ">&s;<"))
+    found = check(planted.encode(), roots)
+    assert unsigned_part(found) == "a document type declaration, an entity reference"
+    assert "secret" not in repr(found.to_dict())
+
+
 def test_a_dcc_signature_out_of_place_or_with_more_inside_is_refused(files, roots):
     _, dcc = files
     root = tree(dcc)
