@@ -149,6 +149,10 @@ EQUIVALENT = [
      'if len(references) != 1 or references[ -1].get("URI") != "":',
      "the reference is read only when there is exactly one (the 'or' stops at any other count): its first is "
      "its last"),
+    ("reports/examination.py", "_unsigned_parts", "ReplaceOrWithAnd",
+     "if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:",
+     "with load_dtd=False (the DCC parser's) lxml reads both from the one internal subset: docinfo.doctype is "
+     "non-empty exactly when docinfo.internalDTD is not None, so 'or' and 'and' agree on every document"),
     ("reports/reverify.py", "_reverify_certified", "NumberReplacer",
      "fresh = adjust(plates[0][1].configuration, plates, inputs)",
      "the first plate's configuration or the last's: one, since a certificate's plates are all reduced on its "
