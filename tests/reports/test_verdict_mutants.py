@@ -192,19 +192,17 @@ def test_the_last_byte_range_is_the_one_nearest_the_end(byte_range, last):
                                         else b"%PDF") == last
 
 
-def signed_again_with_a_byte_range_hidden(pdf: bytes, signer) -> bytes:
-    """``pdf`` with its /ByteRange's name written with a #-escape (``/Byte#52ange``, the same name to a PDF
-    reader, and the same length: two of the padding spaces after it dropped), signed again by ``signer`` over
-    the same byte range: a signature that covers the whole file, whose byte range no text search finds."""
+def signed_again_with_its_byte_range_written(pdf: bytes, signer, written: bytes) -> bytes:
+    """``pdf`` with its ``/ByteRange [a b c d]`` and the padding pyHanko leaves after it replaced by ``written``
+    (the same length: the offsets stay), signed again by ``signer`` over the same byte range, so that the
+    signature covers the whole file as pyHanko reads it."""
     import asyncio
     import re
 
-    a, b, c, d = (int(n) for n in re.search(rb"/ByteRange \[(\d+) (\d+) (\d+) (\d+)\]", pdf).groups())
-    start = pdf.index(b"/ByteRange [")
-    end = pdf.index(b"]", start) + 1
-    assert pdf[end:end + 2] == b"  "  # the padding pyHanko leaves after the numbers
-    edited = pdf[:start] + b"/Byte#52ange [" + pdf[start + len(b"/ByteRange ["):end] + pdf[end + 2:]
-    assert len(edited) == len(pdf) and c + d == len(pdf)
+    found = re.search(rb"/ByteRange \[(\d+) (\d+) (\d+) (\d+)\] *", pdf)
+    a, b, c, d = (int(n) for n in found.groups())
+    assert c + d == len(pdf) and len(written) <= len(found.group(0))
+    edited = pdf[:found.start()] + written.ljust(len(found.group(0))) + pdf[found.end():]
     digest = hashlib.sha256(edited[a:a + b] + edited[c:c + d]).digest()
     cms = signing.outside_any_loop(lambda: asyncio.run(signer.async_sign(digest, "sha256", use_pades=True)))
     value = cms.dump().hex().encode()
@@ -213,14 +211,31 @@ def signed_again_with_a_byte_range_hidden(pdf: bytes, signer) -> bytes:
     return edited[:a + b] + b"<" + value + b"0" * (hole - len(value)) + b">" + edited[c:]
 
 
+def byte_range_of(pdf: bytes) -> bytes:
+    import re
+
+    return re.search(rb"/ByteRange \[\d+ \d+ \d+ \d+\]", pdf).group(0)
+
+
 def test_a_signature_whose_byte_range_cannot_be_read_as_written_is_not_intact(files, roots):
-    """pyHanko reads the escaped name and finds the whole file covered; the examination's own reading of the
-    /ByteRange, made before pyHanko's, finds none: not intact, whatever pyHanko says of its coverage."""
-    hidden = signed_again_with_a_byte_range_hidden(files[0], signing._pdf_signer(signing.credentials()))
-    assert examination._last_byte_range(hidden) is None
-    found = check(hidden, roots)
-    assert found.signed and found.trusted and not found.intact and not found.genuine_signature
-    assert found.problems == [NOT_WHOLE]
+    """pyHanko reads the byte range and finds the whole file covered; the examination's own reading of the last
+    /ByteRange written, made before pyHanko's, differs: not intact, whatever pyHanko says of its coverage."""
+    pdf, signer = files[0], signing._pdf_signer(signing.credentials())
+    written = byte_range_of(pdf)
+    numbers = [int(n) for n in written[len(b"/ByteRange ["):-1].split()]
+    cases = {
+        # its name #-escaped (the same name to a PDF reader): no byte range found as written
+        "hidden": b"/Byte#52ange [" + written[len(b"/ByteRange ["):],
+        # a comment after it that reads as another, short of the end of the file
+        "short decoy": written + b" %/ByteRange [0 1 2 3]\n",
+        # a comment after it that reads as another that does end at the end of the file, but is not the signature's
+        "decoy to the end": written + b" %%/ByteRange [0 1 2 %d]\n" % (numbers[2] + numbers[3] - 2),
+    }
+    for case, replaced in cases.items():
+        found = check(signed_again_with_its_byte_range_written(pdf, signer, replaced), roots)
+        assert found.signed and found.trusted and not found.intact and not found.genuine_signature, case
+        assert found.problems == [NOT_WHOLE], case
+    assert check(signed_again_with_its_byte_range_written(pdf, signer, written), roots).genuine_signature
 
 
 def test_a_pdf_with_a_defect_readers_tolerate_is_still_examined(roots):
