@@ -153,6 +153,12 @@ EQUIVALENT = [
      "if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:",
      "with load_dtd=False (the DCC parser's) lxml reads both from the one internal subset: docinfo.doctype is "
      "non-empty exactly when docinfo.internalDTD is not None, so 'or' and 'and' agree on every document"),
+    ("reports/examination.py", "_examine_dcc", "ReplaceTrueWithFalse",
+     "parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False, remove_comments=False, "
+     "=> parser = etree.XMLParser(resolve_entities=False, no_network=False, huge_tree=False, remove_comments=False,",
+     "with load_dtd=False and resolve_entities=False (the same parser's) lxml fetches nothing, from the network or "
+     "elsewhere: no_network is a second lock on a door the other two keep shut (an entity is left unexpanded, "
+     "tests/reports/test_verdict_mutants.py)"),
     ("reports/reverify.py", "_reverify_certified", "NumberReplacer",
      "fresh = adjust(plates[0][1].configuration, plates, inputs)",
      "the first plate's configuration or the last's: one, since a certificate's plates are all reduced on its "
