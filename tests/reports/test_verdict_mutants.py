@@ -11,6 +11,7 @@ issue's own code) and checked by ``examine_file``, the function the confined chi
 import copy
 import datetime
 import hashlib
+import io
 
 import pytest
 from django.conf import settings
@@ -191,6 +192,76 @@ def test_the_last_byte_range_is_the_one_nearest_the_end(byte_range, last):
                                         else b"%PDF") == last
 
 
+def signed_again_with_its_byte_range_written(pdf: bytes, signer, written: bytes) -> bytes:
+    """``pdf`` with its ``/ByteRange [a b c d]`` and the padding pyHanko leaves after it replaced by ``written``
+    (the same length: the offsets stay), signed again by ``signer`` over the same byte range, so that the
+    signature covers the whole file as pyHanko reads it."""
+    import asyncio
+    import re
+
+    found = re.search(rb"/ByteRange \[(\d+) (\d+) (\d+) (\d+)\] *", pdf)
+    a, b, c, d = (int(n) for n in found.groups())
+    assert c + d == len(pdf) and len(written) <= len(found.group(0))
+    edited = pdf[:found.start()] + written.ljust(len(found.group(0))) + pdf[found.end():]
+    digest = hashlib.sha256(edited[a:a + b] + edited[c:c + d]).digest()
+    cms = signing.outside_any_loop(lambda: asyncio.run(signer.async_sign(digest, "sha256", use_pades=True)))
+    value = cms.dump().hex().encode()
+    hole = c - (a + b) - 2  # the hex digits between < and >
+    assert len(value) <= hole
+    return edited[:a + b] + b"<" + value + b"0" * (hole - len(value)) + b">" + edited[c:]
+
+
+def byte_range_of(pdf: bytes) -> bytes:
+    import re
+
+    return re.search(rb"/ByteRange \[\d+ \d+ \d+ \d+\]", pdf).group(0)
+
+
+def test_a_signature_whose_byte_range_cannot_be_read_as_written_is_not_intact(files, roots):
+    """pyHanko reads the byte range and finds the whole file covered; the examination's own reading of the last
+    /ByteRange written, made before pyHanko's, differs: not intact, whatever pyHanko says of its coverage."""
+    pdf, signer = files[0], signing._pdf_signer(signing.credentials())
+    written = byte_range_of(pdf)
+    numbers = [int(n) for n in written[len(b"/ByteRange ["):-1].split()]
+    cases = {
+        # its name #-escaped (the same name to a PDF reader): no byte range found as written
+        "hidden": b"/Byte#52ange [" + written[len(b"/ByteRange ["):],
+        # a comment after it that reads as another, short of the end of the file
+        "short decoy": written + b" %/ByteRange [0 1 2 3]\n",
+        # a comment after it that reads as another that does end at the end of the file, but is not the signature's
+        "decoy to the end": written + b" %%/ByteRange [0 1 2 %d]\n" % (numbers[2] + numbers[3] - 2),
+    }
+    for case, replaced in cases.items():
+        found = check(signed_again_with_its_byte_range_written(pdf, signer, replaced), roots)
+        assert found.signed and found.trusted and not found.intact and not found.genuine_signature, case
+        assert found.problems == [NOT_WHOLE], case
+    assert check(signed_again_with_its_byte_range_written(pdf, signer, written), roots).genuine_signature
+
+
+def test_a_pdf_with_a_defect_readers_tolerate_is_still_examined(roots):
+    """A key given twice in the cross-reference dictionary (a strict reader refuses the file; PDF readers, and
+    the examination, read it): the outsider's signature over it is judged, intact and not ours, not "the PDF
+    cannot be read"."""
+    from pyhanko.pdf_utils.incremental_writer import IncrementalPdfFileWriter
+    from pyhanko.sign import fields, signers
+
+    from reports.pdf import _pdf
+
+    pdf = _pdf("<p>x</p>")
+    info = pdf[pdf.rindex(b"/Type /XRef"):].index(b"/Info ") + pdf.rindex(b"/Type /XRef")
+    end = pdf.index(b" R", info) + 2
+    root = pdf[pdf.rindex(b"/Root ", 0, info):].split(b" R", 1)[0] + b" R"
+    twice = pdf[:info] + root.ljust(end - info) + pdf[end:]  # /Info replaced by /Root again: the same length
+    assert len(twice) == len(pdf) and twice.count(root) == pdf.count(root) + 1
+    out = io.BytesIO()
+    signing.outside_any_loop(signers.sign_pdf, IncrementalPdfFileWriter(io.BytesIO(twice), strict=False),
+                             signers.PdfSignatureMetadata(field_name="Signature", md_algorithm="sha256",
+                                                          subfilter=fields.SigSeedSubFilter.PADES),
+                             signer=pdf_signer(*self_made_key()), output=out)
+    found = check(out.getvalue(), roots)
+    assert found.signed and found.intact and not found.trusted and found.problems == [NOT_OURS]
+
+
 # -- a DCC --------------------------------------------------------------------------------------------------
 
 def test_the_issued_dcc_is_genuine_and_names_its_revision(files, roots):
@@ -263,6 +334,21 @@ def test_what_a_dcc_holds_outside_its_signature_is_named(files, roots):
     assert unsigned_part(check(pi_after.encode(), roots)) == "a processing instruction"
     both = text.replace(">153.28<", "><!-- --><?pi x?>153.28<")
     assert unsigned_part(check(both.encode(), roots)) == "an XML comment, a processing instruction"
+
+
+def test_a_dcc_entity_is_never_expanded_not_even_from_a_local_file(files, roots, tmp_path):
+    """An entity declared in the DCC's own DTD, naming a file of the server (XXE): left unexpanded, so that no
+    byte of that file reaches the verdict; the DTD and the reference are named."""
+    _, dcc = files
+    secret = tmp_path / "secret.txt"
+    secret.write_text("the server's secret")
+    text = dcc.decode()
+    body = text[text.index("<dcc:digitalCalibrationCertificate"):]
+    planted = (f'<?xml version="1.0"?>\n<!DOCTYPE x [<!ENTITY s SYSTEM "{secret.as_uri()}">]>\n'
+               + body.replace(">153.28<", ">&s;<"))
+    found = check(planted.encode(), roots)
+    assert unsigned_part(found) == "a document type declaration, an entity reference"
+    assert "secret" not in repr(found.to_dict())
 
 
 def test_a_dcc_signature_out_of_place_or_with_more_inside_is_refused(files, roots):
