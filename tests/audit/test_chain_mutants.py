@@ -14,18 +14,17 @@ import os
 import tarfile
 import time
 import zlib
-from io import StringIO
 
 import pytest
 from django.core.exceptions import ImproperlyConfigured
 from django.core.files.base import ContentFile
 from django.core.files.storage import FileSystemStorage, storages
-from django.core.management import call_command
 from django.db import connection
 
 from audit import log as audit
 from audit.keys import parse_audit_keys
 from audit.models import AuditChain, AuditEvent
+from tests.audit.test_insider import run_verify
 
 KEY_A, KEY_B = "a" * 32, "b" * 40
 
@@ -196,14 +195,8 @@ def test_a_stream_is_inflated_up_to_16_mib():
 
 # -- verify_audit: the anchors it finds outside the database ------------------------------------------------
 
-def run_verify_audit(*args):
-    """verify_audit as cron runs it: its exit status and what it wrote."""
-    out, err = StringIO(), StringIO()
-    try:
-        call_command("verify_audit", *args, stdout=out, stderr=err)
-        return 0, out.getvalue() + err.getvalue()
-    except SystemExit as exit_:
-        return exit_.code, out.getvalue() + err.getvalue()
+# verify_audit as cron runs it: its exit status and what it wrote
+run_verify_audit = run_verify
 
 
 @pytest.fixture
