@@ -18,8 +18,11 @@ from common.storage import StoredFileDamaged
 
 logger = logging.getLogger("calibration.unavailable")
 
+# The database's errors of a lost or refused connection.
+DATABASE_FAULTS = (OperationalError, InterfaceError)
+
 REASONS = {
-    (OperationalError, InterfaceError): ("database", "The database cannot be reached just now; please try again "
+    DATABASE_FAULTS: ("database", "The database cannot be reached just now; please try again "
                                                      "in a few seconds."),
     StoredFileDamaged: ("storage", "A stored file failed its integrity check; the laboratory has been told."),
 }
@@ -60,7 +63,7 @@ class SessionMiddleware(DjangoSessionMiddleware):
     def process_response(self, request, response):
         try:
             return super().process_response(request, response)
-        except (SessionInterrupted, OperationalError, InterfaceError) as interrupted:
+        except (SessionInterrupted, *DATABASE_FAULTS) as interrupted:
             fault = _database_fault(interrupted)
             if fault is None:
                 raise
@@ -72,7 +75,7 @@ def _database_fault(exception):
     if there is one."""
     seen = set()
     while exception is not None and id(exception) not in seen:
-        if isinstance(exception, (OperationalError, InterfaceError)):
+        if isinstance(exception, DATABASE_FAULTS):
             return exception
         seen.add(id(exception))
         exception = exception.__cause__ or exception.__context__

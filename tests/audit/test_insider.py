@@ -24,6 +24,15 @@ def run_verify(*args):
         return exit_.code, out.getvalue() + err.getvalue()
 
 
+def truncate_from(event_id):
+    """What an insider with the database can do: delete the newest events from ``event_id`` on and move the
+    chain's head to the survivor, so that the log ends cleanly."""
+    with connection.cursor() as cursor:
+        cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id >= %s", [event_id])
+    survivor = AuditEvent.objects.order_by("-id").first()
+    AuditChain.objects.filter(pk=1).update(last_id=survivor.id, last_hash=survivor.hash)
+
+
 def rechain_with_the_public_hash(from_id=1):
     """What an insider can do: recompute every hash from ``from_id`` on with the project's own
     code, without the key (plain SHA-256), and move the head."""
@@ -80,10 +89,7 @@ def test_deleting_the_newest_events_and_moving_the_head_is_caught_by_an_anchor(i
     newest = AuditEvent.objects.order_by("-id").first().id
     anchor = anchor_file(tmp_path, issued)  # the PDF holds the head just before its issue event
     anchored = audit.anchors_in(bytes(issued.pdf))[0][0]
-    with connection.cursor() as cursor:
-        cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id >= %s", [anchored])
-    survivor = AuditEvent.objects.order_by("-id").first()
-    AuditChain.objects.filter(pk=1).update(last_id=survivor.id, last_hash=survivor.hash)
+    truncate_from(anchored)
     # verify_audit finds the issued PDF's anchor in the file storage itself: no --anchor needed
     status, out = run_verify()
     assert status == 1 and f"anchor: event {anchored} is recorded outside the database" in out

@@ -9,12 +9,11 @@ from io import StringIO
 
 import pytest
 from django.core.management import call_command
-from django.db import connection
 
 from audit import backup
 from audit import log as audit
 from audit.models import AuditChain, AuditEvent
-from tests.audit.test_insider import run_verify
+from tests.audit.test_insider import run_verify, truncate_from
 
 pytestmark = pytest.mark.usefixtures("table_owner")  # tests/audit/conftest.py
 
@@ -31,10 +30,7 @@ def test_the_newest_backup_in_the_backup_folder_is_an_anchor_too(issued, tmp_pat
 
     for name in storage.all_names("certificates"):
         storages["default"].delete(name)
-    with connection.cursor() as cursor:
-        cursor.execute(f"DELETE FROM {AuditEvent._meta.db_table} WHERE id >= %s", [head])
-    survivor = AuditEvent.objects.order_by("-id").first()
-    AuditChain.objects.filter(pk=1).update(last_id=survivor.id, last_hash=survivor.hash)
+    truncate_from(head)
     status, out = run_verify()
     assert status == 1 and f"event {head} (the backup lab-" in out
 
