@@ -23,6 +23,8 @@ from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from common.drawing import DRAWING
+
 _STYLE = {
     "svg.fonttype": "none",
     "font.family": "DejaVu Sans",
@@ -100,7 +102,7 @@ def semi_diagonal_svg(entries: list) -> str:
     angle, each with its 95 % interval as a band, and their mean dashed: where the lens's diameters differ,
     the curves a person compares."""
     colours = (_ACCENT, _WARM, "#3c7d3a", "#7b4fa0")
-    with rc_context(_STYLE):
+    with DRAWING, rc_context(_STYLE):
         figure = Figure(figsize=(4.4, 2.8))
         axes = figure.add_subplot()
         lines = [entry for entry in entries if entry["azimuth_deg"] is not None]
@@ -137,7 +139,7 @@ def figure5_svg(diameter: dict) -> str:
     first, second = diameter["banks"]
     rows = sorted(diameter["table8"], key=lambda row: _signed_beta(row, first))
     beta = [_signed_beta(row, first) for row in rows]
-    with rc_context(_STYLE):
+    with DRAWING, rc_context(_STYLE):
         figure = Figure(figsize=(4.4, 3.1))
         axes = figure.add_subplot()
         axes.axhline(0, color=_MUTED, linewidth=0.8)
@@ -171,7 +173,7 @@ def figure3(result: dict) -> Figure:
     x, y = result["tipping"]["center_image_mm"]["x"], result["tipping"]["center_image_mm"]["y"]
     size = max(math.hypot(x, y), *(abs(d["f_tan_epsilon_mm"]) for d in result["diameters"]), 0.05)
     reach = 1.45 * size
-    with rc_context(_STYLE):
+    with DRAWING, rc_context(_STYLE):
         figure = Figure(figsize=(4.4, 4.4))
         axes = figure.add_subplot()
         axes.set_aspect("equal")
@@ -315,7 +317,7 @@ def fiducial_svg(fiducials: dict, coverage_factor: float = 2.0) -> list[str]:
     and the centre magnified (micrometres), with the PPA and the point of symmetry and their expanded
     uncertainties U as bars."""
     marks = {mark["name"]: (mark["x_mm"], mark["y_mm"]) for mark in fiducials["marks"]}
-    with rc_context(_STYLE):
+    with DRAWING, rc_context(_STYLE):
         figure = Figure(figsize=(3.7, 3.7))
         frame = figure.add_subplot()
         reach = 1.2 * max(max(abs(v) for v in point) for point in marks.values())
@@ -379,7 +381,7 @@ def cfl_trend_svg(points) -> str:
     as bars; issued calibrations filled, drafts open. The axis spans at least three U about the values."""
     from matplotlib.dates import AutoDateLocator, DateFormatter
 
-    with rc_context(_STYLE):
+    with DRAWING, rc_context(_STYLE):
         figure = Figure(figsize=(4.4, 2.6))
         axes = figure.add_subplot()
         for issued, label in ((True, "issued"), (False, "not issued yet")):
@@ -432,7 +434,7 @@ def _printed(svg: str) -> str:
 
 def _svg(figure: Figure) -> str:
     buffer = io.StringIO()
-    with rc_context(_STYLE):  # text as text, and the hash salt: read when the figure is written
+    with DRAWING, rc_context(_STYLE):  # text as text, and the hash salt: read when the figure is written
         FigureCanvasSVG(figure).print_svg(buffer, metadata={"Date": None})
     text = buffer.getvalue()
     # Inline in HTML: no XML prolog or DOCTYPE; scale with the page.

@@ -30,6 +30,7 @@ from calibration.selectors import (
     named_readings,
 )
 from common import events
+from common.drawing import DRAWING
 from reports import tables
 from reports.certification import NotCertifiable, certified_figures_and_key, uncertainty_sources
 from reports.conformity import calibration_conformity
@@ -251,5 +252,7 @@ def certificate_html(**context) -> str:
 
 
 def _pdf(html: str) -> bytes:
-    return HTML(string=html, base_url=STATIC_PREFIX, url_fetcher=StaticOnlyFetcher(fail_on_errors=True)).write_pdf(
-        cache=_image_cache(), font_config=_fonts())
+    with DRAWING:  # WeasyPrint in one thread at a time (common/drawing.py)
+        return HTML(string=html, base_url=STATIC_PREFIX,
+                    url_fetcher=StaticOnlyFetcher(fail_on_errors=True)).write_pdf(cache=_image_cache(),
+                                                                                  font_config=_fonts())
