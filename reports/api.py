@@ -96,8 +96,8 @@ class CertificateDcc(APIView):
             document = dcc.dcc_document(certificate)
             dcc.validate(document)
         response = HttpResponse(document, content_type="application/xml; charset=utf-8")
-        response["Content-Disposition"] = (f'attachment; filename="{certificate.number}-rev{certificate.revision}'
-                                           '.dcc.xml"')
+        name = dcc.file_name(certificate.number, certificate.revision)
+        response["Content-Disposition"] = f'attachment; filename="{name}"'
         return response
 
 

@@ -133,6 +133,11 @@ def _identification(parent, issuer: str, value: str, name: str):
     _text(identification, "name", name)
 
 
+def file_name(number: str, revision: int) -> str:
+    """The name a revision's DCC is downloaded under (and printed on its PDF's page 1)."""
+    return f"{number}-rev{revision}.dcc.xml"
+
+
 def dcc_document(certificate) -> bytes:
     """The DCC of ``certificate`` (one revision), as UTF-8 XML bytes."""
     calibration, snapshot = certificate.calibration, certificate.snapshot

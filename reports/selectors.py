@@ -8,7 +8,9 @@ from calibration.models import REVISION_FIELDS, Camera
 from calibration.reduction.camera_model import FORMATS, CertifiedLens, Fit, fit_camera_model
 from calibration.selectors import format_size_mm
 from common.numbers import fixed
+from reports.dcc import file_name as dcc_file_name
 from reports.models import Certificate, WorkflowEvent
+from reports.signing import DCC_FILE_NAME
 
 
 def issued_certificates(*, customer=None, camera=None):
@@ -269,6 +271,19 @@ class FileVerdict:
     lines: list[str] = field(default_factory=list)
 
 
+def _issued_with(certificate, kind: str) -> list[str]:
+    """The other file of an issued revision, by its SHA-256, so that either file checks the other: a PDF's DCC
+    (attached to it, and named on its page 1), a DCC's PDF. Nothing for a revision issued before its DCC was
+    kept."""
+    if not certificate.dcc_sha256:
+        return []
+    if kind == "pdf":
+        return [f"Its DCC: {dcc_file_name(certificate.number, certificate.revision)}, SHA-256 "
+                f"{certificate.dcc_sha256} (attached to the PDF as {DCC_FILE_NAME})"]
+    return [f"Issued with: the PDF of revision {certificate.revision} of {certificate.number}, SHA-256 "
+            f"{certificate.sha256}"]
+
+
 def examination_verdict(found, number: str = "") -> FileVerdict:
     """A file's examination against the issued revisions: the revision it is, and whether it is genuine
     (as a revision of ``number``, when the check is made on that number's page).
@@ -295,6 +310,7 @@ def examination_verdict(found, number: str = "") -> FileVerdict:
     if by_bytes is not None:
         current = "current" if by_bytes.is_current else "superseded"
         lines.append(f"Issued: byte-identical to revision {by_bytes.revision} of {by_bytes.number} ({current})")
+        lines += _issued_with(by_bytes, found.kind)
     elif named is not None:
         lines.append(f"Issued: its signed content is revision {named.revision} of {named.number}, but its bytes "
                      "are not those issued")

@@ -325,15 +325,16 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
         customer=amends.customer if amends is not None else calibration.camera.customer,
         snapshot=snapshot(calibration), verification_key=key,
     )
+    # the DCC signed first, as page 1 names it by its SHA-256; then inside the PDF, the PDF signed over all of
+    # it (reports/signing.py)
+    document = signing.signed_dcc(dcc.dcc_document(certificate))
+    certificate.dcc_sha256 = hashlib.sha256(document).hexdigest()
     pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
                              signatory=user, signatory_role=role, amends=amends, reason=reason,
-                             verification_key=key)
-    # the DCC, signed, inside the PDF; the PDF signed over all of it (reports/signing.py)
-    pdf, document = signing.seal(pdf, dcc.dcc_document(certificate), number=number, revision=revision,
-                                 issued_at=issued_at)
+                             verification_key=key, dcc_sha256=certificate.dcc_sha256)
+    pdf = signing.attach_and_sign(pdf, document, number=number, revision=revision, issued_at=issued_at)
     certificate.sha256 = hashlib.sha256(pdf).hexdigest()
     certificate.stored_as = storage.name_for("certificates", certificate.sha256, ".pdf")
-    certificate.dcc_sha256 = hashlib.sha256(document).hexdigest()
     certificate.dcc_stored_as = storage.name_for("certificates", certificate.dcc_sha256, ".dcc.xml")
     certificate.full_clean(exclude=["amends"])
     certificate.save()

@@ -92,13 +92,24 @@ def sign_dcc(document: bytes, found: Credentials) -> bytes:
 
 def seal(pdf: bytes, dcc: bytes, *, number: str, revision: int, issued_at: datetime.datetime) -> tuple[bytes, bytes]:
     """The issued PDF with its DCC attached, both signed when a key is installed: (pdf, dcc)."""
+    document = signed_dcc(dcc)
+    return attach_and_sign(pdf, document, number=number, revision=revision, issued_at=issued_at), document
+
+
+def signed_dcc(dcc: bytes) -> bytes:
+    """The DCC as it is issued: signed when a key is installed (its SHA-256 is printed on the PDF's page 1,
+    so it is signed before the PDF is typeset)."""
+    found = credentials()
+    return dcc if found is None else sign_dcc(dcc, found)
+
+
+def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issued_at: datetime.datetime) -> bytes:
+    """The PDF with the issued DCC attached (``DCC_FILE_NAME``), signed over all of it when a key is installed."""
     from pyhanko.pdf_utils import embed, generic
     from pyhanko.pdf_utils.incremental_writer import IncrementalPdfFileWriter
     from pyhanko.sign import fields, signers
 
     found = credentials()
-    if found is not None:
-        dcc = sign_dcc(dcc, found)
     writer = IncrementalPdfFileWriter(io.BytesIO(pdf))
     data = embed.EmbeddedFileObject.from_file_data(
         writer, data=dcc, mime_type="application/xml",
@@ -110,7 +121,7 @@ def seal(pdf: bytes, dcc: bytes, *, number: str, revision: int, issued_at: datet
     out = io.BytesIO()
     if found is None:
         writer.write(out)
-        return out.getvalue(), dcc
+        return out.getvalue()
     metadata = signers.PdfSignatureMetadata(
         field_name="LaboratorySignature", md_algorithm="sha256", subfilter=fields.SigSeedSubFilter.PADES,
         name=settings.LAB_NAME, reason=f"Certificate {number} revision {revision}, issued by {settings.LAB_NAME}",
@@ -119,7 +130,7 @@ def seal(pdf: bytes, dcc: bytes, *, number: str, revision: int, issued_at: datet
     reserved = 2 * (SIGNATURE_SLACK_BYTES + sum(len(_der(c)) for c in (found.certificate, *found.chain)))
     outside_any_loop(signers.sign_pdf, writer, metadata, signer=_pdf_signer(found), output=out,
                      bytes_reserved=reserved)
-    return out.getvalue(), dcc
+    return out.getvalue()
 
 
 # -- checking a file --------------------------------------------------------------------------------------

@@ -93,3 +93,51 @@ def test_the_dcc_states_each_ks_degrees_of_freedom_and_the_covariance_in_its_own
     assert units[15] == r"\milli\metre\tothe{-12}"
     covariance = issued.certified.result["coefficients"]["covariance"]
     assert float(values[5]) == pytest.approx(covariance[1][1])
+
+
+def test_page_1_names_the_dcc_issued_with_the_pdf_by_its_file_and_sha256(issued, people, tmp_path):
+    """#33, 3: the PDF names its DCC. Page 1 gives the file name the DCC is downloaded under and the SHA-256 of
+    the DCC as issued (signed): that of the file the API answers, of the stored one, and of the one poppler's
+    pdfdetach takes out of the PDF."""
+    import hashlib
+    import re
+    import subprocess
+
+    from tests.reports.test_certificate_pdf import pdf_pages_text
+
+    first = " ".join(pdf_pages_text(bytes(issued.pdf), tmp_path)[0].split())
+    api = APIClient()
+    api.force_authenticate(people["reviewer"])
+    response = api.get(reverse("api-certificate-dcc", args=[issued.number]))
+    downloaded = response["Content-Disposition"].split('filename="')[1].rstrip('"')
+    (tmp_path / "certificate.pdf").write_bytes(bytes(issued.pdf))
+    subprocess.run(["pdfdetach", "-saveall", "-o", str(tmp_path), str(tmp_path / "certificate.pdf")], check=True)
+    attached = (tmp_path / "dcc.xml").read_bytes()
+    named = re.search(r"attached to this PDF as (\S+) and issued as (\S+): SHA-256 ([0-9a-f ]+)", first)
+    assert named, first
+    assert named.group(1) == "dcc.xml" and named.group(2) == downloaded == f"{issued.number}-rev0.dcc.xml"
+    printed = named.group(3).replace(" ", "")[:64]
+    assert printed == issued.dcc_sha256 == hashlib.sha256(response.content).hexdigest()
+    assert printed == hashlib.sha256(attached).hexdigest() == hashlib.sha256(bytes(issued.dcc)).hexdigest()
+    assert b"SignatureValue>" in attached  # the DCC as issued: signed
+
+
+def test_the_verify_page_names_each_file_of_a_revision_by_the_other(issued, client):
+    """Either file checks the other: the issued PDF, uploaded, is answered with its DCC's name and SHA-256 (the
+    ones on its page 1); the issued DCC with its PDF's SHA-256. A file that is not as issued is answered
+    with neither."""
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    def lines(data: bytes) -> str:
+        page = client.post(reverse("reports:verify-number"), {"pdf": SimpleUploadedFile("file", data)})
+        assert page.status_code == 200
+        return " ".join(page.content.decode().split())
+
+    for_pdf, for_dcc = lines(bytes(issued.pdf)), lines(bytes(issued.dcc))
+    assert "Genuine." in for_pdf and "Genuine." in for_dcc
+    assert (f"Its DCC: {issued.number}-rev0.dcc.xml, SHA-256 {issued.dcc_sha256} (attached to the PDF as "
+            "dcc.xml)") in for_pdf
+    assert f"Issued with: the PDF of revision 0 of {issued.number}, SHA-256 {issued.sha256}" in for_dcc
+    assert "Issued with" not in for_pdf and "Its DCC" not in for_dcc
+    changed = lines(bytes(issued.pdf) + b"\n%")
+    assert "Not genuine." in changed and issued.dcc_sha256 not in changed and "Its DCC" not in changed

@@ -35,15 +35,28 @@ def test_the_issued_pdf_is_genuine_and_says_which_revision(issued):
     assert verdict.lines == [f"PDF, SHA-256 {issued.sha256}",
                              "Signature: intact, trusted (it chains to the laboratory's root); signed by The Lab on "
                              "2026-03-04 05:06:07 UTC",
-                             f"Issued: byte-identical to revision 0 of {issued.number} (current)"]
+                             f"Issued: byte-identical to revision 0 of {issued.number} (current)",
+                             f"Its DCC: {issued.number}-rev0.dcc.xml, SHA-256 {issued.dcc_sha256} (attached to the "
+                             "PDF as dcc.xml)"]
     assert examination_verdict(pdf_of(issued), issued.number).genuine
+
+
+def test_the_issued_dcc_names_the_pdf_issued_with_it_and_a_revision_without_a_kept_dcc_names_none(issued):
+    dcc = examination_verdict(pdf_of(issued, kind="dcc", sha256=issued.dcc_sha256))
+    assert dcc.genuine and dcc.lines[-2:] == [
+        f"Issued: byte-identical to revision 0 of {issued.number} (current)",
+        f"Issued with: the PDF of revision 0 of {issued.number}, SHA-256 {issued.sha256}"]
+    issued.dcc_sha256 = ""  # a revision issued before the DCC was kept (this test's savepoint)
+    issued.save(update_fields=["dcc_sha256"])
+    verdict = examination_verdict(pdf_of(issued))
+    assert verdict.genuine and verdict.lines[-1] == f"Issued: byte-identical to revision 0 of {issued.number} (current)"
 
 
 def test_a_revision_issued_before_signatures_is_genuine_by_its_bytes(issued):
     verdict = examination_verdict(pdf_of(issued, signed=False, intact=False, trusted=False))
     assert verdict.genuine and verdict.summary == f"revision 0 of {issued.number}"
-    assert verdict.lines == [f"PDF, SHA-256 {issued.sha256}",
-                             f"Issued: byte-identical to revision 0 of {issued.number} (current)"]
+    assert verdict.lines[:2] == [f"PDF, SHA-256 {issued.sha256}",
+                                 f"Issued: byte-identical to revision 0 of {issued.number} (current)"]
 
 
 def test_the_issued_bytes_with_a_broken_or_foreign_signature_are_not_genuine(issued):
@@ -109,7 +122,7 @@ def test_a_superseded_revision_is_genuine_and_says_by_which(issued, people):
     issued.refresh_from_db()
     verdict = examination_verdict(pdf_of(issued))
     assert verdict.genuine and verdict.summary == f"revision 0 of {issued.number}, superseded by revision 1"
-    assert verdict.lines[-1] == f"Issued: byte-identical to revision 0 of {issued.number} (superseded)"
+    assert verdict.lines[-2] == f"Issued: byte-identical to revision 0 of {issued.number} (superseded)"
 
 
 # -- the page -----------------------------------------------------------------------------------------------
