@@ -32,13 +32,17 @@ install: $(VENV)/.installed
 
 install-test: $(VENV)/.installed-test
 
-# The demo's signing key: a demo CA and signer made once in var/signing (manage.py demo_signer), unless the
-# environment names a key of its own (README, Signing key).
+# The demo's signing key and timestamp authority: a demo CA, signer and TSA made once in var/signing
+# (manage.py demo_signer), unless the environment names a key and a TSA of its own (README, Signing key);
+# a TSA_URL is used before the demo's TSA.
 DEMO_SIGNING := SIGNING_KEY_FILE=$${SIGNING_KEY_FILE:-var/signing/signer.key} \
-  SIGNING_CERT_FILE=$${SIGNING_CERT_FILE:-var/signing/signer.pem} SIGNING_CHAIN_FILE=$${SIGNING_CHAIN_FILE:-var/signing/chain.pem}
+  SIGNING_CERT_FILE=$${SIGNING_CERT_FILE:-var/signing/signer.pem} SIGNING_CHAIN_FILE=$${SIGNING_CHAIN_FILE:-var/signing/chain.pem} \
+  TSA_KEY_FILE=$${TSA_KEY_FILE:-var/signing/tsa.key} TSA_CERT_FILE=$${TSA_CERT_FILE:-var/signing/tsa.pem} \
+  TSA_CHAIN_FILE=$${TSA_CHAIN_FILE:-var/signing/tsa-root.pem}
 run: install
 	$(PY) manage.py migrate --no-input
-	@test -n "$$SIGNING_KEY_FILE$$SIGNING_PKCS12_FILE" || $(PY) manage.py demo_signer var/signing
+	@test -n "$$SIGNING_KEY_FILE$$SIGNING_PKCS12_FILE" -a -n "$$TSA_URL$$TSA_KEY_FILE" || \
+	  $(PY) manage.py demo_signer var/signing
 	$(DEMO_SIGNING) SITE_URL=$${SITE_URL:-http://$(ADDR)} $(PY) manage.py load_demo
 	@echo "Serving the demo lab on http://$(ADDR)/"
 	$(DEMO_SIGNING) SITE_URL=$${SITE_URL:-http://$(ADDR)} $(PY) manage.py runserver $(ADDR)

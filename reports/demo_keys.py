@@ -1,8 +1,9 @@
-"""A demo certificate authority and a signer named after the laboratory (``manage.py demo_signer``, the tests).
+"""A demo certificate authority and a signer named after the laboratory, and a demo timestamp authority
+(``manage.py demo_signer``, the tests).
 
-Plain ``cryptography``, no Django: the test suite makes its own before Django starts. Both certificates
-say they are a demo in their names; a real laboratory installs a key and certificate from its CA instead
-(README, Signing key).
+Plain ``cryptography``, no Django: the test suite makes its own before Django starts. Every certificate
+says it is a demo in its name; a real laboratory installs a key and certificate from its CA, and names the
+timestamp authority it uses, instead (README, Signing key).
 """
 
 import datetime
@@ -10,10 +11,11 @@ from pathlib import Path
 
 from cryptography import x509
 from cryptography.hazmat.primitives import hashes, serialization
-from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.hazmat.primitives.asymmetric import ec, rsa
 from cryptography.x509.oid import NameOID
 
 FILES = {"key": "signer.key", "cert": "signer.pem", "chain": "chain.pem"}
+TSA_FILES = {"tsa_key": "tsa.key", "tsa_cert": "tsa.pem", "tsa_chain": "tsa-root.pem"}
 
 
 def _name(laboratory: str, role: str) -> x509.Name:
@@ -64,7 +66,46 @@ def make_demo_signer(folder: Path, laboratory: str, *, now: datetime.datetime | 
     return paths
 
 
+def make_demo_tsa(folder: Path, laboratory: str, *, now: datetime.datetime | None = None,
+                  years: int = 10) -> dict[str, Path]:
+    """Write a demo timestamp authority into ``folder``: a root of its own ("DEMO timestamp root") and the
+    TSA's key and certificate (extended key usage timeStamping, critical, as RFC 3161 asks), valid ``years``.
+    Apart from the signer's CA, so that an installed demo signer keeps its root when a TSA is added.
+    Returns the three paths (``TSA_FILES``' keys)."""
+    now = now or datetime.datetime.now(datetime.UTC)
+    folder.mkdir(parents=True, exist_ok=True)
+    # RSA for the authority's own key: pyHanko's authority in the process signs with RSA only
+    root_key, key = ec.generate_private_key(ec.SECP256R1()), rsa.generate_private_key(65537, 2048)
+    root_name = _name(laboratory, "DEMO timestamp root")
+    root = (x509.CertificateBuilder().subject_name(root_name).issuer_name(root_name)
+            .public_key(root_key.public_key()).serial_number(x509.random_serial_number())
+            .not_valid_before(now - datetime.timedelta(days=1))
+            .not_valid_after(now + datetime.timedelta(days=365 * (years + 5)))
+            .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
+            .add_extension(_usage(sign_certificates=True), critical=True)
+            .add_extension(x509.SubjectKeyIdentifier.from_public_key(root_key.public_key()), critical=False)
+            .sign(root_key, hashes.SHA256()))
+    tsa = (x509.CertificateBuilder().subject_name(_name(laboratory, "DEMO timestamp authority"))
+           .issuer_name(root_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
+           .not_valid_before(now - datetime.timedelta(days=1))
+           .not_valid_after(now + datetime.timedelta(days=365 * years))
+           .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
+           .add_extension(_usage(sign_certificates=False), critical=True)
+           .add_extension(x509.ExtendedKeyUsage([x509.oid.ExtendedKeyUsageOID.TIME_STAMPING]), critical=True)
+           .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()), critical=False)
+           .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(root_key.public_key()), critical=False)
+           .sign(root_key, hashes.SHA256()))
+    paths = {role: folder / name for role, name in TSA_FILES.items()}
+    paths["tsa_key"].write_bytes(key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
+                                                   serialization.NoEncryption()))
+    paths["tsa_key"].chmod(0o600)
+    paths["tsa_cert"].write_bytes(tsa.public_bytes(serialization.Encoding.PEM))
+    paths["tsa_chain"].write_bytes(root.public_bytes(serialization.Encoding.PEM))
+    return paths
+
+
 def environment(paths: dict[str, Path]) -> dict[str, str]:
-    """The settings' environment variables for the files of ``make_demo_signer``."""
-    return {"SIGNING_KEY_FILE": str(paths["key"]), "SIGNING_CERT_FILE": str(paths["cert"]),
-            "SIGNING_CHAIN_FILE": str(paths["chain"])}
+    """The settings' environment variables for the files of ``make_demo_signer`` (and ``make_demo_tsa``)."""
+    names = {"key": "SIGNING_KEY_FILE", "cert": "SIGNING_CERT_FILE", "chain": "SIGNING_CHAIN_FILE",
+             "tsa_key": "TSA_KEY_FILE", "tsa_cert": "TSA_CERT_FILE", "tsa_chain": "TSA_CHAIN_FILE"}
+    return {names[role]: str(path) for role, path in paths.items()}

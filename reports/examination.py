@@ -6,7 +6,10 @@ called by ``reports.signing.examine``), since what it reads is a visitor's uploa
 - A PDF: its last signature must cover the entire file. That is read from its /ByteRange against the
   file's length before anything else, and pyHanko validates the signature without its difference
   analysis, which a file can make cost 2^N (issue #29): an incremental update after the signature is
-  already "changed after signing", whatever it changed.
+  already "changed after signing", whatever it changed. A signature with an RFC 3161 timestamp that is
+  intact and chains to the timestamp roots (PAdES-B-T) is judged at the time the timestamp proves: signed
+  before its signer's certificate expired, it stays trusted after. Without one, it is judged at the
+  moment of checking (``at``, else now).
 - A DCC: exactly one XML signature, the last child of the root, holding SignedInfo, SignatureValue and
   KeyInfo and nothing else, over the whole document; no comments, processing instructions, DTD or entity
   anywhere. Canonicalisation drops comments and the enveloped transform drops the signature element, so
@@ -42,6 +45,8 @@ class Examination:
     trusted: bool = False  # the signer's certificate chains to a trust root of the laboratory
     signer: str = ""
     signed_at: datetime.datetime | None = None
+    timestamped_at: datetime.datetime | None = None  # what an intact, trusted timestamp proves (PAdES-B-T)
+    timestamped_by: str = ""
     number: str = ""  # the certificate the DCC names (a PDF is matched by its bytes)
     revision: int | None = None
     unchecked: str = ""  # why the file could not be checked (its check ran out of time or memory)
@@ -51,19 +56,25 @@ class Examination:
     def genuine_signature(self) -> bool:
         return self.signed and self.intact and self.trusted and not self.unchecked
 
+    _TIMES = ("signed_at", "timestamped_at")
+
     def to_dict(self) -> dict:
         values = dataclasses.asdict(self)
-        values["signed_at"] = self.signed_at.isoformat() if isinstance(self.signed_at, datetime.datetime) else None
+        for name in self._TIMES:
+            moment = getattr(self, name)
+            values[name] = moment.isoformat() if isinstance(moment, datetime.datetime) else None
         return values
 
     @classmethod
     def from_dict(cls, values: dict) -> "Examination":
         names = {f.name for f in dataclasses.fields(cls)}
         found = cls(**{name: value for name, value in values.items() if name in names})
-        try:
-            found.signed_at = datetime.datetime.fromisoformat(found.signed_at) if found.signed_at else None
-        except (TypeError, ValueError):
-            found.signed_at = None
+        for name in cls._TIMES:
+            try:
+                moment = datetime.datetime.fromisoformat(getattr(found, name)) if getattr(found, name) else None
+            except (TypeError, ValueError):
+                moment = None
+            setattr(found, name, moment)
         return found
 
 
@@ -76,12 +87,14 @@ def kind_of(data: bytes) -> str:
     return ""
 
 
-def examine_file(data: bytes, roots: list[str]) -> dict:
-    """Check a PDF or DCC file against the trust roots (PEM); its Examination as a dict. Never raises on
-    what a visitor uploads."""
+def examine_file(data: bytes, roots: list[str], timestamp_roots: list[str] | None = None, at: str = "") -> dict:
+    """Check a PDF or DCC file against the trust roots (PEM; ``timestamp_roots`` for a PDF's timestamps,
+    default ``roots``), at the moment ``at`` (ISO 8601; default now); its Examination as a dict. Never
+    raises on what a visitor uploads."""
     found = Examination(sha256=hashlib.sha256(data).hexdigest(), kind=kind_of(data))
     if found.kind == "pdf":
-        _examine_pdf(data, roots, found)
+        _examine_pdf(data, roots, found, roots if timestamp_roots is None else timestamp_roots,
+                     datetime.datetime.fromisoformat(at) if at else None)
     elif found.kind == "dcc":
         _examine_dcc(data, roots, found)
     else:
@@ -98,8 +111,14 @@ def _last_byte_range(data: bytes) -> list[int] | None:
     return [int(n) for n in found[-1].groups()] if found else None
 
 
-def _examine_pdf(data: bytes, roots: list[str], found: Examination) -> None:
+def _certificates(pems: list[str]) -> list:
     from asn1crypto import pem, x509
+
+    return [x509.Certificate.load(pem.unarmor(text.encode())[2]) for text in pems]
+
+
+def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_roots: list[str],
+                 at: datetime.datetime | None) -> None:
     from pyhanko.pdf_utils.misc import PdfError
     from pyhanko.pdf_utils.reader import PdfFileReader
     from pyhanko.sign.validation import validate_pdf_signature
@@ -121,10 +140,24 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination) -> None:
                    and list(last.byte_range) == byte_range)
     if not ends_at_end:
         found.problems.append(_NOT_WHOLE)
-    trust = [x509.Certificate.load(pem.unarmor(root.encode())[2]) for root in roots]
-    context = ValidationContext(trust_roots=trust, allow_fetching=False)
+    trust, stamps = _certificates(roots), _certificates(timestamp_roots)
+
+    def validated(moment):
+        return validate_pdf_signature(
+            last, ValidationContext(trust_roots=trust, allow_fetching=False, moment=moment), skip_diff=True,
+            ts_validation_context=ValidationContext(trust_roots=stamps, allow_fetching=False, moment=at))
+
     try:
-        status = validate_pdf_signature(last, context, skip_diff=True)
+        status = validated(at)
+        stamp = status.timestamp_validity
+        if stamp is not None and stamp.intact and stamp.valid and stamp.trusted:
+            found.timestamped_at = stamp.timestamp.astimezone(datetime.UTC)
+            found.timestamped_by = _signer_name(*(stamp.signing_cert.subject.native.get(name, "")
+                                                  for name in ("common_name", "organization_name")))
+            status = validated(stamp.timestamp)  # the signer's certificate as it was when the timestamp was made
+        elif stamp is not None:
+            found.problems.append("the signature's timestamp is not intact or not from a trusted timestamp "
+                                  "authority: the signature is judged at the time of checking")
     except Exception as error:  # noqa: BLE001 - a visitor's file: any failure of the validator is a verdict
         found.problems.append(f"the signature cannot be checked ({type(error).__name__}: {error})")
         return

@@ -300,7 +300,33 @@ def _laboratory() -> list[Item]:
     for problem in signing_keys.problems(timezone.now()):
         found.append(Item("signing_key_unusable", True, f"the signing key cannot sign: {problem}",
                           "install a valid key and certificate (README, Signing key)"))
+    if signing_keys.configured():
+        found += _timestamps()
     return found
+
+
+def _timestamps() -> list[Item]:
+    """The level of the signature the certificate will get, and what blocks it: outside a demo a timestamp
+    from an authority of its own (TSA_URL), unless the laboratory chose PAdES-B-B."""
+    source = signing_keys.timestamps()
+    if source == "":
+        if settings.SIGNATURE_LEVEL == "B-B":
+            return [Item("signature_level", False, "the PDF will be signed PAdES-B-B, without a timestamp "
+                         "(SIGNATURE_LEVEL = B-B): its signature reads as broken once the signer's certificate "
+                         "expires", "name a timestamp authority (TSA_URL) for PAdES-B-T")]
+        return [Item("timestamp_unset", not settings.LAB_DEMO, "no timestamp authority is named: the PDF's "
+                     "signature would carry no timestamp and read as broken once the signer's certificate expires",
+                     "set TSA_URL, or SIGNATURE_LEVEL = B-B to sign without one (README, Signing key)")]
+    if source == "local" and not settings.LAB_DEMO:
+        return [Item("timestamp_local", True, "the timestamps would come from a key of the laboratory's own "
+                     "(TSA_KEY_FILE), which proves nothing to anyone else: a demo's", "set TSA_URL")]
+    problems = signing_keys.timestamp_problems(timezone.now())
+    if problems:
+        return [Item("timestamp_unusable", True, f"the timestamp authority cannot timestamp: {problems[0]}",
+                     "install a valid TSA certificate, or set TSA_URL")]
+    by = settings.TSA_URL if source == "url" else signing_keys.local_authority().subject
+    return [Item("signature_level", False, f"the PDF will be signed PAdES-B-T, timestamped by {by}",
+                 "")]
 
 
 def _advisories(calibration, summary) -> list[Item]:

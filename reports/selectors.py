@@ -306,6 +306,10 @@ def examination_verdict(found, number: str = "") -> FileVerdict:
         else:
             trust = "trusted (it chains to the laboratory's root)" if found.trusted else "not trusted"
             lines.append(f"Signature: intact, {trust}; signed by {who}{when}")
+            if found.timestamped_at:
+                lines.append(f"Timestamp: {found.timestamped_at:%Y-%m-%d %H:%M:%S} UTC, by "
+                             f"{found.timestamped_by or 'an unnamed authority'}; the signer's certificate is "
+                             "judged as it was then (PAdES-B-T)")
     lines += [f"Problem: {problem}" for problem in found.problems]
     if by_bytes is not None:
         current = "current" if by_bytes.is_current else "superseded"

@@ -22,6 +22,7 @@ import warnings
 from django.conf import settings
 
 from common import confined
+from reports import signing_keys
 from reports.examination import Examination, kind_of
 from reports.signing_keys import Credentials, SigningError, credentials, trust_roots
 
@@ -59,6 +60,42 @@ def _pdf_signer(found: Credentials):
     return signers.SimpleSigner(signing_cert=x509.Certificate.load(_der(found.certificate)), signing_key=key,
                                 cert_registry=SimpleCertificateStore.from_certs(
                                     [x509.Certificate.load(_der(c)) for c in found.chain]))
+
+
+# Room for the signature's RFC 3161 timestamp token: the authority's signed answer and its certificates.
+TIMESTAMP_SLACK_BYTES = 8192
+
+
+def _asn1(certificate):
+    from asn1crypto import x509
+
+    return x509.Certificate.load(_der(certificate))
+
+
+def timestamper():
+    """pyHanko's client of the configured timestamp authority (``signing_keys.timestamps``), or None."""
+    source = signing_keys.timestamps()
+    if source == "url":
+        from pyhanko.sign.timestamps.requests_client import RequestsHTTPTimeStamper
+
+        return RequestsHTTPTimeStamper(settings.TSA_URL, timeout=settings.TSA_TIMEOUT_S)
+    if source == "local":
+        return _local_timestamper(signing_keys.local_authority())
+    return None
+
+
+@functools.lru_cache(maxsize=4)
+def _local_timestamper(authority):
+    from asn1crypto import keys
+    from cryptography.hazmat.primitives import serialization
+    from pyhanko.sign.timestamps import DummyTimeStamper
+
+    key = keys.PrivateKeyInfo.load(authority.key.private_bytes(serialization.Encoding.DER,
+                                                               serialization.PrivateFormat.PKCS8,
+                                                               serialization.NoEncryption()))
+    # pyHanko's authority in the process: the time of this machine's clock, signed with the demo TSA's key
+    return DummyTimeStamper(tsa_cert=_asn1(authority.certificate), tsa_key=key,
+                            certs_to_embed=[_asn1(c) for c in authority.chain])
 
 
 def outside_any_loop(function, *args, **kwargs):
@@ -108,6 +145,7 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
     from pyhanko.pdf_utils import embed, generic
     from pyhanko.pdf_utils.incremental_writer import IncrementalPdfFileWriter
     from pyhanko.sign import fields, signers
+    from pyhanko.sign.timestamps import TimestampRequestError
 
     found = credentials()
     writer = IncrementalPdfFileWriter(io.BytesIO(pdf))
@@ -126,28 +164,42 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
         field_name="LaboratorySignature", md_algorithm="sha256", subfilter=fields.SigSeedSubFilter.PADES,
         name=settings.LAB_NAME, reason=f"Certificate {number} revision {revision}, issued by {settings.LAB_NAME}",
         location=settings.LAB_ADDRESS.splitlines()[0] if settings.LAB_ADDRESS else None)
+    stamper = timestamper()
     # in the file's hexadecimal digits: two per byte of DER
-    reserved = 2 * (SIGNATURE_SLACK_BYTES + sum(len(_der(c)) for c in (found.certificate, *found.chain)))
-    outside_any_loop(signers.sign_pdf, writer, metadata, signer=_pdf_signer(found), output=out,
-                     bytes_reserved=reserved)
+    reserved = 2 * (SIGNATURE_SLACK_BYTES + sum(len(_der(c)) for c in (found.certificate, *found.chain))
+                    + (TIMESTAMP_SLACK_BYTES if stamper is not None else 0))
+    try:
+        outside_any_loop(signers.sign_pdf, writer, metadata, signer=_pdf_signer(found), output=out,
+                         bytes_reserved=reserved, timestamper=stamper)
+    except TimestampRequestError as error:  # the authority did not answer, or answered no timestamp
+        raise SigningError(f"the timestamp authority {settings.TSA_URL or 'TSA_KEY_FILE'} gave no timestamp "
+                           f"({error})") from None
     return out.getvalue()
 
 
 # -- checking a file --------------------------------------------------------------------------------------
 
-def examine(data: bytes) -> Examination:
-    """Check a PDF or DCC file offline against the laboratory's trust roots (reports/examination.py), in a
-    child process with limits on its CPU time and memory (common/confined.py). Never raises on what a
-    visitor uploads: a file whose check hits the limits is "could not be checked"."""
+def examine(data: bytes, at: datetime.datetime | None = None) -> Examination:
+    """Check a PDF or DCC file offline against the laboratory's trust roots (reports/examination.py), at the
+    moment ``at`` (default now), in a child process with limits on its CPU time and memory
+    (common/confined.py). Never raises on what a visitor uploads: a file whose check hits the limits is
+    "could not be checked"."""
     problems = []
     try:
-        roots = [_pem(c) for c in trust_roots()]
+        trusted = trust_roots()
     except SigningError as error:
-        roots = []
+        trusted = []
         problems.append(f"the laboratory's trust roots cannot be read: {error}")
+    roots = [_pem(c) for c in trusted]
+    try:
+        stamps = [_pem(c) for c in signing_keys.timestamp_roots(trusted)]
+    except SigningError as error:
+        stamps = []
+        problems.append(f"the trust roots of timestamps cannot be read: {error}")
     try:
         found = Examination.from_dict(confined.run(
-            "reports.examination:examine_file", data, roots=roots, cpu_seconds=settings.FILE_CHECK_CPU_SECONDS,
+            "reports.examination:examine_file", data, roots=roots, timestamp_roots=stamps,
+            at=at.isoformat() if at else "", cpu_seconds=settings.FILE_CHECK_CPU_SECONDS,
             memory_bytes=settings.FILE_CHECK_MEMORY_MB * 2**20))
     except confined.Unchecked as reason:
         found = Examination(kind=kind_of(data), sha256=hashlib.sha256(data).hexdigest(), unchecked=str(reason))

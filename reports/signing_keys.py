@@ -109,3 +109,75 @@ def trust_roots() -> list:
         return x509.load_pem_x509_certificates(_read("SIGNING_TRUST_FILE", settings.SIGNING_TRUST_FILE))
     found = credentials()
     return [c for c in (found.chain if found else ()) if c.issuer == c.subject]
+
+
+# -- the timestamp authority (PAdES-B-T) -------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LocalAuthority:
+    """A timestamp authority's key in this process (a demo's: ``TSA_KEY_FILE``)."""
+
+    key: object
+    certificate: object
+    chain: tuple
+
+    @property
+    def subject(self) -> str:
+        return self.certificate.subject.rfc4514_string()
+
+
+def timestamps() -> str:
+    """Where the PDF signatures' timestamps come from: "url", "local" (a demo's key) or "" (none: PAdES-B-B)."""
+    if settings.SIGNATURE_LEVEL == "B-B":
+        return ""
+    if settings.TSA_URL:
+        return "url"
+    return "local" if settings.TSA_KEY_FILE else ""
+
+
+def local_authority() -> LocalAuthority:
+    return _load_authority(settings.TSA_KEY_FILE, settings.TSA_CERT_FILE, settings.TSA_CHAIN_FILE)
+
+
+@functools.lru_cache(maxsize=4)
+def _load_authority(key_file: str, cert_file: str, chain_file: str) -> LocalAuthority:
+    from cryptography import x509
+    from cryptography.hazmat.primitives import serialization
+
+    try:
+        key = serialization.load_pem_private_key(_read("TSA_KEY_FILE", key_file), None)
+        certificate = x509.load_pem_x509_certificate(_read("TSA_CERT_FILE", cert_file))
+        chain = tuple(x509.load_pem_x509_certificates(_read("TSA_CHAIN_FILE", chain_file))) if chain_file else ()
+    except (ValueError, TypeError) as error:
+        raise SigningError(f"TSA_KEY_FILE, TSA_CERT_FILE or TSA_CHAIN_FILE: not PEM ({error})") from None
+    if certificate.public_key().public_numbers() != key.public_key().public_numbers():
+        raise SigningError("TSA_KEY_FILE is not the key of TSA_CERT_FILE")
+    return LocalAuthority(key=key, certificate=certificate, chain=chain)
+
+
+def timestamp_problems(now: datetime.datetime) -> list[str]:
+    """Why the configured timestamps cannot be had now (a local authority's files; a URL is tried at issue)."""
+    if timestamps() != "local":
+        return []
+    try:
+        found = local_authority()
+    except SigningError as error:
+        return [str(error)]
+    return [f"the timestamp authority's certificate {c.subject.rfc4514_string()} is valid from "
+            f"{c.not_valid_before_utc:%Y-%m-%d} to {c.not_valid_after_utc:%Y-%m-%d}"
+            for c in (found.certificate, *found.chain)
+            if not c.not_valid_before_utc <= now <= c.not_valid_after_utc]
+
+
+def timestamp_roots(signature_roots: list) -> list:
+    """The certificates a verification trusts for timestamps: TSA_TRUST_FILE, else the local authority's
+    roots and ``signature_roots`` (those of ``trust_roots``, read once by the caller)."""
+    from cryptography import x509
+
+    if settings.TSA_TRUST_FILE:
+        return x509.load_pem_x509_certificates(_read("TSA_TRUST_FILE", settings.TSA_TRUST_FILE))
+    roots = list(signature_roots)
+    if settings.TSA_CHAIN_FILE:
+        roots += [c for c in x509.load_pem_x509_certificates(_read("TSA_CHAIN_FILE", settings.TSA_CHAIN_FILE))
+                  if c.issuer == c.subject]
+    return roots

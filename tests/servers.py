@@ -24,7 +24,10 @@ def free_port() -> int:
 
 def production_environment(tmp_path) -> dict:
     """What ``make serve`` needs, with a database and a file storage of the test's own."""
-    env = {k: v for k, v in os.environ.items() if k != "DJANGO_ALLOW_ASYNC_UNSAFE"}
+    # no timestamp authority of its own: a real laboratory refuses the suite's in-process one (a demo's), so
+    # this one chose PAdES-B-B (tests/reports/test_long_term_signatures.py tests the timestamps)
+    env = {k: v for k, v in os.environ.items() if k != "DJANGO_ALLOW_ASYNC_UNSAFE" and not k.startswith("TSA_")}
+    env["SIGNATURE_LEVEL"] = "B-B"
     env.update({"DJANGO_SETTINGS_MODULE": "config.settings.production", "DJANGO_SECRET_KEY": secrets.token_urlsafe(50),
                 "DJANGO_ALLOWED_HOSTS": "127.0.0.1", "DJANGO_SSL_REDIRECT": "0", "SITE_URL": "http://127.0.0.1",
                 "AUDIT_KEYS": "k1:" + secrets.token_urlsafe(32), "LAB_ADDRESS": "1 Test Road, Test Town",

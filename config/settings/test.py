@@ -29,13 +29,17 @@ MEDIA_ROOT = Path(tempfile.mkdtemp(prefix="calibration-test-media-"))
 # that reads these settings) and passed to the processes it starts through the environment, so that the
 # suite's servers and workers sign with the same key that the tests trust.
 if not os.environ.get("SIGNING_KEY_FILE"):
-    from reports.demo_keys import environment, make_demo_signer
+    from reports.demo_keys import environment, make_demo_signer, make_demo_tsa
 
-    os.environ.update(environment(make_demo_signer(Path(tempfile.mkdtemp(prefix="calibration-test-signer-")),
-                                                   LAB_NAME)))  # noqa: F405
+    _folder = Path(tempfile.mkdtemp(prefix="calibration-test-signer-"))
+    os.environ.update(environment({**make_demo_signer(_folder, LAB_NAME), **make_demo_tsa(_folder, LAB_NAME)}))  # noqa: F405
 SIGNING_KEY_FILE = os.environ["SIGNING_KEY_FILE"]
 SIGNING_CERT_FILE = os.environ["SIGNING_CERT_FILE"]
 SIGNING_CHAIN_FILE = os.environ["SIGNING_CHAIN_FILE"]
+# and its timestamp authority, in the process (a demo's): every signature of the suite is PAdES-B-T
+TSA_KEY_FILE = os.environ.get("TSA_KEY_FILE", "")
+TSA_CERT_FILE = os.environ.get("TSA_CERT_FILE", "")
+TSA_CHAIN_FILE = os.environ.get("TSA_CHAIN_FILE", "")
 
 # Drafts typeset ahead in a background thread (reports/drafts.py): off, so that no test's server or
 # database is written by a thread it does not wait for; tests/reports/test_drafts_ahead.py turns it on.

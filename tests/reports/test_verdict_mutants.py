@@ -17,7 +17,7 @@ import pytest
 from django.conf import settings
 from lxml import etree
 
-from reports import examination, signing
+from reports import examination, signing, signing_keys
 from reports.examination import Examination
 from tests.reports.hostile_files import pdf_signer, self_made_key, sign
 
@@ -51,8 +51,10 @@ def roots():
 
 def check(data: bytes, roots) -> Examination:
     """As the confined child examines a file: in a thread of its own, with no event loop running (pyHanko's
-    validation runs one; a browser test of the same worker may have left its own running)."""
-    return Examination.from_dict(signing.outside_any_loop(examination.examine_file, data, roots))
+    validation runs one; a browser test of the same worker may have left its own running), and with the
+    laboratory's roots of timestamps, as ``signing.examine`` gives them."""
+    stamps = [signing._pem(c) for c in signing_keys.timestamp_roots(signing.trust_roots())]
+    return Examination.from_dict(signing.outside_any_loop(examination.examine_file, data, roots, stamps))
 
 
 def tree(data: bytes):

@@ -1,7 +1,9 @@
-"""``manage.py demo_signer FOLDER``: a demo CA and a signer named after the laboratory, for ``make run``.
+"""``manage.py demo_signer FOLDER``: a demo CA and a signer named after the laboratory, and a demo timestamp
+authority, for ``make run``.
 
-Writes ``signer.key``, ``signer.pem`` and ``chain.pem`` into FOLDER unless they are there already, and prints
-the settings that name them. Refuses to make one for a laboratory that is not a demo (LAB_DEMO=0): a real
+Writes ``signer.key``, ``signer.pem`` and ``chain.pem``, and ``tsa.key``, ``tsa.pem`` and ``tsa-root.pem``,
+into FOLDER unless they are there already (each set on its own: a signer made before the TSA keeps its root),
+and prints the settings that name them. Refuses to make one for a laboratory that is not a demo (LAB_DEMO=0): a real
 laboratory installs the key and certificate of its CA (README, Signing key).
 """
 
@@ -10,7 +12,7 @@ from pathlib import Path
 from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError
 
-from reports.demo_keys import FILES, environment, make_demo_signer
+from reports.demo_keys import FILES, TSA_FILES, environment, make_demo_signer, make_demo_tsa
 
 
 class Command(BaseCommand):
@@ -23,11 +25,15 @@ class Command(BaseCommand):
         if not settings.LAB_DEMO:
             raise CommandError("this laboratory is not a demo (LAB_DEMO=0): install its own signing key "
                                "(README, Signing key)")
-        paths = {role: folder / name for role, name in FILES.items()}
-        if all(path.exists() for path in paths.values()):
-            self.stdout.write(f"The demo signer in {folder} is kept.")
-        else:
-            paths = make_demo_signer(folder, settings.LAB_NAME)
-            self.stdout.write(f"Made a demo CA and signer for {settings.LAB_NAME} in {folder}.")
+        paths = {}
+        for files, make, what in ((FILES, make_demo_signer, "CA and signer"),
+                                  (TSA_FILES, make_demo_tsa, "timestamp authority")):
+            found = {role: folder / name for role, name in files.items()}
+            if all(path.exists() for path in found.values()):
+                self.stdout.write(f"The demo {what} in {folder} is kept.")
+            else:
+                found = make(folder, settings.LAB_NAME)
+                self.stdout.write(f"Made a demo {what} for {settings.LAB_NAME} in {folder}.")
+            paths.update(found)
         for name, value in environment(paths).items():
             self.stdout.write(f"{name}={value}")

@@ -4,8 +4,12 @@ Checks the file's signature (PAdES for a PDF, the XML signature of a DCC) agains
 roots, and looks its bytes up among the issued revisions. Exit status 0 when the signature is intact and
 trusted and the bytes are an issued revision (a superseded one says so), 1 otherwise (also when the file
 could not be checked within the limits of common/confined.py).
+
+``--at 2032-06-01`` checks as on that day (UTC): how the file will read then. A timestamped signature
+(PAdES-B-T) is judged at its timestamp's time whatever the day; one without is judged on the day given.
 """
 
+import datetime
 import sys
 from pathlib import Path
 
@@ -20,13 +24,21 @@ class Command(BaseCommand):
 
     def add_arguments(self, parser):
         parser.add_argument("file", type=Path)
+        parser.add_argument("--at", default="", help="check as at this date or time (ISO 8601, UTC unless it "
+                                                     "says otherwise), e.g. 2032-06-01")
 
-    def handle(self, *args, file, **options):
+    def handle(self, *args, file, at, **options):
+        try:
+            moment = datetime.datetime.fromisoformat(at) if at else None
+        except ValueError:
+            raise CommandError(f"--at {at!r}: not a date or time such as 2032-06-01 or 2032-06-01T12:00") from None
+        if moment is not None and moment.tzinfo is None:
+            moment = moment.replace(tzinfo=datetime.UTC)
         try:
             data = file.read_bytes()
         except OSError as error:
             raise CommandError(f"{file}: {error.strerror or error}") from None
-        verdict = examination_verdict(examine(data))
+        verdict = examination_verdict(examine(data, at=moment))
         for line in verdict.lines:
             self.stdout.write(line)
         if verdict.genuine:

@@ -1,0 +1,225 @@
+"""Signatures that outlive their signer (#33, 1 in part): every PDF signature carries an RFC 3161 timestamp
+(PAdES-B-T), and a timestamped signature is judged at the time its timestamp proves.
+
+The suite's laboratory has the demo's timestamp authority (reports/demo_keys.py, in the process); the
+signer's certificate is valid 5 years and the authority's 10, so "after the signer expired" is a day
+between the two. Each verdict is read through the project's own code: the verify page, the
+``verify_certificate`` command, ``reports.signing.examine`` (the confined check both use).
+"""
+
+import datetime
+import io
+
+import pytest
+from cryptography import x509
+from django.core.files.uploadedfile import SimpleUploadedFile
+from django.core.management import call_command
+from django.urls import reverse
+
+from reports import demo_keys, signing
+from reports.readiness import readiness
+from reports.signing_keys import SigningError, credentials, local_authority
+
+
+def _pdf_signature(data: bytes):
+    from pyhanko.pdf_utils.reader import PdfFileReader
+
+    return PdfFileReader(io.BytesIO(data)).embedded_signatures[-1]
+
+
+def _day_after_the_signer_expires() -> datetime.datetime:
+    return credentials().certificate.not_valid_after_utc + datetime.timedelta(days=30)
+
+
+def test_the_issued_pdf_carries_a_timestamp_of_the_demo_authority_and_the_verify_page_says_so(issued, client):
+    """The token read by pyHanko itself (the signer's unsigned attribute signature-time-stamp-token), and
+    its authority's certificate the demo's; the page names the time and the authority."""
+    signature = _pdf_signature(bytes(issued.pdf))
+    attributes = {attribute["type"].native for attribute in signature.signer_info["unsigned_attrs"]}
+    assert "signature_time_stamp_token" in attributes
+    authority = local_authority()
+    assert "DEMO timestamp authority" in authority.subject
+    page = client.post(reverse("reports:verify", args=[issued.number]),
+                       {"pdf": SimpleUploadedFile("c.pdf", bytes(issued.pdf))}).content.decode()
+    text = " ".join(page.split())
+    assert "Genuine." in text
+    stamped = issued.issued_at.astimezone(datetime.UTC)
+    assert f"Timestamp: {stamped:%Y-%m-%d %H:}" in text and "DEMO timestamp authority" in text
+
+
+def test_a_timestamped_signature_stays_genuine_after_its_signer_expires(issued, tmp_path):
+    """``verify_certificate --at``: on a day past the signer's expiry the issued PDF is still genuine, its
+    signer's certificate judged at the timestamp's time."""
+    path = tmp_path / "c.pdf"
+    path.write_bytes(bytes(issued.pdf))
+    out = io.StringIO()
+    call_command("verify_certificate", str(path), "--at", _day_after_the_signer_expires().isoformat(), stdout=out)
+    said = out.getvalue()
+    assert f"GENUINE: revision 0 of {issued.number}" in said
+    assert "Signature: intact, trusted" in said and "judged as it was then (PAdES-B-T)" in said
+
+
+def test_without_a_timestamp_the_same_signature_reads_as_untrusted_once_its_signer_expired(issued, settings):
+    """PAdES-B-B (the laboratory's choice, SIGNATURE_LEVEL = B-B): trusted today, not after the signer's
+    expiry. The PDF is the issued one re-sealed without a timestamp, by the project's signing code."""
+    settings.SIGNATURE_LEVEL = "B-B"
+    unsealed = _unsigned_revision(bytes(issued.pdf))
+    plain = signing.attach_and_sign(unsealed, bytes(issued.dcc), number=issued.number, revision=0,
+                                    issued_at=issued.issued_at)
+    settings.SIGNATURE_LEVEL = "B-T"
+    today, later = signing.examine(plain), signing.examine(plain, at=_day_after_the_signer_expires())
+    assert today.genuine_signature and today.timestamped_at is None
+    assert later.intact and not later.trusted and not later.genuine_signature
+    stamped = signing.examine(bytes(issued.pdf), at=_day_after_the_signer_expires())
+    assert stamped.genuine_signature and stamped.timestamped_at is not None
+
+
+def test_past_the_authoritys_own_expiry_the_timestamp_no_longer_vouches(issued):
+    """The limit of PAdES-B-T, said rather than hidden: once the timestamp authority's certificate has expired
+    too, the timestamp is not trusted and the signature is judged on the day of checking (PAdES-B-LTA, a
+    document timestamp renewed over it, is what would carry it further: not made yet)."""
+    authority = local_authority().certificate.not_valid_after_utc
+    found = signing.examine(bytes(issued.pdf), at=authority + datetime.timedelta(days=1))
+    assert not found.genuine_signature and found.timestamped_at is None
+    assert any("timestamp is not intact or not from a trusted timestamp authority" in p for p in found.problems)
+
+
+def test_a_timestamp_from_an_authority_the_laboratory_does_not_trust_does_not_vouch(issued, settings, tmp_path):
+    """Another authority's timestamp (a second demo TSA, not in the trust roots): intact but untrusted, so
+    the signature is judged on the day of checking, and past the signer's expiry it is not genuine."""
+    other = demo_keys.make_demo_tsa(tmp_path / "other", "Somebody Else")
+    trusted_tsa_chain = settings.TSA_CHAIN_FILE
+    settings.TSA_KEY_FILE, settings.TSA_CERT_FILE, settings.TSA_CHAIN_FILE = (
+        str(other["tsa_key"]), str(other["tsa_cert"]), str(other["tsa_chain"]))
+    foreign = signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc),
+                                      number=issued.number, revision=0, issued_at=issued.issued_at)
+    settings.TSA_CHAIN_FILE = trusted_tsa_chain  # the verifier trusts the laboratory's authority only
+    assert "Somebody Else" in x509.load_pem_x509_certificate(other["tsa_cert"].read_bytes()).subject.rfc4514_string()
+    today = signing.examine(foreign)
+    assert today.genuine_signature and today.timestamped_at is None
+    assert any("timestamp is not intact or not from a trusted" in problem for problem in today.problems)
+    assert not signing.examine(foreign, at=_day_after_the_signer_expires()).genuine_signature
+
+
+def _unsigned_revision(pdf: bytes) -> bytes:
+    """The PDF as typeset, before its DCC was attached and it was signed: the file's first revision, up to
+    its first end-of-file marker (the signing appended one incremental update after it)."""
+    end = pdf.index(b"%%EOF") + len(b"%%EOF")
+    assert pdf.count(b"%%EOF") == 2
+    return pdf[:end] + b"\n"
+
+
+def test_outside_a_demo_an_issue_needs_a_timestamp_authority_unless_the_lab_chose_b_b(calibration, settings):
+    """Readiness says which level the certificate will get, and refuses, outside a demo, an issue without a
+    timestamp authority of its own (a local key proves nothing to anyone else)."""
+    def items():
+        return {item.key: item for item in readiness(calibration).items}
+
+    level = items()["signature_level"]
+    assert not level.blocking and "PAdES-B-T, timestamped by" in level.reason and "DEMO timestamp" in level.reason
+    settings.LAB_DEMO, settings.LAB_ADDRESS = False, "1 Test Road, Test Town"
+    assert items()["timestamp_local"].blocking
+    settings.TSA_KEY_FILE = ""
+    assert items()["timestamp_unset"].blocking and "TSA_URL" in items()["timestamp_unset"].fix
+    settings.SIGNATURE_LEVEL = "B-B"
+    chosen = items()["signature_level"]
+    assert not chosen.blocking and "PAdES-B-B" in chosen.reason and "timestamp_unset" not in items()
+    settings.SIGNATURE_LEVEL, settings.TSA_URL = "B-T", "http://127.0.0.1:9/tsa"
+    named = items()["signature_level"]
+    assert not named.blocking and "http://127.0.0.1:9/tsa" in named.reason
+    settings.LAB_DEMO, settings.TSA_URL, settings.TSA_KEY_FILE = True, "", ""
+    assert not items()["timestamp_unset"].blocking  # a demo without one is said, not refused
+
+
+# -- a real timestamp authority over HTTP: certomancer's, started by the test ----------------------------
+
+CERTOMANCER = """
+external-url-prefix: "http://127.0.0.1:{port}"
+keysets:
+  lab-tsa:
+    path-prefix: {keys}
+    keys:
+      root: {{path: root.key.pem}}
+      tsa: {{path: tsa.key.pem}}
+pki-architectures:
+  lab-tsa:
+    keyset: lab-tsa
+    entity-defaults: {{country-name: DE, organization-name: Certomancer Test Timestamping}}
+    entities:
+      root: {{common-name: Test TSA Root}}
+      tsa: {{common-name: Test Time Stamping Authority}}
+    certs:
+      root:
+        subject: root
+        subject-key: root
+        issuer: root
+        authority-key: root
+        validity: {{valid-from: "2020-01-01T00:00:00+0000", valid-to: "2060-01-01T00:00:00+0000"}}
+        extensions:
+          - {{id: basic_constraints, critical: true, value: {{ca: true}}}}
+          - id: key_usage
+            critical: true
+            smart-value: {{schema: key-usage, params: [digital_signature, key_cert_sign, crl_sign]}}
+      tsa:
+        issuer: root
+        validity: {{valid-from: "2020-01-01T00:00:00+0000", valid-to: "2050-01-01T00:00:00+0000"}}
+        extensions:
+          - id: key_usage
+            critical: true
+            smart-value: {{schema: key-usage, params: [digital_signature]}}
+          - {{id: extended_key_usage, critical: true, value: [time_stamping]}}
+    services:
+      time-stamping:
+        tsa: {{signing-key: tsa, signing-cert: tsa}}
+"""
+
+
+@pytest.fixture
+def http_tsa(tmp_path):
+    """certomancer's timestamp authority served over HTTP on 127.0.0.1 (werkzeug, in a thread): its URL and
+    its root's PEM file."""
+    import threading
+
+    from asn1crypto import pem
+    from certomancer.integrations.animator import Animator, AnimatorArchStore
+    from certomancer.registry import ArchLabel, CertLabel, CertomancerConfig
+    from cryptography.hazmat.primitives import serialization
+    from cryptography.hazmat.primitives.asymmetric import rsa
+    from werkzeug.serving import make_server
+
+    keys = tmp_path / "keys"
+    keys.mkdir()
+    for name in ("root", "tsa"):
+        (keys / f"{name}.key.pem").write_bytes(rsa.generate_private_key(65537, 2048).private_bytes(
+            serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()))
+    server = make_server("127.0.0.1", 0, lambda environ, respond: app(environ, respond))
+    port = server.server_port
+    config = CertomancerConfig.from_yaml(CERTOMANCER.format(port=port, keys=keys), key_search_dir=str(tmp_path))
+    app = Animator(AnimatorArchStore(config.pki_archs), with_web_ui=False, allow_time_override=False)
+    root = tmp_path / "tsa-root.pem"
+    authority = config.pki_archs[ArchLabel("lab-tsa")]
+    root.write_bytes(pem.armor("CERTIFICATE", authority.get_cert(CertLabel("root")).dump()))
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{port}/lab-tsa/tsa/tsa", root
+    server.shutdown()
+
+
+def test_a_timestamp_authority_over_http_timestamps_the_signature(issued, settings, http_tsa):
+    """TSA_URL: the signature's timestamp comes from certomancer's authority over RFC 3161 HTTP; with its root
+    in TSA_TRUST_FILE the signature is judged at that timestamp (genuine after the signer's expiry), and the
+    page names the authority. An authority that does not answer stops the signing with its URL."""
+    url, root = http_tsa
+    settings.TSA_URL, settings.TSA_KEY_FILE = url, ""
+    stamped = signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc),
+                                      number=issued.number, revision=0, issued_at=issued.issued_at)
+    settings.TSA_TRUST_FILE = str(root)
+    found = signing.examine(stamped, at=_day_after_the_signer_expires())
+    assert found.genuine_signature
+    assert found.timestamped_by == "Test Time Stamping Authority (Certomancer Test Timestamping)"
+    settings.TSA_TRUST_FILE = ""  # the laboratory's trust: not this authority's root
+    assert not signing.examine(stamped, at=_day_after_the_signer_expires()).genuine_signature
+    settings.TSA_URL = "http://127.0.0.1:9/tsa"  # nothing listens on the discard port
+    with pytest.raises(SigningError, match="the timestamp authority http://127.0.0.1:9/tsa gave no timestamp"):
+        signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc), number=issued.number,
+                                revision=0, issued_at=issued.issued_at)
