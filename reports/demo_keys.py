@@ -31,39 +31,54 @@ def _usage(*, sign_certificates: bool) -> x509.KeyUsage:
                          decipher_only=False)
 
 
-def make_demo_signer(folder: Path, laboratory: str, *, now: datetime.datetime | None = None,
-                     years: int = 5) -> dict[str, Path]:
-    """Write a demo root CA and a signer it certifies into ``folder``: the signer's key (PEM, PKCS#8), its
-    certificate and the chain (the root). Returns the three paths (``FILES``' keys)."""
-    now = now or datetime.datetime.now(datetime.UTC)
-    folder.mkdir(parents=True, exist_ok=True)
-    root_key, key = ec.generate_private_key(ec.SECP256R1()), ec.generate_private_key(ec.SECP256R1())
-    root_name = _name(laboratory, "DEMO root CA")
+def _pair(laboratory: str, root_role: str, leaf_role: str, key, now: datetime.datetime, years: int,
+          *extensions: x509.ExtensionType):
+    """A root of its own (valid ``years`` + 5) and a leaf for ``key`` it certifies (valid ``years``, with
+    ``extensions`` besides the usual, critical): (root, leaf)."""
+    root_key = ec.generate_private_key(ec.SECP256R1())
+    root_name = _name(laboratory, root_role)
+    since = now - datetime.timedelta(days=1)
     root = (x509.CertificateBuilder().subject_name(root_name).issuer_name(root_name)
             .public_key(root_key.public_key()).serial_number(x509.random_serial_number())
-            .not_valid_before(now - datetime.timedelta(days=1))
-            .not_valid_after(now + datetime.timedelta(days=365 * (years + 5)))
+            .not_valid_before(since).not_valid_after(now + datetime.timedelta(days=365 * (years + 5)))
             .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
             .add_extension(_usage(sign_certificates=True), critical=True)
             .add_extension(x509.SubjectKeyIdentifier.from_public_key(root_key.public_key()), critical=False)
             .sign(root_key, hashes.SHA256()))
-    signer = (x509.CertificateBuilder().subject_name(_name(laboratory, "(DEMO signer)"))
-              .issuer_name(root_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
-              .not_valid_before(now - datetime.timedelta(days=1))
-              .not_valid_after(now + datetime.timedelta(days=365 * years))
-              .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
-              .add_extension(_usage(sign_certificates=False), critical=True)
-              .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()), critical=False)
-              .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(root_key.public_key()),
-                             critical=False)
-              .sign(root_key, hashes.SHA256()))
-    paths = {role: folder / name for role, name in FILES.items()}
-    paths["key"].write_bytes(key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
-                                               serialization.NoEncryption()))
-    paths["key"].chmod(0o600)
-    paths["cert"].write_bytes(signer.public_bytes(serialization.Encoding.PEM))
-    paths["chain"].write_bytes(root.public_bytes(serialization.Encoding.PEM))
+    leaf = (x509.CertificateBuilder().subject_name(_name(laboratory, leaf_role))
+            .issuer_name(root_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
+            .not_valid_before(since).not_valid_after(now + datetime.timedelta(days=365 * years))
+            .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
+            .add_extension(_usage(sign_certificates=False), critical=True)
+            .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()), critical=False)
+            .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(root_key.public_key()), critical=False))
+    for extension in extensions:
+        leaf = leaf.add_extension(extension, critical=True)
+    return root, leaf.sign(root_key, hashes.SHA256())
+
+
+def _write(folder: Path, files: dict, key, leaf, root) -> dict[str, Path]:
+    """The key (PEM, PKCS#8, readable by its owner only), the leaf and the root, as ``files`` names them (key,
+    certificate, chain, in that order)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {role: folder / name for role, name in files.items()}
+    key_path, cert_path, chain_path = paths.values()
+    key_path.write_bytes(key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
+                                           serialization.NoEncryption()))
+    key_path.chmod(0o600)
+    cert_path.write_bytes(leaf.public_bytes(serialization.Encoding.PEM))
+    chain_path.write_bytes(root.public_bytes(serialization.Encoding.PEM))
     return paths
+
+
+def make_demo_signer(folder: Path, laboratory: str, *, now: datetime.datetime | None = None,
+                     years: int = 5) -> dict[str, Path]:
+    """Write a demo root CA and a signer it certifies into ``folder``: the signer's key (PEM, PKCS#8), its
+    certificate and the chain (the root). Returns the three paths (``FILES``' keys)."""
+    key = ec.generate_private_key(ec.SECP256R1())
+    root, signer = _pair(laboratory, "DEMO root CA", "(DEMO signer)", key,
+                         now or datetime.datetime.now(datetime.UTC), years)
+    return _write(folder, FILES, key, signer, root)
 
 
 def make_demo_tsa(folder: Path, laboratory: str, *, now: datetime.datetime | None = None,
@@ -72,36 +87,11 @@ def make_demo_tsa(folder: Path, laboratory: str, *, now: datetime.datetime | Non
     TSA's key and certificate (extended key usage timeStamping, critical, as RFC 3161 asks), valid ``years``.
     Apart from the signer's CA, so that an installed demo signer keeps its root when a TSA is added.
     Returns the three paths (``TSA_FILES``' keys)."""
-    now = now or datetime.datetime.now(datetime.UTC)
-    folder.mkdir(parents=True, exist_ok=True)
-    # RSA for the authority's own key: pyHanko's authority in the process signs with RSA only
-    root_key, key = ec.generate_private_key(ec.SECP256R1()), rsa.generate_private_key(65537, 2048)
-    root_name = _name(laboratory, "DEMO timestamp root")
-    root = (x509.CertificateBuilder().subject_name(root_name).issuer_name(root_name)
-            .public_key(root_key.public_key()).serial_number(x509.random_serial_number())
-            .not_valid_before(now - datetime.timedelta(days=1))
-            .not_valid_after(now + datetime.timedelta(days=365 * (years + 5)))
-            .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
-            .add_extension(_usage(sign_certificates=True), critical=True)
-            .add_extension(x509.SubjectKeyIdentifier.from_public_key(root_key.public_key()), critical=False)
-            .sign(root_key, hashes.SHA256()))
-    tsa = (x509.CertificateBuilder().subject_name(_name(laboratory, "DEMO timestamp authority"))
-           .issuer_name(root_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
-           .not_valid_before(now - datetime.timedelta(days=1))
-           .not_valid_after(now + datetime.timedelta(days=365 * years))
-           .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
-           .add_extension(_usage(sign_certificates=False), critical=True)
-           .add_extension(x509.ExtendedKeyUsage([x509.oid.ExtendedKeyUsageOID.TIME_STAMPING]), critical=True)
-           .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()), critical=False)
-           .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(root_key.public_key()), critical=False)
-           .sign(root_key, hashes.SHA256()))
-    paths = {role: folder / name for role, name in TSA_FILES.items()}
-    paths["tsa_key"].write_bytes(key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
-                                                   serialization.NoEncryption()))
-    paths["tsa_key"].chmod(0o600)
-    paths["tsa_cert"].write_bytes(tsa.public_bytes(serialization.Encoding.PEM))
-    paths["tsa_chain"].write_bytes(root.public_bytes(serialization.Encoding.PEM))
-    return paths
+    key = rsa.generate_private_key(65537, 2048)  # RSA: pyHanko's authority in the process signs with RSA only
+    root, tsa = _pair(laboratory, "DEMO timestamp root", "DEMO timestamp authority", key,
+                      now or datetime.datetime.now(datetime.UTC), years,
+                      x509.ExtendedKeyUsage([x509.oid.ExtendedKeyUsageOID.TIME_STAMPING]))
+    return _write(folder, TSA_FILES, key, tsa, root)
 
 
 def environment(paths: dict[str, Path]) -> dict[str, str]:
