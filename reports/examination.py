@@ -47,6 +47,7 @@ class Examination:
     signed_at: datetime.datetime | None = None
     timestamped_at: datetime.datetime | None = None  # what an intact, trusted timestamp proves (PAdES-B-T)
     timestamped_by: str = ""
+    signer_out_of_date: bool = False  # untrusted because the signer's certificate was not valid when judged
     number: str = ""  # the certificate the DCC names (a PDF is matched by its bytes)
     revision: int | None = None
     unchecked: str = ""  # why the file could not be checked (its check ran out of time or memory)
@@ -178,7 +179,23 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
     elif ends_at_end and not entire:
         found.problems.append(_NOT_WHOLE)
     if not status.trusted:
-        found.problems.append("the signer's certificate does not chain to the laboratory's root")
+        found.problems.append(_out_of_date(status.signing_cert, found.timestamped_at or at, found)
+                              or "the signer's certificate does not chain to the laboratory's root")
+
+
+def _out_of_date(certificate, judged: datetime.datetime | None, found: Examination) -> str:
+    """Why an untrusted signer is untrusted when its certificate was not valid on the day the signature is
+    judged at (``judged``; now when None): said, and marked on ``found``; "" otherwise."""
+    if certificate is None:
+        return ""
+    validity = certificate["tbs_certificate"]["validity"]
+    start, end = validity["not_before"].native, validity["not_after"].native
+    judged = judged or datetime.datetime.now(datetime.UTC)
+    if start <= judged <= end:
+        return ""
+    found.signer_out_of_date = True
+    return (f"the signer's certificate was not valid on {judged:%Y-%m-%d} (it is valid from {start:%Y-%m-%d} to "
+            f"{end:%Y-%m-%d}), and no trusted timestamp proves the signature older")
 
 
 def _unsigned_parts(tree) -> list[str]:

@@ -334,6 +334,9 @@ def examination_verdict(found, number: str = "") -> FileVerdict:
             summary += f", superseded by revision {newest.revision}"
     elif found.signed and not found.intact:
         summary = f"the {kind}'s signature is broken: it was changed after it was signed"
+    elif found.signed and not found.trusted and found.signer_out_of_date:
+        summary = (f"the {kind}'s signer's certificate was not valid on the day it is judged at, and no trusted "
+                   "timestamp vouches for the time of its signature")
     elif found.signed and not found.trusted:
         summary = f"the {kind} is not signed by this laboratory's key"
     elif named is not None:

@@ -34,6 +34,7 @@ from reports.models import Certificate, CertificateCounter, CustomerMembership, 
 from reports.pdf import render_certificate
 from reports.readiness import decision_settles, needs_decision, readiness
 from reports.selectors import open_decision_request
+from reports.signing_keys import SigningError
 
 
 class WorkflowError(Exception):
@@ -327,12 +328,16 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
     )
     # the DCC signed first, as page 1 names it by its SHA-256; then inside the PDF, the PDF signed over all of
     # it (reports/signing.py)
-    document = signing.signed_dcc(dcc.dcc_document(certificate))
-    certificate.dcc_sha256 = hashlib.sha256(document).hexdigest()
-    pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
-                             signatory=user, signatory_role=role, amends=amends, reason=reason,
-                             verification_key=key, dcc_sha256=certificate.dcc_sha256)
-    pdf = signing.attach_and_sign(pdf, document, number=number, revision=revision, issued_at=issued_at)
+    try:
+        document = signing.signed_dcc(dcc.dcc_document(certificate))
+        certificate.dcc_sha256 = hashlib.sha256(document).hexdigest()
+        pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
+                                 signatory=user, signatory_role=role, amends=amends, reason=reason,
+                                 verification_key=key, dcc_sha256=certificate.dcc_sha256)
+        pdf = signing.attach_and_sign(pdf, document, number=number, revision=revision, issued_at=issued_at)
+    except SigningError as error:  # the key, or the timestamp authority (its answer, or none): nothing is saved
+        raise WorkflowError(f"Not signed: {error}. Nothing was issued; try again, or ask the laboratory's "
+                            "administrator (README, Signing key).") from None
     certificate.sha256 = hashlib.sha256(pdf).hexdigest()
     certificate.stored_as = storage.name_for("certificates", certificate.sha256, ".pdf")
     certificate.dcc_stored_as = storage.name_for("certificates", certificate.dcc_sha256, ".dcc.xml")

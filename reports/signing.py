@@ -72,13 +72,56 @@ def _asn1(certificate):
     return x509.Certificate.load(_der(certificate))
 
 
+MAX_TIMESTAMP_REPLY_BYTES = 65536  # an RFC 3161 reply is a token and a few certificates: a few KiB
+
+
+def _http_timestamper(url: str, seconds: float):
+    """pyHanko's RFC 3161 client over HTTP, with a deadline for the whole answer (``seconds``: requests'
+    own timeout is per read, which a server that trickles never meets) and a bound on its size; an answer
+    that is not a timestamp reply is pyHanko's TimestampRequestError, as a refused connection is."""
+    import time
+
+    import requests
+    from asn1crypto import tsp
+    from pyhanko.sign.timestamps import TimestampRequestError
+    from pyhanko.sign.timestamps.common_utils import set_tsp_headers
+    from pyhanko.sign.timestamps.requests_client import RequestsHTTPTimeStamper
+
+    class Bounded(RequestsHTTPTimeStamper):
+        async def async_request_tsa_response(self, req):
+            return await asyncio.to_thread(self._answer, req)
+
+        def _answer(self, req):
+            deadline = time.monotonic() + seconds
+            try:
+                with requests.post(url, req.dump(), headers=set_tsp_headers({}), timeout=seconds,
+                                   stream=True) as answer:
+                    body = b""
+                    for chunk in answer.iter_content(4096):
+                        body += chunk
+                        if time.monotonic() > deadline or len(body) > MAX_TIMESTAMP_REPLY_BYTES:
+                            raise TimestampRequestError(f"no whole answer within {seconds:g} s and "
+                                                        f"{MAX_TIMESTAMP_REPLY_BYTES} bytes")
+                    kind = answer.headers.get("Content-Type", "")
+                    if answer.status_code != 200 or kind != "application/timestamp-reply":
+                        raise TimestampRequestError(f"HTTP {answer.status_code}, {kind or 'no content type'}")
+            except (OSError, requests.RequestException) as error:
+                raise TimestampRequestError(f"{type(error).__name__}: {error}") from None
+            try:
+                reply = tsp.TimeStampResp.load(body)
+                reply["status"]["status"].native, reply["time_stamp_token"].dump()  # noqa: B018 - parsed now
+            except (ValueError, TypeError, KeyError) as error:
+                raise TimestampRequestError(f"not a timestamp reply ({error})") from None
+            return reply
+
+    return Bounded(url, timeout=seconds)
+
+
 def timestamper():
     """pyHanko's client of the configured timestamp authority (``signing_keys.timestamps``), or None."""
     source = signing_keys.timestamps()
     if source == "url":
-        from pyhanko.sign.timestamps.requests_client import RequestsHTTPTimeStamper
-
-        return RequestsHTTPTimeStamper(settings.TSA_URL, timeout=settings.TSA_TIMEOUT_S)
+        return _http_timestamper(settings.TSA_URL.strip(), settings.TSA_TIMEOUT_S)
     if source == "local":
         return _local_timestamper(signing_keys.local_authority())
     return None
@@ -168,13 +211,30 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
     # in the file's hexadecimal digits: two per byte of DER
     reserved = 2 * (SIGNATURE_SLACK_BYTES + sum(len(_der(c)) for c in (found.certificate, *found.chain))
                     + (TIMESTAMP_SLACK_BYTES if stamper is not None else 0))
+    authority = settings.TSA_URL.strip() or "TSA_KEY_FILE"
     try:
         outside_any_loop(signers.sign_pdf, writer, metadata, signer=_pdf_signer(found), output=out,
                          bytes_reserved=reserved, timestamper=stamper)
-    except TimestampRequestError as error:  # the authority did not answer, or answered no timestamp
-        raise SigningError(f"the timestamp authority {settings.TSA_URL or 'TSA_KEY_FILE'} gave no timestamp "
-                           f"({error})") from None
+    except (TimestampRequestError, ValueError) as error:  # no answer, or no timestamp in it
+        raise SigningError(f"the timestamp authority {authority} gave no timestamp ({error})") from None
+    if stamper is not None:
+        _check_own_timestamp(out.getvalue(), authority)
     return out.getvalue()
+
+
+def _check_own_timestamp(pdf: bytes, authority: str) -> None:
+    """The signed PDF as the verify page will judge it: its timestamp intact over this signature and from an
+    authority the laboratory trusts (a token of another authority, replayed from another signature, or one
+    whose root is not in the trust roots would leave every certificate untrusted once its signer expires)."""
+    from reports.examination import examine_file
+
+    roots = trust_roots()
+    found = Examination.from_dict(outside_any_loop(
+        examine_file, pdf, [_pem(c) for c in roots], [_pem(c) for c in signing_keys.timestamp_roots(roots)]))
+    if found.timestamped_at is None:
+        said = "; ".join(found.problems) or "no timestamp is found in the signature"
+        raise SigningError(f"the timestamp authority {authority} gave a timestamp the laboratory's check does "
+                           f"not accept ({said}); nothing was issued")
 
 
 # -- checking a file --------------------------------------------------------------------------------------

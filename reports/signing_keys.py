@@ -101,12 +101,20 @@ def problems(now: datetime.datetime) -> list[str]:
     return out
 
 
-def trust_roots() -> list:
-    """The certificates a verification trusts: SIGNING_TRUST_FILE, else the installed chain's roots."""
+def _certificates_in(setting: str, path: str) -> list:
+    """The PEM certificates of the file a setting names; SigningError, naming it, when it holds none."""
     from cryptography import x509
 
+    try:
+        return x509.load_pem_x509_certificates(_read(setting, path))
+    except ValueError as error:
+        raise SigningError(f"{setting} {path}: not PEM certificates ({error})") from None
+
+
+def trust_roots() -> list:
+    """The certificates a verification trusts: SIGNING_TRUST_FILE, else the installed chain's roots."""
     if settings.SIGNING_TRUST_FILE:
-        return x509.load_pem_x509_certificates(_read("SIGNING_TRUST_FILE", settings.SIGNING_TRUST_FILE))
+        return _certificates_in("SIGNING_TRUST_FILE", settings.SIGNING_TRUST_FILE)
     found = credentials()
     return [c for c in (found.chain if found else ()) if c.issuer == c.subject]
 
@@ -130,7 +138,7 @@ def timestamps() -> str:
     """Where the PDF signatures' timestamps come from: "url", "local" (a demo's key) or "" (none: PAdES-B-B)."""
     if settings.SIGNATURE_LEVEL == "B-B":
         return ""
-    if settings.TSA_URL:
+    if settings.TSA_URL.strip():
         return "url"
     return "local" if settings.TSA_KEY_FILE else ""
 
@@ -156,8 +164,22 @@ def _load_authority(key_file: str, cert_file: str, chain_file: str) -> LocalAuth
 
 
 def timestamp_problems(now: datetime.datetime) -> list[str]:
-    """Why the configured timestamps cannot be had now (a local authority's files; a URL is tried at issue)."""
-    if timestamps() != "local":
+    """Why the configured timestamps cannot be had now, or could not be checked: TSA_URL not an http(s)
+    address, the roots of timestamps unreadable, a local authority's files or dates. (A URL's answer is
+    checked at each issue: reports/signing.py.)"""
+    source = timestamps()
+    if not source:
+        return []
+    from urllib.parse import urlsplit
+
+    address = urlsplit(settings.TSA_URL.strip())
+    if source == "url" and (address.scheme not in ("http", "https") or not address.hostname):
+        return [f"TSA_URL {settings.TSA_URL!r} is not an http:// or https:// address"]
+    try:
+        timestamp_roots(trust_roots())
+    except SigningError as error:
+        return [str(error)]
+    if source != "local":
         return []
     try:
         found = local_authority()
@@ -172,12 +194,9 @@ def timestamp_problems(now: datetime.datetime) -> list[str]:
 def timestamp_roots(signature_roots: list) -> list:
     """The certificates a verification trusts for timestamps: TSA_TRUST_FILE, else the local authority's
     roots and ``signature_roots`` (those of ``trust_roots``, read once by the caller)."""
-    from cryptography import x509
-
     if settings.TSA_TRUST_FILE:
-        return x509.load_pem_x509_certificates(_read("TSA_TRUST_FILE", settings.TSA_TRUST_FILE))
+        return _certificates_in("TSA_TRUST_FILE", settings.TSA_TRUST_FILE)
     roots = list(signature_roots)
     if settings.TSA_CHAIN_FILE:
-        roots += [c for c in x509.load_pem_x509_certificates(_read("TSA_CHAIN_FILE", settings.TSA_CHAIN_FILE))
-                  if c.issuer == c.subject]
+        roots += [c for c in _certificates_in("TSA_CHAIN_FILE", settings.TSA_CHAIN_FILE) if c.issuer == c.subject]
     return roots

@@ -208,18 +208,165 @@ def http_tsa(tmp_path):
 def test_a_timestamp_authority_over_http_timestamps_the_signature(issued, settings, http_tsa):
     """TSA_URL: the signature's timestamp comes from certomancer's authority over RFC 3161 HTTP; with its root
     in TSA_TRUST_FILE the signature is judged at that timestamp (genuine after the signer's expiry), and the
-    page names the authority. An authority that does not answer stops the signing with its URL."""
+    examination names the authority. Without its root in the trust, the laboratory's own check of what it
+    signed refuses to issue it (every such certificate would read as untrusted once its signer expired); an
+    authority that does not answer stops the signing with its URL."""
     url, root = http_tsa
-    settings.TSA_URL, settings.TSA_KEY_FILE = url, ""
-    stamped = signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc),
-                                      number=issued.number, revision=0, issued_at=issued.issued_at)
-    settings.TSA_TRUST_FILE = str(root)
+    settings.TSA_URL, settings.TSA_KEY_FILE, settings.TSA_TRUST_FILE = url, "", str(root)
+
+    def sign():
+        return signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc),
+                                       number=issued.number, revision=0, issued_at=issued.issued_at)
+
+    stamped = sign()
     found = signing.examine(stamped, at=_day_after_the_signer_expires())
     assert found.genuine_signature
     assert found.timestamped_by == "Test Time Stamping Authority (Certomancer Test Timestamping)"
     settings.TSA_TRUST_FILE = ""  # the laboratory's trust: not this authority's root
     assert not signing.examine(stamped, at=_day_after_the_signer_expires()).genuine_signature
+    with pytest.raises(SigningError, match=f"the timestamp authority {url} gave a timestamp the laboratory's "
+                                           "check does not accept"):
+        sign()
     settings.TSA_URL = "http://127.0.0.1:9/tsa"  # nothing listens on the discard port
     with pytest.raises(SigningError, match="the timestamp authority http://127.0.0.1:9/tsa gave no timestamp"):
-        signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc), number=issued.number,
-                                revision=0, issued_at=issued.issued_at)
+        sign()
+
+
+# -- an authority that answers badly: the issue is refused with the reason, nothing saved (outside tester) ---
+
+def _serve(app):
+    """A WSGI app of the test's own on 127.0.0.1 (werkzeug, threads): (server, its URL)."""
+    import threading
+
+    from werkzeug.serving import make_server
+
+    server = make_server("127.0.0.1", 0, app, threaded=True)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    return server, f"http://127.0.0.1:{server.server_port}/tsa"
+
+
+def _answering(status: str, kind: str, body: bytes):
+    def app(environ, respond):
+        respond(status, [("Content-Type", kind)])
+        return [body]
+    return app
+
+
+def _trickling(environ, respond):
+    """One byte every 0.4 s: requests' timeout, which is per read, never fires."""
+    import time
+
+    respond("200 OK", [("Content-Type", "application/timestamp-reply")])
+
+    def body():
+        for _ in range(20):
+            time.sleep(0.4)
+            yield b"\x30"
+    return body()
+
+
+def _foreign(tmp_path):
+    """A well-formed RFC 3161 answer, with the request's nonce, from an authority the laboratory does not trust
+    (a man in the middle of plain HTTP could give it)."""
+    import asyncio
+
+    from asn1crypto import tsp
+
+    other = demo_keys.make_demo_tsa(tmp_path / "mallory", "Mallory")
+    stamper = signing._local_timestamper(type(local_authority())(
+        key=__import__("cryptography.hazmat.primitives.serialization", fromlist=["x"]).load_pem_private_key(
+            other["tsa_key"].read_bytes(), None),
+        certificate=x509.load_pem_x509_certificate(other["tsa_cert"].read_bytes()),
+        chain=tuple(x509.load_pem_x509_certificates(other["tsa_chain"].read_bytes()))))
+
+    def app(environ, respond):
+        request = tsp.TimeStampReq.load(environ["wsgi.input"].read(int(environ.get("CONTENT_LENGTH") or 0)))
+        respond("200 OK", [("Content-Type", "application/timestamp-reply")])
+        return [asyncio.run(stamper.async_request_tsa_response(request)).dump()]
+    return app
+
+
+@pytest.mark.parametrize("answer", ["refused", "garbage", "empty", "server error", "trickle", "foreign"])
+def test_an_authority_that_answers_no_trusted_timestamp_refuses_the_issue_and_saves_nothing(
+        answer, calibration, people, client, settings, tmp_path):
+    """Through the issue page: the signatory reads why, no certificate is saved and no number is used; a
+    foreign token (right nonce, wrong authority) is refused by the laboratory's own check of what it signed."""
+    from reports.models import Certificate, CertificateCounter
+    from tests.factories import PASSWORD, accepted, once
+
+    apps = {"garbage": _answering("200 OK", "application/timestamp-reply", b"garbage"),
+            "empty": _answering("200 OK", "application/timestamp-reply", b""),
+            "server error": _answering("500 Internal Server Error", "text/html", b"<h1>oops</h1>"),
+            "trickle": _trickling, "foreign": _foreign(tmp_path) if answer == "foreign" else None}
+    server, url = _serve(apps[answer]) if answer != "refused" else (None, "http://127.0.0.1:9/tsa")
+    settings.TSA_URL, settings.TSA_KEY_FILE, settings.TSA_TIMEOUT_S = url, "", 2
+    try:
+        accepted(calibration, people)
+        client.force_login(people["signatory"])
+        page = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": PASSWORD, **once()},
+                           follow=True)
+    finally:
+        if server is not None:
+            server.shutdown()
+    text = " ".join(page.content.decode().split())
+    assert page.status_code == 200 and f"Not signed: the timestamp authority {url}" in text, text[-2000:]
+    assert "Nothing was issued" in text
+    if answer == "trickle":  # stopped at the deadline, not when the server ends its answer (8 s)
+        assert "no whole answer within 2 s" in text
+    assert not Certificate.objects.exists() and not CertificateCounter.objects.filter(last__gt=0).exists()
+    calibration.refresh_from_db()
+    assert calibration.status == "accepted"
+
+
+def test_readiness_refuses_a_tsa_url_that_is_no_address_and_trust_roots_that_cannot_be_read(calibration, settings,
+                                                                                              tmp_path):
+    settings.TSA_KEY_FILE = ""
+    for url in (" ", "ftp://tsa.example/", "tsa.example"):
+        settings.TSA_URL = url
+        found = {item.key: item for item in readiness(calibration).items}
+        if url.strip():
+            assert found["timestamp_unusable"].blocking and "not an http:// or https:// address" in \
+                found["timestamp_unusable"].reason, url
+        else:
+            assert "timestamp_unusable" not in found and "timestamp_unset" in found
+    settings.TSA_URL = "https://tsa.example/"
+    garbage = tmp_path / "garbage.pem"
+    garbage.write_text("not a certificate")
+    for path in (str(tmp_path / "missing.pem"), str(garbage)):
+        settings.TSA_TRUST_FILE = path
+        item = {item.key: item for item in readiness(calibration).items}["timestamp_unusable"]
+        assert item.blocking and "TSA_TRUST_FILE" in item.reason and path in item.reason
+
+
+def test_unreadable_trust_roots_are_said_on_the_verify_page_never_a_500(issued, client, settings, tmp_path):
+    garbage = tmp_path / "garbage.pem"
+    garbage.write_text("not a certificate")
+    for setting in ("TSA_TRUST_FILE", "SIGNING_TRUST_FILE"):
+        setattr(settings, setting, str(garbage))
+        page = client.post(reverse("reports:verify", args=[issued.number]),
+                           {"pdf": SimpleUploadedFile("c.pdf", bytes(issued.pdf))})
+        assert page.status_code == 200, setting
+        assert f"{setting} {garbage}: not PEM certificates" in " ".join(page.content.decode().split())
+        setattr(settings, setting, "")
+
+
+def test_a_signer_out_of_date_is_said_as_such_and_at_takes_sane_days_only(issued, settings, tmp_path):
+    """Without a timestamp that vouches, a signature judged after its signer's expiry is untrusted because of the
+    date, and says so (not "another key"); --at refuses a day a calendar of this program cannot hold."""
+    from django.core.management.base import CommandError
+
+    settings.SIGNATURE_LEVEL = "B-B"
+    plain = signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc), number=issued.number,
+                                    revision=0, issued_at=issued.issued_at)
+    later = signing.examine(plain, at=_day_after_the_signer_expires())
+    assert later.signer_out_of_date and any("was not valid on" in problem for problem in later.problems)
+    assert not any("does not chain" in problem for problem in later.problems)
+    from reports.selectors import examination_verdict
+
+    assert "signer's certificate was not valid on the day it is judged at" in examination_verdict(later).summary
+    assert not signing.examine(plain).signer_out_of_date
+    path = tmp_path / "c.pdf"
+    path.write_bytes(bytes(issued.pdf))
+    for day in ("9999-12-31T23:59:59-05:00", "0001-01-01", "garbage"):
+        with pytest.raises(CommandError, match="--at"):
+            call_command("verify_certificate", str(path), "--at", day, stdout=io.StringIO())

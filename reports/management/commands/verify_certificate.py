@@ -34,6 +34,8 @@ class Command(BaseCommand):
             raise CommandError(f"--at {at!r}: not a date or time such as 2032-06-01 or 2032-06-01T12:00") from None
         if moment is not None and moment.tzinfo is None:
             moment = moment.replace(tzinfo=datetime.UTC)
+        if moment is not None and not 1900 <= moment.year <= 9000:
+            raise CommandError(f"--at {at!r}: a day between the years 1900 and 9000")
         try:
             data = file.read_bytes()
         except OSError as error:
