@@ -159,3 +159,20 @@ def test_every_plate_is_checked_after_one_without_a_reduction(calibration, peopl
     Reduction.objects.filter(plate=first).update(fit_min_deg=22.5)
     found = [item.key for item in readiness(calibration).blocking]
     assert "unreduced_plate" in found and "other_parameters" in found
+
+
+def test_files_the_configuration_no_longer_reads_are_still_compared_by_their_bytes(lab_setup, seed_dir, people):
+    """The calibration moved to a configuration whose banks have other names (its r-tables no longer read on
+    it): a repeat is still found, by the files' bytes, and readiness says what it can rather than failing."""
+    from tests.factories import new_calibration
+
+    calibration = new_calibration(lab_setup, seed_dir, people["tech"], plates=("1A", "3A"))
+    renamed = bytes(lab_setup.content).decode().replace("\nIV,", "\nVIII,").replace("\nIII,", "\nVII,") \
+        .replace("\nII,", "\nVI,").replace("\nI,", "\nV,").encode()
+    other = lab.calibrator_configuration_create(calibrator=lab_setup.calibrator, user=people["tech"],
+                                                file=lab.UploadedFile("renamed.csv", renamed))
+    Calibration.objects.filter(pk=calibration.pk).update(configuration=other)
+    calibration.refresh_from_db()
+    reasons = [item.reason for item in readiness(calibration).blocking if item.key == "repeated_rtables"]
+    assert reasons == ["plate 3A repeats plate 1A's r-tables (I-II, the same file)",
+                       "plate 3A repeats plate 1A's r-tables (III-IV, the same file)"]
