@@ -123,7 +123,8 @@ def main():
                      issued_at=certificate.issued_at)
 
     median, worst = median_ms(seal, options.repeat)
-    print(f"of an issue, the DCC built and signed, attached, and the PDF signed PAdES "
+    level = "B-T, timestamped and the signed PDF checked" if signing.timestamper() is not None else "B-B"
+    print(f"of an issue, the DCC built and signed, attached, and the PDF signed PAdES-{level} "
           f"({signing.credentials().subject}): median {median:.0f} ms, max {worst:.0f} ms")
     customer = Client()
     customer.force_login(User.objects.get(username="customer"))

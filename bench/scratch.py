@@ -57,12 +57,14 @@ def default_url(name: str) -> str:
 
 
 def demo_signer() -> None:
-    """Sign as ``make run``'s demo does, with a demo CA of the benches' own (unless a key is named)."""
+    """Sign as ``make run``'s demo does, with a demo CA and timestamp authority of the benches' own (unless a
+    key is named): PAdES-B-T, the timestamp and the check of the signed PDF timed with the signature."""
     if not os.environ.get("SIGNING_KEY_FILE"):
         sys.path.insert(0, str(ROOT))
-        from reports.demo_keys import environment, make_demo_signer
+        from reports.demo_keys import environment, make_demo_signer, make_demo_tsa
 
-        os.environ.update(environment(make_demo_signer(OUT / "signing", "Bench Laboratory")))
+        os.environ.update(environment({**make_demo_signer(OUT / "signing", "Bench Laboratory"),
+                                       **make_demo_tsa(OUT / "signing", "Bench Laboratory")}))
 
 
 def staff(username: str, *roles: str, password: str, **names):

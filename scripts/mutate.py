@@ -138,6 +138,20 @@ TARGETS = [
 # -- survivors no test can kill: (path, function, operator, the source line as written, reason) -------------
 # (where one operator mutates a line in several ways, "line as written => line as mutated" names the one)
 EQUIVALENT = [
+    ("reports/readiness.py", "_repeated_rtables", "NumberReplacer",
+     "values = tuple(np.round(np.concatenate([parsed.r_first_mm, parsed.r_second_mm]), 6)) => "
+     "values = tuple(np.round(np.concatenate([parsed.r_first_mm, parsed.r_second_mm]), 7))",
+     "a tolerance, not a rule: r is measured to 0.1 um (4 decimals in mm), so two r-tables a comparator writes "
+     "are equal at 5, 6 or 7 decimals alike; the digits only absorb the float noise of parsing"),
+    ("reports/readiness.py", "_repeated_rtables", "NumberReplacer",
+     "values = tuple(np.round(np.concatenate([parsed.r_first_mm, parsed.r_second_mm]), 6)) => "
+     "values = tuple(np.round(np.concatenate([parsed.r_first_mm, parsed.r_second_mm]), 5))",
+     "the same tolerance: r is measured to 0.1 um (4 decimals in mm)"),
+    ("reports/readiness.py", "_advisories", "NumberReplacer",
+     "orientations = {round(plate.orientation_deg % 360.0, 6) for plate in plates} => "
+     "orientations = {round(plate.orientation_deg % 360.0, 5) for plate in plates}",
+     "a tolerance for the float noise of a typed angle (plates are turned by whole quarters, 90 degrees): one "
+     "hundred-thousandth or one millionth of a degree alike"),
     ("calibration/reduction/adjustment/selection.py", "_nested_test", "ReplaceComparisonOperator_Lt_LtE",
      "rejects = bool(p_value < MODEL_TEST_LEVEL)",
      "< and <= differ only at a p-value of exactly 0.01, which the F distribution's survival function of a "
