@@ -211,6 +211,10 @@ def _next_number(year: int) -> str:
 
 def certificate_issue(*, calibration: Calibration, user, password: str,
                       check_password: reentry.PasswordCheck = reentry.directly) -> Certificate:
+    # before the password: a calibration that cannot be issued (already issued, not accepted, signed by one
+    # who made it) is refused for that, and a password typed at it never counts as a failure; all of it is
+    # checked again under the lock below
+    _check(abilities.issue(user, Calibration.objects.get(pk=calibration.pk)))
     _check_signatory(user, password, check_password)
     with transaction.atomic(durable=True):
         calibration = _locked(calibration)

@@ -232,10 +232,31 @@ def test_failed_logins_from_the_signatorys_address_never_lock_signing(client, ca
     issued = client.post(reverse("reports:issue", args=[calibration.pk]), {"password": PASSWORD, **once()},
                          follow=True)
     assert "Issued certificate" in issued.content.decode()
-    # five wrong signing passwords lock signing, named so in the log
+    # five wrong signing passwords lock signing, named so in the log (typed at a calibration that can be issued)
+    from tests.factories import new_calibration
+
+    second = accepted(new_calibration(calibration.configuration, user=people["tech"], serial="4712"), people)
     other = Client()
     other.force_login(people["signatory"])
     for _ in range(LIMIT):
-        other.post(reverse("reports:issue", args=[calibration.pk]), {"password": "typo", **once()})
+        other.post(reverse("reports:issue", args=[second.pk]), {"password": "typo", **once()})
     lock = AuditEvent.objects.filter(kind="lockout", username="signatory").order_by("-id").first()
     assert lock.data["scope"] == "signing"
+
+
+def test_a_password_typed_at_a_calibration_that_cannot_be_issued_is_never_counted(client, calibration, people):
+    """The calibration is issued already: whatever is typed, the page says why it cannot be issued, and no
+    wrong password is counted (it once said "the password is not right" and counted it)."""
+    from axes.models import AccessAttempt
+
+    from tests.factories import issue
+
+    issue(calibration, people)
+    client.force_login(people["signatory"])
+    url = reverse("reports:issue", args=[calibration.pk])
+    for _ in range(LIMIT + 1):
+        page = client.post(url, {"password": "typo", **once()}, follow=True).content.decode()
+        assert "Only a calibration accepted in review can be issued." in page
+        assert "password is not right" not in page
+    assert not AccessAttempt.objects.filter(username=signing_name("signatory")).exists()
+    assert not AuditEvent.objects.filter(kind="sign_failed", username="signatory").exists()
