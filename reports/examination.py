@@ -198,6 +198,17 @@ def _out_of_date(certificate, judged: datetime.datetime | None, found: Examinati
             f"{end:%Y-%m-%d}), and no trusted timestamp proves the signature older")
 
 
+def _dcc_out_of_date(leaf, found: Examination) -> str:
+    """Why a DCC's untrusted signer is untrusted when its certificate is not valid today (the XML signature
+    carries no timestamp): said, and marked on ``found``; "" otherwise."""
+    now = datetime.datetime.now(datetime.UTC)
+    if leaf.not_valid_before_utc <= now <= leaf.not_valid_after_utc:
+        return ""
+    found.signer_out_of_date = True
+    return (f"the signer's certificate is not valid today (it is valid from {leaf.not_valid_before_utc:%Y-%m-%d} "
+            f"to {leaf.not_valid_after_utc:%Y-%m-%d}), and the DCC's XML signature carries no timestamp")
+
+
 def _unsigned_parts(tree) -> list[str]:
     """What a DCC holds outside its signature's reach, said as a reason; [] when nothing."""
     from lxml import etree
@@ -272,7 +283,8 @@ def _examine_dcc(data: bytes, roots: list[str], found: Examination) -> None:
         _named(root, found)
         return
     if not found.trusted:
-        found.problems.append("the signer's certificate does not chain to the laboratory's root")
+        found.problems.append(_dcc_out_of_date(leaf, found)
+                              or "the signer's certificate does not chain to the laboratory's root")
     found.intact = True
     _named(verified.signed_xml, found)  # what was signed names the revision, not what surrounds it
 
@@ -280,7 +292,7 @@ def _examine_dcc(data: bytes, roots: list[str], found: Examination) -> None:
 def _verified_dcc(data: bytes, roots: list[str], leaf):
     """signxml's verification and whether it is trusted: by the laboratory's roots, else by the certificate the
     DCC carries (intact, not trusted). Raises signxml's InvalidSignature when the signed bytes changed."""
-    from signxml import InvalidCertificate, XMLVerifier
+    from signxml import InvalidCertificate, SignatureConfiguration, XMLVerifier
 
     if roots:
         handle = tempfile.NamedTemporaryFile("w", prefix="lab-trust-", suffix=".pem", delete=False)
@@ -292,7 +304,10 @@ def _verified_dcc(data: bytes, roots: list[str], leaf):
             pass
         finally:
             os.unlink(handle.name)
-    return XMLVerifier().verify(data, x509_cert=leaf, expect_references=1), False
+    # intact or not, by the certificate the DCC carries, as of a moment that certificate was valid: a signer
+    # whose certificate has expired (or is not valid yet) is untrusted for its dates, never a changed file
+    at_its_time = SignatureConfiguration(expect_references=1, verification_time=leaf.not_valid_before_utc)
+    return XMLVerifier().verify(data, x509_cert=leaf, expect_config=at_its_time), False
 
 
 def _signer_name(common_name: str, organization: str) -> str:

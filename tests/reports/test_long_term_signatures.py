@@ -370,3 +370,27 @@ def test_a_signer_out_of_date_is_said_as_such_and_at_takes_sane_days_only(issued
     for day in ("9999-12-31T23:59:59-05:00", "0001-01-01", "garbage"):
         with pytest.raises(CommandError, match="--at"):
             call_command("verify_certificate", str(path), "--at", day, stdout=io.StringIO())
+
+
+def test_a_dcc_whose_signer_has_expired_is_intact_and_untrusted_for_its_dates_not_changed(db, settings, tmp_path):
+    """The DCC's XML signature has no timestamp yet (XAdES-T is not made): once its signer's certificate has
+    expired it is untrusted, and says why. It once read "the DCC was changed after it was signed" (signxml
+    refused the expired certificate before it looked at the bytes): every DCC would have read as tampered
+    with after 2031. A DCC changed after signing still reads so."""
+    from reports.selectors import examination_verdict
+    from reports.signing_keys import _load
+    from tests.reports.test_verdict_mutants import unsigned_dcc
+
+    then = datetime.datetime(2015, 1, 1, tzinfo=datetime.UTC)
+    old = demo_keys.make_demo_signer(tmp_path / "old", "Old Lab", now=then, years=2)
+    signed = signing.sign_dcc(unsigned_dcc(), _load(str(old["key"]), str(old["cert"]), str(old["chain"]), "", ""))
+    settings.SIGNING_TRUST_FILE = str(old["chain"])  # its root trusted: only the dates stand in the way
+    found = signing.examine(signed)
+    assert found.intact and not found.trusted and found.signer_out_of_date
+    assert found.problems == ["the signer's certificate is not valid today (it is valid from 2014-12-31 to "
+                              "2016-12-31), and the DCC's XML signature carries no timestamp"]
+    assert "signer's certificate was not valid on the day it is judged at" in examination_verdict(found).summary
+    changed = signed.replace(b"CAL-2026-0042-rev3", b"CAL-2026-0043-rev3", 1)
+    assert changed != signed
+    broken = signing.examine(changed)
+    assert not broken.intact and any("changed after it was signed" in problem for problem in broken.problems)
