@@ -179,34 +179,26 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
     elif ends_at_end and not entire:
         found.problems.append(_NOT_WHOLE)
     if not status.trusted:
-        found.problems.append(_out_of_date(status.signing_cert, found.timestamped_at or at, found)
-                              or "the signer's certificate does not chain to the laboratory's root")
+        reason = "the signer's certificate does not chain to the laboratory's root"
+        if status.signing_cert is not None:
+            validity = status.signing_cert["tbs_certificate"]["validity"]
+            reason = _out_of_date(validity["not_before"].native, validity["not_after"].native,
+                                  found.timestamped_at or at, found,
+                                  "no trusted timestamp proves the signature older") or reason
+        found.problems.append(reason)
 
 
-def _out_of_date(certificate, judged: datetime.datetime | None, found: Examination) -> str:
-    """Why an untrusted signer is untrusted when its certificate was not valid on the day the signature is
-    judged at (``judged``; now when None): said, and marked on ``found``; "" otherwise."""
-    if certificate is None:
-        return ""
-    validity = certificate["tbs_certificate"]["validity"]
-    start, end = validity["not_before"].native, validity["not_after"].native
+def _out_of_date(start: datetime.datetime, end: datetime.datetime, judged: datetime.datetime | None,
+                 found: Examination, unvouched: str) -> str:
+    """Why an untrusted signer is untrusted when its certificate, valid from ``start`` to ``end``, was not valid
+    on the day the signature is judged at (``judged``; now when None): said, and marked on ``found``; ""
+    otherwise. ``unvouched`` says why no timestamp speaks for an earlier day."""
     judged = judged or datetime.datetime.now(datetime.UTC)
     if start <= judged <= end:
         return ""
     found.signer_out_of_date = True
     return (f"the signer's certificate was not valid on {judged:%Y-%m-%d} (it is valid from {start:%Y-%m-%d} to "
-            f"{end:%Y-%m-%d}), and no trusted timestamp proves the signature older")
-
-
-def _dcc_out_of_date(leaf, found: Examination) -> str:
-    """Why a DCC's untrusted signer is untrusted when its certificate is not valid today (the XML signature
-    carries no timestamp): said, and marked on ``found``; "" otherwise."""
-    now = datetime.datetime.now(datetime.UTC)
-    if leaf.not_valid_before_utc <= now <= leaf.not_valid_after_utc:
-        return ""
-    found.signer_out_of_date = True
-    return (f"the signer's certificate is not valid today (it is valid from {leaf.not_valid_before_utc:%Y-%m-%d} "
-            f"to {leaf.not_valid_after_utc:%Y-%m-%d}), and the DCC's XML signature carries no timestamp")
+            f"{end:%Y-%m-%d}), and {unvouched}")
 
 
 def _unsigned_parts(tree) -> list[str]:
@@ -283,7 +275,8 @@ def _examine_dcc(data: bytes, roots: list[str], found: Examination) -> None:
         _named(root, found)
         return
     if not found.trusted:
-        found.problems.append(_dcc_out_of_date(leaf, found)
+        found.problems.append(_out_of_date(leaf.not_valid_before_utc, leaf.not_valid_after_utc, None, found,
+                                           "the DCC's XML signature carries no timestamp")
                               or "the signer's certificate does not chain to the laboratory's root")
     found.intact = True
     _named(verified.signed_xml, found)  # what was signed names the revision, not what surrounds it

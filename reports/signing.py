@@ -47,29 +47,33 @@ def _pem(certificate) -> str:
     return certificate.public_bytes(Encoding.PEM).decode()
 
 
+def _asn1(certificate):
+    """A cryptography certificate as asn1crypto's, which pyHanko takes."""
+    from asn1crypto import x509
+
+    return x509.Certificate.load(_der(certificate))
+
+
+def _asn1_key(key):
+    """A cryptography private key as asn1crypto's PKCS#8, which pyHanko takes."""
+    from asn1crypto import keys
+    from cryptography.hazmat.primitives import serialization
+
+    return keys.PrivateKeyInfo.load(key.private_bytes(serialization.Encoding.DER, serialization.PrivateFormat.PKCS8,
+                                                      serialization.NoEncryption()))
+
+
 @functools.lru_cache(maxsize=8)
 def _pdf_signer(found: Credentials):
-    from asn1crypto import keys, x509
-    from cryptography.hazmat.primitives import serialization
     from pyhanko.sign import signers
     from pyhanko_certvalidator.registry import SimpleCertificateStore
 
-    key = keys.PrivateKeyInfo.load(found.key.private_bytes(serialization.Encoding.DER,
-                                                           serialization.PrivateFormat.PKCS8,
-                                                           serialization.NoEncryption()))
-    return signers.SimpleSigner(signing_cert=x509.Certificate.load(_der(found.certificate)), signing_key=key,
-                                cert_registry=SimpleCertificateStore.from_certs(
-                                    [x509.Certificate.load(_der(c)) for c in found.chain]))
+    return signers.SimpleSigner(signing_cert=_asn1(found.certificate), signing_key=_asn1_key(found.key),
+                                cert_registry=SimpleCertificateStore.from_certs([_asn1(c) for c in found.chain]))
 
 
 # Room for the signature's RFC 3161 timestamp token: the authority's signed answer and its certificates.
 TIMESTAMP_SLACK_BYTES = 8192
-
-
-def _asn1(certificate):
-    from asn1crypto import x509
-
-    return x509.Certificate.load(_der(certificate))
 
 
 MAX_TIMESTAMP_REPLY_BYTES = 65536  # an RFC 3161 reply is a token and a few certificates: a few KiB
@@ -128,16 +132,11 @@ def timestamper():
 
 
 @functools.lru_cache(maxsize=4)
-def _local_timestamper(authority):
-    from asn1crypto import keys
-    from cryptography.hazmat.primitives import serialization
+def _local_timestamper(authority: Credentials):
     from pyhanko.sign.timestamps import DummyTimeStamper
 
-    key = keys.PrivateKeyInfo.load(authority.key.private_bytes(serialization.Encoding.DER,
-                                                               serialization.PrivateFormat.PKCS8,
-                                                               serialization.NoEncryption()))
     # pyHanko's authority in the process: the time of this machine's clock, signed with the demo TSA's key
-    return DummyTimeStamper(tsa_cert=_asn1(authority.certificate), tsa_key=key,
+    return DummyTimeStamper(tsa_cert=_asn1(authority.certificate), tsa_key=_asn1_key(authority.key),
                             certs_to_embed=[_asn1(c) for c in authority.chain])
 
 

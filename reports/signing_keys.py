@@ -93,12 +93,14 @@ def problems(now: datetime.datetime) -> list[str]:
         return [str(error)]
     if found is None:
         return []
-    out = []
-    for certificate in (found.certificate, *found.chain):
-        if not certificate.not_valid_before_utc <= now <= certificate.not_valid_after_utc:
-            out.append(f"the certificate {certificate.subject.rfc4514_string()} is valid from "
-                       f"{certificate.not_valid_before_utc:%Y-%m-%d} to {certificate.not_valid_after_utc:%Y-%m-%d}")
-    return out
+    return _out_of_date(found, now, "the certificate")
+
+
+def _out_of_date(found: Credentials, now: datetime.datetime, what: str) -> list[str]:
+    """Each certificate of ``found`` (its own and its chain's) not valid ``now``, said with its dates."""
+    return [f"{what} {c.subject.rfc4514_string()} is valid from {c.not_valid_before_utc:%Y-%m-%d} to "
+            f"{c.not_valid_after_utc:%Y-%m-%d}" for c in (found.certificate, *found.chain)
+            if not c.not_valid_before_utc <= now <= c.not_valid_after_utc]
 
 
 def _certificates_in(setting: str, path: str) -> list:
@@ -121,19 +123,6 @@ def trust_roots() -> list:
 
 # -- the timestamp authority (PAdES-B-T) -------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class LocalAuthority:
-    """A timestamp authority's key in this process (a demo's: ``TSA_KEY_FILE``)."""
-
-    key: object
-    certificate: object
-    chain: tuple
-
-    @property
-    def subject(self) -> str:
-        return self.certificate.subject.rfc4514_string()
-
-
 def timestamps() -> str:
     """Where the PDF signatures' timestamps come from: "url", "local" (a demo's key) or "" (none: PAdES-B-B)."""
     if settings.SIGNATURE_LEVEL == "B-B":
@@ -143,12 +132,13 @@ def timestamps() -> str:
     return "local" if settings.TSA_KEY_FILE else ""
 
 
-def local_authority() -> LocalAuthority:
+def local_authority() -> Credentials:
+    """A timestamp authority's key and certificates in this process (a demo's: ``TSA_KEY_FILE``)."""
     return _load_authority(settings.TSA_KEY_FILE, settings.TSA_CERT_FILE, settings.TSA_CHAIN_FILE)
 
 
 @functools.lru_cache(maxsize=4)
-def _load_authority(key_file: str, cert_file: str, chain_file: str) -> LocalAuthority:
+def _load_authority(key_file: str, cert_file: str, chain_file: str) -> Credentials:
     from cryptography import x509
     from cryptography.hazmat.primitives import serialization
 
@@ -160,7 +150,7 @@ def _load_authority(key_file: str, cert_file: str, chain_file: str) -> LocalAuth
         raise SigningError(f"TSA_KEY_FILE, TSA_CERT_FILE or TSA_CHAIN_FILE: not PEM ({error})") from None
     if certificate.public_key().public_numbers() != key.public_key().public_numbers():
         raise SigningError("TSA_KEY_FILE is not the key of TSA_CERT_FILE")
-    return LocalAuthority(key=key, certificate=certificate, chain=chain)
+    return Credentials(key=key, certificate=certificate, chain=chain)
 
 
 def timestamp_problems(now: datetime.datetime) -> list[str]:
@@ -176,7 +166,11 @@ def timestamp_problems(now: datetime.datetime) -> list[str]:
     if source == "url" and (address.scheme not in ("http", "https") or not address.hostname):
         return [f"TSA_URL {settings.TSA_URL!r} is not an http:// or https:// address"]
     try:
-        timestamp_roots(trust_roots())
+        signature_roots = trust_roots()
+    except SigningError:  # the signing key's own problem, said as such (``problems``), not the authority's
+        signature_roots = []
+    try:
+        timestamp_roots(signature_roots)
     except SigningError as error:
         return [str(error)]
     if source != "local":
@@ -185,10 +179,7 @@ def timestamp_problems(now: datetime.datetime) -> list[str]:
         found = local_authority()
     except SigningError as error:
         return [str(error)]
-    return [f"the timestamp authority's certificate {c.subject.rfc4514_string()} is valid from "
-            f"{c.not_valid_before_utc:%Y-%m-%d} to {c.not_valid_after_utc:%Y-%m-%d}"
-            for c in (found.certificate, *found.chain)
-            if not c.not_valid_before_utc <= now <= c.not_valid_after_utc]
+    return _out_of_date(found, now, "the timestamp authority's certificate")
 
 
 def timestamp_roots(signature_roots: list) -> list:

@@ -16,7 +16,7 @@ from django.core.files.uploadedfile import SimpleUploadedFile
 from django.core.management import call_command
 from django.urls import reverse
 
-from reports import demo_keys, signing
+from reports import demo_keys, signing, signing_keys
 from reports.readiness import readiness
 from reports.signing_keys import SigningError, credentials, local_authority
 
@@ -273,11 +273,8 @@ def _foreign(tmp_path):
     from asn1crypto import tsp
 
     other = demo_keys.make_demo_tsa(tmp_path / "mallory", "Mallory")
-    stamper = signing._local_timestamper(type(local_authority())(
-        key=__import__("cryptography.hazmat.primitives.serialization", fromlist=["x"]).load_pem_private_key(
-            other["tsa_key"].read_bytes(), None),
-        certificate=x509.load_pem_x509_certificate(other["tsa_cert"].read_bytes()),
-        chain=tuple(x509.load_pem_x509_certificates(other["tsa_chain"].read_bytes()))))
+    stamper = signing._local_timestamper(signing_keys._load_authority(
+        str(other["tsa_key"]), str(other["tsa_cert"]), str(other["tsa_chain"])))
 
     def app(environ, respond):
         request = tsp.TimeStampReq.load(environ["wsgi.input"].read(int(environ.get("CONTENT_LENGTH") or 0)))
@@ -387,8 +384,9 @@ def test_a_dcc_whose_signer_has_expired_is_intact_and_untrusted_for_its_dates_no
     settings.SIGNING_TRUST_FILE = str(old["chain"])  # its root trusted: only the dates stand in the way
     found = signing.examine(signed)
     assert found.intact and not found.trusted and found.signer_out_of_date
-    assert found.problems == ["the signer's certificate is not valid today (it is valid from 2014-12-31 to "
-                              "2016-12-31), and the DCC's XML signature carries no timestamp"]
+    today = datetime.datetime.now(datetime.UTC)
+    assert found.problems == [f"the signer's certificate was not valid on {today:%Y-%m-%d} (it is valid from "
+                              "2014-12-31 to 2016-12-31), and the DCC's XML signature carries no timestamp"]
     assert "signer's certificate was not valid on the day it is judged at" in examination_verdict(found).summary
     changed = signed.replace(b"CAL-2026-0042-rev3", b"CAL-2026-0043-rev3", 1)
     assert changed != signed

@@ -176,3 +176,23 @@ def test_files_the_configuration_no_longer_reads_are_still_compared_by_their_byt
     reasons = [item.reason for item in readiness(calibration).blocking if item.key == "repeated_rtables"]
     assert reasons == ["plate 3A repeats plate 1A's r-tables (I-II, the same file)",
                        "plate 3A repeats plate 1A's r-tables (III-IV, the same file)"]
+
+
+def test_a_signing_key_or_timestamp_authority_whose_certificate_has_expired_blocks(calibration, settings, tmp_path):
+    """Their files readable, their dates past: each blocks, naming the certificate and its dates."""
+    from reports.demo_keys import environment, make_demo_signer, make_demo_tsa
+
+    then = datetime.datetime(2015, 1, 1, tzinfo=datetime.UTC)
+    for name, value in environment(make_demo_signer(tmp_path / "signer", "Old Lab", now=then, years=2)).items():
+        setattr(settings, name, value)
+    unusable = [item for item in readiness(calibration).items if item.key == "signing_key_unusable"]
+    assert all(item.blocking for item in unusable)  # the signer's certificate, and its root (valid to 2021)
+    assert [item.reason.split(" is valid ")[1] for item in unusable] == ["from 2014-12-31 to 2016-12-31",
+                                                                         "from 2014-12-31 to 2021-12-30"]
+    settings.SIGNING_KEY_FILE = str(tmp_path / "none")  # unreadable: its own problem, never the authority's
+    assert "timestamp_unusable" not in items(calibration)
+    for name, value in environment(make_demo_tsa(tmp_path / "tsa", "Old Lab", now=then, years=2)).items():
+        setattr(settings, name, value)
+    stale = items(calibration)["timestamp_unusable"]
+    assert stale.blocking and "the timestamp authority's certificate" in stale.reason
+    assert "DEMO timestamp authority is valid from 2014-12-31 to 2016-12-31" in stale.reason
