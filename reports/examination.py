@@ -257,10 +257,12 @@ def _examine_dcc(data: bytes, roots: list[str], found: Examination) -> None:
         return
     found.signed = True
     try:
-        leaf = x509.load_der_x509_certificate(base64.b64decode("".join((certificates[0].text or "").split())))
+        carried = [x509.load_der_x509_certificate(base64.b64decode("".join((c.text or "").split())))
+                   for c in certificates]
     except ValueError as error:
         found.problems.append(f"the signer's certificate in the DCC cannot be read ({error})")
         return
+    leaf = _end_entity(carried)
     found.signer = _signer_name(*(", ".join(a.value for a in leaf.subject.get_attributes_for_oid(oid))
                                   for oid in (NameOID.COMMON_NAME, NameOID.ORGANIZATION_NAME)))
     unsigned = _unsigned_parts(tree)
@@ -280,6 +282,14 @@ def _examine_dcc(data: bytes, roots: list[str], found: Examination) -> None:
                               or "the signer's certificate does not chain to the laboratory's root")
     found.intact = True
     _named(verified.signed_xml, found)  # what was signed names the revision, not what surrounds it
+
+
+def _end_entity(carried: list):
+    """The signer among the certificates a signature carries, in whatever order XML-DSig lets them come: the
+    one that issued none of the others (the first, when that does not single one out)."""
+    issuers = {c.issuer for c in carried}
+    ends = [c for c in carried if c.subject not in issuers]
+    return ends[0] if len(ends) == 1 else carried[0]
 
 
 def _verified_dcc(data: bytes, roots: list[str], leaf):

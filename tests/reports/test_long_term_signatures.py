@@ -392,3 +392,31 @@ def test_a_dcc_whose_signer_has_expired_is_intact_and_untrusted_for_its_dates_no
     assert changed != signed
     broken = signing.examine(changed)
     assert not broken.intact and any("changed after it was signed" in problem for problem in broken.problems)
+
+
+@pytest.mark.parametrize("root_first", [False, True])
+def test_the_signer_of_a_dcc_is_its_end_certificate_in_whatever_order_keyinfo_lists_them(db, settings, tmp_path,
+                                                                                        root_first):
+    """XML-DSig does not fix the order of KeyInfo's certificates (an outside tester's case: the root listed
+    first). The signer is the certificate that issued none of the others: an expired one reads intact and
+    untrusted for its dates, named as the signer, never "changed after it was signed" for being checked with
+    the root's key."""
+    from lxml import etree
+    from signxml import XMLSigner, methods
+
+    from reports.signing_keys import _load
+    from tests.reports.test_verdict_mutants import unsigned_dcc
+
+    old = demo_keys.make_demo_signer(tmp_path / "old", "Old Lab", now=datetime.datetime(2015, 1, 1,
+                                                                                       tzinfo=datetime.UTC), years=2)
+    found = _load(str(old["key"]), str(old["cert"]), str(old["chain"]), "", "")
+    order = [found.chain[0], found.certificate] if root_first else [found.certificate, found.chain[0]]
+    signed = etree.tostring(XMLSigner(
+        method=methods.enveloped, signature_algorithm="ecdsa-sha256", digest_algorithm="sha256",
+        c14n_algorithm="http://www.w3.org/2001/10/xml-exc-c14n#").sign(
+        etree.fromstring(unsigned_dcc()), key=found.key, cert=[signing._pem(c) for c in order]),
+        xml_declaration=True, encoding="utf-8")
+    settings.SIGNING_TRUST_FILE = str(old["chain"])
+    examined = signing.examine(signed)
+    assert examined.intact and not examined.trusted and examined.signer_out_of_date
+    assert examined.signer == "Old Lab (DEMO signer)"
