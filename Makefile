@@ -34,8 +34,10 @@ install-test: $(VENV)/.installed-test
 
 # The demo's signing key and timestamp authority: a demo CA, signer and TSA made once in var/signing
 # (manage.py demo_signer), unless the environment names a key and a TSA of its own (README, Signing key);
-# a TSA_URL is used before the demo's TSA.
-DEMO_SIGNING := SIGNING_KEY_FILE=$${SIGNING_KEY_FILE:-var/signing/signer.key} \
+# a TSA_URL is used before the demo's TSA. The demo CA's CRL goes with the demo signer only (a key of the
+# environment's own fetches the CRLs its certificates name, unless SIGNING_CRL_FILE names them).
+DEMO_SIGNING := SIGNING_CRL_FILE=$${SIGNING_CRL_FILE:-$$(test -n "$$SIGNING_KEY_FILE$$SIGNING_PKCS12_FILE" || \
+  echo var/signing/root.crl)} SIGNING_KEY_FILE=$${SIGNING_KEY_FILE:-var/signing/signer.key} \
   SIGNING_CERT_FILE=$${SIGNING_CERT_FILE:-var/signing/signer.pem} SIGNING_CHAIN_FILE=$${SIGNING_CHAIN_FILE:-var/signing/chain.pem} \
   TSA_KEY_FILE=$${TSA_KEY_FILE:-var/signing/tsa.key} TSA_CERT_FILE=$${TSA_CERT_FILE:-var/signing/tsa.pem} \
   TSA_CHAIN_FILE=$${TSA_CHAIN_FILE:-var/signing/tsa-root.pem}

@@ -47,6 +47,9 @@ class Examination:
     signed_at: datetime.datetime | None = None
     timestamped_at: datetime.datetime | None = None  # what an intact, trusted timestamp proves (PAdES-B-T)
     timestamped_by: str = ""
+    archived_at: datetime.datetime | None = None  # what a document timestamp over the whole file proves (B-LTA)
+    level: str = ""  # the PAdES baseline level the PDF's signature reaches, as checked ("B-B" … "B-LTA")
+    revoked: bool = False  # untrusted because a certificate of the signer's chain was revoked before it was judged
     signer_out_of_date: bool = False  # untrusted because the signer's certificate was not valid when judged
     number: str = ""  # the certificate the DCC names (a PDF is matched by its bytes)
     revision: int | None = None
@@ -57,7 +60,7 @@ class Examination:
     def genuine_signature(self) -> bool:
         return self.signed and self.intact and self.trusted and not self.unchecked
 
-    _TIMES = ("signed_at", "timestamped_at")
+    _TIMES = ("signed_at", "timestamped_at", "archived_at")
 
     def to_dict(self) -> dict:
         values = dataclasses.asdict(self)
@@ -88,14 +91,15 @@ def kind_of(data: bytes) -> str:
     return ""
 
 
-def examine_file(data: bytes, roots: list[str], timestamp_roots: list[str] | None = None, at: str = "") -> dict:
+def examine_file(data: bytes, roots: list[str], timestamp_roots: list[str] | None = None, at: str = "",
+                 crls: list[str] = ()) -> dict:
     """Check a PDF or DCC file against the trust roots (PEM; ``timestamp_roots`` for a PDF's timestamps,
-    default ``roots``), at the moment ``at`` (ISO 8601; default now); its Examination as a dict. Never
-    raises on what a visitor uploads."""
+    default ``roots``) and the laboratory's CRLs (base64 DER) besides those the file holds, at the moment
+    ``at`` (ISO 8601; default now); its Examination as a dict. Never raises on what a visitor uploads."""
     found = Examination(sha256=hashlib.sha256(data).hexdigest(), kind=kind_of(data))
     if found.kind == "pdf":
         _examine_pdf(data, roots, found, roots if timestamp_roots is None else timestamp_roots,
-                     datetime.datetime.fromisoformat(at) if at else None)
+                     datetime.datetime.fromisoformat(at) if at else None, [base64.b64decode(c) for c in crls])
     elif found.kind == "dcc":
         _examine_dcc(data, roots, found)
     else:
@@ -119,16 +123,17 @@ def _certificates(pems: list[str]) -> list:
 
 
 def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_roots: list[str],
-                 at: datetime.datetime | None) -> None:
+                 at: datetime.datetime | None, crls: list[bytes]) -> None:
     from pyhanko.pdf_utils.misc import PdfError
     from pyhanko.pdf_utils.reader import PdfFileReader
-    from pyhanko.sign.validation import validate_pdf_signature
+    from pyhanko.sign.validation import validate_pdf_signature, validate_pdf_timestamp
     from pyhanko.sign.validation.status import SignatureCoverageLevel
-    from pyhanko_certvalidator import ValidationContext
 
     byte_range = _last_byte_range(data)
     try:
-        signatures = PdfFileReader(io.BytesIO(data), strict=False).embedded_signatures
+        reader = PdfFileReader(io.BytesIO(data), strict=False)
+        signatures, archives = reader.embedded_regular_signatures, reader.embedded_timestamp_signatures
+        store = _validation_data(reader)
     except (PdfError, ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError) as error:
         found.problems.append(f"the PDF cannot be read ({error})")
         return
@@ -137,34 +142,61 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
         return
     found.signed = True
     last = signatures[-1]
-    ends_at_end = (byte_range is not None and byte_range[2] + byte_range[3] == len(data)
-                   and list(last.byte_range) == byte_range)
-    if not ends_at_end:
-        found.problems.append(_NOT_WHOLE)
+
+    def to_the_end(signature) -> bool:
+        return (byte_range is not None and byte_range[2] + byte_range[3] == len(data)
+                and list(signature.byte_range) == byte_range)
+
     trust, stamps = _certificates(roots), _certificates(timestamp_roots)
 
-    def validated(moment):
-        return validate_pdf_signature(
-            last, ValidationContext(trust_roots=trust, allow_fetching=False, moment=moment), skip_diff=True,
-            ts_validation_context=ValidationContext(trust_roots=stamps, allow_fetching=False, moment=at))
+    def context(anchors, moment, retroactive=False):
+        # what the file's /DSS holds and the laboratory's own CRLs; a certificate that names where its status is
+        # said must have it; judged at an earlier moment, a CRL issued since still says what was revoked before
+        return store(trust_roots=anchors, allow_fetching=False, moment=moment, crls=crls,
+                     revocation_mode="hard-fail", retroactive_revinfo=retroactive)
+
+    def validated(moment, retroactive=False):
+        return validate_pdf_signature(last, context(trust, moment, retroactive), skip_diff=True,
+                                      ts_validation_context=context(stamps, at))
 
     try:
+        ends_at_end = to_the_end(last)
+        archive = archives[-1] if archives and to_the_end(archives[-1]) else None
+        if not ends_at_end and archive is not None and archive.signed_revision > last.signed_revision:
+            added = _added_after(reader, last.signed_revision)
+            if added:
+                found.problems += [_NOT_WHOLE, f"after the signature the file was given {added}"]
+            else:
+                try:
+                    stamp = validate_pdf_timestamp(archive, context(stamps, at), skip_diff=True)
+                except Exception:  # noqa: BLE001 - its token unreadable: it vouches for nothing
+                    stamp = None
+                if stamp is not None and stamp.intact and stamp.valid and stamp.trusted \
+                        and stamp.coverage == SignatureCoverageLevel.ENTIRE_FILE:
+                    found.archived_at = stamp.timestamp.astimezone(datetime.UTC)
+                    ends_at_end = True
+                else:
+                    found.problems.append("the document timestamp over the file is not intact or not from a "
+                                          "trusted timestamp authority")
+        elif not ends_at_end:
+            found.problems.append(_NOT_WHOLE)
         status = validated(at)
         stamp = status.timestamp_validity
         if stamp is not None and stamp.intact and stamp.valid and stamp.trusted:
             found.timestamped_at = stamp.timestamp.astimezone(datetime.UTC)
             found.timestamped_by = _signer_name(*(stamp.signing_cert.subject.native.get(name, "")
                                                   for name in ("common_name", "organization_name")))
-            status = validated(stamp.timestamp)  # the signer's certificate as it was when the timestamp was made
+            status = validated(stamp.timestamp, retroactive=True)  # the signer's certificate as it was then
         elif stamp is not None:
             found.problems.append("the signature's timestamp is not intact or not from a trusted timestamp "
                                   "authority: the signature is judged at the time of checking")
     except Exception as error:  # noqa: BLE001 - a visitor's file: any failure of the validator is a verdict
         found.problems.append(f"the signature cannot be checked ({type(error).__name__}: {error})")
         return
-    entire = ends_at_end and status.coverage == SignatureCoverageLevel.ENTIRE_FILE
+    entire = ends_at_end and (status.coverage == SignatureCoverageLevel.ENTIRE_FILE or found.archived_at)
     found.intact = bool(status.intact and status.valid and entire)
     found.trusted = bool(status.trusted)
+    found.level = _level(found, bool(store.keywords))
     if status.signing_cert:
         names = status.signing_cert.subject.native
         found.signer = _signer_name(names.get("common_name", ""), names.get("organization_name", ""))
@@ -179,13 +211,142 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
     elif ends_at_end and not entire:
         found.problems.append(_NOT_WHOLE)
     if not status.trusted:
-        reason = "the signer's certificate does not chain to the laboratory's root"
-        if status.signing_cert is not None:
-            validity = status.signing_cert["tbs_certificate"]["validity"]
-            reason = _out_of_date(validity["not_before"].native, validity["not_after"].native,
-                                  found.timestamped_at or at, found,
-                                  "no trusted timestamp proves the signature older") or reason
-        found.problems.append(reason)
+        unknown = not status.revoked and _trusted_without_revocation(last, trust, found.timestamped_at or at)
+        found.problems.append(_untrusted(status, found, at, revocation_unknown=unknown))
+
+
+def _trusted_without_revocation(signature, trust: list, moment: datetime.datetime | None) -> bool:
+    """Whether the signer would be trusted if its revocation status were not asked for (why it is not, then)."""
+    from pyhanko.sign.validation import validate_pdf_signature
+    from pyhanko_certvalidator import ValidationContext
+
+    lenient = ValidationContext(trust_roots=trust, moment=moment, allow_fetching=False, revocation_mode="soft-fail")
+    return bool(validate_pdf_signature(signature, lenient, skip_diff=True).trusted)
+
+
+def _untrusted(status, found: Examination, at: datetime.datetime | None, revocation_unknown: bool) -> str:
+    """Why a PDF's signer is not trusted, as a person reads it."""
+    judged = found.timestamped_at or at
+    if status.revoked:
+        revoked = status.revocation_details
+        which = "a certificate above the signer's" if revoked.ca_revoked else "the signer's certificate"
+        found.revoked = True
+        return (f"{which} was revoked on {revoked.revocation_date:%Y-%m-%d %H:%M} UTC "
+                f"({revoked.revocation_reason.human_friendly}), before the moment the signature is judged at "
+                f"({judged or datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC)")
+    reason = "the signer's certificate does not chain to the laboratory's root"
+    if status.signing_cert is not None:
+        validity = status.signing_cert["tbs_certificate"]["validity"]
+        reason = _out_of_date(validity["not_before"].native, validity["not_after"].native, judged, found,
+                              "no trusted timestamp proves the signature older") or reason
+    if revocation_unknown and not found.signer_out_of_date:
+        reason = ("the revocation status of the signer's certificate is not known for the moment it is judged "
+                  "(no CRL or OCSP answer in the file or in the laboratory's SIGNING_CRL_FILE covers it)")
+    return reason
+
+
+def _level(found: Examination, has_revocation_data: bool) -> str:
+    """The PAdES baseline level a signature reaches, as checked: B-B, and B-T with a trusted timestamp, B-LT
+    with the chain's revocation data in the file, B-LTA with a document timestamp over it."""
+    if found.timestamped_at is None:
+        return "B-B"
+    if not has_revocation_data:
+        return "B-T"
+    return "B-LTA" if found.archived_at is not None else "B-LT"
+
+
+def _validation_data(reader):
+    """A maker of validation contexts that adds what the file's /DSS holds (certificates, CRLs, OCSP answers):
+    ``store(**kwargs)``; ``store.keywords`` is empty when the file has no /DSS."""
+    import functools
+
+    from asn1crypto import crl, ocsp
+    from pyhanko.sign.validation.dss import DocumentSecurityStore, NoDSSFoundError
+    from pyhanko_certvalidator import ValidationContext
+
+    try:
+        dss = DocumentSecurityStore.read_dss(reader)
+    except NoDSSFoundError:
+        return functools.partial(ValidationContext)
+    revocation = {"other_certs": list(dss.load_certs()),
+                  "ocsps": [ocsp.OCSPResponse.load(ref.get_object().data) for ref in dss.ocsps],
+                  "crls": [crl.CertificateList.load(ref.get_object().data) for ref in dss.crls]}
+    if not any(revocation.values()):
+        return functools.partial(ValidationContext)
+
+    def store(crls=(), **kwargs):
+        return ValidationContext(other_certs=revocation["other_certs"], ocsps=revocation["ocsps"],
+                                 crls=[*revocation["crls"], *crls], **kwargs)
+
+    store.keywords = revocation
+    return store
+
+
+def _added_after(reader, signed: int) -> str:
+    """What the revisions after the signed one add that is not validation data and a document timestamp (what
+    PAdES-B-LT and B-LTA add), said as a reason; "" when nothing. Linear in the file: no difference analysis."""
+    from pyhanko.pdf_utils import generic
+
+    xrefs = reader.xrefs
+    if xrefs.hybrid_xrefs_present:
+        return "hybrid cross-reference sections"
+    then = reader.get_historical_resolver(signed)
+    root = then.trailer_view.raw_get("/Root")
+    catalog = then.get_object(root.reference)
+    acroform = catalog.raw_get("/AcroForm") if "/AcroForm" in catalog else None
+    metadata = catalog.raw_get("/Metadata") if "/Metadata" in catalog else None
+    for revision in range(signed + 1, xrefs.total_revisions):
+        now = reader.get_historical_resolver(revision)
+        if now.trailer_view.raw_get("/Root") != root:
+            return "another document catalog"
+        if xrefs.refs_freed_in_revision(revision):
+            return "objects deleted"
+        for ref in xrefs.explicit_refs_in_revision(revision):
+            if xrefs.get_introducing_revision(ref) > signed:
+                continue  # new since the signature: reachable only through what the checks below allow
+            before, after = then.get_object(ref), now.get_object(ref)
+            if ref == root.reference:
+                changed = _changed_keys(before, after, "/DSS")
+            elif acroform is not None and ref == acroform.reference:
+                changed = _changed_keys(before, after, "/Fields") or _appended(before, after, "/Fields", now)
+            elif metadata is not None and ref == metadata.reference:
+                changed = ""  # the XMP metadata: pyHanko records the modification date in it
+            elif isinstance(before, generic.DictionaryObject) and before.get("/Type") == "/Page":
+                changed = _changed_keys(before, after, "/Annots") or _appended(before, after, "/Annots", now)
+            else:
+                changed = f"object {ref.idnum} changed"
+            if changed:
+                return changed
+    return ""
+
+
+def _changed_keys(before, after, allowed: str) -> str:
+    """The keys of a dictionary that differ between two revisions, but ``allowed``, said; "" when none."""
+    def value(dictionary, key):
+        return dictionary.raw_get(key) if key in dictionary else None
+
+    keys = {key for key in {*before, *after} - {allowed} if value(before, key) != value(after, key)} \
+        if hasattr(before, "raw_get") and hasattr(after, "raw_get") else {"its kind"}
+    return f"a changed {', '.join(sorted(keys))} in the document's structure" if keys else ""
+
+
+def _appended(before, after, key: str, now) -> str:
+    """Whether ``after``'s array ``key`` is ``before``'s with invisible signature fields of document timestamps
+    appended (what a document timestamp adds to the form and the page), said when not; "" when it is."""
+    from pyhanko.pdf_utils import generic
+
+    old = list(before.get(key, generic.ArrayObject()))
+    new = list(after.get(key, generic.ArrayObject()))
+    if new[:len(old)] != old:
+        return f"a changed {key} array"
+    for added in (item.get_object() if isinstance(item, generic.IndirectObject) else item for item in new[len(old):]):
+        value = added.get("/V")
+        value = value.get_object() if isinstance(value, generic.IndirectObject) else value
+        rect = [float(v) for v in added.get("/Rect", [1])]
+        if (added.get("/FT") != "/Sig" or added.get("/Subtype", "/Widget") != "/Widget" or any(rect)
+                or not isinstance(value, generic.DictionaryObject) or value.get("/Type") != "/DocTimeStamp"):
+            return f"an added entry in {key} that is not a document timestamp"
+    return ""
 
 
 def _out_of_date(start: datetime.datetime, end: datetime.datetime, judged: datetime.datetime | None,

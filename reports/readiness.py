@@ -307,13 +307,18 @@ def _laboratory() -> list[Item]:
 
 def _timestamps() -> list[Item]:
     """The level of the signature the certificate will get, and what blocks it: outside a demo a timestamp
-    from an authority of its own (TSA_URL), unless the laboratory chose PAdES-B-B."""
+    from an authority of its own (TSA_URL), unless the laboratory chose PAdES-B-B; for B-LT and B-LTA, CRLs
+    that can vouch for the signer now."""
+    level = settings.SIGNATURE_LEVEL
+    if level not in signing_keys.LEVELS:
+        return [Item("signature_level_unknown", True, f"SIGNATURE_LEVEL {level!r} is none of "
+                     f"{', '.join(signing_keys.LEVELS)}", "set SIGNATURE_LEVEL (README, Signing key)")]
     source = signing_keys.timestamps()
     if source == "":
-        if settings.SIGNATURE_LEVEL == "B-B":
+        if level == "B-B":
             return [Item("signature_level", False, "the PDF will be signed PAdES-B-B, without a timestamp "
                          "(SIGNATURE_LEVEL = B-B): its signature reads as broken once the signer's certificate "
-                         "expires", "name a timestamp authority (TSA_URL) for PAdES-B-T")]
+                         "expires", "name a timestamp authority (TSA_URL) for PAdES-B-LTA")]
         return [Item("timestamp_unset", not settings.LAB_DEMO, "no timestamp authority is named: the PDF's "
                      "signature would carry no timestamp and read as broken once the signer's certificate expires",
                      "set TSA_URL, or SIGNATURE_LEVEL = B-B to sign without one (README, Signing key)")]
@@ -324,8 +329,16 @@ def _timestamps() -> list[Item]:
     if problems:
         return [Item("timestamp_unusable", True, f"the timestamp authority cannot timestamp: {problems[0]}",
                      "install a valid TSA certificate, or set TSA_URL")]
+    if level in ("B-LT", "B-LTA"):
+        problems = signing_keys.revocation_problems(timezone.now())
+        if problems:
+            return [Item("revocation_unusable", True, f"the revocation data cannot vouch for the signer: "
+                         f"{problems[0]}", "install the CA's current CRL (SIGNING_CRL_FILE), or unset it to "
+                         "fetch the CRLs and OCSP answers the certificates name")]
     by = settings.TSA_URL if source == "url" else signing_keys.local_authority().subject
-    return [Item("signature_level", False, f"the PDF will be signed PAdES-B-T, timestamped by {by}",
+    said = {"B-T": "", "B-LT": ", with the revocation data of its certificates",
+            "B-LTA": ", with the revocation data of its certificates and a document timestamp over them"}[level]
+    return [Item("signature_level", False, f"the PDF will be signed PAdES-{level}, timestamped by {by}{said}",
                  "")]
 
 

@@ -309,7 +309,12 @@ def examination_verdict(found, number: str = "") -> FileVerdict:
             if found.timestamped_at:
                 lines.append(f"Timestamp: {found.timestamped_at:%Y-%m-%d %H:%M:%S} UTC, by "
                              f"{found.timestamped_by or 'an unnamed authority'}; the signer's certificate is "
-                             "judged as it was then (PAdES-B-T)")
+                             f"judged as it was then (PAdES-{found.level})")
+            if found.level in ("B-LT", "B-LTA"):
+                lines.append("Revocation data: the status of its certificates when it was signed, in the file")
+            if found.archived_at:
+                lines.append(f"Document timestamp: {found.archived_at:%Y-%m-%d %H:%M:%S} UTC, over the whole file "
+                             "with its revocation data")
     lines += [f"Problem: {problem}" for problem in found.problems]
     if by_bytes is not None:
         current = "current" if by_bytes.is_current else "superseded"

@@ -187,7 +187,10 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
     from pyhanko.pdf_utils import embed, generic
     from pyhanko.pdf_utils.incremental_writer import IncrementalPdfFileWriter
     from pyhanko.sign import fields, signers
+    from pyhanko.sign.general import SigningError as SigningFailure
+    from pyhanko.sign.signers.pdf_signer import DSSContentSettings, TimestampDSSContentSettings
     from pyhanko.sign.timestamps import TimestampRequestError
+    from pyhanko_certvalidator.errors import PathBuildingError, PathValidationError
 
     found = credentials()
     writer = IncrementalPdfFileWriter(io.BytesIO(pdf))
@@ -202,11 +205,21 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
     if found is None:
         writer.write(out)
         return out.getvalue()
+    level = signing_keys.signature_level()
+    if level not in signing_keys.LEVELS:
+        raise SigningError(f"SIGNATURE_LEVEL {level!r} is none of {', '.join(signing_keys.LEVELS)}")
+    stamper = timestamper()
+    long_term = level in ("B-LT", "B-LTA")
     metadata = signers.PdfSignatureMetadata(
         field_name="LaboratorySignature", md_algorithm="sha256", subfilter=fields.SigSeedSubFilter.PADES,
         name=settings.LAB_NAME, reason=f"Certificate {number} revision {revision}, issued by {settings.LAB_NAME}",
-        location=settings.LAB_ADDRESS.splitlines()[0] if settings.LAB_ADDRESS else None)
-    stamper = timestamper()
+        location=settings.LAB_ADDRESS.splitlines()[0] if settings.LAB_ADDRESS else None,
+        embed_validation_info=long_term, use_pades_lta=level == "B-LTA",
+        validation_context=_revocation_context(found) if long_term else None,
+        # the document timestamp's own data goes in before it, so that it covers the whole file (without VRI
+        # dictionaries, which PAdES baseline does not ask for and which can only follow their timestamp)
+        dss_settings=DSSContentSettings(include_vri=False, next_ts_settings=TimestampDSSContentSettings(
+            include_vri=False, update_before_ts=True)))
     # in the file's hexadecimal digits: two per byte of DER
     reserved = 2 * (SIGNATURE_SLACK_BYTES + sum(len(_der(c)) for c in (found.certificate, *found.chain))
                     + (TIMESTAMP_SLACK_BYTES if stamper is not None else 0))
@@ -214,26 +227,62 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
     try:
         outside_any_loop(signers.sign_pdf, writer, metadata, signer=_pdf_signer(found), output=out,
                          bytes_reserved=reserved, timestamper=stamper)
+    except SigningFailure as error:  # pyHanko's check of the signer's chain, with its revocation data
+        raise SigningError(f"the signer's certificate cannot be shown valid with its revocation data "
+                           f"({_said(error.__cause__ or error)})") from None
+    except (PathValidationError, PathBuildingError) as error:  # and of the timestamp's, once it came
+        raise SigningError(f"the timestamp authority {authority} gave a timestamp the laboratory's check does "
+                           f"not accept ({_said(error)})") from None
     except (TimestampRequestError, ValueError) as error:  # no answer, or no timestamp in it
         raise SigningError(f"the timestamp authority {authority} gave no timestamp ({error})") from None
     if stamper is not None:
-        _check_own_timestamp(out.getvalue(), authority)
+        _check_own_timestamp(out.getvalue(), authority, level)
     return out.getvalue()
 
 
-def _check_own_timestamp(pdf: bytes, authority: str) -> None:
+def _said(error: Exception) -> str:
+    """An error of pyHanko's validator in a sentence (its message, else its kind)."""
+    return str(error).strip() or type(error).__name__
+
+
+def _revocation_context(found: Credentials):
+    """What validates the signer's chain and the timestamp's before signing, and gathers the revocation data
+    embedded in the /DSS (PAdES-B-LT): the trust roots, the CRLs of SIGNING_CRL_FILE, else those the
+    certificates name, fetched. A certificate that names where its status is said must have it ("hard-fail")."""
+    from pyhanko_certvalidator import ValidationContext
+
+    roots = trust_roots()
+    lists = signing_keys.revocation_lists()
+    return ValidationContext(trust_roots=[_asn1(c) for c in {*roots, *signing_keys.timestamp_roots(roots)}],
+                             other_certs=[_asn1(c) for c in found.chain], crls=lists,
+                             allow_fetching=not lists, revocation_mode="hard-fail")
+
+
+def _check_own_timestamp(pdf: bytes, authority: str, level: str) -> None:
     """The signed PDF as the verify page will judge it: its timestamp intact over this signature and from an
     authority the laboratory trusts (a token of another authority, replayed from another signature, or one
-    whose root is not in the trust roots would leave every certificate untrusted once its signer expires)."""
+    whose root is not in the trust roots would leave every certificate untrusted once its signer expires),
+    and the level asked for reached (the revocation data, the document timestamp over the whole file)."""
     from reports.examination import examine_file
 
     roots = trust_roots()
     found = Examination.from_dict(outside_any_loop(
-        examine_file, pdf, [_pem(c) for c in roots], [_pem(c) for c in signing_keys.timestamp_roots(roots)]))
+        examine_file, pdf, [_pem(c) for c in roots], [_pem(c) for c in signing_keys.timestamp_roots(roots)],
+        crls=_crls()))
+    said = "; ".join(found.problems)
     if found.timestamped_at is None:
-        said = "; ".join(found.problems) or "no timestamp is found in the signature"
         raise SigningError(f"the timestamp authority {authority} gave a timestamp the laboratory's check does "
-                           f"not accept ({said}); nothing was issued")
+                           f"not accept ({said or 'no timestamp is found in the signature'}); nothing was issued")
+    if found.level != level or not found.genuine_signature:
+        raise SigningError(f"the signed PDF reaches PAdES-{found.level}, not the {level} asked for "
+                           f"(SIGNATURE_LEVEL){f': {said}' if said else ''}; nothing was issued")
+
+
+def _crls() -> list[str]:
+    """The laboratory's CRLs (SIGNING_CRL_FILE) as the examination takes them: base64 DER."""
+    import base64
+
+    return [base64.b64encode(data).decode() for data in signing_keys.revocation_lists()]
 
 
 # -- checking a file --------------------------------------------------------------------------------------
@@ -256,8 +305,13 @@ def examine(data: bytes, at: datetime.datetime | None = None) -> Examination:
         stamps = []
         problems.append(f"the trust roots of timestamps cannot be read: {error}")
     try:
+        crls = _crls()
+    except SigningError as error:
+        crls = []
+        problems.append(f"the laboratory's CRLs cannot be read: {error}")
+    try:
         found = Examination.from_dict(confined.run(
-            "reports.examination:examine_file", data, roots=roots, timestamp_roots=stamps,
+            "reports.examination:examine_file", data, roots=roots, timestamp_roots=stamps, crls=crls,
             at=at.isoformat() if at else "", cpu_seconds=settings.FILE_CHECK_CPU_SECONDS,
             memory_bytes=settings.FILE_CHECK_MEMORY_MB * 2**20))
     except confined.Unchecked as reason:

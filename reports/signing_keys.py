@@ -121,7 +121,57 @@ def trust_roots() -> list:
     return [c for c in (found.chain if found else ()) if c.issuer == c.subject]
 
 
+def revocation_lists() -> list[bytes]:
+    """The signing CA's CRLs (DER) that SIGNING_CRL_FILE holds, PEM or DER; [] when it is not set."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives.serialization import Encoding
+
+    if not settings.SIGNING_CRL_FILE:
+        return []
+    data = _read("SIGNING_CRL_FILE", settings.SIGNING_CRL_FILE)
+    try:
+        if b"-----BEGIN X509 CRL-----" not in data:
+            return [x509.load_der_x509_crl(data).public_bytes(Encoding.DER)]
+        blocks = data.split(b"-----END X509 CRL-----")[:-1]
+        return [x509.load_pem_x509_crl(block + b"-----END X509 CRL-----\n").public_bytes(Encoding.DER)
+                for block in blocks]
+    except ValueError as error:
+        raise SigningError(f"SIGNING_CRL_FILE {settings.SIGNING_CRL_FILE}: not a CRL in PEM or DER ({error})") from None
+
+
+def revocation_problems(now: datetime.datetime) -> list[str]:
+    """Why the CRLs of SIGNING_CRL_FILE cannot vouch for a signature made now: unreadable, or not current."""
+    from cryptography import x509
+
+    try:
+        found = [x509.load_der_x509_crl(data) for data in revocation_lists()]
+    except SigningError as error:
+        return [str(error)]
+    said = [f"the CRL of {crl.issuer.rfc4514_string()} in SIGNING_CRL_FILE is current from "
+            f"{crl.last_update_utc:%Y-%m-%d} to {crl.next_update_utc:%Y-%m-%d}" for crl in found
+            if crl.next_update_utc is None or not crl.last_update_utc <= now <= crl.next_update_utc]
+    try:
+        signer = credentials()
+    except SigningError:  # the key's own problem, said as such (``problems``)
+        signer = None
+    for crl in found:
+        entry = crl.get_revoked_certificate_by_serial_number(signer.certificate.serial_number) \
+            if signer is not None and crl.issuer == signer.certificate.issuer else None
+        if entry is not None:
+            said.append(f"the signer's certificate {signer.subject} is revoked since "
+                        f"{entry.revocation_date_utc:%Y-%m-%d %H:%M} UTC (SIGNING_CRL_FILE)")
+    return said
+
+
 # -- the timestamp authority (PAdES-B-T) -------------------------------------------------------------------
+
+LEVELS = ("B-B", "B-T", "B-LT", "B-LTA")  # PAdES baseline levels, each adding to the one before
+
+
+def signature_level() -> str:
+    """The PAdES level of the PDFs signed now: SIGNATURE_LEVEL, and B-B where no timestamp can be had."""
+    return settings.SIGNATURE_LEVEL if timestamps() else "B-B"
+
 
 def timestamps() -> str:
     """Where the PDF signatures' timestamps come from: "url", "local" (a demo's key) or "" (none: PAdES-B-B)."""

@@ -18,9 +18,13 @@ embedded SQLite database.
     SIGNING_KEY_PASSPHRASE  the passphrase of an encrypted key or PKCS#12 file
     SIGNING_TRUST_FILE   the root certificates a verification trusts (PEM; default: the self-signed ones of
                          the chain), the present root and any earlier one whose certificates are still checked
+    SIGNING_CRL_FILE     the CRLs of the signing CA (PEM or DER), newest first: embedded in each signature
+                         and used by a verification (default: fetched from the addresses the certificates name)
     TSA_URL              the RFC 3161 timestamp authority that timestamps every PDF signature (PAdES-B-T)
     TSA_TRUST_FILE       the roots a verification trusts for timestamps (PEM)
-    SIGNATURE_LEVEL      "B-T" (default: a timestamp required outside a demo) or "B-B" (no timestamp)
+    SIGNATURE_LEVEL      "B-LTA" (default: a timestamp, the revocation data and a document timestamp; a TSA
+                         required outside a demo), "B-LT" (no document timestamp), "B-T" (no revocation
+                         data) or "B-B" (no timestamp)
     DJANGO_STORAGE_BACKEND, DJANGO_STORAGE_OPTIONS  another storage for them
 """
 
@@ -260,18 +264,22 @@ SIGNING_CHAIN_FILE = os.environ.get("SIGNING_CHAIN_FILE", "")
 SIGNING_PKCS12_FILE = os.environ.get("SIGNING_PKCS12_FILE", "")
 SIGNING_KEY_PASSPHRASE = os.environ.get("SIGNING_KEY_PASSPHRASE", "")
 SIGNING_TRUST_FILE = os.environ.get("SIGNING_TRUST_FILE", "")
+# The signing CA's CRLs: embedded in each PDF signature's /DSS (PAdES-B-LT) and read by every verification, so
+# that a certificate revoked after a signature's timestamp leaves it genuine and one revoked before does not.
+SIGNING_CRL_FILE = os.environ.get("SIGNING_CRL_FILE", "")
 # The timestamp on every PDF signature (PAdES-B-T, reports/signing_keys.py): an RFC 3161 timestamp authority
 # over HTTP (TSA_URL), or, in a demo, one of its own in the process (TSA_KEY_FILE, TSA_CERT_FILE and the
 # certificates above it, TSA_CHAIN_FILE); TSA_TRUST_FILE the roots a verification trusts for timestamps
-# (default: TSA_CHAIN_FILE's self-signed ones and SIGNING_TRUST_FILE's). SIGNATURE_LEVEL "B-B": the
-# laboratory signs without a timestamp (its signatures read as broken once the signer's certificate expires).
+# (default: TSA_CHAIN_FILE's self-signed ones and SIGNING_TRUST_FILE's). SIGNATURE_LEVEL: "B-LTA" adds the
+# chain's revocation data (/DSS) and a document timestamp over it; "B-B" signs without a timestamp (its
+# signatures read as broken once the signer's certificate expires).
 TSA_URL = os.environ.get("TSA_URL", "")
 TSA_KEY_FILE = os.environ.get("TSA_KEY_FILE", "")
 TSA_CERT_FILE = os.environ.get("TSA_CERT_FILE", "")
 TSA_CHAIN_FILE = os.environ.get("TSA_CHAIN_FILE", "")
 TSA_TRUST_FILE = os.environ.get("TSA_TRUST_FILE", "")
 TSA_TIMEOUT_S = float(os.environ.get("TSA_TIMEOUT_S", "10"))
-SIGNATURE_LEVEL = os.environ.get("SIGNATURE_LEVEL", "B-T")
+SIGNATURE_LEVEL = os.environ.get("SIGNATURE_LEVEL", "B-LTA")
 
 REST_FRAMEWORK = {
     "DEFAULT_AUTHENTICATION_CLASSES": [

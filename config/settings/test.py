@@ -36,7 +36,8 @@ if not os.environ.get("SIGNING_KEY_FILE"):
 SIGNING_KEY_FILE = os.environ["SIGNING_KEY_FILE"]
 SIGNING_CERT_FILE = os.environ["SIGNING_CERT_FILE"]
 SIGNING_CHAIN_FILE = os.environ["SIGNING_CHAIN_FILE"]
-# and its timestamp authority, in the process (a demo's): every signature of the suite is PAdES-B-T
+SIGNING_CRL_FILE = os.environ.get("SIGNING_CRL_FILE", "")
+# and its timestamp authority, in the process (a demo's): every signature of the suite is PAdES-B-LTA
 TSA_KEY_FILE = os.environ.get("TSA_KEY_FILE", "")
 TSA_CERT_FILE = os.environ.get("TSA_CERT_FILE", "")
 TSA_CHAIN_FILE = os.environ.get("TSA_CHAIN_FILE", "")

@@ -24,7 +24,7 @@ from reports.signing_keys import SigningError, credentials, local_authority
 def _pdf_signature(data: bytes):
     from pyhanko.pdf_utils.reader import PdfFileReader
 
-    return PdfFileReader(io.BytesIO(data)).embedded_signatures[-1]
+    return PdfFileReader(io.BytesIO(data)).embedded_regular_signatures[-1]
 
 
 def _day_after_the_signer_expires() -> datetime.datetime:
@@ -56,7 +56,7 @@ def test_a_timestamped_signature_stays_genuine_after_its_signer_expires(issued, 
     call_command("verify_certificate", str(path), "--at", _day_after_the_signer_expires().isoformat(), stdout=out)
     said = out.getvalue()
     assert f"GENUINE: revision 0 of {issued.number}" in said
-    assert "Signature: intact, trusted" in said and "judged as it was then (PAdES-B-T)" in said
+    assert "Signature: intact, trusted" in said and "judged as it was then (PAdES-B-LTA)" in said
 
 
 def test_without_a_timestamp_the_same_signature_reads_as_untrusted_once_its_signer_expired(issued, settings):
@@ -86,14 +86,25 @@ def test_past_the_authoritys_own_expiry_the_timestamp_no_longer_vouches(issued):
 
 def test_a_timestamp_from_an_authority_the_laboratory_does_not_trust_does_not_vouch(issued, settings, tmp_path):
     """Another authority's timestamp (a second demo TSA, not in the trust roots): intact but untrusted, so
-    the signature is judged on the day of checking, and past the signer's expiry it is not genuine."""
+    the signature is judged on the day of checking, and past the signer's expiry it is not genuine (PAdES-B-T).
+    At B-LTA its document timestamp is that authority's too, and vouches for nothing after the signature."""
     other = demo_keys.make_demo_tsa(tmp_path / "other", "Somebody Else")
     trusted_tsa_chain = settings.TSA_CHAIN_FILE
     settings.TSA_KEY_FILE, settings.TSA_CERT_FILE, settings.TSA_CHAIN_FILE = (
         str(other["tsa_key"]), str(other["tsa_cert"]), str(other["tsa_chain"]))
-    foreign = signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc),
-                                      number=issued.number, revision=0, issued_at=issued.issued_at)
+
+    def sign():
+        return signing.attach_and_sign(_unsigned_revision(bytes(issued.pdf)), bytes(issued.dcc),
+                                       number=issued.number, revision=0, issued_at=issued.issued_at)
+
+    archived = sign()
+    settings.SIGNATURE_LEVEL = "B-T"
+    foreign = sign()
     settings.TSA_CHAIN_FILE = trusted_tsa_chain  # the verifier trusts the laboratory's authority only
+    found = signing.examine(archived)
+    assert not found.intact and found.archived_at is None and found.level == "B-B"
+    assert "the document timestamp over the file is not intact or not from a trusted timestamp authority" \
+        in found.problems
     assert "Somebody Else" in x509.load_pem_x509_certificate(other["tsa_cert"].read_bytes()).subject.rfc4514_string()
     today = signing.examine(foreign)
     assert today.genuine_signature and today.timestamped_at is None
@@ -103,9 +114,10 @@ def test_a_timestamp_from_an_authority_the_laboratory_does_not_trust_does_not_vo
 
 def _unsigned_revision(pdf: bytes) -> bytes:
     """The PDF as typeset, before its DCC was attached and it was signed: the file's first revision, up to
-    its first end-of-file marker (the signing appended one incremental update after it)."""
+    its first end-of-file marker (the signing appended two incremental updates after it: the signature, then
+    the revocation data with the document timestamp)."""
     end = pdf.index(b"%%EOF") + len(b"%%EOF")
-    assert pdf.count(b"%%EOF") == 2
+    assert pdf.count(b"%%EOF") == 3
     return pdf[:end] + b"\n"
 
 
@@ -116,7 +128,8 @@ def test_outside_a_demo_an_issue_needs_a_timestamp_authority_unless_the_lab_chos
         return {item.key: item for item in readiness(calibration).items}
 
     level = items()["signature_level"]
-    assert not level.blocking and "PAdES-B-T, timestamped by" in level.reason and "DEMO timestamp" in level.reason
+    assert not level.blocking and "PAdES-B-LTA, timestamped by" in level.reason and "DEMO timestamp" in level.reason
+    assert "with the revocation data of its certificates and a document timestamp over them" in level.reason
     settings.LAB_DEMO, settings.LAB_ADDRESS = False, "1 Test Road, Test Town"
     assert items()["timestamp_local"].blocking
     settings.TSA_KEY_FILE = ""
@@ -126,8 +139,11 @@ def test_outside_a_demo_an_issue_needs_a_timestamp_authority_unless_the_lab_chos
     assert not chosen.blocking and "PAdES-B-B" in chosen.reason and "timestamp_unset" not in items()
     settings.SIGNATURE_LEVEL, settings.TSA_URL = "B-T", "http://127.0.0.1:9/tsa"
     named = items()["signature_level"]
-    assert not named.blocking and "http://127.0.0.1:9/tsa" in named.reason
-    settings.LAB_DEMO, settings.TSA_URL, settings.TSA_KEY_FILE = True, "", ""
+    assert not named.blocking and "http://127.0.0.1:9/tsa" in named.reason and "PAdES-B-T," in named.reason
+    settings.SIGNATURE_LEVEL = "B-LT+"
+    assert items()["signature_level_unknown"].blocking and "B-B, B-T, B-LT, B-LTA" in items()[
+        "signature_level_unknown"].reason
+    settings.SIGNATURE_LEVEL, settings.LAB_DEMO, settings.TSA_URL, settings.TSA_KEY_FILE = "B-LTA", True, "", ""
     assert not items()["timestamp_unset"].blocking  # a demo without one is said, not refused
 
 

@@ -10,9 +10,12 @@ import io
 import os
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 import xmlschema
+from cryptography import x509
 from django.conf import settings
 from django.urls import reverse
 from lxml import etree
@@ -35,12 +38,25 @@ pytestmark = pytest.mark.usefixtures("certificate_world")
 
 
 def pyhanko_status(pdf: bytes, trust_file: str = ""):
+    """pyHanko's verdict on the laboratory's signature, with its difference analysis of what follows it."""
     reader = PdfFileReader(io.BytesIO(pdf))
-    assert len(reader.embedded_signatures) == 1
+    assert len(reader.embedded_regular_signatures) == 1
     roots = [load_cert_from_pemder(trust_file or settings.SIGNING_CHAIN_FILE)]
     # pyHanko's own loop, beside Playwright's if a browser test of this worker left one running
-    return signing.outside_any_loop(validate_pdf_signature, reader.embedded_signatures[0],
+    return signing.outside_any_loop(validate_pdf_signature, reader.embedded_regular_signatures[0],
                                     ValidationContext(trust_roots=roots))
+
+
+def covered_to_the_end(pdf: bytes, status) -> bool:
+    """PAdES-B-LTA's coverage: the signature over its whole revision, only validation data and a document
+    timestamp after it (pyHanko's difference analysis), and that timestamp over the entire file."""
+    from pyhanko.sign.validation.status import ModificationLevel
+
+    archive = PdfFileReader(io.BytesIO(pdf)).embedded_timestamp_signatures[-1]
+    archive.compute_integrity_info()
+    return (status.coverage == SignatureCoverageLevel.ENTIRE_REVISION
+            and status.modification_level == ModificationLevel.LTA_UPDATES
+            and archive.evaluate_signature_coverage() == SignatureCoverageLevel.ENTIRE_FILE)
 
 
 def attached_files(pdf: bytes) -> dict:
@@ -62,7 +78,7 @@ def test_the_issued_pdf_is_signed_pades_over_the_entire_file_by_the_laboratory(i
     pdf = issued.pdf
     status = pyhanko_status(pdf)
     assert status.intact and status.valid and status.trusted, status.pretty_print_details()
-    assert status.coverage == SignatureCoverageLevel.ENTIRE_FILE
+    assert covered_to_the_end(pdf, status)
     assert settings.LAB_NAME in status.signing_cert.subject.human_friendly
     assert abs((status.signer_reported_dt - issued.issued_at).total_seconds()) < 60
     # the chain travels with the signature: the root is found from the embedded certificates alone
@@ -123,7 +139,7 @@ def test_an_amendment_signs_its_own_pdf_and_leaves_the_earlier_signature_valid(i
     issued.refresh_from_db()
     assert issued.pdf == before and pyhanko_status(before).intact and pyhanko_status(before).trusted
     status = pyhanko_status(amendment.pdf)
-    assert status.intact and status.trusted and status.coverage == SignatureCoverageLevel.ENTIRE_FILE
+    assert status.intact and status.trusted and covered_to_the_end(amendment.pdf, status)
     verified = XMLVerifier().verify(amendment.dcc, ca_pem_file=settings.SIGNING_CHAIN_FILE).signed_xml
     assert verified.find(".//{https://ptb.de/dcc}uniqueIdentifier").text == f"{issued.number}-rev1"
 
@@ -172,15 +188,22 @@ def test_the_demo_signer_command_makes_a_key_that_signs(tmp_path, settings):
                             capture_output=True, text=True, check=True, cwd=settings.BASE_DIR,
                             env={**os.environ, "LAB_DEMO": "1"})
     values = dict(line.split("=", 1) for line in result.stdout.splitlines() if line.startswith("SIGNING_"))
-    assert set(values) == {"SIGNING_KEY_FILE", "SIGNING_CERT_FILE", "SIGNING_CHAIN_FILE"}
+    assert set(values) == {"SIGNING_KEY_FILE", "SIGNING_CERT_FILE", "SIGNING_CHAIN_FILE", "SIGNING_CRL_FILE"}
     settings.SIGNING_KEY_FILE, settings.SIGNING_CERT_FILE = values["SIGNING_KEY_FILE"], values["SIGNING_CERT_FILE"]
     settings.SIGNING_CHAIN_FILE = values["SIGNING_CHAIN_FILE"]
     found = signing.credentials()
     assert "DEMO" in found.subject and settings.LAB_NAME in found.subject
+    first = x509.load_pem_x509_crl(Path(values["SIGNING_CRL_FILE"]).read_bytes())
+    assert first.issuer == found.chain[0].subject and len(first) == 0  # the CA's CRL, nothing revoked
+    assert first.is_signature_valid(found.chain[0].public_key())
+    time.sleep(1.1)  # a CRL is dated to the second
     again = subprocess.run([sys.executable, "manage.py", "demo_signer", str(tmp_path / "signing")],
                            capture_output=True, text=True, check=True, cwd=settings.BASE_DIR,
                            env={**os.environ, "LAB_DEMO": "1"})
-    assert "is kept" in again.stdout  # make run twice: the same key
+    assert "is kept" in again.stdout  # make run twice: the same key, and a CRL issued anew
+    assert x509.load_pem_x509_certificate(Path(values["SIGNING_CERT_FILE"]).read_bytes()) == found.certificate
+    renewed = x509.load_pem_x509_crl(Path(values["SIGNING_CRL_FILE"]).read_bytes())
+    assert renewed.last_update_utc > first.last_update_utc and renewed.is_signature_valid(found.chain[0].public_key())
     refused = subprocess.run([sys.executable, "manage.py", "demo_signer", str(tmp_path / "real")],
                              capture_output=True, text=True, cwd=settings.BASE_DIR, env={**os.environ, "LAB_DEMO": "0"})
     assert refused.returncode != 0 and "not a demo" in refused.stderr and not (tmp_path / "real").exists()
@@ -219,6 +242,7 @@ def test_a_pkcs12_key_signs_and_a_wrong_passphrase_is_named(issued, tmp_path, se
         serialization.BestAvailableEncryption(b"a passphrase")))
     settings.SIGNING_KEY_FILE = settings.SIGNING_CERT_FILE = settings.SIGNING_CHAIN_FILE = ""
     settings.SIGNING_PKCS12_FILE, settings.SIGNING_KEY_PASSPHRASE = str(bundle), "a passphrase"
+    settings.SIGNING_CRL_FILE = str(paths["crl"])
     from reports.pdf import _pdf
 
     pdf, document = signing.seal(_pdf("<html><body><p>A page</p></body></html>"), issued.dcc, number="CAL-1",

@@ -37,11 +37,16 @@ def unsigned_dcc(identifier: str = f"{NUMBER}-rev3") -> bytes:
 
 @pytest.fixture(scope="module")
 def files():
-    """(pdf, dcc): a one-page certificate and its DCC as ``seal`` issues them, signed by the laboratory."""
+    """(pdf, dcc): a one-page certificate and its DCC as ``seal`` issues them, signed by the laboratory at
+    PAdES-B-T, so that its signature is the file's last revision (what follows a B-LTA signature has its own
+    tests: tests/reports/test_archive_timestamps.py)."""
+    from django.test import override_settings
+
     from reports.pdf import _pdf
 
-    return signing.seal(_pdf("<html><body><p>Certificate</p></body></html>"), unsigned_dcc(), number=NUMBER,
-                        revision=3, issued_at=ISSUED_AT)
+    with override_settings(SIGNATURE_LEVEL="B-T"):
+        return signing.seal(_pdf("<html><body><p>Certificate</p></body></html>"), unsigned_dcc(), number=NUMBER,
+                            revision=3, issued_at=ISSUED_AT)
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +59,8 @@ def check(data: bytes, roots) -> Examination:
     validation runs one; a browser test of the same worker may have left its own running), and with the
     laboratory's roots of timestamps, as ``signing.examine`` gives them."""
     stamps = [signing._pem(c) for c in signing_keys.timestamp_roots(signing.trust_roots())]
-    return Examination.from_dict(signing.outside_any_loop(examination.examine_file, data, roots, stamps))
+    return Examination.from_dict(signing.outside_any_loop(examination.examine_file, data, roots, stamps,
+                                                          crls=signing._crls()))
 
 
 def tree(data: bytes):

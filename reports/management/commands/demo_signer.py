@@ -1,10 +1,11 @@
 """``manage.py demo_signer FOLDER``: a demo CA and a signer named after the laboratory, and a demo timestamp
 authority, for ``make run``.
 
-Writes ``signer.key``, ``signer.pem`` and ``chain.pem``, and ``tsa.key``, ``tsa.pem`` and ``tsa-root.pem``,
-into FOLDER unless they are there already (each set on its own: a signer made before the TSA keeps its root),
-and prints the settings that name them. Refuses to make one for a laboratory that is not a demo (LAB_DEMO=0): a real
-laboratory installs the key and certificate of its CA (README, Signing key).
+Writes ``signer.key``, ``signer.pem`` and ``chain.pem``, the CA's ``root.key`` and its CRL ``root.crl``, and
+``tsa.key``, ``tsa.pem`` and ``tsa-root.pem``, into FOLDER unless they are there already (each set on its own:
+a signer made before the TSA keeps its root), and prints the settings that name them. A kept CA issues a new
+CRL each time, so that the demo's stays current. Refuses to make one for a laboratory that is not a demo
+(LAB_DEMO=0): a real laboratory installs the key and certificate of its CA (README, Signing key).
 """
 
 from pathlib import Path
@@ -12,7 +13,7 @@ from pathlib import Path
 from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError
 
-from reports.demo_keys import FILES, TSA_FILES, environment, make_demo_signer, make_demo_tsa
+from reports.demo_keys import FILES, TSA_FILES, environment, make_demo_signer, make_demo_tsa, write_demo_crl
 
 
 class Command(BaseCommand):
@@ -31,6 +32,8 @@ class Command(BaseCommand):
             found = {role: folder / name for role, name in files.items()}
             if all(path.exists() for path in found.values()):
                 self.stdout.write(f"The demo {what} in {folder} is kept.")
+                if files is FILES:
+                    write_demo_crl(folder)
             else:
                 found = make(folder, settings.LAB_NAME)
                 self.stdout.write(f"Made a demo {what} for {settings.LAB_NAME} in {folder}.")
