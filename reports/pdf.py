@@ -2,6 +2,14 @@
 
 Nothing is fetched from the network while rendering: the URL fetcher serves
 only the project's static files (fonts, stylesheet) and refuses anything else.
+
+An issued certificate is PDF/A-4f (ISO 19005-4: PDF 2.0, archival, with embedded files) and tagged. PDF 2.0
+because signing makes it so (pyHanko's associated file is PDF 2.0's /AF, its ECDSA signature ISO 32002's), and
+4f because the DCC is attached to it (reports/signing.py). A draft, never kept and with nothing attached, claims
+no PDF/A (WeasyPrint has no plain PDF/A-4, and 4f is for files with embedded files). Both carry a structure
+tree (headings, paragraphs, the HTML tables with their TH, each figure with its alt text), the document's
+language and its title (the HTML's), shown as the window's title. The tables of figures set as lines of text
+(reports/typeset.py) are tagged as text, not as tables.
 """
 
 import base64
@@ -40,6 +48,7 @@ from reports.selectors import amendment_changes
 from reports.signing import DCC_FILE_NAME
 
 STATIC_PREFIX = "static:"
+ISSUED_VARIANT = "pdf/a-4f"
 
 
 class ForbiddenFetch(FatalURLFetchingError):
@@ -145,7 +154,9 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         "verification_url": url,
         # the head of the audit chain, an anchor outside the database (calibration.audit)
         "audit_anchor": "" if draft else events.anchor_text(),
-        "qr_svg": segno.make(url, error="m").svg_inline(scale=3, border=0) if url else "",
+        # its <title> is the figure's alt text in the PDF's structure tree (not drawn)
+        "qr_svg": segno.make(url, error="m").svg_inline(
+            scale=3, border=0, title=f"QR code of the verification address {url}") if url else "",
         # the issued DCC, signed before the PDF is typeset: page 1 names it by its file and SHA-256
         "dcc": {"sha256": dcc_sha256, "file_name": dcc_file_name(number, revision),
                 "attached_as": DCC_FILE_NAME} if dcc_sha256 else None,
@@ -223,7 +234,7 @@ def render_certificate(*, calibration, number, revision, issued_at, signatory, s
     return _pdf(certificate_html(
         calibration=calibration, number=number, revision=revision, issued_at=issued_at, signatory=signatory,
         signatory_role=signatory_role, amends=amends, reason=reason, draft=draft, verification_key=verification_key,
-        dcc_sha256=dcc_sha256))
+        dcc_sha256=dcc_sha256), variant=None if draft else ISSUED_VARIANT)
 
 
 # A draft is the same PDF for the same page: its HTML (which holds every figure, table and file it shows, and
@@ -257,8 +268,9 @@ def certificate_html(**context) -> str:
     return render_to_string("reports/certificate.html", certificate_context(**context))
 
 
-def _pdf(html: str) -> bytes:
+def _pdf(html: str, variant: str | None = None) -> bytes:
+    """The PDF of a certificate's HTML, tagged; PDF/A when ``variant`` names one (WeasyPrint's name)."""
     with DRAWING:  # WeasyPrint in one thread at a time (common/drawing.py)
         return HTML(string=html, base_url=STATIC_PREFIX,
-                    url_fetcher=StaticOnlyFetcher(fail_on_errors=True)).write_pdf(cache=_image_cache(),
-                                                                                  font_config=_fonts())
+                    url_fetcher=StaticOnlyFetcher(fail_on_errors=True)).write_pdf(
+            cache=_image_cache(), font_config=_fonts(), pdf_variant=variant, pdf_tags=True)
