@@ -18,6 +18,7 @@ from pyhanko.pdf_utils import generic
 from pyhanko.pdf_utils.incremental_writer import IncrementalPdfFileWriter
 from pyhanko.pdf_utils.reader import PdfFileReader
 from pyhanko.sign.validation.status import SignatureCoverageLevel
+from weasyprint import HTML
 
 from reports import pdf as certificate_pdf
 from reports.signing import DCC_FILE_NAME
@@ -233,7 +234,7 @@ def test_the_issued_pdf_holds_nothing_pdf_a_forbids_and_the_check_sees_what_it_w
 def pages_drawn(pdf: bytes, folder, name: str) -> list[np.ndarray]:
     path = folder / f"{name}.pdf"
     path.write_bytes(pdf)
-    subprocess.run(["pdftoppm", "-r", "40", "-png", str(path), str(folder / name)], check=True)
+    subprocess.run(["pdftoppm", "-r", "72", "-png", str(path), str(folder / name)], check=True)
     return [np.asarray(Image.open(page).convert("RGB")) for page in sorted(folder.glob(f"{name}-*.png"))]
 
 
@@ -244,8 +245,8 @@ def test_pdf_a_and_tags_change_nothing_drawn(issued, tmp_path):
         calibration=issued.calibration, number=issued.number, revision=0, issued_at=issued.issued_at,
         signatory=issued.signatory, signatory_role=issued.signatory_role, verification_key=issued.verification_key,
         dcc_sha256=issued.dcc_sha256)
-    plain = certificate_pdf.HTML(string=html, base_url=certificate_pdf.STATIC_PREFIX,
-                                 url_fetcher=certificate_pdf.StaticOnlyFetcher(fail_on_errors=True)).write_pdf()
+    plain = HTML(string=html, base_url=certificate_pdf.STATIC_PREFIX,
+                 url_fetcher=certificate_pdf.StaticOnlyFetcher(fail_on_errors=True)).write_pdf()
     archival = certificate_pdf._pdf(html, variant=certificate_pdf.ISSUED_VARIANT)
     before, after = pages_drawn(plain, tmp_path, "plain"), pages_drawn(archival, tmp_path, "archival")
     assert len(before) == len(after) >= 4

@@ -1,11 +1,13 @@
 """The issued PDF, read as a person would: its text and its pages as pictures."""
 
+import io
 import re
 import subprocess
 
 import numpy as np
 import pytest
 from PIL import Image
+from pyhanko.pdf_utils.reader import PdfFileReader
 
 from reports import services
 from reports.pdf import ForbiddenFetch, StaticOnlyFetcher
@@ -232,6 +234,10 @@ def test_draft_preview_is_watermarked_and_not_stored(client, calibration, people
     text = "\n".join(pdf_pages_text(response.content, tmp_path))
     assert "DRAFT" in text and "not signed" in text
     assert calibration.certificates.count() == 0
+    # tagged for a reader as the issued certificate is, but it claims no PDF/A: it is never kept (reports/pdf.py)
+    reader = PdfFileReader(io.BytesIO(response.content))
+    assert reader.root["/MarkInfo"]["/Marked"] and "/StructTreeRoot" in reader.root
+    assert str(reader.root["/Lang"]) == "en" and "/Metadata" not in reader.root
 
 
 def test_the_renderer_fetches_only_static_files():
