@@ -138,7 +138,7 @@ def forbidden(pdf: bytes) -> list[str]:
                 problems.append(f"the font {item['/BaseFont']} has no CIDToGIDMap")
         if kind == "/Annot":
             flags = int(value(item, "/F", 0))
-            if not flags & 4 or flags & (1 | 2 | 32):
+            if not flags & 4 or flags & (1 | 2 | 32 | 256):  # print; not invisible, hidden, (toggle) no view
                 problems.append(f"a {item['/Subtype']} annotation that is not printed (flags {flags})")
             x0, y0, x1, y1 = (float(v) for v in item["/Rect"])
             if (x1 - x0 or y1 - y0) and "/N" not in value(item, "/AP", {}):
@@ -165,8 +165,9 @@ def test_the_issued_pdf_is_pdf_a_4f_as_signed_over_the_whole_file(issued):
     assert intent["/S"] == "/GTS_PDFA1" and "sRGB" in str(intent["/OutputConditionIdentifier"])
     profile = intent["/DestOutputProfile"]
     icc = profile.data
-    # ICC.1 header: its size, the colour space at byte 16, the signature at 36
-    assert int.from_bytes(icc[:4], "big") == len(icc) and icc[16:20] == b"RGB " and icc[36:40] == b"acsp"
+    # ICC.1 header: its size, a display's profile (class at byte 12), RGB (at 16), the signature (at 36)
+    assert int.from_bytes(icc[:4], "big") == len(icc) and icc[36:40] == b"acsp"
+    assert (icc[12:16], icc[16:20]) == (b"mntr", b"RGB ")
     assert profile["/N"] == 3
     status = pyhanko_status(pdf)
     assert status.intact and status.valid and status.coverage == SignatureCoverageLevel.ENTIRE_FILE
