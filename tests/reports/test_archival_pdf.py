@@ -48,7 +48,7 @@ def xmp(reader: PdfFileReader) -> dict:
     tree = etree.fromstring(packet.data, parser=etree.XMLParser(resolve_entities=False, no_network=True))
     found = {}
     for description in tree.iter(f"{RDF}Description"):
-        found |= {name: value for name, value in description.attrib.items() if not name.startswith(RDF)}
+        found |= {name: text for name, text in description.attrib.items() if not name.startswith(RDF)}
         found |= {child.tag: "".join(child.itertext()).strip() for child in description}
     return found
 
