@@ -87,6 +87,12 @@ def structure(kids) -> list[tuple[str, generic.DictionaryObject]]:
     return out
 
 
+def alt_texts(pdf: bytes) -> list[str]:
+    """The alternate description of each figure of the tag tree, in order ("" for one without)."""
+    elements = structure(reader_of(pdf).root["/StructTreeRoot"].raw_get("/K"))
+    return [str(value(element, "/Alt", "")) for kind, element in elements if kind == "Figure"]
+
+
 FORBIDDEN_ACTIONS = {"/Launch", "/Sound", "/Movie", "/ResetForm", "/ImportData", "/JavaScript", "/Hide",
                      "/SetOCGState", "/Rendition", "/Trans", "/GoTo3DView"}
 FONT_FILES = ("/FontFile", "/FontFile2", "/FontFile3")
@@ -192,7 +198,7 @@ def test_the_issued_pdf_is_tagged_in_its_language_with_its_title_headings_table_
     for table in tables:  # the facts tables head each row, the figures' tables each column
         cells = [kind for kind, _ in structure(table.raw_get("/K")) if kind in ("TH", "TD")]
         assert "TH" in cells and cells.index("TH") <= 1, cells
-    figures = [str(value(element, "/Alt", "")) for kind, element in elements if kind == "Figure"]
+    figures = alt_texts(bytes(issued.pdf))
     assert all(figures), figures
     assert [alt.split(":")[0] for alt in figures] == [
         "QR code of the verification address http", "The distortion along each semi-diagonal against the field "

@@ -213,6 +213,12 @@ def test_a_two_plate_certificate_certifies_the_point_of_symmetry(client, lab_set
     # every section of the modern certificate, in the draft and in the issued certificate
     new_sections_shown(draft_text, certificate.certified.result)
     new_sections_shown(text, certificate.certified.result)
+    # every figure described for a reader who cannot see it: Figure 1's two panels among them (#33, 3)
+    from tests.reports.test_archival_pdf import alt_texts
+
+    alts = alt_texts(bytes(certificate.pdf))
+    assert all(alts) and len(alts) == 1 + 2 + 1 + 2 * 3, alts  # QR, Figure 1, 2; each plate's 3 and two 5
+    assert "The fiducial marks to scale" in alts and "The centre of the fiducial frame magnified" in alts
     x = certificate.certified.result["point_of_symmetry_mm"]["x"]
     assert abs(x["value"]) < 0.01 and 2 * x["standard_uncertainty"] < 0.012  # micrometres, not a millimetre
     shown = f"{x['value']:.3f}".replace("-", "−").replace("−0.000", "0.000")  # the pages print no -0.000
