@@ -11,6 +11,7 @@ from accounts.abilities import ALLOWED, Ability, authorised_for, may, refused
 from calibration.models import Calibration, FiducialFile, Reduction, RTable, Specification
 from calibration.selectors import calibration_summary
 from calibration.services import EDITED, change_calibration
+from common.countries import is_country_code
 
 LAB_ADDRESS_MISSING = ("The laboratory's address is not set (LAB_ADDRESS, README \"Configuration\"): a certificate "
                        "states it, so none is issued or amended until it is.")
@@ -115,8 +116,24 @@ def request_decision(user, calibration: Calibration) -> Ability:
     return change_calibration(user, calibration)
 
 
+def lab_country_problem() -> str:
+    """Why the laboratory's country cannot be stated in a DCC ('' when it can)."""
+    if not settings.LAB_COUNTRY:
+        return "the laboratory's country is not set (LAB_COUNTRY): the DCC states it"
+    if not is_country_code(settings.LAB_COUNTRY):
+        return (f"the laboratory's country {settings.LAB_COUNTRY!r} (LAB_COUNTRY) is not an ISO 3166-1 alpha-2 "
+                "country code: the DCC states it, and PTB's rule checker refuses any other")
+    return ""
+
+
 def lab_address() -> Ability:
-    return ALLOWED if settings.LAB_ADDRESS.strip() else refused(LAB_ADDRESS_MISSING)
+    """The laboratory's address and country, which every certificate and its DCC state."""
+    if not settings.LAB_ADDRESS.strip():
+        return refused(LAB_ADDRESS_MISSING)
+    if problem := lab_country_problem():
+        return refused(f"{problem[0].upper()}{problem[1:]}; no certificate is issued or amended until it is "
+                       "(README \"Configuration\").")
+    return ALLOWED
 
 
 def sign(user) -> Ability:

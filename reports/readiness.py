@@ -27,6 +27,7 @@ from calibration.selectors import (
 )
 from common.numbers import minus
 from reports import signing_keys
+from reports.abilities import lab_country_problem
 from reports.certification import NotCertifiable, certified_figures_and_key, expansion_stated, uncertainty_sources
 
 
@@ -293,6 +294,10 @@ def _laboratory() -> list[Item]:
     elif settings.LAB_ADDRESS.strip() == settings.LAB_DEMO_ADDRESS and not settings.LAB_DEMO:
         found.append(Item("laboratory_placeholder", True, "the laboratory's address is the demo's placeholder",
                           "set LAB_ADDRESS (README, Production)"))
+    if problem := lab_country_problem():  # a demo states a real one too (config/settings/base.py)
+        found.append(Item("laboratory_country", True, problem,
+                          "set LAB_COUNTRY to the laboratory's ISO 3166-1 alpha-2 code, e.g. DE (README, "
+                          "Configuration)"))
     if not signing_keys.configured():  # the signing key is the laboratory's, checked like its address
         found.append(Item("signing_key_unset", not settings.LAB_DEMO,
                           "no signing key is installed: the certificate would carry no digital signature",

@@ -31,6 +31,7 @@ def production_environment(tmp_path) -> dict:
     env.update({"DJANGO_SETTINGS_MODULE": "config.settings.production", "DJANGO_SECRET_KEY": secrets.token_urlsafe(50),
                 "DJANGO_ALLOWED_HOSTS": "127.0.0.1", "DJANGO_SSL_REDIRECT": "0", "SITE_URL": "http://127.0.0.1",
                 "AUDIT_KEYS": "k1:" + secrets.token_urlsafe(32), "LAB_ADDRESS": "1 Test Road, Test Town",
+                "LAB_COUNTRY": "GB",
                 "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}", "MEDIA_ROOT": str(tmp_path / "media"),
                 "DJANGO_STATIC_ROOT": str(tmp_path / "static"),
                 # a laboratory's evidence for the one input no record of the demo states (#30, 4)

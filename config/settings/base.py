@@ -10,6 +10,7 @@ embedded SQLite database.
     DJANGO_DEBUG         "1" (default) or "0"
     DJANGO_ALLOWED_HOSTS comma-separated (default: localhost,127.0.0.1)
     LAB_NAME, LAB_ADDRESS  the laboratory's name and address
+    LAB_COUNTRY          its ISO 3166-1 alpha-2 country code (required outside a demo; the demo's is US)
     LAB_DEMO             1: a demo laboratory, its certificates printed SPECIMEN (default 1 here, 0 in production)
     MEDIA_ROOT           where uploaded files and issued PDFs are kept (default: media/)
     SIGNING_KEY_FILE, SIGNING_CERT_FILE, SIGNING_CHAIN_FILE   the laboratory's signing key and X.509
@@ -246,11 +247,23 @@ LAB_NAME = os.environ.get("LAB_NAME", "Camera Calibration Laboratory")
 # The placeholder of the demo and development, never on a real certificate (reports/readiness.py).
 LAB_DEMO_ADDRESS = "1 Demo Road, Demo Town (the demo lab; set LAB_ADDRESS)"
 LAB_ADDRESS = os.environ.get("LAB_ADDRESS", LAB_DEMO_ADDRESS)
-# The laboratory's country (ISO 3166-1 alpha-2), for the machine-readable certificate (reports/dcc.py).
-LAB_COUNTRY = os.environ.get("LAB_COUNTRY", "XX")  # XX: not set
 # A demo or development laboratory (make run): its certificates are printed SPECIMEN, and the placeholder
 # address above is allowed. Production (config/settings/production.py) is never a demo unless LAB_DEMO=1.
 LAB_DEMO = os.environ.get("LAB_DEMO", "1") == "1"
+# The laboratory's country, an ISO 3166-1 alpha-2 code (common/countries.py): the DCC states it, and PTB's rule
+# checker refuses any other code. Required: readiness blocks a calibration without a real one (reports/readiness.py).
+# The demo's is a real code of its own (its seed plates are NBS's), never a placeholder such as XX.
+LAB_DEMO_COUNTRY = "US"
+LAB_COUNTRY = os.environ.get("LAB_COUNTRY", LAB_DEMO_COUNTRY if LAB_DEMO else "").strip().upper()
+# The laboratory's address as its parts, where they are set (the DCC states them beside LAB_ADDRESS, which
+# stays the address as printed); empty by default.
+LAB_STREET = os.environ.get("LAB_STREET", "")
+LAB_POST_CODE = os.environ.get("LAB_POST_CODE", "")
+LAB_CITY = os.environ.get("LAB_CITY", "")
+# The laboratory's accreditation, where it has one (ISO/IEC 17025 accredited by a body that signed the ILAC MRA):
+# the body (e.g. "DAkkS") and the accreditation number (e.g. "D-K-12345-01-00"), stated in the DCC. Empty: none.
+LAB_ACCREDITATION_BODY = os.environ.get("LAB_ACCREDITATION_BODY", "")
+LAB_ACCREDITATION_NUMBER = os.environ.get("LAB_ACCREDITATION_NUMBER", "")
 
 # The laboratory's signing key (reports/signing.py): every issued PDF is signed PAdES and its DCC with an
 # XML signature. Files outside the repository; make run makes a demo CA and signer (manage.py demo_signer).

@@ -60,5 +60,7 @@ WHITENOISE_SKIP_COMPRESS_EXTENSIONS = ["jpg", "jpeg", "png", "gif", "webp", "zip
 # No demo address on a real certificate: without LAB_ADDRESS nothing is issued (reports/services.py).
 LAB_ADDRESS = os.environ.get("LAB_ADDRESS", "")
 LAB_DEMO = os.environ.get("LAB_DEMO", "0") == "1"
+# No country but the laboratory's own outside a demo: without LAB_COUNTRY nothing is issued (reports/readiness.py).
+LAB_COUNTRY = os.environ.get("LAB_COUNTRY", LAB_DEMO_COUNTRY if LAB_DEMO else "").strip().upper()  # noqa: F405
 
 from config.logging import LOGGING  # noqa: E402,F401

@@ -90,6 +90,38 @@ def test_a_laboratory_without_a_name_or_without_an_address_blocks(calibration, s
     assert "laboratory_unset" not in items(calibration)
 
 
+@pytest.mark.parametrize("country", ["XX", "", "de", "DEU", "ZZ"])
+def test_a_laboratory_country_that_is_not_iso_3166_alpha_2_blocks_with_its_reason(calibration, settings, country):
+    """#33, 2: PTB's rule checker refuses XX (the old default) and any code ISO 3166-1 does not assign; readiness
+    names it, in a demo too (whose own country is real), and a real country clears it."""
+    settings.LAB_COUNTRY = country
+    found = items(calibration)
+    assert found["laboratory_country"].blocking
+    assert "LAB_COUNTRY" in found["laboratory_country"].reason
+    assert ("not set" if not country else f"{country!r} (LAB_COUNTRY) is not an ISO 3166-1 alpha-2") in \
+        found["laboratory_country"].reason
+    settings.LAB_COUNTRY = "DE"
+    assert "laboratory_country" not in items(calibration)
+
+
+def test_the_demo_states_a_real_country_and_production_none_until_it_is_set(monkeypatch):
+    """The settings' defaults: a demo laboratory's country is a real code; production's is empty (so readiness
+    blocks) unless LAB_COUNTRY is set, which is read as the code it is."""
+    import importlib
+
+    from common.countries import is_country_code
+    from config.settings import base
+
+    assert base.LAB_DEMO and is_country_code(base.LAB_COUNTRY) and base.LAB_COUNTRY == base.LAB_DEMO_COUNTRY
+    monkeypatch.delenv("LAB_COUNTRY", raising=False)
+    monkeypatch.setenv("LAB_DEMO", "0")
+    assert importlib.reload(base).LAB_COUNTRY == ""
+    monkeypatch.setenv("LAB_COUNTRY", " fr ")
+    assert importlib.reload(base).LAB_COUNTRY == "FR"
+    monkeypatch.undo()
+    importlib.reload(base)
+
+
 def test_a_signing_key_that_cannot_sign_blocks(calibration, settings):
     settings.SIGNING_KEY_FILE, settings.SIGNING_CERT_FILE = "/no/such/key.pem", "/no/such/cert.pem"
     assert blocks(calibration, "signing_key_unusable")

@@ -217,6 +217,21 @@ def test_no_certificate_without_the_laboratorys_address(calibration, people, set
     assert calibration.certificates.count() == 0
 
 
+def test_no_certificate_without_the_laboratorys_country(calibration, people, settings):
+    """The signing ability refuses too (an amendment is refused by it, not by readiness)."""
+    from reports import abilities
+    from tests.factories import accepted
+
+    calibration = accepted(calibration, people)
+    settings.LAB_COUNTRY = "XX"
+    assert "'XX' (LAB_COUNTRY) is not an ISO 3166-1 alpha-2" in abilities.sign(people["signatory"]).reason
+    with pytest.raises(services.WorkflowError, match="ISO 3166-1 alpha-2"):
+        services.certificate_issue(calibration=calibration, user=people["signatory"], password=PASSWORD)
+    assert calibration.certificates.count() == 0
+    settings.LAB_COUNTRY = "GB"
+    assert abilities.sign(people["signatory"])
+
+
 def test_an_empty_signing_password_is_refused_without_counting_as_a_failed_login(client, calibration, people):
     from audit.models import AuditEvent
     from tests.factories import accepted
