@@ -115,7 +115,7 @@ class TokenView(ObtainAuthToken):
 class CustomerSerializer(serializers.ModelSerializer):
     class Meta:
         model = Customer
-        fields = ["id", "name", "address", "contact"]
+        fields = ["id", "name", "address", "street", "post_code", "city", "country", "contact"]
 
 
 @extend_schema_field({"type": "string", "format": "decimal", "pattern": r"^\d{1,4}(\.\d{1,3})?$",

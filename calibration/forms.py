@@ -43,7 +43,7 @@ class Textarea(forms.Textarea):
 class CustomerForm(forms.ModelForm):
     class Meta:
         model = Customer
-        fields = ["name", "address", "contact"]
+        fields = ["name", "address", "street", "post_code", "city", "country", "contact"]
         widgets = {"address": Textarea(attrs={"rows": 3})}
 
 

@@ -23,13 +23,20 @@ from simple_history import register
 from simple_history.models import HistoricalRecords
 
 from calibration import reduction as core
+from common.countries import validate_country_code
 from common.files import ReceivedFile
 from equipment.models import CalibratorConfiguration, Equipment, bounded
 
 
 class Customer(models.Model):
     name = models.CharField(max_length=200, unique=True)
-    address = models.TextField(blank=True)
+    address = models.TextField(blank=True, help_text="As printed on the certificate")
+    # the address in its parts, where they are known (the DCC states them beside the address as printed)
+    street = models.CharField(max_length=200, blank=True, help_text="Street and number")
+    post_code = models.CharField(max_length=20, blank=True)
+    city = models.CharField(max_length=100, blank=True)
+    country = models.CharField(max_length=2, blank=True, validators=[validate_country_code],
+                               help_text="ISO 3166-1 alpha-2 code, e.g. DE")
     contact = models.CharField(max_length=200, blank=True)
 
     history = HistoricalRecords()

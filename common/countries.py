@@ -16,3 +16,11 @@ UZ VA VC VE VG VI VN VU WF WS YE YT ZA ZM ZW
 def is_country_code(code: str) -> bool:
     """Whether ``code`` is an officially assigned ISO 3166-1 alpha-2 code (upper case, as the DCC writes it)."""
     return code in ISO_3166_ALPHA_2
+
+
+def validate_country_code(code: str) -> None:
+    """A model field's validator: an ISO 3166-1 alpha-2 code in capitals, or nothing."""
+    from django.core.exceptions import ValidationError
+
+    if code and not is_country_code(code):
+        raise ValidationError(f"{code!r} is not an ISO 3166-1 alpha-2 country code (two capitals, e.g. DE, GB, US).")

@@ -4,6 +4,8 @@ An issued certificate's PDF bytes never change. A correction is an amendment:
 a new revision under the same number that points to the one it supersedes.
 """
 
+import uuid
+
 from django.conf import settings
 from django.db import models
 from django.db.models import Q
@@ -55,6 +57,9 @@ class Certificate(StoredFile):
     # empty for revisions issued before the DCC was kept
     dcc_stored_as = models.CharField(max_length=200, blank=True, editable=False)
     dcc_sha256 = models.CharField(max_length=64, blank=True, db_index=True)
+    # The DCC's uniqueIdentifier (urn:uuid:..., reports/dcc.py), one per revision, never reused. Revisions issued
+    # before it was kept got one by migration 0014 while their stored DCC keeps the "CAL-YYYY-NNNN-revN" it states.
+    dcc_uuid = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
     issued_at = models.DateTimeField()
     signatory = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+")
     signatory_role = models.CharField(max_length=100)

@@ -73,7 +73,7 @@ def verification_url(number: str, key: str = "") -> str:
 
 
 def certificate_context(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,
-                        reason="", draft=False, verification_key="", dcc_sha256="") -> dict:
+                        reason="", draft=False, verification_key="", dcc_sha256="", dcc_uuid="") -> dict:
     summary = calibration_summary(calibration)
     plates = []
     for item in summary.plates:
@@ -146,9 +146,9 @@ def certificate_context(*, calibration, number, revision, issued_at, signatory, 
         # the head of the audit chain, an anchor outside the database (calibration.audit)
         "audit_anchor": "" if draft else events.anchor_text(),
         "qr_svg": segno.make(url, error="m").svg_inline(scale=3, border=0) if url else "",
-        # the issued DCC, signed before the PDF is typeset: page 1 names it by its file and SHA-256
+        # the issued DCC, signed before the PDF is typeset: page 1 names it by its file, SHA-256 and UUID
         "dcc": {"sha256": dcc_sha256, "file_name": dcc_file_name(number, revision),
-                "attached_as": DCC_FILE_NAME} if dcc_sha256 else None,
+                "attached_as": DCC_FILE_NAME, "uuid": str(dcc_uuid)} if dcc_sha256 else None,
     }
 
 
@@ -219,11 +219,11 @@ def _image_cache() -> dict:
 
 
 def render_certificate(*, calibration, number, revision, issued_at, signatory, signatory_role, amends=None,
-                       reason="", draft=False, verification_key="", dcc_sha256="") -> bytes:
+                       reason="", draft=False, verification_key="", dcc_sha256="", dcc_uuid="") -> bytes:
     return _pdf(certificate_html(
         calibration=calibration, number=number, revision=revision, issued_at=issued_at, signatory=signatory,
         signatory_role=signatory_role, amends=amends, reason=reason, draft=draft, verification_key=verification_key,
-        dcc_sha256=dcc_sha256))
+        dcc_sha256=dcc_sha256, dcc_uuid=dcc_uuid))
 
 
 # A draft is the same PDF for the same page: its HTML (which holds every figure, table and file it shows, and

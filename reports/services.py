@@ -337,7 +337,8 @@ def _store(*, calibration, number, revision, user, issued_at, amends=None, reaso
         certificate.dcc_sha256 = hashlib.sha256(document).hexdigest()
         pdf = render_certificate(calibration=calibration, number=number, revision=revision, issued_at=issued_at,
                                  signatory=user, signatory_role=role, amends=amends, reason=reason,
-                                 verification_key=key, dcc_sha256=certificate.dcc_sha256)
+                                 verification_key=key, dcc_sha256=certificate.dcc_sha256,
+                                 dcc_uuid=certificate.dcc_uuid)
         pdf = signing.attach_and_sign(pdf, document, number=number, revision=revision, issued_at=issued_at)
     except SigningError as error:  # the key, or the timestamp authority (its answer, or none): nothing is saved
         raise WorkflowError(f"Not signed: {error}. Nothing was issued; try again, or ask the laboratory's "
@@ -376,14 +377,22 @@ def snapshot(calibration) -> dict:
     camera, configuration = calibration.camera, calibration.configuration
     customer = camera.customer
     return {
-        "customer": {"id": customer.pk, "name": customer.name, "address": customer.address},
+        "customer": {"id": customer.pk, "name": customer.name, "address": customer.address,
+                     "street": customer.street, "post_code": customer.post_code, "city": customer.city,
+                     "country": customer.country},
         "camera": {"id": camera.pk, "make": camera.make, "model": camera.model, "serial": camera.serial,
                    "lens_make": camera.lens_make, "lens_model": camera.lens_model, "lens_serial": camera.lens_serial,
                    "nominal_focal_length_mm": str(camera.nominal_focal_length_mm or ""), "format": camera.format},
         "calibrator": {"id": configuration.calibrator.pk, "name": configuration.calibrator.name,
                        "serial": configuration.calibrator.serial},
         "configuration": {"id": configuration.pk, "file_name": configuration.file_name,
-                          "sha256": configuration.sha256, "traceability": configuration.traceability},
+                          "sha256": configuration.sha256, "traceability": configuration.traceability,
+                          # the calibration certificate of its collimator angles (the DCC states it as references)
+                          "certificate_issuer": configuration.certificate_issuer,
+                          "certificate_number": configuration.certificate_number,
+                          "certificate_sha256": configuration.certificate_sha256,
+                          "calibrated_on": str(configuration.calibrated_on or ""),
+                          "calibration_due": str(configuration.calibration_due or "")},
         "taken": "at issue",
     }
 

@@ -116,7 +116,8 @@ class Command(BaseCommand):
         )
         equipment = self._equipment(users["labadmin"])
         customer = services.record_create(model=Customer, fields={
-            "name": "Demo Aerial Survey Ltd", "address": "1 Airfield Road\nDemo Town", "contact": "survey@example.org"})
+            "name": "Demo Aerial Survey Ltd", "address": "1 Airfield Road\nDemo Town", "street": "1 Airfield Road",
+            "city": "Demo Town", "country": "US", "contact": "survey@example.org"})
         camera = services.record_create(model=Camera, fields={
             "customer": customer, "make": "Demo Optics", "model": "Survey 6", "serial": DEMO_CAMERA_SERIAL,
             "lens_make": "Demo Optics", "lens_model": "Wide-angle 6 in f/6.3", "lens_serial": "L-001",
