@@ -79,7 +79,7 @@ class CertificatePdf(APIView):
 
 
 class CertificateDcc(APIView):
-    """The certificate's Digital Calibration Certificate (PTB DCC 3.2.0, reports/dcc.py) as issued, with the
+    """The certificate's Digital Calibration Certificate (PTB DCC 3.3.0, reports/dcc.py) as issued, with the
     laboratory's XML signature (reports/signing.py)."""
 
     permission_classes = [IsStaffOrCustomer]

@@ -320,12 +320,29 @@ def _signer_name(common_name: str, organization: str) -> str:
     return common_name
 
 
+# The refTypes of the certificate's number and revision among the DCC's coreData identifications (reports/dcc.py).
+_NUMBER_REF, _REVISION_REF = "camcal_certificateNumber", "camcal_certificateRevision"
+
+
 def _named(root, found: Examination) -> None:
-    """The number and revision a DCC's unique identifier gives ("CAL-2026-0001-rev0")."""
+    """The number and revision a DCC names: its coreData identifications of those refTypes (a DCC whose
+    uniqueIdentifier is its UUID, since #33) or, in a DCC issued before, its unique identifier
+    ("CAL-2026-0001-rev0")."""
     if root is None:
         return
-    identifier = root.find(f"{DCC_NS}administrativeData/{DCC_NS}coreData/{DCC_NS}uniqueIdentifier")
-    text = (identifier.text or "").strip() if identifier is not None else ""
-    number, _, revision = text.rpartition("-rev")
+    core = root.find(f"{DCC_NS}administrativeData/{DCC_NS}coreData")
+    if core is None:
+        return
+    stated = {}
+    for identification in core.findall(f"{DCC_NS}identifications/{DCC_NS}identification"):
+        value = identification.find(f"{DCC_NS}value")
+        if identification.get("refType") in (_NUMBER_REF, _REVISION_REF) and value is not None:
+            stated.setdefault(identification.get("refType"), (value.text or "").strip())
+    if _NUMBER_REF in stated or _REVISION_REF in stated:
+        number, revision = stated.get(_NUMBER_REF, ""), stated.get(_REVISION_REF, "")
+    else:
+        identifier = core.find(f"{DCC_NS}uniqueIdentifier")
+        text = (identifier.text or "").strip() if identifier is not None else ""
+        number, _, revision = text.rpartition("-rev")
     if number and revision.isdigit():
         found.number, found.revision = number, int(revision)

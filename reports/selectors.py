@@ -1,6 +1,7 @@
 """Reads of certificates, scoped: a customer only ever reaches their own issued ones."""
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from django.http import Http404
 
@@ -346,3 +347,11 @@ def examination_verdict(found, number: str = "") -> FileVerdict:
         summary = f"the {kind} is not a certificate this laboratory issued"
     return FileVerdict(examination=found, certificate=named, byte_identical=by_bytes is not None,
                        genuine=genuine, summary=summary, lines=lines)
+
+
+DCC_DOCUMENTATION = Path(__file__).resolve().parent.parent / "docs" / "DCC.md"
+
+
+def dcc_documentation() -> bytes:
+    """docs/DCC.md, the laboratory's refTypes as the DCC's refTypeDefinitions link to them."""
+    return DCC_DOCUMENTATION.read_bytes()

@@ -21,6 +21,7 @@ urlpatterns = [
     path("portal/cameras/<int:pk>/", views.portal_camera, name="portal-camera"),
     path("portal/certificates/<str:number>/pdf/", views.portal_certificate_pdf, name="portal-pdf"),
     path("portal/certificates/<str:number>/camera-model/", views.portal_camera_model, name="portal-camera-model"),
+    path("dcc/reftypes/", views.dcc_reftypes, name="dcc-reftypes"),
     path("verify/", views.verify_number, name="verify-number"),
     path("verify/<str:number>/", views.verify, name="verify"),
 ]

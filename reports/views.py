@@ -265,6 +265,12 @@ def _camera_model(request, certificate, *, back):
 # --- verification (public) --------------------------------------------------
 
 
+def dcc_reftypes(request):
+    """The documentation of the laboratory's refTypes (docs/DCC.md: each quantity, its refType, unit and meaning),
+    which every DCC's refTypeDefinitions link to: public, as the Markdown text it is."""
+    return HttpResponse(selectors.dcc_documentation(), content_type="text/markdown; charset=utf-8")
+
+
 def verify(request, number: str):
     """Anyone may check a PDF against the issued revisions of a number; what the certificate
     states (camera serial, SHA-256) is shown only with the key printed in its link and QR code,

@@ -98,6 +98,7 @@ ACCESS = {
     "reports:portal-camera-model": ("get", ("Customer",), "portal"),
     "reports:verify": ("get", ROLES, "public"),
     "reports:verify-number": ("get", ROLES, "public"),
+    "reports:dcc-reftypes": ("get", ROLES, "public"),
     "login": ("get", ROLES, "public"),
     "password_change": ("get", (*STAFF, "Customer"), "page"),
     "logout": ("post", ROLES, "public"),

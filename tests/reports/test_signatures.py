@@ -78,7 +78,7 @@ def test_the_issued_pdf_is_signed_pades_over_the_entire_file_by_the_laboratory(i
 def test_the_dcc_is_signed_carries_its_certificate_and_is_attached_inside_the_pdf(issued):
     document = issued.dcc
     xmlschema_ok = dcc._schema().is_valid(document.decode())
-    assert xmlschema_ok  # the signed DCC still validates against DCC 3.2.0 (ds:Signature where it allows)
+    assert xmlschema_ok  # the signed DCC still validates against DCC 3.3.0 (ds:Signature where it allows)
     verified = XMLVerifier().verify(document, ca_pem_file=settings.SIGNING_CHAIN_FILE)
     value, _, _ = cfl_of(etree.tostring(verified.signed_xml))
     assert value == round(issued.certified.result["cfl_mm"]["value"], 3)  # as the PDF states it
@@ -125,7 +125,13 @@ def test_an_amendment_signs_its_own_pdf_and_leaves_the_earlier_signature_valid(i
     status = pyhanko_status(amendment.pdf)
     assert status.intact and status.trusted and status.coverage == SignatureCoverageLevel.ENTIRE_FILE
     verified = XMLVerifier().verify(amendment.dcc, ca_pem_file=settings.SIGNING_CHAIN_FILE).signed_xml
-    assert verified.find(".//{https://ptb.de/dcc}uniqueIdentifier").text == f"{issued.number}-rev1"
+    # its own UUID (#33, 5), and the one it replaces as the amended revision's DCC states it
+    core = "{https://ptb.de/dcc}administrativeData/{https://ptb.de/dcc}coreData/{https://ptb.de/dcc}"
+    assert verified.find(f"{core}uniqueIdentifier").text == amendment.dcc_uuid.urn != issued.dcc_uuid.urn
+    assert verified.find(f"{core}reportAmendedSubstituted/{{https://ptb.de/dcc}}typeOfChange").text == "amended"
+    assert verified.find(f"{core}reportAmendedSubstituted/{{https://ptb.de/dcc}}replacedUniqueIdentifier"
+                         ).text == issued.dcc_uuid.urn
+    assert (signing.examine(amendment.dcc).number, signing.examine(amendment.dcc).revision) == (issued.number, 1)
 
 
 def test_examine_says_what_a_file_is(issued):

@@ -419,6 +419,30 @@ def test_a_dcc_names_the_number_and_revision_of_its_identifier(identifier, named
     assert (found.number, found.revision) == named
 
 
+def identified_dcc(identifier: str, *identifications: tuple[str | None, str]) -> bytes:
+    """A DCC of #33's form: its number and revision among its coreData identifications, by refType."""
+    rows = "".join(f'<dcc:identification{f" refType={ref!r}" if ref else ""}><dcc:issuer>calibrationLaboratory'
+                   f'</dcc:issuer><dcc:value>{value}</dcc:value></dcc:identification>'
+                   for ref, value in identifications)
+    return unsigned_dcc(identifier).replace(b"</dcc:uniqueIdentifier>",
+                                            f"</dcc:uniqueIdentifier><dcc:identifications>{rows}"
+                                            "</dcc:identifications>".encode())
+
+
+@pytest.mark.parametrize(("identifications", "named"), [
+    ((("camcal_certificateNumber", NUMBER), ("camcal_certificateRevision", "4")), (NUMBER, 4)),
+    ((("camcal_certificateRevision", "4"), ("camcal_certificateNumber", NUMBER)), (NUMBER, 4)),
+    ((("camcal_certificateNumber", NUMBER),), ("", None)),  # a number without its revision names none
+    ((("camcal_certificateNumber", NUMBER), ("camcal_certificateRevision", "x")), ("", None)),
+    (((None, NUMBER), (None, "4")), (NUMBER, 3)),  # no refTypes: the identifier of a DCC issued before (rev3)
+])
+def test_a_dcc_with_a_uuid_names_the_number_and_revision_of_its_identifications(identifications, named):
+    found = Examination()
+    examination._named(tree(identified_dcc("urn:uuid:5b1c1a56-0d1e-4a4b-9a38-1f1b0f1c2d3e", *identifications)
+                            if identifications[0][0] else identified_dcc(f"{NUMBER}-rev3", *identifications)), found)
+    assert (found.number, found.revision) == named
+
+
 @pytest.mark.parametrize(("common_name", "organization", "said"), [("A", "B", "A (B)"), ("A of B", "B", "A of B"),
                                                                    ("", "B", "B"), ("A", "", "A")])
 def test_a_signer_is_said_as_a_person_reads_it(common_name, organization, said):
