@@ -12,6 +12,10 @@ from calibration.models import Customer
 KEY_OLD, KEY_NEW = "old:" + "o" * 32, "new:" + "n" * 32
 
 
+# a customer's address parts (calibration/migrations/0036), sealed with the rest, here all empty
+PARTS = {"street": "", "post_code": "", "city": "", "country": ""}
+
+
 def latest_seal(obj):
     return AuditEvent.objects.filter(kind="seal", object_type=obj._meta.label_lower,
                                      object_id=str(obj.pk)).order_by("-id").first()
@@ -24,14 +28,14 @@ def customer(db):
 
 def test_a_saved_record_is_sealed_with_every_fact_and_again_only_when_one_changes(customer):
     seal = latest_seal(customer)
-    assert seal.data == {"facts": {"name": "Aero Mapping", "address": "1 Field Road", "contact": "Ann"}}
+    assert seal.data == {"facts": {"name": "Aero Mapping", "address": "1 Field Road", **PARTS, "contact": "Ann"}}
     assert seals.unsealed(customer) == []
     count = AuditEvent.objects.filter(kind="seal").count()
     customer.save()
     assert AuditEvent.objects.filter(kind="seal").count() == count
     customer.contact = "Bob"
     customer.save()
-    assert latest_seal(customer).data == {"facts": {"name": "Aero Mapping", "address": "1 Field Road",
+    assert latest_seal(customer).data == {"facts": {"name": "Aero Mapping", "address": "1 Field Road", **PARTS,
                                                     "contact": "Bob"}}
 
 
@@ -71,7 +75,7 @@ def test_complete_adds_the_facts_an_older_seal_lacks_and_keeps_what_it_said(cust
     seals.complete(customer)
     assert AuditEvent.objects.filter(kind="seal").count() == count + 1
     # the address comes from the record; the contact stays what the older seal said, and differs
-    assert latest_seal(customer).data == {"facts": {"name": "Aero Mapping", "address": "1 Field Road",
+    assert latest_seal(customer).data == {"facts": {"name": "Aero Mapping", "address": "1 Field Road", **PARTS,
                                                     "contact": "Before"}}
     assert seals.unsealed(customer) == ["contact"]
     seals.complete(customer)  # nothing more to add: no new seal
