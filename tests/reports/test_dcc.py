@@ -397,6 +397,14 @@ def test_the_calibrators_and_comparators_traceability_are_references(issued):
     numbers = {i.get("refType"): i.find("dcc:value", NS).text for i in entry.findall(
         "dcc:identifications/dcc:identification", NS)}
     assert numbers == {"camcal_serialNumber": comparator.serial, "camcal_equipmentCertificate": record.number}
+    # a calibration after its certificate fell due (readiness blocks it; the DCC would say so)
+    import datetime
+
+    Calibration.objects.filter(pk=issued.calibration_id).update(calibrated_on=datetime.date(2027, 2, 1))
+    issued.refresh_from_db()
+    late = [e for e in ET.fromstring(dcc.dcc_document(issued)).findall(".//dcc:measuringEquipment", NS)
+            if "Comparator" in e.find("dcc:name/dcc:content", NS).text][0]
+    assert late.find("dcc:certificate/dcc:inValidityRange", NS).text == "false"
 
 
 def test_the_uuid_is_kept_with_the_revision_named_on_page_1_and_the_number_read_from_the_identifications(
