@@ -452,3 +452,20 @@ def test_a_dcc_issued_with_the_old_identifier_still_verifies_as_its_revision(iss
     assert found.genuine_signature and (found.number, found.revision) == (issued.number, 0)
     assert f"its signed content is revision 0 of {issued.number}, but its bytes are not those issued" in verdict(
         old + b"\n")
+
+
+def test_a_dcc_of_the_release_before_is_read_against_its_own_schema_and_names_its_revision(db, offline):
+    """tests/reports/data/dcc-3.2.0-demo.xml: the demo's DCC as the release before #33 issued it (3.2.0, D-SI
+    2.1.0, "CAL-2026-0001-rev0", signed by that run's demo key). It validates against 3.2.0, not 3.3.0, and the
+    verify page's examination names its revision from its identifier."""
+    from reports import signing
+
+    old = (Path(__file__).parent / "data" / "dcc-3.2.0-demo.xml").read_bytes()
+    assert dcc.schema_version(old) == "3.2.0"
+    dcc.validate(old)
+    assert not dcc._schema("3.3.0").is_valid(old.decode())
+    found = signing.examine(old)
+    assert found.kind == "dcc" and found.intact and not found.trusted  # another laboratory's key, as far as we know
+    assert (found.number, found.revision) == ("CAL-2026-0001", 0)
+    with pytest.raises(dcc.DccInvalid, match="schemaVersion 9.9.9"):
+        dcc.validate(old.replace(b'schemaVersion="3.2.0"', b'schemaVersion="9.9.9"', 1))
