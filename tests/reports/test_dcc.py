@@ -188,6 +188,12 @@ def ptb_rules(document: bytes) -> dict[str, list]:
     return found
 
 
+def at(root, location: str):
+    """The element a Schematron report's location names ("/Q{ns}name[1]/Q{ns}name[2]...")."""
+    steps = re.findall(r"Q\{([^}]*)\}([^\[/]+)\[(\d+)\]", location)
+    return root.find("/".join(["."] + [f"{{{ns}}}{name}[{index}]" for ns, name, index in steps[1:]]))
+
+
 def in_signature(location: str) -> bool:
     return location.startswith("/Q{https://ptb.de/dcc}digitalCalibrationCertificate[1]/Q{http://www.w3.org/2000/"
                                "09/xmldsig#}Signature[1]/")
@@ -207,8 +213,10 @@ def test_ptbs_rule_checker_finds_no_error_in_an_issued_dcc_offline(issued, offli
     assert outside == []
     assert {e[2] for e in found["error"]} <= {"Empty element. You cannot have an empty element. You have to enter "
                                               "the necessary information here."}
-    assert all(re.search(r"Signature\[1\]/.*(CanonicalizationMethod|SignatureMethod|Transform|DigestMethod)\[\d\]$",
-                         e[1]) for e in found["error"])
+    # each one an element of the XML signature that is empty, as XML-DSig has it (an Algorithm attribute only)
+    flagged = [at(ET.fromstring(document), e[1]) for e in found["error"]]
+    assert flagged and all(element.tag.startswith("{http://www.w3.org/2000/09/xmldsig#}") and not list(element)
+                           and not (element.text or "").strip() for element in flagged)
     # one warning from each rule set, both on the covariance's unit list
     assert sorted(e[0] for e in found["warning"]) == ["dcc.sch", "dcc.svrl"]
     assert len({e[1] for e in found["warning"]}) == 1 and found["warning"][0][1].endswith("/Q{https://ptb.de/si}"
