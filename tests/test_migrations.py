@@ -17,8 +17,9 @@ from equipment.models import CalibratorConfiguration
 # The newest migrations of the previous release (before the audit app).
 PREVIOUS_RELEASE = [("calibration", "0013_keyed_audit"), ("reports", "0007_verification_key")]
 # The newest of each app, which the current models describe.
-LATEST = [("calibration", "0030_four_eyes_grants"), ("reports", "0012_acceptance_evaluation"),
-          ("audit", "0008_never_deleted")]
+LATEST = [("calibration", "0036_customer_address_parts"), ("reports", "0014_certificate_dcc_uuid"),
+          ("audit", "0013_seal_dcc_uuid_and_address_parts"), ("equipment", "0002_stated_inputs_bounded"),
+          ("accounts", "0001_initial")]
 
 
 @pytest.mark.django_db
