@@ -1,7 +1,9 @@
 """A laboratory's database made before the staff's and the equipment records moved to their own apps (issue
 #32) migrates forward with nothing lost: the demo lab made by the code of that commit, with its certificates,
 seals and audit chain, keeps every row of every table, its audit log verifies and every issued certificate
-re-verifies, on the engine the suite runs on (SQLite, or the PostgreSQL server of CI)."""
+re-verifies, on the engine the suite runs on (SQLite, or the PostgreSQL server of CI). Columns added since keep
+every earlier column of every row as it was (#33: each certificate's DCC UUID, each customer's address parts),
+and the audit log only grows, by the seals that take the new facts."""
 
 import hashlib
 import io
@@ -47,7 +49,7 @@ def _database(tmp_path):
             with sqlite3.connect(path) as db:
                 names = [row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type = 'table' "
                                                       "AND name NOT LIKE 'sqlite_%'")]
-                return {name: list(db.execute(f'SELECT * FROM "{name}" ORDER BY 1')) for name in names}
+                return {name: _columns_and_rows(db.execute(f'SELECT * FROM "{name}" ORDER BY 1')) for name in names}
         return f"sqlite:///{path}", tables, lambda: None
     import psycopg
 
@@ -61,7 +63,7 @@ def _database(tmp_path):
     def tables():
         with psycopg.connect(dbname=name, **server) as db:
             names = [row[0] for row in db.execute("SELECT tablename FROM pg_tables WHERE schemaname = 'public'")]
-            return {table: list(db.execute(f'SELECT * FROM "{table}" ORDER BY 1')) for table in names}
+            return {table: _columns_and_rows(db.execute(f'SELECT * FROM "{table}" ORDER BY 1')) for table in names}
 
     def drop():
         with psycopg.connect(dbname="postgres", autocommit=True, **server) as admin:
@@ -79,6 +81,23 @@ def _manage(tree: Path, env: dict, *args: str) -> str:
 
 def _digest(rows) -> str:
     return hashlib.sha256(repr(rows).encode()).hexdigest()
+
+
+def _columns_and_rows(cursor) -> tuple[list[str], list]:
+    return [column[0] for column in cursor.description], list(cursor)
+
+
+def _as_before(table, columns: list[str]) -> list:
+    """A table's rows as they read in ``columns`` (those it had before): a column added since left out."""
+    names, rows = table
+    index = [names.index(name) for name in columns]
+    return [tuple(row[i] for i in index) for row in rows]
+
+
+# Added since the move, and what they hold: their own rows are checked apart (below).
+ADDED_COLUMNS = {"reports_certificate": {"dcc_uuid"}, "reports_historicalcertificate": {"dcc_uuid"},
+                 "calibration_customer": {"street", "post_code", "city", "country"},
+                 "calibration_historicalcustomer": {"street", "post_code", "city", "country"}}
 
 
 # slow (subprocesses), but no server: it runs beside the servers' worker, not after it
@@ -102,17 +121,32 @@ def test_a_database_made_before_the_move_migrates_with_every_row_and_still_verif
             "from django.contrib.auth.models import User; from calibration.services import token_issue; "
             "print(token_issue(user=User.objects.get(username='tech'))[1])")).splitlines()[-1]
         before = tables()
-        assert len(before["reports_certificate"]) >= 1 and len(before["calibration_authorisation"]) >= 4
-        assert len(before["calibration_calibrator"]) >= 1 and len(before["calibration_auditevent"]) > 100
+        assert len(before["reports_certificate"][1]) >= 1 and len(before["calibration_authorisation"][1]) >= 4
+        assert len(before["calibration_calibrator"][1]) >= 1 and len(before["calibration_auditevent"][1]) > 100
 
         _manage(ROOT, env, "migrate", "--no-input")
         after = tables()
 
-        # every table of before is there, with every row as it was; only the migration's own tables differ
+        # every table of before is there, with every row as it was in every column it had; only the migration's
+        # own tables differ, and the audit log, which only grows
         assert set(after) == set(before)
-        changed = {name for name in before if _digest(before[name]) != _digest(after[name])}
-        assert changed <= CHANGED, f"rows changed by the migration in {sorted(changed - CHANGED)}"
-        types = {(row[1], row[2]) for row in after["django_content_type"]}
+        for name, columns in ADDED_COLUMNS.items():
+            assert set(after[name][0]) - set(before[name][0]) == columns, name
+        changed = {name for name, (columns, rows) in before.items()
+                   if _digest(rows) != _digest(_as_before(after[name], columns))}
+        grown = {"calibration_auditevent", "calibration_auditchain"}
+        assert changed <= CHANGED | grown, f"rows changed by the migration in {sorted(changed - CHANGED - grown)}"
+        events = _as_before(after["calibration_auditevent"], before["calibration_auditevent"][0])
+        assert events[:len(before["calibration_auditevent"][1])] == before["calibration_auditevent"][1]
+        names = after["calibration_auditevent"][0]
+        added = [dict(zip(names, row, strict=True)) for row in after["calibration_auditevent"][1][
+            len(before["calibration_auditevent"][1]):]]
+        assert added and {(e["kind"], e["object_type"]) for e in added} <= {("seal", "reports.certificate"),
+                                                                           ("seal", "calibration.customer")}
+        certificates = after["reports_certificate"]
+        uuids = [row[certificates[0].index("dcc_uuid")] for row in certificates[1]]
+        assert len(set(uuids)) == len(uuids) and all(uuids)  # a UUID of its own for every issued revision
+        types = {(row[1], row[2]) for row in after["django_content_type"][1]}
         assert {(app, model) for app, models in MOVED.items() for model in models} <= types
         assert not {("calibration", model) for models in MOVED.values() for model in models} & types
         # In one process (Django started once): the moved records read through their new models, as many as
@@ -128,7 +162,7 @@ def test_a_database_made_before_the_move_migrates_with_every_row_and_still_verif
             "from django.core.management import call_command; "
             "call_command('verify_audit'); call_command('reverify', '--all')")).splitlines()
         said = {line.split()[0]: line.split()[1:] for line in lines if line.startswith(("counts ", "owner "))}
-        assert said["counts"] == [str(len(before[f"calibration_{name}"])) for name in (
+        assert said["counts"] == [str(len(before[f"calibration_{name}"][1])) for name in (
             "authorisation", "staffprofile", "calibrator", "calibratorconfiguration", "collimator", "equipment")]
         assert said["owner"] == ["tech"]
         assert any("intact" in line.lower() for line in lines), lines[-20:]
