@@ -155,7 +155,7 @@ def outside_any_loop(function, *args, **kwargs):
 
 
 def sign_dcc(document: bytes, found: Credentials) -> bytes:
-    """The DCC with an enveloped XML signature (the last child of its root, where DCC 3.2.0 puts it)."""
+    """The DCC with an enveloped XML signature (the last child of its root, where DCC 3.2.0 and 3.3.0 put it)."""
     from cryptography.hazmat.primitives.asymmetric import ec
     from lxml import etree
     from signxml import XMLSigner, methods
@@ -192,6 +192,8 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
     from pyhanko.sign.timestamps import TimestampRequestError
     from pyhanko_certvalidator.errors import PathBuildingError, PathValidationError
 
+    from reports.dcc import SCHEMA_VERSION
+
     found = credentials()
     writer = IncrementalPdfFileWriter(io.BytesIO(pdf))
     data = embed.EmbeddedFileObject.from_file_data(
@@ -199,7 +201,7 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
         params=embed.EmbeddedFileParams(creation_date=issued_at, modification_date=issued_at))
     embed.embed_file(writer, embed.FileSpec(
         file_spec_string=DCC_FILE_NAME, file_name=DCC_FILE_NAME, embedded_data=data,
-        description=f"Digital Calibration Certificate (PTB DCC 3.2.0) of {number} revision {revision}",
+        description=f"Digital Calibration Certificate (PTB DCC {SCHEMA_VERSION}) of {number} revision {revision}",
         af_relationship=generic.pdf_name("/Alternative")))
     out = io.BytesIO()
     if found is None:

@@ -17,12 +17,11 @@ from PIL import Image
 from pyhanko.pdf_utils import generic
 from pyhanko.pdf_utils.incremental_writer import IncrementalPdfFileWriter
 from pyhanko.pdf_utils.reader import PdfFileReader
-from pyhanko.sign.validation.status import SignatureCoverageLevel
 from weasyprint import HTML
 
 from reports import pdf as certificate_pdf
 from reports.signing import DCC_FILE_NAME
-from tests.reports.test_signatures import pyhanko_status
+from tests.reports.test_signatures import covered_to_the_end, pyhanko_status
 
 pytestmark = pytest.mark.usefixtures("certificate_world")
 
@@ -176,8 +175,9 @@ def test_the_issued_pdf_is_pdf_a_4f_as_signed_over_the_whole_file(issued):
     assert (icc[12:16], icc[16:20]) == (b"mntr", b"RGB ")
     assert profile["/N"] == 3
     status = pyhanko_status(pdf)
-    assert status.intact and status.valid and status.coverage == SignatureCoverageLevel.ENTIRE_FILE
-    assert reader.xrefs.total_revisions == 2  # WeasyPrint's file and pyHanko's one incremental update
+    assert status.intact and status.valid and covered_to_the_end(pdf, status)
+    # WeasyPrint's file, the signature's update, and the revocation data's with the document timestamp (B-LTA)
+    assert reader.xrefs.total_revisions == 3
 
 
 def test_the_issued_pdf_is_tagged_in_its_language_with_its_title_headings_table_headers_and_alt_texts(issued):
