@@ -116,16 +116,21 @@ def _module(name: str):
 
 
 def _child(cpu_seconds: float, memory_bytes: int) -> None:
-    """In the child: the limits first, then the file."""
+    """In the child: the function's module and what it names to import first (its ``PRELOAD``: code of ours,
+    not the file's doing), then the limits, then the file. Under a limit of its address space, CPython fails an
+    import that compiles (a dataclass's methods) with a SystemError rather than a MemoryError."""
+    request = json.loads(sys.stdin.buffer.read())
+    module, _, name = request["function"].partition(":")
+    target = _module(module)
+    for needed in getattr(target, "PRELOAD", ()):
+        importlib.import_module(needed)
     cpu = max(1, int(cpu_seconds + 0.999))
     resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))  # SIGXCPU at the soft limit, SIGKILL at the hard
     resource.setrlimit(resource.RLIMIT_AS, (memory_bytes, memory_bytes))
     logging.disable(logging.CRITICAL)  # a hostile file makes libraries log megabytes
     answer, sys.stdout = sys.stdout, sys.stderr  # whatever the function prints is not the answer
     try:
-        request = json.loads(sys.stdin.buffer.read())
-        module, _, name = request["function"].partition(":")
-        function = getattr(_module(module), name)
+        function = getattr(target, name)
         result = json.dumps(function(base64.b64decode(request["data"]), **request["arguments"]))
     except MemoryError:
         os._exit(_OUT_OF_MEMORY)

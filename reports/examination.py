@@ -29,9 +29,16 @@ from dataclasses import dataclass, field
 
 warnings.filterwarnings("ignore", message="DSA is deprecated", module="pyhanko")
 
+# What the confined child imports before its limits (common/confined.py): the libraries every check uses
+PRELOAD = ("lxml.etree", "cryptography.x509", "asn1crypto.cms", "pyhanko.pdf_utils.reader", "pyhanko.sign.validation",
+           "pyhanko.sign.validation.dss", "pyhanko.sign.validation.generic_cms", "pyhanko_certvalidator", "signxml",
+           "signxml.xades")
+
 DS = "{http://www.w3.org/2000/09/xmldsig#}"
+XADES = "{http://uri.etsi.org/01903/v1.3.2#}"
 DCC_NS = "{https://ptb.de/dcc}"
 _SIGNATURE_CHILDREN = {f"{DS}SignedInfo", f"{DS}SignatureValue", f"{DS}KeyInfo"}
+_EXCLUSIVE_C14N = "http://www.w3.org/2001/10/xml-exc-c14n#"
 
 
 @dataclass
@@ -101,7 +108,8 @@ def examine_file(data: bytes, roots: list[str], timestamp_roots: list[str] | Non
         _examine_pdf(data, roots, found, roots if timestamp_roots is None else timestamp_roots,
                      datetime.datetime.fromisoformat(at) if at else None, [base64.b64decode(c) for c in crls])
     elif found.kind == "dcc":
-        _examine_dcc(data, roots, found)
+        _examine_dcc(data, roots, found, roots if timestamp_roots is None else timestamp_roots,
+                     datetime.datetime.fromisoformat(at) if at else None, [base64.b64decode(c) for c in crls])
     else:
         found.problems.append("the file is neither a PDF nor a Digital Calibration Certificate (XML)")
     return found.to_dict()
@@ -384,20 +392,70 @@ def _unsigned_parts(tree) -> list[str]:
         signature = signatures[0]
         if signature.getparent() is not root or root[-1] is not signature:
             found.append("a signature elsewhere than the last element of the certificate")
+        properties = _xades_object(signature)
         extra = sorted({child.tag if isinstance(child.tag, str) else "text" for child in signature
-                        if child.tag not in _SIGNATURE_CHILDREN})
+                        if child.tag not in _SIGNATURE_CHILDREN and child is not properties})
         if extra:
             found.append("content inside the signature element (" + ", ".join(
                 tag.replace(DS, "ds:") for tag in extra) + ")")
         if (signature.text or "").strip() or any((child.tail or "").strip() for child in signature):
             found.append("text inside the signature element")
+        if properties is not None:
+            found += _xades_unsigned(properties)
         references = signature.findall(f"{DS}SignedInfo/{DS}Reference")
-        if len(references) != 1 or references[0].get("URI") != "":
+        whole = [r for r in references if r.get("URI") == ""]
+        expected = {""} | ({f"#{_id(signature, f'{DS}KeyInfo')}", f"#{_id(properties[0], f'{XADES}SignedProperties')}"}
+                           if properties is not None else set())
+        # references to anything but the document and its XAdES properties: to content already said above
+        if len(whole) != 1 or (not extra and (len(references) != len(expected)
+                                              or {r.get("URI") for r in references} != expected)):
             found.append("a signature that does not sign the whole document")
     return found
 
 
-def _examine_dcc(data: bytes, roots: list[str], found: Examination) -> None:
+def _id(parent, tag: str) -> str | None:
+    """The Id of ``parent``'s child ``tag`` (the one there is), None when there is none or several."""
+    children = [] if parent is None else parent.findall(tag)
+    return children[0].get("Id") if len(children) == 1 and children[0].get("Id") else None
+
+
+def _xades_object(signature):
+    """The signature's one ds:Object when it holds just its XAdES properties (QualifyingProperties naming this
+    signature); None otherwise (any other ds:Object is content the signature does not cover)."""
+    objects = signature.findall(f"{DS}Object")
+    if len(objects) != 1 or len(objects[0]) != 1:
+        return None
+    qualifying = objects[0][0]
+    if qualifying.tag != f"{XADES}QualifyingProperties" or not signature.get("Id") \
+            or qualifying.get("Target") != f"#{signature.get('Id')}":
+        return None
+    return objects[0]
+
+
+def _xades_unsigned(properties) -> list[str]:
+    """What the XAdES object holds that neither the signature covers nor is a signature timestamp, said."""
+    qualifying = properties[0]
+    parts = [child.tag for child in qualifying]
+    if parts not in ([f"{XADES}SignedProperties"], [f"{XADES}SignedProperties", f"{XADES}UnsignedProperties"]):
+        return ["unsigned content among the signature's properties"]
+    allowed = {f"{XADES}UnsignedProperties": [f"{XADES}UnsignedSignatureProperties"],
+               f"{XADES}UnsignedSignatureProperties": [f"{XADES}SignatureTimeStamp"],
+               f"{XADES}SignatureTimeStamp": [f"{DS}CanonicalizationMethod", f"{XADES}EncapsulatedTimeStamp"],
+               f"{DS}CanonicalizationMethod": [], f"{XADES}EncapsulatedTimeStamp": []}
+    unsigned = [properties, qualifying, *(qualifying[1].iter() if len(parts) == 2 else ())]
+    for element in unsigned:
+        if element in (properties, qualifying):
+            children_ok = True
+        else:
+            children_ok = [child.tag for child in element] == allowed.get(element.tag, None)
+        text_ok = element.tag == f"{XADES}EncapsulatedTimeStamp" or not (element.text or "").strip()
+        if not children_ok or not text_ok or (element is not properties and (element.tail or "").strip()):
+            return ["unsigned content among the signature's properties"]
+    return []
+
+
+def _examine_dcc(data: bytes, roots: list[str], found: Examination, timestamp_roots: list[str] | None = None,
+                 at: datetime.datetime | None = None, crls: list[bytes] = ()) -> None:
     from cryptography import x509
     from cryptography.x509.oid import NameOID
     from lxml import etree
@@ -431,18 +489,94 @@ def _examine_dcc(data: bytes, roots: list[str], found: Examination) -> None:
         found.problems.append("the DCC holds what its signature does not cover: " + ", ".join(unsigned))
         _named(root, found)
         return
+    signature = root.find(f"{DS}Signature")
+    xades = _xades_object(signature) is not None
+    if xades:
+        _dcc_timestamp(signature, timestamp_roots if timestamp_roots is not None else roots, at, found)
+    judged = found.timestamped_at or at
     try:
-        verified, found.trusted = _verified_dcc(data, roots, leaf)
+        verified, found.trusted = _verified_dcc(data, roots, leaf, xades, judged)
     except (InvalidSignature, InvalidInput) as error:
         found.problems.append(f"the DCC was changed after it was signed ({error})")
         _named(root, found)
         return
-    if not found.trusted:
-        found.problems.append(_out_of_date(leaf.not_valid_before_utc, leaf.not_valid_after_utc, None, found,
-                                           "the DCC's XML signature carries no timestamp")
+    issuers = [*carried, *(x509.load_pem_x509_certificate(pem.encode()) for pem in roots)]
+    revoked = _revocation(leaf, issuers, crls, judged or datetime.datetime.now(datetime.UTC))
+    if revoked:
+        found.trusted, found.revoked = False, True
+        found.problems.append(revoked)
+    elif not found.trusted:
+        found.problems.append(_out_of_date(leaf.not_valid_before_utc, leaf.not_valid_after_utc, judged, found,
+                                           "no trusted timestamp in the DCC's XML signature proves it older")
                               or "the signer's certificate does not chain to the laboratory's root")
     found.intact = True
+    if xades:
+        found.level = "B-T" if found.timestamped_at else "B-B"
+        when = signature.findtext(f"{DS}Object/{XADES}QualifyingProperties/{XADES}SignedProperties/"
+                                  f"{XADES}SignedSignatureProperties/{XADES}SigningTime")
+        try:
+            found.signed_at = datetime.datetime.fromisoformat((when or "").strip())
+        except ValueError:
+            found.problems.append("the DCC's signature states a signing time no calendar holds")
     _named(verified.signed_xml, found)  # what was signed names the revision, not what surrounds it
+
+
+def _revocation(leaf, issuers: list, crls: list[bytes], judged: datetime.datetime) -> str:
+    """Why the DCC's signer is revoked at ``judged`` by one of the laboratory's CRLs (signed by its issuer, one of
+    ``issuers``), said; "" when none lists it."""
+    from cryptography import x509
+
+    for data in crls:
+        try:
+            listed = x509.load_der_x509_crl(data)
+            signed = any(c.subject == listed.issuer and listed.is_signature_valid(c.public_key()) for c in issuers)
+        except (ValueError, TypeError):
+            continue
+        if listed.issuer != leaf.issuer or not signed:
+            continue
+        entry = listed.get_revoked_certificate_by_serial_number(leaf.serial_number)
+        if entry is not None and entry.revocation_date_utc < judged:
+            return (f"the signer's certificate was revoked on {entry.revocation_date_utc:%Y-%m-%d %H:%M} UTC, before "
+                    f"the moment the signature is judged at ({judged:%Y-%m-%d %H:%M} UTC)")
+    return ""
+
+
+def _dcc_timestamp(signature, timestamp_roots: list[str], at: datetime.datetime | None, found: Examination) -> None:
+    """XAdES-T: the signature timestamp over the DCC's ds:SignatureValue, when there is one, intact and from a
+    trusted authority: its time and authority on ``found``; said when it does not vouch."""
+    import asyncio
+
+    from asn1crypto import cms
+    from lxml import etree
+    from pyhanko.sign.validation.generic_cms import validate_tst_signed_data
+    from pyhanko.sign.validation.status import TimestampSignatureStatus
+    from pyhanko_certvalidator import ValidationContext
+
+    stamp = signature.find(f"{DS}Object/{XADES}QualifyingProperties/{XADES}UnsignedProperties/"
+                           f"{XADES}UnsignedSignatureProperties/{XADES}SignatureTimeStamp")
+    if stamp is None:
+        return
+    method = stamp.find(f"{DS}CanonicalizationMethod")
+    try:
+        if method is None or method.get("Algorithm") != _EXCLUSIVE_C14N:
+            raise ValueError("its canonicalisation is not exclusive XML canonicalisation")
+        token = cms.ContentInfo.load(base64.b64decode("".join(stamp.findtext(f"{XADES}EncapsulatedTimeStamp",
+                                                                              "").split()), validate=True))
+        value = etree.tostring(signature.find(f"{DS}SignatureValue"), method="c14n", exclusive=True)
+        status = TimestampSignatureStatus(**asyncio.run(validate_tst_signed_data(
+            token["content"], ValidationContext(trust_roots=_certificates(timestamp_roots), allow_fetching=False,
+                                                moment=at),
+            lambda algorithm: hashlib.new(algorithm, value).digest())))
+    except Exception as error:  # noqa: BLE001 - a visitor's file: a token that cannot be read vouches for nothing
+        found.problems.append(f"the DCC's signature timestamp cannot be read ({type(error).__name__})")
+        return
+    if status.intact and status.valid and status.trusted:
+        found.timestamped_at = status.timestamp.astimezone(datetime.UTC)
+        names = status.signing_cert.subject.native
+        found.timestamped_by = _signer_name(names.get("common_name", ""), names.get("organization_name", ""))
+    else:
+        found.problems.append("the DCC's signature timestamp is not intact or not from a trusted timestamp "
+                              "authority: the signature is judged at the time of checking")
 
 
 def _end_entity(carried: list):
@@ -453,25 +587,36 @@ def _end_entity(carried: list):
     return ends[0] if len(ends) == 1 else carried[0]
 
 
-def _verified_dcc(data: bytes, roots: list[str], leaf):
-    """signxml's verification and whether it is trusted: by the laboratory's roots, else by the certificate the
-    DCC carries (intact, not trusted). Raises signxml's InvalidSignature when the signed bytes changed."""
+def _verified_dcc(data: bytes, roots: list[str], leaf, xades: bool, judged: datetime.datetime | None):
+    """signxml's verification (XAdES's, which also checks the signed properties and the signer's certificate
+    digest, for a DCC that has them) and whether it is trusted: by the laboratory's roots at the moment
+    ``judged`` (default now), else by the certificate the DCC carries (intact, not trusted). The result for
+    the whole document, and that flag. Raises signxml's InvalidSignature when the signed bytes changed."""
     from signxml import InvalidCertificate, SignatureConfiguration, XMLVerifier
+    from signxml.xades import XAdESSignatureConfiguration, XAdESVerifier
+
+    def verified(moment, **where):
+        if xades:
+            results = XAdESVerifier().verify(data, expect_config=XAdESSignatureConfiguration(
+                verification_time=moment), **where)
+            return next(r for r in results if r.signed_xml is not None and r.signed_xml.tag.endswith(
+                "digitalCalibrationCertificate"))
+        return XMLVerifier().verify(data, expect_config=SignatureConfiguration(
+            expect_references=1, verification_time=moment), **where)
 
     if roots:
         handle = tempfile.NamedTemporaryFile("w", prefix="lab-trust-", suffix=".pem", delete=False)
         try:
             with handle:
                 handle.write("".join(roots))
-            return XMLVerifier().verify(data, ca_pem_file=handle.name, expect_references=1), True
+            return verified(judged, ca_pem_file=handle.name), True
         except InvalidCertificate:  # a subclass of InvalidSignature: the chain, not the bytes
             pass
         finally:
             os.unlink(handle.name)
     # intact or not, by the certificate the DCC carries, as of a moment that certificate was valid: a signer
     # whose certificate has expired (or is not valid yet) is untrusted for its dates, never a changed file
-    at_its_time = SignatureConfiguration(expect_references=1, verification_time=leaf.not_valid_before_utc)
-    return XMLVerifier().verify(data, x509_cert=leaf, expect_config=at_its_time), False
+    return verified(leaf.not_valid_before_utc, x509_cert=leaf), False
 
 
 def _signer_name(common_name: str, organization: str) -> str:

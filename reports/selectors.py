@@ -310,8 +310,8 @@ def examination_verdict(found, number: str = "") -> FileVerdict:
             if found.timestamped_at:
                 lines.append(f"Timestamp: {found.timestamped_at:%Y-%m-%d %H:%M:%S} UTC, by "
                              f"{found.timestamped_by or 'an unnamed authority'}; the signer's certificate is "
-                             f"judged as it was then (PAdES-{found.level})")
-            if found.level in ("B-LT", "B-LTA"):
+                             f"judged as it was then ({'XAdES' if found.kind == 'dcc' else 'PAdES'}-{found.level})")
+            if found.kind == "pdf" and found.level in ("B-LT", "B-LTA"):
                 lines.append("Revocation data: the status of its certificates when it was signed, in the file")
             if found.archived_at:
                 lines.append(f"Document timestamp: {found.archived_at:%Y-%m-%d %H:%M:%S} UTC, over the whole file "

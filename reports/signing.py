@@ -154,19 +154,56 @@ def outside_any_loop(function, *args, **kwargs):
         return pool.submit(function, *args, **kwargs).result()
 
 
-def sign_dcc(document: bytes, found: Credentials) -> bytes:
-    """The DCC with an enveloped XML signature (the last child of its root, where DCC 3.2.0 and 3.3.0 put it)."""
+XADES = "http://uri.etsi.org/01903/v1.3.2#"
+EXCLUSIVE_C14N = "http://www.w3.org/2001/10/xml-exc-c14n#"
+INCLUSIVE_C14N = "http://www.w3.org/TR/2001/REC-xml-c14n-20010315"
+
+
+def sign_dcc(document: bytes, found: Credentials, stamper=None) -> bytes:
+    """The DCC with an enveloped XML signature (the last child of its root, where DCC 3.2.0 and 3.3.0 put it),
+    XAdES baseline B-B: its signing time and the signer's certificate digest in signed properties; with a
+    timestamp authority (``stamper``, pyHanko's), B-T: an RFC 3161 timestamp over its signature value."""
     from cryptography.hazmat.primitives.asymmetric import ec
     from lxml import etree
-    from signxml import XMLSigner, methods
+    from signxml import methods
+    from signxml.xades import XAdESSigner
 
     algorithm = "ecdsa-sha256" if isinstance(found.key, ec.EllipticCurvePrivateKey) else "rsa-sha256"
     root = etree.fromstring(document, parser=etree.XMLParser(resolve_entities=False, no_network=True))
-    # exclusive canonicalisation, which every reader has (.NET's SignedXml lacks C14N 1.1, signxml's default)
-    signed = XMLSigner(method=methods.enveloped, signature_algorithm=algorithm, digest_algorithm="sha256",
-                       c14n_algorithm="http://www.w3.org/2001/10/xml-exc-c14n#").sign(
-        root, key=found.key, cert=[_pem(found.certificate), *map(_pem, found.chain)])
+    # canonical XML 1.0, which every reader has (.NET's SignedXml lacks C14N 1.1, signxml's default), and the one
+    # a reference without transforms (XAdES's to its signed properties) is read with: signxml would digest
+    # them with the signature's algorithm, and an exclusive one would then not verify
+    signed = XAdESSigner(method=methods.enveloped, signature_algorithm=algorithm, digest_algorithm="sha256",
+                         c14n_algorithm=INCLUSIVE_C14N).sign(
+        root, key=found.key, cert=[_pem(found.certificate), *map(_pem, found.chain)], always_add_key_value=False)
+    if stamper is not None:
+        _timestamp_signature(signed, stamper)
     return etree.tostring(signed, xml_declaration=True, encoding="utf-8")
+
+
+def _timestamp_signature(root, stamper) -> None:
+    """XAdES-T: the signature's SignatureTimeStamp, an RFC 3161 token over its ds:SignatureValue (exclusive
+    canonicalisation), as an unsigned property. SigningError when the authority gives none."""
+    import base64
+
+    from lxml import etree
+    from pyhanko.sign.timestamps import TimestampRequestError
+
+    from reports.examination import DS
+
+    signature = root.find(f"{DS}Signature")
+    value = etree.tostring(signature.find(f"{DS}SignatureValue"), method="c14n", exclusive=True)
+    authority = settings.TSA_URL.strip() or "TSA_KEY_FILE"
+    try:
+        token = outside_any_loop(asyncio.run, stamper.async_timestamp(hashlib.sha256(value).digest(), "sha256"))
+    except (TimestampRequestError, ValueError) as error:
+        raise SigningError(f"the timestamp authority {authority} gave no timestamp for the DCC ({error})") from None
+    qualifying = signature.find(f"{DS}Object/{{{XADES}}}QualifyingProperties")
+    unsigned = etree.SubElement(etree.SubElement(qualifying, f"{{{XADES}}}UnsignedProperties"),
+                                f"{{{XADES}}}UnsignedSignatureProperties")
+    stamp = etree.SubElement(unsigned, f"{{{XADES}}}SignatureTimeStamp", Id=f"{signature.get('Id')}-TimeStamp")
+    etree.SubElement(stamp, f"{DS}CanonicalizationMethod", Algorithm=EXCLUSIVE_C14N)
+    etree.SubElement(stamp, f"{{{XADES}}}EncapsulatedTimeStamp").text = base64.b64encode(token.dump()).decode()
 
 
 def seal(pdf: bytes, dcc: bytes, *, number: str, revision: int, issued_at: datetime.datetime) -> tuple[bytes, bytes]:
@@ -179,7 +216,7 @@ def signed_dcc(dcc: bytes) -> bytes:
     """The DCC as it is issued: signed when a key is installed (its SHA-256 is printed on the PDF's page 1,
     so it is signed before the PDF is typeset)."""
     found = credentials()
-    return dcc if found is None else sign_dcc(dcc, found)
+    return dcc if found is None else sign_dcc(dcc, found, timestamper())
 
 
 def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issued_at: datetime.datetime) -> bytes:

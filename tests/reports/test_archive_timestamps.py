@@ -344,3 +344,131 @@ def test_revocation_data_fetched_over_http_at_signing_checks_offline_and_a_revok
     found = signing.examine(pdf)
     assert found.genuine_signature and found.level == "B-LTA", found.problems
     assert found.signer.startswith("Test Laboratory Signer")
+
+
+# -- the DCC's XML signature: XAdES-B-T ----------------------------------------------------------------------
+
+XADES = "{http://uri.etsi.org/01903/v1.3.2#}"
+DS = "{http://www.w3.org/2000/09/xmldsig#}"
+
+
+def _tree(data: bytes):
+    from lxml import etree
+
+    return etree.fromstring(data)
+
+
+def _bytes(root) -> bytes:
+    from lxml import etree
+
+    return etree.tostring(root, xml_declaration=True, encoding="utf-8")
+
+
+@world
+def test_the_issued_dcc_carries_its_signing_time_signer_digest_and_a_signature_timestamp(issued, client, tmp_path):
+    """XAdES baseline: the signed properties hold the signing time and the SHA-256 of the signer's
+    certificate; the unsigned one an RFC 3161 token of the demo authority over the signature value, read by
+    asn1crypto. The verify page and ``verify_certificate`` say XAdES-B-T, and a week after the signer's
+    certificate expires the DCC is still genuine, judged at its timestamp."""
+    import base64
+    import hashlib
+
+    from asn1crypto import cms
+    from lxml import etree
+
+    document = bytes(issued.dcc)
+    signature = _tree(document).find(f"{DS}Signature")
+    signed = signature.find(f"{DS}Object/{XADES}QualifyingProperties/{XADES}SignedProperties/"
+                            f"{XADES}SignedSignatureProperties")
+    when = datetime.datetime.fromisoformat(signed.findtext(f"{XADES}SigningTime"))
+    assert abs((when - issued.issued_at).total_seconds()) < 120
+    digests = [d.text for d in signed.iterfind(f"{XADES}SigningCertificateV2/{XADES}Cert/{XADES}CertDigest/"
+                                               f"{DS}DigestValue")]
+    assert base64.b64encode(hashlib.sha256(signing._der(signing.credentials().certificate)).digest()).decode() \
+        in digests
+    encapsulated = signature.findtext(f".//{XADES}SignatureTimeStamp/{XADES}EncapsulatedTimeStamp")
+    token = cms.ContentInfo.load(base64.b64decode(encapsulated))
+    info = token["content"]["encap_content_info"]["content"].parsed
+    value = etree.tostring(signature.find(f"{DS}SignatureValue"), method="c14n", exclusive=True)
+    assert info["message_imprint"]["hashed_message"].native == hashlib.sha256(value).digest()
+    found = signing.examine(document)
+    assert found.genuine_signature and found.level == "B-T" and found.problems == []
+    assert found.timestamped_by.endswith("DEMO timestamp authority") and found.signed_at == when
+    page = " ".join(client.post(reverse("reports:verify", args=[issued.number]),
+                                {"pdf": SimpleUploadedFile("c.xml", document)}).content.decode().split())
+    assert "Genuine." in page and "(XAdES-B-T)" in page and f"on {when:%Y-%m-%d %H:%M:%S} UTC" in page
+    after = signing.credentials().certificate.not_valid_after_utc + datetime.timedelta(days=7)
+    code, said = _verify_command(document, tmp_path, after.isoformat())
+    assert code == 0 and f"GENUINE: revision 0 of {issued.number}" in said and "(XAdES-B-T)" in said
+
+
+@world
+def test_a_dcc_without_its_timestamp_reads_untrusted_once_its_signer_expired(issued):
+    """The same DCC with its unsigned timestamp taken out (all the signed bytes as issued): intact, trusted
+    today, XAdES-B-B; after the signer's expiry untrusted, where the issued one stays genuine."""
+    root = _tree(bytes(issued.dcc))
+    qualifying = root.find(f"{DS}Signature/{DS}Object/{XADES}QualifyingProperties")
+    qualifying.remove(qualifying.find(f"{XADES}UnsignedProperties"))
+    bare = _bytes(root)
+    today = signing.examine(bare)
+    assert today.intact and today.trusted and today.level == "B-B" and today.timestamped_at is None
+    after = signing.credentials().certificate.not_valid_after_utc + datetime.timedelta(days=7)
+    later = signing.examine(bare, at=after)
+    assert later.intact and not later.trusted and later.signer_out_of_date
+    assert signing.examine(bytes(issued.dcc), at=after).genuine_signature
+
+
+@world
+def test_a_dcc_signer_revoked_after_its_timestamp_stays_genuine_and_before_not(issued, settings, tmp_path):
+    """The laboratory's newest CRL (SIGNING_CRL_FILE) judged at the DCC's timestamp, as for the PDF."""
+    document = bytes(issued.dcc)
+    stamped = signing.examine(document).timestamped_at
+    revoking(tmp_path, settings, stamped + datetime.timedelta(days=1), issued_on=stamped + datetime.timedelta(days=2))
+    assert signing.examine(document, at=stamped + datetime.timedelta(days=7)).genuine_signature
+    revoking(tmp_path, settings, stamped - datetime.timedelta(hours=1), issued_on=stamped + datetime.timedelta(days=2))
+    found = signing.examine(document, at=stamped + datetime.timedelta(days=7))
+    assert found.intact and not found.trusted and found.revoked and not found.genuine_signature
+    assert any("the signer's certificate was revoked on" in problem for problem in found.problems)
+
+
+@world
+def test_what_the_xades_properties_may_not_hold(issued):
+    """Outside the signed properties only the signature timestamp may stand: text, an element or a planted
+    certificate part there reads "unsigned content"; a changed signing time breaks the signature; a token of
+    another authority, or garbage, vouches for nothing (judged today)."""
+    from lxml import etree
+
+    def changed(edit) -> bytes:
+        root = _tree(bytes(issued.dcc))
+        edit(root.find(f"{DS}Signature/{DS}Object/{XADES}QualifyingProperties"))
+        return _bytes(root)
+
+    def text_in_unsigned(qualifying):
+        qualifying.find(f"{XADES}UnsignedProperties").text = "CFL 153.999 mm"
+
+    def element_in_unsigned(qualifying):
+        etree.SubElement(qualifying.find(f"{XADES}UnsignedProperties/{XADES}UnsignedSignatureProperties"),
+                         "{https://ptb.de/dcc}administrativeData").text = "planted"
+
+    def element_beside(qualifying):
+        etree.SubElement(qualifying, f"{XADES}UnsignedDataObjectProperties")
+
+    for edit in (text_in_unsigned, element_in_unsigned, element_beside):
+        found = signing.examine(changed(edit))
+        assert not found.genuine_signature and not found.intact, edit.__name__
+        assert "the DCC holds what its signature does not cover: unsigned content among the signature's " \
+            "properties" in found.problems, (edit.__name__, found.problems)
+
+    def later_signing_time(qualifying):
+        when = qualifying.find(f".//{XADES}SigningTime")
+        when.text = "2031-01-01T00:00:00+00:00"
+
+    broken = signing.examine(changed(later_signing_time))
+    assert not broken.intact and any("changed after it was signed" in p for p in broken.problems)
+
+    def garbage_token(qualifying):
+        qualifying.find(f".//{XADES}EncapsulatedTimeStamp").text = "bm90IGEgdG9rZW4="
+
+    unread = signing.examine(changed(garbage_token))
+    assert unread.intact and unread.timestamped_at is None and unread.level == "B-B"
+    assert "the DCC's signature timestamp cannot be read (ValueError)" in unread.problems

@@ -215,8 +215,10 @@ def test_ptbs_rule_checker_finds_no_error_in_an_issued_dcc_offline(issued, offli
                                               "the necessary information here."}
     # each one an element of the XML signature that is empty, as XML-DSig has it (an Algorithm attribute only)
     flagged = [at(ET.fromstring(document), e[1]) for e in found["error"]]
-    assert flagged and all(element.tag.startswith("{http://www.w3.org/2000/09/xmldsig#}") and not list(element)
-                           and not (element.text or "").strip() for element in flagged)
+    odd = [(element.tag, [child.tag for child in element], element.text) for element in flagged
+           if not element.tag.startswith("{http://www.w3.org/2000/09/xmldsig#}") or len(element)
+           or (element.text or "").strip()]
+    assert flagged and odd == []
     # one warning from each rule set, both on the covariance's unit list
     assert sorted(e[0] for e in found["warning"]) == ["dcc.sch", "dcc.svrl"]
     assert len({e[1] for e in found["warning"]}) == 1 and found["warning"][0][1].endswith("/Q{https://ptb.de/si}"

@@ -402,7 +402,8 @@ def test_a_dcc_whose_signer_has_expired_is_intact_and_untrusted_for_its_dates_no
     assert found.intact and not found.trusted and found.signer_out_of_date
     today = datetime.datetime.now(datetime.UTC)
     assert found.problems == [f"the signer's certificate was not valid on {today:%Y-%m-%d} (it is valid from "
-                              "2014-12-31 to 2016-12-31), and the DCC's XML signature carries no timestamp"]
+                              "2014-12-31 to 2016-12-31), and no trusted timestamp in the DCC's XML signature "
+                              "proves it older"]
     assert "signer's certificate was not valid on the day it is judged at" in examination_verdict(found).summary
     changed = signed.replace(b"CAL-2026-0042-rev3", b"CAL-2026-0043-rev3", 1)
     assert changed != signed

@@ -25,7 +25,7 @@ from pyhanko.sign.validation import validate_pdf_signature
 from pyhanko.sign.validation.status import SignatureCoverageLevel
 from pyhanko_certvalidator import ValidationContext
 from rest_framework.test import APIClient
-from signxml import InvalidDigest, InvalidSignature, XMLVerifier
+from signxml import InvalidDigest, InvalidSignature
 
 from reports import dcc, signing
 from reports.demo_keys import make_demo_signer
@@ -57,6 +57,16 @@ def covered_to_the_end(pdf: bytes, status) -> bool:
     return (status.coverage == SignatureCoverageLevel.ENTIRE_REVISION
             and status.modification_level == ModificationLevel.LTA_UPDATES
             and archive.evaluate_signature_coverage() == SignatureCoverageLevel.ENTIRE_FILE)
+
+
+def xades_verified(document: bytes):
+    """signxml's XAdES verification of a DCC against the laboratory's root: the result for the document (the
+    others are its signed properties and key info)."""
+    from signxml.xades import XAdESVerifier
+
+    results = XAdESVerifier().verify(document, ca_pem_file=settings.SIGNING_CHAIN_FILE)
+    [whole] = [r for r in results if r.signed_xml is not None and r.signed_xml.tag.endswith("CalibrationCertificate")]
+    return whole
 
 
 def attached_files(pdf: bytes) -> dict:
@@ -95,7 +105,7 @@ def test_the_dcc_is_signed_carries_its_certificate_and_is_attached_inside_the_pd
     document = issued.dcc
     xmlschema_ok = dcc._schema().is_valid(document.decode())
     assert xmlschema_ok  # the signed DCC still validates against DCC 3.3.0 (ds:Signature where it allows)
-    verified = XMLVerifier().verify(document, ca_pem_file=settings.SIGNING_CHAIN_FILE)
+    verified = xades_verified(document)
     value, _, _ = cfl_of(etree.tostring(verified.signed_xml))
     assert value == round(issued.certified.result["cfl_mm"]["value"], 3)  # as the PDF states it
     data, files, associated = attached_files(issued.pdf)
@@ -110,11 +120,11 @@ def test_a_changed_value_or_byte_of_the_dcc_breaks_its_signature(issued):
     assert value in document
     changed = document.replace(value, value[:-1] + (b"1" if value[-1:] != b"1" else b"2"), 1)
     with pytest.raises(InvalidDigest):
-        XMLVerifier().verify(changed, ca_pem_file=settings.SIGNING_CHAIN_FILE)
+        xades_verified(changed)
     at = document.index(b"SignatureValue>") + len(b"SignatureValue>") + 4  # one base64 digit of the signature
     other = b"B" if document[at:at + 1] == b"A" else b"A"
     with pytest.raises(InvalidSignature):
-        XMLVerifier().verify(document[:at] + other + document[at + 1:], ca_pem_file=settings.SIGNING_CHAIN_FILE)
+        xades_verified(document[:at] + other + document[at + 1:])
     # the schema still passes the changed value: only the signature tells
     assert dcc._schema().is_valid(changed.decode())
     with pytest.raises(xmlschema.XMLSchemaValidationError):
@@ -127,7 +137,7 @@ def test_the_api_answers_the_dcc_as_issued_signed(issued, people):
     api.force_authenticate(people["reviewer"])
     response = api.get(reverse("api-certificate-dcc", args=[issued.number]))
     assert response.status_code == 200 and response.content == issued.dcc
-    XMLVerifier().verify(response.content, ca_pem_file=settings.SIGNING_CHAIN_FILE)
+    xades_verified(response.content)
 
 
 def test_an_amendment_signs_its_own_pdf_and_leaves_the_earlier_signature_valid(issued, people):
@@ -140,7 +150,7 @@ def test_an_amendment_signs_its_own_pdf_and_leaves_the_earlier_signature_valid(i
     assert issued.pdf == before and pyhanko_status(before).intact and pyhanko_status(before).trusted
     status = pyhanko_status(amendment.pdf)
     assert status.intact and status.trusted and covered_to_the_end(amendment.pdf, status)
-    verified = XMLVerifier().verify(amendment.dcc, ca_pem_file=settings.SIGNING_CHAIN_FILE).signed_xml
+    verified = xades_verified(amendment.dcc).signed_xml
     # its own UUID (#33, 5), and the one it replaces as the amended revision's DCC states it
     core = "{https://ptb.de/dcc}administrativeData/{https://ptb.de/dcc}coreData/{https://ptb.de/dcc}"
     assert verified.find(f"{core}uniqueIdentifier").text == amendment.dcc_uuid.urn != issued.dcc_uuid.urn
