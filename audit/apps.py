@@ -41,3 +41,25 @@ def append_only_check(app_configs, **kwargs):
     except DatabaseError:  # no database yet: nothing to say of its privileges
         return []
     return [checks.Warning(problem, id="audit.W001") for problem in found]
+
+
+@checks.register("storage")
+def storage_check(app_configs, **kwargs):
+    """The file storage and the backup storage answer (``STORAGE``, README, Serving in production): a bucket
+    missing, credentials refused or an endpoint down named before a server or a backup meets it."""
+    from django.core.files.storage import InvalidStorageError, storages
+
+    from common import storage
+
+    found = []
+    for alias, what in (("default", "the file storage"), ("backups", "the backup storage")):
+        try:
+            backend = storages[alias]
+        except InvalidStorageError:
+            found.append(checks.Error(f"{what} is not configured (STORAGES[{alias!r}])", id="audit.E002"))
+            continue
+        trouble = storage.unavailable(backend)
+        if trouble is not None:
+            found.append(checks.Error(f"{what} cannot be used: {trouble}", id="audit.E002",
+                                      hint="check STORAGE and its S3_* and AWS_* settings (README, Configuration)"))
+    return found

@@ -7,6 +7,12 @@ never changed or deleted (common/storage.py), so those referred to by
 the copy are all there when they are read after it. The archive is a
 .tar.gz with the copy, the files under ``files/`` and a manifest that gives
 the SHA-256 of each.
+
+Archives are kept in the backup storage (``STORAGES["backups"]``: the folder
+``BACKUP_DIR``, or the bucket's ``backups/`` with ``STORAGE=s3``), written and
+read through Django's storage API; a local file only when the operator names
+one (``backup --output FILE``, ``restore FILE``). The files come from and go
+to the file storage through common/storage.py, checked against their SHA-256.
 """
 
 import hashlib
@@ -14,12 +20,16 @@ import hmac
 import io
 import json
 import os
+import re
+import shutil
 import sqlite3
 import subprocess
 import tarfile
 import tempfile
 from pathlib import Path
 
+from django.core.files import File
+from django.core.files.storage import storages
 from django.db import connection
 from django.utils import timezone
 
@@ -51,7 +61,78 @@ def _pg_arguments(db) -> list[str]:
 
 
 def create_backup(output: Path) -> dict:
-    """Write a backup archive to ``output``; the manifest it contains."""
+    """Write a backup archive to the local file ``output``; the manifest it contains."""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with open(output, "wb") as handle:
+        return _write_archive(handle)
+
+
+# The names of archives in the backup storage: a plain file name (no folder, nothing that climbs out).
+ARCHIVE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,150}\.tar\.gz")
+
+
+def _backups():
+    return storages["backups"]
+
+
+def check_archive_name(name: str) -> str:
+    if not ARCHIVE_NAME.fullmatch(name) or ".." in name:
+        raise BackupError(f"{name!r} is not the name of a backup in the backup storage (lab-YYYYMMDD-HHMMSS.tar.gz, "
+                          "no folder)")
+    return name
+
+
+def backup_to_storage(name: str) -> tuple[str, dict]:
+    """Write a backup archive into the backup storage as ``name``; the name it got and its manifest."""
+    check_archive_name(name)
+    backend = _backups()
+    with tempfile.TemporaryFile() as scratch:  # the archive is written whole, then stored in one piece
+        manifest = _write_archive(scratch)
+        scratch.seek(0)
+        with storage.reaching(backend):
+            saved = backend.save(name, File(scratch, name=name))
+    return saved, manifest
+
+
+def stored_backups() -> list[str]:
+    """The archives of the backup storage, the newest first (by their time in the storage, else by name)."""
+    backend = _backups()
+    try:
+        with storage.reaching(backend):
+            _folders, names = backend.listdir("")
+    except FileNotFoundError:  # no backup yet: the folder is made by the first
+        return []
+    names = [name for name in names if ARCHIVE_NAME.fullmatch(name)]
+    try:
+        with storage.reaching(backend):
+            return sorted(names, key=backend.get_modified_time, reverse=True)
+    except NotImplementedError:  # a storage without times: the names hold the date
+        return sorted(names, reverse=True)
+
+
+def open_stored_backup(name: str):
+    """The archive ``name`` of the backup storage, copied into a temporary file (a tar.gz is read with seeks)."""
+    check_archive_name(name)
+    backend = _backups()
+    copy = tempfile.TemporaryFile()
+    try:
+        with storage.reaching(backend), backend.open(name, "rb") as stored:
+            shutil.copyfileobj(stored, copy, 1024 * 1024)
+    except BaseException:
+        copy.close()
+        raise
+    copy.seek(0)
+    return copy
+
+
+def restore_stored_backup(name: str, *, older: bool = False) -> dict:
+    """``restore_backup`` of the archive ``name`` of the backup storage."""
+    with open_stored_backup(name) as copy:
+        return _restore(tarfile.open(fileobj=copy, mode="r:gz"), older=older)
+
+
+def _write_archive(handle) -> dict:
+    """Write a backup archive to the open binary file ``handle``; the manifest it contains."""
     db = _settings()
     # The anchor first: every event up to it is in the copy made after it (read after the copy, it could name
     # an event the copy lacks, and the restored lab would raise a false alarm).
@@ -78,8 +159,7 @@ def create_backup(output: Path) -> dict:
                     "sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data), "files": files,
                     "audit_head": head}  # an anchor of the audit chain, kept outside the database
         manifest["signature"] = _manifest_signature(manifest)
-        output.parent.mkdir(parents=True, exist_ok=True)
-        with tarfile.open(output, "w:gz") as archive:
+        with tarfile.open(fileobj=handle, mode="w:gz") as archive:
             archive.add(copy, arcname=copy.name)
             for name, digest in files.items():
                 _add(archive, f"files/{name}", storage.read(name, digest))
@@ -147,10 +227,19 @@ def restore_backup(archive_path: Path, *, older: bool = False) -> dict:
 
     A backup older than the lab as it is (its audit chain ends before the lab's) is refused unless ``older``:
     restoring it loses what came after, certificates numbered since included (the counter goes back)."""
+    return _restore(tarfile.open(archive_path, "r:gz"), older=older)
+
+
+def _restore(opened: tarfile.TarFile, *, older: bool) -> dict:
     db = _settings()
-    with tarfile.open(archive_path, "r:gz") as archive, tempfile.TemporaryDirectory() as scratch:
+    with opened as archive, tempfile.TemporaryDirectory() as scratch:
         manifest = json.loads(archive.extractfile("manifest.json").read())
         _check_signature(manifest)
+        for name in manifest.get("files", {}):  # signed, and still: only names of the storage's own shape
+            try:
+                storage.check_name(name)
+            except ValueError as error:
+                raise BackupError(f"the backup's manifest names a file outside the file storage: {error}") from None
         backup_head = audit.anchors_in(manifest.get("audit_head", "").encode())
         backup_id = backup_head[0][0] if backup_head else 0
         lab_id = audit.head()[0]

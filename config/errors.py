@@ -1,7 +1,8 @@
 """Faults of the server's surroundings answered as 503 Service Unavailable.
 
-While the database restarts, or when a stored file fails its SHA-256 check,
-a request cannot be served; it gets a short 503 page (JSON under /api/)
+While the database restarts, when the file storage cannot be reached (a
+bucket missing, its credentials refused, its endpoint down), or when a stored
+file fails its SHA-256 check, a request cannot be served; it gets a short 503 page (JSON under /api/)
 that touches neither the database nor the session, and the fault is logged.
 """
 
@@ -14,7 +15,7 @@ from django.http import HttpResponse, JsonResponse
 from django.template.loader import render_to_string
 from django.views.debug import ExceptionReporter
 
-from common.storage import StoredFileDamaged
+from common.storage import StorageUnavailable, StoredFileDamaged
 
 logger = logging.getLogger("calibration.unavailable")
 
@@ -25,7 +26,11 @@ REASONS = {
     DATABASE_FAULTS: ("database", "The database cannot be reached just now; please try again "
                                                      "in a few seconds."),
     StoredFileDamaged: ("storage", "A stored file failed its integrity check; the laboratory has been told."),
+    # the reason (which bucket, which key) is logged and shown to staff by readiness, never on a public page
+    StorageUnavailable: ("file storage", "The laboratory's file storage cannot be reached just now; nothing was "
+                                         "saved. Please try again later; the laboratory has been told."),
 }
+RETRY_AFTER_S = {"database": "5", "file storage": "60", "storage": "3600"}
 
 
 class UnavailableMiddleware:
@@ -114,7 +119,7 @@ def unavailable_response(request, exception):
         response = JsonResponse({"detail": message}, status=503)
     else:
         response = HttpResponse(render_to_string("503.html", {"message": message}), status=503)
-    response["Retry-After"] = "5" if what == "database" else "3600"
+    response["Retry-After"] = RETRY_AFTER_S[what]
     return response
 
 

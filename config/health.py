@@ -1,13 +1,16 @@
 """``/healthz``: can this application server answer? For load balancers and the fault tests.
 
 200 when the database answers a query and the file storage can be listed;
-503 naming what failed otherwise. Public, no session, nothing recorded.
+503 naming what failed otherwise (the storage's reason in words, without its
+bucket or folder: that is for readiness and ``check``, which staff see).
+Public, no session, nothing recorded.
 """
 
-from django.core.files.storage import storages
 from django.db import connection
 from django.http import JsonResponse
 from django.views.decorators.cache import never_cache
+
+from common import storage
 
 
 @never_cache
@@ -20,8 +23,8 @@ def healthz(request):
     except Exception as error:  # noqa: BLE001 - any failure means "not healthy", reported by name
         checks["database"] = f"failed: {type(error).__name__}"
     try:
-        storages["default"].exists("healthz")
-        checks["storage"] = "ok"
+        trouble = storage.unavailable()  # a listing: a missing bucket fails it, not a question about one file
+        checks["storage"] = "ok" if trouble is None else f"failed: {trouble.reason}"
     except Exception as error:  # noqa: BLE001
         checks["storage"] = f"failed: {type(error).__name__}"
     healthy = all(value == "ok" for value in checks.values())

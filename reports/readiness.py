@@ -25,6 +25,7 @@ from calibration.selectors import (
     named_readings,
     swapped,
 )
+from common import storage
 from common.numbers import minus
 from reports import signing_keys
 from reports.certification import NotCertifiable, certified_figures_and_key, expansion_stated, uncertainty_sources
@@ -302,6 +303,10 @@ def _laboratory() -> list[Item]:
                           "install a valid key and certificate (README, Signing key)"))
     if signing_keys.configured():
         found += _timestamps()
+    trouble = storage.unavailable()  # the PDF and DCC are stored at issue
+    if trouble is not None:
+        found.append(Item("storage_unavailable", True, f"the file storage cannot be used: {trouble}",
+                          "check STORAGE and its S3_* and AWS_* settings (README, Configuration)"))
     return found
 
 

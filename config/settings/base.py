@@ -21,7 +21,9 @@ embedded SQLite database.
     TSA_URL              the RFC 3161 timestamp authority that timestamps every PDF signature (PAdES-B-T)
     TSA_TRUST_FILE       the roots a verification trusts for timestamps (PEM)
     SIGNATURE_LEVEL      "B-T" (default: a timestamp required outside a demo) or "B-B" (no timestamp)
-    DJANGO_STORAGE_BACKEND, DJANGO_STORAGE_OPTIONS  another storage for them
+    STORAGE              local (default: MEDIA_ROOT and BACKUP_DIR) or s3 (S3_BUCKET, S3_ENDPOINT_URL, S3_REGION,
+                         AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY; README, Serving in production)
+    DJANGO_STORAGE_BACKEND, DJANGO_STORAGE_OPTIONS  another storage for the files
 """
 
 import datetime
@@ -222,19 +224,33 @@ STATIC_URL = "static/"
 STATICFILES_DIRS = [BASE_DIR / "static"]
 STATIC_ROOT = Path(os.environ.get("DJANGO_STATIC_ROOT", BASE_DIR / "staticfiles"))
 
-# Uploaded r-tables, calibrator files and issued PDFs (common/storage.py):
-# a local folder by default. Several application servers share one storage:
-# a shared folder, or any Django storage backend with its options as JSON, e.g.
-#   DJANGO_STORAGE_BACKEND=storages.backends.s3.S3Storage
-#   DJANGO_STORAGE_OPTIONS='{"bucket_name": "lab-files"}'
+# Uploaded r-tables, fiducial and calibrator files, equipment certificates, issued PDFs and DCCs
+# (common/storage.py), and backups (audit/backup.py), through Django's storage API only:
+#   STORAGE=local (default)  the folders MEDIA_ROOT and BACKUP_DIR
+#   STORAGE=s3               an S3-compatible bucket (AWS S3, MinIO, Ceph RGW): the files under "files/",
+#                            the backups under "backups/" (of S3_BACKUP_BUCKET if set); private objects,
+#                            never a public URL: every download goes through the application's permissions
+#   S3_BUCKET, S3_ENDPOINT_URL (unset: AWS), S3_REGION, S3_ADDRESSING_STYLE (path or virtual),
+#   AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY (unset: boto3's own chain, e.g. an instance role),
+#   S3_TIMEOUT_S (5: connecting and each answer; a storage that does not answer is reported, not waited for)
+# or any other Django storage backend with its options as JSON (DJANGO_STORAGE_BACKEND, DJANGO_STORAGE_OPTIONS).
 MEDIA_ROOT = Path(os.environ.get("MEDIA_ROOT", BASE_DIR / "media"))
 # Where ``manage.py backup`` writes by default, and where ``verify_audit`` looks for the newest backup's anchor.
 BACKUP_DIR = Path(os.environ.get("BACKUP_DIR", BASE_DIR / "backups"))
+STORAGE = os.environ.get("STORAGE", "local")
+if STORAGE == "local":
+    _files = {"BACKEND": os.environ.get("DJANGO_STORAGE_BACKEND", "django.core.files.storage.FileSystemStorage"),
+              "OPTIONS": json.loads(os.environ.get("DJANGO_STORAGE_OPTIONS", "{}"))}
+    _backups = {"BACKEND": "common.storage.BackupFolderStorage"}
+elif STORAGE == "s3":
+    from config.settings.object_storage import s3_storages
+
+    _files, _backups = s3_storages(os.environ)
+else:
+    raise ImproperlyConfigured(f"STORAGE must be local or s3; got {STORAGE!r}")
 STORAGES = {
-    "default": {
-        "BACKEND": os.environ.get("DJANGO_STORAGE_BACKEND", "django.core.files.storage.FileSystemStorage"),
-        "OPTIONS": json.loads(os.environ.get("DJANGO_STORAGE_OPTIONS", "{}")),
-    },
+    "default": _files,
+    "backups": _backups,
     "staticfiles": {"BACKEND": "django.contrib.staticfiles.storage.StaticFilesStorage"},
 }
 

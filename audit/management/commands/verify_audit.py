@@ -6,19 +6,20 @@ metadata), or ``manage.py verify_audit --print-anchor`` kept elsewhere (cron).
 Each anchor's event must still be in the chain with that hash. Besides those
 given, it finds the newest itself, outside the database: the newest issued PDFs
 in the file storage (by the time they were written) and the newest backups in
-``BACKUP_DIR``, so that deleting the newest events (or all of them) is caught
-without being told where to look.
+the backup storage (``BACKUP_DIR``, or the bucket's ``backups/``), so that
+deleting the newest events (or all of them) is caught without being told
+where to look.
 """
 
 import sys
 import tarfile
 from pathlib import Path
 
-from django.conf import settings
 from django.core.files.storage import storages
-from django.core.management.base import BaseCommand
+from django.core.management.base import BaseCommand, CommandError
 
 from audit import seals
+from audit.backup import open_stored_backup, stored_backups
 from audit.log import anchor_text, anchors_in, verify
 from audit.models import AuditEvent
 from common import storage
@@ -45,7 +46,10 @@ class Command(BaseCommand):
                 self.stderr.write(f"{name}: holds no 'audit-head ID HASH' anchor")
                 sys.exit(2)
             anchors += found
-        found_here = newest_anchors()
+        try:
+            found_here = newest_anchors()
+        except storage.StorageUnavailable as error:  # the anchors outside the database cannot be looked for
+            raise CommandError(f"the newest anchors cannot be read: {error}") from None
         if found_here:
             event_id, _, source = max(found_here)
             self.stdout.write(f"Newest anchor found outside the database: event {event_id} ({source}).")
@@ -66,26 +70,30 @@ def _anchor_bytes(path: Path) -> bytes:
     return path.read_bytes()
 
 
+def _manifest_of_stored(name: str) -> bytes:
+    with open_stored_backup(name) as copy, tarfile.open(fileobj=copy, mode="r:gz") as archive:
+        return archive.extractfile("manifest.json").read()
+
+
 NEWEST = 20  # how many of the newest PDFs and backups are read for their anchors
 
 
 def newest_anchors() -> list[tuple[int, str, str]]:
     """(event id, hash, where) of the anchors in the newest issued PDFs of the file storage and the newest
-    backups of BACKUP_DIR: files the database does not hold, so that a cut chain cannot hide them."""
+    backups of the backup storage: files the database does not hold, so that a cut chain cannot hide them.
+    A storage that cannot be listed raises ``StorageUnavailable``: no anchor is taken as absent for that; one
+    file it lists but refuses to give is passed over (an object's own policy, a backup still being written)."""
     found = []
     for name in _newest_stored("certificates"):
         try:
             found += [(event_id, digest, f"the issued PDF {name}") for event_id, digest in anchors_in(_read(name))]
-        except OSError:
+        except OSError:  # refused for this object alone, or gone since it was listed
             continue
-    folder = Path(settings.BACKUP_DIR)
-    archives = sorted(folder.glob("*.tar.gz"), key=lambda p: p.stat().st_mtime, reverse=True)[:NEWEST] \
-        if folder.is_dir() else []
-    for path in archives:
+    for name in stored_backups()[:NEWEST]:
         try:
-            found += [(event_id, digest, f"the backup {path.name}") for event_id, digest in
-                      anchors_in(_anchor_bytes(path))]
-        except (OSError, KeyError, EOFError, tarfile.TarError):  # EOFError: a backup still being written
+            found += [(event_id, digest, f"the backup {name}") for event_id, digest in
+                      anchors_in(_manifest_of_stored(name))]
+        except (OSError, storage.StorageUnavailable, KeyError, EOFError, tarfile.TarError):  # EOFError: being written
             continue
     return found
 
@@ -94,12 +102,18 @@ def _newest_stored(folder: str) -> list[str]:
     backend = storages["default"]
     names = storage.all_names(folder)
     try:
-        names.sort(key=backend.get_modified_time, reverse=True)
+        with storage.reaching(backend):
+            names.sort(key=backend.get_modified_time, reverse=True)
     except NotImplementedError:  # a storage without times: every file is read
         return names
     return names[:NEWEST]
 
 
 def _read(name: str) -> bytes:
-    with storages["default"].open(name, "rb") as handle:
-        return handle.read()
+    try:
+        with storages["default"].open(name, "rb") as handle:
+            return handle.read()
+    except Exception as error:
+        if storage.describe(error) is None or isinstance(error, OSError):
+            raise
+        raise OSError(f"{name}: {storage.describe(error)}") from error  # refused for this object alone
