@@ -26,6 +26,27 @@ def media_root(request, settings, tmp_path):
     return settings.MEDIA_ROOT
 
 
+@pytest.fixture(scope="session")
+def s3_server():
+    """An S3 server over HTTP on 127.0.0.1 for this test process (tests/s3.py)."""
+    from tests.s3 import S3Server
+
+    server = S3Server()
+    yield server
+    server.stop()
+
+
+@pytest.fixture
+def bucket(request, s3_server, settings):
+    """The lab's files and backups in a bucket of the test's own (``STORAGE=s3``); ask for it before the
+    records, so that they are stored there."""
+    if "certificate_world" in request.fixturenames:
+        pytest.fail("the module's certificate_world keeps its files in a folder: not with a bucket")
+    created = s3_server.new_bucket()
+    settings.STORAGES = {**settings.STORAGES, **s3_server.storages(created.name)}
+    return created
+
+
 @pytest.fixture
 def seed_dir() -> Path:
     return SEED
