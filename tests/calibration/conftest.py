@@ -30,3 +30,19 @@ def served_copy(production_site, tmp_path):
     shutil.copy(site / "serve.sqlite3", tmp_path / "serve.sqlite3")
     shutil.copytree(site / "media", tmp_path / "media")
     return {**env, "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}", "MEDIA_ROOT": str(tmp_path / "media")}
+
+
+@pytest.fixture
+def served_from_bucket(production_site, tmp_path, s3_server):
+    """The environment of a server on a copy of the prepared site whose files are in a bucket of its own
+    (``STORAGE=s3`` on the tests' S3 server): the site's files copied into it as an operator moving to object
+    storage would, with boto3; its MEDIA_ROOT a folder that must stay absent. The bucket, for the test."""
+    site, env = production_site
+    shutil.copy(site / "serve.sqlite3", tmp_path / "serve.sqlite3")
+    bucket = s3_server.new_bucket()
+    for path in sorted((site / "media").rglob("*")):
+        if path.is_file():
+            bucket.put(f"files/{path.relative_to(site / 'media').as_posix()}", path.read_bytes())
+    served = {**env, "DATABASE_URL": f"sqlite:///{tmp_path / 'serve.sqlite3'}", "MEDIA_ROOT": str(tmp_path / "unused"),
+              "BACKUP_DIR": str(tmp_path / "unused-backups"), **s3_server.environment(bucket.name)}
+    return served, bucket
