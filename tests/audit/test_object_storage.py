@@ -4,6 +4,9 @@ changes in the bucket it changes with boto3, never through the code under test."
 
 import hashlib
 import json
+import os
+import subprocess
+import sys
 import urllib.error
 import urllib.request
 from io import StringIO
@@ -345,3 +348,62 @@ def _manifest_of(archive: bytes) -> bytes:
 def test_the_backup_storage_is_the_buckets_backups_folder(bucket):
     assert storage.where(storages["backups"]) == f"the S3 bucket {bucket.name} at {bucket.server.endpoint}"
     assert storages["backups"].location == "backups" and storages["default"].location == "files"
+
+
+# --- the settings -------------------------------------------------------------------------------------------
+
+def manage(env: dict, *arguments) -> subprocess.CompletedProcess:
+    from tests.servers import ROOT
+
+    settled = {k: v for k, v in os.environ.items() if not k.startswith(("S3_", "AWS_", "STORAGE"))}
+    return subprocess.run([sys.executable, "manage.py", *arguments], cwd=ROOT, env={**settled, **env},
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_without_storage_the_files_stay_in_the_local_folders(settings):
+    from config.settings.base import BASE_DIR
+
+    done = manage({"DJANGO_SETTINGS_MODULE": "config.settings.base"}, "shell", "-c",
+                  "from django.conf import settings; import json; print(json.dumps({k: v['BACKEND'] for k, v in "
+                  "settings.STORAGES.items()})); print(settings.MEDIA_ROOT)")
+    assert done.returncode == 0, done.stderr
+    backends, media = done.stdout.splitlines()[-2:]
+    assert json.loads(backends) == {"default": "django.core.files.storage.FileSystemStorage",
+                                    "backups": "common.storage.BackupFolderStorage",
+                                    "staticfiles": "django.contrib.staticfiles.storage.StaticFilesStorage"}
+    assert media == str(BASE_DIR / "media")
+
+
+def test_check_names_a_missing_bucket_without_a_traceback(s3_server):
+    done = manage(s3_server.environment("lab-no-such-bucket"), "check")
+    assert done.returncode == 1
+    assert (f"audit.E002) the file storage cannot be used: the S3 bucket lab-no-such-bucket at {s3_server.endpoint}: "
+            "the bucket does not exist (S3_BUCKET)") in done.stderr
+    assert "Traceback" not in done.stderr
+    created = s3_server.new_bucket()
+    done = manage(s3_server.environment(created.name), "check")
+    assert done.returncode == 0 and "no issues" in done.stdout, done.stderr
+
+
+@pytest.mark.parametrize("changed, message", [
+    ({"S3_BUCKET": ""}, "STORAGE=s3 needs S3_BUCKET, the bucket's name"),
+    ({"AWS_SECRET_ACCESS_KEY": ""}, "AWS_ACCESS_KEY_ID and AWS_SECRET_ACCESS_KEY go together: AWS_SECRET_ACCESS_KEY "
+                                    "is not set"),
+    ({"S3_ADDRESSING_STYLE": "subdomain"}, "S3_ADDRESSING_STYLE must be path or virtual; got 'subdomain'"),
+    ({"S3_ENDPOINT_URL": "minio:9000"}, "S3_ENDPOINT_URL must be an http:// or https:// address; got 'minio:9000'"),
+    ({"S3_TIMEOUT_S": "nan"}, "S3_TIMEOUT_S must be a number of seconds from 0 to 300; got 'nan'"),
+    ({"S3_TIMEOUT_S": "0"}, "S3_TIMEOUT_S must be a number of seconds from 0 to 300; got '0'"),
+])
+def test_a_storage_misconfigured_in_the_environment_stops_with_its_reason(s3_server, changed, message):
+    from django.core.exceptions import ImproperlyConfigured
+
+    from config.settings.object_storage import s3_storages
+
+    with pytest.raises(ImproperlyConfigured) as refused:
+        s3_storages(s3_server.environment("lab-files", **changed))
+    assert str(refused.value).startswith(message)
+
+
+def test_an_unknown_storage_stops_the_settings_with_its_name():
+    done = manage({"STORAGE": "ftp", "DJANGO_SETTINGS_MODULE": "config.settings.base"}, "check")
+    assert done.returncode != 0 and "STORAGE must be local or s3; got 'ftp'" in done.stderr
