@@ -54,8 +54,8 @@ class StorageUnavailable(Exception):
         super().__init__(f"{where}: {reason}")
 
 
-# The names the lab gives (name_for): a folder of lower-case letters, the digest's first two hex digits, the
-# digest, and a known suffix; nothing that could climb out of the storage or name another's object.
+# The names the lab gives (name_for): a folder of lower-case letters, "-" and "_", the digest's first two hex
+# digits, the digest, and a known suffix; nothing that could climb out of the storage or name another's object.
 NAME = re.compile(r"[a-z][a-z_-]{0,39}/[0-9a-f]{2}/[0-9a-f]{64}(\.[a-z0-9]{1,10}){0,2}")
 
 
@@ -85,8 +85,20 @@ def where(backend) -> str:
 
 
 def describe(error: Exception) -> str | None:
-    """What stops the storage, in words, when ``error`` is the storage's own fault (unreachable, refused,
-    misconfigured); None for anything else (a missing file is not the storage's fault)."""
+    """What stops the storage, in words, when ``error`` (or what it was raised from: boto3's upload wraps the
+    answer it got) is the storage's own fault (unreachable, refused, misconfigured); None for anything else (a
+    missing file is not the storage's fault)."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        reason = _described(error)
+        if reason is not None:
+            return reason
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return None
+
+
+def _described(error: Exception) -> str | None:
     try:
         from botocore import exceptions as boto
     except ImportError:  # no S3 client installed: only a folder's faults

@@ -206,11 +206,15 @@ def test_a_name_with_dots_an_absolute_path_or_of_another_shape_is_refused_before
     assert bucket.keys() == before
 
 
-def test_a_row_edited_to_point_outside_the_storage_is_a_damaged_file_not_a_read(bucket, issued, people, client):
-    Certificate.objects.filter(pk=issued.pk).update(stored_as="certificates/../backups/lab-x.tar.gz")
+def test_a_row_edited_to_name_another_object_by_dots_is_a_damaged_file_never_served(bucket, issued, people, client):
+    """A name that climbs to another object whose SHA-256 the row also carries: the bucket would normalise it to
+    that object (and its digest would match), so the name's shape alone refuses it."""
+    Certificate.objects.filter(pk=issued.pk).update(stored_as=f"rtables/../{issued.dcc_stored_as}",
+                                                    sha256=issued.dcc_sha256)
     client.force_login(people["signatory"])
     response = client.get(reverse("reports:pdf", args=[issued.number]))
     assert response.status_code == 503 and b"failed its integrity check" in response.content
+    assert bucket.file(issued.dcc_stored_as) not in response.content
 
 
 def test_restore_refuses_a_signed_manifest_naming_a_file_outside_the_storage(bucket, issued, tmp_path,
@@ -256,6 +260,11 @@ def test_a_missing_bucket_is_named_on_readiness_check_healthz_and_the_upload_pag
     settings.STORAGES = {**settings.STORAGES, **s3_server.storages("lab-no-such-bucket")}
     where = f"the S3 bucket lab-no-such-bucket at {s3_server.endpoint}"
     assert_unusable(client, people, calibration, seed_dir, where, "the bucket does not exist (S3_BUCKET)")
+    with pytest.raises(storage.StorageUnavailable, match="the bucket does not exist"):
+        _ = calibration.configuration.content  # an object store answers a missing bucket as a missing object
+    content = b"beta,r_I,r_II\n7.5,20.0,20.0\n"
+    with pytest.raises(storage.StorageUnavailable, match="the bucket does not exist"):  # boto3's upload error
+        storage.store("rtables", content, ".csv")
     items = {item.key: item for item in readiness(calibration).items}
     assert items["storage_unavailable"].blocking
     [error, backups] = storage_check(None)
@@ -407,3 +416,21 @@ def test_a_storage_misconfigured_in_the_environment_stops_with_its_reason(s3_ser
 def test_an_unknown_storage_stops_the_settings_with_its_name():
     done = manage({"STORAGE": "ftp", "DJANGO_SETTINGS_MODULE": "config.settings.base"}, "check")
     assert done.returncode != 0 and "STORAGE must be local or s3; got 'ftp'" in done.stderr
+
+
+def test_a_fault_wrapped_by_the_client_is_still_named():
+    """boto3 has wrapped an upload's answer in an error of its own (S3UploadFailedError, older releases): the
+    answer it was raised from names the fault."""
+    from boto3.exceptions import S3UploadFailedError
+    from botocore.exceptions import ClientError
+
+    answer = ClientError({"Error": {"Code": "NoSuchBucket"}, "ResponseMetadata": {"HTTPStatusCode": 404}},
+                         "PutObject")
+    try:
+        try:
+            raise answer
+        except ClientError as error:
+            raise S3UploadFailedError(f"Failed to upload: {error}") from error
+    except S3UploadFailedError as wrapped:
+        assert storage.describe(wrapped) == "the bucket does not exist (S3_BUCKET)"
+    assert storage.describe(ValueError("not the storage's")) is None
