@@ -90,6 +90,8 @@ def describe(error: Exception) -> str | None:
     missing file is not the storage's fault)."""
     seen = set()
     while error is not None and id(error) not in seen:
+        if isinstance(error, FileNotFoundError):  # a missing file, whatever answer the client turned into it
+            return None
         reason = _described(error)
         if reason is not None:
             return reason
@@ -107,6 +109,8 @@ def _described(error: Exception) -> str | None:
         if isinstance(error, boto.ClientError):
             code = error.response.get("Error", {}).get("Code", "")
             status = error.response.get("ResponseMetadata", {}).get("HTTPStatusCode")
+            if code in ("NoSuchKey", "404"):  # an object missing, not the storage
+                return None
             return {"NoSuchBucket": "the bucket does not exist (S3_BUCKET)",
                     "InvalidAccessKeyId": "the storage does not know the access key (AWS_ACCESS_KEY_ID)",
                     "SignatureDoesNotMatch": "the secret key is not the access key's (AWS_SECRET_ACCESS_KEY)",
