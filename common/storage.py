@@ -223,6 +223,9 @@ def read(name: str, sha256: str) -> bytes:
 def all_names(folder: str = "") -> list[str]:
     """Every file name in the storage under ``folder`` (for ``verify_storage``)."""
     backend = _storage()
+    if hasattr(backend, "bucket_name"):  # an object store lists its keys whole, a thousand an answer
+        with reaching(backend):
+            return _keys(backend, folder)
     try:
         with reaching(backend):
             folders, files = backend.listdir(folder)
@@ -232,6 +235,18 @@ def all_names(folder: str = "") -> list[str]:
     for sub in folders:
         names.extend(all_names(f"{folder}/{sub}" if folder else sub))
     return names
+
+
+def _keys(backend, folder: str) -> list[str]:
+    """The names under ``folder`` of django-storages' S3 backend, from one paginated listing of its keys: walking
+    it folder by folder (``listdir``) would ask once for each of the 256 two-digit folders of every kind."""
+    root = backend.location.strip("/")
+    prefix = "/".join(part for part in (root, folder.strip("/")) if part)
+    skip = len(root) + 1 if root else 0
+    pages = backend.connection.meta.client.get_paginator("list_objects_v2").paginate(
+        Bucket=backend.bucket_name, Prefix=f"{prefix}/" if prefix else "")
+    return [entry["Key"][skip:] for page in pages for entry in page.get("Contents", ())
+            if not entry["Key"].endswith("/")]
 
 
 class BackupFolderStorage(FileSystemStorage):

@@ -50,13 +50,16 @@ def s3_storages(environ) -> tuple[dict, dict]:
         "secret_key": secret or None,
         "default_acl": None,  # no ACL of ours: the bucket's (private); never public-read
         "querystring_auth": True,  # were a URL ever made, it would be signed and expire
-        "file_overwrite": False,  # a name taken gets another, as on a folder (common.storage.put checks)
         # a storage that does not answer is said so within seconds (readiness, /healthz, a 503 page), and one
         # retry rides out a dropped connection
         "client_config": Config(connect_timeout=timeout, read_timeout=timeout, s3={"addressing_style": style},
                                 signature_version="s3v4", retries={"max_attempts": 2, "mode": "standard"}),
     }
-    files = {"BACKEND": BACKEND, "OPTIONS": {**options, "bucket_name": bucket, "location": FILES}}
+    # A stored file's name is its SHA-256: the same name is the same bytes, and an object is written whole or
+    # not at all, so it is written over (no second question whether the name is taken); a backup's name is its
+    # time, and one of the same second gets another name, as in a folder.
+    files = {"BACKEND": BACKEND, "OPTIONS": {**options, "bucket_name": bucket, "location": FILES,
+                                             "file_overwrite": True}}
     backups = {"BACKEND": BACKEND, "OPTIONS": {**options, "bucket_name": environ.get("S3_BACKUP_BUCKET", "").strip()
-                                               or bucket, "location": BACKUPS}}
+                                               or bucket, "location": BACKUPS, "file_overwrite": False}}
     return files, backups

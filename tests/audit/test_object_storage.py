@@ -97,6 +97,14 @@ def test_the_objects_are_private_no_anonymous_read(bucket, issued):
 
 def test_verify_storage_detects_an_object_changed_in_the_bucket(bucket, issued, people, client):
     assert call_verify() == (0, "")
+    assert sorted(storage.all_names()) == [key.removeprefix("files/") for key in bucket.keys("files/")]
+    assert len(storage.all_names()) == 6  # two r-tables, the calibrator file and its certificate, the PDF, the DCC
+    stray = storage.name_for("rtables", hashlib.sha256(b"stray").hexdigest(), ".csv")
+    bucket.put(f"files/{stray}", b"stray")  # left by a transaction that rolled back
+    out = StringIO()
+    call_command("verify_storage", stdout=out)
+    assert out.getvalue().splitlines() == [f"unreferenced: {stray}",
+                                           "The file storage is intact: 6 files, 1 unreferenced."]
     changed = bucket.file(issued.stored_as) + b"%% appended in the bucket"
     bucket.put(f"files/{issued.stored_as}", changed)
     status, err = call_verify()
