@@ -102,12 +102,8 @@ def stored_backups() -> list[str]:
             _folders, names = backend.listdir("")
     except FileNotFoundError:  # no backup yet: the folder is made by the first
         return []
-    names = [name for name in names if ARCHIVE_NAME.fullmatch(name)]
-    try:
-        with storage.reaching(backend):
-            return sorted(names, key=backend.get_modified_time, reverse=True)
-    except NotImplementedError:  # a storage without times: the names hold the date
-        return sorted(names, reverse=True)
+    names = sorted((name for name in names if ARCHIVE_NAME.fullmatch(name)), reverse=True)  # the names hold the date
+    return storage.newest(names, len(names), backend)
 
 
 def open_stored_backup(name: str):

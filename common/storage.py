@@ -237,16 +237,37 @@ def all_names(folder: str = "") -> list[str]:
     return names
 
 
-def _keys(backend, folder: str) -> list[str]:
+def _keys(backend, folder: str, *, times: bool = False) -> list:
     """The names under ``folder`` of django-storages' S3 backend, from one paginated listing of its keys: walking
-    it folder by folder (``listdir``) would ask once for each of the 256 two-digit folders of every kind."""
+    it folder by folder (``listdir``) would ask once for each of the 256 two-digit folders of every kind. With
+    ``times``, (name, time written) pairs, as the listing gives them."""
     root = backend.location.strip("/")
     prefix = "/".join(part for part in (root, folder.strip("/")) if part)
     skip = len(root) + 1 if root else 0
     pages = backend.connection.meta.client.get_paginator("list_objects_v2").paginate(
         Bucket=backend.bucket_name, Prefix=f"{prefix}/" if prefix else "")
-    return [entry["Key"][skip:] for page in pages for entry in page.get("Contents", ())
-            if not entry["Key"].endswith("/")]
+    entries = [entry for page in pages for entry in page.get("Contents", ()) if not entry["Key"].endswith("/")]
+    if times:
+        return [(entry["Key"][skip:], entry["LastModified"]) for entry in entries]
+    return [entry["Key"][skip:] for entry in entries]
+
+
+def newest(names: list[str], count: int, backend=None) -> list[str]:
+    """The ``count`` newest of ``names`` in ``backend`` (the file storage by default), by the time each was
+    written; all of them, as given, from a storage that keeps no times. An object store's times come from one
+    listing, not a question per file."""
+    backend = backend or _storage()
+    with reaching(backend):
+        if hasattr(backend, "bucket_name"):
+            wanted = set(names)
+            folders = {name.partition("/")[0] if "/" in name else "" for name in names}  # one listing a kind
+            written = dict(pair for folder in folders for pair in _keys(backend, folder, times=True)
+                           if pair[0] in wanted)
+            return sorted((name for name in names if name in written), key=written.get, reverse=True)[:count]
+        try:
+            return sorted(names, key=backend.get_modified_time, reverse=True)[:count]
+        except NotImplementedError:  # a storage without times: every file is read
+            return names
 
 
 class BackupFolderStorage(FileSystemStorage):

@@ -442,3 +442,15 @@ def test_a_fault_wrapped_by_the_client_is_still_named():
     except S3UploadFailedError as wrapped:
         assert storage.describe(wrapped) == "the bucket does not exist (S3_BUCKET)"
     assert storage.describe(ValueError("not the storage's")) is None
+
+
+def test_verify_audit_finds_the_newest_issued_pdfs_anchor_in_the_bucket(bucket, issued, table_owner):
+    from audit import log as audit
+    from tests.audit.test_insider import run_verify, truncate_from
+
+    anchored = audit.anchors_in(bucket.file(issued.stored_as))[0][0]  # the head just before its issue
+    truncate_from(anchored)
+    status, out = run_verify()
+    assert status == 1 and f"anchor: event {anchored} is recorded outside the database" in out
+    assert f"Newest anchor found outside the database: event {anchored} (the issued PDF {issued.stored_as})" in out
+

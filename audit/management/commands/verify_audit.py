@@ -99,14 +99,7 @@ def newest_anchors() -> list[tuple[int, str, str]]:
 
 
 def _newest_stored(folder: str) -> list[str]:
-    backend = storages["default"]
-    names = storage.all_names(folder)
-    try:
-        with storage.reaching(backend):
-            names.sort(key=backend.get_modified_time, reverse=True)
-    except NotImplementedError:  # a storage without times: every file is read
-        return names
-    return names[:NEWEST]
+    return storage.newest(storage.all_names(folder), NEWEST)
 
 
 def _read(name: str) -> bytes:
