@@ -89,8 +89,7 @@ def backup_to_storage(name: str) -> tuple[str, dict]:
     with tempfile.TemporaryFile() as scratch:  # the archive is written whole, then stored in one piece
         manifest = _write_archive(scratch)
         scratch.seek(0)
-        with storage.reaching(backend):
-            saved = backend.save(name, File(scratch, name=name))
+        saved = storage.keep(backend, name, File(scratch, name=name))
     return saved, manifest
 
 

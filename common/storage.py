@@ -201,6 +201,13 @@ def _put(storage, name: str, content: bytes, digest: str) -> None:
     storage.save(name, ContentFile(content))
 
 
+def keep(backend, name: str, file) -> str:
+    """Save ``file`` as ``name`` in ``backend`` (a backup into the backup storage); the name it got there (another
+    when the name is taken)."""
+    with reaching(backend):
+        return backend.save(name, file)
+
+
 def read(name: str, sha256: str) -> bytes:
     """The bytes stored as ``name``, checked against ``sha256``."""
     try:
