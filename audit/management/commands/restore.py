@@ -21,12 +21,13 @@ class Command(BaseCommand):
         parser.add_argument("archive", nargs="?")
         parser.add_argument("--older", action="store_true",
                             help="restore a backup older than the lab as it is (what came after is lost)")
-        parser.add_argument("--list", action="store_true", help="list the backup storage's backups, newest first")
+        parser.add_argument("--list", action="store_true", dest="list_backups",
+                            help="list the backup storage's backups, newest first")
 
-    def handle(self, *args, archive=None, older=False, list=False, **options):
+    def handle(self, *args, archive=None, older=False, list_backups=False, **options):
         where = storage.where(storages["backups"])
         try:
-            if list:
+            if list_backups:
                 for name in stored_backups():
                     self.stdout.write(name)
                 return
