@@ -22,6 +22,7 @@ from django.core.management import call_command
 from django.urls import reverse
 
 from reports import demo_keys, signing, signing_keys
+from tests.reports.certomancer_pki import ROOT, served
 
 # One issued certificate for the tests that read it (``certificate_world``); the issue refused to a revoked
 # signer is tests/reports/test_revoked_signer.py, in a module of its own.
@@ -241,18 +242,7 @@ pki-architectures:
       signer: {{common-name: Test Laboratory Signer}}
       lost: {{common-name: Test Laboratory Lost Key}}
     certs:
-      root:
-        subject: root
-        subject-key: root
-        issuer: root
-        authority-key: root
-        validity: {{valid-from: "2020-01-01T00:00:00+0000", valid-to: "2060-01-01T00:00:00+0000"}}
-        extensions:
-          - {{id: basic_constraints, critical: true, value: {{ca: true}}}}
-          - id: key_usage
-            critical: true
-            smart-value: {{schema: key-usage, params: [digital_signature, key_cert_sign, crl_sign]}}
-      signer: &signer
+""" + ROOT + """      signer: &signer
         subject: signer
         issuer: root
         validity: {{valid-from: "2020-01-01T00:00:00+0000", valid-to: "2050-01-01T00:00:00+0000"}}
@@ -278,39 +268,11 @@ pki-architectures:
 
 @pytest.fixture
 def http_ca(tmp_path):
-    """certomancer's CA with its CRL repository and OCSP responder on 127.0.0.1 (werkzeug, in a thread): a
-    function that writes the key and certificate of ``signer`` or ``lost`` (revoked in 2021) and returns their
-    paths, the root's PEM file, and the server (to stop it)."""
-    import threading
-
-    from asn1crypto import pem
-    from certomancer.integrations.animator import Animator, AnimatorArchStore
-    from certomancer.registry import ArchLabel, CertLabel, CertomancerConfig
-    from cryptography.hazmat.primitives import serialization
-    from cryptography.hazmat.primitives.asymmetric import rsa
-    from werkzeug.serving import make_server
-
-    keys = tmp_path / "pki"
-    keys.mkdir()
-    for name in ("root", "signer", "lost"):
-        (keys / f"{name}.key.pem").write_bytes(rsa.generate_private_key(65537, 2048).private_bytes(
-            serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()))
-    server = make_server("127.0.0.1", 0, lambda environ, respond: app(environ, respond))
-    config = CertomancerConfig.from_yaml(CERTOMANCER_PKI.format(port=server.server_port, keys=keys),
-                                         key_search_dir=str(tmp_path))
-    app = Animator(AnimatorArchStore(config.pki_archs), with_web_ui=False, allow_time_override=False)
-    authority = config.pki_archs[ArchLabel("lab")]
-    root = keys / "root.pem"
-    root.write_bytes(pem.armor("CERTIFICATE", authority.get_cert(CertLabel("root")).dump()))
-
-    def certified(name: str) -> tuple[str, str]:
-        (keys / f"{name}.pem").write_bytes(pem.armor("CERTIFICATE", authority.get_cert(CertLabel(name)).dump()))
-        return str(keys / f"{name}.key.pem"), str(keys / f"{name}.pem")
-
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    yield certified, root, server
-    server.shutdown()
+    """certomancer's CA with its CRL repository and OCSP responder on 127.0.0.1: a function that gives the key and
+    certificate files of ``signer`` or ``lost`` (revoked in 2021), the root's PEM file, and the server."""
+    with served(CERTOMANCER_PKI, "lab", ("root", "signer", "lost"), tmp_path / "pki") as pki:
+        yield (lambda name: (str(pki.folder / f"{name}.key.pem"), str(pki.certificate(name)))), \
+            pki.certificate("root"), pki
 
 
 @world
@@ -340,7 +302,7 @@ def test_revocation_data_fetched_over_http_at_signing_checks_offline_and_a_revok
                                                         "revocation data .*revoked"):
         signing.attach_and_sign(unsigned, bytes(issued.dcc), number=issued.number, revision=0,
                                 issued_at=issued.issued_at)
-    server.shutdown()  # what follows is offline: from the file alone
+    server.stop()  # what follows is offline: from the file alone
     found = signing.examine(pdf)
     assert found.genuine_signature and found.level == "B-LTA", found.problems
     assert found.signer.startswith("Test Laboratory Signer")

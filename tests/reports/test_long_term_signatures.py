@@ -19,6 +19,7 @@ from django.urls import reverse
 from reports import demo_keys, signing, signing_keys
 from reports.readiness import readiness
 from reports.signing_keys import SigningError, credentials, local_authority
+from tests.reports.certomancer_pki import ROOT, served
 
 
 def _pdf_signature(data: bytes):
@@ -165,18 +166,7 @@ pki-architectures:
       root: {{common-name: Test TSA Root}}
       tsa: {{common-name: Test Time Stamping Authority}}
     certs:
-      root:
-        subject: root
-        subject-key: root
-        issuer: root
-        authority-key: root
-        validity: {{valid-from: "2020-01-01T00:00:00+0000", valid-to: "2060-01-01T00:00:00+0000"}}
-        extensions:
-          - {{id: basic_constraints, critical: true, value: {{ca: true}}}}
-          - id: key_usage
-            critical: true
-            smart-value: {{schema: key-usage, params: [digital_signature, key_cert_sign, crl_sign]}}
-      tsa:
+""" + ROOT + """      tsa:
         issuer: root
         validity: {{valid-from: "2020-01-01T00:00:00+0000", valid-to: "2050-01-01T00:00:00+0000"}}
         extensions:
@@ -192,33 +182,9 @@ pki-architectures:
 
 @pytest.fixture
 def http_tsa(tmp_path):
-    """certomancer's timestamp authority served over HTTP on 127.0.0.1 (werkzeug, in a thread): its URL and
-    its root's PEM file."""
-    import threading
-
-    from asn1crypto import pem
-    from certomancer.integrations.animator import Animator, AnimatorArchStore
-    from certomancer.registry import ArchLabel, CertLabel, CertomancerConfig
-    from cryptography.hazmat.primitives import serialization
-    from cryptography.hazmat.primitives.asymmetric import rsa
-    from werkzeug.serving import make_server
-
-    keys = tmp_path / "keys"
-    keys.mkdir()
-    for name in ("root", "tsa"):
-        (keys / f"{name}.key.pem").write_bytes(rsa.generate_private_key(65537, 2048).private_bytes(
-            serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()))
-    server = make_server("127.0.0.1", 0, lambda environ, respond: app(environ, respond))
-    port = server.server_port
-    config = CertomancerConfig.from_yaml(CERTOMANCER.format(port=port, keys=keys), key_search_dir=str(tmp_path))
-    app = Animator(AnimatorArchStore(config.pki_archs), with_web_ui=False, allow_time_override=False)
-    root = tmp_path / "tsa-root.pem"
-    authority = config.pki_archs[ArchLabel("lab-tsa")]
-    root.write_bytes(pem.armor("CERTIFICATE", authority.get_cert(CertLabel("root")).dump()))
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    yield f"http://127.0.0.1:{port}/lab-tsa/tsa/tsa", root
-    server.shutdown()
+    """certomancer's timestamp authority served over HTTP on 127.0.0.1: its URL and its root's PEM file."""
+    with served(CERTOMANCER, "lab-tsa", ("root", "tsa"), tmp_path / "keys") as pki:
+        yield f"{pki.url}/lab-tsa/tsa/tsa", pki.certificate("root")
 
 
 def test_a_timestamp_authority_over_http_timestamps_the_signature(issued, settings, http_tsa):
