@@ -318,7 +318,9 @@ def _added_after(reader, signed: int) -> str:
             elif acroform is not None and ref == acroform.reference:
                 changed = _changed_keys(before, after, "/Fields") or _appended(before, after, "/Fields", now)
             elif metadata is not None and ref == metadata.reference:
-                changed = ""  # the XMP metadata: pyHanko records the modification date in it
+                # the XMP metadata, written again by pyHanko with a new date: anything else (its title is the
+                # viewer's window title) is a change
+                changed = "" if _xmp_but_dates(before) == _xmp_but_dates(after) is not None else "changed XMP metadata"
             elif isinstance(before, generic.DictionaryObject) and before.get("/Type") == "/Page":
                 changed = _changed_keys(before, after, "/Annots") or _appended(before, after, "/Annots", now)
             else:
@@ -326,6 +328,27 @@ def _added_after(reader, signed: int) -> str:
             if changed:
                 return changed
     return ""
+
+
+_XMP_DATES = {"{http://ns.adobe.com/xap/1.0/}ModifyDate", "{http://ns.adobe.com/xap/1.0/}MetadataDate"}
+
+
+def _xmp_but_dates(stream) -> bytes | None:
+    """An XMP stream's content, canonical, without the dates an update writes (xmp:ModifyDate, MetadataDate);
+    None when it is no stream or not XML."""
+    from lxml import etree
+
+    try:
+        root = etree.fromstring(stream.data, etree.XMLParser(resolve_entities=False, no_network=True,
+                                                             load_dtd=False, huge_tree=False))
+    except Exception:  # noqa: BLE001 - a visitor's file: an unreadable stream compares as unequal
+        return None
+    for element in list(root.iter()):
+        for name in _XMP_DATES & set(element.attrib):
+            del element.attrib[name]
+        if element.tag in _XMP_DATES:
+            element.getparent().remove(element)
+    return etree.tostring(root, method="c14n")
 
 
 def _changed_keys(before, after, allowed: str) -> str:

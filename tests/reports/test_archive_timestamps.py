@@ -186,17 +186,31 @@ def _opens_with_an_action(writer) -> None:
     writer.update_root()
 
 
+def _retitled(writer) -> None:
+    """The XMP metadata's title changed in place (a PDF/A viewer shows it as the window's title), the writer's
+    own update of the metadata turned off, as an outsider's tool would."""
+    writer._update_meta = lambda: None
+    metadata = writer.root.raw_get("/Metadata")
+    stream = metadata.get_object()
+    stream._data = stream.data.replace(b"<dc:title>", b"<dc:title>CFL 153.999 mm ", 1) \
+        if b"<dc:title>" in stream.data else stream.data.replace(b"</rdf:RDF>", b"<!-- retitled --></rdf:RDF>", 1)
+    stream._encoded_data = None
+    writer.mark_update(metadata)
+
+
 @world
 def test_only_validation_data_and_document_timestamps_may_follow_the_signature(issued):
     """The signed revision re-archived as pyHanko archives it: genuine, PAdES-B-LTA. The same with, before
-    the archive, an annotation on page 1, page 1's content rewritten, or an action on opening: each under a
+    the archive, an annotation on page 1, page 1's content rewritten, an action on opening, or the XMP title
+    changed: each under a
     trusted document timestamp over the whole file, and each "added after signing", with what was added."""
     signed = _signed_revision(bytes(issued.pdf))
     control = signing.examine(_archived(signed))
     assert control.genuine_signature and control.level == "B-LTA" and control.problems == [], control.problems
     cases = {_annotated: "an added entry in /Annots that is not a document timestamp",
              _content_replaced: "changed",
-             _opens_with_an_action: "a changed /OpenAction in the document's structure"}
+             _opens_with_an_action: "a changed /OpenAction in the document's structure",
+             _retitled: "changed XMP metadata"}
     for change, said in cases.items():
         found = signing.examine(_archived(signed, change))
         assert not found.intact and not found.genuine_signature and found.archived_at is None, change.__name__
