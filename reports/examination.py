@@ -170,8 +170,9 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
     try:
         ends_at_end = to_the_end(last)
         archive = archives[-1] if archives and to_the_end(archives[-1]) else None
-        if not ends_at_end and archive is not None and archive.signed_revision > last.signed_revision:
-            added = _added_after(reader, last.signed_revision)
+        signed = _revision_ending_at(reader, sum(list(last.byte_range)[2:]))
+        if not ends_at_end and archive is not None and signed is not None and archive.signed_revision > signed:
+            added = _added_after(reader, signed)
             if added:
                 found.problems += [_NOT_WHOLE, f"after the signature the file was given {added}"]
             else:
@@ -290,28 +291,59 @@ def _validation_data(reader):
     return store
 
 
+def _revision_ending_at(reader, end: int) -> int | None:
+    """The revision whose cross-reference section the signature's byte range ends after: the last one that
+    starts before ``end`` (not pyHanko's ``signed_revision``, the last that wrote the signature's object, which
+    an update can declare again). None when there is none."""
+    xrefs = reader.xrefs
+    before = [r for r in range(xrefs.total_revisions) if xrefs.get_startxref_for_revision(r) < end]
+    return max(before) if before else None
+
+
+_TIMESTAMP_WIDGET_KEYS = {"/Type", "/Subtype", "/FT", "/T", "/TU", "/F", "/Rect", "/P", "/V"}
+
+
 def _added_after(reader, signed: int) -> str:
     """What the revisions after the signed one add that is not validation data and a document timestamp (what
-    PAdES-B-LT and B-LTA add), said as a reason; "" when nothing. Linear in the file: no difference analysis."""
-    from pyhanko.pdf_utils import generic
+    PAdES-B-LT and B-LTA add), said as a reason; "" when nothing. Linear in the file: no difference analysis.
+
+    Objects by number: one in use at the signed revision may be written again only as the catalog (gaining
+    /DSS), the form and the pages (their /Fields and /Annots extended), or the XMP metadata (its dates); one
+    new since may be written again only as the /DSS. The trailer keeps its /Root, /Info and /Encrypt. What the
+    form and the pages gained is checked as the file ends: invisible fields of document timestamps only."""
 
     xrefs = reader.xrefs
     if xrefs.hybrid_xrefs_present:
         return "hybrid cross-reference sections"
     then = reader.get_historical_resolver(signed)
+    in_use = {}
+    for revision in range(signed + 1):
+        in_use.update({ref.idnum: ref for ref in xrefs.explicit_refs_in_revision(revision)})
+        for ref in xrefs.refs_freed_in_revision(revision):
+            in_use.pop(ref.idnum, None)
     root = then.trailer_view.raw_get("/Root")
     catalog = then.get_object(root.reference)
     acroform = catalog.raw_get("/AcroForm") if "/AcroForm" in catalog else None
     metadata = catalog.raw_get("/Metadata") if "/Metadata" in catalog else None
+    last = reader.get_historical_resolver(xrefs.total_revisions - 1)
+    dss = last.get_object(root.reference).raw_get("/DSS") if "/DSS" in last.get_object(root.reference) else None
+    written_since = set()
     for revision in range(signed + 1, xrefs.total_revisions):
         now = reader.get_historical_resolver(revision)
-        if now.trailer_view.raw_get("/Root") != root:
-            return "another document catalog"
+        for key in ("/Root", "/Info", "/Encrypt"):
+            if (then.trailer_view.raw_get(key) if key in then.trailer_view else None) != (
+                    now.trailer_view.raw_get(key) if key in now.trailer_view else None):
+                return f"another {key} in the trailer"
         if xrefs.refs_freed_in_revision(revision):
             return "objects deleted"
         for ref in xrefs.explicit_refs_in_revision(revision):
-            if xrefs.get_introducing_revision(ref) > signed:
+            if ref.idnum not in in_use:
+                if ref.idnum in written_since and (dss is None or ref.idnum != dss.reference.idnum):
+                    return f"object {ref.idnum} written again"
+                written_since.add(ref.idnum)
                 continue  # new since the signature: reachable only through what the checks below allow
+            if ref != in_use[ref.idnum]:
+                return f"object {ref.idnum} changed"
             before, after = then.get_object(ref), now.get_object(ref)
             if ref == root.reference:
                 changed = _changed_keys(before, after, "/DSS")
@@ -321,13 +353,27 @@ def _added_after(reader, signed: int) -> str:
                 # the XMP metadata, written again by pyHanko with a new date: anything else (its title is the
                 # viewer's window title) is a change
                 changed = "" if _xmp_but_dates(before) == _xmp_but_dates(after) is not None else "changed XMP metadata"
-            elif isinstance(before, generic.DictionaryObject) and before.get("/Type") == "/Page":
+            elif _is_page(before):
                 changed = _changed_keys(before, after, "/Annots") or _appended(before, after, "/Annots", now)
             else:
                 changed = f"object {ref.idnum} changed"
             if changed:
                 return changed
+    # what the form and each page gained, as the file ends (an object new since the signature may have been
+    # written again in a later revision: only the /DSS is allowed that, but its content is checked here too)
+    grown = [(acroform.reference, "/Fields")] if acroform is not None else []
+    grown += [(ref, "/Annots") for ref in in_use.values() if _is_page(then.get_object(ref))]
+    for ref, key in grown:
+        changed = _appended(then.get_object(ref), last.get_object(ref), key, last)
+        if changed:
+            return changed
     return ""
+
+
+def _is_page(value) -> bool:
+    from pyhanko.pdf_utils import generic
+
+    return isinstance(value, generic.DictionaryObject) and value.get("/Type") == "/Page"
 
 
 _XMP_DATES = {"{http://ns.adobe.com/xap/1.0/}ModifyDate", "{http://ns.adobe.com/xap/1.0/}MetadataDate"}
@@ -363,7 +409,8 @@ def _changed_keys(before, after, allowed: str) -> str:
 
 def _appended(before, after, key: str, now) -> str:
     """Whether ``after``'s array ``key`` is ``before``'s with invisible signature fields of document timestamps
-    appended (what a document timestamp adds to the form and the page), said when not; "" when it is."""
+    appended (what a document timestamp adds to the form and the page: no action, no appearance, no kids, a
+    zero rectangle), said when not; "" when it is."""
     from pyhanko.pdf_utils import generic
 
     old = list(before.get(key, generic.ArrayObject()))
@@ -371,10 +418,11 @@ def _appended(before, after, key: str, now) -> str:
     if new[:len(old)] != old:
         return f"a changed {key} array"
     for added in (item.get_object() if isinstance(item, generic.IndirectObject) else item for item in new[len(old):]):
-        value = added.get("/V")
+        value = added.get("/V") if isinstance(added, generic.DictionaryObject) else None
         value = value.get_object() if isinstance(value, generic.IndirectObject) else value
-        rect = [float(v) for v in added.get("/Rect", [1])]
-        if (added.get("/FT") != "/Sig" or added.get("/Subtype", "/Widget") != "/Widget" or any(rect)
+        rect = [float(v) for v in added.get("/Rect", [1])] if isinstance(added, generic.DictionaryObject) else [1]
+        if (not isinstance(added, generic.DictionaryObject) or set(added) - _TIMESTAMP_WIDGET_KEYS
+                or added.get("/FT") != "/Sig" or added.get("/Subtype", "/Widget") != "/Widget" or any(rect)
                 or not isinstance(value, generic.DictionaryObject) or value.get("/Type") != "/DocTimeStamp"):
             return f"an added entry in {key} that is not a document timestamp"
     return ""
@@ -521,6 +569,10 @@ def _examine_dcc(data: bytes, roots: list[str], found: Examination, timestamp_ro
         verified, found.trusted = _verified_dcc(data, roots, leaf, xades, judged)
     except (InvalidSignature, InvalidInput) as error:
         found.problems.append(f"the DCC was changed after it was signed ({error})")
+        _named(root, found)
+        return
+    except etree.DocumentInvalid as error:  # signxml's schema of XML-DSig: the signature is not one
+        found.problems.append(f"the DCC's signature is not an XML signature as XML-DSig defines it ({error})")
         _named(root, found)
         return
     issuers = [*carried, *(x509.load_pem_x509_certificate(pem.encode()) for pem in roots)]

@@ -154,7 +154,13 @@ def revocation_problems(now: datetime.datetime) -> list[str]:
         signer = credentials()
     except SigningError:  # the key's own problem, said as such (``problems``)
         signer = None
+    issuers = {c.subject: c for c in (signer.chain if signer is not None else ())}
     for crl in found:
+        issuer = issuers.get(crl.issuer)
+        if issuer is not None and not crl.is_signature_valid(issuer.public_key()):
+            said.append(f"the CRL of {crl.issuer.rfc4514_string()} in SIGNING_CRL_FILE is not signed by its "
+                        f"issuer's key")
+            continue
         entry = crl.get_revoked_certificate_by_serial_number(signer.certificate.serial_number) \
             if signer is not None and crl.issuer == signer.certificate.issuer else None
         if entry is not None:

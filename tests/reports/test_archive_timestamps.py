@@ -220,6 +220,35 @@ def test_only_validation_data_and_document_timestamps_may_follow_the_signature(i
 
 
 @world
+@pytest.mark.parametrize("attack, said", [
+    ("redeclared_signature", "a changed /Contents, /Resources"),  # page 1 painted over, the signature re-declared
+    ("hijack_timestamp_widget", "written again"),  # the issued timestamp's widget made a visible annotation
+    ("javascript_on_timestamp_widget", "that is not a document timestamp"),
+    ("content_under_new_generation", "changed"),
+    ("xmp_rewritten", "changed XMP metadata"),
+    ("info_dictionary", "another /Info in the trailer"),
+    ("freed_with_generation_zero", ""),
+])
+def test_what_an_outsider_added_under_a_trusted_document_timestamp_is_added_after_signing(issued, client, attack,
+                                                                                          said, tmp_path):
+    """The outside tester's files (tests/reports/outsider_pdfs.py), each ending in a trusted document timestamp
+    of the laboratory's own authority: none reads intact, on the verify page or for ``verify_certificate``."""
+    import html
+
+    from tests.reports import outsider_pdfs
+
+    data = getattr(outsider_pdfs, attack)(bytes(issued.pdf), signing.timestamper())
+    found = signing.examine(data)
+    assert not found.intact and not found.genuine_signature and found.archived_at is None, (attack, found.problems)
+    assert any(said in problem for problem in found.problems), (attack, found.problems)
+    page = html.unescape(" ".join(client.post(reverse("reports:verify", args=[issued.number]),
+                                              {"pdf": SimpleUploadedFile("c.pdf", data)}).content.decode().split()))
+    assert "Not genuine" in page and "Signature: intact" not in page and "Document timestamp:" not in page
+    code, printed = _verify_command(data, tmp_path)
+    assert code == 1 and "NOT GENUINE" in printed and "Signature: intact" not in printed
+
+
+@world
 def test_a_document_timestamp_that_does_not_reach_the_end_or_is_broken_vouches_for_nothing(issued):
     """Bytes appended after the document timestamp: not covered. A byte changed inside the document
     timestamp's token: it is not intact, and the signature is not called covered."""
@@ -448,3 +477,15 @@ def test_what_the_xades_properties_may_not_hold(issued):
     unread = signing.examine(changed(garbage_token))
     assert unread.intact and unread.timestamped_at is None and unread.level == "B-B"
     assert "the DCC's signature timestamp cannot be read (ValueError)" in unread.problems
+
+
+@world
+def test_a_dcc_signature_outside_xml_dsig_is_a_verdict_not_an_unfinished_check(issued):
+    """An attribute XML-DSig does not allow on ds:Signature (signxml's schema refuses it): not genuine, said as
+    such, never "could not be checked" (the outside tester's case)."""
+    root = _tree(bytes(issued.dcc))
+    root.find(f"{DS}Signature").set("note", "x")
+    found = signing.examine(_bytes(root))
+    assert not found.unchecked and not found.intact and not found.genuine_signature
+    assert any(p.startswith("the DCC's signature is not an XML signature as XML-DSig defines it")
+               for p in found.problems)

@@ -3,6 +3,7 @@ day, the issue page issues nothing, and the signing itself refuses; a CRL that c
 Apart from tests/reports/test_archive_timestamps.py, whose tests share one issued certificate."""
 
 import datetime
+import shutil
 
 import pytest
 from django.urls import reverse
@@ -47,3 +48,21 @@ def test_a_revoked_signer_cannot_issue_and_a_stale_crl_blocks_the_issue(calibrat
     assert item.blocking and "not a CRL in PEM or DER" in item.reason
     settings.SIGNATURE_LEVEL = "B-T"  # no revocation data asked for: the CRL is not read at the issue
     assert "revocation_unusable" not in {i.key for i in readiness(calibration).items}
+
+
+def test_a_crl_in_the_cas_name_signed_by_another_key_blocks(calibration, settings, tmp_path):
+    """A CRL that names the demo CA as its issuer but is signed by another key: readiness says so, blocking."""
+    from pathlib import Path
+
+    from cryptography.hazmat.primitives import serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+
+    folder = tmp_path / "forger"
+    folder.mkdir()
+    shutil.copy(Path(settings.SIGNING_CHAIN_FILE), folder / demo_keys.FILES["chain"])
+    (folder / demo_keys.FILES["ca_key"]).write_bytes(ec.generate_private_key(ec.SECP256R1()).private_bytes(
+        serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()))
+    settings.SIGNING_CRL_FILE = str(demo_keys.write_demo_crl(folder))
+    item = {i.key: i for i in readiness(calibration).items}["revocation_unusable"]
+    assert item.blocking and "is not signed by its issuer's key" in item.reason
+
