@@ -172,7 +172,7 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
         archive = archives[-1] if archives and to_the_end(archives[-1]) else None
         signed = _revision_ending_at(reader, sum(list(last.byte_range)[2:]))
         if not ends_at_end and archive is not None and signed is not None and archive.signed_revision > signed:
-            added = _added_after(reader, signed)
+            added = _added_after(reader, signed) or _not_strict_after(data, signed)
             if added:
                 found.problems += [_NOT_WHOLE, f"after the signature the file was given {added}"]
             else:
@@ -301,6 +301,25 @@ def _revision_ending_at(reader, end: int) -> int | None:
 
 
 _TIMESTAMP_WIDGET_KEYS = {"/Type", "/Subtype", "/FT", "/T", "/TU", "/F", "/Rect", "/P", "/V"}
+_DOCUMENT_TIMESTAMP_KEYS = {"/Type", "/Filter", "/SubFilter", "/Contents", "/ByteRange"}
+
+
+def _not_strict_after(data: bytes, signed: int) -> str:
+    """What a strict reading refuses in the objects written after the signed revision, said; "" when nothing.
+    A key given twice in a dictionary is read as its first value here and as its last by most viewers: the
+    checks would see the signed page while a viewer shows another."""
+    from pyhanko.pdf_utils.misc import PdfError
+    from pyhanko.pdf_utils.reader import PdfFileReader
+
+    try:
+        strict = PdfFileReader(io.BytesIO(data), strict=True)
+        for revision in range(signed + 1, strict.xrefs.total_revisions):
+            resolver = strict.get_historical_resolver(revision)
+            for ref in strict.xrefs.explicit_refs_in_revision(revision):
+                resolver.get_object(ref)
+    except (PdfError, ValueError, KeyError, TypeError, IndexError, RecursionError) as error:
+        return f"what a strict reading refuses ({error})"
+    return ""
 
 
 def _added_after(reader, signed: int) -> str:
@@ -423,7 +442,8 @@ def _appended(before, after, key: str, now) -> str:
         rect = [float(v) for v in added.get("/Rect", [1])] if isinstance(added, generic.DictionaryObject) else [1]
         if (not isinstance(added, generic.DictionaryObject) or set(added) - _TIMESTAMP_WIDGET_KEYS
                 or added.get("/FT") != "/Sig" or added.get("/Subtype", "/Widget") != "/Widget" or any(rect)
-                or not isinstance(value, generic.DictionaryObject) or value.get("/Type") != "/DocTimeStamp"):
+                or not isinstance(value, generic.DictionaryObject) or value.get("/Type") != "/DocTimeStamp"
+                or set(value) - _DOCUMENT_TIMESTAMP_KEYS):
             return f"an added entry in {key} that is not a document timestamp"
     return ""
 

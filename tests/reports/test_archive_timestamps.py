@@ -249,6 +249,32 @@ def test_what_an_outsider_added_under_a_trusted_document_timestamp_is_added_afte
 
 
 @world
+@pytest.mark.parametrize("attack", ["catalog_duplicate_pages_one_revision", "page_overlay_one_revision",
+                                    "page_duplicate_contents", "widget_duplicate_subtype",
+                                    "timestamp_with_signature_panel_text"])
+def test_keys_given_twice_or_signature_panel_text_after_the_signature_are_added_after_signing(issued, attack):
+    """The second outside tester's files (tests/reports/outsider_pdfs_2.py): a catalog, a page or a widget
+    written again with a key twice (pyHanko reads the first value, poppler the last: a replaced document, an
+    overlay, a visible box), and a document timestamp whose /V names a signer and a reason; each under a trusted
+    document timestamp, none intact."""
+    from tests.reports import outsider_pdfs_2
+
+    found = signing.examine(getattr(outsider_pdfs_2, attack)(bytes(issued.pdf), signing.timestamper()))
+    assert not found.intact and not found.genuine_signature and NOT_WHOLE in found.problems, (attack, found.problems)
+
+
+@world
+@pytest.mark.parametrize("renewal", ["legit_renewal", "legit_renewal_in_one"])
+def test_an_archival_renewal_by_pyhanko_still_reads_intact(issued, renewal):
+    """Revocation data added and a second document timestamp over the whole file (pyHanko), as an archival
+    renewal does before the first authority's certificate expires: still intact, trusted, PAdES-B-LTA."""
+    from tests.reports import outsider_pdfs_2
+
+    found = signing.examine(getattr(outsider_pdfs_2, renewal)(bytes(issued.pdf), signing.timestamper()))
+    assert found.genuine_signature and found.level == "B-LTA" and found.problems == [], (renewal, found.problems)
+
+
+@world
 def test_a_document_timestamp_that_does_not_reach_the_end_or_is_broken_vouches_for_nothing(issued):
     """Bytes appended after the document timestamp: not covered. A byte changed inside the document
     timestamp's token: it is not intact, and the signature is not called covered."""
