@@ -381,12 +381,30 @@ def _added_after(reader, signed: int) -> str:
     # what the form and each page gained, as the file ends (an object new since the signature may have been
     # written again in a later revision: only the /DSS is allowed that, but its content is checked here too)
     grown = [(acroform.reference, "/Fields")] if acroform is not None else []
-    grown += [(ref, "/Annots") for ref in in_use.values() if _is_page(then.get_object(ref))]
+    grown += [(ref, "/Annots") for ref in _page_refs(then, catalog)]
     for ref, key in grown:
         changed = _appended(then.get_object(ref), last.get_object(ref), key, last)
         if changed:
             return changed
     return ""
+
+
+def _page_refs(resolver, catalog) -> list:
+    """The references of the pages in the page tree, as ``resolver``'s revision has it (each node once)."""
+    from pyhanko.pdf_utils import generic
+
+    found, seen, nodes = [], set(), [catalog.raw_get("/Pages")]
+    while nodes:
+        node = nodes.pop()
+        if not isinstance(node, generic.IndirectObject) or node.reference in seen:
+            continue
+        seen.add(node.reference)
+        value = resolver.get_object(node.reference)
+        if _is_page(value):
+            found.append(node.reference)
+        elif isinstance(value, generic.DictionaryObject) and "/Kids" in value:
+            nodes += list(value.raw_get("/Kids")) if isinstance(value.raw_get("/Kids"), generic.ArrayObject) else []
+    return found
 
 
 def _is_page(value) -> bool:
