@@ -424,8 +424,9 @@ def test_the_uuid_is_kept_with_the_revision_named_on_page_1_and_the_number_read_
 
     root = ET.fromstring(bytes(issued.dcc))
     assert root.find(".//dcc:uniqueIdentifier", NS).text == issued.dcc_uuid.urn
-    first = " ".join(pdf_pages_text(bytes(issued.pdf), tmp_path)[0].split())
-    assert f"its unique identifier {issued.dcc_uuid.urn}" in re.sub(r"(?<=[0-9a-f-]) (?=[0-9a-f-])", "", first)
+    # without its white space: the line may wrap anywhere in the identifier, after "urn:uuid:" too
+    first = "".join(pdf_pages_text(bytes(issued.pdf), tmp_path)[0].split())
+    assert f"itsuniqueidentifier{issued.dcc_uuid.urn}" in first
     found = signing.examine(bytes(issued.dcc))
     assert (found.number, found.revision) == (issued.number, 0) and found.genuine_signature
 
