@@ -64,8 +64,16 @@ def test_the_confined_child_stops_at_its_limits_and_answers_only_its_result():
         "length": 20, "arguments": {"key": "v"}}
 
 
-def test_uploads_to_check_have_their_own_limit_apart_from_page_views(client, issued, settings):
+def test_uploads_to_check_have_their_own_limit_apart_from_page_views(client, issued, settings, monkeypatch):
+    import datetime
+    import types
+
+    from accounts import throttling
+
     settings.VERIFY_UPLOADS_PER_MINUTE = 2
+    # the middle of one minute's window, whatever the clock says (three posts could otherwise straddle two)
+    middle = datetime.datetime.now(datetime.UTC).replace(second=30, microsecond=0)
+    monkeypatch.setattr(throttling, "timezone", types.SimpleNamespace(now=lambda: middle))
     url = reverse("reports:verify", args=[issued.number])
     statuses = [client.post(url, {"pdf": SimpleUploadedFile("x.txt", b"nothing")}).status_code for _ in range(3)]
     assert statuses == [200, 200, 429]
