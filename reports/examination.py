@@ -367,13 +367,13 @@ def _added_after(reader, signed: int) -> str:
             if ref == root.reference:
                 changed = _changed_keys(before, after, "/DSS")
             elif acroform is not None and ref == acroform.reference:
-                changed = _changed_keys(before, after, "/Fields") or _appended(before, after, "/Fields", now)
+                changed = _changed_keys(before, after, "/Fields") or _appended(before, after, "/Fields")
             elif metadata is not None and ref == metadata.reference:
                 # the XMP metadata, written again by pyHanko with a new date: anything else (its title is the
                 # viewer's window title) is a change
                 changed = "" if _xmp_but_dates(before) == _xmp_but_dates(after) is not None else "changed XMP metadata"
             elif _is_page(before):
-                changed = _changed_keys(before, after, "/Annots") or _appended(before, after, "/Annots", now)
+                changed = _changed_keys(before, after, "/Annots") or _appended(before, after, "/Annots")
             else:
                 changed = f"object {ref.idnum} changed"
             if changed:
@@ -383,7 +383,7 @@ def _added_after(reader, signed: int) -> str:
     grown = [(acroform.reference, "/Fields")] if acroform is not None else []
     grown += [(ref, "/Annots") for ref in _page_refs(then, catalog)]
     for ref, key in grown:
-        changed = _appended(then.get_object(ref), last.get_object(ref), key, last)
+        changed = _appended(then.get_object(ref), last.get_object(ref), key)
         if changed:
             return changed
     return ""
@@ -444,7 +444,7 @@ def _changed_keys(before, after, allowed: str) -> str:
     return f"a changed {', '.join(sorted(keys))} in the document's structure" if keys else ""
 
 
-def _appended(before, after, key: str, now) -> str:
+def _appended(before, after, key: str) -> str:
     """Whether ``after``'s array ``key`` is ``before``'s with invisible signature fields of document timestamps
     appended (what a document timestamp adds to the form and the page: no action, no appearance, no kids, a
     zero rectangle), said when not; "" when it is."""
@@ -634,6 +634,15 @@ def _examine_dcc(data: bytes, roots: list[str], found: Examination, timestamp_ro
     _named(verified.signed_xml, found)  # what was signed names the revision, not what surrounds it
 
 
+def revoked_by(crl, certificate, issuers):
+    """The entry of ``crl`` (cryptography's) for ``certificate`` when the CRL is its issuer's, signed by the key
+    of that issuer (one of ``issuers``); None otherwise. Shared with readiness (reports/signing_keys.py)."""
+    if crl.issuer != certificate.issuer or not any(
+            c.subject == crl.issuer and crl.is_signature_valid(c.public_key()) for c in issuers):
+        return None
+    return crl.get_revoked_certificate_by_serial_number(certificate.serial_number)
+
+
 def _revocation(leaf, issuers: list, crls: list[bytes], judged: datetime.datetime) -> str:
     """Why the DCC's signer is revoked at ``judged`` by one of the laboratory's CRLs (signed by its issuer, one of
     ``issuers``), said; "" when none lists it."""
@@ -641,13 +650,9 @@ def _revocation(leaf, issuers: list, crls: list[bytes], judged: datetime.datetim
 
     for data in crls:
         try:
-            listed = x509.load_der_x509_crl(data)
-            signed = any(c.subject == listed.issuer and listed.is_signature_valid(c.public_key()) for c in issuers)
+            entry = revoked_by(x509.load_der_x509_crl(data), leaf, issuers)
         except (ValueError, TypeError):
             continue
-        if listed.issuer != leaf.issuer or not signed:
-            continue
-        entry = listed.get_revoked_certificate_by_serial_number(leaf.serial_number)
         if entry is not None and entry.revocation_date_utc < judged:
             return (f"the signer's certificate was revoked on {entry.revocation_date_utc:%Y-%m-%d %H:%M} UTC, before "
                     f"the moment the signature is judged at ({judged:%Y-%m-%d %H:%M} UTC)")

@@ -121,6 +121,11 @@ def _http_timestamper(url: str, seconds: float):
     return Bounded(url, timeout=seconds)
 
 
+def _authority() -> str:
+    """The timestamp authority as a message names it: its URL, or the setting of the key in the process."""
+    return settings.TSA_URL.strip() or "TSA_KEY_FILE"
+
+
 def timestamper():
     """pyHanko's client of the configured timestamp authority (``signing_keys.timestamps``), or None."""
     source = signing_keys.timestamps()
@@ -193,7 +198,7 @@ def _timestamp_signature(root, stamper) -> None:
 
     signature = root.find(f"{DS}Signature")
     value = etree.tostring(signature.find(f"{DS}SignatureValue"), method="c14n", exclusive=True)
-    authority = settings.TSA_URL.strip() or "TSA_KEY_FILE"
+    authority = _authority()
     try:
         token = outside_any_loop(asyncio.run, stamper.async_timestamp(hashlib.sha256(value).digest(), "sha256"))
     except (TimestampRequestError, ValueError) as error:
@@ -262,7 +267,7 @@ def attach_and_sign(pdf: bytes, dcc: bytes, *, number: str, revision: int, issue
     # in the file's hexadecimal digits: two per byte of DER
     reserved = 2 * (SIGNATURE_SLACK_BYTES + sum(len(_der(c)) for c in (found.certificate, *found.chain))
                     + (TIMESTAMP_SLACK_BYTES if stamper is not None else 0))
-    authority = settings.TSA_URL.strip() or "TSA_KEY_FILE"
+    authority = _authority()
     try:
         outside_any_loop(signers.sign_pdf, writer, metadata, signer=_pdf_signer(found), output=out,
                          bytes_reserved=reserved, timestamper=stamper)

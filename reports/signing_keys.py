@@ -143,6 +143,8 @@ def revocation_problems(now: datetime.datetime) -> list[str]:
     """Why the CRLs of SIGNING_CRL_FILE cannot vouch for a signature made now: unreadable, or not current."""
     from cryptography import x509
 
+    from reports.examination import revoked_by
+
     try:
         found = [x509.load_der_x509_crl(data) for data in revocation_lists()]
     except SigningError as error:
@@ -161,8 +163,7 @@ def revocation_problems(now: datetime.datetime) -> list[str]:
             said.append(f"the CRL of {crl.issuer.rfc4514_string()} in SIGNING_CRL_FILE is not signed by its "
                         f"issuer's key")
             continue
-        entry = crl.get_revoked_certificate_by_serial_number(signer.certificate.serial_number) \
-            if signer is not None and crl.issuer == signer.certificate.issuer else None
+        entry = revoked_by(crl, signer.certificate, signer.chain) if signer is not None else None
         if entry is not None:
             said.append(f"the signer's certificate {signer.subject} is revoked since "
                         f"{entry.revocation_date_utc:%Y-%m-%d %H:%M} UTC (SIGNING_CRL_FILE)")
