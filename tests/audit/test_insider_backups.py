@@ -2,9 +2,6 @@
 audit chain, and a manifest edited or signed with another key is refused (issue 12, item 5). Apart from
 tests/audit/test_insider.py because a backup commits (these tests are transactional)."""
 
-import io
-import json
-import tarfile
 from io import StringIO
 
 import pytest
@@ -13,6 +10,7 @@ from django.core.management import call_command
 from audit import backup
 from audit import log as audit
 from audit.models import AuditChain, AuditEvent
+from tests.audit.archives import with_manifest_edited
 from tests.audit.test_insider import run_verify, truncate_from
 
 pytestmark = pytest.mark.usefixtures("table_owner")  # tests/audit/conftest.py
@@ -50,16 +48,9 @@ def test_a_truncated_log_is_caught_by_a_backups_anchor(issued, tmp_path):
 def test_a_manifest_edited_and_re_hashed_is_refused_by_restore(issued, tmp_path):
     archive = tmp_path / "lab.tar.gz"
     backup.create_backup(archive)
-    edited = tmp_path / "edited.tar.gz"
-    with tarfile.open(archive) as source, tarfile.open(edited, "w:gz") as target:
-        for member in source.getmembers():
-            content = source.extractfile(member).read()
-            if member.name == "manifest.json":
-                manifest = json.loads(content)
-                manifest["created_at"] = "2020-01-01T00:00:00+00:00"  # the sha256s stay consistent
-                content = json.dumps(manifest).encode()
-            member.size = len(content)
-            target.addfile(member, io.BytesIO(content))
+    # the sha256s stay consistent
+    edited = with_manifest_edited(archive, tmp_path / "edited.tar.gz",
+                                  lambda manifest: manifest.update(created_at="2020-01-01T00:00:00+00:00"))
     with pytest.raises(backup.BackupError, match="does not match its signature"):
         backup.restore_backup(edited)
 

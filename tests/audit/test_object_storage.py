@@ -228,30 +228,20 @@ def test_a_row_edited_to_name_another_object_by_dots_is_a_damaged_file_never_ser
 def test_restore_refuses_a_signed_manifest_naming_a_file_outside_the_storage(bucket, issued, tmp_path,
                                                                             transactional_db):
     """Even one signed with the lab's own key (an operator's mistake, a bug): nothing is written."""
-    import io
-    import tarfile
-
     from django.core.management.base import CommandError
 
     from audit import backup
+    from tests.audit.archives import with_manifest_edited
 
     archive = tmp_path / "lab.tar.gz"
     backup.create_backup(archive)
     planted = "rtables/ab/../../backups/lab-planted.tar.gz"
-    edited = tmp_path / "edited.tar.gz"
-    with tarfile.open(archive) as source, tarfile.open(edited, "w:gz") as target:
-        for member in source.getmembers():
-            content = source.extractfile(member).read()
-            if member.name == "manifest.json":
-                manifest = json.loads(content)
-                manifest["files"][planted] = hashlib.sha256(b"planted").hexdigest()
-                manifest["signature"] = backup._manifest_signature(manifest)
-                content = json.dumps(manifest).encode()
-            member.size = len(content)
-            target.addfile(member, io.BytesIO(content))
-        info = tarfile.TarInfo(f"files/{planted}")
-        info.size = len(b"planted")
-        target.addfile(info, io.BytesIO(b"planted"))
+
+    def plant(manifest):
+        manifest["files"][planted] = hashlib.sha256(b"planted").hexdigest()
+        manifest["signature"] = backup._manifest_signature(manifest)
+
+    edited = with_manifest_edited(archive, tmp_path / "edited.tar.gz", plant, {f"files/{planted}": b"planted"})
     before = bucket.keys()
     with pytest.raises(CommandError, match="names a file outside the file storage: 'rtables/ab/../../backups/"):
         call_command("restore", str(edited), "--older")
