@@ -3,17 +3,19 @@
 No Django and no database here: ``examine_file`` runs in a confined child process (common/confined.py,
 called by ``reports.signing.examine``), since what it reads is a visitor's upload.
 
-- A PDF: its last signature must cover the entire file. That is read from its /ByteRange against the
-  file's length before anything else, and pyHanko validates the signature without its difference
-  analysis, which a file can make cost 2^N (issue #29): an incremental update after the signature is
-  already "changed after signing", whatever it changed. A signature with an RFC 3161 timestamp that is
-  intact and chains to the timestamp roots (PAdES-B-T) is judged at the time the timestamp proves: signed
-  before its signer's certificate expired, it stays trusted after. Without one, it is judged at the
-  moment of checking (``at``, else now).
-- A DCC: exactly one XML signature, the last child of the root, holding SignedInfo, SignatureValue and
-  KeyInfo and nothing else, over the whole document; no comments, processing instructions, DTD or entity
-  anywhere. Canonicalisation drops comments and the enveloped transform drops the signature element, so
-  text there would read as signed while it is not.
+- A PDF: its last regular signature (the laboratory's) must cover the entire file, or be followed only by
+  validation data (a /DSS) and document timestamps, the last of which covers the entire file (PAdES-B-LTA).
+  That is read from the /ByteRange against the file's length, and what follows the signature is checked
+  object by object (``_added_after``, ``_not_strict_after``): pyHanko's difference analysis, which a file
+  can make cost 2^N (issue #29), is never run. A signature with an RFC 3161 timestamp that is intact and
+  chains to the timestamp roots is judged at the time the timestamp proves, with the file's revocation data
+  and the laboratory's CRLs: signed before its signer's certificate expired or was revoked, it stays
+  trusted after. Without one, it is judged at the moment of checking (``at``, else now).
+- A DCC: exactly one XML signature, the last child of the root, holding SignedInfo, SignatureValue, KeyInfo
+  and, for XAdES, one ds:Object of its properties (signed, and a signature timestamp), over the whole
+  document; no comments, processing instructions, DTD or entity anywhere. Canonicalisation drops comments
+  and the enveloped transform drops the signature element, so text there would read as signed while it is
+  not.
 """
 
 import base64
@@ -329,7 +331,8 @@ def _added_after(reader, signed: int) -> str:
     Objects by number: one in use at the signed revision may be written again only as the catalog (gaining
     /DSS), the form and the pages (their /Fields and /Annots extended), or the XMP metadata (its dates); one
     new since may be written again only as the /DSS. The trailer keeps its /Root, /Info and /Encrypt. What the
-    form and the pages gained is checked as the file ends: invisible fields of document timestamps only."""
+    form and the pages gained must be invisible fields of document timestamps, read as the file ends (an entry's
+    reference resolves to its object's last definition, whichever revision added the entry)."""
 
     xrefs = reader.xrefs
     if xrefs.hybrid_xrefs_present:
@@ -344,8 +347,8 @@ def _added_after(reader, signed: int) -> str:
     catalog = then.get_object(root.reference)
     acroform = catalog.raw_get("/AcroForm") if "/AcroForm" in catalog else None
     metadata = catalog.raw_get("/Metadata") if "/Metadata" in catalog else None
-    last = reader.get_historical_resolver(xrefs.total_revisions - 1)
-    dss = last.get_object(root.reference).raw_get("/DSS") if "/DSS" in last.get_object(root.reference) else None
+    ending = reader.get_historical_resolver(xrefs.total_revisions - 1).get_object(root.reference)
+    dss = ending.raw_get("/DSS") if "/DSS" in ending else None
     written_since = set()
     for revision in range(signed + 1, xrefs.total_revisions):
         now = reader.get_historical_resolver(revision)
@@ -378,33 +381,7 @@ def _added_after(reader, signed: int) -> str:
                 changed = f"object {ref.idnum} changed"
             if changed:
                 return changed
-    # what the form and each page gained, as the file ends (an object new since the signature may have been
-    # written again in a later revision: only the /DSS is allowed that, but its content is checked here too)
-    grown = [(acroform.reference, "/Fields")] if acroform is not None else []
-    grown += [(ref, "/Annots") for ref in _page_refs(then, catalog)]
-    for ref, key in grown:
-        changed = _appended(then.get_object(ref), last.get_object(ref), key)
-        if changed:
-            return changed
     return ""
-
-
-def _page_refs(resolver, catalog) -> list:
-    """The references of the pages in the page tree, as ``resolver``'s revision has it (each node once)."""
-    from pyhanko.pdf_utils import generic
-
-    found, seen, nodes = [], set(), [catalog.raw_get("/Pages")]
-    while nodes:
-        node = nodes.pop()
-        if not isinstance(node, generic.IndirectObject) or node.reference in seen:
-            continue
-        seen.add(node.reference)
-        value = resolver.get_object(node.reference)
-        if _is_page(value):
-            found.append(node.reference)
-        elif isinstance(value, generic.DictionaryObject) and "/Kids" in value:
-            nodes += list(value.raw_get("/Kids")) if isinstance(value.raw_get("/Kids"), generic.ArrayObject) else []
-    return found
 
 
 def _is_page(value) -> bool:
