@@ -317,12 +317,22 @@ def certificate_amend(*, certificate: Certificate, user, password: str, reason: 
     return amendment
 
 
+# letters and digits a reader cannot confuse (no 0/O, 1/l/I) and no "-" or "_": a link printed with its key may
+# end a line, where a reader or a text extractor takes a "-" for a hyphenation and drops it
+KEY_ALPHABET = "23456789ABCDEFGHJKLMNPQRSTUVWXYZabcdefghijkmnopqrstuvwxyz"
+
+
+def verification_key() -> str:
+    """A certificate's verification key: 20 characters of 57, 116 bits."""
+    return "".join(secrets.choice(KEY_ALPHABET) for _ in range(20))
+
+
 def _store(*, calibration, number, revision, user, issued_at, amends=None, reason="") -> Certificate:
     summary = calibration_summary(calibration)
     profile = getattr(user, "staff_profile", None)  # their title, else the role they sign in
     role = profile.title if profile is not None and profile.title.strip() else SIGNATORY
     evaluation = _certified(calibration)
-    key = secrets.token_urlsafe(12)
+    key = verification_key()
     certificate = Certificate(
         number=number, revision=revision, calibration=calibration, amends=amends, reason=reason,
         issued_at=issued_at, signatory=user, signatory_role=role, certified=evaluation,

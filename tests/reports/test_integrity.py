@@ -1,5 +1,7 @@
 """What an issued certificate states cannot drift: snapshot, freeze, stated configuration (issue 12, 1-3)."""
 
+import string
+
 import pytest
 from django.contrib.auth.models import User
 from django.db import IntegrityError, transaction
@@ -176,6 +178,18 @@ def test_verification_shows_details_only_with_the_printed_key(client, issued, tm
     path.write_bytes(bytes(issued.pdf))
     text = subprocess.run(["pdftotext", str(path), "-"], capture_output=True, text=True, check=True).stdout
     assert f"?key={issued.verification_key}" in "".join(text.split())  # the printed link carries it
+
+
+def test_a_verification_key_survives_being_printed_at_the_end_of_a_line():
+    """A key ending in "-" printed at a line's end read back without it (pdftotext takes it for a hyphenation,
+    as a reader may): keys are letters and digits only, none a reader can take for another."""
+    from reports.services import verification_key
+
+    keys = {verification_key() for _ in range(2000)}
+    assert len(keys) == 2000 and {len(k) for k in keys} == {20}
+    characters = set("".join(keys))
+    assert characters <= set(string.ascii_letters + string.digits) - set("0O1lI")
+    assert len(characters) == 57  # all of the alphabet is used: 20 characters of 57 are 116 bits
 
 
 def test_no_event_for_a_number_that_does_not_exist_and_a_rate_limit(client, issued, settings):
