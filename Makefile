@@ -16,6 +16,8 @@ unexport PYTHONDONTWRITEBYTECODE
 # drives it; it never downloads a browser of its own), poppler-utils for
 # reading PDFs (pdftotext, pdftoppm), HarfBuzz subsetting for WeasyPrint.
 APT_PACKAGES := chromium poppler-utils libharfbuzz-subset0 curl
+# another apt (a second checkout setting up, the system's own updates) holds dpkg's lock: wait for it
+APT_WAIT := -o DPkg::Lock::Timeout=600
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 $(VENV)/.installed: requirements.txt
@@ -53,7 +55,7 @@ system-deps:
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
 	  echo "Installing Debian packages:$$missing"; \
-	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing >/dev/null; \
+	  $(SUDO) apt-get $(APT_WAIT) update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get $(APT_WAIT) install -y -qq $$missing >/dev/null; \
 	fi
 
 # The production configuration: gunicorn on $(BIND) with $(WEB_CONCURRENCY) workers,

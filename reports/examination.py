@@ -6,14 +6,16 @@ called by ``reports.signing.examine``), since what it reads is a visitor's uploa
 - A PDF: its last regular signature (the laboratory's) must cover the entire file, or be followed only by
   validation data (a /DSS) and document timestamps, the last of which covers the entire file (PAdES-B-LTA).
   That is read from the /ByteRange against the file's length, and what follows the signature is checked
-  object by object (``_added_after``, ``_not_strict_after``): pyHanko's difference analysis, which a file
-  can make cost 2^N (issue #29), is never run. A signature with an RFC 3161 timestamp that is intact and
+  object by object (``_added_after``) and byte by byte (``_tail_layout``: laid out as pyHanko writes an update,
+  since other readers take any other layout otherwise): pyHanko's difference analysis, which a file can make
+  cost 2^N (issue #29), is never run. A signature with an RFC 3161 timestamp that is intact and
   chains to the timestamp roots is judged at the time the timestamp proves, with the file's revocation data
   and the laboratory's CRLs: signed before its signer's certificate expired or was revoked, it stays
   trusted after. Without one, it is judged at the moment of checking (``at``, else now).
 - A DCC: exactly one XML signature, the last child of the root, holding SignedInfo, SignatureValue, KeyInfo
   and, for XAdES, one ds:Object of its properties (signed, and a signature timestamp), over the whole
-  document; no comments, processing instructions, DTD or entity anywhere. Canonicalisation drops comments
+  document; no comments, processing instructions, DTD or entity anywhere; on what no digest covers, no
+  attribute or namespace beyond signxml's, and base64 text that is base64 only. Canonicalisation drops comments
   and the enveloped transform drops the signature element, so text there would read as signed while it is
   not.
 """
@@ -27,6 +29,7 @@ import os
 import re
 import tempfile
 import warnings
+import zlib
 from dataclasses import dataclass, field
 
 warnings.filterwarnings("ignore", message="DSA is deprecated", module="pyhanko")
@@ -144,8 +147,9 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
         reader = PdfFileReader(io.BytesIO(data), strict=False)
         signatures, archives = reader.embedded_regular_signatures, reader.embedded_timestamp_signatures
         store = _validation_data(reader)
-    except (PdfError, ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError) as error:
-        found.problems.append(f"the PDF cannot be read ({error})")
+    except (PdfError, ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError,
+            AssertionError) as error:  # pyHanko asserts some of a cross-reference section's rules
+        found.problems.append(f"the PDF cannot be read ({error or 'a cross-reference section out of order'})")
         return
     if not signatures:
         found.problems.append("the PDF carries no digital signature")
@@ -174,7 +178,7 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
         archive = archives[-1] if archives and to_the_end(archives[-1]) else None
         signed = _revision_ending_at(reader, sum(list(last.byte_range)[2:]))
         if not ends_at_end and archive is not None and signed is not None and archive.signed_revision > signed:
-            added = _added_after(reader, signed) or _not_strict_after(data, signed)
+            added = _added_after(reader, signed) or _tail_layout(data, sum(list(last.byte_range)[2:]), reader, signed)
             if added:
                 found.problems += [_NOT_WHOLE, f"after the signature the file was given {added}"]
             else:
@@ -306,22 +310,192 @@ _TIMESTAMP_WIDGET_KEYS = {"/Type", "/Subtype", "/FT", "/T", "/TU", "/F", "/Rect"
 _DOCUMENT_TIMESTAMP_KEYS = {"/Type", "/Filter", "/SubFilter", "/Contents", "/ByteRange"}
 
 
-def _not_strict_after(data: bytes, signed: int) -> str:
-    """What a strict reading refuses in the objects written after the signed revision, said; "" when nothing.
-    A key given twice in a dictionary is read as its first value here and as its last by most viewers: the
-    checks would see the signed page while a viewer shows another."""
+_WHITE = b"\0\t\n\f\r "
+_OBJECT_START = re.compile(rb"(\d{1,10})[\0\t\n\f\r ]+(\d{1,5})[\0\t\n\f\r ]+obj(?=[\0\t\n\f\r <\[(/%])")
+_REVISION_END = re.compile(rb"startxref(?:\r\n|\r|\n)(\d{1,10})(?:\r\n|\r|\n)%%EOF(?:\r\n|\r|\n)?")
+_XREF_KEYS = {"/Type", "/W", "/Size", "/Root", "/ID", "/Prev", "/Index", "/Length", "/Filter", "/Info"}
+
+
+class _StrictReading:
+    """The handler pyHanko's object parser asks while it reads one object of the file: strict (a key given
+    twice is an error), and it resolves nothing (a stream's /Length by reference is refused before)."""
+    strict = True
+
+    def get_object(self, ref):
+        from pyhanko.pdf_utils.misc import PdfReadError
+
+        raise PdfReadError(f"a stream's /Length given by reference ({ref})")
+
+
+def _tail_layout(data: bytes, start: int, reader, signed: int) -> str:
+    """``_updates_as_written``, an object that cannot be read strictly said as what it is."""
     from pyhanko.pdf_utils.misc import PdfError
-    from pyhanko.pdf_utils.reader import PdfFileReader
 
     try:
-        strict = PdfFileReader(io.BytesIO(data), strict=True)
-        for revision in range(signed + 1, strict.xrefs.total_revisions):
-            resolver = strict.get_historical_resolver(revision)
-            for ref in strict.xrefs.explicit_refs_in_revision(revision):
-                resolver.get_object(ref)
-    except (PdfError, ValueError, KeyError, TypeError, IndexError, RecursionError) as error:
+        return _updates_as_written(data, start, reader, signed)
+    except (PdfError, ValueError, KeyError, TypeError, IndexError, RecursionError, AssertionError) as error:
         return f"what a strict reading refuses ({error})"
+
+
+def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
+    """What the bytes after the signed revision (from ``start``, where its byte range ends) hold that is not
+    laid out as pyHanko writes an update, said as a reason; "" when nothing. Readers disagree about a file that
+    is not: a viewer (poppler) takes the last "startxref" in the file, the first entry of an object listed twice,
+    an object stream's offsets from its start, and rebuilds the cross-reference by scanning the file's lines when
+    a section is wrong (finding objects hidden inside a stream's data); pyHanko does otherwise. So each update
+    must be, and nothing else: indirect objects, one after another (streams of their stated /Length, no object
+    stream), the last a cross-reference stream that lists each of them once at its offset, then "startxref" to
+    it and %%EOF, its /Prev the previous section, its /Root the signed one; the file ends there. Every object
+    new since the signature is referred to by another. Reading the objects strictly refuses a key given twice
+    (pyHanko reads the first value, most viewers the last)."""
+    from pyhanko.pdf_utils import generic
+
+    then = reader.get_historical_resolver(signed).trailer_view
+    previous = reader.xrefs.get_startxref_for_revision(signed)
+    size = int(then.raw_get("/Size"))
+    stream, at, revisions, referred, new, sections = io.BytesIO(data), start, 0, set(), set(), set()
+    while (at := _skip_white(data, at)) < len(data):
+        objects = {}  # offset: (number, generation, object)
+        while found := _OBJECT_START.match(data, at):
+            number, generation = int(found[1]), int(found[2])
+            stream.seek(_skip_white(data, found.end()))
+            value = generic.read_object(stream, generic.Reference(number, generation, _StrictReading()))
+            after = _skip_white(data, stream.tell())
+            if isinstance(value, generic.StreamObject) and (problem := _stream_layout(data, value, stream.tell())):
+                return f"object {number}: {problem}"
+            if not data.startswith(b"endobj", after):
+                return f"object {number} not closed by endobj"
+            objects[found.start()] = number, generation, value
+            at = _skip_white(data, after + len(b"endobj"))
+        end = _REVISION_END.match(data, at)
+        if end is None:
+            what = "a cross-reference table" if data.startswith(b"xref", at) else f"bytes at offset {at}"
+            return f"{what} where an update has objects or its end (startxref, %%EOF)"
+        at, offset = end.end(), int(end[1])
+        if problem := _cross_reference(objects, offset, previous, then, size):
+            return problem
+        numbers = [number for number, _, _ in objects.values()]
+        if len(set(numbers)) != len(numbers):
+            return "an object written twice in one update"
+        sections.add(objects[offset][0])
+        for position, (number, _, value) in objects.items():
+            if position != offset:
+                referred |= _references(value)
+            if number >= size:
+                new.add(number)
+        previous, revisions = offset, revisions + 1
+    if revisions != reader.xrefs.total_revisions - 1 - signed:
+        return "updates the cross-reference sections do not chain"
+    if unreferred := sorted(new - referred - sections):
+        return f"an object nothing refers to (object {unreferred[0]})"
     return ""
+
+
+def _skip_white(data: bytes, at: int) -> int:
+    while at < len(data) and data[at] in _WHITE:
+        at += 1
+    return at
+
+
+def _stream_layout(data: bytes, value, end: int) -> str:
+    """Whether a stream read from ``data`` up to ``end`` (after "endstream") holds exactly its direct /Length of
+    bytes between "stream" and its end of line and "endstream" (pyHanko forgives a length one byte long, and
+    a viewer searches for "endstream" when it is wrong), said when not; "" when it does."""
+    from pyhanko.pdf_utils import generic
+
+    length, encoded = value.raw_get("/Length"), value.encoded_data
+    if value.get("/Type") == "/ObjStm":
+        return "an object stream (its objects' offsets are read otherwise by other readers)"
+    if not isinstance(length, generic.NumberObject) or len(encoded) != length:
+        return "a stream whose data is not its /Length"
+    close = end - len(b"endstream")
+    close -= 2 if data[close - 2:close] == b"\r\n" else 1 if data[close - 1:close] in (b"\n", b"\r") else 0
+    opened = data[:close - length]
+    if data[close - length:close] != encoded or not (opened.endswith(b"stream\n") or opened.endswith(b"stream\r\n")):
+        return "a stream whose data is not its /Length"
+    return ""
+
+
+def _cross_reference(objects: dict, offset: int, previous: int, then, size: int) -> str:
+    """Whether the update's last object, at ``offset``, is a cross-reference stream as pyHanko writes one,
+    listing each of ``objects`` once at its offset, its /Prev ``previous``, its /Root and /Info those of the
+    signed trailer ``then``, said when not; "" when it is."""
+    from pyhanko.pdf_utils import generic
+
+    if not objects or offset != max(objects):
+        return "a startxref that is not the update's last object"
+    number, _, xref = objects[offset]
+    if not isinstance(xref, generic.StreamObject) or xref.get("/Type") != "/XRef" or set(xref) - _XREF_KEYS:
+        return "a cross-reference section that is not a plain stream (/Type /XRef)"
+    widths, index = (_numbers(xref.raw_get(key)) if key in xref else None for key in ("/W", "/Index"))
+    if (widths is None or len(widths) != 3 or widths[0] != 1 or not 1 <= widths[1] <= 8 or not 0 <= widths[2] <= 2):
+        return "a cross-reference stream's /W other than [1 n m] (n up to 8, m up to 2)"
+    if (not index or len(index) % 2 or min(index) < 0
+            or any(index[i] < index[i - 2] + index[i - 1] for i in range(2, len(index), 2))
+            or not all(index[i] > 0 for i in range(1, len(index), 2))):
+        return "a cross-reference stream's /Index not in ascending order"
+    for key in ("/Root", "/Info"):
+        if (xref.raw_get(key) if key in xref else None) != (then.raw_get(key) if key in then else None):
+            return f"another {key} in the trailer" if key in xref else f"no {key} in the trailer"
+    if (xref.raw_get("/Prev") if "/Prev" in xref else None) != previous:
+        return "a /Prev in the trailer that is not the previous section"
+    if (xref.raw_get("/Filter") if "/Filter" in xref else "/FlateDecode") != "/FlateDecode":
+        return "a cross-reference stream encoded otherwise than /FlateDecode"
+    if not isinstance(xref.raw_get("/Size"), generic.NumberObject) or \
+            xref.raw_get("/Size") < max(size, *(n + 1 for n, _, _ in objects.values())):
+        return "a cross-reference stream whose /Size is less than its objects"
+    counts, width = index[1::2], sum(widths)
+    if sum(counts) > len(objects) + 1:  # its objects and object 0, the head of the free list
+        return "a cross-reference stream that lists more objects than its update has"
+    numbers = [first + i for first, count in zip(index[::2], counts) for i in range(count)]
+    entries = xref.encoded_data
+    if "/Filter" in xref:
+        inflate = zlib.decompressobj()
+        entries = inflate.decompress(entries, len(numbers) * width + 1)
+        if not inflate.eof or inflate.unconsumed_tail or inflate.unused_data:
+            return "a cross-reference stream whose data is not its /Index"
+    if len(entries) != len(numbers) * width:
+        return "a cross-reference stream whose data is not its /Index"
+    at = {position: (n, g) for position, (n, g, _) in objects.items()}
+    listed = set()
+    for k, entry_number in enumerate(numbers):
+        entry = entries[k * width:(k + 1) * width]
+        kind = entry[0]
+        field_2 = int.from_bytes(entry[1:1 + widths[1]], "big")
+        field_3 = int.from_bytes(entry[1 + widths[1]:], "big") if widths[2] else 0
+        if kind == 0 and entry_number == 0 and field_2 == 0 and (field_3 == 65535 or not widths[2]):
+            continue
+        if kind != 1 or at.get(field_2) != (entry_number, field_3):
+            return f"a cross-reference entry for object {entry_number} that is not an object of its update"
+        listed.add(field_2)
+    if listed != set(objects):
+        return "an object its update's cross-reference stream does not list"
+    return ""
+
+
+def _numbers(value) -> list[int] | None:
+    """A direct array of integers as a list; None when ``value`` is anything else."""
+    from pyhanko.pdf_utils import generic
+
+    items = list(list.__iter__(value)) if isinstance(value, generic.ArrayObject) else None
+    return [int(n) for n in items] if items is not None and all(type(n) is generic.NumberObject for n in items) \
+        else None
+
+
+def _references(value) -> set[int]:
+    """The numbers of the objects ``value`` refers to, at any depth."""
+    from pyhanko.pdf_utils import generic
+
+    found, pending = set(), [value]
+    while pending:
+        item = pending.pop()
+        if isinstance(item, generic.IndirectObject):
+            found.add(item.idnum)
+        elif isinstance(item, dict):
+            pending += dict.values(item)
+        elif isinstance(item, list):
+            pending += list.__iter__(item)
+    return found
 
 
 def _added_after(reader, signed: int) -> str:
@@ -488,6 +662,7 @@ def _unsigned_parts(tree) -> list[str]:
             found.append("text inside the signature element")
         if properties is not None:
             found += _xades_unsigned(properties)
+        found += _unsigned_markup(signature)
         references = signature.findall(f"{DS}SignedInfo/{DS}Reference")
         whole = [r for r in references if r.get("URI") == ""]
         expected = {""} | ({f"#{_id(signature, f'{DS}KeyInfo')}", f"#{_id(properties[0], f'{XADES}SignedProperties')}"}
@@ -497,6 +672,52 @@ def _unsigned_parts(tree) -> list[str]:
                                               or {r.get("URI") for r in references} != expected)):
             found.append("a signature that does not sign the whole document")
     return found
+
+
+# The attributes each element of a signature may carry where no digest covers it (ds:SignedInfo, the XAdES
+# signed properties and a referenced ds:KeyInfo are covered): what signxml writes, nothing else
+_UNSIGNED_ATTRIBUTES = {f"{DS}Signature": {"Id"}, f"{DS}SignatureValue": set(), f"{DS}KeyInfo": {"Id"},
+                        f"{DS}X509Data": set(), f"{DS}X509Certificate": set(), f"{DS}Object": set(),
+                        f"{XADES}QualifyingProperties": {"Target"}, f"{XADES}UnsignedProperties": set(),
+                        f"{XADES}UnsignedSignatureProperties": set(), f"{XADES}SignatureTimeStamp": {"Id"},
+                        f"{DS}CanonicalizationMethod": {"Algorithm"}, f"{XADES}EncapsulatedTimeStamp": set()}
+_BASE64_TEXT = {f"{DS}SignatureValue", f"{DS}X509Certificate", f"{XADES}EncapsulatedTimeStamp"}
+_SIGNATURE_NAMESPACES = {("ds", DS[1:-1]), ("xades", XADES[1:-1])}
+
+
+def _unsigned_markup(signature) -> list[str]:
+    """What the signature element's unsigned elements carry beyond what signxml writes, said: an attribute, a
+    namespace declared, or base64 text with other characters (signxml and asn1crypto read past them, so they
+    could say anything while the signature verifies); [] when nothing."""
+    found = []
+    pending = [signature]
+    while pending:
+        element = pending.pop()
+        if not isinstance(element.tag, str) or element.tag in (f"{DS}SignedInfo", f"{XADES}SignedProperties"):
+            continue
+        pending += list(element)
+        allowed = _UNSIGNED_ATTRIBUTES.get(element.tag)
+        if allowed is None:
+            continue  # content of its own, said by the rules on what the signature holds
+        declared = set(element.nsmap.items()) - set(element.getparent().nsmap.items())
+        if set(element.attrib) - allowed or declared - (_SIGNATURE_NAMESPACES if element is signature else set()):
+            found.append(f"an unsigned attribute or namespace on {_prefixed(element.tag)}")
+        elif element.tag in _BASE64_TEXT and _base64(element.text) is None:
+            found.append(f"characters other than base64 in {_prefixed(element.tag)}")
+    return sorted(set(found))
+
+
+def _prefixed(tag: str) -> str:
+    return tag.replace(DS, "ds:").replace(XADES, "xades:")
+
+
+def _base64(text: str | None) -> bytes | None:
+    """Base64 text as XML Signature writes it (its alphabet, padding and XML's white space only) decoded; None
+    when it holds anything else."""
+    try:
+        return base64.b64decode(re.sub(r"[ \t\r\n]", "", text or ""), validate=True)
+    except ValueError:
+        return None
 
 
 def _id(parent, tag: str) -> str | None:
@@ -655,8 +876,7 @@ def _dcc_timestamp(signature, timestamp_roots: list[str], at: datetime.datetime 
     try:
         if method is None or method.get("Algorithm") != _EXCLUSIVE_C14N:
             raise ValueError("its canonicalisation is not exclusive XML canonicalisation")
-        token = cms.ContentInfo.load(base64.b64decode("".join(stamp.findtext(f"{XADES}EncapsulatedTimeStamp",
-                                                                              "").split()), validate=True))
+        token = cms.ContentInfo.load(_base64(stamp.findtext(f"{XADES}EncapsulatedTimeStamp")) or b"", strict=True)
         value = etree.tostring(signature.find(f"{DS}SignatureValue"), method="c14n", exclusive=True)
         status = TimestampSignatureStatus(**asyncio.run(validate_tst_signed_data(
             token["content"], ValidationContext(trust_roots=_certificates(timestamp_roots), allow_fetching=False,

@@ -507,11 +507,12 @@ def test_what_the_xades_properties_may_not_hold(issued):
 
 @world
 def test_a_dcc_signature_outside_xml_dsig_is_a_verdict_not_an_unfinished_check(issued):
-    """An attribute XML-DSig does not allow on ds:Signature (signxml's schema refuses it): not genuine, said as
-    such, never "could not be checked" (the outside tester's case)."""
+    """An attribute XML-DSig does not allow on ds:SignedInfo (signxml's schema refuses it): not genuine, said as
+    such, never "could not be checked" (the outside tester's case, there on ds:Signature, where it is now
+    refused before as unsigned: tests/reports/test_outsider_3.py)."""
     root = _tree(bytes(issued.dcc))
-    root.find(f"{DS}Signature").set("note", "x")
+    root.find(f"{DS}Signature/{DS}SignedInfo").set("note", "x")
     found = signing.examine(_bytes(root))
     assert not found.unchecked and not found.intact and not found.genuine_signature
     assert any(p.startswith("the DCC's signature is not an XML signature as XML-DSig defines it")
-               for p in found.problems)
+               for p in found.problems), found.problems
