@@ -346,14 +346,15 @@ def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
     must be, and nothing else: indirect objects, one after another (streams of their stated /Length, no object
     stream), the last a cross-reference stream that lists each of them once at its offset, then "startxref" to
     it and %%EOF, its /Prev the previous section, its /Root the signed one; the file ends there. Every object
-    new since the signature is referred to by another. Reading the objects strictly refuses a key given twice
-    (pyHanko reads the first value, most viewers the last)."""
+    new since the signature is reached from an object of the document's own (the catalog, a page, the form).
+    Reading the objects strictly refuses a key given twice (pyHanko reads the first value, most viewers the
+    last)."""
     from pyhanko.pdf_utils import generic
 
     then = reader.get_historical_resolver(signed).trailer_view
     previous = reader.xrefs.get_startxref_for_revision(signed)
     size = int(then.raw_get("/Size"))
-    stream, at, revisions, referred, new, sections = io.BytesIO(data), start, 0, set(), set(), set()
+    stream, at, revisions, reached, new = io.BytesIO(data), start, 0, set(), {}  # new: number -> its references
     while (at := _skip_white(data, at)) < len(data):
         objects = {}  # offset: (number, generation, object)
         while found := _OBJECT_START.match(data, at):
@@ -374,20 +375,23 @@ def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
         at, offset = end.end(), int(end[1])
         if problem := _cross_reference(objects, offset, previous, then, size):
             return problem
-        numbers = [number for number, _, _ in objects.values()]
-        if len(set(numbers)) != len(numbers):
-            return "an object written twice in one update"
-        sections.add(objects[offset][0])
         for position, (number, _, value) in objects.items():
-            if position != offset:
-                referred |= _references(value)
+            if position == offset:
+                continue  # the section, which lists every object
             if number >= size:
-                new.add(number)
+                new[number] = _references(value)
+            else:
+                reached |= _references(value)
         previous, revisions = offset, revisions + 1
     if revisions != reader.xrefs.total_revisions - 1 - signed:
         return "updates the cross-reference sections do not chain"
-    if unreferred := sorted(new - referred - sections):
-        return f"an object nothing refers to (object {unreferred[0]})"
+    pending = list(reached)  # new objects reached from the document's own, through each other
+    while pending:
+        for number in new.pop(pending.pop(), ()):
+            pending.append(number)
+            reached.add(number)
+    if unreached := sorted(set(new) - reached):
+        return f"an object the document does not refer to (object {unreached[0]})"
     return ""
 
 

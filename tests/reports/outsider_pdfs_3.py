@@ -429,6 +429,17 @@ def unreferenced_stream(pdf: bytes, stamper) -> bytes:
     return restamp(revision, stamper)
 
 
+def unreferenced_cycle(pdf: bytes, stamper) -> bytes:
+    """As ``unreferenced_stream``, the data stream referred to by one of two new dictionaries that refer to each
+    other: each is referred to, none is reached from the document."""
+    _, _, content = page_one(pdf)
+    hidden = _hidden_in_stream({content.idnum: stream_body(forged_content(pdf))})
+    revision, _ = timestamp_revision(pdf, None, None, {
+        "hidden": lambda n: hidden, "a": lambda n: b"<< /Data %d 0 R /Next %d 0 R >>" % (n["hidden"], n["b"]),
+        "b": lambda n: b"<< /Next %d 0 R >>" % n["a"]})
+    return restamp(revision, stamper)
+
+
 def _edited_section(pdf: bytes, stamper, pattern: bytes, replace) -> bytes:
     """The plain document timestamp revision with its cross-reference stream's dictionary edited in place
     (``pattern``'s first group replaced by ``replace(group)``, padded to its width), then stamped."""

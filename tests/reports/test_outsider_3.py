@@ -21,7 +21,8 @@ CASES = {"startxref_after_eof": "a cross-reference table where an update has obj
          "wide_xref_type_field": "a cross-reference stream's /W other than [1 n m]",
          "trailer_without_root": "no /Root in the trailer",
          "startxref_zero_after_eof": "where an update has objects or its end (startxref, %%EOF)",
-         "unreferenced_stream": "an object nothing refers to",
+         "unreferenced_stream": "an object the document does not refer to",
+         "unreferenced_cycle": "an object the document does not refer to",
          # pyHanko follows the /Prev: the issued timestamp's widget is gone from its view, said before the layout
          "prev_skips_a_revision": "that is not a document timestamp",  # in /Annots or /Fields, whichever is first
          "xref_length_one_long": "a stream whose data is not its /Length"}
