@@ -536,7 +536,7 @@ def _added_after(reader, signed: int) -> str:
                 return f"another {key} in the trailer"
         if xrefs.refs_freed_in_revision(revision):
             return "objects deleted"
-        for ref in xrefs.explicit_refs_in_revision(revision):
+        for ref in sorted(xrefs.explicit_refs_in_revision(revision), key=lambda ref: ref.idnum):  # one verdict a file
             if ref.idnum not in in_use:
                 if ref.idnum in written_since and (dss is None or ref.idnum != dss.reference.idnum):
                     return f"object {ref.idnum} written again"

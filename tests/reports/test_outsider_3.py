@@ -24,7 +24,7 @@ CASES = {"startxref_after_eof": "a cross-reference table where an update has obj
          "unreferenced_stream": "an object the document does not refer to",
          "unreferenced_cycle": "an object the document does not refer to",
          # pyHanko follows the /Prev: the issued timestamp's widget is gone from its view, said before the layout
-         "prev_skips_a_revision": "that is not a document timestamp",  # in /Annots or /Fields, whichever is first
+         "prev_skips_a_revision": "an added entry in /Annots that is not a document timestamp",
          "xref_length_one_long": "a stream whose data is not its /Length"}
 
 
