@@ -717,7 +717,7 @@ def _prefixed(tag: str) -> str:
 
 def _base64(text: str | None) -> bytes | None:
     """Base64 text as XML Signature writes it (its alphabet, padding and XML's white space only) decoded; None
-    when it holds anything else."""
+    when it holds anything else (bits set past the last byte: signxml's schema check refuses them)."""
     try:
         return base64.b64decode(re.sub(r"[ \t\r\n]", "", text or ""), validate=True)
     except ValueError:

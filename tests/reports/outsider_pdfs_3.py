@@ -393,6 +393,27 @@ def dcc_text_in_signature_value(xml: bytes, stamper) -> bytes:
     return re.sub(rb"(<xades:EncapsulatedTimeStamp>)[^<]*", lambda m: m.group(1) + token, changed, count=1)
 
 
+def dcc_unused_bits_in_signature_value(xml: bytes, stamper) -> bytes:
+    """The signature value's last base64 character before its padding given a bit no byte uses (base64 decoders,
+    Python's among them, read the same bytes: the text differs), and the signature timestamp taken anew over it
+    (added after the outsider's report; the XML Schema type base64Binary, which signxml checks, refuses it)."""
+    import base64
+
+    from lxml import etree
+
+    alphabet = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/"
+    value = re.search(rb"<ds:SignatureValue>([^<]*?)(=+)</ds:SignatureValue>", xml)
+    last = value.end(1) - 1
+    changed = xml[:last] + bytes([alphabet[alphabet.index(xml[last]) ^ 1]]) + xml[last + 1:]
+    assert base64.b64decode(value.group(1) + value.group(2)) == \
+        base64.b64decode(changed[value.start(1):value.end(2)])
+    root = etree.fromstring(changed)
+    element = root.find(".//{http://www.w3.org/2000/09/xmldsig#}SignatureValue")
+    digest = hashlib.sha256(etree.tostring(element, method="c14n", exclusive=True)).digest()
+    token = base64.b64encode(asyncio.run(stamper.async_timestamp(digest, "sha256")).dump())
+    return re.sub(rb"(<xades:EncapsulatedTimeStamp>)[^<]*", lambda m: m.group(1) + token, changed, count=1)
+
+
 # -- 6. files that must get a verdict, not a fault -----------------------------------------------------------
 
 def unsorted_xref_index(pdf: bytes, stamper) -> bytes:
