@@ -393,6 +393,13 @@ def dcc_text_in_signature_value(xml: bytes, stamper) -> bytes:
     return re.sub(rb"(<xades:EncapsulatedTimeStamp>)[^<]*", lambda m: m.group(1) + token, changed, count=1)
 
 
+def dcc_namespace_on_unsigned_properties(xml: bytes, stamper) -> bytes:
+    """A namespace declared on xades:UnsignedProperties whose name says what it likes (a declaration is no
+    attribute to the schema, and canonical XML drops it where nothing uses it; added after the report)."""
+    return xml.replace(b"<xades:UnsignedProperties>",
+                       b'<xades:UnsignedProperties xmlns:note="urn:WITHDRAWN-CFL-153.999-mm">', 1)
+
+
 def dcc_unused_bits_in_signature_value(xml: bytes, stamper) -> bytes:
     """The signature value's last base64 character before its padding given a bit no byte uses (base64 decoders,
     Python's among them, read the same bytes: the text differs), and the signature timestamp taken anew over it

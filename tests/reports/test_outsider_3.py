@@ -59,7 +59,8 @@ def test_a_file_poppler_reads_otherwise_is_not_intact(issued, client, attack, sa
 
 
 DCC_CASES = ["dcc_attribute_in_unsigned_properties", "dcc_encoding_of_the_timestamp", "dcc_mime_type_of_the_object",
-             "dcc_text_in_signature_value", "dcc_unused_bits_in_signature_value"]
+             "dcc_text_in_signature_value", "dcc_unused_bits_in_signature_value",
+             "dcc_namespace_on_unsigned_properties"]
 
 
 @pytest.mark.parametrize("attack", DCC_CASES)
