@@ -137,7 +137,6 @@ def _certificates(pems: list[str]) -> list:
 
 def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_roots: list[str],
                  at: datetime.datetime | None, crls: list[bytes]) -> None:
-    from pyhanko.pdf_utils.misc import PdfError
     from pyhanko.pdf_utils.reader import PdfFileReader
     from pyhanko.sign.validation import validate_pdf_signature, validate_pdf_timestamp
     from pyhanko.sign.validation.status import SignatureCoverageLevel
@@ -147,9 +146,10 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
         reader = PdfFileReader(io.BytesIO(data), strict=False)
         signatures, archives = reader.embedded_regular_signatures, reader.embedded_timestamp_signatures
         store = _validation_data(reader)
-    except (PdfError, ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError,
-            AssertionError) as error:  # pyHanko asserts some of a cross-reference section's rules
-        found.problems.append(f"the PDF cannot be read ({error or 'a cross-reference section out of order'})")
+    except Exception as error:  # noqa: BLE001 - a visitor's file: whatever stops pyHanko reading it (an assert on
+        # a cross-reference section, a number with two points, a filter it lacks) is a verdict, not a fault
+        reason = "a number that is not one" if isinstance(error, ArithmeticError) else error or type(error).__name__
+        found.problems.append(f"the PDF cannot be read ({reason})")
         return
     if not signatures:
         found.problems.append("the PDF carries no digital signature")
@@ -310,8 +310,17 @@ _TIMESTAMP_WIDGET_KEYS = {"/Type", "/Subtype", "/FT", "/T", "/TU", "/F", "/Rect"
 _DOCUMENT_TIMESTAMP_KEYS = {"/Type", "/Filter", "/SubFilter", "/Contents", "/ByteRange"}
 
 
-_WHITE = b"\0\t\n\f\r "
-_OBJECT_START = re.compile(rb"(\d{1,10})[\0\t\n\f\r ]+(\d{1,5})[\0\t\n\f\r ]+obj(?=[\0\t\n\f\r <\[(/%])")
+_WHITE = b"\n\r "  # what pyHanko writes; readers differ on the rest (a vertical tab is white space to pyHanko only)
+_OBJECT_START = re.compile(rb"(\d{1,10}) (\d{1,5}) obj(?=[\n\r <\[(/])")
+# One token of an object as pyHanko writes it, in a syntax every reader reads alike: no comment, a hexadecimal
+# string of digits only (pyHanko skips a comment inside one, poppler ends it at the first ">"), ">>" whole (pyHanko
+# closes a dictionary at ">" and any byte), a number with one point at most, a literal string without an escaped
+# line end or a carriage return. A literal string's parentheses are counted by ``_plain_syntax``.
+_REGULAR = re.escape(bytes(c for c in range(0x21, 0x7F) if c not in b"()<>[]{}/%#"))
+_TOKEN = re.compile(rb"[\n\r ]+|<<|>>|\[|\]|<[0-9A-Fa-f\n\r ]*>|\(|"
+                    rb"(?:/(?:[" + _REGULAR + rb"]|#[0-9A-Fa-f]{2})*|[+-]?(?:\d+\.?\d*|\.\d+)|true|false|null|R)"
+                    rb"(?![" + _REGULAR + rb"#])")
+_STRING_PART = re.compile(rb"[^()\\\r]+|\\[nrtbf()\\]|\\[0-7]{1,3}|[()]")
 _REVISION_END = re.compile(rb"startxref(?:\r\n|\r|\n)(\d{1,10})(?:\r\n|\r|\n)%%EOF(?:\r\n|\r|\n)?")
 _XREF_KEYS = {"/Type", "/W", "/Size", "/Root", "/ID", "/Prev", "/Index", "/Length", "/Filter", "/Info"}
 
@@ -329,12 +338,10 @@ class _StrictReading:
 
 def _tail_layout(data: bytes, start: int, reader, signed: int) -> str:
     """``_updates_as_written``, an object that cannot be read strictly said as what it is."""
-    from pyhanko.pdf_utils.misc import PdfError
-
     try:
         return _updates_as_written(data, start, reader, signed)
-    except (PdfError, ValueError, KeyError, TypeError, IndexError, RecursionError, AssertionError) as error:
-        return f"what a strict reading refuses ({error})"
+    except Exception as error:  # noqa: BLE001 - a visitor's file: an object pyHanko cannot read strictly
+        return f"what a strict reading refuses ({error or type(error).__name__})"
 
 
 def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
@@ -353,16 +360,20 @@ def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
 
     then = reader.get_historical_resolver(signed).trailer_view
     previous = reader.xrefs.get_startxref_for_revision(signed)
-    size = int(then.raw_get("/Size"))
+    size = sized = int(then.raw_get("/Size"))  # the signed revision's, and the previous section's
     stream, at, revisions, reached, new = io.BytesIO(data), start, 0, set(), {}  # new: number -> its references
     while (at := _skip_white(data, at)) < len(data):
         objects = {}  # offset: (number, generation, object)
         while found := _OBJECT_START.match(data, at):
             number, generation = int(found[1]), int(found[2])
-            stream.seek(_skip_white(data, found.end()))
+            stream.seek(begin := _skip_white(data, found.end()))
             value = generic.read_object(stream, generic.Reference(number, generation, _StrictReading()))
             after = _skip_white(data, stream.tell())
-            if isinstance(value, generic.StreamObject) and (problem := _stream_layout(data, value, stream.tell())):
+            if isinstance(value, generic.StreamObject):
+                problem, head = _stream_layout(data, value, stream.tell())
+            else:
+                problem, head = "", stream.tell()
+            if problem := problem or _plain_syntax(data, begin, head):
                 return f"object {number}: {problem}"
             if not data.startswith(b"endobj", after):
                 return f"object {number} not closed by endobj"
@@ -373,8 +384,9 @@ def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
             what = "a cross-reference table" if data.startswith(b"xref", at) else f"bytes at offset {at}"
             return f"{what} where an update has objects or its end (startxref, %%EOF)"
         at, offset = end.end(), int(end[1])
-        if problem := _cross_reference(objects, offset, previous, then, size):
+        if problem := _cross_reference(objects, offset, previous, then, sized):
             return problem
+        sized = int(objects[offset][2].raw_get("/Size"))
         for position, (number, _, value) in objects.items():
             if position == offset:
                 continue  # the section, which lists every object
@@ -395,35 +407,62 @@ def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
     return ""
 
 
+def _plain_syntax(data: bytes, at: int, end: int) -> str:
+    """Whether ``data[at:end]``, one object as pyHanko read it, is written in ``_TOKEN``'s syntax with its
+    brackets balanced, said when not (where); "" when it is."""
+    depth = []
+    while at < end:
+        token = _TOKEN.match(data, at, end)
+        if token is None:
+            return f"syntax other readers read otherwise at offset {at}"
+        text, at = token[0], token.end()
+        if text == b"(":  # a literal string: to its balanced closing parenthesis
+            nested = 1
+            while nested:
+                part = _STRING_PART.match(data, at, end)
+                if part is None:
+                    return f"a string other readers read otherwise at offset {at}"
+                nested += {b"(": 1, b")": -1}.get(part[0], 0)
+                at = part.end()
+        elif text in (b"<<", b"["):
+            depth.append(b">>" if text == b"<<" else b"]")
+        elif text in (b">>", b"]") and (not depth or depth.pop() != text):
+            return f"brackets that do not match at offset {at - len(text)}"
+    return "brackets left open" if depth else ""
+
+
 def _skip_white(data: bytes, at: int) -> int:
     while at < len(data) and data[at] in _WHITE:
         at += 1
     return at
 
 
-def _stream_layout(data: bytes, value, end: int) -> str:
+def _stream_layout(data: bytes, value, end: int) -> tuple[str, int]:
     """Whether a stream read from ``data`` up to ``end`` (after "endstream") holds exactly its direct /Length of
     bytes between "stream" and its end of line and "endstream" (pyHanko forgives a length one byte long, and
-    a viewer searches for "endstream" when it is wrong), said when not; "" when it does."""
+    a viewer searches for "endstream" when it is wrong), said when not ("" when it does), and where its
+    dictionary ends (the white space before "stream" included)."""
     from pyhanko.pdf_utils import generic
 
     length, encoded = value.raw_get("/Length"), value.encoded_data
     if value.get("/Type") == "/ObjStm":
-        return "an object stream (its objects' offsets are read otherwise by other readers)"
+        return "an object stream (its objects' offsets are read otherwise by other readers)", end
     if not isinstance(length, generic.NumberObject) or len(encoded) != length:
-        return "a stream whose data is not its /Length"
-    close = end - len(b"endstream")
-    close -= 2 if data[close - 2:close] == b"\r\n" else 1 if data[close - 1:close] in (b"\n", b"\r") else 0
-    opened = data[:close - length]
-    if data[close - length:close] != encoded or not (opened.endswith(b"stream\n") or opened.endswith(b"stream\r\n")):
-        return "a stream whose data is not its /Length"
-    return ""
+        return "a stream whose data is not its /Length", end
+    for eol in (b"\n", b"\r\n", b"\r", b""):  # before "endstream" (the data may end in a carriage return itself)
+        close = end - len(b"endstream") - len(eol)
+        if data[close:close + len(eol)] == eol and data[close - length:close] == encoded:
+            for keyword in (b"stream\n", b"stream\r\n"):
+                if data.startswith(keyword, close - length - len(keyword)):
+                    return "", close - length - len(keyword)
+    return "a stream whose data is not its /Length", end
 
 
 def _cross_reference(objects: dict, offset: int, previous: int, then, size: int) -> str:
     """Whether the update's last object, at ``offset``, is a cross-reference stream as pyHanko writes one,
     listing each of ``objects`` once at its offset, its /Prev ``previous``, its /Root and /Info those of the
-    signed trailer ``then``, said when not; "" when it is."""
+    signed trailer ``then``, its /Size ``size`` (the previous section's) or one past its highest object, said
+    when not; "" when it is."""
     from pyhanko.pdf_utils import generic
 
     if not objects or offset != max(objects):
@@ -445,9 +484,8 @@ def _cross_reference(objects: dict, offset: int, previous: int, then, size: int)
         return "a /Prev in the trailer that is not the previous section"
     if (xref.raw_get("/Filter") if "/Filter" in xref else "/FlateDecode") != "/FlateDecode":
         return "a cross-reference stream encoded otherwise than /FlateDecode"
-    if not isinstance(xref.raw_get("/Size"), generic.NumberObject) or \
-            xref.raw_get("/Size") < max(size, *(n + 1 for n, _, _ in objects.values())):
-        return "a cross-reference stream whose /Size is less than its objects"
+    if xref.raw_get("/Size") != max(size, *(n + 1 for n, _, _ in objects.values())):
+        return "a cross-reference stream whose /Size is not one past its highest object"
     counts, width = index[1::2], sum(widths)
     if sum(counts) > len(objects) + 1:  # its objects and object 0, the head of the free list
         return "a cross-reference stream that lists more objects than its update has"
@@ -662,7 +700,7 @@ def _unsigned_parts(tree) -> list[str]:
         if extra:
             found.append("content inside the signature element (" + ", ".join(
                 tag.replace(DS, "ds:") for tag in extra) + ")")
-        if (signature.text or "").strip() or any((child.tail or "").strip() for child in signature):
+        if not _blank(signature.text) or not all(_blank(child.tail) for child in signature):
             found.append("text inside the signature element")
         if properties is not None:
             found += _xades_unsigned(properties)
@@ -685,6 +723,8 @@ _UNSIGNED_ATTRIBUTES = {f"{DS}Signature": {"Id"}, f"{DS}SignatureValue": set(), 
                         f"{XADES}QualifyingProperties": {"Target"}, f"{XADES}UnsignedProperties": set(),
                         f"{XADES}UnsignedSignatureProperties": set(), f"{XADES}SignatureTimeStamp": {"Id"},
                         f"{DS}CanonicalizationMethod": {"Algorithm"}, f"{XADES}EncapsulatedTimeStamp": set()}
+# an identifier as signxml makes one (its kind, eight hexadecimal digits), the timestamp's as reports.signing
+_SIGNXML_ID = re.compile(r"SignXML(?:Signature|Certificate)[0-9A-F]{8}(?:-TimeStamp)?")
 _BASE64_TEXT = {f"{DS}SignatureValue", f"{DS}X509Certificate", f"{XADES}EncapsulatedTimeStamp"}
 _SIGNATURE_NAMESPACES = {("ds", DS[1:-1]), ("xades", XADES[1:-1])}
 
@@ -706,9 +746,17 @@ def _unsigned_markup(signature) -> list[str]:
         declared = set(element.nsmap.items()) - set(element.getparent().nsmap.items())
         if set(element.attrib) - allowed or declared - (_SIGNATURE_NAMESPACES if element is signature else set()):
             found.append(f"an unsigned attribute or namespace on {_prefixed(element.tag)}")
+        elif not all(_SIGNXML_ID.fullmatch(element.get(name).removeprefix("#"))
+                     for name in ("Id", "Target") if name in element.attrib):
+            found.append(f"an identifier signxml does not write on {_prefixed(element.tag)}")
         elif element.tag in _BASE64_TEXT and _base64(element.text) is None:
             found.append(f"characters other than base64 in {_prefixed(element.tag)}")
     return sorted(set(found))
+
+
+def _blank(text: str | None) -> bool:
+    """Whether ``text`` is XML's white space only (Python's str.strip also drops no-break and other spaces)."""
+    return re.fullmatch(r"[ \t\r\n]*", text or "") is not None
 
 
 def _prefixed(tag: str) -> str:
@@ -759,8 +807,8 @@ def _xades_unsigned(properties) -> list[str]:
             children_ok = True
         else:
             children_ok = [child.tag for child in element] == allowed.get(element.tag, None)
-        text_ok = element.tag == f"{XADES}EncapsulatedTimeStamp" or not (element.text or "").strip()
-        if not children_ok or not text_ok or (element is not properties and (element.tail or "").strip()):
+        text_ok = element.tag == f"{XADES}EncapsulatedTimeStamp" or _blank(element.text)
+        if not children_ok or not text_ok or (element is not properties and not _blank(element.tail)):
             return ["unsigned content among the signature's properties"]
     return []
 

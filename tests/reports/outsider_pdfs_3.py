@@ -488,6 +488,6 @@ def prev_skips_a_revision(pdf: bytes, stamper) -> bytes:
 
 
 def xref_length_one_long(pdf: bytes, stamper) -> bytes:
-    """The cross-reference stream's /Length one byte more than its data (pyHanko then finds "endstream" one byte
-    back and forgives it; another reader takes the byte): a stream not laid out by its length."""
+    """The cross-reference stream's /Length one byte more than its data: the end of line before "endstream" is
+    then its last byte (as every reader reads it), and its entries do not fill its /Index."""
     return _edited_section(pdf, stamper, rb"/Length (\d+) >>", lambda old: b"%d" % (int(old) + 1))

@@ -25,7 +25,7 @@ CASES = {"startxref_after_eof": "a cross-reference table where an update has obj
          "unreferenced_cycle": "an object the document does not refer to",
          # pyHanko follows the /Prev: the issued timestamp's widget is gone from its view, said before the layout
          "prev_skips_a_revision": "an added entry in /Annots that is not a document timestamp",
-         "xref_length_one_long": "a stream whose data is not its /Length"}
+         "xref_length_one_long": "a cross-reference stream whose data is not its /Index"}
 
 
 def poppler_page_one(data: bytes, tmp_path) -> str:
