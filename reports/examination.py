@@ -175,9 +175,10 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
 
     try:
         ends_at_end = to_the_end(last)
-        archive = archives[-1] if archives and to_the_end(archives[-1]) else None
+        archive = archives[-1] if archives else None
         signed = _revision_ending_at(reader, sum(list(last.byte_range)[2:]))
-        if not ends_at_end and archive is not None and signed is not None and archive.signed_revision > signed:
+        stamped = _revision_ending_at(reader, sum(list(archive.byte_range)[2:])) if archive is not None else None
+        if not ends_at_end and signed is not None and stamped is not None and stamped > signed:
             added = _added_after(reader, signed) or _tail_layout(data, sum(list(last.byte_range)[2:]), reader, signed)
             if added:
                 found.problems += [_NOT_WHOLE, f"after the signature the file was given {added}"]
@@ -186,8 +187,15 @@ def _examine_pdf(data: bytes, roots: list[str], found: Examination, timestamp_ro
                     stamp = validate_pdf_timestamp(archive, context(stamps, at), skip_diff=True)
                 except Exception:  # noqa: BLE001 - its token unreadable: it vouches for nothing
                     stamp = None
-                if stamp is not None and stamp.intact and stamp.valid and stamp.trusted \
-                        and stamp.coverage == SignatureCoverageLevel.ENTIRE_FILE:
+                if extra := _token_extras(archive.pkcs7_content):  # the one token nothing covers
+                    found.problems.append(f"the document timestamp holds {extra}")
+                    stamp = None
+                # to the end, or to the end of a revision after which only validation data was added (pyHanko's
+                # update_archival_timestamp_chain adds the new timestamp's /VRI after it)
+                if stamp is not None and stamp.intact and stamp.valid and stamp.trusted and (
+                        stamp.coverage == SignatureCoverageLevel.ENTIRE_FILE
+                        or stamp.coverage == SignatureCoverageLevel.ENTIRE_REVISION
+                        and _validation_only_after(reader, stamped)):
                     found.archived_at = stamp.timestamp.astimezone(datetime.UTC)
                     ends_at_end = True
                 else:
@@ -270,6 +278,9 @@ def _level(found: Examination, has_revocation_data: bool) -> str:
     return "B-LTA" if found.archived_at is not None else "B-LT"
 
 
+_DSS_ENTRIES = 1000  # a signer's chain and a timestamp authority's, with their CRLs, are a dozen
+
+
 def _validation_data(reader):
     """A maker of validation contexts that adds what the file's /DSS holds (certificates, CRLs, OCSP answers):
     ``store(**kwargs)``; ``store.keywords`` is empty when the file has no /DSS."""
@@ -279,6 +290,11 @@ def _validation_data(reader):
     from pyhanko.sign.validation.dss import DocumentSecurityStore, NoDSSFoundError
     from pyhanko_certvalidator import ValidationContext
 
+    stored = reader.root["/DSS"] if "/DSS" in reader.root else None  # [] resolves a reference, get() does not
+    listed = sum(len(stored[key]) for key in ("/Certs", "/OCSPs", "/CRLs")
+                 if isinstance(stored, dict) and key in stored and isinstance(stored[key], list))
+    if listed > _DSS_ENTRIES:  # each is parsed: one CRL listed 100,000 times took the check past its limits
+        raise ValueError(f"a /DSS of {listed} certificates, CRLs and OCSP answers, more than {_DSS_ENTRIES}")
     try:
         dss = DocumentSecurityStore.read_dss(reader)
     except NoDSSFoundError:
@@ -362,7 +378,9 @@ def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
     previous = reader.xrefs.get_startxref_for_revision(signed)
     size = sized = int(then.raw_get("/Size"))  # the signed revision's, and the previous section's
     stream, at, revisions, reached, new = io.BytesIO(data), start, 0, set(), {}  # new: number -> its references
-    while (at := _skip_white(data, at)) < len(data):
+    while at < len(data):
+        if (at := _skip_white(data, at)) == len(data):
+            return "white space after the end of the file's last update"
         objects = {}  # offset: (number, generation, object)
         while found := _OBJECT_START.match(data, at):
             number, generation = int(found[1]), int(found[2])
@@ -486,6 +504,8 @@ def _cross_reference(objects: dict, offset: int, previous: int, then, size: int)
         return "a cross-reference stream encoded otherwise than /FlateDecode"
     if xref.raw_get("/Size") != max(size, *(n + 1 for n, _, _ in objects.values())):
         return "a cross-reference stream whose /Size is not one past its highest object"
+    if xref.raw_get("/Size") > size + len(objects) + 1:  # numbers as pyHanko gives them: the next free ones
+        return "new objects numbered past the next free numbers (a /Size other readers refuse)"
     counts, width = index[1::2], sum(widths)
     if sum(counts) > len(objects) + 1:  # its objects and object 0, the head of the free list
         return "a cross-reference stream that lists more objects than its update has"
@@ -538,6 +558,22 @@ def _references(value) -> set[int]:
         elif isinstance(item, list):
             pending += list.__iter__(item)
     return found
+
+
+def _validation_only_after(reader, revision: int) -> bool:
+    """Whether the updates after ``revision`` write again, of the objects in use then, only the catalog, its
+    /DSS and its XMP metadata: validation data added after a document timestamp (what else they may hold,
+    ``_added_after`` and ``_tail_layout`` have checked from the signature on)."""
+    from pyhanko.pdf_utils import generic
+
+    xrefs, then = reader.xrefs, reader.get_historical_resolver(revision)
+    root = then.trailer_view.raw_get("/Root")
+    catalog = then.get_object(root.reference)
+    allowed = {root.idnum} | {catalog.raw_get(key).idnum for key in ("/DSS", "/Metadata")
+                              if key in catalog and isinstance(catalog.raw_get(key), generic.IndirectObject)}
+    in_use = {ref.idnum for r in range(revision + 1) for ref in xrefs.explicit_refs_in_revision(r)}
+    return all(ref.idnum not in in_use or ref.idnum in allowed
+               for r in range(revision + 1, xrefs.total_revisions) for ref in xrefs.explicit_refs_in_revision(r))
 
 
 def _added_after(reader, signed: int) -> str:
@@ -751,12 +787,44 @@ def _unsigned_markup(signature) -> list[str]:
             found.append(f"an identifier signxml does not write on {_prefixed(element.tag)}")
         elif element.tag in _BASE64_TEXT and _base64(element.text) is None:
             found.append(f"characters other than base64 in {_prefixed(element.tag)}")
+        elif element.tag == f"{XADES}EncapsulatedTimeStamp" and (extra := _token_extras(_base64(element.text))):
+            found.append(extra)
     return sorted(set(found))
 
 
 def _blank(text: str | None) -> bool:
     """Whether ``text`` is XML's white space only (Python's str.strip also drops no-break and other spaces)."""
     return re.fullmatch(r"[ \t\r\n]*", text or "") is not None
+
+
+def _token_extras(der: bytes) -> str:
+    """What an RFC 3161 token holds that its authority's signature does not cover, said: an unsigned attribute,
+    a CRL, a certificate outside the authority's chain (any could say anything while the token verifies); ""
+    when nothing, or when the token cannot be read (its check says so)."""
+    from asn1crypto import cms
+
+    try:
+        token = cms.ContentInfo.load(der)
+        if der[len(token.dump()):].strip(b"\0"):  # a PDF's /Contents pads the token with zero bytes, nothing else
+            return "bytes after a timestamp's token"
+        signed = token["content"]
+        infos, carried = signed["signer_infos"], signed["certificates"].native and list(signed["certificates"])
+        extras = len(infos) != 1 or bool(infos[0]["unsigned_attrs"].native) or bool(signed["crls"].native)
+        sid = infos[0]["sid"].chosen if len(infos) == 1 else None
+        certificates = [choice.chosen for choice in carried or ()]
+    except Exception:  # noqa: BLE001 - an unreadable token vouches for nothing, as its check says
+        return ""
+    if extras or any(choice.name != "certificate" for choice in carried or ()):
+        return "unsigned attributes in a timestamp's token"
+
+    def signs(certificate) -> bool:
+        if isinstance(sid, cms.IssuerAndSerialNumber):
+            return certificate.issuer == sid["issuer"] and certificate.serial_number == sid["serial_number"].native
+        return certificate.key_identifier == sid.native
+
+    if not all(signs(c) or any(o is not c and o.issuer == c.subject for o in certificates) for c in certificates):
+        return "a certificate in a timestamp's token outside its authority's chain"
+    return ""
 
 
 def _prefixed(tag: str) -> str:

@@ -468,6 +468,35 @@ def unreferenced_cycle(pdf: bytes, stamper) -> bytes:
     return restamp(revision, stamper)
 
 
+def replayed_document_timestamp(pdf: bytes, stamper) -> bytes:
+    """A document timestamp's revision written by hand whose /V holds the issued document timestamp's own token
+    and byte range (a replay: intact, trusted, over the file as it was issued, to the end of that revision), so
+    that it is the file's last timestamp and the form and page 1 it grew are covered by none."""
+    issued = _reader(pdf).embedded_timestamp_signatures[-1]
+    token = issued.pkcs7_content.hex().encode()
+    byte_range = b"/ByteRange [%s]" % b" ".join(b"%d" % n for n in issued.byte_range)
+    revision, _ = timestamp_revision(pdf, None, None, {})
+    assert revision.count(_PLACEHOLDER_CONTENTS) == revision.count(_PLACEHOLDER_RANGE) == 1
+    return revision.replace(_PLACEHOLDER_CONTENTS, b"<" + token.ljust(len(_PLACEHOLDER_CONTENTS) - 2, b"0") + b">") \
+        .replace(_PLACEHOLDER_RANGE, byte_range.ljust(len(_PLACEHOLDER_RANGE)))
+
+
+def widget_after_the_timestamp(pdf: bytes, stamper) -> bytes:
+    """After the issued document timestamp, an update (no timestamp over it) giving page 1 an invisible widget
+    whose /V looks like a document timestamp, listed in no form (so no timestamp field of the file's): what
+    follows the last document timestamp is then not validation data only."""
+    reader = _reader(pdf)
+    size = int(reader.trailer["/Size"])
+    page_ref, page, _ = page_one(pdf)
+    annots = generic.ArrayObject([*page.get("/Annots", []), generic.IndirectObject(size, 0, None)])
+    plain = {page_ref.idnum: serialized(_with(page, Annots=annots)),
+             size: b"<< /Type /Annot /Subtype /Widget /FT /Sig /T (Timestamp-9) /F 132 /Rect [0 0 0 0] "
+                   b"/P %d 0 R /V %d 0 R >>" % (page_ref.idnum, size + 1),
+             size + 1: b"<< /Type /DocTimeStamp /Filter /Adobe.PPKLite /SubFilter /ETSI.RFC3161 /Contents <00> "
+                       b"/ByteRange [0 0 0 0] >>"}
+    return stream_revision(pdf, plain, {})
+
+
 def _edited_section(pdf: bytes, stamper, pattern: bytes, replace) -> bytes:
     """The plain document timestamp revision with its cross-reference stream's dictionary edited in place
     (``pattern``'s first group replaced by ``replace(group)``, padded to its width), then stamped."""

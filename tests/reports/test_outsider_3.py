@@ -103,3 +103,20 @@ def test_the_control_a_timestamp_revision_written_by_hand_is_intact(issued, tmp_
     found = signing.examine(data)
     assert found.intact and found.trusted and found.level == "B-LTA" and found.problems == [], found.problems
     assert cfl_line(poppler_page_one(data, tmp_path)) == cfl_line(poppler_page_one(issued.pdf, tmp_path)) == "153.288"
+
+
+def test_a_replayed_document_timestamp_vouches_for_nothing_added_after_it(issued):
+    """The issued document timestamp's token and byte range in a new timestamp field: intact and trusted over
+    the file to the end of its revision, but what follows that revision is not validation data (the form and
+    page 1 grew a field): not covered, not intact."""
+    found = signing.examine(outsider_pdfs_3.replayed_document_timestamp(bytes(issued.pdf), signing.timestamper()))
+    assert not found.intact and found.archived_at is None, found.problems
+    assert "the document timestamp over the file is not intact or not from a trusted timestamp authority" \
+        in found.problems, found.problems
+
+
+def test_after_the_last_document_timestamp_only_validation_data_may_follow(issued):
+    """An update after the issued document timestamp that grows page 1 (an invisible widget no form lists): the
+    timestamp covers its revision, not what follows, which is not validation data: not intact."""
+    found = signing.examine(outsider_pdfs_3.widget_after_the_timestamp(bytes(issued.pdf), signing.timestamper()))
+    assert not found.intact and found.archived_at is None, found.problems

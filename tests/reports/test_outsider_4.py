@@ -117,3 +117,14 @@ def test_words_in_the_dcc_signatures_id_are_unsigned_content(issued):
     found = signing.examine(data)
     assert not found.intact, f"intact={found.intact} level={found.level} {found.problems}"
 
+
+
+def test_pyhankos_own_archival_chain_update_stays_intact(issued, client):
+    """pyHanko's update_archival_timestamp_chain (the renewal its documentation gives): a /DSS with /VRI, a
+    document timestamp, then the new timestamp's /VRI in an update of validation data after it: intact and
+    B-LTA, archived at the new timestamp's time."""
+    data = outsider_pdfs_4.pyhanko_archival_chain_update(bytes(issued.pdf), signing.timestamper())
+    found = signing.examine(data)
+    said = f"intact={found.intact} trusted={found.trusted} level={found.level} {found.problems}"
+    assert found.intact and found.trusted and found.level == "B-LTA" and found.problems == [], said
+    assert found.archived_at > signing.examine(bytes(issued.pdf)).archived_at, said
