@@ -497,6 +497,34 @@ def widget_after_the_timestamp(pdf: bytes, stamper) -> bytes:
     return stream_revision(pdf, plain, {})
 
 
+def certificate_in_the_document_timestamp(pdf: bytes, stamper) -> bytes:
+    """The issued file with its document timestamp's token (in the hole its byte range leaves, covered by
+    nothing) given one more certificate, self-signed, whose subject reads a message: the token still verifies."""
+    import datetime
+
+    from asn1crypto import cms
+    from asn1crypto import x509 as asn1_x509
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import NameOID
+
+    key = ec.generate_private_key(ec.SECP256R1())
+    name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "CFL 153.999 mm: certificate withdrawn")])
+    day = datetime.datetime(2026, 1, 1, tzinfo=datetime.UTC)
+    message = (x509.CertificateBuilder().subject_name(name).issuer_name(name).public_key(key.public_key())
+               .serial_number(7).not_valid_before(day).not_valid_after(day + datetime.timedelta(days=3650))
+               .sign(key, hashes.SHA256()))
+    _, start, end, _ = _reader(pdf).embedded_timestamp_signatures[-1].byte_range
+    token = cms.ContentInfo.load(bytes.fromhex(pdf[start + 1:end - 1].decode()).rstrip(b"\0"))
+    signed = token["content"]
+    signed["certificates"] = cms.CertificateSet([*signed["certificates"], cms.CertificateChoices(
+        name="certificate", value=asn1_x509.Certificate.load(message.public_bytes(serialization.Encoding.DER)))])
+    written = token.dump(force=True).hex().encode().ljust(end - start - 2, b"0")
+    assert len(written) == end - start - 2
+    return pdf[:start + 1] + written + pdf[end - 1:]
+
+
 def _edited_section(pdf: bytes, stamper, pattern: bytes, replace) -> bytes:
     """The plain document timestamp revision with its cross-reference stream's dictionary edited in place
     (``pattern``'s first group replaced by ``replace(group)``, padded to its width), then stamped."""

@@ -120,3 +120,13 @@ def test_after_the_last_document_timestamp_only_validation_data_may_follow(issue
     timestamp covers its revision, not what follows, which is not validation data: not intact."""
     found = signing.examine(outsider_pdfs_3.widget_after_the_timestamp(bytes(issued.pdf), signing.timestamper()))
     assert not found.intact and found.archived_at is None, found.problems
+
+
+def test_a_certificate_added_to_the_document_timestamps_token_is_refused(issued):
+    """The last document timestamp's token is covered by nothing: a certificate added to it (a message as its
+    subject) leaves it verifying, and is refused as not its authority's."""
+    found = signing.examine(outsider_pdfs_3.certificate_in_the_document_timestamp(bytes(issued.pdf),
+                                                                                   signing.timestamper()))
+    assert not found.intact and found.archived_at is None, found.problems
+    assert "the document timestamp holds a certificate in a timestamp's token outside its authority's chain" \
+        in found.problems, found.problems
