@@ -497,9 +497,9 @@ def widget_after_the_timestamp(pdf: bytes, stamper) -> bytes:
     return stream_revision(pdf, plain, {})
 
 
-def certificate_in_the_document_timestamp(pdf: bytes, stamper) -> bytes:
-    """The issued file with its document timestamp's token (in the hole its byte range leaves, covered by
-    nothing) given one more certificate, self-signed, whose subject reads a message: the token still verifies."""
+def with_a_message_certificate(token):
+    """An RFC 3161 token (asn1crypto ContentInfo) given one more certificate, self-signed, whose subject reads
+    a message: nothing the authority signed changes, so it still verifies."""
     import datetime
 
     from asn1crypto import cms
@@ -515,11 +515,20 @@ def certificate_in_the_document_timestamp(pdf: bytes, stamper) -> bytes:
     message = (x509.CertificateBuilder().subject_name(name).issuer_name(name).public_key(key.public_key())
                .serial_number(7).not_valid_before(day).not_valid_after(day + datetime.timedelta(days=3650))
                .sign(key, hashes.SHA256()))
-    _, start, end, _ = _reader(pdf).embedded_timestamp_signatures[-1].byte_range
-    token = cms.ContentInfo.load(bytes.fromhex(pdf[start + 1:end - 1].decode()).rstrip(b"\0"))
     signed = token["content"]
     signed["certificates"] = cms.CertificateSet([*signed["certificates"], cms.CertificateChoices(
         name="certificate", value=asn1_x509.Certificate.load(message.public_bytes(serialization.Encoding.DER)))])
+    return token
+
+
+def certificate_in_the_document_timestamp(pdf: bytes, stamper) -> bytes:
+    """The issued file with its document timestamp's token (in the hole its byte range leaves, covered by
+    nothing) given a certificate with a message (``with_a_message_certificate``)."""
+    from asn1crypto import cms
+
+    _, start, end, _ = _reader(pdf).embedded_timestamp_signatures[-1].byte_range
+    token = with_a_message_certificate(cms.ContentInfo.load(bytes.fromhex(pdf[start + 1:end - 1].decode())
+                                                            .rstrip(b"\0")))
     written = token.dump(force=True).hex().encode().ljust(end - start - 2, b"0")
     assert len(written) == end - start - 2
     return pdf[:start + 1] + written + pdf[end - 1:]

@@ -251,28 +251,14 @@ def dcc_certificate_in_timestamp_token(xml: bytes, stamper) -> bytes:
     """The signature timestamp's token given one more certificate in its SignedData's (unsigned) certificate
     set: a self-signed one whose subject reads the attacker's message."""
     import base64
-    import datetime
     import re
 
     from asn1crypto import cms
-    from asn1crypto import x509 as asn1_x509
-    from cryptography import x509
-    from cryptography.hazmat.primitives import hashes, serialization
-    from cryptography.hazmat.primitives.asymmetric import ec
-    from cryptography.x509.oid import NameOID
 
-    key = ec.generate_private_key(ec.SECP256R1())
-    name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "CFL 153.999 mm: certificate withdrawn")])
-    now = datetime.datetime(2026, 1, 1, tzinfo=datetime.UTC)
-    cert = (x509.CertificateBuilder().subject_name(name).issuer_name(name).public_key(key.public_key())
-            .serial_number(7).not_valid_before(now).not_valid_after(now + datetime.timedelta(days=3650))
-            .sign(key, hashes.SHA256()))
+    from tests.reports.outsider_pdfs_3 import with_a_message_certificate
+
     found = re.search(rb"<xades:EncapsulatedTimeStamp>([^<]*)</xades:EncapsulatedTimeStamp>", xml)
-    token = cms.ContentInfo.load(base64.b64decode(found[1]))
-    signed = token["content"]
-    extra = cms.CertificateChoices(name="certificate", value=asn1_x509.Certificate.load(
-        cert.public_bytes(serialization.Encoding.DER)))
-    signed["certificates"] = cms.CertificateSet([*signed["certificates"], extra])
+    token = with_a_message_certificate(cms.ContentInfo.load(base64.b64decode(found[1])))
     encoded = base64.b64encode(token.dump(force=True))
     return xml[:found.start(1)] + encoded + xml[found.end(1):]
 
