@@ -366,9 +366,10 @@ def _updates_as_written(data: bytes, start: int, reader, signed: int) -> str:
     is not: a viewer (poppler) takes the last "startxref" in the file, the first entry of an object listed twice,
     an object stream's offsets from its start, and rebuilds the cross-reference by scanning the file's lines when
     a section is wrong (finding objects hidden inside a stream's data); pyHanko does otherwise. So each update
-    must be, and nothing else: indirect objects, one after another (streams of their stated /Length, no object
-    stream), the last a cross-reference stream that lists each of them once at its offset, then "startxref" to
-    it and %%EOF, its /Prev the previous section, its /Root the signed one; the file ends there. Every object
+    must be, and nothing else: indirect objects, one after another, each in a syntax every reader reads alike
+    (``_plain_syntax``; streams of their stated /Length, no object stream), the last a cross-reference stream
+    that lists each of them once at its offset (``_cross_reference``), then "startxref" to it and %%EOF; the
+    file ends there. Every object
     new since the signature is reached from an object of the document's own (the catalog, a page, the form).
     Reading the objects strictly refuses a key given twice (pyHanko reads the first value, most viewers the
     last)."""
@@ -485,7 +486,7 @@ def _cross_reference(objects: dict, offset: int, previous: int, then, size: int)
 
     if not objects or offset != max(objects):
         return "a startxref that is not the update's last object"
-    number, _, xref = objects[offset]
+    xref = objects[offset][2]
     if not isinstance(xref, generic.StreamObject) or xref.get("/Type") != "/XRef" or set(xref) - _XREF_KEYS:
         return "a cross-reference section that is not a plain stream (/Type /XRef)"
     widths, index = (_numbers(xref.raw_get(key)) if key in xref else None for key in ("/W", "/Index"))

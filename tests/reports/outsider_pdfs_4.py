@@ -158,18 +158,24 @@ def dcc_no_break_space_in_timestamp(xml: bytes, stamper) -> bytes:
 # error token and goes on looking for the dictionary's keys up to a real ">>", past "endobj", through the next
 # object of the file.
 
-def ordered_revision(pdf: bytes, objects: list, size: int | None = None, root_space: bytes = b" ") -> bytes:
+def ordered_revision(pdf: bytes, objects: list, size: int | None = None, root_space: bytes = b" ",
+                     joint: dict | None = None, xref_joint: bytes = b"\n") -> bytes:
     """``pdf`` with an update of ``objects`` [(number, body)] written in that order (generation 0), then a
     cross-reference stream as pyHanko writes one (/W [1 4 2], /Index ascending; its /Size ``size``, the white
-    space of its /Root's reference ``root_space``) and startxref, %%EOF."""
+    space of its /Root's reference ``root_space``) and startxref, %%EOF. The white space before an object's
+    "N 0 obj" is ``joint.get(N, LF)``, before the cross-reference stream ``xref_joint``."""
     from tests.reports.outsider_pdfs_3 import _id_array, last_startxref
 
+    joint = joint or {}
     reader = _reader(pdf)
     out = bytearray(pdf if pdf.endswith(b"\n") else pdf + b"\n")
     offsets = {}
-    for num, body in objects:
+    for k, (num, body) in enumerate(objects):
+        if k:
+            out += joint.get(num, b"\n")
         offsets[num] = len(out)
-        out += b"%d 0 obj\n" % num + body + b"\nendobj\n"
+        out += b"%d 0 obj\n" % num + body + b"\nendobj"
+    out += xref_joint
     number = max([*offsets, int(reader.trailer["/Size"]) - 1]) + 1
     offsets[number] = len(out)
     index = b" ".join(b"%d 1" % num for num in sorted(offsets))
@@ -182,6 +188,24 @@ def ordered_revision(pdf: bytes, objects: list, size: int | None = None, root_sp
                             len(data))
     out += data + b"\nendstream\nendobj\nstartxref\n%d\n%%%%EOF\n" % offsets[number]
     return bytes(out)
+
+
+def hidden_copies(pdf: bytes, hidden: int | None = None) -> dict:
+    """The document timestamp's revision's objects (``_timestamp_objects``) and a data stream numbered
+    ``hidden`` (the next free number when None) that the timestamp widget's /P refers to, holding plain copies
+    of the file's objects, a trailer and the forged content stream of page 1: what a viewer rebuilding the
+    cross-reference by scanning lines finds."""
+    from tests.reports.outsider_pdfs_3 import _hidden_in_stream, objstm_copies
+
+    objects, numbers = _timestamp_objects(pdf)
+    hidden = numbers["next"] if hidden is None else hidden
+    _, _, content = page_one(pdf)
+    root = serialized(_reader(pdf).trailer.raw_get("/Root"))
+    objects[hidden] = _hidden_in_stream({**objstm_copies(pdf), content.idnum: stream_body(forged_content(pdf))},
+                                        root=root)
+    widget = numbers["widget"]
+    objects[widget] = objects[widget].replace(b"/P %d 0 R" % numbers["page"], b"/P %d 0 R" % hidden)
+    return objects
 
 
 def _timestamp_objects(pdf: bytes) -> tuple[dict, dict]:
@@ -223,16 +247,7 @@ def huge_xref_size(pdf: bytes, stamper) -> bytes:
     cross-reference by scanning the file's lines: it then finds, in a data stream the timestamp widget's /P
     refers to (so nothing new is unreferred), plain copies of the file's objects, a trailer, and a later
     "N 0 obj" of page 1's content stream, the forged one."""
-    from tests.reports.outsider_pdfs_3 import _hidden_in_stream, objstm_copies
-
-    objects, numbers = _timestamp_objects(pdf)
-    hidden = numbers["next"]
-    _, _, content = page_one(pdf)
-    root = serialized(_reader(pdf).trailer.raw_get("/Root"))
-    objects[hidden] = _hidden_in_stream({**objstm_copies(pdf), content.idnum: stream_body(forged_content(pdf))},
-                                        root=root)
-    widget = numbers["widget"]
-    objects[widget] = objects[widget].replace(b"/P %d 0 R" % numbers["page"], b"/P %d 0 R" % hidden)
+    objects = hidden_copies(pdf)
     return restamp(ordered_revision(pdf, sorted(objects.items()), size=100000000), stamper)
 
 
@@ -244,16 +259,7 @@ def vertical_tab_in_root(pdf: bytes, stamper) -> bytes:
     pyHanko reads references with Python's \\s and bytes.isspace(), which take the vertical tab (0x0B) for
     white space, so /Root is the signed catalog's; PDF and poppler do not: /Root is the number N, no catalog,
     and poppler rebuilds the cross-reference by scanning the file's lines."""
-    from tests.reports.outsider_pdfs_3 import _hidden_in_stream, objstm_copies
-
-    objects, numbers = _timestamp_objects(pdf)
-    hidden = numbers["next"]
-    _, _, content = page_one(pdf)
-    root = serialized(_reader(pdf).trailer.raw_get("/Root"))
-    objects[hidden] = _hidden_in_stream({**objstm_copies(pdf), content.idnum: stream_body(forged_content(pdf))},
-                                        root=root)
-    widget = numbers["widget"]
-    objects[widget] = objects[widget].replace(b"/P %d 0 R" % numbers["page"], b"/P %d 0 R" % hidden)
+    objects = hidden_copies(pdf)
     return restamp(ordered_revision(pdf, sorted(objects.items()), root_space=b"\x0b"), stamper)
 
 

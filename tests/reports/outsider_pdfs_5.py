@@ -11,60 +11,20 @@ many times costs the check its time limit ("could not be checked")."""
 from pyhanko.pdf_utils import generic
 
 from tests.reports.outsider_pdfs_3 import (
-    _hidden_in_stream,
     _reader,
     _with,
-    forged_content,
-    objstm_copies,
-    page_one,
     restamp,
     serialized,
-    stream_body,
 )
-from tests.reports.outsider_pdfs_4 import _timestamp_objects, ordered_revision
+from tests.reports.outsider_pdfs_4 import _timestamp_objects, hidden_copies, ordered_revision
 
 
 def huge_object_number(pdf: bytes, stamper) -> bytes:
     """As ``huge_object_number_mid_line`` with every object on a line of its own: poppler's rebuilding of the
     cross-reference meets "100000000 0 obj" at a line's start, will not grow its table that far either, and
     gives up ("Couldn't read xref table"): a desktop opens no page at all."""
-    objects, numbers = _timestamp_objects(pdf)
-    hidden = 100000000
-    _, _, content = page_one(pdf)
-    root = serialized(_reader(pdf).trailer.raw_get("/Root"))
-    objects[hidden] = _hidden_in_stream({**objstm_copies(pdf), content.idnum: stream_body(forged_content(pdf))},
-                                        root=root)
-    widget = numbers["widget"]
-    objects[widget] = objects[widget].replace(b"/P %d 0 R" % numbers["page"], b"/P %d 0 R" % hidden)
+    objects = hidden_copies(pdf, 100000000)
     return restamp(ordered_revision(pdf, sorted(objects.items())), stamper)
-
-
-def spaced_revision(pdf: bytes, objects: list, joint: dict | None = None, xref_joint=b"\n") -> bytes:
-    """As ``ordered_revision``, the white space before each object's "N 0 obj" ``joint.get(N, LF)`` and before
-    the cross-reference stream's ``xref_joint`` (pyHanko's layout allows any of space, CR, LF there)."""
-    from tests.reports.outsider_pdfs_3 import _id_array, last_startxref
-
-    joint = joint or {}
-    reader = _reader(pdf)
-    out = bytearray(pdf if pdf.endswith(b"\n") else pdf + b"\n")
-    offsets = {}
-    for k, (num, body) in enumerate(objects):
-        if k:
-            out += joint.get(num, b"\n")
-        offsets[num] = len(out)
-        out += b"%d 0 obj\n" % num + body + b"\nendobj"
-    out += xref_joint
-    number = max([*offsets, int(reader.trailer["/Size"]) - 1]) + 1
-    offsets[number] = len(out)
-    index = b" ".join(b"%d 1" % num for num in sorted(offsets))
-    data = b"".join(b"\x01" + offsets[num].to_bytes(4, "big") + b"\x00\x00" for num in sorted(offsets))
-    root = reader.trailer.raw_get("/Root")
-    info = b" /Info %d 0 R" % reader.trailer.raw_get("/Info").idnum if "/Info" in reader.trailer else b""
-    head = (b"%d 0 obj\n<< /Type /XRef /Size %d /Root %d 0 R%s /Prev %d /ID %s /W [1 4 2] /Index [%s] "
-            b"/Length %d >>\nstream\n")
-    out += head % (number, number + 1, root.idnum, info, last_startxref(pdf), _id_array(reader), index, len(data))
-    out += data + b"\nendstream\nendobj\nstartxref\n%d\n%%%%EOF\n" % offsets[number]
-    return bytes(out)
 
 
 def huge_object_number_mid_line(pdf: bytes, stamper) -> bytes:
@@ -74,18 +34,11 @@ def huge_object_number_mid_line(pdf: bytes, stamper) -> bytes:
     written on the line of the previous "endobj" after a space. The check asks the section's /Size to be one
     past its highest object: 100000001. poppler will not grow its table that far, calls the section damaged and
     rebuilds the cross-reference from the file's lines (which never begin with the two big numbers)."""
-    objects, numbers = _timestamp_objects(pdf)
-    hidden = 100000000
-    _, _, content = page_one(pdf)
-    root = serialized(_reader(pdf).trailer.raw_get("/Root"))
-    objects[hidden] = _hidden_in_stream({**objstm_copies(pdf), content.idnum: stream_body(forged_content(pdf))},
-                                        root=root)
-    widget = numbers["widget"]
-    objects[widget] = objects[widget].replace(b"/P %d 0 R" % numbers["page"], b"/P %d 0 R" % hidden)
+    objects = hidden_copies(pdf, hidden := 100000000)
     # poppler reads a line 255 bytes at a time: "endobj", 246 spaces and the number's first digits fill one
     # piece, and the next begins "000000 0 obj" (object 0: no object to poppler's scan)
     split = b" " * 246
-    return restamp(spaced_revision(pdf, sorted(objects.items()), {hidden: split}, split), stamper)
+    return restamp(ordered_revision(pdf, sorted(objects.items()), joint={hidden: split}, xref_joint=split), stamper)
 
 
 def _widget_edited(pdf: bytes, stamper, old: bytes, new: bytes) -> bytes:
@@ -197,15 +150,8 @@ def object_number_past_int(pdf: bytes, stamper) -> bytes:
     object header allows; past a C int) and written on a line of its own: the section's /Size 3000000002 is no
     int to poppler ("Invalid 'size' parameter"), it rebuilds the cross-reference from the file's lines, and
     the line "3000000000 0 obj" reads as a negative number there (atoi), no object."""
-    objects, numbers = _timestamp_objects(pdf)
-    hidden = 3000000000
-    _, _, content = page_one(pdf)
-    root = serialized(_reader(pdf).trailer.raw_get("/Root"))
-    objects[hidden] = _hidden_in_stream({**objstm_copies(pdf), content.idnum: stream_body(forged_content(pdf))},
-                                        root=root)
-    widget = numbers["widget"]
-    objects[widget] = objects[widget].replace(b"/P %d 0 R" % numbers["page"], b"/P %d 0 R" % hidden)
-    return restamp(spaced_revision(pdf, sorted(objects.items())), stamper)
+    objects = hidden_copies(pdf, 3000000000)
+    return restamp(ordered_revision(pdf, sorted(objects.items())), stamper)
 
 
 # -- the DCC: unsigned content inside the signature timestamp's token ---------------------------------------------
